@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# The main job: provisions MuJoCo, builds the toolkit (optimised) and runs the demo.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+scripts/setup-mujoco.sh
+cargo build --release --locked --bin ngdf
+cargo run --release --locked --quiet --bin ngdf -- info "$@"

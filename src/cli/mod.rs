@@ -1,0 +1,34 @@
+//! Subcommands of the `ngdf` binary.
+
+mod info;
+mod robot;
+mod step;
+
+use clap::{Parser, Subcommand};
+
+/// Neural Grasp Distance Fields: objects, grasp data, training, evaluation and planning.
+#[derive(Debug, Parser)]
+#[command(name = "ngdf", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
+    Info(info::Args),
+    /// Forward kinematics of the Panda at a configuration; a Rerun recording; URDF export.
+    Robot(robot::Args),
+    /// Load an MJCF file and step it: a quick check that a scene loads and simulates.
+    Step(step::Args),
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Robot(a) => robot::run(a),
+        Command::Step(a) => step::run(a),
+    }
+}

@@ -1,0 +1,54 @@
+//! `ngdf robot`
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use ngdf::geometry::pose::to_pos_quat_wxyz;
+use ngdf::robot::{HOME_Q, Panda, urdf_export};
+
+/// Arguments of `ngdf robot`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Arm configuration: 7 joint angles in radians, comma-separated (default: home).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    q: Option<Vec<f64>>,
+    /// Opening of each finger in metres (0 closed .. 0.04 open).
+    #[arg(long, default_value_t = 0.04)]
+    opening: f64,
+    /// Write a Rerun recording of the robot at this configuration.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Write the URDF generated from mjcf/panda.xml to this path (the shipped one is
+    /// urdf/panda.urdf) and exit.
+    #[arg(long)]
+    export_urdf: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(path) = args.export_urdf {
+        let urdf = urdf_export::urdf_from_scene(
+            &Panda::scene()?,
+            "panda",
+            &urdf_export::PandaLimits,
+            &[("finger_joint2", "finger_joint1")],
+        )?;
+        ngdf::io::write_atomic(&path, urdf.as_bytes())?;
+        println!("wrote {}", path.display());
+        return Ok(());
+    }
+    let q = args.q.unwrap_or_else(|| HOME_Q.to_vec());
+    let chain = Panda::chain()?;
+    let frames = chain.fk(&q).context("forward kinematics")?;
+    for (name, pose) in chain.frame_names().zip(&frames).skip(chain.n_frames() - 2) {
+        let (p, quat) = to_pos_quat_wxyz(pose);
+        println!("{name:>5}: position {:>8.4?} m, quaternion (w, x, y, z) {:>7.4?}", p, quat);
+    }
+    if let Some(path) = args.rrd {
+        let rec = ngdf::log::Recording::create(&path, "ngdf-robot")?;
+        let drawing = ngdf::log::robot::RobotDrawing::panda()?;
+        drawing.log(rec.stream(), "robot", &q, args.opening)?;
+        let path = rec.finish()?;
+        println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,80 @@
+//! The library's error type: every failure names the input and what is wrong with it.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong inside the toolkit.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The MuJoCo library that was loaded is not the version mujoco-rs was built for.
+    #[error(
+        "MuJoCo version mismatch: the loaded library is {linked}, but ngdf is built against {expected}; \
+         run `scripts/setup-mujoco.sh` from the repository root, then rebuild"
+    )]
+    MujocoVersion {
+        /// Version reported by the loaded library.
+        linked: String,
+        /// Version the bindings were generated for.
+        expected: String,
+    },
+
+    /// MuJoCo refused a model description.
+    #[error("could not load MJCF {origin}: {message}")]
+    Mjcf {
+        /// Where the MJCF came from: a file path or a description of a built-in string.
+        origin: String,
+        /// MuJoCo's own message, which names the element and the fault.
+        message: String,
+    },
+
+    /// A named object (body, joint, site, actuator, ...) is not in a model.
+    #[error("{kind} `{name}` not found in {origin}")]
+    NotFound {
+        /// What sort of object was looked up.
+        kind: &'static str,
+        /// The name that was asked for.
+        name: String,
+        /// The model or file it was looked up in.
+        origin: String,
+    },
+
+    /// Inverse kinematics found no configuration that reaches a pose.
+    #[error("pose unreachable: {detail}")]
+    IkUnreachable {
+        /// How far off the best attempt stayed, which joints limited it, and the reach.
+        detail: String,
+    },
+
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// An argument is outside what the function accepts.
+    #[error("invalid {name}: {reason}")]
+    InvalidInput {
+        /// The argument or input concerned.
+        name: String,
+        /// Why it was refused.
+        reason: String,
+    },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An [`Error::InvalidInput`] for argument `name`.
+    pub fn invalid(name: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidInput { name: name.into(), reason: reason.into() }
+    }
+
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io { path: path.into(), source }
+    }
+}

@@ -1,0 +1,29 @@
+//! # ngdf: Neural Grasp Distance Fields in Rust
+//!
+//! Given a 6-D gripper pose and an object's point cloud, an NGDF predicts the distance from that
+//! pose to the nearest valid grasp. This crate holds the whole pipeline, one module per stage:
+//!
+//! - [`geometry`]: poses, random rotations, the control points and the grasp distance (pure).
+//! - [`kinematics`]: serial chains from URDF, FK, Jacobians, IK (pure).
+//! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
+//! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
+//! - [`model`]: the field itself, in candle (for now, the choice of device).
+//! - [`log`]: Rerun recordings.
+//! - [`io`]: atomic file writes.
+//!
+//! Conventions used everywhere: SI units (metres, radians, seconds, kilograms); quaternions are
+//! w-first `(w, x, y, z)`, as MuJoCo writes them.
+
+pub mod error;
+pub mod geometry;
+pub mod io;
+pub mod kinematics;
+pub mod log;
+pub mod model;
+pub mod robot;
+pub mod sim;
+
+pub use error::{Error, Result};
+
+/// The toolkit's version, from Cargo.toml.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

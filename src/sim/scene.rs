@@ -1,0 +1,188 @@
+//! A MuJoCo scene: an immutable model loaded from MJCF, with the name lookups the toolkit needs.
+//!
+//! Like MuJoCo's own API, the model (`Scene`) never changes while a simulation runs; each
+//! simulation owns its state (`MjData`), made by [`Scene::make_data`].
+
+use std::path::Path;
+
+use mujoco_rs::prelude::{MjData, MjModel, MjModelError, MjtObjBase};
+
+use super::runtime;
+use crate::{Error, Result};
+
+/// A loaded MuJoCo model and where it came from (for error messages).
+pub struct Scene {
+    model: MjModel,
+    origin: String,
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene").field("origin", &self.origin).finish_non_exhaustive()
+    }
+}
+
+fn mjcf_error(origin: &str, e: MjModelError) -> Error {
+    let message = match e {
+        MjModelError::LoadFailed(m) => m,
+        other => other.to_string(),
+    };
+    let message = message.trim().to_string();
+    let message = if message.is_empty() { "MuJoCo gave no reason".to_string() } else { message };
+    Error::Mjcf { origin: origin.to_string(), message }
+}
+
+impl Scene {
+    /// Loads a scene from an MJCF string. `origin` names it in error messages
+    /// (for example "built-in falling-box scene").
+    ///
+    /// Mesh and texture files referenced by the string cannot be found (there is no folder to
+    /// resolve them against): use [`Scene::from_file`] for such scenes.
+    pub fn from_xml_str(xml: &str, origin: &str) -> Result<Self> {
+        runtime::ensure()?;
+        if xml.trim().is_empty() {
+            return Err(Error::Mjcf { origin: origin.to_string(), message: "the MJCF text is empty".into() });
+        }
+        let model = MjModel::from_xml_string(xml).map_err(|e| mjcf_error(origin, e))?;
+        Ok(Scene { model, origin: origin.to_string() })
+    }
+
+    /// Loads a scene from an MJCF file; assets are resolved relative to the file's folder.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        runtime::ensure()?;
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        if !meta.is_file() {
+            return Err(Error::invalid(format!("MJCF path {}", path.display()), "is not a file"));
+        }
+        let Some(text_path) = path.to_str() else {
+            return Err(Error::invalid(format!("MJCF path {}", path.display()), "is not valid UTF-8"));
+        };
+        if text_path.contains('\0') {
+            return Err(Error::invalid(format!("MJCF path {text_path:?}"), "contains a NUL byte"));
+        }
+        let origin = path.display().to_string();
+        let model = MjModel::from_xml(path).map_err(|e| mjcf_error(&origin, e))?;
+        Ok(Scene { model, origin })
+    }
+
+    /// The MuJoCo model.
+    pub fn model(&self) -> &MjModel {
+        &self.model
+    }
+
+    /// Where the scene was loaded from.
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// A fresh simulation state at the model's reference configuration, forward kinematics done.
+    pub fn make_data(&self) -> MjData<&MjModel> {
+        let mut data = self.model.make_data();
+        data.forward();
+        data
+    }
+
+    /// The simulation timestep in seconds.
+    pub fn timestep(&self) -> f64 {
+        self.model.ffi().opt.timestep
+    }
+
+    /// The id of the object of `kind` called `name`, or an error naming both.
+    pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize> {
+        if name.contains('\0') {
+            return Err(Error::invalid(format!("{} name {name:?}", kind.label()), "contains a NUL byte"));
+        }
+        self.model.name_to_id(kind.mjt(), name).ok_or_else(|| Error::NotFound {
+            kind: kind.label(),
+            name: name.to_string(),
+            origin: self.origin.clone(),
+        })
+    }
+}
+
+/// The kinds of named MuJoCo objects the toolkit looks up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjKind {
+    /// A body.
+    Body,
+    /// A joint.
+    Joint,
+    /// A geom.
+    Geom,
+    /// A site.
+    Site,
+    /// An actuator.
+    Actuator,
+}
+
+impl ObjKind {
+    fn mjt(self) -> MjtObjBase {
+        match self {
+            ObjKind::Body => MjtObjBase::mjOBJ_BODY,
+            ObjKind::Joint => MjtObjBase::mjOBJ_JOINT,
+            ObjKind::Geom => MjtObjBase::mjOBJ_GEOM,
+            ObjKind::Site => MjtObjBase::mjOBJ_SITE,
+            ObjKind::Actuator => MjtObjBase::mjOBJ_ACTUATOR,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            ObjKind::Body => "body",
+            ObjKind::Joint => "joint",
+            ObjKind::Geom => "geom",
+            ObjKind::Site => "site",
+            ObjKind::Actuator => "actuator",
+        }
+    }
+}
+
+/// What [`step_summary`] saw.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSummary {
+    /// Steps taken.
+    pub steps: usize,
+    /// Simulated time, in seconds.
+    pub sim_time_s: f64,
+    /// Bodies in the model, the world included.
+    pub bodies: usize,
+    /// Contacts active after the last step.
+    pub contacts: usize,
+    /// Wall-clock steps per second on this thread.
+    pub steps_per_s: f64,
+}
+
+impl std::fmt::Display for StepSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} bodies, {} steps ({:.3} s simulated) at {:.0} steps/s, {} contacts at the end",
+            self.bodies, self.steps, self.sim_time_s, self.steps_per_s, self.contacts
+        )
+    }
+}
+
+/// Steps a fresh state of `scene` `steps` times from its reference configuration and
+/// reports what happened; an error if the state turns non-finite.
+pub fn step_summary(scene: &Scene, steps: usize) -> Result<StepSummary> {
+    let mut data = scene.make_data();
+    let start = std::time::Instant::now();
+    for i in 0..steps {
+        data.step();
+        if i % 100 == 99 && !data.qpos().iter().all(|v| v.is_finite()) {
+            return Err(Error::invalid(
+                format!("simulation of {}", scene.origin()),
+                format!("the state became non-finite by step {}", i + 1),
+            ));
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    Ok(StepSummary {
+        steps,
+        sim_time_s: data.time(),
+        bodies: scene.model().ffi().nbody as usize,
+        contacts: data.ncon() as usize,
+        steps_per_s: steps as f64 / elapsed.max(1e-12),
+    })
+}

@@ -1,0 +1,44 @@
+//! The `ngdf` binary: exit codes and error messages as a user sees them.
+
+use std::process::Command;
+
+fn ngdf(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ngdf")).args(args).output().expect("run ngdf");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn info_reports_versions_and_passes_the_self_test() {
+    let (ok, stdout, stderr) = ngdf(&["info"]);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(stdout.contains(&format!("ngdf {}", ngdf::VERSION)), "{stdout}");
+    assert!(stdout.contains("MuJoCo 3.17.0"), "{stdout}");
+    assert!(stdout.contains("candle device: cpu"), "{stdout}");
+    assert!(stdout.contains("self-test: ok"), "{stdout}");
+}
+
+#[test]
+fn missing_file_is_an_error_not_a_panic() {
+    let (ok, _, stderr) = ngdf(&["step", "/nonexistent/scene.xml"]);
+    assert!(!ok);
+    assert!(stderr.starts_with("error: /nonexistent/scene.xml"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn bad_mjcf_is_an_error_naming_the_fault() {
+    let dir = std::env::temp_dir().join(format!("ngdf-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.xml");
+    std::fs::write(&path, "<mujoco><worldbody><geom type=\"sphere\" bogus=\"2\"/></worldbody></mujoco>")
+        .unwrap();
+    let (ok, _, stderr) = ngdf(&["step", path.to_str().unwrap()]);
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(!ok);
+    assert!(stderr.contains("could not load MJCF") && stderr.contains("bogus"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

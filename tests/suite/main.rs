@@ -1,0 +1,6 @@
+//! The integration suite: one test binary (each binary links the whole stack, so one is cheaper
+//! to build than many), one module per pipeline stage.
+
+mod cli;
+mod robot;
+mod sim;
