@@ -39,9 +39,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let q = args.q.unwrap_or_else(|| HOME_Q.to_vec());
     let chain = Panda::chain()?;
     let frames = chain.fk(&q).context("forward kinematics")?;
+    // Four decimals, with round-off printed as 0 rather than -0.0000.
+    let show = |v: &[f64]| {
+        let cells: Vec<String> = v.iter().map(|x| format!("{:8.4}", (x * 1e4).round() / 1e4 + 0.0)).collect();
+        format!("[{}]", cells.join(","))
+    };
     for (name, pose) in chain.frame_names().zip(&frames).skip(chain.n_frames() - 2) {
         let (p, quat) = to_pos_quat_wxyz(pose);
-        println!("{name:>5}: position {:>8.4?} m, quaternion (w, x, y, z) {:>7.4?}", p, quat);
+        println!("{name:>5}: position {} m, quaternion (w, x, y, z) {}", show(&p), show(&quat));
     }
     if let Some(path) = args.rrd {
         let rec = ngdf::log::Recording::create(&path, "ngdf-robot")?;

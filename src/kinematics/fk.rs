@@ -151,13 +151,16 @@ impl SerialChain {
                 .map_err(|e| Error::invalid(format!("configuration {i} of the batch"), e.to_string()))?;
         }
         const CHUNK: usize = 64;
-        out.par_chunks_mut(CHUNK).zip(qs.par_chunks(CHUNK * dof)).for_each(|(poses, qs)| {
-            let mut frames = vec![Pose::identity(); self.n_frames()];
-            for (pose, q) in poses.iter_mut().zip(qs.chunks_exact(dof)) {
-                self.fk_into(q, &mut frames);
-                *pose = frames[frames.len() - 1];
-            }
-        });
+        // One frame buffer per rayon job, none per configuration.
+        out.par_chunks_mut(CHUNK).zip(qs.par_chunks(CHUNK * dof)).for_each_init(
+            || vec![Pose::identity(); self.n_frames()],
+            |frames, (poses, qs)| {
+                for (pose, q) in poses.iter_mut().zip(qs.chunks_exact(dof)) {
+                    self.fk_into(q, frames);
+                    *pose = frames[frames.len() - 1];
+                }
+            },
+        );
         Ok(())
     }
 }

@@ -83,6 +83,23 @@ impl Scene {
         data
     }
 
+    /// Sets gravity (m/s^2, world frame), e.g. `[0.0; 3]` for the shaking trials. Needs the
+    /// scene unborrowed: no `MjData` of it may be alive.
+    pub fn set_gravity(&mut self, gravity: [f64; 3]) -> Result<()> {
+        if !gravity.iter().all(|g| g.is_finite()) {
+            return Err(Error::invalid("gravity", format!("{gravity:?} is not finite")));
+        }
+        // SAFETY: a plain numeric field of mjOption; `&mut self` proves no MjData borrows the
+        // model while it changes.
+        unsafe { self.model.ffi_mut().opt.gravity = gravity };
+        Ok(())
+    }
+
+    /// Gravity of the scene (m/s^2, world frame).
+    pub fn gravity(&self) -> [f64; 3] {
+        self.model.ffi().opt.gravity
+    }
+
     /// The simulation timestep in seconds.
     pub fn timestep(&self) -> f64 {
         self.model.ffi().opt.timestep

@@ -2,5 +2,6 @@
 //! to build than many), one module per pipeline stage.
 
 mod cli;
+mod objects;
 mod robot;
 mod sim;

@@ -294,3 +294,77 @@ fn closing_fingers_stop_on_a_5cm_box_and_hold_it() {
     let held = handles.finger_openings(&data);
     assert!(held.iter().all(|o| (o - 0.025).abs() < 1e-3), "fingers at {held:?}");
 }
+
+#[test]
+fn batched_tip_poses_equal_one_at_a_time_fk() {
+    let chain = Panda::chain().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let n = 300;
+    let qs: Vec<f64> = (0..n).flat_map(|_| random_q(&chain, &mut rng)).collect();
+    let mut out = vec![Pose::identity(); n];
+    chain.tip_poses_batch(&qs, &mut out).unwrap();
+    for (q, pose) in qs.chunks_exact(7).zip(&out) {
+        assert_eq!(chain.tip_pose(q).unwrap(), *pose);
+    }
+    let mut bad = qs.clone();
+    bad[7 * 17 + 3] = f64::INFINITY;
+    let e = chain.tip_poses_batch(&bad, &mut out).unwrap_err().to_string();
+    assert!(e.contains("configuration 17") && e.contains("joint4"), "{e}");
+    let e = chain.tip_poses_batch(&qs[..20], &mut out).unwrap_err().to_string();
+    assert!(e.contains("20 values"), "{e}");
+}
+
+#[test]
+fn hand_scene_gravity_is_off_and_can_be_switched_on() {
+    let mut scene = Scene::from_xml_str(HAND_MJCF, "mjcf/hand.xml").unwrap();
+    assert_eq!(scene.gravity(), [0.0; 3]);
+    let hand = scene.id(ObjKind::Body, "hand").unwrap();
+    {
+        // Without gravity the welded hand stays where its target is.
+        let mut data = scene.make_data();
+        let z0 = data.xpos()[hand][2];
+        for _ in 0..200 {
+            data.step();
+        }
+        assert!((data.xpos()[hand][2] - z0).abs() < 1e-9);
+    }
+    assert!(scene.set_gravity([f64::NAN, 0.0, 0.0]).is_err());
+    scene.set_gravity([0.0, 0.0, -9.81]).unwrap();
+    let mut data = scene.make_data();
+    let z0 = data.xpos()[hand][2];
+    for _ in 0..200 {
+        data.step();
+    }
+    // The weld holds it against gravity, sagging a little.
+    let sag = z0 - data.xpos()[hand][2];
+    assert!(sag > 0.0 && sag < 2e-3, "hand sagged {sag} m under gravity");
+}
+
+#[test]
+fn robot_command_prints_the_tcp_and_writes_a_recording() {
+    let dir = std::env::temp_dir().join(format!("ngdf-robot-test-{}", std::process::id()));
+    let rrd = dir.join("panda.rrd");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngdf"))
+        .args(["robot", "--opening", "0.02", "--rrd", rrd.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("tcp: position [  0.5545,  0.0000,  0.5211] m"), "{stdout}");
+    let bytes = std::fs::read(&rrd).unwrap();
+    assert_eq!(&bytes[..4], b"RRF2", "not a Rerun recording");
+    // Every link with shapes (link0..link7, hand, two fingers) was logged.
+    for link in BODIES {
+        assert!(bytes.windows(link.len()).any(|w| w == link.as_bytes()), "no entity for {link}");
+    }
+    assert!(std::fs::read_dir(&dir).unwrap().count() == 1, "a temporary file was left behind");
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngdf"))
+        .args(["robot", "--q", "0,0,0,0.5,0,0,0"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("joint4 = 0.5 is outside its limits"), "{stderr}");
+}

@@ -1,0 +1,211 @@
+//! Triangle meshes in metres: the checks every object must pass (closed, consistently oriented,
+//! positive volume) and the quantities later stages need.
+
+use std::collections::HashMap;
+
+use nalgebra::{Point3, Vector3};
+
+use crate::{Error, Result};
+
+/// A triangle mesh: vertices in metres and triangles as vertex indices, counter-clockwise seen
+/// from outside (so that `(b - a) x (c - a)` points out).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriMesh {
+    /// Vertex positions (m).
+    pub vertices: Vec<Point3<f64>>,
+    /// Triangles, as indices into `vertices`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// What [`TriMesh::topology`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Topology {
+    /// Edges used by exactly one triangle (holes in the surface).
+    pub boundary_edges: usize,
+    /// Edges used by more than two triangles.
+    pub non_manifold_edges: usize,
+    /// Edges whose two triangles run them the same way (inconsistent orientation).
+    pub misoriented_edges: usize,
+    /// Triangles with a repeated vertex or zero area.
+    pub degenerate_triangles: usize,
+}
+
+impl Topology {
+    /// Closed, manifold and consistently oriented.
+    pub fn is_watertight(&self) -> bool {
+        self.boundary_edges == 0 && self.non_manifold_edges == 0 && self.misoriented_edges == 0
+    }
+}
+
+impl TriMesh {
+    /// Counts the faults of the surface; see [`Topology`].
+    pub fn topology(&self) -> Topology {
+        // For each undirected edge: how often it is used in each direction.
+        let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::with_capacity(self.triangles.len() * 3 / 2);
+        let mut t = Topology::default();
+        for tri in &self.triangles {
+            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] || self.triangle_area(tri) == 0.0 {
+                t.degenerate_triangles += 1;
+            }
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let e = edges.entry((a.min(b), a.max(b))).or_default();
+                if a < b {
+                    e.0 += 1;
+                } else {
+                    e.1 += 1;
+                }
+            }
+        }
+        for &(fwd, back) in edges.values() {
+            match fwd + back {
+                1 => t.boundary_edges += 1,
+                2 if fwd != 1 => t.misoriented_edges += 1,
+                2 => {}
+                _ => t.non_manifold_edges += 1,
+            }
+        }
+        t
+    }
+
+    fn corners(&self, tri: &[u32; 3]) -> [Point3<f64>; 3] {
+        tri.map(|i| self.vertices[i as usize])
+    }
+
+    fn triangle_area(&self, tri: &[u32; 3]) -> f64 {
+        let [a, b, c] = self.corners(tri);
+        0.5 * (b - a).cross(&(c - a)).norm()
+    }
+
+    /// Signed volume enclosed (m^3), by the divergence theorem: positive for a closed mesh
+    /// whose triangles face outward.
+    pub fn signed_volume(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = self.corners(tri);
+                a.coords.dot(&b.coords.cross(&c.coords)) / 6.0
+            })
+            .sum()
+    }
+
+    /// Total surface area (m^2).
+    pub fn area(&self) -> f64 {
+        self.triangles.iter().map(|t| self.triangle_area(t)).sum()
+    }
+
+    /// Axis-aligned bounds (min, max), or an error for an empty mesh.
+    pub fn bounds(&self) -> Result<(Point3<f64>, Point3<f64>)> {
+        let Some(first) = self.vertices.first() else {
+            return Err(Error::invalid("mesh", "has no vertices"));
+        };
+        let (mut lo, mut hi) = (*first, *first);
+        for v in &self.vertices {
+            lo = lo.inf(v);
+            hi = hi.sup(v);
+        }
+        Ok((lo, hi))
+    }
+
+    /// The centroid of the enclosed volume (m), for a closed mesh of non-zero volume.
+    pub fn volume_centroid(&self) -> Option<Point3<f64>> {
+        let mut v = 0.0;
+        let mut c = Vector3::zeros();
+        for tri in &self.triangles {
+            let [a, b, cc] = self.corners(tri);
+            let dv = a.coords.dot(&b.coords.cross(&cc.coords)) / 6.0;
+            v += dv;
+            c += (a.coords + b.coords + cc.coords) * (dv / 4.0);
+        }
+        (v.abs() > 0.0).then(|| Point3::from(c / v))
+    }
+
+    /// The outward unit normal of each triangle (zero for degenerate ones).
+    pub fn triangle_normals(&self) -> Vec<Vector3<f64>> {
+        self.triangles
+            .iter()
+            .map(|tri| {
+                let [a, b, c] = self.corners(tri);
+                (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vector3::zeros)
+            })
+            .collect()
+    }
+
+    /// Reverses every triangle's orientation.
+    pub fn flip(&mut self) {
+        for t in &mut self.triangles {
+            t.swap(1, 2);
+        }
+    }
+
+    /// Moves every vertex by `offset` (m).
+    pub fn translate(&mut self, offset: &Vector3<f64>) {
+        for v in &mut self.vertices {
+            *v += offset;
+        }
+    }
+
+    /// The mesh in parry3d's (f32, glam) form, for ray casts, distances and decomposition.
+    pub fn to_parry(&self) -> Result<parry3d::shape::TriMesh> {
+        let verts = self
+            .vertices
+            .iter()
+            .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
+            .collect();
+        parry3d::shape::TriMesh::new(verts, self.triangles.clone())
+            .map_err(|e| Error::invalid("mesh", format!("parry3d refused it: {e:?}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit cube, 12 outward triangles.
+    pub(crate) fn cube() -> TriMesh {
+        let vertices = (0..8)
+            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
+            .collect();
+        let triangles = vec![
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
+        ];
+        TriMesh { vertices, triangles }
+    }
+
+    #[test]
+    fn cube_is_watertight_with_unit_volume() {
+        let c = cube();
+        assert!(c.topology().is_watertight(), "{:?}", c.topology());
+        assert!((c.signed_volume() - 1.0).abs() < 1e-12);
+        assert!((c.area() - 6.0).abs() < 1e-12);
+        let centroid = c.volume_centroid().unwrap();
+        assert!((centroid - Point3::new(0.5, 0.5, 0.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn faults_are_counted() {
+        let mut c = cube();
+        c.triangles.pop();
+        let t = c.topology();
+        assert_eq!(t.boundary_edges, 3);
+        assert!(!t.is_watertight());
+        let mut c = cube();
+        c.triangles[0].swap(1, 2);
+        assert_eq!(c.topology().misoriented_edges, 3);
+        let mut c = cube();
+        c.flip();
+        assert!(c.topology().is_watertight());
+        assert!((c.signed_volume() + 1.0).abs() < 1e-12);
+    }
+}

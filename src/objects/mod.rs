@@ -1,0 +1,22 @@
+//! Objects: procedural shape families (bottles, bowls, mugs) made from a seed, as watertight
+//! triangle meshes in the object frame (base on z = 0, axis of revolution on z).
+
+pub mod family;
+pub mod mesh;
+pub mod mesher;
+pub mod shape_sdf;
+
+pub use family::{Family, ShapeParams};
+pub use mesh::TriMesh;
+
+use crate::Result;
+
+/// Default mesh resolution (m): 1.5 mm resolves a 4 mm wall with 2.7 cells.
+pub const DEFAULT_CELL_M: f64 = 0.0015;
+
+/// Makes the mesh of a family member at `cell_m` resolution.
+pub fn make_mesh(params: &ShapeParams, cell_m: f64) -> Result<TriMesh> {
+    let sdf = params.sdf();
+    let (lo, hi) = params.bounds();
+    mesher::mesh_sdf(|p| sdf.distance(p), lo, hi, cell_m)
+}
