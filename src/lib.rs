@@ -6,6 +6,7 @@
 //! - [`geometry`]: poses, random rotations, the control points and the grasp distance (pure).
 //! - [`kinematics`]: serial chains from URDF, FK, Jacobians, IK (pure).
 //! - [`objects`]: procedural bottles, bowls and mugs as watertight meshes.
+//! - [`perception`]: depth cameras by ray casting, point clouds.
 //! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
 //! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
 //! - [`model`]: the field itself, in candle (for now, the choice of device).
@@ -22,6 +23,7 @@ pub mod kinematics;
 pub mod log;
 pub mod model;
 pub mod objects;
+pub mod perception;
 pub mod robot;
 pub mod sim;
 

@@ -1,9 +1,12 @@
 //! Objects: procedural shape families (bottles, bowls, mugs) made from a seed, as watertight
 //! triangle meshes in the object frame (base on z = 0, axis of revolution on z).
 
+pub mod decompose;
 pub mod family;
 pub mod mesh;
 pub mod mesher;
+pub mod mjcf;
+pub mod sdf_grid;
 pub mod shape_sdf;
 
 pub use family::{Family, ShapeParams};

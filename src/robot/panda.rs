@@ -77,6 +77,20 @@ impl Panda {
     }
 }
 
+/// Adds top-level MJCF sections (an `<asset>`, a `<contact>`, ...) to a model's text, before its
+/// closing `</mujoco>`; MJCF merges repeated sections.
+pub fn add_sections(mjcf: &str, sections_xml: &str) -> Result<String> {
+    let Some(at) = mjcf.rfind("</mujoco>") else {
+        return Err(Error::invalid("MJCF text", "has no </mujoco>"));
+    };
+    Ok(format!(
+        "{}{sections_xml}
+{}",
+        &mjcf[..at],
+        &mjcf[at..]
+    ))
+}
+
 fn insert_into_worldbody(mjcf: &str, worldbody_xml: &str, origin: &str) -> Result<String> {
     let Some(at) = mjcf.rfind("</worldbody>") else {
         return Err(Error::invalid(format!("MJCF {origin}"), "has no </worldbody>"));

@@ -3,5 +3,6 @@
 
 mod cli;
 mod objects;
+mod perception;
 mod robot;
 mod sim;

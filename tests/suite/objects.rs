@@ -117,3 +117,105 @@ fn the_same_seed_makes_the_same_mesh_and_seeds_differ() {
     let e = make_mesh(&Family::Mug.sample(0), 0.0).unwrap_err().to_string();
     assert!(e.contains("cell size"), "{e}");
 }
+
+#[test]
+fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
+    use ngdf::geometry::Pose;
+    use ngdf::objects::decompose::{DecomposeOptions, decompose};
+    use ngdf::objects::mjcf::{ObjectPhysics, object_mjcf};
+    use ngdf::robot::Panda;
+    use ngdf::robot::panda::add_sections;
+    use ngdf::sim::Scene;
+    use ngdf::sim::scene::ObjKind;
+
+    for family in [Family::Mug, Family::Bowl] {
+        let params = family.sample(0);
+        let mesh = make_mesh(&params, DEFAULT_CELL_M).unwrap();
+        let (parts, report) = decompose(&mesh, &DecomposeOptions::default()).unwrap();
+        eprintln!("{family}: {report:?}");
+        assert!(report.parts > 1, "{family}: {report:?}");
+        assert!((report.volume_ratio - 1.0).abs() < 0.10, "{family}: {report:?}");
+        for p in &parts {
+            assert!(p.topology().is_watertight() && p.signed_volume() > 0.0);
+        }
+        let (asset, body) = object_mjcf("obj", &parts, &ObjectPhysics::default(), &Pose::identity()).unwrap();
+        let xml = add_sections(&Panda::hand_scene_xml_with(&body).unwrap(), &asset).unwrap();
+        let scene = Scene::from_xml_str(&xml, "hand with a decomposed object").unwrap();
+        let obj = scene.id(ObjKind::Body, "obj").unwrap();
+        // MuJoCo recomputes each part's volume from the written (7-decimal) vertices.
+        assert!(
+            (scene.model().body_mass()[obj] - 0.5).abs() < 5e-3,
+            "mass {}",
+            scene.model().body_mass()[obj]
+        );
+        let mut data = scene.make_data();
+        let top = params.bounds().1[2];
+        let floor = match params {
+            ShapeParams::Mug(m) => m.floor_m,
+            ShapeParams::Bowl(b) => b.floor_m,
+            ShapeParams::Bottle(_) => unreachable!(),
+        };
+        let (geom, dist) = data.ray(&[0.0, 0.0, top + 0.05], &[0.0, 0.0, -1.0], None, true, None, None);
+        assert!(geom.is_some(), "{family}: the ray hit nothing");
+        let z = top + 0.05 - dist;
+        assert!(
+            (z - floor).abs() < 3e-3,
+            "{family}: a ray down the middle stops at z = {z}, the floor is at {floor}"
+        );
+    }
+}
+
+#[test]
+fn sdf_grid_agrees_with_exact_mesh_distance_and_signs_hollow_walls() {
+    use nalgebra::{Point3, Vector3};
+    use ngdf::objects::sdf_grid::{SdfGrid, SdfGridOptions};
+    use parry3d::query::PointQuery;
+    use parry3d::shape::TriMeshFlags;
+    use rand::{Rng, SeedableRng};
+
+    let params = Family::Mug.sample(0);
+    let ShapeParams::Mug(m) = params else { unreachable!() };
+    let mesh = make_mesh(&params, DEFAULT_CELL_M).unwrap();
+    let cell = 0.003;
+    let grid =
+        SdfGrid::from_mesh(&mesh, &SdfGridOptions { cell_m: Some(cell), padding_m: Some(0.03) }).unwrap();
+    let verts = mesh.vertices.iter().map(|p| Vector::new(p.x as f32, p.y as f32, p.z as f32)).collect();
+    let exact_mesh =
+        parry3d::shape::TriMesh::with_flags(verts, mesh.triangles.clone(), TriMeshFlags::ORIENTED).unwrap();
+    let exact = |p: &Point3<f64>| {
+        let q = Vector::new(p.x as f32, p.y as f32, p.z as f32);
+        let proj = exact_mesh.project_local_point(q, false);
+        let d = (proj.point - q).length() as f64;
+        if proj.is_inside { -d } else { d }
+    };
+    let (lo, hi) = mesh.bounds().unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut worst = 0.0f64;
+    for _ in 0..500 {
+        let p = Point3::new(
+            rng.random_range(lo.x - 0.02..hi.x + 0.02),
+            rng.random_range(lo.y - 0.02..hi.y + 0.02),
+            rng.random_range(lo.z - 0.02..hi.z + 0.02),
+        );
+        worst = worst.max((grid.distance(&p) - exact(&p)).abs());
+        // The gradient is the interpolant's: it matches central differences.
+        let (_, g) = grid.distance_and_gradient(&p);
+        let h = 1e-6;
+        let fd = Vector3::from_fn(|k, _| {
+            let mut e = Vector3::zeros();
+            e[k] = h;
+            (grid.distance(&(p + e)) - grid.distance(&(p - e))) / (2.0 * h)
+        });
+        assert!((g - fd).norm() < 1e-3 * (1.0 + g.norm()), "gradient {g} vs finite differences {fd} at {p}");
+    }
+    assert!(worst < cell, "worst grid error {worst} m against the exact distance, cell {cell} m");
+    // Inside the 4-7 mm wall: negative; in the cavity: positive, about the inner radius.
+    let mid_wall = Point3::new(m.radius_m - m.wall_m / 2.0, 0.0, m.height_m / 2.0);
+    assert!(grid.distance(&mid_wall) < 0.0, "wall: {}", grid.distance(&mid_wall));
+    let cavity = Point3::new(0.0, -0.0, m.height_m * 0.6);
+    let d = grid.distance(&cavity);
+    assert!((d - (m.radius_m - m.wall_m)).abs() < cell, "cavity centre at {d} m from the wall");
+    // Far outside, the value keeps growing with the distance.
+    let far = Point3::new(0.0, 0.0, hi.z + 1.0);
+    assert!(grid.distance(&far) > 0.9, "{}", grid.distance(&far));
+}

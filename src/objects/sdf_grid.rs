@@ -1,0 +1,133 @@
+//! A signed distance grid of an object (m; negative inside), with trilinear lookup and its
+//! gradient: the planner's collision cost reads it. Built from the exact point-to-mesh
+//! distance, signed by the mesh's angle-weighted pseudo-normals (parry3d), so the sign is right
+//! inside thin hollow walls too.
+
+use nalgebra::{Point3, Vector3};
+use parry3d::query::PointQuery;
+use parry3d::shape::TriMeshFlags;
+use rayon::prelude::*;
+
+use super::mesh::TriMesh;
+use crate::{Error, Result};
+
+/// A regular grid of signed distances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SdfGrid {
+    /// Position of sample (0, 0, 0) (m).
+    pub origin: Point3<f64>,
+    /// Spacing of the samples (m).
+    pub cell_m: f64,
+    /// Samples along x, y, z.
+    pub dims: [usize; 3],
+    /// Signed distances, x fastest, then y, then z.
+    pub values: Vec<f32>,
+}
+
+/// Resolution and reach of an [`SdfGrid`]; the default chooses both from the object's size.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SdfGridOptions {
+    /// Sample spacing (m); `None`: the object's longest side over 64.
+    pub cell_m: Option<f64>,
+    /// Margin around the object's bounds (m); `None`: half its longest side, at least 5 cm.
+    pub padding_m: Option<f64>,
+}
+
+impl SdfGrid {
+    /// Samples the signed distance of a closed mesh.
+    pub fn from_mesh(mesh: &TriMesh, opts: &SdfGridOptions) -> Result<Self> {
+        let topo = mesh.topology();
+        if !topo.is_watertight() {
+            return Err(Error::invalid(
+                "mesh for a signed distance grid",
+                format!("is not watertight: {topo:?}"),
+            ));
+        }
+        let (lo, hi) = mesh.bounds()?;
+        let longest = (hi - lo).max();
+        let cell_m = opts.cell_m.unwrap_or(longest / 64.0);
+        let padding = opts.padding_m.unwrap_or((0.5 * longest).max(0.05));
+        if !(cell_m > 0.0 && cell_m.is_finite() && padding >= 0.0 && padding.is_finite()) {
+            return Err(Error::invalid("SDF grid options", format!("cell {cell_m} m, padding {padding} m")));
+        }
+        let origin = lo - Vector3::repeat(padding);
+        let mut dims = [0usize; 3];
+        for k in 0..3 {
+            dims[k] = (((hi[k] - lo[k]) + 2.0 * padding) / cell_m).ceil() as usize + 1;
+        }
+        let total = dims[0] * dims[1] * dims[2];
+        if total > 64_000_000 {
+            return Err(Error::invalid(
+                "SDF grid",
+                format!("{dims:?} samples is too many; use a coarser cell"),
+            ));
+        }
+        let verts = mesh
+            .vertices
+            .iter()
+            .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
+            .collect();
+        let shape =
+            parry3d::shape::TriMesh::with_flags(verts, mesh.triangles.clone(), TriMeshFlags::ORIENTED)
+                .map_err(|e| Error::invalid("mesh for a signed distance grid", format!("{e:?}")))?;
+        let values: Vec<f32> = (0..total)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
+                let p = origin + Vector3::new(x as f64, y as f64, z as f64) * cell_m;
+                let q = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
+                let proj = shape.project_local_point(q, false);
+                let d = (proj.point - q).length();
+                if proj.is_inside { -d } else { d }
+            })
+            .collect();
+        Ok(SdfGrid { origin, cell_m, dims, values })
+    }
+
+    fn at(&self, x: usize, y: usize, z: usize) -> f64 {
+        self.values[x + self.dims[0] * (y + self.dims[1] * z)] as f64
+    }
+
+    /// The signed distance at `p` (m) and its gradient, by trilinear interpolation. Outside the
+    /// grid the value at the nearest grid point is extended by the distance to the grid
+    /// (an upper bound that keeps growing away from the object), and the gradient points away.
+    pub fn distance_and_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
+        let mut u = [0.0f64; 3];
+        let mut outside = Vector3::zeros();
+        for k in 0..3 {
+            let max = (self.dims[k] - 1) as f64;
+            let t = (p[k] - self.origin[k]) / self.cell_m;
+            let c = t.clamp(0.0, max);
+            outside[k] = (t - c) * self.cell_m;
+            u[k] = c;
+        }
+        let i = [0, 1, 2].map(|k| (u[k].floor() as usize).min(self.dims[k].saturating_sub(2)));
+        let f = [0, 1, 2].map(|k| u[k] - i[k] as f64);
+        let c = |dx: usize, dy: usize, dz: usize| self.at(i[0] + dx, i[1] + dy, i[2] + dz);
+        let (fx, fy, fz) = (f[0], f[1], f[2]);
+        let c00 = c(0, 0, 0) * (1.0 - fx) + c(1, 0, 0) * fx;
+        let c10 = c(0, 1, 0) * (1.0 - fx) + c(1, 1, 0) * fx;
+        let c01 = c(0, 0, 1) * (1.0 - fx) + c(1, 0, 1) * fx;
+        let c11 = c(0, 1, 1) * (1.0 - fx) + c(1, 1, 1) * fx;
+        let c0 = c00 * (1.0 - fy) + c10 * fy;
+        let c1 = c01 * (1.0 - fy) + c11 * fy;
+        let value = c0 * (1.0 - fz) + c1 * fz;
+        // Derivatives of the trilinear interpolant.
+        let dx = {
+            let d00 = c(1, 0, 0) - c(0, 0, 0);
+            let d10 = c(1, 1, 0) - c(0, 1, 0);
+            let d01 = c(1, 0, 1) - c(0, 0, 1);
+            let d11 = c(1, 1, 1) - c(0, 1, 1);
+            ((d00 * (1.0 - fy) + d10 * fy) * (1.0 - fz) + (d01 * (1.0 - fy) + d11 * fy) * fz) / self.cell_m
+        };
+        let dy = ((c10 - c00) * (1.0 - fz) + (c11 - c01) * fz) / self.cell_m;
+        let dz = (c1 - c0) / self.cell_m;
+        let out = outside.norm();
+        if out > 0.0 { (value + out, outside / out) } else { (value, Vector3::new(dx, dy, dz)) }
+    }
+
+    /// The signed distance at `p` (m); see [`SdfGrid::distance_and_gradient`].
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        self.distance_and_gradient(p).0
+    }
+}

@@ -1,0 +1,155 @@
+//! Pinhole depth cameras rendered by ray casting in pure Rust (parry3d's BVH): no GPU, no
+//! OpenGL. Camera frame as OpenCV's: +z the optical axis, +x right, +y down the image.
+
+use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use parry3d::query::{Ray, RayCast};
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+
+use crate::geometry::Pose;
+use crate::{Error, Result};
+
+/// Pinhole intrinsics (pixels).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Intrinsics {
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Focal length along x.
+    pub fx: f64,
+    /// Focal length along y.
+    pub fy: f64,
+    /// Principal point, x.
+    pub cx: f64,
+    /// Principal point, y.
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// Square pixels and a centred principal point for a vertical field of view.
+    pub fn from_vertical_fov(width: u32, height: u32, fov_rad: f64) -> Result<Self> {
+        if width == 0 || height == 0 || !(fov_rad > 0.0 && fov_rad < std::f64::consts::PI) {
+            return Err(Error::invalid(
+                "camera intrinsics",
+                format!("{width}x{height}, vertical fov {fov_rad} rad"),
+            ));
+        }
+        let f = 0.5 * height as f64 / (0.5 * fov_rad).tan();
+        Ok(Intrinsics { width, height, fx: f, fy: f, cx: 0.5 * width as f64, cy: 0.5 * height as f64 })
+    }
+}
+
+/// A camera: intrinsics and its pose (camera frame to world).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Camera to world.
+    pub pose: Pose,
+}
+
+/// A pose looking from `eye` at `target`, image "up" as close to `up` as it can be.
+pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up: &Vector3<f64>) -> Result<Pose> {
+    let z = (target - eye)
+        .try_normalize(1e-12)
+        .ok_or_else(|| Error::invalid("camera", "eye and target coincide"))?;
+    let x = z
+        .cross(&-up)
+        .try_normalize(1e-9)
+        .ok_or_else(|| Error::invalid("camera", "looks along its up vector"))?;
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Ok(Pose::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&r)))
+}
+
+/// The default rig of PROTOCOL.md: four 640x480 cameras (58 deg vertical field of view)
+/// 0.9 m from `centre`, at yaw 45, 135, 225 and 315 deg, looking down 34 deg.
+pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
+    let intrinsics = Intrinsics::from_vertical_fov(640, 480, 58f64.to_radians())?;
+    [45.0f64, 135.0, 225.0, 315.0]
+        .iter()
+        .map(|yaw_deg| {
+            let (yaw, pitch) = (yaw_deg.to_radians(), 34f64.to_radians());
+            let dir = Vector3::new(yaw.cos() * pitch.cos(), yaw.sin() * pitch.cos(), pitch.sin());
+            let eye = centre + dir * 0.9;
+            Ok(Camera { intrinsics, pose: look_at(&eye, centre, &Vector3::z())? })
+        })
+        .collect()
+}
+
+/// A depth image: metres along the optical axis, 0 where the ray hit nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthImage {
+    /// Width (pixels).
+    pub width: u32,
+    /// Height (pixels).
+    pub height: u32,
+    /// Row-major depths (m).
+    pub depth: Vec<f32>,
+}
+
+impl DepthImage {
+    /// Adds zero-mean Gaussian noise of `sigma_m` to every valid pixel.
+    pub fn add_noise<R: Rng + ?Sized>(&mut self, sigma_m: f64, rng: &mut R) -> Result<()> {
+        let normal = Normal::new(0.0, sigma_m as f32)
+            .map_err(|e| Error::invalid("depth noise", format!("sigma {sigma_m}: {e}")))?;
+        for d in self.depth.iter_mut().filter(|d| **d > 0.0) {
+            *d = (*d + normal.sample(rng)).max(1e-4);
+        }
+        Ok(())
+    }
+
+    /// Number of pixels that see the object.
+    pub fn valid_pixels(&self) -> usize {
+        self.depth.iter().filter(|d| **d > 0.0).count()
+    }
+}
+
+/// The ray of pixel (u, v) through its centre, in the camera frame, scaled so its z is 1
+/// (a time of impact along it is then the depth).
+fn pixel_ray(k: &Intrinsics, u: u32, v: u32) -> Vector3<f64> {
+    Vector3::new((u as f64 + 0.5 - k.cx) / k.fx, (v as f64 + 0.5 - k.cy) / k.fy, 1.0)
+}
+
+/// Renders the depth of `mesh` (placed at `object_pose` in the world) seen by `camera`, up to
+/// `max_depth_m`. Only the object is in the scene, so the image is already masked to it.
+pub fn render_depth(
+    camera: &Camera,
+    mesh: &parry3d::shape::TriMesh,
+    object_pose: &Pose,
+    max_depth_m: f64,
+) -> DepthImage {
+    let k = camera.intrinsics;
+    // Rays go into the object's frame, where the mesh is.
+    let cam_in_obj = object_pose.inverse() * camera.pose;
+    let origin = cam_in_obj.translation.vector;
+    let depth: Vec<f32> = (0..k.width * k.height)
+        .into_par_iter()
+        .map(|i| {
+            let d = cam_in_obj.rotation * pixel_ray(&k, i % k.width, i / k.width);
+            let ray = Ray::new(
+                parry3d::math::Vector::new(origin.x as f32, origin.y as f32, origin.z as f32),
+                parry3d::math::Vector::new(d.x as f32, d.y as f32, d.z as f32),
+            );
+            mesh.cast_local_ray(&ray, max_depth_m as f32, true).unwrap_or(0.0)
+        })
+        .collect();
+    DepthImage { width: k.width, height: k.height, depth }
+}
+
+/// The world points of every valid pixel.
+pub fn back_project(camera: &Camera, image: &DepthImage) -> Vec<Point3<f64>> {
+    let k = camera.intrinsics;
+    image
+        .depth
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| **d > 0.0)
+        .map(|(i, d)| {
+            let (u, v) = (i as u32 % image.width, i as u32 / image.width);
+            camera.pose * Point3::from(pixel_ray(&k, u, v) * *d as f64)
+        })
+        .collect()
+}

@@ -1,0 +1,7 @@
+//! Perception: simulated depth cameras and the partial point clouds a robot sees.
+
+pub mod camera;
+pub mod cloud;
+
+pub use camera::{Camera, DepthImage, Intrinsics, default_rig, render_depth};
+pub use cloud::farthest_point_sample;

@@ -1,0 +1,103 @@
+//! Perception: depth rendering, back-projection, fusion and farthest-point sampling.
+
+use nalgebra::{Point3, Vector3};
+use ngdf::geometry::Pose;
+use ngdf::objects::{DEFAULT_CELL_M, Family, TriMesh, make_mesh};
+use ngdf::perception::camera::{Camera, Intrinsics, back_project, look_at};
+use ngdf::perception::{default_rig, farthest_point_sample, render_depth};
+use parry3d::query::PointQuery;
+use rand::SeedableRng;
+use rand::seq::IndexedRandom;
+
+fn min_pairwise(points: &[Point3<f64>]) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            best = best.min((points[i] - points[j]).norm());
+        }
+    }
+    best
+}
+
+#[test]
+fn depth_of_a_box_face_is_its_distance_along_the_axis() {
+    // A 0.2 m cube centred at the origin, seen from 1 m above: every hit pixel is 0.9 m deep.
+    let vertices = (0..8)
+        .map(|i| {
+            Point3::new(
+                (i & 1) as f64 * 0.2 - 0.1,
+                ((i >> 1) & 1) as f64 * 0.2 - 0.1,
+                ((i >> 2) & 1) as f64 * 0.2 - 0.1,
+            )
+        })
+        .collect();
+    let triangles = vec![
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    let cube = TriMesh { vertices, triangles };
+    assert!(cube.topology().is_watertight());
+    let pose = look_at(&Point3::new(0.0, 0.0, 1.0), &Point3::origin(), &Vector3::y()).unwrap();
+    let cam = Camera { intrinsics: Intrinsics::from_vertical_fov(64, 48, 60f64.to_radians()).unwrap(), pose };
+    let img = render_depth(&cam, &cube.to_parry().unwrap(), &Pose::identity(), 5.0);
+    // The face spans +-0.1 m at 0.9 m: tan^-1(0.111) each side of a 60 deg view, ~9 of 48 rows.
+    assert!(img.valid_pixels() > 50, "{} pixels see the cube", img.valid_pixels());
+    for d in img.depth.iter().filter(|d| **d > 0.0) {
+        assert!((*d as f64 - 0.9).abs() < 1e-5, "depth {d}");
+    }
+    for p in back_project(&cam, &img) {
+        assert!((p.z - 0.1).abs() < 1e-5 && p.x.abs() <= 0.1 + 1e-5 && p.y.abs() <= 0.1 + 1e-5, "{p}");
+    }
+    // Moving the object moves the depth.
+    let img = render_depth(&cam, &cube.to_parry().unwrap(), &Pose::translation(0.0, 0.0, 0.3), 5.0);
+    assert!(img.depth.iter().filter(|d| **d > 0.0).all(|d| (*d as f64 - 0.6).abs() < 1e-5));
+}
+
+#[test]
+fn four_view_rig_sees_a_mug_and_fps_spreads_1500_points_over_it() {
+    let mesh = make_mesh(&Family::Mug.sample(1), DEFAULT_CELL_M).unwrap();
+    let parry = mesh.to_parry().unwrap();
+    let centre = mesh.volume_centroid().unwrap();
+    let rig = default_rig(&centre).unwrap();
+    assert_eq!(rig.len(), 4);
+    let mut cloud = Vec::new();
+    for cam in &rig {
+        // Each camera is 0.9 m from the centre, looking at it from 34 deg above.
+        let eye = cam.pose.translation.vector;
+        assert!(((eye - centre.coords).norm() - 0.9).abs() < 1e-9);
+        assert!(((eye.z - centre.z) / 0.9 - 34f64.to_radians().sin()).abs() < 1e-9);
+        let mut img = render_depth(cam, &parry, &Pose::identity(), 3.0);
+        assert!(img.valid_pixels() > 100, "a view sees {} pixels", img.valid_pixels());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        img.add_noise(0.0005, &mut rng).unwrap();
+        cloud.extend(back_project(cam, &img));
+    }
+    // Back-projected points lie on the surface (noise 0.5 mm, sigma-scaled slack).
+    for p in cloud.iter().step_by(7) {
+        let q = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
+        let d = (parry.project_local_point(q, false).point - q).length();
+        assert!(d < 0.004, "cloud point {p} is {d} m off the mug");
+    }
+    assert!(cloud.len() > 1500, "{} points", cloud.len());
+    let fps = farthest_point_sample(&cloud, 1500, 0).unwrap();
+    assert_eq!(fps.len(), 1500);
+    let mut keys: Vec<[u64; 3]> = fps.iter().map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]).collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), 1500, "FPS repeated points");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let random: Vec<Point3<f64>> = cloud.choose_multiple(&mut rng, 1500).copied().collect();
+    let (spread_fps, spread_random) = (min_pairwise(&fps), min_pairwise(&random));
+    assert!(spread_fps > 3.0 * spread_random, "FPS min gap {spread_fps} vs random {spread_random}");
+    assert!(farthest_point_sample(&cloud[..10], 11, 0).is_err());
+}
