@@ -1,6 +1,7 @@
 //! Subcommands of the `ngdf` binary.
 
 mod info;
+mod object;
 mod robot;
 mod step;
 
@@ -18,6 +19,8 @@ pub struct Cli {
 enum Command {
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
     Info(info::Args),
+    /// Objects: make a family member, import a mesh, render what the cameras see.
+    Object(object::Args),
     /// Forward kinematics of the Panda at a configuration; a Rerun recording; URDF export.
     Robot(robot::Args),
     /// Load an MJCF file and step it: a quick check that a scene loads and simulates.
@@ -28,6 +31,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Info(a) => info::run(a),
+        Command::Object(a) => object::run(a),
         Command::Robot(a) => robot::run(a),
         Command::Step(a) => step::run(a),
     }

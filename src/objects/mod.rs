@@ -1,8 +1,10 @@
 //! Objects: procedural shape families (bottles, bowls, mugs) made from a seed, as watertight
 //! triangle meshes in the object frame (base on z = 0, axis of revolution on z).
 
+pub mod asset;
 pub mod decompose;
 pub mod family;
+pub mod import;
 pub mod mesh;
 pub mod mesher;
 pub mod mjcf;

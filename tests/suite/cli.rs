@@ -42,3 +42,30 @@ fn bad_mjcf_is_an_error_naming_the_fault() {
     assert!(stderr.contains("could not load MJCF") && stderr.contains("bogus"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn object_make_and_render_write_an_asset_and_a_cloud() {
+    let dir = std::env::temp_dir().join(format!("ngdf-cli-object-{}", std::process::id()));
+    let asset = dir.join("bottle_4");
+    let (ok, stdout, stderr) =
+        ngdf(&["object", "make", "--family", "bottle", "--seed", "4", "--out", asset.to_str().unwrap()]);
+    assert!(ok, "{stdout}\n{stderr}");
+    assert!(stdout.contains("bottle_4:") && stdout.contains("convex parts"), "{stdout}");
+    assert!(asset.join("manifest.json").is_file() && asset.join("part_000.obj").is_file());
+    let rrd = dir.join("cloud.rrd");
+    let (ok, stdout, stderr) = ngdf(&[
+        "object",
+        "render",
+        asset.to_str().unwrap(),
+        "--points",
+        "500",
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stdout}\n{stderr}");
+    assert!(stdout.contains("500 kept by farthest-point sampling"), "{stdout}");
+    assert_eq!(&std::fs::read(&rrd).unwrap()[..4], b"RRF2");
+    let (ok, _, stderr) = ngdf(&["object", "render", dir.join("nothing").to_str().unwrap()]);
+    assert!(!ok && stderr.contains("manifest.json") && !stderr.contains("caused by"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

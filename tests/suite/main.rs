@@ -3,6 +3,7 @@
 
 mod cli;
 mod objects;
+mod objects_io;
 mod perception;
 mod robot;
 mod sim;

@@ -69,6 +69,7 @@ fn urdf_fk_equals_mujoco_kinematics_for_every_link_on_1000_configurations() {
         max_p = max_p.max((mj.translation.vector - ws.frames[tcp_frame].translation.vector).norm());
         max_r = max_r.max(rot_err(&mj, &ws.frames[tcp_frame]));
     }
+    eprintln!("URDF FK vs MuJoCo over 1000 configurations: max {max_p:e} m, {max_r:e} rad");
     assert!(max_p < 1e-9, "max position error {max_p} m");
     assert!(max_r < 1e-9, "max rotation error {max_r} rad");
 }
@@ -149,6 +150,7 @@ fn ik_reaches_95_percent_of_random_reachable_poses() {
         }
     }
     let rate = reached as f64 / n as f64;
+    eprintln!("IK reached {reached}/{n} random reachable poses within 1 mm and 0.01 rad");
     assert!(rate >= 0.95, "IK reached {reached}/{n}; failures: {reasons:#?}");
 }
 

@@ -1,0 +1,143 @@
+//! `ngdf object`
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use ngdf::geometry::Pose;
+use ngdf::objects::asset::ObjectAsset;
+use ngdf::objects::import::ImportOptions;
+use ngdf::objects::{DEFAULT_CELL_M, Family};
+use ngdf::perception::camera::back_project;
+use ngdf::perception::{default_rig, farthest_point_sample, render_depth};
+use rand::SeedableRng;
+
+/// Arguments of `ngdf object`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Make a member of a shape family and write its asset folder.
+    Make {
+        /// bottle, bowl or mug.
+        #[arg(long, value_enum)]
+        family: Family,
+        /// Seed of the member's parameters.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Asset folder to write (default: runs/objects/FAMILY_SEED).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write a Rerun recording of the mesh and its convex parts.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+    },
+    /// Import an OBJ or STL file and write its asset folder.
+    Import {
+        /// The mesh file.
+        file: PathBuf,
+        /// Multiply coordinates by this (0.001 for millimetres).
+        #[arg(long, default_value_t = 1.0)]
+        scale: f64,
+        /// Asset folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write a Rerun recording.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+    },
+    /// Render an asset with the four-camera rig into a fused, farthest-point-sampled cloud.
+    Render {
+        /// Asset folder.
+        asset: PathBuf,
+        /// Points to keep.
+        #[arg(long, default_value_t = 1500)]
+        points: usize,
+        /// Depth noise, standard deviation (m).
+        #[arg(long, default_value_t = 0.001)]
+        noise: f64,
+        /// Seed of the noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write a Rerun recording of the object, the cameras and the cloud.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+    },
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Command::Make { family, seed, out, rrd } => {
+            let name = format!("{family}_{seed}");
+            let out = out.unwrap_or_else(|| PathBuf::from("runs/objects").join(&name));
+            let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
+            finish(&asset, &out, rrd)
+        }
+        Command::Import { file, scale, out, rrd } => {
+            let name = file
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("object")
+                .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+            let asset =
+                ObjectAsset::from_file(&name, &file, ImportOptions { scale, ..ImportOptions::default() })?;
+            if let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source {
+                println!("import: {}", serde_json::to_string(report)?);
+            }
+            finish(&asset, &out, rrd)
+        }
+        Command::Render { asset, points, noise, seed, rrd } => {
+            let a = ObjectAsset::load(&asset)?;
+            let parry = a.mesh.to_parry()?;
+            let centre = a.mesh.volume_centroid().context("object without volume")?;
+            let rig = default_rig(&centre)?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut cloud = Vec::new();
+            for cam in &rig {
+                let mut img = render_depth(cam, &parry, &Pose::identity(), 3.0);
+                img.add_noise(noise, &mut rng)?;
+                cloud.extend(back_project(cam, &img));
+            }
+            let n = points.min(cloud.len());
+            let sampled = farthest_point_sample(&cloud, n, 0)?;
+            println!(
+                "{}: {} points seen by {} cameras, {} kept by farthest-point sampling (seed {seed})",
+                asset.display(),
+                cloud.len(),
+                rig.len(),
+                sampled.len()
+            );
+            if let Some(path) = rrd {
+                let rec = ngdf::log::Recording::create(&path, "ngdf-object")?;
+                ngdf::log::object::log_object(rec.stream(), "object", &a.mesh, &a.parts)?;
+                ngdf::log::object::log_cameras(rec.stream(), "cameras", &rig)?;
+                ngdf::log::object::log_cloud(rec.stream(), "cloud", &sampled)?;
+                println!("wrote {}", rec.finish()?.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn finish(asset: &ObjectAsset, out: &PathBuf, rrd: Option<PathBuf>) -> anyhow::Result<()> {
+    let manifest = asset.save(out)?;
+    let m = &asset.manifest;
+    println!(
+        "{}: {} triangles, volume {:.1} cm^3, {} convex parts covering {:.3}x its volume; wrote {}",
+        m.name,
+        asset.mesh.triangles.len(),
+        m.volume_m3 * 1e6,
+        m.decomposition.1.parts,
+        m.decomposition.1.volume_ratio,
+        manifest.display()
+    );
+    if let Some(path) = rrd {
+        let rec = ngdf::log::Recording::create(&path, "ngdf-object")?;
+        ngdf::log::object::log_object(rec.stream(), "object", &asset.mesh, &asset.parts)?;
+        println!("wrote {}", rec.finish()?.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! An object asset on disk: a folder with the mesh, its convex parts and a JSON manifest
+//! (family, seed and parameters or the source file and its hash, scale, mass properties,
+//! bounding box, decomposition). Every file is written atomically; the manifest last, so a
+//! folder with a manifest is complete.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::decompose::{CoverReport, DecomposeOptions, decompose};
+use super::family::ShapeParams;
+use super::import::{ImportOptions, ImportReport, import_mesh, read_mesh_file, to_obj};
+use super::mesh::TriMesh;
+use super::mjcf::{ObjectPhysics, object_mjcf};
+use crate::geometry::Pose;
+use crate::io::write_atomic;
+use crate::{Error, Result};
+
+/// Where an object came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum ObjectSource {
+    /// A member of a procedural family.
+    Family {
+        /// The seed it was drawn from.
+        seed: u64,
+        /// Its parameters (the family is among them).
+        params: ShapeParams,
+        /// Mesh resolution (m).
+        cell_m: f64,
+    },
+    /// An imported mesh file.
+    File {
+        /// The file as given.
+        path: String,
+        /// SHA-256 of its bytes.
+        sha256: String,
+        /// Import settings (the scale among them).
+        options: ImportOptions,
+        /// What the import repaired.
+        report: ImportReport,
+    },
+}
+
+/// The manifest of an asset folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The asset's name (also its MuJoCo body name).
+    pub name: String,
+    /// Where it came from.
+    pub source: ObjectSource,
+    /// Enclosed volume (m^3).
+    pub volume_m3: f64,
+    /// Centroid of the volume, object frame (m).
+    pub centroid_m: [f64; 3],
+    /// Bounding box, object frame (m).
+    pub bounds_m: [[f64; 3]; 2],
+    /// Simulated mass and friction.
+    pub physics: ObjectPhysics,
+    /// Decomposition settings and how well the parts cover the mesh.
+    pub decomposition: (DecomposeOptions, CoverReport),
+    /// SHA-256 of mesh.obj as written.
+    pub mesh_sha256: String,
+    /// The toolkit version that wrote it.
+    pub ngdf_version: String,
+}
+
+/// An object: mesh, convex parts and manifest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectAsset {
+    /// The manifest.
+    pub manifest: Manifest,
+    /// The watertight mesh, object frame.
+    pub mesh: TriMesh,
+    /// Convex parts for MuJoCo, object frame.
+    pub parts: Vec<TriMesh>,
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl ObjectAsset {
+    /// Builds an asset from a closed mesh (decomposing it).
+    pub fn build(name: &str, source: ObjectSource, mesh: TriMesh, physics: ObjectPhysics) -> Result<Self> {
+        let topo = mesh.topology();
+        if !topo.is_watertight() {
+            return Err(Error::invalid(
+                format!("object {name}"),
+                format!("mesh is not watertight: {topo:?}"),
+            ));
+        }
+        let opts = DecomposeOptions::default();
+        let (parts, cover) = decompose(&mesh, &opts)?;
+        let (lo, hi) = mesh.bounds()?;
+        let centroid = mesh
+            .volume_centroid()
+            .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
+        let manifest = Manifest {
+            name: name.to_string(),
+            source,
+            volume_m3: mesh.signed_volume(),
+            centroid_m: [centroid.x, centroid.y, centroid.z],
+            bounds_m: [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
+            physics,
+            decomposition: (opts, cover),
+            mesh_sha256: sha256_hex(to_obj(&mesh).as_bytes()),
+            ngdf_version: crate::VERSION.to_string(),
+        };
+        Ok(ObjectAsset { manifest, mesh, parts })
+    }
+
+    /// A family member: meshed at `cell_m` and decomposed.
+    pub fn from_family(name: &str, params: ShapeParams, seed: u64, cell_m: f64) -> Result<Self> {
+        let mesh = super::make_mesh(&params, cell_m)?;
+        Self::build(name, ObjectSource::Family { seed, params, cell_m }, mesh, ObjectPhysics::default())
+    }
+
+    /// An imported OBJ or STL file; it must come out watertight.
+    pub fn from_file(name: &str, path: &Path, options: ImportOptions) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let (mesh, report) = import_mesh(path, &options)?;
+        if !report.watertight {
+            return Err(Error::invalid(
+                format!("mesh file {}", path.display()),
+                format!(
+                    "is not watertight after repair ({}); convex decomposition and the SDF need a closed mesh",
+                    report.warnings.join("; ")
+                ),
+            ));
+        }
+        let source = ObjectSource::File {
+            path: path.display().to_string(),
+            sha256: sha256_hex(&bytes),
+            options,
+            report,
+        };
+        Self::build(name, source, mesh, ObjectPhysics::default())
+    }
+
+    /// Writes the asset into folder `dir` (created): mesh.obj, part_NNN.obj, manifest.json.
+    pub fn save(&self, dir: impl AsRef<Path>) -> Result<PathBuf> {
+        let dir = dir.as_ref();
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        write_atomic(dir.join("mesh.obj"), to_obj(&self.mesh).as_bytes())?;
+        for (i, p) in self.parts.iter().enumerate() {
+            write_atomic(dir.join(format!("part_{i:03}.obj")), to_obj(p).as_bytes())?;
+        }
+        let json = serde_json::to_vec_pretty(&self.manifest)
+            .map_err(|e| Error::invalid("object manifest", e.to_string()))?;
+        let path = dir.join("manifest.json");
+        write_atomic(&path, &json)?;
+        Ok(path)
+    }
+
+    /// Reads an asset folder written by [`ObjectAsset::save`] (coordinates come back in the
+    /// files' single precision). An error if mesh.obj is not the one the manifest describes.
+    pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let path = dir.join("manifest.json");
+        let text = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        let manifest: Manifest = serde_json::from_slice(&text)
+            .map_err(|e| Error::invalid(format!("manifest {}", path.display()), e.to_string()))?;
+        let read = |name: &str| read_mesh_file(dir.join(name));
+        let mesh_bytes =
+            std::fs::read(dir.join("mesh.obj")).map_err(|e| Error::io(dir.join("mesh.obj"), e))?;
+        if sha256_hex(&mesh_bytes) != manifest.mesh_sha256 {
+            return Err(Error::invalid(
+                format!("object asset {}", dir.display()),
+                "mesh.obj does not match the manifest's mesh_sha256 (edited or half-written)",
+            ));
+        }
+        let mesh = read("mesh.obj")?;
+        let parts = (0..manifest.decomposition.1.parts)
+            .map(|i| read(&format!("part_{i:03}.obj")))
+            .collect::<Result<_>>()?;
+        Ok(ObjectAsset { manifest, mesh, parts })
+    }
+
+    /// The object as MJCF (`<asset>`, `<body>`) placed at `pose`; see [`object_mjcf`].
+    pub fn to_mjcf(&self, pose: &Pose) -> Result<(String, String)> {
+        object_mjcf(&self.manifest.name, &self.parts, &self.manifest.physics, pose)
+    }
+}
