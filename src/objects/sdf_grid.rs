@@ -84,6 +84,55 @@ impl SdfGrid {
         Ok(SdfGrid { origin, cell_m, dims, values })
     }
 
+    /// An approximate distance field from a point cloud alone (the unknown-object case): the
+    /// distance to the nearest point minus `radius_m`, so the cloud stands for a surface
+    /// `radius_m` thick. A partial cloud has no inside: this is a clearance, not a true signed
+    /// distance, and it is negative only within `radius_m` of a point. Samples every `cell_m`,
+    /// `padding_m` around the cloud's bounds.
+    pub fn from_points(points: &[Point3<f64>], cell_m: f64, padding_m: f64, radius_m: f64) -> Result<Self> {
+        if points.is_empty() {
+            return Err(Error::invalid("point cloud for a distance grid", "is empty"));
+        }
+        if !points.iter().all(|p| p.coords.iter().all(|c| c.is_finite())) {
+            return Err(Error::invalid("point cloud for a distance grid", "has a non-finite point"));
+        }
+        if !(cell_m > 0.0 && cell_m.is_finite() && padding_m >= 0.0 && radius_m >= 0.0) {
+            return Err(Error::invalid(
+                "distance grid options",
+                format!("cell {cell_m}, padding {padding_m}, radius {radius_m}"),
+            ));
+        }
+        let (mut lo, mut hi) = (points[0], points[0]);
+        for p in points {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let origin = lo - Vector3::repeat(padding_m);
+        let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) + 2.0 * padding_m) / cell_m).ceil() as usize + 1);
+        let total = dims[0] * dims[1] * dims[2];
+        if total > 64_000_000 {
+            return Err(Error::invalid(
+                "distance grid",
+                format!("{dims:?} samples is too many; use a coarser cell"),
+            ));
+        }
+        let pts: Vec<[f32; 3]> = points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        let values: Vec<f32> = (0..total)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
+                let q = origin + Vector3::new(x as f64, y as f64, z as f64) * cell_m;
+                let q = [q.x as f32, q.y as f32, q.z as f32];
+                let d2 = pts
+                    .iter()
+                    .map(|p| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
+                    .fold(f32::INFINITY, f32::min);
+                d2.sqrt() - radius_m as f32
+            })
+            .collect();
+        Ok(SdfGrid { origin, cell_m, dims, values })
+    }
+
     fn at(&self, x: usize, y: usize, z: usize) -> f64 {
         self.values[x + self.dims[0] * (y + self.dims[1] * z)] as f64
     }

@@ -219,3 +219,30 @@ fn sdf_grid_agrees_with_exact_mesh_distance_and_signs_hollow_walls() {
     let far = Point3::new(0.0, 0.0, hi.z + 1.0);
     assert!(grid.distance(&far) > 0.9, "{}", grid.distance(&far));
 }
+
+#[test]
+fn point_cloud_distance_grid_approximates_the_clearance() {
+    use nalgebra::Point3;
+    use ngdf::objects::sdf_grid::SdfGrid;
+    // 2000 points on a 5 cm sphere: the clearance outside is |p| - 0.05 - radius.
+    let n = 2000;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let points: Vec<Point3<f64>> = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = golden * i as f64;
+            Point3::new(0.05 * r * a.cos(), 0.05 * r * a.sin(), 0.05 * z)
+        })
+        .collect();
+    let (cell, radius) = (0.004, 0.005);
+    let grid = SdfGrid::from_points(&points, cell, 0.05, radius).unwrap();
+    for p in [Point3::new(0.08, 0.0, 0.0), Point3::new(0.0, -0.07, 0.03), Point3::new(0.02, 0.02, 0.09)] {
+        let expect = p.coords.norm() - 0.05 - radius;
+        let (d, g) = grid.distance_and_gradient(&p);
+        assert!((d - expect).abs() < cell, "at {p}: {d} vs {expect}");
+        assert!(g.normalize().dot(&p.coords.normalize()) > 0.9, "gradient {g} at {p} does not point away");
+    }
+    assert!(grid.distance(&points[7]) < 0.0, "on the cloud the clearance is negative");
+    assert!(SdfGrid::from_points(&[], cell, 0.05, radius).is_err());
+}
