@@ -1,7 +1,7 @@
 //! An object asset on disk: a folder with the mesh, its convex parts and a JSON manifest
-//! (family, seed and parameters or the source file and its hash, scale, mass properties,
-//! bounding box, decomposition). Every file is written atomically; the manifest last, so a
-//! folder with a manifest is complete.
+//! (family, seed and parameters or the source file and its hash, scale, mass properties:
+//! volume, centroid, mass, inertia; bounding box, decomposition). Every file is written
+//! atomically; the manifest last, so a folder with a manifest is complete.
 
 use std::path::{Path, PathBuf};
 
@@ -54,6 +54,8 @@ pub struct Manifest {
     pub volume_m3: f64,
     /// Centroid of the volume, object frame (m).
     pub centroid_m: [f64; 3],
+    /// Inertia tensor about the centroid at the simulated mass, object axes (kg m^2).
+    pub inertia_kg_m2: [[f64; 3]; 3],
     /// Bounding box, object frame (m).
     pub bounds_m: [[f64; 3]; 2],
     /// Simulated mass and friction.
@@ -97,11 +99,15 @@ impl ObjectAsset {
         let centroid = mesh
             .volume_centroid()
             .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
+        let inertia = mesh
+            .inertia_about_centroid(physics.mass_kg)
+            .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
         let manifest = Manifest {
             name: name.to_string(),
             source,
             volume_m3: mesh.signed_volume(),
             centroid_m: [centroid.x, centroid.y, centroid.z],
+            inertia_kg_m2: [0, 1, 2].map(|r| [0, 1, 2].map(|c| inertia[(r, c)])),
             bounds_m: [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
             physics,
             decomposition: (opts, cover),

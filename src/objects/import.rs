@@ -98,17 +98,48 @@ pub fn repair_mesh(mesh: TriMesh, opts: &ImportOptions, what: &str) -> Result<(T
     repair(mesh.vertices, mesh.triangles, opts, what)
 }
 
+/// Keeps only what the toolkit reads of an OBJ file (`v` and `f` lines, faces reduced to their
+/// position indices), so tobj never reaches its texture-coordinate path, which overflows on
+/// hostile relative indices (found by fuzzing tobj 4.0.5: `f 1 8/-31 ...`).
+fn positions_only(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let line = line.trim_start();
+        if let Some(rest) = line.strip_prefix("v ").or_else(|| line.strip_prefix("v\t")) {
+            out.push_str("v ");
+            out.push_str(rest);
+            out.push('\n');
+        } else if let Some(rest) = line.strip_prefix("f ").or_else(|| line.strip_prefix("f\t")) {
+            out.push('f');
+            for token in rest.split_whitespace() {
+                out.push(' ');
+                out.push_str(token.split('/').next().unwrap_or(""));
+            }
+            out.push('\n');
+        }
+    }
+    out
+}
+
 fn read_obj(bytes: &[u8], what: &str) -> Result<TriMesh> {
+    let text =
+        std::str::from_utf8(bytes).map_err(|e| Error::invalid(what, format!("is not UTF-8 text: {e}")))?;
+    let clean = positions_only(text);
     let opts = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
         ignore_lines: true,
         ..Default::default()
     };
-    let (models, _materials) = tobj::load_obj_buf(&mut Cursor::new(bytes), &opts, |_| {
-        Err(tobj::LoadError::OpenFileFailed) // materials are not needed
+    // A parser bug must not take the process down: a panic inside tobj becomes this file's error.
+    let parsed = std::panic::catch_unwind(|| {
+        tobj::load_obj_buf(&mut Cursor::new(clean.as_bytes()), &opts, |_| {
+            Err(tobj::LoadError::OpenFileFailed)
+        })
     })
-    .map_err(|e| Error::invalid(what, format!("not a readable OBJ file: {e}")))?;
+    .map_err(|_| Error::invalid(what, "the OBJ parser (tobj) failed on it"))?;
+    let (models, _materials) =
+        parsed.map_err(|e| Error::invalid(what, format!("not a readable OBJ file: {e}")))?;
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
     for m in &models {
@@ -124,7 +155,8 @@ fn read_obj(bytes: &[u8], what: &str) -> Result<TriMesh> {
 }
 
 fn read_stl(bytes: &[u8], what: &str) -> Result<TriMesh> {
-    let mesh = stl_io::read_stl(&mut Cursor::new(bytes))
+    let mesh = std::panic::catch_unwind(|| stl_io::read_stl(&mut Cursor::new(bytes)))
+        .map_err(|_| Error::invalid(what, "the STL parser (stl_io) failed on it"))?
         .map_err(|e| Error::invalid(what, format!("not a readable STL file: {e}")))?;
     let vertices =
         mesh.vertices.iter().map(|v| Point3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64)).collect();

@@ -3,7 +3,7 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Matrix3, Point3, Vector3};
 
 use crate::{Error, Result};
 
@@ -38,6 +38,32 @@ impl Topology {
 }
 
 impl TriMesh {
+    /// An axis-aligned box centred at the origin with these half extents (m): 8 vertices,
+    /// 12 outward triangles.
+    pub fn cuboid(half: [f64; 3]) -> Self {
+        let vertices = (0..8)
+            .map(|i| {
+                let s = |bit: usize, k: usize| if (i >> bit) & 1 == 1 { half[k] } else { -half[k] };
+                Point3::new(s(0, 0), s(1, 1), s(2, 2))
+            })
+            .collect();
+        let triangles = vec![
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
+        ];
+        TriMesh { vertices, triangles }
+    }
+
     /// Counts the faults of the surface; see [`Topology`].
     pub fn topology(&self) -> Topology {
         // For each undirected edge: how often it is used in each direction.
@@ -120,6 +146,30 @@ impl TriMesh {
         (v.abs() > 0.0).then(|| Point3::from(c / v))
     }
 
+    /// The inertia tensor (kg m^2) about the volume centroid of the solid at `mass_kg`, uniform
+    /// density; for a closed mesh of non-zero volume. Exact for the polyhedron (each triangle's
+    /// tetrahedron with the origin integrated in closed form).
+    pub fn inertia_about_centroid(&self, mass_kg: f64) -> Option<Matrix3<f64>> {
+        let canonical = Matrix3::new(2.0, 1.0, 1.0, 1.0, 2.0, 1.0, 1.0, 1.0, 2.0) / 120.0;
+        let mut covariance = Matrix3::zeros();
+        let mut volume = 0.0;
+        for tri in &self.triangles {
+            let [a, b, c] = self.corners(tri);
+            let m = Matrix3::from_columns(&[a.coords, b.coords, c.coords]);
+            let det = m.determinant();
+            volume += det / 6.0;
+            covariance += m * canonical * m.transpose() * det;
+        }
+        if volume.abs() <= 0.0 {
+            return None;
+        }
+        let centroid = self.volume_centroid()?.coords;
+        let density = mass_kg / volume;
+        // Second moment about the centroid, then I = tr(C) 1 - C.
+        let c = covariance * density - centroid * centroid.transpose() * mass_kg;
+        Some(Matrix3::identity() * c.trace() - c)
+    }
+
     /// The outward unit normal of each triangle (zero for degenerate ones).
     pub fn triangle_normals(&self) -> Vec<Vector3<f64>> {
         self.triangles
@@ -162,25 +212,8 @@ mod tests {
     use super::*;
 
     /// A unit cube, 12 outward triangles.
-    pub(crate) fn cube() -> TriMesh {
-        let vertices = (0..8)
-            .map(|i| Point3::new((i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64))
-            .collect();
-        let triangles = vec![
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        TriMesh { vertices, triangles }
+    fn cube() -> TriMesh {
+        TriMesh::cuboid([0.5; 3])
     }
 
     #[test]
@@ -190,7 +223,21 @@ mod tests {
         assert!((c.signed_volume() - 1.0).abs() < 1e-12);
         assert!((c.area() - 6.0).abs() < 1e-12);
         let centroid = c.volume_centroid().unwrap();
-        assert!((centroid - Point3::new(0.5, 0.5, 0.5)).norm() < 1e-12);
+        assert!(centroid.coords.norm() < 1e-12);
+    }
+
+    #[test]
+    fn box_inertia_matches_the_closed_form() {
+        // A 0.2 x 0.4 x 0.6 m box of 3 kg, moved off the origin: I_xx = m (b^2 + c^2) / 12, ...
+        let mut b = TriMesh::cuboid([0.1, 0.2, 0.3]);
+        b.translate(&Vector3::new(0.5, -1.0, 2.0));
+        let i = b.inertia_about_centroid(3.0).unwrap();
+        let expect = Matrix3::from_diagonal(&Vector3::new(
+            3.0 * (0.16 + 0.36) / 12.0,
+            3.0 * (0.04 + 0.36) / 12.0,
+            3.0 * (0.04 + 0.16) / 12.0,
+        ));
+        assert!((i - expect).abs().max() < 1e-12, "{i}");
     }
 
     #[test]

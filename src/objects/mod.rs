@@ -1,5 +1,10 @@
-//! Objects: procedural shape families (bottles, bowls, mugs) made from a seed, as watertight
-//! triangle meshes in the object frame (base on z = 0, axis of revolution on z).
+//! Objects: procedural shape families (bottles, bowls, mugs) made from a seed and imported
+//! meshes, as watertight triangle meshes in the object frame (base on z = 0, axis of revolution
+//! on z); their convex parts for MuJoCo, their signed distance grids, and asset folders on disk.
+//!
+//! The stages: [`family`] -> [`mesher`] -> [`mesh::TriMesh`] (or [`import`]) ->
+//! [`decompose`] -> [`asset::ObjectAsset`] (saved, loaded, placed into MuJoCo by [`mjcf`]);
+//! [`sdf_grid`] for the planner.
 
 pub mod asset;
 pub mod decompose;

@@ -11,6 +11,25 @@ use rayon::prelude::*;
 use super::mesh::TriMesh;
 use crate::{Error, Result};
 
+/// The grid covering `lo..hi` plus `padding` every `cell_m`: origin, samples per axis, total.
+fn layout(
+    lo: &Point3<f64>,
+    hi: &Point3<f64>,
+    cell_m: f64,
+    padding: f64,
+) -> Result<(Point3<f64>, [usize; 3], usize)> {
+    let origin = lo - Vector3::repeat(padding);
+    let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) + 2.0 * padding) / cell_m).ceil() as usize + 1);
+    let total = dims[0] * dims[1] * dims[2];
+    if total > 64_000_000 {
+        return Err(Error::invalid(
+            "distance grid",
+            format!("{dims:?} samples is too many; use a coarser cell"),
+        ));
+    }
+    Ok((origin, dims, total))
+}
+
 /// A regular grid of signed distances.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SdfGrid {
@@ -50,18 +69,7 @@ impl SdfGrid {
         if !(cell_m > 0.0 && cell_m.is_finite() && padding >= 0.0 && padding.is_finite()) {
             return Err(Error::invalid("SDF grid options", format!("cell {cell_m} m, padding {padding} m")));
         }
-        let origin = lo - Vector3::repeat(padding);
-        let mut dims = [0usize; 3];
-        for k in 0..3 {
-            dims[k] = (((hi[k] - lo[k]) + 2.0 * padding) / cell_m).ceil() as usize + 1;
-        }
-        let total = dims[0] * dims[1] * dims[2];
-        if total > 64_000_000 {
-            return Err(Error::invalid(
-                "SDF grid",
-                format!("{dims:?} samples is too many; use a coarser cell"),
-            ));
-        }
+        let (origin, dims, total) = layout(&lo, &hi, cell_m, padding)?;
         let verts = mesh
             .vertices
             .iter()
@@ -107,15 +115,7 @@ impl SdfGrid {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }
-        let origin = lo - Vector3::repeat(padding_m);
-        let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) + 2.0 * padding_m) / cell_m).ceil() as usize + 1);
-        let total = dims[0] * dims[1] * dims[2];
-        if total > 64_000_000 {
-            return Err(Error::invalid(
-                "distance grid",
-                format!("{dims:?} samples is too many; use a coarser cell"),
-            ));
-        }
+        let (origin, dims, total) = layout(&lo, &hi, cell_m, padding_m)?;
         let pts: Vec<[f32; 3]> = points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
         let values: Vec<f32> = (0..total)
             .into_par_iter()

@@ -108,6 +108,23 @@ fn unusable_mesh_files_are_refused_by_name_and_fault() {
         let e = import_mesh(&path, &ImportOptions::default()).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains(expect), "{name}: {e}");
     }
+    // Found by fuzzing: tobj 4.0.5 overflows on relative texture indices like `8/-31`; the
+    // importer must answer, not panic (texture indices are dropped before tobj sees them).
+    let path = dir.join("hostile.obj");
+    std::fs::write(
+        &path,
+        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nvt 3 2\nf 1 8/-31 /-1/-1 / /-1/-1 /-112\nf /-31 / /-1\n",
+    )
+    .unwrap();
+    let e = import_mesh(&path, &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("hostile.obj"), "{e}");
+    let crash = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fuzz/seeds/mesh_import/regress_tobj_vt_overflow"
+    ))
+    .unwrap();
+    std::fs::write(dir.join("crash.obj"), &crash[1..]).unwrap();
+    let _ = import_mesh(dir.join("crash.obj"), &ImportOptions::default());
     // A closed surface of zero volume: a triangle and its reverse.
     let path = dir.join("flat.obj");
     std::fs::write(&path, "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\nf 1 3 2\n").unwrap();

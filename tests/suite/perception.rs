@@ -22,30 +22,7 @@ fn min_pairwise(points: &[Point3<f64>]) -> f64 {
 #[test]
 fn depth_of_a_box_face_is_its_distance_along_the_axis() {
     // A 0.2 m cube centred at the origin, seen from 1 m above: every hit pixel is 0.9 m deep.
-    let vertices = (0..8)
-        .map(|i| {
-            Point3::new(
-                (i & 1) as f64 * 0.2 - 0.1,
-                ((i >> 1) & 1) as f64 * 0.2 - 0.1,
-                ((i >> 2) & 1) as f64 * 0.2 - 0.1,
-            )
-        })
-        .collect();
-    let triangles = vec![
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
-    let cube = TriMesh { vertices, triangles };
+    let cube = TriMesh::cuboid([0.1; 3]);
     assert!(cube.topology().is_watertight());
     let pose = look_at(&Point3::new(0.0, 0.0, 1.0), &Point3::origin(), &Vector3::y()).unwrap();
     let cam = Camera { intrinsics: Intrinsics::from_vertical_fov(64, 48, 60f64.to_radians()).unwrap(), pose };
@@ -100,4 +77,53 @@ fn four_view_rig_sees_a_mug_and_fps_spreads_1500_points_over_it() {
     let (spread_fps, spread_random) = (min_pairwise(&fps), min_pairwise(&random));
     assert!(spread_fps > 3.0 * spread_random, "FPS min gap {spread_fps} vs random {spread_random}");
     assert!(farthest_point_sample(&cloud[..10], 11, 0).is_err());
+}
+
+#[test]
+fn rendered_depth_equals_a_parry_cast_of_the_posed_mesh_in_the_world() {
+    // The renderer moves rays into the object frame; here the mesh is moved into the world
+    // instead and cast against directly: the two must agree pixel for pixel.
+    use nalgebra::{Translation3, UnitQuaternion};
+    use parry3d::query::{Ray, RayCast};
+    let mesh = make_mesh(&Family::Bowl.sample(2), DEFAULT_CELL_M).unwrap();
+    let pose = Pose::from_parts(
+        Translation3::new(0.4, -0.1, 0.3),
+        UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
+    );
+    let world = TriMesh {
+        vertices: mesh.vertices.iter().map(|p| pose * p).collect(),
+        triangles: mesh.triangles.clone(),
+    };
+    let world_parry = world.to_parry().unwrap();
+    let rig = default_rig(&(pose * mesh.volume_centroid().unwrap())).unwrap();
+    let cam = Camera {
+        intrinsics: Intrinsics::from_vertical_fov(320, 240, 58f64.to_radians()).unwrap(),
+        pose: rig[1].pose,
+    };
+    let img = render_depth(&cam, &mesh.to_parry().unwrap(), &pose, 3.0);
+    assert!(img.valid_pixels() > 200, "{} pixels", img.valid_pixels());
+    let k = cam.intrinsics;
+    let (mut compared, mut disagree, mut worst) = (0, 0, 0.0f64);
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let d_cam = Vector3::new((u as f64 + 0.5 - k.cx) / k.fx, (v as f64 + 0.5 - k.cy) / k.fy, 1.0);
+            let d = cam.pose.rotation * d_cam;
+            let o = cam.pose.translation.vector;
+            let ray = Ray::new(
+                parry3d::math::Vector::new(o.x as f32, o.y as f32, o.z as f32),
+                parry3d::math::Vector::new(d.x as f32, d.y as f32, d.z as f32),
+            );
+            let expect = world_parry.cast_local_ray(&ray, 3.0, true).unwrap_or(0.0) as f64;
+            let got = img.depth[(v * k.width + u) as usize] as f64;
+            if expect > 0.0 && got > 0.0 {
+                compared += 1;
+                worst = worst.max((expect - got).abs());
+            } else if (expect > 0.0) != (got > 0.0) {
+                disagree += 1;
+            }
+        }
+    }
+    assert!(compared > 200 && worst < 1e-4, "{compared} pixels compared, worst {worst} m");
+    // A ray grazing an edge may hit in one frame and miss in the other (single precision).
+    assert!(disagree * 100 <= compared, "{disagree} pixels hit in one frame only, of {compared}");
 }

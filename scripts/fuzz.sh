@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Fuzzes the OBJ/STL import path for SECONDS (default 300) with cargo-fuzz on nightly Rust.
+# Needs `rustup toolchain install nightly` and `cargo install cargo-fuzz` (crates.io).
+# Inputs that crash land in fuzz/artifacts/mesh_import/; the corpus grows in fuzz/corpus/.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+seconds="${1:-300}"
+scripts/setup-mujoco.sh
+# The fuzz binary links the whole toolkit, MuJoCo included; it has no rpath of its own.
+export LD_LIBRARY_PATH="$PWD/.mujoco/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+mkdir -p fuzz/corpus/mesh_import
+cd fuzz
+# No sanitizer: the import path is safe Rust, so the bugs to find are panics, which libFuzzer
+# catches as crashes; ASan would only slow the build of the whole stack.
+cargo +nightly fuzz run --sanitizer none mesh_import corpus/mesh_import seeds/mesh_import -- \
+    -max_total_time="$seconds" -rss_limit_mb=4096 -max_len=65536
