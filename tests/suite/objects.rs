@@ -128,6 +128,10 @@ fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
     use ngdf::sim::Scene;
     use ngdf::sim::scene::ObjKind;
 
+    // A solid bottle decomposes tightly too.
+    let bottle = make_mesh(&Family::Bottle.sample(0), DEFAULT_CELL_M).unwrap();
+    let (_, report) = decompose(&bottle, &DecomposeOptions::default()).unwrap();
+    assert!((report.volume_ratio - 1.0).abs() < 0.10, "bottle: {report:?}");
     for family in [Family::Mug, Family::Bowl] {
         let params = family.sample(0);
         let mesh = make_mesh(&params, DEFAULT_CELL_M).unwrap();
