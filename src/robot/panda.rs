@@ -92,13 +92,13 @@ pub fn add_sections(mjcf: &str, sections_xml: &str) -> Result<String> {
 }
 
 fn insert_into_worldbody(mjcf: &str, worldbody_xml: &str, origin: &str) -> Result<String> {
-    let Some(at) = mjcf.rfind("</worldbody>") else {
-        return Err(Error::invalid(format!("MJCF {origin}"), "has no </worldbody>"));
+    insert_before_last(mjcf, "</worldbody>", worldbody_xml, origin)
+}
+
+/// `xml` inserted before the last `closing` tag of `mjcf` (named `origin` in errors).
+fn insert_before_last(mjcf: &str, closing: &str, xml: &str, origin: &str) -> Result<String> {
+    let Some(at) = mjcf.rfind(closing) else {
+        return Err(Error::invalid(format!("MJCF {origin}"), format!("has no {closing}")));
     };
-    let mut out = String::with_capacity(mjcf.len() + worldbody_xml.len() + 1);
-    out.push_str(&mjcf[..at]);
-    out.push_str(worldbody_xml);
-    out.push('\n');
-    out.push_str(&mjcf[at..]);
-    Ok(out)
+    Ok(format!("{}{xml}\n{}", &mjcf[..at], &mjcf[at..]))
 }
