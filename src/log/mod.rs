@@ -51,14 +51,16 @@ impl Recording {
     }
 }
 
-/// A rerun rigid transform of a pose (rerun's quaternions are x-y-z-w, in f32).
+/// A rerun rigid transform of a pose.
 pub fn transform(pose: &Pose) -> rerun::Transform3D {
     let t = pose.translation.vector;
+    rerun::Transform3D::from_translation_rotation([t.x as f32, t.y as f32, t.z as f32], quaternion(pose))
+}
+
+/// A pose's rotation as rerun's quaternion (x-y-z-w, in f32).
+pub fn quaternion(pose: &Pose) -> rerun::Quaternion {
     let q = pose.rotation.quaternion();
-    rerun::Transform3D::from_translation_rotation(
-        [t.x as f32, t.y as f32, t.z as f32],
-        rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
-    )
+    rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
 }
 
 /// Maps a rerun error to ours, naming what was being logged.

@@ -7,7 +7,7 @@ use crate::kinematics::SerialChain;
 use crate::robot::panda::{FINGER_MAX_OPENING_M, PANDA_URDF};
 use crate::{Error, Result};
 
-use super::{log_err, transform};
+use super::{log_err, quaternion, transform};
 
 /// A collision primitive in its link's frame.
 #[derive(Debug, Clone)]
@@ -91,10 +91,6 @@ impl RobotDrawing {
             let path = format!("{prefix}/{link}");
             rec.log(path.as_str(), &transform(&pose)).map_err(|e| log_err(&path, e))?;
             let shapes = &self.shapes[&link];
-            let quat = |p: &Pose| {
-                let q = p.rotation.quaternion();
-                rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
-            };
             let centre = |p: &Pose| {
                 let t = p.translation.vector;
                 [t.x as f32, t.y as f32, t.z as f32]
@@ -112,7 +108,7 @@ impl RobotDrawing {
                     boxes.iter().map(|(p, _)| centre(p)),
                     boxes.iter().map(|(_, h)| [h[0] as f32, h[1] as f32, h[2] as f32]),
                 )
-                .with_quaternions(boxes.iter().map(|(p, _)| quat(p)))
+                .with_quaternions(boxes.iter().map(|(p, _)| quaternion(p)))
                 .with_colors([colour])
                 .with_fill_mode(rerun::FillMode::Solid);
                 rec.log(format!("{path}/boxes"), &a).map_err(|e| log_err(&path, e))?;
@@ -132,7 +128,7 @@ impl RobotDrawing {
                     cylinders.iter().map(|(_, r, _)| *r as f32),
                 )
                 .with_centers(cylinders.iter().map(|(p, _, _)| centre(p)))
-                .with_quaternions(cylinders.iter().map(|(p, _, _)| quat(p)))
+                .with_quaternions(cylinders.iter().map(|(p, _, _)| quaternion(p)))
                 .with_colors([colour])
                 .with_fill_mode(rerun::FillMode::Solid);
                 rec.log(format!("{path}/cylinders"), &a).map_err(|e| log_err(&path, e))?;

@@ -47,11 +47,7 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
     if mesh_volume.is_nan() || mesh_volume <= 0.0 {
         return Err(Error::invalid("mesh to decompose", format!("volume {mesh_volume} m^3 is not positive")));
     }
-    let points: Vec<parry3d::math::Vector> = mesh
-        .vertices
-        .iter()
-        .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
-        .collect();
+    let points: Vec<parry3d::math::Vector> = mesh.vertices.iter().map(super::mesh::parry_vector).collect();
     let params = VHACDParameters {
         resolution: opts.resolution,
         concavity: opts.concavity,

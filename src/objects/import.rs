@@ -65,12 +65,7 @@ pub const OBJECT_SIZE_RANGE_M: (f64, f64) = (0.01, 1.0);
 /// Reads an OBJ or STL file (by extension) into the object frame; see the module docs.
 pub fn import_mesh(path: impl AsRef<Path>, opts: &ImportOptions) -> Result<(TriMesh, ImportReport)> {
     let path = path.as_ref();
-    let what = format!("mesh file {}", path.display());
-    if !(opts.scale > 0.0 && opts.scale.is_finite()) {
-        return Err(Error::invalid(&what, format!("scale {} must be positive", opts.scale)));
-    }
-    let raw = read_mesh_file(path)?;
-    repair(raw.vertices, raw.triangles, opts, &what)
+    repair_mesh(read_mesh_file(path)?, opts, &format!("mesh file {}", path.display()))
 }
 
 /// Reads an OBJ or STL file as it is: no repair, no checks beyond the format's.

@@ -197,14 +197,20 @@ impl TriMesh {
 
     /// The mesh in parry3d's (f32, glam) form, for ray casts, distances and decomposition.
     pub fn to_parry(&self) -> Result<parry3d::shape::TriMesh> {
-        let verts = self
-            .vertices
-            .iter()
-            .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
-            .collect();
-        parry3d::shape::TriMesh::new(verts, self.triangles.clone())
+        self.to_parry_with(parry3d::shape::TriMeshFlags::empty())
+    }
+
+    /// [`TriMesh::to_parry`] with parry's flags (e.g. `ORIENTED` for inside/outside queries).
+    pub fn to_parry_with(&self, flags: parry3d::shape::TriMeshFlags) -> Result<parry3d::shape::TriMesh> {
+        let verts = self.vertices.iter().map(parry_vector).collect();
+        parry3d::shape::TriMesh::with_flags(verts, self.triangles.clone(), flags)
             .map_err(|e| Error::invalid("mesh", format!("parry3d refused it: {e:?}")))
     }
+}
+
+/// A point in parry3d's single-precision vector type.
+pub fn parry_vector(p: &Point3<f64>) -> parry3d::math::Vector {
+    parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32)
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@ use parry3d::query::PointQuery;
 use parry3d::shape::TriMeshFlags;
 use rayon::prelude::*;
 
-use super::mesh::TriMesh;
+use super::mesh::{TriMesh, parry_vector};
 use crate::{Error, Result};
 
 /// The grid covering `lo..hi` plus `padding` every `cell_m`: origin, samples per axis, total.
@@ -70,20 +70,13 @@ impl SdfGrid {
             return Err(Error::invalid("SDF grid options", format!("cell {cell_m} m, padding {padding} m")));
         }
         let (origin, dims, total) = layout(&lo, &hi, cell_m, padding)?;
-        let verts = mesh
-            .vertices
-            .iter()
-            .map(|p| parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
-            .collect();
-        let shape =
-            parry3d::shape::TriMesh::with_flags(verts, mesh.triangles.clone(), TriMeshFlags::ORIENTED)
-                .map_err(|e| Error::invalid("mesh for a signed distance grid", format!("{e:?}")))?;
+        let shape = mesh.to_parry_with(TriMeshFlags::ORIENTED)?;
         let values: Vec<f32> = (0..total)
             .into_par_iter()
             .map(|i| {
                 let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
                 let p = origin + Vector3::new(x as f64, y as f64, z as f64) * cell_m;
-                let q = parry3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32);
+                let q = parry_vector(&p);
                 let proj = shape.project_local_point(q, false);
                 let d = (proj.point - q).length();
                 if proj.is_inside { -d } else { d }
