@@ -29,3 +29,54 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
     }
     Ok(())
 }
+
+/// Writes a table as Parquet (uncompressed: the build carries no codec) atomically.
+pub fn write_parquet(path: impl AsRef<Path>, df: &mut polars::prelude::DataFrame) -> Result<()> {
+    use polars::prelude::{ParquetCompression, ParquetWriter};
+    let path = path.as_ref();
+    let mut bytes = Vec::new();
+    ParquetWriter::new(&mut bytes)
+        .with_compression(ParquetCompression::Uncompressed)
+        .finish(df)
+        .map_err(|e| Error::invalid(format!("table for {}", path.display()), e.to_string()))?;
+    write_atomic(path, &bytes)
+}
+
+/// Reads a Parquet table.
+pub fn read_parquet(path: impl AsRef<Path>) -> Result<polars::prelude::DataFrame> {
+    use polars::prelude::{ParquetReader, SerReader};
+    let path = path.as_ref();
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    ParquetReader::new(file)
+        .finish()
+        .map_err(|e| Error::invalid(format!("Parquet file {}", path.display()), e.to_string()))
+}
+
+/// SHA-256 of a file's bytes, as lower-case hex.
+pub fn file_sha256(path: impl AsRef<Path>) -> Result<String> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    Ok(sha256_hex(&bytes))
+}
+
+/// SHA-256 of bytes, as lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Writes `value` as pretty JSON atomically.
+pub fn write_json<T: serde::Serialize>(path: impl AsRef<Path>, value: &T) -> Result<()> {
+    let path = path.as_ref();
+    let json = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::invalid(format!("JSON for {}", path.display()), e.to_string()))?;
+    write_atomic(path, &json)
+}
+
+/// Reads a JSON file into `T`.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
+    let path = path.as_ref();
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&text)
+        .map_err(|e| Error::invalid(format!("JSON file {}", path.display()), e.to_string()))
+}

@@ -11,7 +11,8 @@ pub type Pose = Isometry3<f64>;
 const UNIT_TOL: f64 = 1e-6;
 
 /// A pose from a position (m) and a w-first quaternion, which must be unit length within 1e-6
-/// (it is then renormalised exactly). `what` names the input in the error.
+/// (it is then renormalised, unless it is unit to rounding already: a pose written and read
+/// back is then bit-identical). `what` names the input in the error.
 pub fn from_pos_quat_wxyz(what: &str, pos: [f64; 3], q: [f64; 4]) -> Result<Pose> {
     if !pos.iter().chain(q.iter()).all(|v| v.is_finite()) {
         return Err(Error::invalid(what, format!("non-finite pose: pos {pos:?}, quat {q:?}")));
@@ -21,7 +22,12 @@ pub fn from_pos_quat_wxyz(what: &str, pos: [f64; 3], q: [f64; 4]) -> Result<Pose
     if (n - 1.0).abs() > UNIT_TOL {
         return Err(Error::invalid(what, format!("quaternion {q:?} has norm {n}, not 1")));
     }
-    Ok(Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), UnitQuaternion::new_normalize(quat)))
+    let rot = if (n - 1.0).abs() <= 4.0 * f64::EPSILON {
+        UnitQuaternion::new_unchecked(quat)
+    } else {
+        UnitQuaternion::new_normalize(quat)
+    };
+    Ok(Isometry3::from_parts(Translation3::new(pos[0], pos[1], pos[2]), rot))
 }
 
 /// A pose's position (m) and w-first unit quaternion.

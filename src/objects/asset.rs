@@ -30,6 +30,11 @@ pub enum ObjectSource {
         /// Mesh resolution (m).
         cell_m: f64,
     },
+    /// A primitive shape (a box, a cylinder), for tests and calibration.
+    Primitive {
+        /// What it is, with its dimensions (e.g. "cylinder r=0.025 h=0.12").
+        shape: String,
+    },
     /// An imported mesh file.
     File {
         /// The file as given.

@@ -40,14 +40,37 @@ pub struct CoverReport {
     pub volume_ratio: f64,
 }
 
+/// A mesh whose convex hull is at most this much larger is treated as convex.
+pub const CONVEX_RATIO: f64 = 1.01;
+
 /// Splits a closed mesh into convex parts (each a closed, outward-facing hull), with a report of
-/// how well they cover it.
+/// how well they cover it. A mesh within [`CONVEX_RATIO`] of its convex hull's volume is one part.
 pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh>, CoverReport)> {
     let mesh_volume = mesh.signed_volume();
     if mesh_volume.is_nan() || mesh_volume <= 0.0 {
         return Err(Error::invalid("mesh to decompose", format!("volume {mesh_volume} m^3 is not positive")));
     }
     let points: Vec<parry3d::math::Vector> = mesh.vertices.iter().map(super::mesh::parry_vector).collect();
+    // A convex object is its own hull: one part, where V-HACD would cut it into dozens (each
+    // a contact pair more for MuJoCo to test).
+    let (hull_verts, hull_tris) = parry3d::transformation::convex_hull(&points);
+    let mut hull = TriMesh {
+        vertices: hull_verts.iter().map(|v| Point3::new(v.x as f64, v.y as f64, v.z as f64)).collect(),
+        triangles: hull_tris,
+    };
+    if hull.signed_volume() < 0.0 {
+        hull.flip();
+    }
+    let hull_volume = hull.signed_volume();
+    if hull_volume <= CONVEX_RATIO * mesh_volume {
+        let report = CoverReport {
+            parts: 1,
+            parts_volume_m3: hull_volume,
+            mesh_volume_m3: mesh_volume,
+            volume_ratio: hull_volume / mesh_volume,
+        };
+        return Ok((vec![hull], report));
+    }
     let params = VHACDParameters {
         resolution: opts.resolution,
         concavity: opts.concavity,
@@ -85,4 +108,16 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
         volume_ratio: parts_volume / mesh_volume,
     };
     Ok((parts, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_convex_mesh_is_one_part_its_own_hull() {
+        let (parts, report) = decompose(&TriMesh::cylinder(0.03, 0.1, 32), &DecomposeOptions::default()).unwrap();
+        assert_eq!(parts.len(), 1);
+        assert!((report.volume_ratio - 1.0).abs() < 1e-6, "{report:?}");
+    }
 }

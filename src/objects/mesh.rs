@@ -64,6 +64,31 @@ impl TriMesh {
         TriMesh { vertices, triangles }
     }
 
+    /// A closed cylinder about z from z = 0 to `height_m`, `segments` sides: outward triangles.
+    pub fn cylinder(radius_m: f64, height_m: f64, segments: usize) -> Self {
+        let n = segments.max(3);
+        let mut vertices = Vec::with_capacity(2 * n + 2);
+        for z in [0.0, height_m] {
+            for i in 0..n {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                vertices.push(Point3::new(radius_m * a.cos(), radius_m * a.sin(), z));
+            }
+        }
+        vertices.push(Point3::new(0.0, 0.0, 0.0));
+        vertices.push(Point3::new(0.0, 0.0, height_m));
+        let (bottom, top) = (2 * n as u32, 2 * n as u32 + 1);
+        let mut triangles = Vec::with_capacity(4 * n);
+        let n = n as u32;
+        for i in 0..n {
+            let j = (i + 1) % n;
+            triangles.push([i, j, n + j]);
+            triangles.push([i, n + j, n + i]);
+            triangles.push([bottom, j, i]);
+            triangles.push([top, n + i, n + j]);
+        }
+        TriMesh { vertices, triangles }
+    }
+
     /// Counts the faults of the surface; see [`Topology`].
     pub fn topology(&self) -> Topology {
         // For each undirected edge: how often it is used in each direction.
@@ -244,6 +269,15 @@ mod tests {
             3.0 * (0.04 + 0.16) / 12.0,
         ));
         assert!((i - expect).abs().max() < 1e-12, "{i}");
+    }
+
+    #[test]
+    fn cylinder_is_watertight_with_the_prism_volume() {
+        let c = TriMesh::cylinder(0.025, 0.12, 48);
+        assert!(c.topology().is_watertight(), "{:?}", c.topology());
+        // A regular 48-gon of circumradius r has area 24 r^2 sin(2 pi / 48).
+        let area = 24.0 * 0.025f64.powi(2) * (std::f64::consts::TAU / 48.0).sin();
+        assert!((c.signed_volume() - area * 0.12).abs() < 1e-12);
     }
 
     #[test]
