@@ -6,6 +6,8 @@
 //! - [`geometry`]: poses, random rotations, the control points and the grasp distance (pure).
 //! - [`kinematics`]: serial chains from URDF, FK, Jacobians, IK (pure).
 //! - [`objects`]: procedural bottles, bowls and mugs as watertight meshes.
+//! - [`dataset`]: training sets: labelled query poses, positives, evaluation queries, clouds.
+//! - [`grasps`]: grasp candidates, MuJoCo shaking trials, the contact-normal filter.
 //! - [`perception`]: depth cameras by ray casting, point clouds.
 //! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
 //! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
@@ -16,8 +18,10 @@
 //! Conventions used everywhere: SI units (metres, radians, seconds, kilograms); quaternions are
 //! w-first `(w, x, y, z)`, as MuJoCo writes them.
 
+pub mod dataset;
 pub mod error;
 pub mod geometry;
+pub mod grasps;
 pub mod io;
 pub mod kinematics;
 pub mod log;

@@ -1,5 +1,7 @@
 //! Subcommands of the `ngdf` binary.
 
+mod dataset;
+mod grasps;
 mod info;
 mod object;
 mod robot;
@@ -17,6 +19,10 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Training sets: labelled query poses, positives, evaluation queries and training views.
+    Dataset(dataset::Args),
+    /// Grasp data: sample candidates and label them by shaking in MuJoCo; relabel a published set.
+    Grasps(grasps::Args),
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
     Info(info::Args),
     /// Objects: make a family member, import a mesh, render what the cameras see.
@@ -30,6 +36,8 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Dataset(a) => dataset::run(a),
+        Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),
         Command::Object(a) => object::run(a),
         Command::Robot(a) => robot::run(a),

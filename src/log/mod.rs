@@ -4,6 +4,7 @@
 //! place by [`Recording::finish`], so a killed run never leaves a truncated recording behind
 //! under the final name. Open one with `rerun FILE.rrd`.
 
+pub mod grasps;
 pub mod object;
 pub mod robot;
 

@@ -2,6 +2,8 @@
 //! to build than many), one module per pipeline stage.
 
 mod cli;
+mod dataset;
+mod grasps;
 mod objects;
 mod objects_io;
 mod perception;

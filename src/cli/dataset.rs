@@ -1,0 +1,88 @@
+//! `ngdf dataset`
+
+use std::path::PathBuf;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set};
+use ngdf::grasps::{GraspTable, Positives};
+use ngdf::objects::asset::ObjectAsset;
+
+/// Arguments of `ngdf dataset`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Build an object's training set: labelled query poses, positives, evaluation queries, views.
+    Build {
+        /// Object asset folder.
+        #[arg(long)]
+        object: PathBuf,
+        /// Grasp-table folder (from `ngdf grasps relabel|import`).
+        #[arg(long)]
+        grasps: PathBuf,
+        /// Output folder; a killed build resumes from it.
+        #[arg(long)]
+        out: PathBuf,
+        /// Query poses.
+        #[arg(long, default_value_t = 1_000_000)]
+        queries: usize,
+        /// Queries per shard.
+        #[arg(long, default_value_t = 250_000)]
+        shard_rows: usize,
+        /// Filtered (the paper's) or all positives.
+        #[arg(long, value_enum, default_value = "filtered")]
+        positives: Positives,
+        /// Held-out evaluation queries.
+        #[arg(long, default_value_t = 1000)]
+        eval_queries: usize,
+        /// Training views (partial clouds).
+        #[arg(long, default_value_t = 8)]
+        views: usize,
+        /// Seed of every random choice.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let Command::Build { object, grasps, out, queries, shard_rows, positives, eval_queries, views, seed } =
+        args.command;
+    let asset = ObjectAsset::load(&object)?;
+    let table = GraspTable::load(&grasps)?;
+    let spec = TrainingSetSpec {
+        queries,
+        shard_rows,
+        positives,
+        eval_queries,
+        views: ViewOptions { views, ..ViewOptions::default() },
+        seed,
+        ..TrainingSetSpec::default()
+    };
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} files, {elapsed} elapsed, ETA {eta}")?
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("training set of {}", asset.manifest.name));
+    let start = std::time::Instant::now();
+    let manifest = build_training_set(&asset, &table, &spec, &out, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "{}: {} queries labelled against {} positives ({:?}) and their flips, {} evaluation queries, {} views, in {:.1} s; wrote {}",
+        manifest.object,
+        queries,
+        manifest.positives,
+        positives,
+        eval_queries,
+        views,
+        start.elapsed().as_secs_f64(),
+        out.join("manifest.json").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,92 @@
+//! Published grasp sets: 4x4 hand transforms (object frame) read from CSV or Parquet, so that
+//! they can be relabelled by the same shaking trial.
+//!
+//! A file holds one grasp per row in 16 numeric columns, the matrix row by row (a CSV has a
+//! header line; the names do not matter, their order does). Any other columns are refused, so
+//! that a shifted column cannot pass unnoticed.
+
+use std::path::Path;
+
+use nalgebra::Matrix4;
+use polars::prelude::{CsvReadOptions, DataType, SerReader};
+
+use super::candidates::{Candidate, GraspSource};
+use super::table::GraspOrigin;
+use crate::geometry::grasp::from_fingers_along_x;
+use crate::geometry::pose::from_matrix;
+use crate::io::{file_sha256, read_parquet};
+use crate::{Error, Result};
+
+/// The frame convention of a grasp file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspFrame {
+    /// This toolkit's: the Panda `hand` frame, fingers along y.
+    Ngdf,
+    /// ACRONYM's and the original NGDF's: fingers closing along x (`T_hand = T * Rz(-pi/2)`).
+    Acronym,
+}
+
+impl GraspFrame {
+    fn name(self) -> &'static str {
+        match self {
+            GraspFrame::Ngdf => "ngdf",
+            GraspFrame::Acronym => "acronym",
+        }
+    }
+}
+
+/// Reads the grasps of `path` (`.csv` or `.parquet`), converted to the hand frame.
+pub fn read_grasp_file(path: impl AsRef<Path>, frame: GraspFrame) -> Result<(Vec<Candidate>, GraspOrigin)> {
+    let path = path.as_ref();
+    let what = format!("grasp file {}", path.display());
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let df = match ext.as_str() {
+        "parquet" => read_parquet(path)?,
+        "csv" => CsvReadOptions::default()
+            .with_has_header(true)
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .and_then(|r| r.finish())
+            .map_err(|e| Error::invalid(what.clone(), e.to_string()))?,
+        _ => return Err(Error::invalid(what, "must end in .csv or .parquet")),
+    };
+    if df.width() != 16 {
+        return Err(Error::invalid(
+            what,
+            format!("has {} columns; a 4x4 transform per row needs exactly 16, row by row", df.width()),
+        ));
+    }
+    if df.height() == 0 {
+        return Err(Error::invalid(what, "holds no grasps"));
+    }
+    let mut cols = Vec::with_capacity(16);
+    for c in df.columns() {
+        let cast = c
+            .cast(&DataType::Float64)
+            .map_err(|e| Error::invalid(what.clone(), format!("column {:?}: {e}", c.name())))?;
+        let v: Vec<Option<f64>> =
+            cast.f64().map_err(|e| Error::invalid(what.clone(), e.to_string()))?.iter().collect();
+        cols.push(v);
+    }
+    let mut out = Vec::with_capacity(df.height());
+    for row in 0..df.height() {
+        let mut m = Matrix4::zeros();
+        for (k, col) in cols.iter().enumerate() {
+            m[(k / 4, k % 4)] = col[row].filter(|v| v.is_finite()).ok_or_else(|| {
+                Error::invalid(what.clone(), format!("row {} column {}: not a finite number", row + 1, k + 1))
+            })?;
+        }
+        let pose = from_matrix(&format!("{what} row {}", row + 1), &m)?;
+        let pose = match frame {
+            GraspFrame::Ngdf => pose,
+            GraspFrame::Acronym => from_fingers_along_x(&pose),
+        };
+        out.push(Candidate { pose, source: GraspSource::Imported });
+    }
+    let origin = GraspOrigin::Imported {
+        path: path.display().to_string(),
+        sha256: file_sha256(path)?,
+        frame: frame.name().to_string(),
+    };
+    Ok((out, origin))
+}

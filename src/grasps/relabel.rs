@@ -1,0 +1,189 @@
+//! Relabelling: the shaking trial run on every candidate, over all cores, in chunks written
+//! atomically as they finish, so that a killed run resumes where it stopped.
+//!
+//! Each worker owns one MuJoCo state; a trial resets it and depends on its grasp alone, so the
+//! table is the same for any number of threads. Chunk files are named by a fingerprint of
+//! everything that decides their content (object mesh, candidates, trial parameters, chunk
+//! size): a restart with other inputs never reuses them.
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::candidates::Candidate;
+use super::contact::finger_contacts;
+use super::hand::HandCollider;
+use super::shake::{ShakeParams, ShakeScene};
+use super::table::{GraspManifest, GraspOrigin, GraspRecord, GraspTable, from_frame, summarize, to_frame};
+use crate::io::{read_parquet, sha256_hex, write_parquet};
+use crate::objects::asset::ObjectAsset;
+use crate::{Error, Result};
+
+/// How a relabelling run is carried out (none of it changes the table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// Worker threads (`None`: every core).
+    pub threads: Option<usize>,
+    /// Trials per chunk file.
+    pub chunk_size: usize,
+    /// Stop after this many chunks have been computed in this call (for budgets, and to test
+    /// resumption); `None` runs to the end.
+    pub stop_after_chunks: Option<usize>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { threads: None, chunk_size: 256, stop_after_chunks: None }
+    }
+}
+
+/// The end of a relabelling call.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RelabelOutcome {
+    /// Every chunk is done; the table was written.
+    Complete(Box<GraspTable>),
+    /// Stopped early (see [`RunOptions::stop_after_chunks`]); run again to resume.
+    Stopped {
+        /// Chunks on disk.
+        chunks_done: usize,
+        /// Chunks in all.
+        chunks_total: usize,
+    },
+}
+
+#[derive(Serialize)]
+struct Fingerprint<'a> {
+    mesh_sha256: &'a str,
+    origin: &'a GraspOrigin,
+    shake: &'a ShakeParams,
+    chunk_size: usize,
+    candidates_sha256: String,
+}
+
+/// Relabels `candidates` of `asset` by shaking, writing `out_dir/grasps.parquet` and its
+/// manifest. Finished chunks already in `out_dir/chunks` are reused; they are removed once the
+/// table is written. `on_chunk(done, total)` is called as chunks finish.
+pub fn relabel(
+    asset: &ObjectAsset,
+    candidates: &[Candidate],
+    origin: GraspOrigin,
+    shake: ShakeParams,
+    out_dir: impl AsRef<Path>,
+    run: &RunOptions,
+    on_chunk: &mut dyn FnMut(usize, usize),
+) -> Result<RelabelOutcome> {
+    let out_dir = out_dir.as_ref();
+    if run.chunk_size == 0 {
+        return Err(Error::invalid("relabelling chunk size", "must be at least 1"));
+    }
+    if candidates.is_empty() {
+        return Err(Error::invalid("grasps to relabel", "there are none"));
+    }
+    if run.threads == Some(0) {
+        return Err(Error::invalid("relabelling threads", "must be at least 1"));
+    }
+    let scene = ShakeScene::new(asset, shake)?;
+    let collider = HandCollider::new(&asset.mesh)?;
+    let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);
+    for c in candidates {
+        let (p, q) = crate::geometry::pose::to_pos_quat_wxyz(&c.pose);
+        for v in p.iter().chain(q.iter()) {
+            pose_bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        pose_bytes.push(c.source as u8);
+    }
+    let fingerprint = Fingerprint {
+        mesh_sha256: &asset.manifest.mesh_sha256,
+        origin: &origin,
+        shake: &shake,
+        chunk_size: run.chunk_size,
+        candidates_sha256: sha256_hex(&pose_bytes),
+    };
+    let json =
+        serde_json::to_vec(&fingerprint).map_err(|e| Error::invalid("relabelling inputs", e.to_string()))?;
+    let tag = sha256_hex(&json)[..16].to_string();
+    let chunk_dir = out_dir.join("chunks");
+    std::fs::create_dir_all(&chunk_dir).map_err(|e| Error::io(&chunk_dir, e))?;
+    let chunk_path = |i: usize| -> PathBuf { chunk_dir.join(format!("{tag}_{i:05}.parquet")) };
+    let total = candidates.len().div_ceil(run.chunk_size);
+    let object = asset.manifest.name.clone();
+    let seed = origin.seed();
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(run.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::invalid("relabelling threads", e.to_string()))?;
+    let mut computed = 0usize;
+    let mut done = (0..total).filter(|&i| chunk_path(i).is_file()).count();
+    on_chunk(done, total);
+    for i in 0..total {
+        let path = chunk_path(i);
+        if path.is_file() {
+            continue;
+        }
+        if run.stop_after_chunks.is_some_and(|n| computed >= n) {
+            return Ok(RelabelOutcome::Stopped { chunks_done: done, chunks_total: total });
+        }
+        let lo = i * run.chunk_size;
+        let hi = (lo + run.chunk_size).min(candidates.len());
+        let records: Vec<GraspRecord> = pool.install(|| {
+            (lo..hi)
+                .into_par_iter()
+                .map_init(
+                    || scene.make_data(),
+                    |data, k| {
+                        let c = &candidates[k];
+                        let outcome = scene.run(data, &c.pose)?;
+                        Ok(GraspRecord {
+                            id: k as u32,
+                            source: c.source,
+                            pose: c.pose,
+                            success: outcome.success,
+                            failed_stage: outcome.failed_stage,
+                            final_gap_m: outcome.final_gap_m,
+                            contact_cosine: finger_contacts(&collider, &c.pose).map(|f| f.cosine()),
+                        })
+                    },
+                )
+                .collect::<Result<Vec<_>>>()
+        })?;
+        write_parquet(&path, &mut to_frame(&records, &object, seed)?)?;
+        computed += 1;
+        done += 1;
+        on_chunk(done, total);
+    }
+
+    let mut records = Vec::with_capacity(candidates.len());
+    for i in 0..total {
+        let path = chunk_path(i);
+        let part = from_frame(&read_parquet(&path)?, &path.display().to_string())?;
+        records.extend(part);
+    }
+    if records.len() != candidates.len() || records.iter().enumerate().any(|(k, r)| r.id as usize != k) {
+        return Err(Error::invalid(
+            format!("chunks in {}", chunk_dir.display()),
+            "do not hold each candidate exactly once; delete the folder and run again",
+        ));
+    }
+    let mut table = GraspTable {
+        manifest: GraspManifest {
+            object,
+            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+            origin,
+            shake,
+            physical_parameters: scene.physical_parameters(),
+            summary: summarize(&records),
+            table_sha256: String::new(),
+            ngdf_version: crate::VERSION.to_string(),
+            mujoco_version: crate::sim::runtime::linked_version(),
+        },
+        records,
+    };
+    table.save(out_dir)?;
+    for i in 0..total {
+        let _ = std::fs::remove_file(chunk_path(i));
+    }
+    let _ = std::fs::remove_dir(&chunk_dir);
+    Ok(RelabelOutcome::Complete(Box::new(table)))
+}

@@ -1,0 +1,510 @@
+//! The shaking trial that labels a grasp: the floating Panda hand of mjcf/hand.xml closes on
+//! the object, then shakes it along and about its approach axis (PROTOCOL.md).
+//!
+//! Gravity is off and the hand is held in space by its mocap weld; the object is placed so that
+//! the grasp (the hand's pose in the object frame) coincides with the hand. Stages, stopping at
+//! the first failure:
+//! 1. close the fingers ([`ShakeParams::close_s`]);
+//! 2. linear shake: 0.15 m along the approach axis and back, 0.15 s each way;
+//! 3. rotational shake: roll 180 deg about the approach axis and back, 0.15 s each way;
+//! 4. the linear shake again at half speed.
+//!
+//! After each stage the grasp holds if the jaw has not closed (gap > 1 mm) and the object still
+//! touches both fingers (within the stage's last [`HOLD_WINDOW_STEPS`] steps). Every motion follows a half-cosine profile (zero velocity at both ends;
+//! peak 1.6 m/s and 33 m/s^2 for the linear shake), so the hand can really follow it: the trial
+//! can record the hand's actual path, and a test checks its amplitudes.
+//!
+//! Every physical parameter in force (the hand's and the object's from the MJCF, the solver's,
+//! the trial's) is read back from the compiled model by [`ShakeScene::physical_parameters`]
+//! and stored with every grasp table.
+
+use mujoco_rs::prelude::{MjData, MjModel};
+use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::Pose;
+use crate::geometry::pose::{from_pos_quat_wxyz, to_pos_quat_wxyz};
+use crate::objects::asset::ObjectAsset;
+use crate::robot::panda::{FINGER_MAX_OPENING_M, Panda, add_sections};
+use crate::sim::Scene;
+use crate::sim::panda::body_pose;
+use crate::sim::scene::ObjKind;
+use crate::{Error, Result};
+
+/// A finger holds the object at the end of a stage if it touched it in any of the stage's last
+/// this many steps (40 ms): a squeezed contact chatters, and one step without it is not a drop.
+pub const HOLD_WINDOW_STEPS: usize = 20;
+
+/// The parameters of the trial.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShakeParams {
+    /// Time the fingers are given to close (s). The original gave 0.13 s to PyBullet's fast
+    /// fingers; the Panda hand closes at 0.2 m/s, 0.2 s from fully open to shut, so a closing
+    /// that stopped at 0.13 s could not tell a grasp on air from a grasp on a 25 mm object.
+    pub close_s: f64,
+    /// Amplitude of the linear shake along the approach axis (m).
+    pub linear_m: f64,
+    /// Duration of each way of the linear shake (s); the slow shake takes twice as long.
+    pub linear_s: f64,
+    /// Amplitude of the roll about the approach axis (rad).
+    pub roll_rad: f64,
+    /// Duration of each way of the roll (s).
+    pub roll_s: f64,
+    /// The slow linear shake's duration relative to the first.
+    pub slow_factor: f64,
+    /// The smallest jaw gap (sum of both finger openings, m) that still counts as holding.
+    pub min_gap_m: f64,
+}
+
+impl Default for ShakeParams {
+    fn default() -> Self {
+        ShakeParams {
+            close_s: 0.3,
+            linear_m: 0.15,
+            linear_s: 0.15,
+            roll_rad: std::f64::consts::PI,
+            roll_s: 0.15,
+            slow_factor: 2.0,
+            min_gap_m: 0.001,
+        }
+    }
+}
+
+impl ShakeParams {
+    /// An error naming the first parameter that is not a positive finite number.
+    pub fn validate(&self) -> Result<()> {
+        let fields = [
+            ("close_s", self.close_s),
+            ("linear_m", self.linear_m),
+            ("linear_s", self.linear_s),
+            ("roll_rad", self.roll_rad),
+            ("roll_s", self.roll_s),
+            ("slow_factor", self.slow_factor),
+            ("min_gap_m", self.min_gap_m),
+        ];
+        for (name, v) in fields {
+            if v.is_nan() || v <= 0.0 || v.is_infinite() {
+                return Err(Error::invalid(
+                    format!("shake parameter {name}"),
+                    format!("{v} is not positive"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The stages of the trial, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Closing the fingers.
+    Close,
+    /// The linear shake along the approach axis.
+    Linear,
+    /// The roll about the approach axis.
+    Roll,
+    /// The linear shake at half speed.
+    SlowLinear,
+}
+
+impl Stage {
+    /// All stages, in trial order.
+    pub const ALL: [Stage; 4] = [Stage::Close, Stage::Linear, Stage::Roll, Stage::SlowLinear];
+
+    /// Its name in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Close => "close",
+            Stage::Linear => "linear",
+            Stage::Roll => "roll",
+            Stage::SlowLinear => "slow_linear",
+        }
+    }
+
+    /// The stage called `name` (as [`Stage::name`] writes it).
+    pub fn from_name(name: &str) -> Result<Stage> {
+        Stage::ALL.into_iter().find(|s| s.name() == name).ok_or_else(|| {
+            Error::invalid(format!("trial stage {name:?}"), "is not close, linear, roll or slow_linear")
+        })
+    }
+}
+
+/// What a trial found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrialOutcome {
+    /// Whether the grasp held through every stage.
+    pub success: bool,
+    /// The stage that failed (`None` on success).
+    pub failed_stage: Option<Stage>,
+    /// The jaw gap (sum of both finger openings, m) when the trial ended.
+    pub final_gap_m: f64,
+    /// Steps simulated.
+    pub steps: usize,
+}
+
+/// One step of a recorded trial: the commanded and the actual hand pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceStep {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// The stage being run.
+    pub stage: Stage,
+    /// Where the mocap target was (world).
+    pub target: Pose,
+    /// Where the hand actually was (world).
+    pub hand: Pose,
+    /// The object's pose (world).
+    pub object: Pose,
+    /// The jaw gap (m).
+    pub gap_m: f64,
+}
+
+/// A motion of the hand target relative to its rest pose, from `from` to `to` along a
+/// half-cosine profile.
+#[derive(Debug, Clone, Copy)]
+enum Motion {
+    /// Translation along the hand's approach axis (m).
+    Approach { from: f64, to: f64, duration_s: f64 },
+    /// Rotation about the hand's approach axis (rad).
+    Roll { from: f64, to: f64, duration_s: f64 },
+    /// Standing still.
+    Hold { duration_s: f64 },
+}
+
+impl Motion {
+    fn duration_s(&self) -> f64 {
+        match *self {
+            Motion::Approach { duration_s, .. }
+            | Motion::Roll { duration_s, .. }
+            | Motion::Hold { duration_s } => duration_s,
+        }
+    }
+
+    /// The target relative to the rest pose at fraction `u` (0..1) of the motion.
+    fn offset(&self, u: f64) -> Pose {
+        let s = |from: f64, to: f64| from + (to - from) * 0.5 * (1.0 - (std::f64::consts::PI * u).cos());
+        match *self {
+            Motion::Approach { from, to, .. } => Pose::translation(0.0, 0.0, s(from, to)),
+            Motion::Roll { from, to, .. } => Pose::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s(from, to)),
+            ),
+            Motion::Hold { .. } => Pose::identity(),
+        }
+    }
+}
+
+/// The hand and one object as a MuJoCo scene for shaking trials; immutable, shared by every
+/// worker, each with its own state from [`ShakeScene::make_data`].
+pub struct ShakeScene {
+    scene: Scene,
+    params: ShakeParams,
+    rest: Pose,
+    hand_qpos: usize,
+    finger_qpos: [usize; 2],
+    object_qpos: usize,
+    object_body: usize,
+    finger_bodies: [usize; 2],
+    hand_body: usize,
+    finger_actuator: usize,
+    pad_geoms: [usize; 2],
+}
+
+impl std::fmt::Debug for ShakeScene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ShakeScene").field("scene", &self.scene).field("params", &self.params).finish()
+    }
+}
+
+impl ShakeScene {
+    /// The floating hand with `asset` beside it.
+    pub fn new(asset: &ObjectAsset, params: ShakeParams) -> Result<Self> {
+        params.validate()?;
+        // The object starts far from the hand; every trial places it.
+        let (asset_xml, body_xml) = asset.to_mjcf(&Pose::translation(0.0, 0.0, -1.0))?;
+        let xml = add_sections(&Panda::hand_scene_xml_with(&body_xml)?, &asset_xml)?;
+        let name = &asset.manifest.name;
+        let scene = Scene::from_xml_str(&xml, &format!("shaking scene of object {name}"))?;
+        if scene.gravity() != [0.0; 3] {
+            return Err(Error::invalid("shaking scene", "gravity must be off (mjcf/hand.xml)"));
+        }
+        let m = scene.model();
+        let qpos_of =
+            |joint: &str| -> Result<usize> { Ok(m.jnt_qposadr()[scene.id(ObjKind::Joint, joint)?] as usize) };
+        let target = scene.id(ObjKind::Body, "hand_target")?;
+        let p = m.body_pos()[target];
+        let q = m.body_quat()[target];
+        let rest = from_pos_quat_wxyz("hand_target", p, q)?;
+        Ok(ShakeScene {
+            hand_qpos: qpos_of("hand_free")?,
+            finger_qpos: [qpos_of("finger_joint1")?, qpos_of("finger_joint2")?],
+            object_qpos: qpos_of(&format!("{name}_free"))?,
+            object_body: scene.id(ObjKind::Body, name)?,
+            finger_bodies: [
+                scene.id(ObjKind::Body, "left_finger")?,
+                scene.id(ObjKind::Body, "right_finger")?,
+            ],
+            hand_body: scene.id(ObjKind::Body, "hand")?,
+            finger_actuator: scene.id(ObjKind::Actuator, "fingers")?,
+            pad_geoms: [scene.id(ObjKind::Geom, "left_pad")?, scene.id(ObjKind::Geom, "right_pad")?],
+            rest,
+            params,
+            scene,
+        })
+    }
+
+    /// The trial's parameters.
+    pub fn params(&self) -> &ShakeParams {
+        &self.params
+    }
+
+    /// The MuJoCo scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Where the hand rests in the world during a trial.
+    pub fn rest_pose(&self) -> Pose {
+        self.rest
+    }
+
+    /// A fresh simulation state for one worker.
+    pub fn make_data(&self) -> MjData<&MjModel> {
+        self.scene.make_data()
+    }
+
+    /// Every physical parameter of the trial as (name, value), read from the compiled model:
+    /// solver, hand, pads, finger drive, object, and the trial's own.
+    pub fn physical_parameters(&self) -> Vec<(String, f64)> {
+        let m = self.scene.model();
+        let opt = &m.ffi().opt;
+        let pad = self.pad_geoms[0];
+        let obj_geom = (0..m.ffi().ngeom as usize)
+            .find(|&g| m.geom_bodyid()[g] as usize == self.object_body)
+            .expect("an object body has geoms");
+        let mut v: Vec<(String, f64)> = vec![
+            ("solver.timestep_s".into(), opt.timestep),
+            ("solver.integrator (0 euler, 1 rk4, 2 implicit, 3 implicitfast)".into(), opt.integrator as f64),
+            ("solver.cone (0 pyramidal, 1 elliptic)".into(), opt.cone as f64),
+            ("solver.impratio".into(), opt.impratio),
+            ("solver.noslip_iterations".into(), opt.noslip_iterations as f64),
+            ("solver.iterations".into(), opt.iterations as f64),
+            ("gravity_z_m_s2".into(), opt.gravity[2]),
+            ("hand.mass_kg".into(), m.body_mass()[self.hand_body]),
+            ("finger.mass_kg".into(), m.body_mass()[self.finger_bodies[0]]),
+            ("pad.friction_slide".into(), m.geom_friction()[pad][0]),
+            ("pad.friction_torsion".into(), m.geom_friction()[pad][1]),
+            ("pad.solref_timeconst_s".into(), m.geom_solref()[pad][0]),
+            ("pad.priority".into(), m.geom_priority()[pad] as f64),
+            ("finger_drive.kp_n_per_m".into(), m.actuator_gainprm()[self.finger_actuator][0]),
+            ("finger_drive.kv_n_s_per_m".into(), -m.actuator_biasprm()[self.finger_actuator][2]),
+            (
+                "finger_drive.force_limit_n (tendon, both fingers)".into(),
+                m.actuator_forcerange()[self.finger_actuator][1],
+            ),
+            ("object.mass_kg".into(), m.body_mass()[self.object_body]),
+            ("object.friction_slide".into(), m.geom_friction()[obj_geom][0]),
+            (
+                "object.geoms".into(),
+                (0..m.ffi().ngeom as usize)
+                    .filter(|&g| m.geom_bodyid()[g] as usize == self.object_body)
+                    .count() as f64,
+            ),
+        ];
+        let p = &self.params;
+        v.extend([
+            ("trial.close_s".into(), p.close_s),
+            ("trial.linear_m".into(), p.linear_m),
+            ("trial.linear_s".into(), p.linear_s),
+            ("trial.roll_rad".into(), p.roll_rad),
+            ("trial.roll_s".into(), p.roll_s),
+            ("trial.slow_factor".into(), p.slow_factor),
+            ("trial.min_gap_m".into(), p.min_gap_m),
+        ]);
+        v
+    }
+
+    fn stage_motions(&self, stage: Stage) -> Vec<Motion> {
+        let p = &self.params;
+        match stage {
+            Stage::Close => vec![Motion::Hold { duration_s: p.close_s }],
+            Stage::Linear | Stage::SlowLinear => {
+                let t = if stage == Stage::Linear { p.linear_s } else { p.linear_s * p.slow_factor };
+                vec![
+                    Motion::Approach { from: 0.0, to: p.linear_m, duration_s: t },
+                    Motion::Approach { from: p.linear_m, to: 0.0, duration_s: t },
+                ]
+            }
+            Stage::Roll => vec![
+                Motion::Roll { from: 0.0, to: p.roll_rad, duration_s: p.roll_s },
+                Motion::Roll { from: p.roll_rad, to: 0.0, duration_s: p.roll_s },
+            ],
+        }
+    }
+
+    /// Runs the trial of `grasp` (the hand's pose in the object frame) on `data`, which is
+    /// reset first: the outcome depends on the grasp alone, never on earlier trials.
+    pub fn run(&self, data: &mut MjData<&MjModel>, grasp: &Pose) -> Result<TrialOutcome> {
+        self.run_inner(data, grasp, None)
+    }
+
+    /// [`ShakeScene::run`], recording every step.
+    pub fn run_traced(
+        &self,
+        data: &mut MjData<&MjModel>,
+        grasp: &Pose,
+    ) -> Result<(TrialOutcome, Vec<TraceStep>)> {
+        let mut trace = Vec::new();
+        let outcome = self.run_inner(data, grasp, Some(&mut trace))?;
+        Ok((outcome, trace))
+    }
+
+    fn place(&self, data: &mut MjData<&MjModel>, grasp: &Pose) {
+        data.reset();
+        let (hp, hq) = to_pos_quat_wxyz(&self.rest);
+        let (op, oq) = to_pos_quat_wxyz(&(self.rest * grasp.inverse()));
+        let qpos = data.qpos_mut();
+        qpos[self.hand_qpos..self.hand_qpos + 3].copy_from_slice(&hp);
+        qpos[self.hand_qpos + 3..self.hand_qpos + 7].copy_from_slice(&hq);
+        for &a in &self.finger_qpos {
+            qpos[a] = FINGER_MAX_OPENING_M;
+        }
+        qpos[self.object_qpos..self.object_qpos + 3].copy_from_slice(&op);
+        qpos[self.object_qpos + 3..self.object_qpos + 7].copy_from_slice(&oq);
+        self.set_target(data, &self.rest);
+        data.ctrl_mut()[self.finger_actuator] = FINGER_MAX_OPENING_M;
+        data.forward();
+    }
+
+    fn set_target(&self, data: &mut MjData<&MjModel>, target: &Pose) {
+        let (p, q) = to_pos_quat_wxyz(target);
+        data.mocap_pos_mut()[0] = p;
+        data.mocap_quat_mut()[0] = q;
+    }
+
+    /// The jaw gap (m).
+    fn gap(&self, data: &MjData<&MjModel>) -> f64 {
+        let qpos = data.qpos();
+        qpos[self.finger_qpos[0]] + qpos[self.finger_qpos[1]]
+    }
+
+    /// Whether the object touches each finger.
+    fn touching(&self, data: &MjData<&MjModel>) -> [bool; 2] {
+        let body_of = data.model().geom_bodyid();
+        let mut touches = [false; 2];
+        for c in data.contact().iter().filter(|c| c.exclude == 0) {
+            let (b1, b2) = (body_of[c.geom1 as usize] as usize, body_of[c.geom2 as usize] as usize);
+            for (k, &finger) in self.finger_bodies.iter().enumerate() {
+                if (b1 == finger && b2 == self.object_body) || (b2 == finger && b1 == self.object_body) {
+                    touches[k] = true;
+                }
+            }
+        }
+        touches
+    }
+
+    fn run_inner(
+        &self,
+        data: &mut MjData<&MjModel>,
+        grasp: &Pose,
+        mut trace: Option<&mut Vec<TraceStep>>,
+    ) -> Result<TrialOutcome> {
+        let t = grasp.translation.vector;
+        if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
+            return Err(Error::invalid("grasp pose", format!("{grasp:?} is not finite")));
+        }
+        self.place(data, grasp);
+        let dt = self.scene.timestep();
+        let mut steps = 0usize;
+        for stage in Stage::ALL {
+            if stage == Stage::Close {
+                data.ctrl_mut()[self.finger_actuator] = 0.0;
+            }
+            let motions = self.stage_motions(stage);
+            let stage_steps: usize =
+                motions.iter().map(|m| (m.duration_s() / dt).round().max(1.0) as usize).sum();
+            let mut step_in_stage = 0usize;
+            let mut touched = [false; 2];
+            for motion in motions {
+                let n = (motion.duration_s() / dt).round().max(1.0) as usize;
+                for i in 1..=n {
+                    let target = self.rest * motion.offset(i as f64 / n as f64);
+                    self.set_target(data, &target);
+                    data.step();
+                    steps += 1;
+                    step_in_stage += 1;
+                    if step_in_stage + HOLD_WINDOW_STEPS > stage_steps {
+                        let t = self.touching(data);
+                        touched = [touched[0] || t[0], touched[1] || t[1]];
+                    }
+                    if let Some(trace) = trace.as_deref_mut() {
+                        let qpos = data.qpos();
+                        trace.push(TraceStep {
+                            time_s: data.time(),
+                            stage,
+                            target,
+                            hand: body_pose(data, self.hand_body),
+                            object: body_pose(data, self.object_body),
+                            gap_m: qpos[self.finger_qpos[0]] + qpos[self.finger_qpos[1]],
+                        });
+                    }
+                }
+            }
+            if !data.qpos().iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("shaking trial of grasp {grasp:?}"),
+                    format!("the simulation became non-finite during stage {}", stage.name()),
+                ));
+            }
+            let gap = self.gap(data);
+            if gap <= self.params.min_gap_m || !(touched[0] && touched[1]) {
+                return Ok(TrialOutcome {
+                    success: false,
+                    failed_stage: Some(stage),
+                    final_gap_m: gap,
+                    steps,
+                });
+            }
+        }
+        let gap = self.gap(data);
+        Ok(TrialOutcome { success: true, failed_stage: None, final_gap_m: gap, steps })
+    }
+
+    /// The normal force (N) each finger presses on the object with, summed over its contacts.
+    pub fn finger_forces_n(&self, data: &MjData<&MjModel>) -> [f64; 2] {
+        let body_of = data.model().geom_bodyid();
+        let mut f = [0.0; 2];
+        for (i, c) in data.contact().iter().enumerate().filter(|(_, c)| c.exclude == 0) {
+            let (b1, b2) = (body_of[c.geom1 as usize] as usize, body_of[c.geom2 as usize] as usize);
+            for (k, &finger) in self.finger_bodies.iter().enumerate() {
+                if (b1 == finger && b2 == self.object_body) || (b2 == finger && b1 == self.object_body) {
+                    f[k] += data.contact_force(i)[0];
+                }
+            }
+        }
+        f
+    }
+
+    /// Places the object for `grasp` and closes the fingers for `close_s`, for inspecting the
+    /// squeeze (forces, contacts); returns the state.
+    pub fn close_only(&self, data: &mut MjData<&MjModel>, grasp: &Pose) -> Result<()> {
+        self.place(data, grasp);
+        data.ctrl_mut()[self.finger_actuator] = 0.0;
+        let n = (self.params.close_s / self.scene.timestep()).round() as usize;
+        for _ in 0..n {
+            data.step();
+        }
+        Ok(())
+    }
+
+    /// The object's world pose in `data`.
+    pub fn object_pose(&self, data: &MjData<&MjModel>) -> Pose {
+        body_pose(data, self.object_body)
+    }
+
+    /// The grasp centre's world position when the hand is at rest: the tcp.
+    pub fn rest_tcp(&self) -> Point3<f64> {
+        self.rest * Point3::new(0.0, 0.0, crate::robot::panda::TCP_OFFSET_M)
+    }
+}

@@ -1,0 +1,279 @@
+//! Grasp tables: every tried grasp with its outcome, stored as Parquet with a JSON manifest.
+//!
+//! Columns: `id` (u32), `object` (str), `seed` (u64), `source` (str), `px py pz` (m) and
+//! `qw qx qy qz` (the hand pose in the object frame), `success` (bool), `failed_stage` (str,
+//! null on success), `final_gap_m` (f64), `contact_cosine` (f64, null when a pad closes on
+//! nothing), `positive_filtered` (bool: a success that passes the contact-normal filter).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use polars::prelude::{Column, DataFrame, NamedFrom, Series};
+use serde::{Deserialize, Serialize};
+
+use super::candidates::GraspSource;
+use super::contact::passes_filter;
+use super::shake::{ShakeParams, Stage};
+use crate::geometry::Pose;
+use crate::geometry::pose::{from_pos_quat_wxyz, to_pos_quat_wxyz};
+use crate::io::{file_sha256, read_json, read_parquet, write_json, write_parquet};
+use crate::{Error, Result};
+
+/// One tried grasp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspRecord {
+    /// Index in the table.
+    pub id: u32,
+    /// How the candidate was made.
+    pub source: GraspSource,
+    /// Hand pose, object frame.
+    pub pose: Pose,
+    /// Whether it held through the shaking.
+    pub success: bool,
+    /// The stage that failed.
+    pub failed_stage: Option<Stage>,
+    /// Jaw gap at the end of the trial (m).
+    pub final_gap_m: f64,
+    /// Cosine between the mesh normals at the finger contacts.
+    pub contact_cosine: Option<f64>,
+}
+
+impl GraspRecord {
+    /// Whether it is a positive that passes the contact-normal filter.
+    pub fn positive_filtered(&self) -> bool {
+        passes_filter(self.success, self.contact_cosine)
+    }
+}
+
+/// Which positives a later stage learns from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Positives {
+    /// Successes whose contact normals are opposed (cosine <= -0.98): the paper's filter.
+    Filtered,
+    /// Every success.
+    All,
+}
+
+/// Where the grasps of a table came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum GraspOrigin {
+    /// Sampled by [`super::sample_candidates`].
+    Sampled {
+        /// The seed.
+        seed: u64,
+        /// The sampler's settings.
+        options: super::CandidateOptions,
+    },
+    /// Read from a file of 4x4 transforms.
+    Imported {
+        /// The file as given.
+        path: String,
+        /// SHA-256 of its bytes.
+        sha256: String,
+        /// The frame convention it was read in.
+        frame: String,
+    },
+}
+
+impl GraspOrigin {
+    /// The seed recorded with the table (0 for imported grasps, which involve no randomness).
+    pub fn seed(&self) -> u64 {
+        match self {
+            GraspOrigin::Sampled { seed, .. } => *seed,
+            GraspOrigin::Imported { .. } => 0,
+        }
+    }
+}
+
+/// Counts of a table.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GraspSummary {
+    /// Grasps tried.
+    pub candidates: usize,
+    /// Successes.
+    pub positives: usize,
+    /// Successes that pass the filter.
+    pub positives_filtered: usize,
+    /// Failures per stage name.
+    pub failures_by_stage: BTreeMap<String, usize>,
+    /// (tried, successes) per source name.
+    pub by_source: BTreeMap<String, (usize, usize)>,
+}
+
+/// The manifest of a grasp-table folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspManifest {
+    /// Object name.
+    pub object: String,
+    /// The object's mesh hash (its asset manifest's `mesh_sha256`).
+    pub object_mesh_sha256: String,
+    /// Where the grasps came from.
+    pub origin: GraspOrigin,
+    /// The trial's parameters.
+    pub shake: ShakeParams,
+    /// Every physical parameter of the trial, read from the compiled MuJoCo model.
+    pub physical_parameters: Vec<(String, f64)>,
+    /// Counts.
+    pub summary: GraspSummary,
+    /// SHA-256 of grasps.parquet.
+    pub table_sha256: String,
+    /// Toolkit version.
+    pub ngdf_version: String,
+    /// MuJoCo version that ran the trials.
+    pub mujoco_version: String,
+}
+
+/// A grasp table and its manifest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspTable {
+    /// The manifest.
+    pub manifest: GraspManifest,
+    /// The grasps, by id.
+    pub records: Vec<GraspRecord>,
+}
+
+/// Counts of `records`.
+pub fn summarize(records: &[GraspRecord]) -> GraspSummary {
+    let mut failures_by_stage: BTreeMap<String, usize> =
+        Stage::ALL.iter().map(|s| (s.name().to_string(), 0)).collect();
+    let mut by_source: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for r in records {
+        if let Some(s) = r.failed_stage {
+            *failures_by_stage.entry(s.name().to_string()).or_default() += 1;
+        }
+        let e = by_source.entry(r.source.name().to_string()).or_default();
+        e.0 += 1;
+        e.1 += usize::from(r.success);
+    }
+    GraspSummary {
+        candidates: records.len(),
+        positives: records.iter().filter(|r| r.success).count(),
+        positives_filtered: records.iter().filter(|r| r.positive_filtered()).count(),
+        failures_by_stage,
+        by_source,
+    }
+}
+
+/// The records as a table, with the object's name and the seed in every row.
+pub fn to_frame(records: &[GraspRecord], object: &str, seed: u64) -> Result<DataFrame> {
+    let n = records.len();
+    let poses: Vec<([f64; 3], [f64; 4])> = records.iter().map(|r| to_pos_quat_wxyz(&r.pose)).collect();
+    let f = |name: &str, get: &dyn Fn(usize) -> f64| -> Column {
+        Column::new(name.into(), (0..n).map(get).collect::<Vec<f64>>())
+    };
+    let columns = vec![
+        Column::new("id".into(), records.iter().map(|r| r.id).collect::<Vec<u32>>()),
+        Column::new("object".into(), vec![object; n]),
+        Column::new("seed".into(), vec![seed; n]),
+        Column::new("source".into(), records.iter().map(|r| r.source.name()).collect::<Vec<_>>()),
+        f("px", &|i| poses[i].0[0]),
+        f("py", &|i| poses[i].0[1]),
+        f("pz", &|i| poses[i].0[2]),
+        f("qw", &|i| poses[i].1[0]),
+        f("qx", &|i| poses[i].1[1]),
+        f("qy", &|i| poses[i].1[2]),
+        f("qz", &|i| poses[i].1[3]),
+        Column::new("success".into(), records.iter().map(|r| r.success).collect::<Vec<bool>>()),
+        Series::new(
+            "failed_stage".into(),
+            records.iter().map(|r| r.failed_stage.map(Stage::name)).collect::<Vec<_>>(),
+        )
+        .into(),
+        f("final_gap_m", &|i| records[i].final_gap_m),
+        Series::new("contact_cosine".into(), records.iter().map(|r| r.contact_cosine).collect::<Vec<_>>())
+            .into(),
+        Column::new(
+            "positive_filtered".into(),
+            records.iter().map(|r| r.positive_filtered()).collect::<Vec<bool>>(),
+        ),
+    ];
+    DataFrame::new(n, columns).map_err(|e| Error::invalid("grasp table", e.to_string()))
+}
+
+/// Records read back from a table written by [`to_frame`] (named `what` in errors).
+pub fn from_frame(df: &DataFrame, what: &str) -> Result<Vec<GraspRecord>> {
+    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
+    let f64s = |name: &str| -> Result<Vec<Option<f64>>> {
+        Ok(df.column(name).map_err(bad)?.f64().map_err(bad)?.iter().collect())
+    };
+    let need = |v: Vec<Option<f64>>, name: &str| -> Result<Vec<f64>> {
+        v.into_iter()
+            .enumerate()
+            .map(|(i, x)| {
+                x.ok_or_else(|| Error::invalid(what.to_string(), format!("row {i}: {name} is null")))
+            })
+            .collect()
+    };
+    let cols: Vec<Vec<f64>> = ["px", "py", "pz", "qw", "qx", "qy", "qz", "final_gap_m"]
+        .iter()
+        .map(|c| need(f64s(c)?, c))
+        .collect::<Result<_>>()?;
+    let cosine = f64s("contact_cosine")?;
+    let ids: Vec<Option<u32>> = df.column("id").map_err(bad)?.u32().map_err(bad)?.iter().collect();
+    let success: Vec<Option<bool>> = df.column("success").map_err(bad)?.bool().map_err(bad)?.iter().collect();
+    let stage_col = df.column("failed_stage").map_err(bad)?.str().map_err(bad)?.clone();
+    let source_col = df.column("source").map_err(bad)?.str().map_err(bad)?.clone();
+    (0..df.height())
+        .map(|i| {
+            let row = |m: &str| Error::invalid(what.to_string(), format!("row {i}: {m}"));
+            let pose = from_pos_quat_wxyz(
+                &format!("{what} row {i}"),
+                [cols[0][i], cols[1][i], cols[2][i]],
+                [cols[3][i], cols[4][i], cols[5][i], cols[6][i]],
+            )?;
+            Ok(GraspRecord {
+                id: ids[i].ok_or_else(|| row("id is null"))?,
+                source: GraspSource::from_name(source_col.get(i).ok_or_else(|| row("source is null"))?)?,
+                pose,
+                success: success[i].ok_or_else(|| row("success is null"))?,
+                failed_stage: stage_col.get(i).map(Stage::from_name).transpose()?,
+                final_gap_m: cols[7][i],
+                contact_cosine: cosine[i],
+            })
+        })
+        .collect()
+}
+
+impl GraspTable {
+    /// Writes grasps.parquet, then manifest.json (with the table's hash) into `dir`.
+    pub fn save(&mut self, dir: impl AsRef<Path>) -> Result<PathBuf> {
+        let dir = dir.as_ref();
+        let table = dir.join("grasps.parquet");
+        let mut df = to_frame(&self.records, &self.manifest.object, self.manifest.origin.seed())?;
+        write_parquet(&table, &mut df)?;
+        self.manifest.table_sha256 = file_sha256(&table)?;
+        let path = dir.join("manifest.json");
+        write_json(&path, &self.manifest)?;
+        Ok(path)
+    }
+
+    /// Reads a folder written by [`GraspTable::save`]; an error if the table is not the one the
+    /// manifest describes.
+    pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let manifest: GraspManifest = read_json(dir.join("manifest.json"))?;
+        let table = dir.join("grasps.parquet");
+        if file_sha256(&table)? != manifest.table_sha256 {
+            return Err(Error::invalid(
+                format!("grasp table {}", table.display()),
+                "does not match its manifest's table_sha256 (edited or half-written)",
+            ));
+        }
+        let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
+        Ok(GraspTable { manifest, records })
+    }
+
+    /// The positive grasps of the table, filtered or all.
+    pub fn positives(&self, which: Positives) -> Vec<Pose> {
+        self.records
+            .iter()
+            .filter(|r| match which {
+                Positives::Filtered => r.positive_filtered(),
+                Positives::All => r.success,
+            })
+            .map(|r| r.pose)
+            .collect()
+    }
+}

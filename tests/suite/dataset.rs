@@ -1,0 +1,148 @@
+//! Training data: labels against brute force, the flip, zero labels on positives, resumable
+//! sharded training sets.
+
+use nalgebra::Point3;
+use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions, build_training_set};
+use ngdf::geometry::grasp::{control_point_distances, flip_about_approach, grasp_distance};
+use ngdf::geometry::random::uniform_pose_in_ball;
+use ngdf::grasps::table::{GraspManifest, GraspOrigin, GraspRecord, GraspSummary, GraspTable, Positives};
+use ngdf::grasps::{GraspSource, ShakeParams};
+use ngdf::io::read_parquet;
+use ngdf::objects::TriMesh;
+use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+use ngdf::objects::mjcf::ObjectPhysics;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn grasps(n: usize, seed: u64) -> Vec<ngdf::geometry::Pose> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n).map(|_| uniform_pose_in_ball(&mut rng, &Point3::new(0.0, 0.0, 0.06), 0.1)).collect()
+}
+
+#[test]
+fn label_of_a_positive_and_of_its_flip_is_zero() {
+    let positives = grasps(50, 1);
+    let set = GraspSet::new(&positives).unwrap();
+    assert_eq!(set.len(), 100);
+    for g in &positives {
+        for q in [*g, flip_about_approach(g)] {
+            for search in [Search::Tree, Search::BruteForce] {
+                let (_, label) = set.nearest(&q, search);
+                assert!(label.iter().all(|d| *d < 1e-12), "{label:?}");
+            }
+        }
+    }
+    assert!(GraspSet::new(&[]).unwrap_err().to_string().contains("positive grasps"));
+}
+
+#[test]
+fn labels_equal_a_brute_force_recomputation_over_grasps_and_flips() {
+    let positives = grasps(300, 2);
+    let set = GraspSet::new(&positives).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let queries: Vec<_> =
+        (0..2000).map(|_| uniform_pose_in_ball(&mut rng, &Point3::new(0.0, 0.0, 0.06), 0.5)).collect();
+    let tree = set.label_all(&queries, Search::Tree);
+    let blocked = set.label_all(&queries, Search::BruteForce);
+    for (q, ((_, lt), (_, lb))) in queries.iter().zip(tree.iter().zip(&blocked)) {
+        // The plainest recomputation: every positive and its flip, the mean control-point distance.
+        let best = positives
+            .iter()
+            .flat_map(|g| [*g, flip_about_approach(g)])
+            .min_by(|a, b| grasp_distance(q, a).total_cmp(&grasp_distance(q, b)))
+            .unwrap();
+        let expect = control_point_distances(q, &best);
+        let mean = |l: &[f64; 5]| l.iter().sum::<f64>() / 5.0;
+        assert!((mean(lt) - mean(&expect)).abs() < 1e-12, "tree {lt:?} vs {expect:?}");
+        assert!((mean(lb) - mean(&expect)).abs() < 1e-12, "blocked {lb:?} vs {expect:?}");
+        for k in 0..5 {
+            assert!((lt[k] - expect[k]).abs() < 1e-9 || (mean(lt) - mean(&expect)).abs() < 1e-12);
+        }
+    }
+}
+
+fn table_for(asset: &ObjectAsset, positives: &[ngdf::geometry::Pose]) -> GraspTable {
+    let records: Vec<GraspRecord> = positives
+        .iter()
+        .enumerate()
+        .map(|(i, p)| GraspRecord {
+            id: i as u32,
+            source: GraspSource::Imported,
+            pose: *p,
+            success: i % 3 != 0,
+            failed_stage: (i % 3 == 0).then_some(ngdf::grasps::Stage::Roll),
+            final_gap_m: 0.03,
+            contact_cosine: Some(if i % 2 == 0 { -0.99 } else { -0.5 }),
+        })
+        .collect();
+    GraspTable {
+        manifest: GraspManifest {
+            object: asset.manifest.name.clone(),
+            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+            origin: GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() },
+            shake: ShakeParams::default(),
+            physical_parameters: vec![],
+            summary: GraspSummary {
+                candidates: 0,
+                positives: 0,
+                positives_filtered: 0,
+                failures_by_stage: Default::default(),
+                by_source: Default::default(),
+            },
+            table_sha256: "table".into(),
+            ngdf_version: "test".into(),
+            mujoco_version: "test".into(),
+        },
+        records,
+    }
+}
+
+#[test]
+fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
+    let asset = ObjectAsset::build(
+        "box",
+        ObjectSource::Primitive { shape: "box 6 cm".into() },
+        TriMesh::cuboid([0.03; 3]),
+        ObjectPhysics::default(),
+    )
+    .unwrap();
+    let table = table_for(&asset, &grasps(60, 4));
+    let spec = TrainingSetSpec {
+        queries: 5000,
+        shard_rows: 2000,
+        eval_queries: 100,
+        views: ViewOptions { views: 2, points: 200, noise_m: 0.001 },
+        seed: 9,
+        ..TrainingSetSpec::default()
+    };
+    let root = std::env::temp_dir().join(format!("ngdf-dataset-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let full = build_training_set(&asset, &table, &spec, root.join("full"), &mut |_, _| {}).unwrap();
+    // Filtered positives: successes (i % 3 != 0) with cosine -0.99 (even i).
+    let filtered = (0..60).filter(|i| i % 3 != 0 && i % 2 == 0).count();
+    assert_eq!(full.positives, filtered);
+    assert_eq!(full.files.len(), 3 + 3);
+    let shard = read_parquet(root.join("full/queries_000.parquet")).unwrap();
+    assert_eq!(shard.height(), 2000);
+    let val = shard.column("val").unwrap().bool().unwrap().iter().filter(|v| *v == Some(true)).count();
+    assert_eq!(val, 100, "5% of the queries validate");
+    let pos = read_parquet(root.join("full/positives.parquet")).unwrap();
+    assert_eq!(pos.height(), 2 * filtered);
+    assert!(pos.column("d0").unwrap().f32().unwrap().iter().all(|d| d == Some(0.0)));
+
+    // A build killed after its first shard (here: the other files removed) resumes to the same bytes.
+    let part = root.join("part");
+    build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    for f in
+        ["queries_001.parquet", "queries_002.parquet", "positives.parquet", "views.parquet", "manifest.json"]
+    {
+        std::fs::remove_file(part.join(f)).unwrap();
+    }
+    let resumed = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    assert_eq!(resumed, full);
+    // Other parameters in the same folder are refused.
+    let other = TrainingSetSpec { positives: Positives::All, ..spec };
+    let err = build_training_set(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();
+    assert!(err.to_string().contains("other parameters"), "{err}");
+    let _ = std::fs::remove_dir_all(&root);
+}

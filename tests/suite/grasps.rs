@@ -1,0 +1,270 @@
+//! Grasp data: the shaking trial's physics, candidates, the filter, tables and relabelling.
+
+use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use ngdf::geometry::Pose;
+use ngdf::grasps::hand::OPEN_HAND;
+use ngdf::grasps::import::{GraspFrame, read_grasp_file};
+use ngdf::grasps::table::GraspTable;
+use ngdf::grasps::{
+    CandidateOptions, GraspOrigin, GraspSource, HandCollider, RelabelOutcome, RunOptions, ShakeParams,
+    ShakeScene, Stage, finger_contacts, relabel, sample_candidates,
+};
+use ngdf::objects::TriMesh;
+use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+use ngdf::objects::mjcf::ObjectPhysics;
+use ngdf::robot::panda::HAND_MJCF;
+use ngdf::robot::panda::TCP_OFFSET_M;
+use ngdf::sim::Scene;
+use ngdf::sim::panda::body_pose;
+use ngdf::sim::scene::ObjKind;
+
+fn primitive(name: &str, shape: &str, mesh: TriMesh) -> ObjectAsset {
+    ObjectAsset::build(name, ObjectSource::Primitive { shape: shape.into() }, mesh, ObjectPhysics::default())
+        .unwrap()
+}
+
+/// A 5 cm cylinder, 12 cm tall, base on z = 0.
+fn cylinder() -> ObjectAsset {
+    primitive("cylinder", "cylinder r=0.025 h=0.12", TriMesh::cylinder(0.025, 0.12, 48))
+}
+
+/// A grasp whose tcp is at `tcp`, approaching along `approach`, fingers closing along `closing`.
+fn grasp_at(tcp: Point3<f64>, approach: Vector3<f64>, closing: Vector3<f64>) -> Pose {
+    let z = approach.normalize();
+    let y = closing.normalize();
+    let x = y.cross(&z);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    let origin = tcp - z * TCP_OFFSET_M;
+    Pose::from_parts(Translation3::from(origin.coords), UnitQuaternion::from_rotation_matrix(&r))
+}
+
+/// A 10 x 10 cm plate, 3 mm thick (z).
+fn plate() -> ObjectAsset {
+    primitive("plate", "box 0.1 x 0.1 x 0.003", TriMesh::cuboid([0.05, 0.05, 0.0015]))
+}
+
+fn centred_cylinder_grasp() -> Pose {
+    grasp_at(Point3::new(0.0, 0.0, 0.06), Vector3::x(), Vector3::y())
+}
+
+#[test]
+fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_the_commanded_path() {
+    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
+    let mut data = shake.make_data();
+    let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
+    assert!(outcome.success, "{outcome:?}");
+    assert!((outcome.final_gap_m - 0.05).abs() < 0.005, "jaw gap {} on a 5 cm cylinder", outcome.final_gap_m);
+    // The hand's own path, in its rest frame: the shakes reach their amplitudes.
+    let rest = shake.rest_pose();
+    let reach = |stage: Stage| {
+        trace
+            .iter()
+            .filter(|s| s.stage == stage)
+            .map(|s| (rest.inverse() * s.hand).translation.z)
+            .fold(0.0, f64::max)
+    };
+    let roll = trace
+        .iter()
+        .filter(|s| s.stage == Stage::Roll)
+        .map(|s| {
+            let r = (rest.inverse() * s.hand).rotation;
+            let x = r * Vector3::x();
+            x.y.atan2(x.x).rem_euclid(std::f64::consts::TAU)
+        })
+        .fold(0.0, f64::max);
+    assert!((reach(Stage::Linear) - 0.15).abs() < 0.002, "linear shake reached {}", reach(Stage::Linear));
+    assert!(
+        (reach(Stage::SlowLinear) - 0.15).abs() < 0.002,
+        "slow shake reached {}",
+        reach(Stage::SlowLinear)
+    );
+    assert!((roll.to_degrees() - 180.0).abs() < 2.0, "roll reached {} deg", roll.to_degrees());
+    let worst_lag = trace
+        .iter()
+        .map(|s| (s.hand.translation.vector - s.target.translation.vector).norm())
+        .fold(0.0, f64::max);
+    // The weld is a stiff spring, not a rigid link: at the shake's peak speed (1.6 m/s) the
+    // hand trails its target by about a centimetre, and still reaches the amplitude.
+    assert!(worst_lag < 0.02, "the hand lagged its target by {worst_lag} m");
+    // The object is still across the jaw: the cylinder's axis passes within 3 mm of the tcp
+    // (it may slide along its own axis).
+    let last = trace.last().unwrap();
+    let held = last.hand.inverse() * last.object;
+    let axis = held.rotation * Vector3::z();
+    let to_tcp = Vector3::new(0.0, 0.0, TCP_OFFSET_M) - held.translation.vector;
+    let off_axis = (to_tcp - axis * to_tcp.dot(&axis)).norm();
+    assert!(off_axis < 0.003, "the cylinder's axis is {off_axis} m from the tcp");
+
+    // The squeeze: each finger presses with the Panda hand's 70 N, give or take the drive's
+    // proportional band.
+    shake.close_only(&mut data, &centred_cylinder_grasp()).unwrap();
+    for f in shake.finger_forces_n(&data) {
+        assert!((60.0..=90.0).contains(&f), "finger force {f} N");
+    }
+}
+
+#[test]
+fn grasp_on_empty_air_fails_at_the_close_stage() {
+    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
+    let air = grasp_at(Point3::new(0.5, 0.5, 0.5), Vector3::x(), Vector3::y());
+    let outcome = shake.run(&mut shake.make_data(), &air).unwrap();
+    assert_eq!(outcome.failed_stage, Some(Stage::Close), "{outcome:?}");
+    assert!(outcome.final_gap_m < 0.002, "the jaw should have closed: gap {}", outcome.final_gap_m);
+}
+
+#[test]
+fn pinching_a_thin_edge_with_the_pads_edge_fails_during_shaking() {
+    // The hand approaches along the plate's edge (y), closing across its 3 mm thickness (z);
+    // the pads (17.5 mm wide along the plate's x) overlap the plate by `overlap`.
+    let shake = ShakeScene::new(&plate(), ShakeParams::default()).unwrap();
+    let edge_grasp =
+        |overlap: f64| grasp_at(Point3::new(-0.05 - 0.00875 + overlap, 0.0, 0.0), Vector3::y(), Vector3::z());
+    let thin = shake.run(&mut shake.make_data(), &edge_grasp(0.002)).unwrap();
+    assert!(!thin.success, "{thin:?}");
+    assert!(
+        matches!(thin.failed_stage, Some(Stage::Linear | Stage::Roll | Stage::SlowLinear)),
+        "a 2 mm pinch closes fine and fails in the shaking: {thin:?}"
+    );
+    // Across the whole pad the same edge survives the linear shake that the pinch did not.
+    let full = shake.run(&mut shake.make_data(), &edge_grasp(0.016)).unwrap();
+    assert!(full.failed_stage.is_none_or(|s| s > thin.failed_stage.unwrap()), "{full:?} vs {thin:?}");
+}
+
+#[test]
+fn open_hand_boxes_are_the_mjcf_geoms_with_fingers_open() {
+    let scene = Scene::from_xml_str(HAND_MJCF, "mjcf/hand.xml").unwrap();
+    let mut data = scene.make_data();
+    for j in ["finger_joint1", "finger_joint2"] {
+        let adr = scene.model().jnt_qposadr()[scene.id(ObjKind::Joint, j).unwrap()] as usize;
+        data.qpos_mut()[adr] = 0.04;
+    }
+    data.forward();
+    let hand = body_pose(&data, scene.id(ObjKind::Body, "hand").unwrap());
+    for b in OPEN_HAND {
+        let g = scene.id(ObjKind::Geom, b.geom).unwrap();
+        let p = data.geom_xpos()[g];
+        let local = hand.inverse() * Point3::new(p[0], p[1], p[2]);
+        assert!((local - Point3::from(b.centre_m)).norm() < 1e-9, "{}: {local} vs {:?}", b.geom, b.centre_m);
+        let size = scene.model().geom_size()[g];
+        for (s, h) in size.iter().zip(b.half_m) {
+            assert!((s - h).abs() < 1e-12, "{} size", b.geom);
+        }
+    }
+}
+
+#[test]
+fn contact_cosine_is_minus_one_across_the_centre_and_follows_the_chord_off_it() {
+    let c = cylinder();
+    let collider = HandCollider::new(&c.mesh).unwrap();
+    let centred = finger_contacts(&collider, &centred_cylinder_grasp()).unwrap();
+    // The 48-gon's faces are 7.5 deg apart: across a vertex the normals are 7.5 deg off.
+    assert!(centred.cosine() < -0.99, "{}", centred.cosine());
+    // Closing along y on a chord at x = r/2: normals (d, +-s)/r, cosine 2 d^2 / r^2 - 1 = -0.5.
+    let off = grasp_at(Point3::new(0.0125, 0.0, 0.06), -Vector3::z(), Vector3::y());
+    let cos = finger_contacts(&collider, &off).unwrap().cosine();
+    // (Within the facets' quantisation of the normals.)
+    assert!((cos + 0.5).abs() < 0.12, "{cos}");
+    let air = grasp_at(Point3::new(0.5, 0.5, 0.5), Vector3::x(), Vector3::y());
+    assert!(finger_contacts(&collider, &air).is_none());
+}
+
+#[test]
+fn candidates_are_deterministic_collision_free_and_antipodal() {
+    let c = cylinder();
+    let opts = CandidateOptions { count: 60, ..CandidateOptions::default() };
+    let a = sample_candidates(&c.mesh, &opts, 7).unwrap();
+    assert_eq!(a, sample_candidates(&c.mesh, &opts, 7).unwrap());
+    assert_ne!(a, sample_candidates(&c.mesh, &opts, 8).unwrap());
+    assert_eq!(a.len(), 60);
+    let collider = HandCollider::new(&c.mesh).unwrap();
+    assert!(a.iter().all(|g| !collider.open_hand_collides(&g.pose)));
+    let count = |s: GraspSource| a.iter().filter(|g| g.source == s).count();
+    assert_eq!(
+        (count(GraspSource::Antipodal), count(GraspSource::Perturbed), count(GraspSource::Random)),
+        (42, 12, 6)
+    );
+    // Antipodal grasps close on nearly opposed faces; the depth jitter moves the pads off the
+    // sampled chord, so on a curved side the normals are up to some 30 deg apart.
+    let opposed = a
+        .iter()
+        .filter(|g| g.source == GraspSource::Antipodal)
+        .filter(|g| finger_contacts(&collider, &g.pose).is_some_and(|f| f.cosine() < -0.85))
+        .count();
+    assert!(opposed >= 38, "{opposed} of 42 antipodal grasps have opposed contacts");
+    let bad = CandidateOptions { perturbed_share: 0.8, random_share: 0.5, ..opts };
+    assert!(sample_candidates(&c.mesh, &bad, 7).unwrap_err().to_string().contains("candidate shares"));
+}
+
+fn relabel_into(dir: &std::path::Path, threads: usize, stop: Option<usize>) -> RelabelOutcome {
+    let c = cylinder();
+    let options = CandidateOptions { count: 40, ..CandidateOptions::default() };
+    let candidates = sample_candidates(&c.mesh, &options, 3).unwrap();
+    let run = RunOptions { threads: Some(threads), chunk_size: 8, stop_after_chunks: stop };
+    relabel(
+        &c,
+        &candidates,
+        GraspOrigin::Sampled { seed: 3, options },
+        ShakeParams::default(),
+        dir,
+        &run,
+        &mut |_, _| {},
+    )
+    .unwrap()
+}
+
+#[test]
+fn relabelling_is_identical_for_1_and_2_threads_and_after_a_resumed_kill() {
+    let root = std::env::temp_dir().join(format!("ngdf-relabel-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let RelabelOutcome::Complete(one) = relabel_into(&root.join("one"), 1, None) else { panic!() };
+    relabel_into(&root.join("two"), 2, None);
+    let bytes = |d: &str| std::fs::read(root.join(d).join("grasps.parquet")).unwrap();
+    assert_eq!(bytes("one"), bytes("two"), "grasp tables differ between 1 and 2 threads");
+    // Killed after 2 of 5 chunks, then restarted: the same table, with no chunk left behind.
+    let stopped = relabel_into(&root.join("resumed"), 2, Some(2));
+    assert_eq!(stopped, RelabelOutcome::Stopped { chunks_done: 2, chunks_total: 5 });
+    let RelabelOutcome::Complete(resumed) = relabel_into(&root.join("resumed"), 2, None) else { panic!() };
+    assert_eq!(bytes("one"), bytes("resumed"));
+    assert!(!root.join("resumed/chunks").exists());
+    assert_eq!(one, resumed);
+    // The table reads back as written; a tampered table is refused.
+    let loaded = GraspTable::load(root.join("one")).unwrap();
+    assert_eq!(loaded, *one);
+    let s = &one.manifest.summary;
+    assert_eq!(s.candidates, 40);
+    assert_eq!(s.positives, one.records.iter().filter(|r| r.success).count());
+    assert!(s.positives > 0 && s.positives < 40, "{s:?}");
+    assert_eq!(s.failures_by_stage.values().sum::<usize>(), 40 - s.positives);
+    assert!(
+        one.manifest.physical_parameters.iter().any(|(k, v)| k == "object.mass_kg" && (v - 0.5).abs() < 0.01)
+    );
+    std::fs::write(root.join("one/grasps.parquet"), b"not a table").unwrap();
+    assert!(GraspTable::load(root.join("one")).unwrap_err().to_string().contains("table_sha256"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn imported_acronym_transforms_become_hand_frame_grasps() {
+    let ours = centred_cylinder_grasp();
+    // ACRONYM's frame: fingers along x, i.e. ours turned +90 deg about the approach axis.
+    let stored = ours * ngdf::geometry::pose::rot_z(std::f64::consts::FRAC_PI_2);
+    let m = ngdf::geometry::pose::to_matrix(&stored);
+    let header: Vec<String> = (0..16).map(|k| format!("m{}{}", k / 4, k % 4)).collect();
+    let row: Vec<String> = (0..16).map(|k| format!("{:.17}", m[(k / 4, k % 4)])).collect();
+    let dir = std::env::temp_dir().join(format!("ngdf-import-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("grasps.csv");
+    std::fs::write(&path, format!("{}\n{}\n", header.join(","), row.join(","))).unwrap();
+    let (grasps, origin) = read_grasp_file(&path, GraspFrame::Acronym).unwrap();
+    assert_eq!(grasps.len(), 1);
+    assert!(ngdf::geometry::grasp::grasp_distance(&grasps[0].pose, &ours) < 1e-12);
+    assert!(matches!(origin, GraspOrigin::Imported { .. }));
+    // Wrong shapes and values are refused by name.
+    std::fs::write(&path, "a,b\n1,2\n").unwrap();
+    assert!(read_grasp_file(&path, GraspFrame::Acronym).unwrap_err().to_string().contains("16"));
+    let mut bad = row.clone();
+    bad[0] = "2.0".into();
+    std::fs::write(&path, format!("{}\n{}\n", header.join(","), bad.join(","))).unwrap();
+    assert!(read_grasp_file(&path, GraspFrame::Ngdf).unwrap_err().to_string().contains("row 1"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
