@@ -84,6 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     bar.set_prefix(format!("shaking {} grasps of {}", candidates.len(), object.manifest.name));
     let start = std::time::Instant::now();
+    let mut reused: Option<usize> = None;
     let outcome = relabel(
         &object,
         &candidates,
@@ -92,6 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &common.out,
         &run,
         &mut |done, total| {
+            reused.get_or_insert(done);
             bar.set_length(total as u64);
             bar.set_position(done as u64);
         },
@@ -100,10 +102,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let RelabelOutcome::Complete(table) = outcome else { anyhow::bail!("relabelling stopped early") };
     let secs = start.elapsed().as_secs_f64();
     print_summary(&table.manifest.summary);
+    let ran = candidates.len().saturating_sub(reused.unwrap_or(0) * common.chunk);
     println!(
-        "{} trials in {secs:.1} s ({:.0} trials/s); wrote {}",
-        candidates.len(),
-        candidates.len() as f64 / secs,
+        "{ran} trials run in {secs:.1} s ({:.0} trials/s), {} reused from an earlier run; wrote {}",
+        ran as f64 / secs,
+        candidates.len() - ran,
         common.out.join("grasps.parquet").display()
     );
     if let Some(path) = common.rrd {

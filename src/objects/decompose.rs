@@ -116,7 +116,8 @@ mod tests {
 
     #[test]
     fn a_convex_mesh_is_one_part_its_own_hull() {
-        let (parts, report) = decompose(&TriMesh::cylinder(0.03, 0.1, 32), &DecomposeOptions::default()).unwrap();
+        let (parts, report) =
+            decompose(&TriMesh::cylinder(0.03, 0.1, 32), &DecomposeOptions::default()).unwrap();
         assert_eq!(parts.len(), 1);
         assert!((report.volume_ratio - 1.0).abs() < 1e-6, "{report:?}");
     }

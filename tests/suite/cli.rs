@@ -69,3 +69,63 @@ fn object_make_and_render_write_an_asset_and_a_cloud() {
     assert!(!ok && stderr.contains("manifest.json") && !stderr.contains("caused by"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn grasps_relabel_then_dataset_build_compose_through_files() {
+    use ngdf::objects::TriMesh;
+    use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+    let dir = std::env::temp_dir().join(format!("ngdf-cli-grasps-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let asset = ObjectAsset::build(
+        "box",
+        ObjectSource::Primitive { shape: "box 5 cm".into() },
+        TriMesh::cuboid([0.025; 3]),
+        Default::default(),
+    )
+    .unwrap();
+    asset.save(dir.join("object")).unwrap();
+    let p = |s: &str| dir.join(s).to_str().unwrap().to_string();
+    let (ok, stdout, stderr) = ngdf(&[
+        "grasps",
+        "relabel",
+        &p("object"),
+        "--count",
+        "24",
+        "--chunk",
+        "8",
+        "--out",
+        &p("grasps"),
+        "--rrd",
+        &p("g.rrd"),
+    ]);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(stdout.contains("| 24 |") && stdout.contains("24 trials run"), "{stdout}");
+    assert!(dir.join("g.rrd").is_file());
+    let (ok, stdout, stderr) = ngdf(&[
+        "dataset",
+        "build",
+        "--object",
+        &p("object"),
+        "--grasps",
+        &p("grasps"),
+        "--out",
+        &p("set"),
+        "--queries",
+        "3000",
+        "--shard-rows",
+        "1000",
+        "--eval-queries",
+        "10",
+        "--views",
+        "1",
+        "--positives",
+        "all",
+    ]);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(dir.join("set/manifest.json").is_file() && dir.join("set/queries_002.parquet").is_file());
+    // A grasp folder that is not one is refused by name.
+    let (ok, _, stderr) =
+        ngdf(&["dataset", "build", "--object", &p("object"), "--grasps", &p("object"), "--out", &p("x")]);
+    assert!(!ok && stderr.contains("manifest.json") && !stderr.contains("panicked"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
