@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 
 fn trials_per_second(asset: &ObjectAsset, n: usize) -> (f64, f64, usize) {
     let candidates =
-        sample_candidates(&asset.mesh, &CandidateOptions { count: n, ..CandidateOptions::default() }, 0)
+        sample_candidates(asset, &CandidateOptions { count: n, ..CandidateOptions::default() }, 0)
             .expect("candidates");
     let scene = ShakeScene::new(asset, ShakeParams::default()).expect("scene");
     let mut data = scene.make_data();
@@ -66,7 +66,7 @@ fn main() {
         ..CandidateOptions::default()
     };
     let on_mug: Vec<_> =
-        sample_candidates(&mug.mesh, &antipodal, 1).expect("grasps").iter().map(|c| c.pose).collect();
+        sample_candidates(mug, &antipodal, 1).expect("grasps").iter().map(|c| c.pose).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let spread: Vec<_> = (0..2000).map(|_| uniform_pose_in_ball(&mut rng, &centre, 0.1)).collect();
     let n_queries = if quick { 100_000 } else { 1_000_000 };

@@ -68,7 +68,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Relabel { object, count, seed, common } => {
             let asset = ObjectAsset::load(&object)?;
             let options = CandidateOptions { count, ..CandidateOptions::default() };
-            let candidates = sample_candidates(&asset.mesh, &options, seed)?;
+            let start = std::time::Instant::now();
+            let candidates = sample_candidates(&asset, &options, seed)?;
+            println!(
+                "sampled {count} collision-free candidates in {:.1} s (seed {seed})",
+                start.elapsed().as_secs_f64()
+            );
             (asset, candidates, GraspOrigin::Sampled { seed, options }, common)
         }
         Command::Import { file, object, frame, common } => {

@@ -14,6 +14,7 @@ use super::hand::HandCollider;
 use crate::geometry::Pose;
 use crate::geometry::random::{uniform_in_ball, uniform_rotation};
 use crate::objects::TriMesh;
+use crate::objects::asset::ObjectAsset;
 use crate::objects::mesh::parry_vector;
 use crate::robot::panda::TCP_OFFSET_M;
 use crate::{Error, Result};
@@ -221,12 +222,13 @@ fn antipodal(
     Some(hand_pose(&centre, &closing, &approach, TCP_OFFSET_M + jitter))
 }
 
-/// Samples `opts.count` candidates on `mesh` (object frame) from `seed`, in a fixed order: the
+/// Samples `opts.count` candidates on `asset`'s mesh (object frame) from `seed`, in a fixed order: the
 /// antipodal ones, then the perturbed, then the random. Deterministic for a seed. An error if
 /// the object offers too few collision-free grasps.
-pub fn sample_candidates(mesh: &TriMesh, opts: &CandidateOptions, seed: u64) -> Result<Vec<Candidate>> {
+pub fn sample_candidates(asset: &ObjectAsset, opts: &CandidateOptions, seed: u64) -> Result<Vec<Candidate>> {
     opts.validate()?;
-    let collider = HandCollider::new(mesh)?;
+    let mesh = &asset.mesh;
+    let collider = HandCollider::new(asset)?;
     let sampler = SurfaceSampler::new(mesh)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n_random = (opts.count as f64 * opts.random_share).round() as usize;

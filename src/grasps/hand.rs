@@ -1,15 +1,16 @@
 //! The open Panda hand as collision boxes (pure geometry, parry3d): candidates whose open hand
-//! would cut into the object are rejected before any simulation.
+//! would cut into the object's convex parts are rejected before any simulation.
 //!
 //! The boxes are mjcf/hand.xml's geoms with both fingers open 0.04 m, in the hand frame; a test
 //! checks them against MuJoCo's compiled model.
 
 use nalgebra::{Point3, Vector3};
-use parry3d::query::{PointQuery, intersection_test};
-use parry3d::shape::{Cuboid, TriMesh as ParryMesh, TriMeshFlags};
+use parry3d::bounding_volume::{Aabb, BoundingVolume};
+use parry3d::query::intersection_test;
+use parry3d::shape::{ConvexPolyhedron, Cuboid, TriMesh as ParryMesh};
 
 use crate::geometry::Pose;
-use crate::objects::TriMesh;
+use crate::objects::asset::ObjectAsset;
 use crate::objects::mesh::parry_vector;
 use crate::{Error, Result};
 
@@ -36,10 +37,13 @@ pub const OPEN_HAND: [HandBox; 5] = [
 /// Height of the pads' centres above the hand origin, along the approach axis (m).
 pub const PAD_CENTRE_Z_M: f64 = 0.10315;
 
-/// An object's mesh prepared for hand-collision and contact queries.
+/// An object prepared for hand-collision and contact queries: its convex parts (what MuJoCo
+/// collides, so a candidate clear of them starts its trial without contact) and its mesh (whose
+/// normals the filter reads).
 pub struct HandCollider {
     mesh: ParryMesh,
     normals: Vec<Vector3<f64>>,
+    parts: Vec<(ConvexPolyhedron, Aabb)>,
 }
 
 impl std::fmt::Debug for HandCollider {
@@ -58,16 +62,30 @@ fn parry_pose(pose: &Pose) -> parry3d::math::Pose {
 }
 
 impl HandCollider {
-    /// Prepares a closed mesh (object frame).
-    pub fn new(mesh: &TriMesh) -> Result<Self> {
-        let parry = mesh.to_parry_with(TriMeshFlags::ORIENTED)?;
+    /// Prepares an object (object frame).
+    pub fn new(asset: &ObjectAsset) -> Result<Self> {
+        let mesh = &asset.mesh;
+        let parry = mesh.to_parry()?;
         if parry.num_triangles() != mesh.triangles.len() {
             return Err(Error::invalid(
                 "object mesh",
                 "parry3d changed its triangles; repair the mesh first",
             ));
         }
-        Ok(HandCollider { mesh: parry, normals: mesh.triangle_normals() })
+        let parts = asset
+            .parts
+            .iter()
+            .enumerate()
+            .map(|(i, part)| {
+                let points: Vec<_> = part.vertices.iter().map(parry_vector).collect();
+                let hull = ConvexPolyhedron::from_convex_hull(&points).ok_or_else(|| {
+                    Error::invalid(format!("convex part {i} of {}", asset.manifest.name), "is flat or empty")
+                })?;
+                let aabb = hull.local_aabb();
+                Ok((hull, aabb))
+            })
+            .collect::<Result<_>>()?;
+        Ok(HandCollider { mesh: parry, normals: mesh.triangle_normals(), parts })
     }
 
     /// The mesh in parry3d's form.
@@ -80,20 +98,20 @@ impl HandCollider {
         self.normals[i]
     }
 
-    /// Whether the open hand at `grasp` (hand pose, object frame) overlaps the object: a box
-    /// crossing the surface, or a box wholly inside.
+    /// Whether the open hand at `grasp` (hand pose, object frame) overlaps any convex part of
+    /// the object (crossing it or inside it: convex tests are solid).
     pub fn open_hand_collides(&self, grasp: &Pose) -> bool {
         let identity = parry3d::math::Pose::IDENTITY;
         OPEN_HAND.iter().any(|b| {
             let centre = grasp * Point3::from(b.centre_m);
             let box_pose = parry_pose(&Pose::from_parts(centre.coords.into(), grasp.rotation));
-            let cuboid = Cuboid::new(parry3d::math::Vector::new(
-                b.half_m[0] as f32,
-                b.half_m[1] as f32,
-                b.half_m[2] as f32,
-            ));
-            intersection_test(&identity, &self.mesh, &box_pose, &cuboid).map_or(true, |i| i.intersecting)
-                || self.mesh.contains_local_point(parry_vector(&centre))
+            let half = parry3d::math::Vector::new(b.half_m[0] as f32, b.half_m[1] as f32, b.half_m[2] as f32);
+            let cuboid = Cuboid::new(half);
+            let box_aabb = cuboid.aabb(&box_pose);
+            self.parts.iter().any(|(hull, aabb)| {
+                aabb.intersects(&box_aabb)
+                    && intersection_test(&identity, hull, &box_pose, &cuboid).map_or(true, |i| i.intersecting)
+            })
         })
     }
 }

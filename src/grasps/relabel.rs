@@ -84,7 +84,7 @@ pub fn relabel(
         return Err(Error::invalid("relabelling threads", "must be at least 1"));
     }
     let scene = ShakeScene::new(asset, shake)?;
-    let collider = HandCollider::new(&asset.mesh)?;
+    let collider = HandCollider::new(asset)?;
     let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);
     for c in candidates {
         let (p, q) = crate::geometry::pose::to_pos_quat_wxyz(&c.pose);

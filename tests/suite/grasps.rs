@@ -155,7 +155,7 @@ fn open_hand_boxes_are_the_mjcf_geoms_with_fingers_open() {
 #[test]
 fn contact_cosine_is_minus_one_across_the_centre_and_follows_the_chord_off_it() {
     let c = cylinder();
-    let collider = HandCollider::new(&c.mesh).unwrap();
+    let collider = HandCollider::new(&c).unwrap();
     let centred = finger_contacts(&collider, &centred_cylinder_grasp()).unwrap();
     // The 48-gon's faces are 7.5 deg apart: across a vertex the normals are 7.5 deg off.
     assert!(centred.cosine() < -0.99, "{}", centred.cosine());
@@ -172,11 +172,11 @@ fn contact_cosine_is_minus_one_across_the_centre_and_follows_the_chord_off_it() 
 fn candidates_are_deterministic_collision_free_and_antipodal() {
     let c = cylinder();
     let opts = CandidateOptions { count: 60, ..CandidateOptions::default() };
-    let a = sample_candidates(&c.mesh, &opts, 7).unwrap();
-    assert_eq!(a, sample_candidates(&c.mesh, &opts, 7).unwrap());
-    assert_ne!(a, sample_candidates(&c.mesh, &opts, 8).unwrap());
+    let a = sample_candidates(&c, &opts, 7).unwrap();
+    assert_eq!(a, sample_candidates(&c, &opts, 7).unwrap());
+    assert_ne!(a, sample_candidates(&c, &opts, 8).unwrap());
     assert_eq!(a.len(), 60);
-    let collider = HandCollider::new(&c.mesh).unwrap();
+    let collider = HandCollider::new(&c).unwrap();
     assert!(a.iter().all(|g| !collider.open_hand_collides(&g.pose)));
     let count = |s: GraspSource| a.iter().filter(|g| g.source == s).count();
     assert_eq!(
@@ -192,13 +192,13 @@ fn candidates_are_deterministic_collision_free_and_antipodal() {
         .count();
     assert!(opposed >= 38, "{opposed} of 42 antipodal grasps have opposed contacts");
     let bad = CandidateOptions { perturbed_share: 0.8, random_share: 0.5, ..opts };
-    assert!(sample_candidates(&c.mesh, &bad, 7).unwrap_err().to_string().contains("candidate shares"));
+    assert!(sample_candidates(&c, &bad, 7).unwrap_err().to_string().contains("candidate shares"));
 }
 
 fn relabel_into(dir: &std::path::Path, threads: usize, stop: Option<usize>) -> RelabelOutcome {
     let c = cylinder();
     let options = CandidateOptions { count: 40, ..CandidateOptions::default() };
-    let candidates = sample_candidates(&c.mesh, &options, 3).unwrap();
+    let candidates = sample_candidates(&c, &options, 3).unwrap();
     let run = RunOptions { threads: Some(threads), chunk_size: 8, stop_after_chunks: stop };
     relabel(
         &c,
