@@ -3,6 +3,7 @@
 mod dataset;
 mod grasps;
 mod info;
+mod model;
 mod object;
 mod robot;
 mod step;
@@ -25,6 +26,8 @@ enum Command {
     Grasps(grasps::Args),
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
     Info(info::Args),
+    /// The field: pretrain the shape encoder, train an NGDF on one or many objects.
+    Model(model::Args),
     /// Objects: make a family member, import a mesh, render what the cameras see.
     Object(object::Args),
     /// Forward kinematics of the Panda at a configuration; a Rerun recording; URDF export.
@@ -39,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(a) => dataset::run(a),
         Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),
+        Command::Model(a) => model::run(a),
         Command::Object(a) => object::run(a),
         Command::Robot(a) => robot::run(a),
         Command::Step(a) => step::run(a),

@@ -9,5 +9,7 @@ pub mod training_set;
 pub mod views;
 
 pub use labels::{GraspSet, Label, Search};
-pub use training_set::{TrainingSetManifest, TrainingSetSpec, build_training_set};
+pub use training_set::{
+    LoadedSet, TrainingSetManifest, TrainingSetSpec, build_training_set, load_training_set,
+};
 pub use views::{View, ViewOptions, render_views};

@@ -278,3 +278,134 @@ impl SeedFromRng for ChaCha8Rng {
         rand::RngCore::next_u64(&mut self)
     }
 }
+
+/// A training set read back into memory, every file checked against the manifest's hashes.
+#[derive(Debug, Clone)]
+pub struct LoadedSet {
+    /// The manifest.
+    pub manifest: TrainingSetManifest,
+    /// SHA-256 of manifest.json.
+    pub manifest_sha256: String,
+    /// Query poses (object frame), the index of their nearest grasp, and whether they validate.
+    pub queries: Vec<(Pose, u32, bool)>,
+    /// The grasp set: positives and their flips (object frame), and whether each validates.
+    pub grasps: Vec<(Pose, bool)>,
+    /// Held-out evaluation queries (object frame).
+    pub eval_queries: Vec<Pose>,
+    /// Training views: the object's pose in the world and the cloud (world frame).
+    pub views: Vec<(Pose, Vec<nalgebra::Point3<f64>>)>,
+}
+
+fn column_f32(df: &DataFrame, name: &str, what: &str) -> Result<Vec<f32>> {
+    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
+    df.column(name)
+        .map_err(bad)?
+        .f32()
+        .map_err(bad)?
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v.ok_or_else(|| Error::invalid(what.to_string(), format!("row {i}: {name} is null"))))
+        .collect()
+}
+
+fn read_poses(df: &DataFrame, what: &str) -> Result<Vec<Pose>> {
+    let cols: Vec<Vec<f32>> = ["px", "py", "pz", "qw", "qx", "qy", "qz"]
+        .iter()
+        .map(|c| column_f32(df, c, what))
+        .collect::<Result<_>>()?;
+    (0..df.height())
+        .map(|i| {
+            let q = nalgebra::Quaternion::new(
+                cols[3][i] as f64,
+                cols[4][i] as f64,
+                cols[5][i] as f64,
+                cols[6][i] as f64,
+            );
+            if (q.norm() - 1.0).abs() > 1e-4 {
+                return Err(Error::invalid(
+                    what.to_string(),
+                    format!("row {i}: quaternion of norm {}", q.norm()),
+                ));
+            }
+            Ok(Pose::from_parts(
+                nalgebra::Translation3::new(cols[0][i] as f64, cols[1][i] as f64, cols[2][i] as f64),
+                nalgebra::UnitQuaternion::new_normalize(q),
+            ))
+        })
+        .collect()
+}
+
+fn read_flags(df: &DataFrame, name: &str, what: &str) -> Result<Vec<bool>> {
+    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
+    Ok(df.column(name).map_err(bad)?.bool().map_err(bad)?.iter().map(|v| v.unwrap_or(false)).collect())
+}
+
+fn read_u32(df: &DataFrame, name: &str, what: &str) -> Result<Vec<u32>> {
+    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
+    Ok(df.column(name).map_err(bad)?.u32().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect())
+}
+
+/// Reads a training-set folder written by [`build_training_set`].
+pub fn load_training_set(dir: impl AsRef<Path>) -> Result<LoadedSet> {
+    let dir = dir.as_ref();
+    let manifest_path = dir.join("manifest.json");
+    let manifest: TrainingSetManifest = read_json(&manifest_path)?;
+    let manifest_sha256 = file_sha256(&manifest_path)?;
+    let mut queries = Vec::new();
+    let mut grasps = Vec::new();
+    let mut eval_queries = Vec::new();
+    let mut views = Vec::new();
+    for entry in &manifest.files {
+        let path = dir.join(&entry.file);
+        if file_sha256(&path)? != entry.sha256 {
+            return Err(Error::invalid(
+                format!("training-set file {}", path.display()),
+                "does not match the manifest's sha256 (edited, or from another build)",
+            ));
+        }
+        let what = path.display().to_string();
+        let df = crate::io::read_parquet(&path)?;
+        if entry.file.starts_with("queries_") {
+            let poses = read_poses(&df, &what)?;
+            let nearest = read_u32(&df, "nearest", &what)?;
+            let val = read_flags(&df, "val", &what)?;
+            queries.extend(poses.into_iter().zip(nearest).zip(val).map(|((p, n), v)| (p, n, v)));
+        } else if entry.file == "positives.parquet" {
+            let poses = read_poses(&df, &what)?;
+            let val = read_flags(&df, "val", &what)?;
+            grasps.extend(poses.into_iter().zip(val));
+        } else if entry.file == "eval_queries.parquet" {
+            eval_queries = read_poses(&df, &what)?;
+        } else if entry.file == "views.parquet" {
+            let poses: Vec<([f64; 3], [f64; 4], usize)> = read_json(dir.join("views.json"))?;
+            let idx = read_u32(&df, "view", &what)?;
+            let xyz: Vec<Vec<f32>> =
+                ["x", "y", "z"].iter().map(|c| column_f32(&df, c, &what)).collect::<Result<_>>()?;
+            views = poses
+                .iter()
+                .enumerate()
+                .map(|(v, (p, q, _))| {
+                    let pose = crate::geometry::pose::from_pos_quat_wxyz("training view pose", *p, *q)?;
+                    let pts = (0..idx.len())
+                        .filter(|&i| idx[i] as usize == v)
+                        .map(|i| nalgebra::Point3::new(xyz[0][i] as f64, xyz[1][i] as f64, xyz[2][i] as f64))
+                        .collect();
+                    Ok((pose, pts))
+                })
+                .collect::<Result<_>>()?;
+        }
+    }
+    if grasps.is_empty() || views.is_empty() || queries.is_empty() {
+        return Err(Error::invalid(
+            format!("training set {}", dir.display()),
+            "lacks queries, positives or views",
+        ));
+    }
+    if queries.iter().any(|q| q.1 as usize >= grasps.len()) {
+        return Err(Error::invalid(
+            format!("training set {}", dir.display()),
+            "a query names a grasp it does not have",
+        ));
+    }
+    Ok(LoadedSet { manifest, manifest_sha256, queries, grasps, eval_queries, views })
+}

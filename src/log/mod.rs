@@ -7,6 +7,7 @@
 pub mod grasps;
 pub mod object;
 pub mod robot;
+pub mod training;
 
 use std::path::{Path, PathBuf};
 

@@ -4,6 +4,7 @@
 mod cli;
 mod dataset;
 mod grasps;
+mod model;
 mod objects;
 mod objects_io;
 mod perception;

@@ -1,0 +1,49 @@
+"""The NGDF network's training step in PyTorch, for benches/train_step.rs to compare against.
+
+Same network as ngdf::model::ngdf (7 + 768 inputs, 8 hidden layers of 512, ReLU, weight
+normalisation on all but the first, softplus), L1 loss, Adam; prints one line per batch size:
+`batch <b> samples_per_s <x>`. Usage: python pytorch_train_step.py THREADS SECONDS BATCH...
+"""
+import sys
+import time
+
+try:
+    import torch
+    from torch import nn
+    from torch.nn.utils import weight_norm
+except ImportError as e:  # the bench reports the skip
+    print(f"skip: PyTorch is not installed ({e}); run scripts/setup-torch.sh")
+    sys.exit(0)
+
+
+def network():
+    layers = [nn.Linear(7 + 768, 512), nn.ReLU()]
+    for _ in range(7):
+        layers += [weight_norm(nn.Linear(512, 512)), nn.ReLU()]
+    layers += [weight_norm(nn.Linear(512, 5)), nn.Softplus()]
+    return nn.Sequential(*layers)
+
+
+def main():
+    threads, seconds = int(sys.argv[1]), float(sys.argv[2])
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    for batch in [int(b) for b in sys.argv[3:]]:
+        net = network()
+        opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+        x, y = torch.randn(batch, 775), torch.rand(batch, 5)
+        for _ in range(5):  # warm-up
+            opt.zero_grad()
+            (net(x) - y).abs().mean().backward()
+            opt.step()
+        steps, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            opt.zero_grad()
+            (net(x) - y).abs().mean().backward()
+            opt.step()
+            steps += 1
+        print(f"batch {batch} samples_per_s {steps * batch / (time.perf_counter() - start):.1f}")
+
+
+main()

@@ -1,0 +1,223 @@
+//! `ngdf model`
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use ngdf::dataset::load_training_set;
+use ngdf::model::adam::AdamParams;
+use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
+use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder};
+use ngdf::model::ngdf::NgdfConfig;
+use ngdf::model::occupancy::{PretrainConfig, load_encoder, pretrain_encoder};
+use ngdf::model::train::{Trainer, prepare_object};
+
+/// Arguments of `ngdf model`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Pretrain the vector-neuron shape encoder on occupancy of bottles, bowls and mugs.
+    PretrainEncoder {
+        /// Output folder (encoder.safetensors, encoder.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// Optimiser steps.
+        #[arg(long, default_value_t = 200)]
+        steps: usize,
+        /// Training shapes per family.
+        #[arg(long, default_value_t = 12)]
+        shapes: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Train an NGDF on one or many objects' training sets.
+    Train {
+        /// Training-set folders (from `ngdf dataset build`), one per object.
+        #[arg(long, required = true, num_args = 1..)]
+        data: Vec<PathBuf>,
+        /// Output folder: the checkpoint (model.safetensors, model.json) and train_log.parquet.
+        #[arg(long)]
+        out: PathBuf,
+        /// Pretrained encoder folder; without it the latent is constant (one object only).
+        #[arg(long)]
+        encoder: Option<PathBuf>,
+        /// Epochs.
+        #[arg(long, default_value_t = 20)]
+        epochs: usize,
+        /// Samples per epoch (default: every training sample once).
+        #[arg(long)]
+        epoch_samples: Option<usize>,
+        /// Batch size.
+        #[arg(long, default_value_t = 256)]
+        batch: usize,
+        /// Adam's learning rate.
+        #[arg(long, default_value_t = 1e-4)]
+        lr: f64,
+        /// Hidden layers and their width.
+        #[arg(long, default_value_t = 8)]
+        layers: usize,
+        /// Width of the hidden layers.
+        #[arg(long, default_value_t = 512)]
+        hidden: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Continue the run whose checkpoint is in --out.
+        #[arg(long)]
+        resume: bool,
+        /// Also write the training curves as a Rerun recording.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
+    },
+}
+
+fn bar(len: u64, prefix: String, unit: &str) -> anyhow::Result<ProgressBar> {
+    let b = ProgressBar::new(len).with_style(
+        ProgressStyle::with_template(&format!(
+            "{{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}} {{msg}}"
+        ))?
+        .progress_chars("=> "),
+    );
+    b.set_prefix(prefix);
+    Ok(b)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Command::PretrainEncoder { out, steps, shapes, seed } => {
+            let config = PretrainConfig { steps, train_shapes: shapes, seed, ..PretrainConfig::default() };
+            let pb = bar(steps as u64, "pretraining the encoder".into(), "steps")?;
+            let report = pretrain_encoder(&config, &out, &mut |step, loss| {
+                pb.set_position(step as u64);
+                pb.set_message(format!("BCE {loss:.3}"));
+            })?;
+            pb.finish_and_clear();
+            println!(
+                "encoder: final BCE {:.4}; held-out IoU {} (mean {:.3}); {:.0} s; wrote {}",
+                report.final_loss,
+                report.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
+                report.mean_test_iou,
+                report.seconds,
+                out.join("encoder.json").display()
+            );
+            Ok(())
+        }
+        Command::Train {
+            data,
+            out,
+            encoder,
+            epochs,
+            epoch_samples,
+            batch,
+            lr,
+            layers,
+            hidden,
+            seed,
+            resume,
+            rrd,
+        } => {
+            let device = ngdf::model::default_device()?;
+            let (enc, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &encoder {
+                Some(dir) => {
+                    let (e, sha) = load_encoder(dir, &device)?;
+                    let config = e.config();
+                    (Box::new(e), EncoderSpec::Vn { config, path: dir.display().to_string(), sha256: sha })
+                }
+                None => {
+                    if data.len() > 1 {
+                        anyhow::bail!(
+                            "several objects need a shape encoder (--encoder DIR) to tell them apart"
+                        );
+                    }
+                    (
+                        Box::new(ConstantEncoder { channels: 256, device: device.clone() }),
+                        EncoderSpec::Constant { channels: 256 },
+                    )
+                }
+            };
+            let mut objects = Vec::new();
+            for dir in &data {
+                let set = load_training_set(dir).with_context(|| format!("loading {}", dir.display()))?;
+                objects.push(prepare_object(dir, &set, enc.as_ref(), 1500)?);
+            }
+            let config = TrainConfig {
+                epochs,
+                epoch_samples,
+                batch,
+                adam: AdamParams { lr, ..AdamParams::default() },
+                seed,
+                ..TrainConfig::default()
+            };
+            let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();
+            let mut trainer = if resume {
+                Trainer::resume(&out, &refs, &config)?
+            } else {
+                let arch = NgdfConfig { layers, hidden, latent_dim: 3 * spec.channels() };
+                Trainer::new(arch, spec, refs, config)?
+            };
+            let per_epoch =
+                epoch_samples.unwrap_or(objects.iter().map(|o| o.train.len()).sum()).div_ceil(batch);
+            let done = trainer.epoch();
+            let pb = bar(
+                ((epochs.saturating_sub(done)) * per_epoch) as u64,
+                format!("training from epoch {done}"),
+                "steps",
+            )?;
+            let start_step = (done * per_epoch) as u64;
+            let rec = rrd.as_ref().map(|p| ngdf::log::Recording::create(p, "ngdf-train")).transpose()?;
+            // Both callbacks note into these; errors of the recording surface after training.
+            let last_step = std::cell::Cell::new(0u64);
+            let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
+            let report = trainer.train(
+                &objects,
+                &out,
+                &mut |step, loss| {
+                    pb.set_position(step.saturating_sub(start_step));
+                    pb.set_message(format!("L1 {loss:.4}"));
+                    last_step.set(step);
+                    if let Some(r) = &rec
+                        && step % 10 == 0
+                        && let Err(e) = ngdf::log::training::log_scalar(r.stream(), "train/loss", step, loss)
+                    {
+                        log_error.borrow_mut().get_or_insert(e);
+                    }
+                },
+                &mut |epoch, val| {
+                    pb.println(format!("epoch {epoch}: validation L1 {val:.5} m"));
+                    if let Some(r) = &rec
+                        && let Err(e) = ngdf::log::training::log_scalar(
+                            r.stream(),
+                            "train/val_loss",
+                            last_step.get(),
+                            val,
+                        )
+                    {
+                        log_error.borrow_mut().get_or_insert(e);
+                    }
+                },
+            )?;
+            pb.finish_and_clear();
+            if let Some(e) = log_error.into_inner() {
+                return Err(e.into());
+            }
+            if let Some(r) = rec {
+                println!("wrote {}", r.finish()?.display());
+            }
+            println!(
+                "trained {} epochs ({} steps) in {:.0} s; validation L1 {:.5} m; wrote {}",
+                report.epochs,
+                report.steps,
+                report.seconds,
+                report.val_losses.last().copied().unwrap_or(f64::NAN),
+                out.join("model.json").display()
+            );
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,110 @@
+//! Adam (Kingma and Ba) over candle variables, with its moments kept as tensors so that a
+//! checkpoint can save them and a resumed run continues exactly (candle's optimiser keeps its
+//! state private).
+
+use std::collections::HashMap;
+
+use candle_core::{Tensor, Var, backprop::GradStore};
+
+use crate::model::candle_err;
+use crate::{Error, Result};
+
+/// Adam's settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdamParams {
+    /// Learning rate.
+    pub lr: f64,
+    /// First-moment decay.
+    pub beta1: f64,
+    /// Second-moment decay.
+    pub beta2: f64,
+    /// Denominator guard.
+    pub eps: f64,
+}
+
+impl Default for AdamParams {
+    fn default() -> Self {
+        AdamParams { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
+    }
+}
+
+/// The optimiser: named variables and their moments.
+pub struct Adam {
+    vars: Vec<(String, Var)>,
+    m: Vec<Tensor>,
+    v: Vec<Tensor>,
+    step: u64,
+    /// Its settings (the learning rate may change between steps).
+    pub params: AdamParams,
+}
+
+impl Adam {
+    /// Adam over `vars` (sorted by name, so the state's order is fixed).
+    pub fn new(mut vars: Vec<(String, Var)>, params: AdamParams) -> Result<Self> {
+        vars.sort_by(|a, b| a.0.cmp(&b.0));
+        let zeros = |v: &Var| v.zeros_like().map_err(candle_err("Adam moments"));
+        let m = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
+        let v2 = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;
+        Ok(Adam { vars, m, v: v2, step: 0, params })
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// One step from the gradients of a backward pass.
+    pub fn step(&mut self, grads: &GradStore) -> Result<()> {
+        self.step += 1;
+        let p = self.params;
+        let t = self.step as i32;
+        let (c1, c2) = (1.0 - p.beta1.powi(t), 1.0 - p.beta2.powi(t));
+        for (i, (name, var)) in self.vars.iter().enumerate() {
+            let Some(g) = grads.get(var) else { continue };
+            let err = candle_err(format!("Adam step of {name}"));
+            let m = ((&self.m[i] * p.beta1).map_err(&err)? + (g * (1.0 - p.beta1)).map_err(&err)?)
+                .map_err(&err)?;
+            let v = ((&self.v[i] * p.beta2).map_err(&err)?
+                + (g.sqr().map_err(&err)? * (1.0 - p.beta2)).map_err(&err)?)
+            .map_err(&err)?;
+            let denom = ((&v / c2).map_err(&err)?.sqrt().map_err(&err)? + p.eps).map_err(&err)?;
+            let update = ((&m / c1).map_err(&err)? / denom).map_err(&err)?;
+            let next = (var.as_tensor() - (update * p.lr).map_err(&err)?).map_err(&err)?;
+            var.set(&next).map_err(&err)?;
+            self.m[i] = m;
+            self.v[i] = v;
+        }
+        Ok(())
+    }
+
+    /// The state as named tensors (`adam.m.NAME`, `adam.v.NAME`, `adam.step`).
+    pub fn state(&self) -> Result<HashMap<String, Tensor>> {
+        let mut out = HashMap::new();
+        for (i, (name, var)) in self.vars.iter().enumerate() {
+            out.insert(format!("adam.m.{name}"), self.m[i].clone());
+            out.insert(format!("adam.v.{name}"), self.v[i].clone());
+            let _ = var;
+        }
+        let step = Tensor::new(
+            &[self.step as f64],
+            self.m.first().map_or(&candle_core::Device::Cpu, |t| t.device()),
+        )
+        .map_err(candle_err("Adam step count"))?;
+        out.insert("adam.step".into(), step);
+        Ok(out)
+    }
+
+    /// Restores a state written by [`Adam::state`].
+    pub fn load_state(&mut self, state: &HashMap<String, Tensor>) -> Result<()> {
+        for (i, (name, _)) in self.vars.iter().enumerate() {
+            let get = |k: String| {
+                state.get(&k).cloned().ok_or_else(|| Error::invalid("checkpoint", format!("has no {k}")))
+            };
+            self.m[i] = get(format!("adam.m.{name}"))?;
+            self.v[i] = get(format!("adam.v.{name}"))?;
+        }
+        let step = state.get("adam.step").ok_or_else(|| Error::invalid("checkpoint", "has no adam.step"))?;
+        self.step = step.to_vec1::<f64>().map_err(candle_err("adam.step"))?[0] as u64;
+        Ok(())
+    }
+}

@@ -1,0 +1,197 @@
+//! Checkpoints: tensors in a safetensors file and a JSON description beside it (architecture,
+//! control points, frames, encoder, data hashes, seed, epoch), written tensors first and JSON
+//! last, each atomically: a folder whose JSON exists and matches its tensors' hash is complete.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+
+use super::adam::AdamParams;
+use super::encoder::VnEncoderConfig;
+use super::ngdf::NgdfConfig;
+use crate::geometry::grasp::CONTROL_POINTS_M;
+use crate::io::{file_sha256, read_json, write_json};
+use crate::model::candle_err;
+use crate::{Error, Result};
+
+/// Writes named tensors to a safetensors file atomically.
+pub fn save_tensors(path: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    let path = path.as_ref();
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".tmp{}", std::process::id()));
+    candle_core::safetensors::save(tensors, &tmp)
+        .map_err(candle_err(format!("saving {}", path.display())))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// Reads a safetensors file.
+pub fn load_tensors(path: impl AsRef<Path>, device: &Device) -> Result<HashMap<String, Tensor>> {
+    let path = path.as_ref();
+    if !path.is_file() {
+        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));
+    }
+    candle_core::safetensors::load(path, device).map_err(candle_err(format!("reading {}", path.display())))
+}
+
+/// Which encoder made the latents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EncoderSpec {
+    /// A constant zero latent (single-object models).
+    Constant {
+        /// Latent channels.
+        channels: usize,
+    },
+    /// A pretrained vector-neuron encoder.
+    Vn {
+        /// Its architecture.
+        config: VnEncoderConfig,
+        /// Its checkpoint folder.
+        path: String,
+        /// SHA-256 of its tensors.
+        sha256: String,
+    },
+}
+
+impl EncoderSpec {
+    /// Latent channels.
+    pub fn channels(&self) -> usize {
+        match self {
+            EncoderSpec::Constant { channels } => *channels,
+            EncoderSpec::Vn { config, .. } => config.latent,
+        }
+    }
+}
+
+/// A training set a model learned from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DataRef {
+    /// Its folder.
+    pub path: String,
+    /// Its object.
+    pub object: String,
+    /// SHA-256 of its manifest.
+    pub manifest_sha256: String,
+}
+
+/// Settings of a training run (everything that decides its result).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Epochs.
+    pub epochs: usize,
+    /// Samples drawn per epoch (`None`: every training sample once).
+    pub epoch_samples: Option<usize>,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam's settings.
+    pub adam: AdamParams,
+    /// Probability of the random-rotation augmentation per sample.
+    pub augment_prob: f64,
+    /// Validation samples evaluated each epoch.
+    pub val_samples: usize,
+    /// The run stops when a batch loss exceeds this multiple of the first epoch's mean.
+    pub divergence_factor: f64,
+    /// The seed of every random choice.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 20,
+            epoch_samples: None,
+            batch: 256,
+            adam: AdamParams::default(),
+            augment_prob: 0.7,
+            val_samples: 4096,
+            divergence_factor: 100.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The JSON half of an NGDF checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NgdfCheckpoint {
+    /// The network's architecture.
+    pub architecture: NgdfConfig,
+    /// Control points of the labels, hand frame (m).
+    pub control_points_m: [[f64; 3]; 5],
+    /// The frames the inputs are in.
+    pub frames: String,
+    /// The encoder of the latents.
+    pub encoder: EncoderSpec,
+    /// The training sets.
+    pub data: Vec<DataRef>,
+    /// The training settings.
+    pub train: TrainConfig,
+    /// Epochs completed.
+    pub epoch: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    /// SHA-256 of model.safetensors.
+    pub tensors_sha256: String,
+    /// Toolkit version.
+    pub ngdf_version: String,
+}
+
+/// Description of the inputs, stored with every checkpoint.
+pub const FRAMES: &str = "query pose = hand frame (Panda `hand`, +z approach, fingers along y) in the frame of the \
+                          point cloud's mean (world axes), as position (m) and unit quaternion w, x, y, z";
+
+impl NgdfCheckpoint {
+    /// A description for a run that has completed `epoch` epochs and `step` steps.
+    pub fn new(
+        architecture: NgdfConfig,
+        encoder: EncoderSpec,
+        data: Vec<DataRef>,
+        train: TrainConfig,
+    ) -> Self {
+        NgdfCheckpoint {
+            architecture,
+            control_points_m: CONTROL_POINTS_M,
+            frames: FRAMES.to_string(),
+            encoder,
+            data,
+            train,
+            epoch: 0,
+            step: 0,
+            tensors_sha256: String::new(),
+            ngdf_version: crate::VERSION.to_string(),
+        }
+    }
+
+    /// Writes `dir/model.safetensors` then `dir/model.json`.
+    pub fn save(&mut self, dir: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
+        let dir = dir.as_ref();
+        let weights = dir.join("model.safetensors");
+        save_tensors(&weights, tensors)?;
+        self.tensors_sha256 = file_sha256(&weights)?;
+        write_json(dir.join("model.json"), self)
+    }
+
+    /// Reads a checkpoint folder; an error if the tensors are not the ones the JSON describes.
+    pub fn load(dir: impl AsRef<Path>, device: &Device) -> Result<(Self, HashMap<String, Tensor>)> {
+        let dir = dir.as_ref();
+        let me: NgdfCheckpoint = read_json(dir.join("model.json"))?;
+        let weights = dir.join("model.safetensors");
+        if file_sha256(&weights)? != me.tensors_sha256 {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.display()),
+                "model.safetensors does not match model.json's tensors_sha256",
+            ));
+        }
+        if me.control_points_m != CONTROL_POINTS_M {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.display()),
+                "was trained with other control points than this toolkit's",
+            ));
+        }
+        let tensors = load_tensors(&weights, device)?;
+        Ok((me, tensors))
+    }
+}

@@ -1,0 +1,171 @@
+//! The trained field as the evaluation and the planner use it: load a checkpoint, give it a
+//! point cloud once (its latent is cached), then ask for distances and their gradient with
+//! respect to the 7 pose numbers (position, quaternion w x y z) for a batch of poses.
+
+use std::path::Path;
+
+use candle_core::{Device, Module, Tensor, Var};
+use candle_nn::{VarBuilder, VarMap};
+use nalgebra::{Point3, Vector3};
+
+use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
+use super::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder};
+use super::ngdf::{NgdfNet, POSE_DIM};
+use super::occupancy::load_encoder;
+use super::train::input_row;
+use super::vn::DTYPE;
+use crate::geometry::Pose;
+use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::model::candle_err;
+use crate::{Error, Result};
+
+/// A trained NGDF and its encoder.
+pub struct FieldModel {
+    /// The checkpoint's description.
+    pub checkpoint: NgdfCheckpoint,
+    net: NgdfNet,
+    encoder: Box<dyn ShapeEncoder>,
+    device: Device,
+}
+
+impl std::fmt::Debug for FieldModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FieldModel").field("checkpoint", &self.checkpoint).finish_non_exhaustive()
+    }
+}
+
+/// The field for one cloud: the model with the cloud's latent cached.
+pub struct Field<'a> {
+    model: &'a FieldModel,
+    latent: Vec<[f32; 3]>,
+    mean: Vector3<f64>,
+}
+
+impl FieldModel {
+    /// Loads a checkpoint folder (and the encoder it names).
+    pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let device = super::default_device()?;
+        let (checkpoint, tensors) = NgdfCheckpoint::load(&dir, &device)?;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
+        let net = NgdfNet::new(checkpoint.architecture, vb)?;
+        for (name, var) in super::train::named_vars(&varmap) {
+            let value =
+                tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
+            var.set(value).map_err(candle_err(&name))?;
+        }
+        let encoder: Box<dyn ShapeEncoder> = match &checkpoint.encoder {
+            EncoderSpec::Constant { channels } => {
+                Box::new(ConstantEncoder { channels: *channels, device: device.clone() })
+            }
+            EncoderSpec::Vn { path, sha256, .. } => {
+                let (enc, hash): (VnEncoder, String) = load_encoder(path, &device)?;
+                if &hash != sha256 {
+                    return Err(Error::invalid(
+                        format!("encoder {path}"),
+                        "is not the one the model was trained with (its hash differs)",
+                    ));
+                }
+                Box::new(enc)
+            }
+        };
+        Ok(FieldModel { checkpoint, net, encoder, device })
+    }
+
+    /// The field of a cloud (world frame), its latent computed once.
+    pub fn for_cloud(&self, cloud: &[Point3<f64>]) -> Result<Field<'_>> {
+        if cloud.is_empty() {
+            return Err(Error::invalid("point cloud", "is empty"));
+        }
+        let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
+        let centred: Vec<[f32; 3]> =
+            cloud.iter().map(|p| (p.coords - mean).map(|v| v as f32).into()).collect();
+        let latent = self.encoder.encode(&[centred])?;
+        let rows: Vec<Vec<f32>> =
+            latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
+        Ok(Field { model: self, latent: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(), mean })
+    }
+}
+
+/// Distances and gradients of a batch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldOutput {
+    /// Per-control-point distances of each pose (m).
+    pub distances: Vec<[f64; N_CONTROL_POINTS]>,
+    /// Gradient of each pose's mean distance with respect to (px, py, pz, qw, qx, qy, qz).
+    pub gradients: Vec<[f64; POSE_DIM]>,
+}
+
+impl Field<'_> {
+    fn input(&self, poses: &[Pose]) -> Result<Tensor> {
+        let mut rows = Vec::with_capacity(poses.len() * (POSE_DIM + 3 * self.latent.len()));
+        for p in poses {
+            let t = p.translation.vector;
+            if !t.iter().chain(p.rotation.coords.iter()).all(|v| v.is_finite()) {
+                return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
+            }
+            let local = Pose::from_parts((t - self.mean).into(), p.rotation);
+            input_row(&local, &self.latent, &mut rows);
+        }
+        Tensor::from_vec(rows, (poses.len(), POSE_DIM + 3 * self.latent.len()), &self.model.device)
+            .map_err(candle_err("field input"))
+    }
+
+    /// Per-control-point distances of world-frame hand poses.
+    pub fn distances(&self, poses: &[Pose]) -> Result<Vec<[f64; N_CONTROL_POINTS]>> {
+        if poses.is_empty() {
+            return Ok(Vec::new());
+        }
+        let out = self.model.net.forward(&self.input(poses)?).map_err(candle_err("field forward"))?;
+        let rows: Vec<Vec<f32>> = out.to_vec2().map_err(candle_err("field output"))?;
+        Ok(rows.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect())
+    }
+
+    /// Distances of raw 7-number poses (position in the world, quaternion w x y z, taken as
+    /// given, normalised or not) and the gradient of each mean distance with respect to them.
+    pub fn evaluate_raw(&self, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
+        if poses.is_empty() {
+            return Ok(FieldOutput { distances: vec![], gradients: vec![] });
+        }
+        let width = POSE_DIM + 3 * self.latent.len();
+        let mut rows = Vec::with_capacity(poses.len() * width);
+        for p in poses {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
+            }
+            rows.extend(
+                [p[0] - self.mean.x, p[1] - self.mean.y, p[2] - self.mean.z].iter().map(|v| *v as f32),
+            );
+            rows.extend(p[3..].iter().map(|v| *v as f32));
+            rows.extend(self.latent.iter().flatten());
+        }
+        let x = Tensor::from_vec(rows, (poses.len(), width), &self.model.device)
+            .map_err(candle_err("field input"))?;
+        let var = Var::from_tensor(&x).map_err(candle_err("field input"))?;
+        let out = self.model.net.forward(var.as_tensor()).map_err(candle_err("field forward"))?;
+        let total = out.mean(1).and_then(|m| m.sum_all()).map_err(candle_err("field mean"))?;
+        let grads = total.backward().map_err(candle_err("field backward"))?;
+        let g = grads.get(&var).ok_or_else(|| Error::invalid("field gradient", "missing"))?;
+        let g = g
+            .narrow(1, 0, POSE_DIM)
+            .and_then(|g| g.to_vec2::<f32>())
+            .map_err(candle_err("field gradient"))?;
+        let d: Vec<Vec<f32>> = out.to_vec2().map_err(candle_err("field output"))?;
+        Ok(FieldOutput {
+            distances: d.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect(),
+            gradients: g.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect(),
+        })
+    }
+
+    /// [`Field::evaluate_raw`] of poses.
+    pub fn evaluate(&self, poses: &[Pose]) -> Result<FieldOutput> {
+        let raw: Vec<[f64; POSE_DIM]> = poses
+            .iter()
+            .map(|p| {
+                let (t, q) = crate::geometry::pose::to_pos_quat_wxyz(p);
+                [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
+            })
+            .collect();
+        self.evaluate_raw(&raw)
+    }
+}

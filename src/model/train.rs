@@ -1,0 +1,467 @@
+//! Training an NGDF on one or many objects: L1 loss on the per-point distances, Adam, each
+//! sample a query paired with a random training view of its object, the random-rotation
+//! augmentation with its label recomputed, validation each epoch, a checkpoint after every
+//! epoch, a Parquet log.
+//!
+//! The encoder is frozen, so each view's latent is computed once. The augmentation turns cloud,
+//! query and grasp together; since the encoder is rotation-equivariant (tested), the turned
+//! cloud's latent is the turned latent, and the views are not re-encoded.
+//!
+//! A query's label is recomputed in the network's frame from the query and its nearest grasp
+//! (both moved by the view's object pose and the augmentation): the L1 control-point metric
+//! depends on the axes, so a label from the object frame would be wrong in any other.
+
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Module, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
+use polars::prelude::{Column, DataFrame, NamedFrom, Series};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::adam::Adam;
+use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig};
+use super::encoder::ShapeEncoder;
+use super::init::seeded_init;
+use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
+use super::vn::DTYPE;
+use crate::dataset::LoadedSet;
+use crate::geometry::Pose;
+use crate::geometry::grasp::{N_CONTROL_POINTS, control_point_distances};
+use crate::geometry::pose::to_pos_quat_wxyz;
+use crate::geometry::random::uniform_rotation;
+use crate::io::write_parquet;
+use crate::model::candle_err;
+use crate::{Error, Result};
+
+/// One training view, ready: the object's pose, the cloud's mean (world) and its latent.
+#[derive(Debug, Clone)]
+pub struct PreparedView {
+    /// Object frame to world.
+    pub object_pose: Pose,
+    /// The cloud's mean, world frame (m).
+    pub mean: Vector3<f64>,
+    /// The latent vectors of the mean-centred cloud.
+    pub latent: Vec<[f32; 3]>,
+}
+
+/// One object's data, ready for training.
+#[derive(Debug, Clone)]
+pub struct TrainObject {
+    /// Where it came from.
+    pub data: DataRef,
+    /// Its views.
+    pub views: Vec<PreparedView>,
+    /// Its grasp set (positives and flips), object frame.
+    pub grasps: Vec<Pose>,
+    /// Training samples: a query (object frame) and its nearest grasp's index.
+    pub train: Vec<(Pose, u32)>,
+    /// Validation samples.
+    pub val: Vec<(Pose, u32)>,
+}
+
+/// Encodes the views of a loaded training set (at most `points` points each, the cloud's first
+/// ones: they are farthest-point ordered) and splits its samples.
+pub fn prepare_object(
+    dir: &Path,
+    set: &LoadedSet,
+    encoder: &dyn ShapeEncoder,
+    points: usize,
+) -> Result<TrainObject> {
+    let mut views = Vec::with_capacity(set.views.len());
+    for (pose, cloud) in &set.views {
+        let n = points.min(cloud.len());
+        let mean = cloud[..n].iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
+        let centred: Vec<[f32; 3]> =
+            cloud[..n].iter().map(|p| (p.coords - mean).map(|v| v as f32).into()).collect();
+        let latent = encoder.encode(&[centred])?;
+        let rows: Vec<Vec<f32>> =
+            latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("view latent"))?;
+        views.push(PreparedView {
+            object_pose: *pose,
+            mean,
+            latent: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(),
+        });
+    }
+    let mut train = Vec::new();
+    let mut val = Vec::new();
+    for &(q, g, is_val) in &set.queries {
+        if is_val { val.push((q, g)) } else { train.push((q, g)) }
+    }
+    for (i, &(g, is_val)) in set.grasps.iter().enumerate() {
+        if is_val { val.push((g, i as u32)) } else { train.push((g, i as u32)) }
+    }
+    Ok(TrainObject {
+        data: DataRef {
+            path: dir.display().to_string(),
+            object: set.manifest.object.clone(),
+            manifest_sha256: set.manifest_sha256.clone(),
+        },
+        views,
+        grasps: set.grasps.iter().map(|g| g.0).collect(),
+        train,
+        val,
+    })
+}
+
+/// The network input of a pose (in the cloud's mean frame) and a latent: 7 + 3 C numbers.
+pub fn input_row(pose: &Pose, latent: &[[f32; 3]], out: &mut Vec<f32>) {
+    let (p, q) = to_pos_quat_wxyz(pose);
+    out.extend(p.iter().chain(q.iter()).map(|v| *v as f32));
+    out.extend(latent.iter().flatten());
+}
+
+/// One sample made concrete: the view it is seen in and the augmentation drawn for it.
+#[derive(Debug, Clone, Copy)]
+struct Draw {
+    object: usize,
+    sample: usize,
+    view: usize,
+    rotation: Option<UnitQuaternion<f64>>,
+    negate_quaternion: bool,
+}
+
+/// Appends the input and label rows of a drawn sample.
+fn sample_rows(objects: &[TrainObject], d: &Draw, val: bool, input: &mut Vec<f32>, label: &mut Vec<f32>) {
+    let o = &objects[d.object];
+    let (q, g) = if val { o.val[d.sample] } else { o.train[d.sample] };
+    let v = &o.views[d.view];
+    let to_cloud = Pose::from_parts(Translation3::from(-v.mean), UnitQuaternion::identity()) * v.object_pose;
+    let (mut qc, mut gc) = (to_cloud * q, to_cloud * o.grasps[g as usize]);
+    let mut latent = v.latent.clone();
+    if let Some(r) = d.rotation {
+        let turn = Pose::from_parts(Translation3::identity(), r);
+        qc = turn * qc;
+        gc = turn * gc;
+        let m = r.to_rotation_matrix();
+        for l in &mut latent {
+            let t = m * Vector3::new(l[0] as f64, l[1] as f64, l[2] as f64);
+            *l = [t.x as f32, t.y as f32, t.z as f32];
+        }
+    }
+    let start = input.len();
+    input_row(&qc, &latent, input);
+    if d.negate_quaternion {
+        // q and -q are one rotation: the network sees both.
+        for x in &mut input[start + 3..start + 7] {
+            *x = -*x;
+        }
+    }
+    label.extend(control_point_distances(&qc, &gc).map(|x| x as f32));
+}
+
+/// One row of the training log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogRow {
+    /// Optimiser step.
+    pub step: u64,
+    /// Epoch (1-based).
+    pub epoch: usize,
+    /// Mean training L1 loss since the last row (m).
+    pub loss: f64,
+    /// Validation L1 (m), at the end of each epoch.
+    pub val_loss: Option<f64>,
+    /// Learning rate.
+    pub lr: f64,
+    /// Training samples per second since the last row.
+    pub samples_per_s: f64,
+}
+
+fn log_frame(rows: &[LogRow]) -> Result<DataFrame> {
+    let n = rows.len();
+    let cols = vec![
+        Column::new("step".into(), rows.iter().map(|r| r.step).collect::<Vec<u64>>()),
+        Column::new("epoch".into(), rows.iter().map(|r| r.epoch as u64).collect::<Vec<u64>>()),
+        Column::new("loss".into(), rows.iter().map(|r| r.loss).collect::<Vec<f64>>()),
+        Series::new("val_loss".into(), rows.iter().map(|r| r.val_loss).collect::<Vec<Option<f64>>>()).into(),
+        Column::new("lr".into(), rows.iter().map(|r| r.lr).collect::<Vec<f64>>()),
+        Column::new("samples_per_s".into(), rows.iter().map(|r| r.samples_per_s).collect::<Vec<f64>>()),
+    ];
+    DataFrame::new(n, cols).map_err(|e| Error::invalid("training log", e.to_string()))
+}
+
+/// What a training run reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    /// Epochs completed (in all, counting a resumed run's earlier ones).
+    pub epochs: usize,
+    /// Steps taken in all.
+    pub steps: u64,
+    /// Validation L1 after each epoch of this run.
+    pub val_losses: Vec<f64>,
+    /// The log of this run.
+    pub log: Vec<LogRow>,
+    /// Wall-clock seconds of this run.
+    pub seconds: f64,
+}
+
+/// A network, its variables and its optimiser.
+pub struct Trainer {
+    /// The network.
+    pub net: NgdfNet,
+    varmap: VarMap,
+    adam: Adam,
+    checkpoint: NgdfCheckpoint,
+    device: Device,
+}
+
+impl Trainer {
+    /// A fresh network initialised from `config.seed`.
+    pub fn new(
+        arch: NgdfConfig,
+        encoder: EncoderSpec,
+        data: Vec<DataRef>,
+        config: TrainConfig,
+    ) -> Result<Self> {
+        if config.batch == 0 || config.epochs == 0 {
+            return Err(Error::invalid("training config", "batch and epochs must be at least 1"));
+        }
+        if arch.latent_dim != 3 * encoder.channels() {
+            return Err(Error::invalid(
+                "NGDF config",
+                format!(
+                    "latent_dim {} is not 3 x the encoder's {} channels",
+                    arch.latent_dim,
+                    encoder.channels()
+                ),
+            ));
+        }
+        let device = super::default_device()?;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
+        let net = NgdfNet::new(arch, vb)?;
+        seeded_init(&varmap, "", config.seed)?;
+        let vars = named_vars(&varmap);
+        let adam = Adam::new(vars, config.adam)?;
+        Ok(Trainer {
+            net,
+            varmap,
+            adam,
+            checkpoint: NgdfCheckpoint::new(arch, encoder, data, config),
+            device,
+        })
+    }
+
+    /// Resumes from a checkpoint folder: weights, Adam's moments, epoch and step. An error if
+    /// the folder was made with other settings or data than `config` and `data`.
+    pub fn resume(dir: impl AsRef<Path>, data: &[DataRef], config: &TrainConfig) -> Result<Self> {
+        let device = super::default_device()?;
+        let (ckpt, tensors) = NgdfCheckpoint::load(&dir, &device)?;
+        if ckpt.data != data || ckpt.train.seed != config.seed || ckpt.train.batch != config.batch {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.as_ref().display()),
+                "was trained on other data or with another seed or batch; start a new run instead",
+            ));
+        }
+        let mut t = Trainer::new(ckpt.architecture, ckpt.encoder.clone(), ckpt.data.clone(), *config)?;
+        for (name, var) in named_vars(&t.varmap) {
+            let value =
+                tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
+            var.set(value).map_err(candle_err(&name))?;
+        }
+        t.adam.load_state(&tensors)?;
+        t.checkpoint.epoch = ckpt.epoch;
+        t.checkpoint.step = ckpt.step;
+        t.checkpoint.train.epochs = config.epochs;
+        let _ = &t.device;
+        Ok(t)
+    }
+
+    /// Epochs completed.
+    pub fn epoch(&self) -> usize {
+        self.checkpoint.epoch
+    }
+
+    /// The weights and Adam's state, named.
+    pub fn tensors(&self) -> Result<std::collections::HashMap<String, Tensor>> {
+        let mut out = self.adam.state()?;
+        for (name, var) in named_vars(&self.varmap) {
+            out.insert(name, var.as_tensor().clone());
+        }
+        Ok(out)
+    }
+
+    fn batch_tensors(&self, input: Vec<f32>, label: Vec<f32>, rows: usize) -> Result<(Tensor, Tensor)> {
+        let width = POSE_DIM + self.net.config().latent_dim;
+        let x = Tensor::from_vec(input, (rows, width), &self.device).map_err(candle_err("batch input"))?;
+        let y = Tensor::from_vec(label, (rows, N_CONTROL_POINTS), &self.device)
+            .map_err(candle_err("batch label"))?;
+        Ok((x, y))
+    }
+
+    /// Mean validation L1 over the first `config.val_samples` validation samples of every object
+    /// (each in view `i mod views`, not augmented).
+    pub fn validate(&self, objects: &[TrainObject]) -> Result<f64> {
+        let per_object = (self.checkpoint.train.val_samples / objects.len().max(1)).max(1);
+        let draws: Vec<Draw> = objects
+            .iter()
+            .enumerate()
+            .flat_map(|(o, obj)| {
+                (0..obj.val.len().min(per_object)).map(move |i| Draw {
+                    object: o,
+                    sample: i,
+                    view: i % obj.views.len(),
+                    rotation: None,
+                    negate_quaternion: false,
+                })
+            })
+            .collect();
+        if draws.is_empty() {
+            return Err(Error::invalid("validation", "the training sets hold no validation samples"));
+        }
+        let mut total = 0.0;
+        for chunk in draws.chunks(1024) {
+            let (mut input, mut label) = (Vec::new(), Vec::new());
+            for d in chunk {
+                sample_rows(objects, d, true, &mut input, &mut label);
+            }
+            let (x, y) = self.batch_tensors(input, label, chunk.len())?;
+            let pred = self.net.forward(&x).map_err(candle_err("validation forward"))?;
+            let l1 = (pred - y)
+                .and_then(|d| d.abs())
+                .and_then(|d| d.sum_all())
+                .and_then(|s| s.to_scalar::<f32>())
+                .map_err(candle_err("validation loss"))?;
+            total += l1 as f64;
+        }
+        Ok(total / (draws.len() * N_CONTROL_POINTS) as f64)
+    }
+
+    /// Trains until `config.epochs` epochs are complete, writing a checkpoint into `out_dir`
+    /// after each and the log (`train_log.parquet`). `on_epoch(epoch, val_loss)` reports.
+    pub fn train(
+        &mut self,
+        objects: &[TrainObject],
+        out_dir: impl AsRef<Path>,
+        on_step: &mut dyn FnMut(u64, f64),
+        on_epoch: &mut dyn FnMut(usize, f64),
+    ) -> Result<TrainReport> {
+        let out_dir: PathBuf = out_dir.as_ref().to_path_buf();
+        let config = self.checkpoint.train;
+        if objects.is_empty() || objects.iter().any(|o| o.train.is_empty() || o.views.is_empty()) {
+            return Err(Error::invalid("training data", "every object needs training samples and views"));
+        }
+        let start = std::time::Instant::now();
+        let mut log: Vec<LogRow> = Vec::new();
+        let mut val_losses = Vec::new();
+        let mut reference: Option<f64> = None;
+        while self.checkpoint.epoch < config.epochs {
+            let epoch = self.checkpoint.epoch + 1;
+            // Each epoch draws from its own stream: a run resumed at an epoch boundary repeats
+            // what the uninterrupted run would have done.
+            let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+            rng.set_stream(100 + epoch as u64);
+            let mut order: Vec<(usize, usize)> = objects
+                .iter()
+                .enumerate()
+                .flat_map(|(o, obj)| (0..obj.train.len()).map(move |i| (o, i)))
+                .collect();
+            match config.epoch_samples {
+                Some(n) => order = (0..n).map(|_| order[rng.random_range(0..order.len())]).collect(),
+                None => order.shuffle(&mut rng),
+            }
+            let (mut window_loss, mut window_n, mut window_start) = (0.0, 0usize, std::time::Instant::now());
+            let mut epoch_loss = (0.0, 0usize);
+            for chunk in order.chunks(config.batch) {
+                let (mut input, mut label) =
+                    (Vec::with_capacity(chunk.len() * 775), Vec::with_capacity(chunk.len() * 5));
+                for &(o, i) in chunk {
+                    let d = Draw {
+                        object: o,
+                        sample: i,
+                        view: rng.random_range(0..objects[o].views.len()),
+                        rotation: rng.random_bool(config.augment_prob).then(|| uniform_rotation(&mut rng)),
+                        negate_quaternion: rng.random_bool(0.5),
+                    };
+                    sample_rows(objects, &d, false, &mut input, &mut label);
+                }
+                let step = self.adam.steps() + 1;
+                if let Some(bad) = input.iter().chain(label.iter()).position(|v| !v.is_finite()) {
+                    return Err(Error::invalid(
+                        format!("training batch at step {step} (epoch {epoch})"),
+                        format!(
+                            "holds a non-finite value (sample {} of the batch); training stopped, the last good checkpoint (epoch {}) is intact",
+                            bad / (input.len() / chunk.len()).max(1),
+                            self.checkpoint.epoch
+                        ),
+                    ));
+                }
+                let (x, y) = self.batch_tensors(input, label, chunk.len())?;
+                let pred = self.net.forward(&x).map_err(candle_err("training forward"))?;
+                let loss = (pred - y)
+                    .and_then(|d| d.abs())
+                    .and_then(|d| d.mean_all())
+                    .map_err(candle_err("L1 loss"))?;
+                let value = loss.to_scalar::<f32>().map_err(candle_err("loss value"))? as f64;
+                let diverged = reference.is_some_and(|r| value > config.divergence_factor * r);
+                if !value.is_finite() || diverged {
+                    return Err(Error::invalid(
+                        format!("training at step {step} (epoch {epoch})"),
+                        format!(
+                            "the loss is {value} ({}); training stopped, the last good checkpoint (epoch {}) is intact; try a lower learning rate",
+                            if diverged { "diverged" } else { "not finite" },
+                            self.checkpoint.epoch
+                        ),
+                    ));
+                }
+                let grads = loss.backward().map_err(candle_err("backward pass"))?;
+                self.adam.step(&grads)?;
+                window_loss += value * chunk.len() as f64;
+                window_n += chunk.len();
+                epoch_loss = (epoch_loss.0 + value * chunk.len() as f64, epoch_loss.1 + chunk.len());
+                on_step(self.adam.steps(), value);
+                if window_n >= 2000 {
+                    log.push(LogRow {
+                        step: self.adam.steps(),
+                        epoch,
+                        loss: window_loss / window_n as f64,
+                        val_loss: None,
+                        lr: self.adam.params.lr,
+                        samples_per_s: window_n as f64 / window_start.elapsed().as_secs_f64(),
+                    });
+                    (window_loss, window_n, window_start) = (0.0, 0, std::time::Instant::now());
+                }
+            }
+            if reference.is_none() {
+                reference = Some(epoch_loss.0 / epoch_loss.1.max(1) as f64);
+            }
+            let val = self.validate(objects)?;
+            log.push(LogRow {
+                step: self.adam.steps(),
+                epoch,
+                loss: if window_n > 0 {
+                    window_loss / window_n as f64
+                } else {
+                    epoch_loss.0 / epoch_loss.1.max(1) as f64
+                },
+                val_loss: Some(val),
+                lr: self.adam.params.lr,
+                samples_per_s: window_n.max(1) as f64 / window_start.elapsed().as_secs_f64(),
+            });
+            val_losses.push(val);
+            self.checkpoint.epoch = epoch;
+            self.checkpoint.step = self.adam.steps();
+            let tensors = self.tensors()?;
+            self.checkpoint.save(&out_dir, &tensors)?;
+            write_parquet(out_dir.join("train_log.parquet"), &mut log_frame(&log)?)?;
+            on_epoch(epoch, val);
+        }
+        Ok(TrainReport {
+            epochs: self.checkpoint.epoch,
+            steps: self.adam.steps(),
+            val_losses,
+            log,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// The variables of a varmap, with their names.
+pub fn named_vars(varmap: &VarMap) -> Vec<(String, candle_core::Var)> {
+    let data = varmap.data().lock().expect("varmap lock");
+    let mut v: Vec<(String, candle_core::Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}

@@ -1,0 +1,291 @@
+//! The field: encoder equivariance, the network learning, pose gradients, checkpoints, and
+//! training that stops cleanly.
+
+use candle_core::{Module, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use nalgebra::{Point3, Vector3};
+use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set, load_training_set};
+use ngdf::geometry::Pose;
+use ngdf::geometry::random::{uniform_pose_in_ball, uniform_rotation};
+use ngdf::grasps::table::{GraspManifest, GraspOrigin, GraspRecord, GraspSummary, GraspTable};
+use ngdf::grasps::{GraspSource, ShakeParams};
+use ngdf::model::adam::AdamParams;
+use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
+use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder, VnEncoderConfig};
+use ngdf::model::field::FieldModel;
+use ngdf::model::init::seeded_init;
+use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::train::{TrainObject, Trainer, prepare_object};
+use ngdf::objects::TriMesh;
+use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+fn small_encoder() -> VnEncoder {
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
+    let enc = VnEncoder::new(VnEncoderConfig { k: 8, hidden: 16, latent: 12, blocks: 2 }, vb).unwrap();
+    seeded_init(&varmap, "", 1).unwrap();
+    enc
+}
+
+fn cloud(n: usize, seed: u64) -> Vec<[f32; 3]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let p = ngdf::geometry::random::uniform_in_ball(&mut rng, &Point3::origin(), 0.1);
+            // An anisotropic blob, so that no rotation maps it onto itself.
+            [p.x as f32 * 1.5, p.y as f32, p.z as f32 * 0.6]
+        })
+        .collect()
+}
+
+#[test]
+fn vn_encoder_is_rotation_equivariant_and_point_order_invariant() {
+    let enc = small_encoder();
+    let c = cloud(120, 2);
+    let z = enc.encode(std::slice::from_ref(&c)).unwrap().squeeze(0).unwrap().to_vec2::<f32>().unwrap();
+    let scale = z.iter().flatten().map(|v| v.abs()).fold(0.0f32, f32::max);
+    assert!(scale > 1e-3, "latent is degenerate: {scale}");
+    let r = uniform_rotation(&mut ChaCha8Rng::seed_from_u64(5));
+    let turned: Vec<[f32; 3]> = c
+        .iter()
+        .map(|p| {
+            let v = r * Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+            [v.x as f32, v.y as f32, v.z as f32]
+        })
+        .collect();
+    let zr = enc.encode(&[turned]).unwrap().squeeze(0).unwrap().to_vec2::<f32>().unwrap();
+    let mut worst = 0.0f32;
+    for (a, b) in z.iter().zip(&zr) {
+        let expect = r * Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+        for k in 0..3 {
+            worst = worst.max((expect[k] as f32 - b[k]).abs());
+        }
+    }
+    assert!(worst < 1e-4 * scale.max(1.0), "rotated latent differs by {worst} (scale {scale})");
+    let mut shuffled = c.clone();
+    shuffled.shuffle(&mut ChaCha8Rng::seed_from_u64(9));
+    let zs = enc.encode(&[shuffled]).unwrap().squeeze(0).unwrap().to_vec2::<f32>().unwrap();
+    let diff = z.iter().flatten().zip(zs.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(diff < 1e-5 * scale.max(1.0), "shuffled latent differs by {diff}");
+}
+
+#[test]
+fn ngdf_network_overfits_a_tiny_batch() {
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
+    let net = NgdfNet::new(NgdfConfig { layers: 8, hidden: 64, latent_dim: 6 }, vb).unwrap();
+    seeded_init(&varmap, "", 3).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for _ in 0..32 {
+        let q = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3);
+        let g = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.05);
+        ngdf::model::train::input_row(&q, &[[0.1, 0.2, 0.3], [0.0, -0.1, 0.2]], &mut x);
+        y.extend(ngdf::geometry::grasp::control_point_distances(&q, &g).map(|v| v as f32));
+    }
+    let x = Tensor::from_vec(x, (32, 13), &candle_core::Device::Cpu).unwrap();
+    let y = Tensor::from_vec(y, (32, 5), &candle_core::Device::Cpu).unwrap();
+    let mut adam = ngdf::model::adam::Adam::new(
+        ngdf::model::train::named_vars(&varmap),
+        AdamParams { lr: 1e-3, ..AdamParams::default() },
+    )
+    .unwrap();
+    let loss_of = |net: &NgdfNet| (net.forward(&x).unwrap() - &y).unwrap().abs().unwrap().mean_all().unwrap();
+    let first = loss_of(&net).to_scalar::<f32>().unwrap();
+    for _ in 0..400 {
+        let loss = loss_of(&net);
+        adam.step(&loss.backward().unwrap()).unwrap();
+    }
+    let last = loss_of(&net).to_scalar::<f32>().unwrap();
+    assert!(last < first / 10.0, "L1 went from {first} to {last}");
+}
+
+/// A small training set on a 6 cm box with synthetic positives.
+fn tiny_set(root: &std::path::Path) -> std::path::PathBuf {
+    let asset = ObjectAsset::build(
+        "box",
+        ObjectSource::Primitive { shape: "box 6 cm".into() },
+        TriMesh::cuboid([0.03; 3]),
+        Default::default(),
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let records = (0..40)
+        .map(|i| GraspRecord {
+            id: i,
+            source: GraspSource::Imported,
+            pose: uniform_pose_in_ball(&mut rng, &Point3::new(0.0, 0.0, 0.0), 0.08),
+            success: true,
+            failed_stage: None,
+            final_gap_m: 0.06,
+            contact_cosine: Some(-1.0),
+        })
+        .collect();
+    let table = GraspTable {
+        manifest: GraspManifest {
+            object: "box".into(),
+            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+            origin: GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() },
+            shake: ShakeParams::default(),
+            physical_parameters: vec![],
+            summary: GraspSummary {
+                candidates: 40,
+                positives: 40,
+                positives_filtered: 40,
+                failures_by_stage: Default::default(),
+                by_source: Default::default(),
+            },
+            table_sha256: "t".into(),
+            ngdf_version: "test".into(),
+            mujoco_version: "test".into(),
+        },
+        records,
+    };
+    let spec = TrainingSetSpec {
+        queries: 1500,
+        shard_rows: 1500,
+        eval_queries: 10,
+        views: ViewOptions { views: 2, points: 100, noise_m: 0.0 },
+        ..TrainingSetSpec::default()
+    };
+    let dir = root.join("set");
+    build_training_set(&asset, &table, &spec, &dir, &mut |_, _| {}).unwrap();
+    dir
+}
+
+fn objects(dir: &std::path::Path) -> Vec<TrainObject> {
+    let set = load_training_set(dir).unwrap();
+    let enc = ConstantEncoder { channels: 2, device: candle_core::Device::Cpu };
+    vec![prepare_object(dir, &set, &enc, 100).unwrap()]
+}
+
+fn config(epochs: usize) -> TrainConfig {
+    TrainConfig {
+        epochs,
+        epoch_samples: Some(512),
+        batch: 64,
+        adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
+        val_samples: 256,
+        seed: 5,
+        ..TrainConfig::default()
+    }
+}
+
+fn trainer(objs: &[TrainObject], epochs: usize) -> Trainer {
+    Trainer::new(
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        EncoderSpec::Constant { channels: 2 },
+        objs.iter().map(|o| o.data.clone()).collect(),
+        config(epochs),
+    )
+    .unwrap()
+}
+
+#[test]
+fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_differences() {
+    let root = std::env::temp_dir().join(format!("ngdf-model-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let objs = objects(&tiny_set(&root));
+
+    // Two epochs straight, against one epoch, a restart from its checkpoint, one more.
+    let mut straight = trainer(&objs, 2);
+    let report = straight.train(&objs, root.join("straight"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    assert_eq!(report.val_losses.len(), 2);
+    assert!(report.val_losses.iter().all(|v| v.is_finite() && *v > 0.0));
+    let mut first = trainer(&objs, 1);
+    first.train(&objs, root.join("resumed"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
+    let mut resumed = Trainer::resume(root.join("resumed"), &data, &config(2)).unwrap();
+    assert_eq!(resumed.epoch(), 1);
+    resumed.train(&objs, root.join("resumed"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    let (a, b) = (straight.tensors().unwrap(), resumed.tensors().unwrap());
+    for (name, t) in &a {
+        let diff = (t - &b[name]).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap();
+        assert_eq!(
+            diff.to_dtype(candle_core::DType::F64).unwrap().to_scalar::<f64>().unwrap(),
+            0.0,
+            "{name}"
+        );
+    }
+    assert!(root.join("straight/train_log.parquet").is_file());
+
+    // The checkpoint loads by path and answers as the trainer's network does.
+    let model = FieldModel::load(root.join("straight")).unwrap();
+    let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
+    let field = model.for_cloud(&cloud).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let poses: Vec<Pose> = (0..6).map(|_| uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3)).collect();
+    let out = field.evaluate(&poses).unwrap();
+    let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / 2.0;
+    let mut x = Vec::new();
+    for p in &poses {
+        let local = Pose::from_parts((p.translation.vector - mean).into(), p.rotation);
+        ngdf::model::train::input_row(&local, &[[0.0; 3], [0.0; 3]], &mut x);
+    }
+    let direct =
+        straight.net.forward(&Tensor::from_vec(x, (6, 13), &candle_core::Device::Cpu).unwrap()).unwrap();
+    let direct: Vec<Vec<f32>> = direct.to_vec2().unwrap();
+    for (d, o) in direct.iter().zip(&out.distances) {
+        for k in 0..5 {
+            assert_eq!(d[k] as f64, o[k]);
+        }
+    }
+    // The pose gradient against central differences (single precision: steps of 1e-3).
+    for (p, g) in poses.iter().zip(&out.gradients) {
+        let (t, q) = ngdf::geometry::pose::to_pos_quat_wxyz(p);
+        let base = [t[0], t[1], t[2], q[0], q[1], q[2], q[3]];
+        for i in 0..7 {
+            let h = 1e-3;
+            let mut up = base;
+            let mut down = base;
+            up[i] += h;
+            down[i] -= h;
+            let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
+            let fd = (f(up) - f(down)) / (2.0 * h);
+            assert!(
+                (fd - g[i]).abs() < 2e-3 + 0.05 * fd.abs(),
+                "d/dx{i}: {} vs finite difference {fd}",
+                g[i]
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_nan_in_a_batch_or_a_diverging_loss_stops_training_and_keeps_the_last_checkpoint() {
+    let root = std::env::temp_dir().join(format!("ngdf-model-nan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let mut objs = objects(&tiny_set(&root));
+    let dir = root.join("run");
+    let mut good = trainer(&objs, 1);
+    good.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    let before = std::fs::read(dir.join("model.safetensors")).unwrap();
+    for v in &mut objs[0].views {
+        v.latent[0][1] = f32::NAN;
+    }
+    let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
+    let mut resumed = Trainer::resume(&dir, &data, &config(2)).unwrap();
+    let err = resumed.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
+    assert!(err.contains("non-finite") && err.contains("epoch 1"), "{err}");
+    assert_eq!(std::fs::read(dir.join("model.safetensors")).unwrap(), before);
+    FieldModel::load(&dir).unwrap();
+
+    // A loss far above the first epoch's stops the run too (here the threshold is set so low
+    // that the second epoch's first batch trips it), and the first epoch's checkpoint stays.
+    let objs = objects(&root.join("set"));
+    let mut t = Trainer::new(
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        EncoderSpec::Constant { channels: 2 },
+        data,
+        TrainConfig { divergence_factor: 1e-3, ..config(2) },
+    )
+    .unwrap();
+    let err = t.train(&objs, root.join("blown"), &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
+    assert!(err.contains("diverged") && err.contains("training stopped"), "{err}");
+    assert_eq!(FieldModel::load(root.join("blown")).unwrap().checkpoint.epoch, 1);
+    let _ = std::fs::remove_dir_all(&root);
+}
