@@ -33,5 +33,11 @@ pub mod sim;
 
 pub use error::{Error, Result};
 
+/// mimalloc for every program that links the toolkit: candle allocates a fresh buffer for every
+/// tensor op, and glibc's allocator hands megabyte buffers back to the kernel each time, so that
+/// page faults and page zeroing took a third of a training step (measured with perf).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The toolkit's version, from Cargo.toml.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

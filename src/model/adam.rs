@@ -62,6 +62,9 @@ impl Adam {
         for (i, (name, var)) in self.vars.iter().enumerate() {
             let Some(g) = grads.get(var) else { continue };
             let err = candle_err(format!("Adam step of {name}"));
+            // Gradients of transposed operands come back strided; candle's element-wise ops on
+            // strided tensors are many times slower than on contiguous ones.
+            let g = &g.contiguous().map_err(&err)?;
             let m = ((&self.m[i] * p.beta1).map_err(&err)? + (g * (1.0 - p.beta1)).map_err(&err)?)
                 .map_err(&err)?;
             let v = ((&self.v[i] * p.beta2).map_err(&err)?
