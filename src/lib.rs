@@ -7,6 +7,7 @@
 //! - [`kinematics`]: serial chains from URDF, FK, Jacobians, IK (pure).
 //! - [`objects`]: procedural bottles, bowls and mugs as watertight meshes.
 //! - [`dataset`]: training sets: labelled query poses, positives, evaluation queries, clouds.
+//! - [`eval`]: success rates with Wilson intervals, the level-set optimiser.
 //! - [`grasps`]: grasp candidates, MuJoCo shaking trials, the contact-normal filter.
 //! - [`perception`]: depth cameras by ray casting, point clouds.
 //! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
@@ -20,6 +21,7 @@
 
 pub mod dataset;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod grasps;
 pub mod io;

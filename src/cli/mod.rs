@@ -1,6 +1,7 @@
 //! Subcommands of the `ngdf` binary.
 
 mod dataset;
+mod eval;
 mod grasps;
 mod info;
 mod model;
@@ -22,6 +23,8 @@ pub struct Cli {
 enum Command {
     /// Training sets: labelled query poses, positives, evaluation queries and training views.
     Dataset(dataset::Args),
+    /// Evaluation: the level-set evaluation of a trained field (a row of the paper's Table I).
+    Eval(eval::Args),
     /// Grasp data: sample candidates and label them by shaking in MuJoCo; relabel a published set.
     Grasps(grasps::Args),
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
@@ -40,6 +43,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset(a) => dataset::run(a),
+        Command::Eval(a) => eval::run(a),
         Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),
         Command::Model(a) => model::run(a),

@@ -10,7 +10,7 @@ use crate::grasps::table::{GraspRecord, GraspSummary};
 
 /// The marker in the hand frame: a stem from the origin to the finger bases, the bar across,
 /// both fingers up to their tips (fully open).
-fn marker(pose: &Pose) -> Vec<[f32; 3]> {
+pub fn marker(pose: &Pose) -> Vec<[f32; 3]> {
     let (base, tip, half) = (0.0584, 0.1123, 0.04);
     [[0.0, half, tip], [0.0, half, base], [0.0, -half, base], [0.0, -half, tip]]
         .iter()

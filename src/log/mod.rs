@@ -5,6 +5,7 @@
 //! under the final name. Open one with `rerun FILE.rrd`.
 
 pub mod grasps;
+pub mod levelset;
 pub mod object;
 pub mod robot;
 pub mod training;

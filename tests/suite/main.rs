@@ -3,6 +3,7 @@
 
 mod cli;
 mod dataset;
+mod eval;
 mod grasps;
 mod model;
 mod objects;

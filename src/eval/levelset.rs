@@ -1,0 +1,176 @@
+//! The level-set optimiser: from query poses, Adam on the 7 pose numbers (position, quaternion)
+//! down the field's mean predicted distance, the quaternion renormalised before every forward
+//! pass (PROTOCOL.md: lr 1e-3, 3000 steps). All queries run together as one batch.
+
+use nalgebra::{Quaternion, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::Pose;
+use crate::geometry::grasp::{N_CONTROL_POINTS, grasp_distance};
+use crate::{Error, Result};
+
+/// Something that gives distances and their pose gradients for raw 7-number poses (position,
+/// quaternion w x y z, normalised by the caller): the trained field, or an analytic one.
+pub trait PoseField {
+    /// Per pose: the mean predicted distance and its gradient with respect to the 7 numbers.
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>>;
+}
+
+impl PoseField for crate::model::field::Field<'_> {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
+        let out = self.evaluate_raw(poses)?;
+        Ok(out
+            .distances
+            .iter()
+            .zip(out.gradients)
+            .map(|(d, g)| (d.iter().sum::<f64>() / N_CONTROL_POINTS as f64, g))
+            .collect())
+    }
+}
+
+/// An analytic field with a known zero set: the mean control-point distance to the nearest of
+/// a few grasps (and their flips), its gradient by central differences. For testing optimisers.
+#[derive(Debug, Clone)]
+pub struct NearestGraspField {
+    /// The grasps whose poses are the zero set (world frame).
+    pub grasps: Vec<Pose>,
+}
+
+/// A pose from 7 numbers, the quaternion normalised.
+pub fn pose_from_raw(p: &[f64; 7]) -> Result<Pose> {
+    let q = Quaternion::new(p[3], p[4], p[5], p[6]);
+    if !p.iter().all(|v| v.is_finite()) || q.norm() < 1e-9 {
+        return Err(Error::invalid("pose", format!("{p:?} is not a pose")));
+    }
+    Ok(Pose::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::new_normalize(q)))
+}
+
+/// The 7 numbers of a pose.
+pub fn raw_from_pose(pose: &Pose) -> [f64; 7] {
+    let (t, q) = crate::geometry::pose::to_pos_quat_wxyz(pose);
+    [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
+}
+
+impl NearestGraspField {
+    fn value(&self, p: &[f64; 7]) -> Result<f64> {
+        let pose = pose_from_raw(p)?;
+        Ok(self
+            .grasps
+            .iter()
+            .flat_map(|g| [*g, crate::geometry::grasp::flip_about_approach(g)])
+            .map(|g| grasp_distance(&pose, &g))
+            .fold(f64::INFINITY, f64::min))
+    }
+}
+
+impl PoseField for NearestGraspField {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
+        poses
+            .iter()
+            .map(|p| {
+                let v = self.value(p)?;
+                let mut g = [0.0; 7];
+                for i in 0..7 {
+                    let h = 1e-6;
+                    let (mut up, mut down) = (*p, *p);
+                    up[i] += h;
+                    down[i] -= h;
+                    g[i] = (self.value(&up)? - self.value(&down)?) / (2.0 * h);
+                }
+                Ok((v, g))
+            })
+            .collect()
+    }
+}
+
+/// Settings of [`optimise_poses`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LevelSetOptions {
+    /// Adam steps.
+    pub steps: usize,
+    /// Adam's learning rate (the original's code used 1e-3; its paper says 1e-4).
+    pub lr: f64,
+    /// Adam's moment decays.
+    pub betas: (f64, f64),
+    /// Every this many steps a pose is kept for the path (0: none).
+    pub record_every: usize,
+}
+
+impl Default for LevelSetOptions {
+    fn default() -> Self {
+        LevelSetOptions { steps: 3000, lr: 1e-3, betas: (0.9, 0.999), record_every: 50 }
+    }
+}
+
+/// One optimised query.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LevelSetPath {
+    /// Where it started.
+    pub start: Pose,
+    /// Where it ended.
+    pub end: Pose,
+    /// The predicted mean distance at the end (m).
+    pub final_distance: f64,
+    /// (step, pose) every `record_every` steps.
+    pub path: Vec<(usize, Pose)>,
+}
+
+/// Optimises every query down `field` together.
+pub fn optimise_poses(
+    field: &dyn PoseField,
+    queries: &[Pose],
+    opts: &LevelSetOptions,
+) -> Result<Vec<LevelSetPath>> {
+    if opts.lr.is_nan() || opts.lr <= 0.0 {
+        return Err(Error::invalid("level-set learning rate", format!("{} is not positive", opts.lr)));
+    }
+    let mut x: Vec<[f64; 7]> = queries.iter().map(raw_from_pose).collect();
+    let mut m = vec![[0.0; 7]; x.len()];
+    let mut v = vec![[0.0; 7]; x.len()];
+    let mut paths: Vec<Vec<(usize, Pose)>> = queries.iter().map(|q| vec![(0, *q)]).collect();
+    let (b1, b2) = opts.betas;
+    let mut last = vec![0.0; x.len()];
+    for step in 1..=opts.steps {
+        for p in &mut x {
+            let n = (p[3] * p[3] + p[4] * p[4] + p[5] * p[5] + p[6] * p[6]).sqrt();
+            if n.is_nan() || n < 1e-12 {
+                return Err(Error::invalid(
+                    "level-set optimisation",
+                    format!("a quaternion collapsed at step {step}"),
+                ));
+            }
+            for c in &mut p[3..] {
+                *c /= n;
+            }
+        }
+        let out = field.mean_distance_and_gradient(&x)?;
+        let (c1, c2) = (1.0 - b1.powi(step as i32), 1.0 - b2.powi(step as i32));
+        for (i, (d, g)) in out.iter().enumerate() {
+            last[i] = *d;
+            for k in 0..7 {
+                m[i][k] = b1 * m[i][k] + (1.0 - b1) * g[k];
+                v[i][k] = b2 * v[i][k] + (1.0 - b2) * g[k] * g[k];
+                x[i][k] -= opts.lr * (m[i][k] / c1) / ((v[i][k] / c2).sqrt() + 1e-8);
+            }
+        }
+        if opts.record_every > 0 && step % opts.record_every == 0 {
+            for (i, p) in x.iter().enumerate() {
+                paths[i].push((step, pose_from_raw(p)?));
+            }
+        }
+    }
+    // The distance of the final (renormalised) poses.
+    let ends: Vec<Pose> = x.iter().map(pose_from_raw).collect::<Result<_>>()?;
+    let end_raw: Vec<[f64; 7]> = ends.iter().map(raw_from_pose).collect();
+    let finals = if opts.steps > 0 { field.mean_distance_and_gradient(&end_raw)? } else { vec![] };
+    Ok(queries
+        .iter()
+        .enumerate()
+        .map(|(i, q)| LevelSetPath {
+            start: *q,
+            end: ends[i],
+            final_distance: finals.get(i).map_or(last[i], |f| f.0),
+            path: std::mem::take(&mut paths[i]),
+        })
+        .collect())
+}

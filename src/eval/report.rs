@@ -1,0 +1,105 @@
+//! The level-set evaluation of a trained field on one object (the paper's Table I, one row):
+//! held-out queries optimised onto the zero set, then each final pose measured against the
+//! training positives, run through the shaking trial and checked for collision.
+
+use serde::{Deserialize, Serialize};
+
+use super::levelset::{LevelSetOptions, LevelSetPath, optimise_poses};
+use super::stats::Rate;
+use crate::dataset::{GraspSet, LoadedSet, Search};
+use crate::geometry::Pose;
+use crate::grasps::{HandCollider, ShakeParams, ShakeScene};
+use crate::model::field::FieldModel;
+use crate::objects::asset::ObjectAsset;
+use crate::{Error, Result};
+
+/// One optimised query, measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct QueryResult {
+    /// Final pose, object frame: position and quaternion w x y z.
+    pub final_pose: [f64; 7],
+    /// The field's mean distance there (m).
+    pub predicted_distance: f64,
+    /// Mean control-point distance to the closest training positive (m).
+    pub train_set_error: f64,
+    /// Whether the shaking trial held.
+    pub success: bool,
+    /// Whether the open hand overlaps the object there.
+    pub collides: bool,
+}
+
+/// A level-set evaluation of one model on one object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LevelSetReport {
+    /// Object name.
+    pub object: String,
+    /// Grasp success.
+    pub success: Rate,
+    /// Open-hand collisions.
+    pub collision: Rate,
+    /// Mean train-set error (m).
+    pub mean_train_set_error: f64,
+    /// Mean final predicted distance (m).
+    pub mean_predicted_distance: f64,
+    /// Per query.
+    pub queries: Vec<QueryResult>,
+    /// The optimiser's settings.
+    pub options: LevelSetOptions,
+    /// Seconds spent optimising.
+    pub optimise_s: f64,
+}
+
+/// Optimises the first `n` held-out queries of `set` on `model`, the object seen in training
+/// view `view`, and measures them. Returns the report and the paths (world frame).
+pub fn evaluate_level_set(
+    model: &FieldModel,
+    set: &LoadedSet,
+    asset: &ObjectAsset,
+    n: usize,
+    view: usize,
+    opts: &LevelSetOptions,
+) -> Result<(LevelSetReport, Vec<LevelSetPath>, Pose)> {
+    let (object_pose, cloud) = set
+        .views
+        .get(view)
+        .ok_or_else(|| Error::invalid("evaluation view", format!("the set has no view {view}")))?;
+    let queries: Vec<Pose> = set.eval_queries.iter().take(n).map(|q| object_pose * q).collect();
+    if queries.is_empty() {
+        return Err(Error::invalid("evaluation queries", "the training set holds none"));
+    }
+    let field = model.for_cloud(cloud)?;
+    let start = std::time::Instant::now();
+    let paths = optimise_poses(&field, &queries, opts)?;
+    let optimise_s = start.elapsed().as_secs_f64();
+    let train: Vec<Pose> = set.grasps.iter().step_by(2).filter(|g| !g.1).map(|g| g.0).collect();
+    let train_set = GraspSet::new(&train)?;
+    let shake = ShakeScene::new(asset, ShakeParams::default())?;
+    let collider = HandCollider::new(asset)?;
+    let mut data = shake.make_data();
+    let mut results = Vec::with_capacity(paths.len());
+    for p in &paths {
+        let local = object_pose.inverse() * p.end;
+        let (_, label) = train_set.nearest(&local, Search::Tree);
+        let outcome = shake.run(&mut data, &local)?;
+        results.push(QueryResult {
+            final_pose: super::levelset::raw_from_pose(&local),
+            predicted_distance: p.final_distance,
+            train_set_error: label.iter().sum::<f64>() / label.len() as f64,
+            success: outcome.success,
+            collides: collider.open_hand_collides(&local),
+        });
+    }
+    let n = results.len();
+    let mean = |f: &dyn Fn(&QueryResult) -> f64| results.iter().map(f).sum::<f64>() / n as f64;
+    let report = LevelSetReport {
+        object: set.manifest.object.clone(),
+        success: Rate::new(results.iter().filter(|r| r.success).count(), n),
+        collision: Rate::new(results.iter().filter(|r| r.collides).count(), n),
+        mean_train_set_error: mean(&|r| r.train_set_error),
+        mean_predicted_distance: mean(&|r| r.predicted_distance),
+        queries: results,
+        options: *opts,
+        optimise_s,
+    };
+    Ok((report, paths, *object_pose))
+}

@@ -1,0 +1,58 @@
+//! A level-set run: each query's path of gripper poses over the iterations on an `iteration`
+//! timeline, the final poses with their closest training grasps, and a slice of the field.
+
+use nalgebra::Point3;
+
+use super::grasps::marker;
+use super::log_err;
+use crate::Result;
+use crate::eval::LevelSetPath;
+use crate::geometry::Pose;
+
+/// Logs the paths under `{path}/queries/NN` (world frame).
+pub fn log_paths(rec: &rerun::RecordingStream, path: &str, paths: &[LevelSetPath]) -> Result<()> {
+    let steps: Vec<usize> = paths.first().map(|p| p.path.iter().map(|s| s.0).collect()).unwrap_or_default();
+    for (k, step) in steps.iter().enumerate() {
+        rec.set_time_sequence("iteration", *step as i64);
+        let strips =
+            rerun::LineStrips3D::new(paths.iter().filter_map(|p| p.path.get(k).map(|s| marker(&s.1))))
+                .with_colors([rerun::Color::from_rgb(90, 140, 255)])
+                .with_radii([0.0008f32]);
+        let p = format!("{path}/queries");
+        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
+    }
+    Ok(())
+}
+
+/// Logs final poses (green) and the closest training grasp of each (grey) under `path`.
+pub fn log_finals(rec: &rerun::RecordingStream, path: &str, finals: &[Pose], closest: &[Pose]) -> Result<()> {
+    for (name, poses, rgb) in
+        [("final", finals, [40, 200, 70]), ("closest_training_grasp", closest, [160, 160, 160])]
+    {
+        let strips = rerun::LineStrips3D::new(poses.iter().map(marker))
+            .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])])
+            .with_radii([0.001f32]);
+        let p = format!("{path}/{name}");
+        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
+    }
+    Ok(())
+}
+
+/// Logs a slice of the field: `points` coloured from blue (distance 0) to red (`max_m` and
+/// beyond), with the distances as the points' labels' source.
+pub fn log_slice(
+    rec: &rerun::RecordingStream,
+    path: &str,
+    points: &[Point3<f64>],
+    distances: &[f64],
+    max_m: f64,
+) -> Result<()> {
+    let colors = distances.iter().map(|d| {
+        let t = (d / max_m).clamp(0.0, 1.0);
+        rerun::Color::from_rgb((255.0 * t) as u8, (80.0 * (1.0 - t)) as u8, (255.0 * (1.0 - t)) as u8)
+    });
+    let pts = rerun::Points3D::new(points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]))
+        .with_colors(colors)
+        .with_radii([0.003f32]);
+    rec.log(path, &pts).map_err(|e| log_err(path, e))
+}
