@@ -189,7 +189,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     }
                 },
                 &mut |epoch, val| {
-                    pb.println(format!("epoch {epoch}: validation L1 {val:.5} m"));
+                    pb.suspend(|| println!("epoch {epoch}: validation L1 {val:.5} m"));
                     if let Some(r) = &rec
                         && let Err(e) = ngdf::log::training::log_scalar(
                             r.stream(),

@@ -64,7 +64,9 @@ impl Adam {
             let err = candle_err(format!("Adam step of {name}"));
             // Gradients of transposed operands come back strided; candle's element-wise ops on
             // strided tensors are many times slower than on contiguous ones.
-            let g = &g.contiguous().map_err(&err)?;
+            // Detached: a gradient remembers the ops that made it, and moments built from it would
+            // keep every earlier step's graph alive (the memory grew to 24 GB in a minute).
+            let g = &g.detach().contiguous().map_err(&err)?;
             let m = ((&self.m[i] * p.beta1).map_err(&err)? + (g * (1.0 - p.beta1)).map_err(&err)?)
                 .map_err(&err)?;
             let v = ((&self.v[i] * p.beta2).map_err(&err)?
@@ -72,7 +74,7 @@ impl Adam {
             .map_err(&err)?;
             let denom = ((&v / c2).map_err(&err)?.sqrt().map_err(&err)? + p.eps).map_err(&err)?;
             let update = ((&m / c1).map_err(&err)? / denom).map_err(&err)?;
-            let next = (var.as_tensor() - (update * p.lr).map_err(&err)?).map_err(&err)?;
+            let next = (var.as_tensor().detach() - (update * p.lr).map_err(&err)?).map_err(&err)?;
             var.set(&next).map_err(&err)?;
             self.m[i] = m;
             self.v[i] = v;

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use candle_core::{Device, Module, Tensor, Var};
-use candle_nn::{VarBuilder, VarMap};
+use candle_nn::VarBuilder;
 use nalgebra::{Point3, Vector3};
 
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
@@ -46,14 +46,12 @@ impl FieldModel {
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         let device = super::default_device()?;
         let (checkpoint, tensors) = NgdfCheckpoint::load(&dir, &device)?;
-        let varmap = VarMap::new();
-        let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
+        // Plain tensors, not variables: a pose gradient then differentiates the input only,
+        // never the 2M weights.
+        let weights: std::collections::HashMap<String, Tensor> =
+            tensors.into_iter().filter(|(name, _)| !name.starts_with("adam.")).collect();
+        let vb = VarBuilder::from_tensors(weights, DTYPE, &device);
         let net = NgdfNet::new(checkpoint.architecture, vb)?;
-        for (name, var) in super::train::named_vars(&varmap) {
-            let value =
-                tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
-            var.set(value).map_err(candle_err(&name))?;
-        }
         let encoder: Box<dyn ShapeEncoder> = match &checkpoint.encoder {
             EncoderSpec::Constant { channels } => {
                 Box::new(ConstantEncoder { channels: *channels, device: device.clone() })

@@ -182,6 +182,31 @@ fn log_frame(rows: &[LogRow]) -> Result<DataFrame> {
     DataFrame::new(n, cols).map_err(|e| Error::invalid("training log", e.to_string()))
 }
 
+/// Reads a log written by [`Trainer::train`].
+pub fn read_log(path: &Path) -> Result<Vec<LogRow>> {
+    let df = crate::io::read_parquet(path)?;
+    let what = path.display().to_string();
+    let bad = |e: polars::error::PolarsError| Error::invalid(what.clone(), e.to_string());
+    let u = |c: &str| -> Result<Vec<u64>> {
+        Ok(df.column(c).map_err(bad)?.u64().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect())
+    };
+    let f = |c: &str| -> Result<Vec<Option<f64>>> {
+        Ok(df.column(c).map_err(bad)?.f64().map_err(bad)?.iter().collect())
+    };
+    let (step, epoch, loss, val, lr, sps) =
+        (u("step")?, u("epoch")?, f("loss")?, f("val_loss")?, f("lr")?, f("samples_per_s")?);
+    Ok((0..df.height())
+        .map(|i| LogRow {
+            step: step[i],
+            epoch: epoch[i] as usize,
+            loss: loss[i].unwrap_or(f64::NAN),
+            val_loss: val[i],
+            lr: lr[i].unwrap_or(f64::NAN),
+            samples_per_s: sps[i].unwrap_or(f64::NAN),
+        })
+        .collect())
+}
+
 /// What a training run reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainReport {
@@ -344,7 +369,14 @@ impl Trainer {
             return Err(Error::invalid("training data", "every object needs training samples and views"));
         }
         let start = std::time::Instant::now();
-        let mut log: Vec<LogRow> = Vec::new();
+        // A resumed run continues the log of the epochs it keeps.
+        let log_path = out_dir.join("train_log.parquet");
+        let mut log: Vec<LogRow> = if self.checkpoint.epoch > 0 && log_path.is_file() {
+            read_log(&log_path)?.into_iter().filter(|r| r.epoch <= self.checkpoint.epoch).collect()
+        } else {
+            Vec::new()
+        };
+        let run_start = log.len();
         let mut val_losses = Vec::new();
         let mut reference: Option<f64> = None;
         while self.checkpoint.epoch < config.epochs {
@@ -445,14 +477,14 @@ impl Trainer {
             self.checkpoint.step = self.adam.steps();
             let tensors = self.tensors()?;
             self.checkpoint.save(&out_dir, &tensors)?;
-            write_parquet(out_dir.join("train_log.parquet"), &mut log_frame(&log)?)?;
+            write_parquet(&log_path, &mut log_frame(&log)?)?;
             on_epoch(epoch, val);
         }
         Ok(TrainReport {
             epochs: self.checkpoint.epoch,
             steps: self.adam.steps(),
             val_losses,
-            log,
+            log: log.split_off(run_start),
             seconds: start.elapsed().as_secs_f64(),
         })
     }

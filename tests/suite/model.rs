@@ -210,7 +210,14 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
             "{name}"
         );
     }
-    assert!(root.join("straight/train_log.parquet").is_file());
+    // The resumed run's log holds both epochs, as the straight run's does.
+    let log = |d: &str| ngdf::model::train::read_log(&root.join(d).join("train_log.parquet")).unwrap();
+    let (ls, lr) = (log("straight"), log("resumed"));
+    assert_eq!(ls.iter().filter(|r| r.val_loss.is_some()).count(), 2);
+    assert_eq!(
+        lr.iter().map(|r| (r.epoch, r.step, r.val_loss)).collect::<Vec<_>>(),
+        ls.iter().map(|r| (r.epoch, r.step, r.val_loss)).collect::<Vec<_>>()
+    );
 
     // The checkpoint loads by path and answers as the trainer's network does.
     let model = FieldModel::load(root.join("straight")).unwrap();
