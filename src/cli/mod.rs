@@ -1,6 +1,7 @@
 //! Subcommands of the `ngdf` binary.
 
 mod dataset;
+mod demo;
 mod eval;
 mod grasps;
 mod info;
@@ -23,6 +24,8 @@ pub struct Cli {
 enum Command {
     /// Training sets: labelled query poses, positives, evaluation queries and training views.
     Dataset(dataset::Args),
+    /// The end-to-end demo on one procedural mug: grasps, training set, a small NGDF, the level set.
+    Demo(demo::Args),
     /// Evaluation: the level-set evaluation of a trained field (a row of the paper's Table I).
     Eval(eval::Args),
     /// Grasp data: sample candidates and label them by shaking in MuJoCo; relabel a published set.
@@ -43,6 +46,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset(a) => dataset::run(a),
+        Command::Demo(a) => demo::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),

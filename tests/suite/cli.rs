@@ -129,3 +129,45 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     assert!(!ok && stderr.contains("manifest.json") && !stderr.contains("panicked"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn demo_runs_end_to_end_on_a_small_budget_and_reuses_its_stages() {
+    let dir = std::env::temp_dir().join(format!("ngdf-cli-demo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().unwrap();
+    let args = [
+        "demo",
+        "--out",
+        out,
+        "--candidates",
+        "60",
+        "--queries",
+        "5000",
+        "--samples",
+        "4000",
+        "--eval-queries",
+        "2",
+        "--steps",
+        "50",
+    ];
+    let (ok, stdout, stderr) = ngdf(&args);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    for stage in [
+        "[1/5] object",
+        "[2/5] grasps: 60 candidates",
+        "[3/5] training set: 5000 queries",
+        "[4/5] model",
+        "[5/5] level set: 2 queries",
+    ] {
+        assert!(stdout.contains(stage), "{stage} missing in:\n{stdout}");
+    }
+    assert!(stdout.contains("(n=2)"), "{stdout}");
+    let table = std::fs::read_to_string(dir.join("levelset.md")).unwrap();
+    assert!(table.contains("| mug_demo | 2 |"), "{table}");
+    assert!(dir.join("demo.rrd").is_file());
+    // Again: every stage's artifact is reused, and the table is the same.
+    let (ok, _, stderr) = ngdf(&args);
+    assert!(ok, "{stderr}");
+    assert_eq!(std::fs::read_to_string(dir.join("levelset.md")).unwrap(), table);
+    let _ = std::fs::remove_dir_all(&dir);
+}
