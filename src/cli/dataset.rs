@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::objects::asset::ObjectAsset;
@@ -62,11 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed,
         ..TrainingSetSpec::default()
     };
-    let bar = ProgressBar::new(0).with_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} files, {elapsed} elapsed, ETA {eta}")?
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("training set of {}", asset.manifest.name));
+    let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
     let start = std::time::Instant::now();
     let manifest = build_training_set(&asset, &table, &spec, &out, &mut |done, total| {
         bar.set_length(total as u64);

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set, load_training_set};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::grasps::{
@@ -53,12 +53,7 @@ fn done(pb: &ProgressBar, msg: String) {
 }
 
 fn stage(n: usize, name: &str) -> ProgressBar {
-    let pb = ProgressBar::new(1).with_style(
-        ProgressStyle::with_template("[{prefix}] {msg} [{bar:25}] {pos}/{len} {elapsed} ETA {eta}")
-            .expect("template")
-            .progress_chars("=> "),
-    );
-    pb.set_prefix(format!("{n}/5"));
+    let pb = super::progress_bar(1, format!("{n}/5"), "");
     pb.set_message(name.to_string());
     pb
 }
@@ -170,15 +165,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     ngdf::log::levelset::log_paths(rec.stream(), "world/levelset", &paths)?;
     rec.finish()?;
 
-    let table_md = format!(
-        "| object | n | grasp success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|\n| {} | {} | {} | {:.4} | {:.2e} | {} |\n",
-        ls.object,
-        ls.success.n,
-        ls.success,
-        ls.mean_train_set_error,
-        ls.mean_predicted_distance,
-        ls.collision
-    );
+    let table_md = ls.markdown();
     ngdf::io::write_atomic(dir("levelset.md"), table_md.as_bytes())?;
     println!("\n{table_md}");
     println!("table: {} (and levelset.json)", dir("levelset.md").display());

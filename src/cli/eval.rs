@@ -81,15 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ));
     }
     ngdf::io::write_atomic(out.join("queries.csv"), csv.as_bytes())?;
-    println!(
-        "| object | n | grasp success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|\n| {} | {} | {} | {:.4} | {:.2e} | {} |",
-        report.object,
-        report.success.n,
-        report.success,
-        report.mean_train_set_error,
-        report.mean_predicted_distance,
-        report.collision
-    );
+    print!("{}", report.markdown());
     println!(
         "optimised {} queries x {steps} steps in {:.1} s; wrote {}",
         report.success.n,
@@ -103,8 +95,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         s.log("world/object", &ngdf::log::transform(&object_pose))?;
         ngdf::log::object::log_cloud(s, "world/cloud", &set.views[0].1)?;
         ngdf::log::levelset::log_paths(s, "world/levelset", &paths)?;
-        let train: Vec<_> = set.grasps.iter().step_by(2).filter(|g| !g.1).map(|g| g.0).collect();
-        let gs = GraspSet::new(&train)?;
+        let gs = GraspSet::new(&set.train_positives())?;
         let finals: Vec<_> = paths.iter().map(|p| p.end).collect();
         let closest: Vec<_> = finals
             .iter()

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use ngdf::grasps::import::{GraspFrame, read_grasp_file};
 use ngdf::grasps::table::GraspSummary;
 use ngdf::grasps::{
@@ -83,11 +82,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let run = RunOptions { threads: common.threads, chunk_size: common.chunk, stop_after_chunks: None };
-    let bar = ProgressBar::new(0).with_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} chunks, {elapsed} elapsed, ETA {eta}")?
-            .progress_chars("=> "),
+    let bar = super::progress_bar(
+        0,
+        format!("shaking {} grasps of {}", candidates.len(), object.manifest.name),
+        "chunks",
     );
-    bar.set_prefix(format!("shaking {} grasps of {}", candidates.len(), object.manifest.name));
     let start = std::time::Instant::now();
     let mut reused: Option<usize> = None;
     let outcome = relabel(

@@ -42,6 +42,18 @@ enum Command {
     Step(step::Args),
 }
 
+/// A progress bar of `len` `unit`s with a prefix, elapsed time, ETA and a message.
+pub(crate) fn progress_bar(len: u64, prefix: impl Into<String>, unit: &str) -> indicatif::ProgressBar {
+    let style = indicatif::ProgressStyle::with_template(&format!(
+        "{{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}} {{msg}}"
+    ))
+    .expect("a valid template")
+    .progress_chars("=> ");
+    let bar = indicatif::ProgressBar::new(len).with_style(style);
+    bar.set_prefix(prefix.into());
+    bar
+}
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {

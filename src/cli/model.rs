@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use ngdf::dataset::load_training_set;
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
@@ -77,22 +76,11 @@ enum Command {
     },
 }
 
-fn bar(len: u64, prefix: String, unit: &str) -> anyhow::Result<ProgressBar> {
-    let b = ProgressBar::new(len).with_style(
-        ProgressStyle::with_template(&format!(
-            "{{prefix}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}} {{msg}}"
-        ))?
-        .progress_chars("=> "),
-    );
-    b.set_prefix(prefix);
-    Ok(b)
-}
-
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::PretrainEncoder { out, steps, shapes, seed } => {
             let config = PretrainConfig { steps, train_shapes: shapes, seed, ..PretrainConfig::default() };
-            let pb = bar(steps as u64, "pretraining the encoder".into(), "steps")?;
+            let pb = super::progress_bar(steps as u64, "pretraining the encoder", "steps");
             let report = pretrain_encoder(&config, &out, &mut |step, loss| {
                 pb.set_position(step as u64);
                 pb.set_message(format!("BCE {loss:.3}"));
@@ -164,11 +152,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let per_epoch =
                 epoch_samples.unwrap_or(objects.iter().map(|o| o.train.len()).sum()).div_ceil(batch);
             let done = trainer.epoch();
-            let pb = bar(
+            let pb = super::progress_bar(
                 ((epochs.saturating_sub(done)) * per_epoch) as u64,
                 format!("training from epoch {done}"),
                 "steps",
-            )?;
+            );
             let start_step = (done * per_epoch) as u64;
             let rec = rrd.as_ref().map(|p| ngdf::log::Recording::create(p, "ngdf-train")).transpose()?;
             // Both callbacks note into these; errors of the recording surface after training.

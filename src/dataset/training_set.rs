@@ -296,6 +296,13 @@ pub struct LoadedSet {
     pub views: Vec<(Pose, Vec<nalgebra::Point3<f64>>)>,
 }
 
+impl LoadedSet {
+    /// The positives (without their flips) outside the validation split.
+    pub fn train_positives(&self) -> Vec<Pose> {
+        self.grasps.iter().step_by(2).filter(|g| !g.1).map(|g| g.0).collect()
+    }
+}
+
 fn column_f32(df: &DataFrame, name: &str, what: &str) -> Result<Vec<f32>> {
     let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
     df.column(name)

@@ -49,6 +49,22 @@ pub struct LevelSetReport {
     pub optimise_s: f64,
 }
 
+impl LevelSetReport {
+    /// The report as a markdown table of one row (the paper's Table I columns and ours).
+    pub fn markdown(&self) -> String {
+        format!(
+            "| object | n | grasp success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n\
+             |---|---|---|---|---|---|\n| {} | {} | {} | {:.4} | {:.2e} | {} |\n",
+            self.object,
+            self.success.n,
+            self.success,
+            self.mean_train_set_error,
+            self.mean_predicted_distance,
+            self.collision
+        )
+    }
+}
+
 /// Optimises the first `n` held-out queries of `set` on `model`, the object seen in training
 /// view `view`, and measures them. Returns the report and the paths (world frame).
 pub fn evaluate_level_set(
@@ -71,8 +87,7 @@ pub fn evaluate_level_set(
     let start = std::time::Instant::now();
     let paths = optimise_poses(&field, &queries, opts)?;
     let optimise_s = start.elapsed().as_secs_f64();
-    let train: Vec<Pose> = set.grasps.iter().step_by(2).filter(|g| !g.1).map(|g| g.0).collect();
-    let train_set = GraspSet::new(&train)?;
+    let train_set = GraspSet::new(&set.train_positives())?;
     let shake = ShakeScene::new(asset, ShakeParams::default())?;
     let collider = HandCollider::new(asset)?;
     let mut data = shake.make_data();

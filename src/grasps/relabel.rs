@@ -15,7 +15,7 @@ use super::candidates::Candidate;
 use super::contact::finger_contacts;
 use super::hand::HandCollider;
 use super::shake::{ShakeParams, ShakeScene};
-use super::table::{GraspManifest, GraspOrigin, GraspRecord, GraspTable, from_frame, summarize, to_frame};
+use super::table::{GraspOrigin, GraspRecord, GraspTable, from_frame, to_frame};
 use crate::io::{read_parquet, sha256_hex, write_parquet};
 use crate::objects::asset::ObjectAsset;
 use crate::{Error, Result};
@@ -166,20 +166,7 @@ pub fn relabel(
             "do not hold each candidate exactly once; delete the folder and run again",
         ));
     }
-    let mut table = GraspTable {
-        manifest: GraspManifest {
-            object,
-            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
-            origin,
-            shake,
-            physical_parameters: scene.physical_parameters(),
-            summary: summarize(&records),
-            table_sha256: String::new(),
-            ngdf_version: crate::VERSION.to_string(),
-            mujoco_version: crate::sim::runtime::linked_version(),
-        },
-        records,
-    };
+    let mut table = GraspTable::new(asset, origin, shake, scene.physical_parameters(), records);
     table.save(out_dir)?;
     for i in 0..total {
         let _ = std::fs::remove_file(chunk_path(i));

@@ -237,6 +237,31 @@ pub fn from_frame(df: &DataFrame, what: &str) -> Result<Vec<GraspRecord>> {
 }
 
 impl GraspTable {
+    /// A table of `records` tried on `asset` (summary counted, versions filled in; the table's
+    /// hash is set by [`GraspTable::save`]).
+    pub fn new(
+        asset: &crate::objects::asset::ObjectAsset,
+        origin: GraspOrigin,
+        shake: ShakeParams,
+        physical_parameters: Vec<(String, f64)>,
+        records: Vec<GraspRecord>,
+    ) -> Self {
+        GraspTable {
+            manifest: GraspManifest {
+                object: asset.manifest.name.clone(),
+                object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+                origin,
+                shake,
+                physical_parameters,
+                summary: summarize(&records),
+                table_sha256: String::new(),
+                ngdf_version: crate::VERSION.to_string(),
+                mujoco_version: crate::sim::runtime::linked_version(),
+            },
+            records,
+        }
+    }
+
     /// Writes grasps.parquet, then manifest.json (with the table's hash) into `dir`.
     pub fn save(&mut self, dir: impl AsRef<Path>) -> Result<PathBuf> {
         let dir = dir.as_ref();

@@ -5,7 +5,7 @@ use nalgebra::Point3;
 use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions, build_training_set};
 use ngdf::geometry::grasp::{control_point_distances, flip_about_approach, grasp_distance};
 use ngdf::geometry::random::uniform_pose_in_ball;
-use ngdf::grasps::table::{GraspManifest, GraspOrigin, GraspRecord, GraspSummary, GraspTable, Positives};
+use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable, Positives};
 use ngdf::grasps::{GraspSource, ShakeParams};
 use ngdf::io::read_parquet;
 use ngdf::objects::TriMesh;
@@ -75,26 +75,8 @@ fn table_for(asset: &ObjectAsset, positives: &[ngdf::geometry::Pose]) -> GraspTa
             contact_cosine: Some(if i % 2 == 0 { -0.99 } else { -0.5 }),
         })
         .collect();
-    GraspTable {
-        manifest: GraspManifest {
-            object: asset.manifest.name.clone(),
-            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
-            origin: GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() },
-            shake: ShakeParams::default(),
-            physical_parameters: vec![],
-            summary: GraspSummary {
-                candidates: 0,
-                positives: 0,
-                positives_filtered: 0,
-                failures_by_stage: Default::default(),
-                by_source: Default::default(),
-            },
-            table_sha256: "table".into(),
-            ngdf_version: "test".into(),
-            mujoco_version: "test".into(),
-        },
-        records,
-    }
+    let origin = GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() };
+    GraspTable::new(asset, origin, ShakeParams::default(), vec![], records)
 }
 
 #[test]

@@ -7,7 +7,7 @@ use nalgebra::{Point3, Vector3};
 use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set, load_training_set};
 use ngdf::geometry::Pose;
 use ngdf::geometry::random::{uniform_pose_in_ball, uniform_rotation};
-use ngdf::grasps::table::{GraspManifest, GraspOrigin, GraspRecord, GraspSummary, GraspTable};
+use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable};
 use ngdf::grasps::{GraspSource, ShakeParams};
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
@@ -124,26 +124,8 @@ fn tiny_set(root: &std::path::Path) -> std::path::PathBuf {
             contact_cosine: Some(-1.0),
         })
         .collect();
-    let table = GraspTable {
-        manifest: GraspManifest {
-            object: "box".into(),
-            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
-            origin: GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() },
-            shake: ShakeParams::default(),
-            physical_parameters: vec![],
-            summary: GraspSummary {
-                candidates: 40,
-                positives: 40,
-                positives_filtered: 40,
-                failures_by_stage: Default::default(),
-                by_source: Default::default(),
-            },
-            table_sha256: "t".into(),
-            ngdf_version: "test".into(),
-            mujoco_version: "test".into(),
-        },
-        records,
-    };
+    let origin = GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() };
+    let table = GraspTable::new(&asset, origin, ShakeParams::default(), vec![], records);
     let spec = TrainingSetSpec {
         queries: 1500,
         shard_rows: 1500,
