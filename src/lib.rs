@@ -9,6 +9,7 @@
 //! - [`dataset`]: training sets: labelled query poses, positives, evaluation queries, clouds.
 //! - [`eval`]: success rates with Wilson intervals, the level-set optimiser.
 //! - [`grasps`]: grasp candidates, MuJoCo shaking trials, the contact-normal filter.
+//! - [`pipeline`]: the stages composed with a content-keyed cache (for the demo and experiments).
 //! - [`perception`]: depth cameras by ray casting, point clouds.
 //! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
 //! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
@@ -30,6 +31,7 @@ pub mod log;
 pub mod model;
 pub mod objects;
 pub mod perception;
+pub mod pipeline;
 pub mod robot;
 pub mod sim;
 

@@ -1,24 +1,19 @@
 //! `ngdf demo`: the end-to-end default on one procedural mug, every stage through its files:
 //! object -> relabelled grasps -> training set -> a small NGDF -> the level-set evaluation.
-//! Each stage's output is reused when it is already in the run folder.
+//! Each stage's artifact is cached by content under `OUT/cache` (see `ngdf::pipeline`).
 
 use std::path::PathBuf;
 
 use indicatif::ProgressBar;
-use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set, load_training_set};
+use ngdf::dataset::{TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
-use ngdf::grasps::{
-    CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeParams, relabel,
-    sample_candidates,
-};
+use ngdf::grasps::CandidateOptions;
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
-use ngdf::model::encoder::ConstantEncoder;
+use ngdf::model::checkpoint::TrainConfig;
 use ngdf::model::field::FieldModel;
 use ngdf::model::ngdf::NgdfConfig;
-use ngdf::model::train::{Trainer, prepare_object};
-use ngdf::objects::asset::ObjectAsset;
-use ngdf::objects::{DEFAULT_CELL_M, Family};
+use ngdf::objects::Family;
+use ngdf::pipeline;
 
 /// Arguments of `ngdf demo`.
 #[derive(Debug, clap::Args)]
@@ -63,40 +58,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let dir = |s: &str| a.out.join(s);
     println!("ngdf demo: one procedural mug end to end, in {} (seed {})", a.out.display(), a.seed);
 
+    let cache = dir("cache");
     let pb = stage(1, "object: mug");
-    let asset = match ObjectAsset::load(dir("object")) {
-        Ok(asset) => asset,
-        Err(_) => {
-            let asset =
-                ObjectAsset::from_family("mug_demo", Family::Mug.sample(a.seed), a.seed, DEFAULT_CELL_M)?;
-            asset.save(dir("object"))?;
-            asset
-        }
-    };
+    let (asset, _) = pipeline::object(&cache, Family::Mug, a.seed)?;
     done(&pb, format!("object: {} ({} convex parts)", asset.manifest.name, asset.parts.len()));
 
     let pb = stage(2, "grasps: sampling and shaking in MuJoCo");
-    let table = match GraspTable::load(dir("grasps")) {
-        Ok(t) => t,
-        Err(_) => {
-            let options = CandidateOptions { count: a.candidates, ..CandidateOptions::default() };
-            let candidates = sample_candidates(&asset, &options, a.seed)?;
-            let outcome = relabel(
-                &asset,
-                &candidates,
-                GraspOrigin::Sampled { seed: a.seed, options },
-                ShakeParams::default(),
-                dir("grasps"),
-                &RunOptions::default(),
-                &mut |done, total| {
-                    pb.set_length(total as u64);
-                    pb.set_position(done as u64);
-                },
-            )?;
-            let RelabelOutcome::Complete(t) = outcome else { anyhow::bail!("relabelling stopped early") };
-            *t
-        }
-    };
+    let options = CandidateOptions { count: a.candidates, ..CandidateOptions::default() };
+    let (table, _) = pipeline::grasps(&cache, &asset, &options, a.seed, &mut |done, total| {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    })?;
     let s = &table.manifest.summary;
     done(
         &pb,
@@ -115,15 +87,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         seed: a.seed,
         ..TrainingSetSpec::default()
     };
-    build_training_set(&asset, &table, &spec, dir("dataset"), &mut |done, total| {
+    let (set, set_dir) = pipeline::dataset(&cache, &asset, &table, &spec, &mut |done, total| {
         pb.set_length(total as u64);
         pb.set_position(done as u64);
     })?;
-    let set = load_training_set(dir("dataset"))?;
     done(&pb, format!("training set: {} queries, {} grasps with flips", set.queries.len(), set.grasps.len()));
 
     let pb = stage(4, "training a small NGDF (4 x 256, constant latent)");
-    let model_dir = dir("model");
     let epochs = 4;
     let config = TrainConfig {
         epochs,
@@ -133,25 +103,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         seed: a.seed,
         ..TrainConfig::default()
     };
-    let encoder = ConstantEncoder { channels: 256, device: ngdf::model::default_device()? };
-    let objects = vec![prepare_object(&dir("dataset"), &set, &encoder, 1500)?];
-    let refs = vec![objects[0].data.clone()];
-    let mut trainer = match Trainer::resume(&model_dir, &refs, &config) {
-        Ok(t) => t,
-        Err(_) => Trainer::new(
-            NgdfConfig { layers: 4, hidden: 256, latent_dim: 768 },
-            EncoderSpec::Constant { channels: 256 },
-            refs,
-            config,
-        )?,
-    };
     pb.set_length((a.samples / 256) as u64);
-    let report = trainer.train(&objects, &model_dir, &mut |step, _| pb.set_position(step), &mut |_, _| {})?;
-    let val = trainer.validate(&objects)?;
-    done(&pb, format!("model: validation L1 {val:.4} m after {} epochs", report.epochs));
+    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768 };
+    let model_dir = pipeline::single_object_model(&cache, &set, &set_dir, arch, &config, &mut |step, _| {
+        pb.set_position(step)
+    })?;
+    let model = FieldModel::load(&model_dir)?;
+    done(&pb, format!("model: {} epochs, in {}", model.checkpoint.epoch, model_dir.display()));
 
     let pb = stage(5, "level-set evaluation");
-    let model = FieldModel::load(&model_dir)?;
     let opts = LevelSetOptions { steps: a.steps, ..LevelSetOptions::default() };
     let (ls, paths, object_pose) = evaluate_level_set(&model, &set, &asset, a.eval_queries, 0, &opts)?;
     ngdf::io::write_json(dir("levelset.json"), &ls)?;

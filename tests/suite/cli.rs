@@ -163,7 +163,7 @@ fn demo_runs_end_to_end_on_a_small_budget_and_reuses_its_stages() {
     }
     assert!(stdout.contains("(n=2)"), "{stdout}");
     let table = std::fs::read_to_string(dir.join("levelset.md")).unwrap();
-    assert!(table.contains("| mug_demo | 2 |"), "{table}");
+    assert!(table.contains("| mug_0 | 2 |"), "{table}");
     assert!(dir.join("demo.rrd").is_file());
     // Again: every stage's artifact is reused, and the table is the same.
     let (ok, _, stderr) = ngdf(&args);

@@ -4,6 +4,7 @@
 mod cli;
 mod dataset;
 mod eval;
+mod experiments;
 mod grasps;
 mod model;
 mod objects;

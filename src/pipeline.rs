@@ -1,0 +1,109 @@
+//! The pipeline's stages with a cache: each stage writes its artifact into a folder named by a
+//! hash of everything that decides it (its inputs' hashes and its parameters), and a folder that
+//! is already complete is read instead of rebuilt. The demo and the experiment programs compose
+//! these; any stage can still be run alone from the CLI.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::dataset::{LoadedSet, TrainingSetSpec, build_training_set, load_training_set};
+use crate::grasps::{
+    CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeParams, relabel,
+    sample_candidates,
+};
+use crate::io::sha256_hex;
+use crate::model::checkpoint::{EncoderSpec, TrainConfig};
+use crate::model::encoder::ConstantEncoder;
+use crate::model::ngdf::NgdfConfig;
+use crate::model::train::{Trainer, prepare_object};
+use crate::objects::asset::ObjectAsset;
+use crate::objects::{DEFAULT_CELL_M, Family};
+use crate::{Error, Result};
+
+/// A short content key of a stage's inputs.
+pub fn key<T: Serialize>(inputs: &T) -> Result<String> {
+    let json = serde_json::to_vec(inputs).map_err(|e| Error::invalid("stage inputs", e.to_string()))?;
+    Ok(sha256_hex(&json)[..12].to_string())
+}
+
+/// The folder of a stage's artifact under `root`.
+fn folder(root: &Path, stage: &str, name: &str, key: &str) -> PathBuf {
+    root.join(stage).join(format!("{name}_{key}"))
+}
+
+/// A family member's asset (cached under `root/objects`).
+pub fn object(root: &Path, family: Family, seed: u64) -> Result<(ObjectAsset, PathBuf)> {
+    let name = format!("{family}_{seed}");
+    let dir =
+        folder(root, "objects", &name, &key(&(family.to_string(), seed, DEFAULT_CELL_M, crate::VERSION))?);
+    if let Ok(a) = ObjectAsset::load(&dir) {
+        return Ok((a, dir));
+    }
+    let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
+    asset.save(&dir)?;
+    Ok((asset, dir))
+}
+
+/// The object's relabelled candidates (cached under `root/grasps`; a killed run resumes).
+pub fn grasps(
+    root: &Path,
+    asset: &ObjectAsset,
+    options: &CandidateOptions,
+    seed: u64,
+    on_chunk: &mut dyn FnMut(usize, usize),
+) -> Result<(GraspTable, PathBuf)> {
+    let shake = ShakeParams::default();
+    let dir = folder(
+        root,
+        "grasps",
+        &asset.manifest.name,
+        &key(&(&asset.manifest.mesh_sha256, options, seed, shake))?,
+    );
+    if let Ok(t) = GraspTable::load(&dir) {
+        return Ok((t, dir));
+    }
+    let candidates = sample_candidates(asset, options, seed)?;
+    let origin = GraspOrigin::Sampled { seed, options: *options };
+    match relabel(asset, &candidates, origin, shake, &dir, &RunOptions::default(), on_chunk)? {
+        RelabelOutcome::Complete(t) => Ok((*t, dir)),
+        RelabelOutcome::Stopped { .. } => Err(Error::invalid("relabelling", "stopped before the end")),
+    }
+}
+
+/// The training set of a grasp table (cached under `root/datasets`; resumes).
+pub fn dataset(
+    root: &Path,
+    asset: &ObjectAsset,
+    table: &GraspTable,
+    spec: &TrainingSetSpec,
+    on_file: &mut dyn FnMut(usize, usize),
+) -> Result<(LoadedSet, PathBuf)> {
+    let dir = folder(root, "datasets", &asset.manifest.name, &key(&(&table.manifest.table_sha256, spec))?);
+    if !dir.join("manifest.json").is_file() {
+        build_training_set(asset, table, spec, &dir, on_file)?;
+    }
+    Ok((load_training_set(&dir)?, dir))
+}
+
+/// A single-object NGDF (constant latent) trained on a training set (cached under
+/// `root/models`; an interrupted run resumes from its last epoch).
+pub fn single_object_model(
+    root: &Path,
+    set: &LoadedSet,
+    set_dir: &Path,
+    arch: NgdfConfig,
+    config: &TrainConfig,
+    on_step: &mut dyn FnMut(u64, f64),
+) -> Result<PathBuf> {
+    let dir = folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, config))?);
+    let encoder = ConstantEncoder { channels: arch.latent_dim / 3, device: crate::model::default_device()? };
+    let objects = vec![prepare_object(set_dir, set, &encoder, 1500)?];
+    let refs = vec![objects[0].data.clone()];
+    let mut trainer = match Trainer::resume(&dir, &refs, config) {
+        Ok(t) => t,
+        Err(_) => Trainer::new(arch, EncoderSpec::Constant { channels: arch.latent_dim / 3 }, refs, *config)?,
+    };
+    trainer.train(&objects, &dir, on_step, &mut |_, _| {})?;
+    Ok(dir)
+}
