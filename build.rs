@@ -6,7 +6,36 @@ use std::path::PathBuf;
 /// The MuJoCo version mujoco-rs 7.0.0 was written for; scripts/setup-mujoco.sh provisions it.
 const MUJOCO_VERSION: &str = "3.17.0";
 
+/// The code cells of notebooks/pipeline.ipynb as one Rust block for tests/suite/notebooks.rs,
+/// so that the suite compiles and runs the notebook's code (evcxr's `:` commands dropped).
+fn extract_notebook() {
+    let path = "notebooks/pipeline.ipynb";
+    println!("cargo::rerun-if-changed={path}");
+    let text = std::fs::read_to_string(path).expect("notebooks/pipeline.ipynb is readable");
+    let nb: serde_json::Value = serde_json::from_str(&text).expect("notebooks/pipeline.ipynb is JSON");
+    let mut code = String::from("{\n");
+    for cell in nb["cells"].as_array().expect("cells") {
+        if cell["cell_type"] != "code" {
+            continue;
+        }
+        let source: String = match &cell["source"] {
+            serde_json::Value::Array(lines) => lines.iter().filter_map(|l| l.as_str()).collect(),
+            serde_json::Value::String(s) => s.clone(),
+            _ => String::new(),
+        };
+        for line in source.lines().filter(|l| !l.trim_start().starts_with(':')) {
+            code.push_str(line);
+            code.push('\n');
+        }
+    }
+    code.push_str("}\n");
+    let out =
+        PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("notebook_pipeline.rs");
+    std::fs::write(out, code).expect("OUT_DIR is writable");
+}
+
 fn main() {
+    extract_notebook();
     println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
     println!("cargo::rerun-if-changed=build.rs");
     let dir = match std::env::var_os("MUJOCO_DYNAMIC_LINK_DIR") {

@@ -7,6 +7,7 @@ mod eval;
 mod experiments;
 mod grasps;
 mod model;
+mod notebooks;
 mod objects;
 mod objects_io;
 mod perception;

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs notebooks/pipeline.ipynb headless: evcxr's Jupyter kernel (cargo install, ~7 min the first
+# time), Jupyter and nbconvert (PyPI, in ~/.cache/ngdf/jupyter-venv), the kernel registered with
+# the MuJoCo paths it needs (evcxr builds in a temporary folder, where .cargo/config.toml is not
+# read), then `jupyter nbconvert --execute`. Output: runs/notebooks/pipeline.ipynb.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+scripts/setup-mujoco.sh
+root=$(pwd)
+venv="${NGDF_JUPYTER_VENV:-$HOME/.cache/ngdf/jupyter-venv}"
+if ! command -v evcxr_jupyter >/dev/null 2>&1; then
+  cargo install --locked evcxr_jupyter
+fi
+if [[ ! -x "$venv/bin/jupyter" ]]; then
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet "jupyter==1.1.1" "nbconvert==7.17.2" "ipykernel==7.4.0"
+fi
+export PATH="$venv/bin:$HOME/.cargo/bin:$PATH"
+export JUPYTER_DATA_DIR="$HOME/.cache/ngdf/jupyter"
+evcxr_jupyter --install >/dev/null
+kernel="$JUPYTER_DATA_DIR/kernels/rust/kernel.json"
+python3 - "$kernel" "$root/.mujoco/lib" <<'PY'
+import json, sys
+path, lib = sys.argv[1], sys.argv[2]
+k = json.load(open(path))
+k["env"] = {"MUJOCO_DYNAMIC_LINK_DIR": lib, "LD_LIBRARY_PATH": lib}
+json.dump(k, open(path, "w"), indent=1)
+PY
+mkdir -p runs/notebooks
+cd notebooks
+jupyter nbconvert --to notebook --execute --ExecutePreprocessor.timeout=3600 \
+  --output "$root/runs/notebooks/pipeline.ipynb" pipeline.ipynb
+echo "executed: runs/notebooks/pipeline.ipynb"
