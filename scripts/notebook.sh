@@ -9,16 +9,15 @@ scripts/setup-mujoco.sh
 root=$(pwd)
 venv="${NGDF_JUPYTER_VENV:-$HOME/.cache/ngdf/jupyter-venv}"
 if ! command -v evcxr_jupyter >/dev/null 2>&1; then
-  cargo install --locked evcxr_jupyter
+  cargo install --locked evcxr_jupyter@0.22.0
 fi
 if [[ ! -x "$venv/bin/jupyter" ]]; then
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet "jupyter==1.1.1" "nbconvert==7.17.2" "ipykernel==7.4.0"
 fi
 export PATH="$venv/bin:$HOME/.cargo/bin:$PATH"
-export JUPYTER_DATA_DIR="$HOME/.cache/ngdf/jupyter"
 evcxr_jupyter --install >/dev/null
-kernel="$JUPYTER_DATA_DIR/kernels/rust/kernel.json"
+kernel=$(jupyter kernelspec list --json | python3 -c "import json, sys; print(json.load(sys.stdin)['kernelspecs']['rust']['resource_dir'])")/kernel.json
 python3 - "$kernel" "$root/.mujoco/lib" <<'PY'
 import json, sys
 path, lib = sys.argv[1], sys.argv[2]
