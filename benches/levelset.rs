@@ -5,34 +5,19 @@
 
 use std::time::Instant;
 
-use candle_nn::{VarBuilder, VarMap};
+#[path = "common/mod.rs"]
+mod common;
+
 use nalgebra::Point3;
 use ngdf::eval::{LevelSetOptions, optimise_poses};
 use ngdf::geometry::random::uniform_pose_in_ball;
-use ngdf::model::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
-use ngdf::model::field::FieldModel;
-use ngdf::model::init::seeded_init;
-use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::train::named_vars;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 fn main() {
     let steps = if std::env::var_os("NGDF_BENCH_QUICK").is_some() { 300 } else { 3000 };
     let dir = std::env::temp_dir().join(format!("ngdf-bench-levelset-{}", std::process::id()));
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
-    let _net = NgdfNet::new(NgdfConfig::default(), vb).expect("net");
-    seeded_init(&varmap, "", 0).expect("init");
-    let tensors = named_vars(&varmap).into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect();
-    let mut ckpt = NgdfCheckpoint::new(
-        NgdfConfig::default(),
-        EncoderSpec::Constant { channels: 256 },
-        vec![],
-        TrainConfig::default(),
-    );
-    ckpt.save(&dir, &tensors).expect("save");
-    let model = FieldModel::load(&dir).expect("load");
+    let model = common::seeded_field_model(&dir);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let cloud: Vec<Point3<f64>> = (0..1500)
         .map(|_| ngdf::geometry::random::uniform_in_ball(&mut rng, &Point3::origin(), 0.05))

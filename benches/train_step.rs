@@ -8,13 +8,14 @@
 
 use std::time::Instant;
 
+#[path = "common/mod.rs"]
+mod common;
+
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::Point3;
 use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::model::adam::{Adam, AdamParams};
-use ngdf::model::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
-use ngdf::model::field::FieldModel;
 use ngdf::model::init::seeded_init;
 use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
 use ngdf::model::train::named_vars;
@@ -90,19 +91,7 @@ fn main() {
 
     // Pose gradients through a saved and reloaded model, as the optimisers use it.
     let dir = std::env::temp_dir().join(format!("ngdf-bench-field-{}", std::process::id()));
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &Device::Cpu);
-    let _net = NgdfNet::new(NgdfConfig::default(), vb).expect("net");
-    seeded_init(&varmap, "", 0).expect("init");
-    let tensors = named_vars(&varmap).into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect();
-    let mut ckpt = NgdfCheckpoint::new(
-        NgdfConfig::default(),
-        EncoderSpec::Constant { channels: 256 },
-        vec![],
-        TrainConfig::default(),
-    );
-    ckpt.save(&dir, &tensors).expect("save");
-    let model = FieldModel::load(&dir).expect("load");
+    let model = common::seeded_field_model(&dir);
     let field = model.for_cloud(&[Point3::origin()]).expect("field");
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     println!("\n| pose-gradient batch | calls/s | poses/s |");

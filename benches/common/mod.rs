@@ -1,0 +1,26 @@
+//! What several benches share: the full NGDF network with seeded weights, saved and loaded
+//! back as the optimisers use it (the speed does not depend on the weights).
+
+use candle_nn::{VarBuilder, VarMap};
+use ngdf::model::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
+use ngdf::model::field::FieldModel;
+use ngdf::model::init::seeded_init;
+use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::train::named_vars;
+
+/// The default 8 x 512 network with weights from seed 0, through a checkpoint in `dir`.
+pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
+    let _net = NgdfNet::new(NgdfConfig::default(), vb).expect("net");
+    seeded_init(&varmap, "", 0).expect("init");
+    let tensors = named_vars(&varmap).into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect();
+    let mut ckpt = NgdfCheckpoint::new(
+        NgdfConfig::default(),
+        EncoderSpec::Constant { channels: 256 },
+        vec![],
+        TrainConfig::default(),
+    );
+    ckpt.save(dir, &tensors).expect("save");
+    FieldModel::load(dir).expect("load")
+}
