@@ -19,7 +19,7 @@
 //! and stored with every grasp table.
 
 use mujoco_rs::prelude::{MjData, MjModel};
-use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Pose;
@@ -496,15 +496,5 @@ impl ShakeScene {
             data.step();
         }
         Ok(())
-    }
-
-    /// The object's world pose in `data`.
-    pub fn object_pose(&self, data: &MjData<&MjModel>) -> Pose {
-        body_pose(data, self.object_body)
-    }
-
-    /// The grasp centre's world position when the hand is at rest: the tcp.
-    pub fn rest_tcp(&self) -> Point3<f64> {
-        self.rest * Point3::new(0.0, 0.0, crate::robot::panda::TCP_OFFSET_M)
     }
 }

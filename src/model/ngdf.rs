@@ -47,12 +47,6 @@ impl WeightNormLinear {
             bias: vb.get(d_out, "bias").map_err(candle_err("bias"))?,
         })
     }
-
-    /// The effective weight `g * v / |v|`.
-    pub fn weight(&self) -> candle_core::Result<Tensor> {
-        let norm = self.v.sqr()?.sum_keepdim(1)?.sqrt()?;
-        self.v.broadcast_mul(&self.g.broadcast_div(&norm)?)
-    }
 }
 
 impl Module for WeightNormLinear {
