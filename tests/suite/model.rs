@@ -105,13 +105,14 @@ fn ngdf_network_overfits_a_tiny_batch() {
 
 /// A small training set on a 6 cm box with synthetic positives.
 fn tiny_set(root: &std::path::Path) -> std::path::PathBuf {
-    let asset = ObjectAsset::build(
-        "box",
-        ObjectSource::Primitive { shape: "box 6 cm".into() },
-        TriMesh::cuboid([0.03; 3]),
-        Default::default(),
-    )
-    .unwrap();
+    tiny_set_of(root, "box", TriMesh::cuboid([0.03; 3]))
+}
+
+/// A small training set on `mesh` with synthetic positives, in `root/name`.
+fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::PathBuf {
+    let asset =
+        ObjectAsset::build(name, ObjectSource::Primitive { shape: name.into() }, mesh, Default::default())
+            .unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let records = (0..40)
         .map(|i| GraspRecord {
@@ -133,7 +134,7 @@ fn tiny_set(root: &std::path::Path) -> std::path::PathBuf {
         views: ViewOptions { views: 2, points: 100, noise_m: 0.0 },
         ..TrainingSetSpec::default()
     };
-    let dir = root.join("set");
+    let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
     build_training_set(&asset, &table, &spec, &dir, &mut |_, _| {}).unwrap();
     dir
 }
@@ -276,5 +277,33 @@ fn a_nan_in_a_batch_or_a_diverging_loss_stops_training_and_keeps_the_last_checkp
     let err = t.train(&objs, root.join("blown"), &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("diverged") && err.contains("training stopped"), "{err}");
     assert_eq!(FieldModel::load(root.join("blown")).unwrap().checkpoint.epoch, 1);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
+    let root = std::env::temp_dir().join(format!("ngdf-model-multi-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let enc = small_encoder();
+    let dirs = [
+        tiny_set_of(&root, "box", TriMesh::cuboid([0.03; 3])),
+        tiny_set_of(&root, "rod", TriMesh::cylinder(0.01, 0.12, 24)),
+    ];
+    let objs: Vec<TrainObject> =
+        dirs.iter().map(|d| prepare_object(d, &load_training_set(d).unwrap(), &enc, 100).unwrap()).collect();
+    // The encoder sees a box and a rod differently.
+    let (a, b) = (&objs[0].views[0].latent, &objs[1].views[0].latent);
+    let diff: f32 = a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();
+    assert!(diff > 1e-3, "the two objects' latents coincide");
+    let spec = EncoderSpec::Vn { config: enc.config(), path: "in-memory".into(), sha256: "none".into() };
+    let mut t = Trainer::new(
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 36 },
+        spec,
+        objs.iter().map(|o| o.data.clone()).collect(),
+        config(1),
+    )
+    .unwrap();
+    let report = t.train(&objs, root.join("run"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    assert!(report.val_losses[0].is_finite() && report.val_losses[0] > 0.0);
     let _ = std::fs::remove_dir_all(&root);
 }
