@@ -364,12 +364,7 @@ pub fn load_training_set(dir: impl AsRef<Path>) -> Result<LoadedSet> {
     let mut views = Vec::new();
     for entry in &manifest.files {
         let path = dir.join(&entry.file);
-        if file_sha256(&path)? != entry.sha256 {
-            return Err(Error::invalid(
-                format!("training-set file {}", path.display()),
-                "does not match the manifest's sha256 (edited, or from another build)",
-            ));
-        }
+        crate::io::verify_file_sha256(&path, &entry.sha256, "training-set file", "sha256")?;
         let what = path.display().to_string();
         let df = crate::io::read_parquet(&path)?;
         if entry.file.starts_with("queries_") {

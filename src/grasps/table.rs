@@ -16,7 +16,7 @@ use super::contact::passes_filter;
 use super::shake::{ShakeParams, Stage};
 use crate::geometry::Pose;
 use crate::geometry::pose::{from_pos_quat_wxyz, to_pos_quat_wxyz};
-use crate::io::{file_sha256, read_json, read_parquet, write_json, write_parquet};
+use crate::io::{file_sha256, read_json, read_parquet, verify_file_sha256, write_json, write_parquet};
 use crate::{Error, Result};
 
 /// One tried grasp.
@@ -280,12 +280,7 @@ impl GraspTable {
         let dir = dir.as_ref();
         let manifest: GraspManifest = read_json(dir.join("manifest.json"))?;
         let table = dir.join("grasps.parquet");
-        if file_sha256(&table)? != manifest.table_sha256 {
-            return Err(Error::invalid(
-                format!("grasp table {}", table.display()),
-                "does not match its manifest's table_sha256 (edited or half-written)",
-            ));
-        }
+        verify_file_sha256(&table, &manifest.table_sha256, "grasp table", "table_sha256")?;
         let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
         Ok(GraspTable { manifest, records })
     }

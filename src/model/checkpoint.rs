@@ -12,7 +12,7 @@ use super::adam::AdamParams;
 use super::encoder::VnEncoderConfig;
 use super::ngdf::NgdfConfig;
 use crate::geometry::grasp::CONTROL_POINTS_M;
-use crate::io::{file_sha256, read_json, write_json};
+use crate::io::{file_sha256, read_json, verify_file_sha256, write_json};
 use crate::model::candle_err;
 use crate::{Error, Result};
 
@@ -179,12 +179,7 @@ impl NgdfCheckpoint {
         let dir = dir.as_ref();
         let me: NgdfCheckpoint = read_json(dir.join("model.json"))?;
         let weights = dir.join("model.safetensors");
-        if file_sha256(&weights)? != me.tensors_sha256 {
-            return Err(Error::invalid(
-                format!("checkpoint {}", dir.display()),
-                "model.safetensors does not match model.json's tensors_sha256",
-            ));
-        }
+        verify_file_sha256(&weights, &me.tensors_sha256, "checkpoint tensors", "tensors_sha256")?;
         if me.control_points_m != CONTROL_POINTS_M {
             return Err(Error::invalid(
                 format!("checkpoint {}", dir.display()),

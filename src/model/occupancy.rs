@@ -331,13 +331,7 @@ pub fn load_encoder(dir: impl AsRef<Path>, device: &Device) -> Result<(VnEncoder
     let dir = dir.as_ref();
     let report: PretrainReport = read_json(dir.join("encoder.json"))?;
     let weights = dir.join("encoder.safetensors");
-    let sha = file_sha256(&weights)?;
-    if sha != report.sha256 {
-        return Err(Error::invalid(
-            format!("encoder {}", dir.display()),
-            "encoder.safetensors does not match encoder.json",
-        ));
-    }
+    let sha = crate::io::verify_file_sha256(&weights, &report.sha256, "encoder tensors", "sha256")?;
     let tensors = load_tensors(&weights, device)?;
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DTYPE, device);
