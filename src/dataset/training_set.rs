@@ -233,8 +233,11 @@ pub fn build_training_set(
     })?;
     let views_json = out.join("views.json");
     file("views.parquet".into(), spec.views.views * spec.views.points, &mut || {
-        let views =
-            render_views(&asset.mesh, &spec.views, stream_rng(spec.seed, STREAM_VIEWS).next_u64_seed())?;
+        let views = render_views(
+            &asset.mesh,
+            &spec.views,
+            rand::RngCore::next_u64(&mut stream_rng(spec.seed, STREAM_VIEWS)),
+        )?;
         let poses: Vec<([f64; 3], [f64; 4], usize)> = views
             .iter()
             .map(|v| (to_pos_quat_wxyz(&v.object_pose).0, to_pos_quat_wxyz(&v.object_pose).1, v.camera))
@@ -267,16 +270,6 @@ pub fn build_training_set(
     };
     write_json(out.join("manifest.json"), &manifest)?;
     Ok(manifest)
-}
-
-trait SeedFromRng {
-    fn next_u64_seed(self) -> u64;
-}
-
-impl SeedFromRng for ChaCha8Rng {
-    fn next_u64_seed(mut self) -> u64 {
-        rand::RngCore::next_u64(&mut self)
-    }
 }
 
 /// A training set read back into memory, every file checked against the manifest's hashes.

@@ -85,10 +85,9 @@ impl Adam {
     /// The state as named tensors (`adam.m.NAME`, `adam.v.NAME`, `adam.step`).
     pub fn state(&self) -> Result<HashMap<String, Tensor>> {
         let mut out = HashMap::new();
-        for (i, (name, var)) in self.vars.iter().enumerate() {
+        for (i, (name, _)) in self.vars.iter().enumerate() {
             out.insert(format!("adam.m.{name}"), self.m[i].clone());
             out.insert(format!("adam.v.{name}"), self.v[i].clone());
-            let _ = var;
         }
         let step = Tensor::new(
             &[self.step as f64],

@@ -290,7 +290,6 @@ impl Trainer {
         t.checkpoint.epoch = ckpt.epoch;
         t.checkpoint.step = ckpt.step;
         t.checkpoint.train.epochs = config.epochs;
-        let _ = &t.device;
         Ok(t)
     }
 
