@@ -2,11 +2,10 @@
 //! down the field's mean predicted distance, the quaternion renormalised before every forward
 //! pass (PROTOCOL.md: lr 1e-3, 3000 steps). All queries run together as one batch.
 
-use nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::Pose;
 use crate::geometry::grasp::{N_CONTROL_POINTS, grasp_distance};
+use crate::geometry::{Pose, pose};
 use crate::{Error, Result};
 
 /// Something that gives distances and their pose gradients for raw 7-number poses (position,
@@ -36,24 +35,9 @@ pub struct NearestGraspField {
     pub grasps: Vec<Pose>,
 }
 
-/// A pose from 7 numbers, the quaternion normalised.
-pub fn pose_from_raw(p: &[f64; 7]) -> Result<Pose> {
-    let q = Quaternion::new(p[3], p[4], p[5], p[6]);
-    if !p.iter().all(|v| v.is_finite()) || q.norm() < 1e-9 {
-        return Err(Error::invalid("pose", format!("{p:?} is not a pose")));
-    }
-    Ok(Pose::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::new_normalize(q)))
-}
-
-/// The 7 numbers of a pose.
-pub fn raw_from_pose(pose: &Pose) -> [f64; 7] {
-    let (t, q) = crate::geometry::pose::to_pos_quat_wxyz(pose);
-    [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
-}
-
 impl NearestGraspField {
     fn value(&self, p: &[f64; 7]) -> Result<f64> {
-        let pose = pose_from_raw(p)?;
+        let pose = pose::from_raw(p)?;
         Ok(self
             .grasps
             .iter()
@@ -124,7 +108,7 @@ pub fn optimise_poses(
     if opts.lr.is_nan() || opts.lr <= 0.0 {
         return Err(Error::invalid("level-set learning rate", format!("{} is not positive", opts.lr)));
     }
-    let mut x: Vec<[f64; 7]> = queries.iter().map(raw_from_pose).collect();
+    let mut x: Vec<[f64; 7]> = queries.iter().map(pose::to_raw).collect();
     let mut m = vec![[0.0; 7]; x.len()];
     let mut v = vec![[0.0; 7]; x.len()];
     let mut paths: Vec<Vec<(usize, Pose)>> = queries.iter().map(|q| vec![(0, *q)]).collect();
@@ -155,13 +139,13 @@ pub fn optimise_poses(
         }
         if opts.record_every > 0 && step % opts.record_every == 0 {
             for (i, p) in x.iter().enumerate() {
-                paths[i].push((step, pose_from_raw(p)?));
+                paths[i].push((step, pose::from_raw(p)?));
             }
         }
     }
     // The distance of the final (renormalised) poses.
-    let ends: Vec<Pose> = x.iter().map(pose_from_raw).collect::<Result<_>>()?;
-    let end_raw: Vec<[f64; 7]> = ends.iter().map(raw_from_pose).collect();
+    let ends: Vec<Pose> = x.iter().map(pose::from_raw).collect::<Result<_>>()?;
+    let end_raw: Vec<[f64; 7]> = ends.iter().map(pose::to_raw).collect();
     let finals = if opts.steps > 0 { field.mean_distance_and_gradient(&end_raw)? } else { vec![] };
     Ok(queries
         .iter()

@@ -66,7 +66,8 @@ impl LevelSetReport {
 }
 
 /// Optimises the first `n` held-out queries of `set` on `model`, the object seen in training
-/// view `view`, and measures them. Returns the report and the paths (world frame).
+/// view `view` (0 for a constant-latent model: the only view it was trained in), and measures
+/// them. Returns the report and the paths (world frame).
 pub fn evaluate_level_set(
     model: &FieldModel,
     set: &LoadedSet,
@@ -75,6 +76,15 @@ pub fn evaluate_level_set(
     view: usize,
     opts: &LevelSetOptions,
 ) -> Result<(LevelSetReport, Vec<LevelSetPath>, Pose)> {
+    if view != 0 && matches!(model.checkpoint.encoder, crate::model::checkpoint::EncoderSpec::Constant { .. })
+    {
+        return Err(Error::invalid(
+            "evaluation view",
+            format!(
+                "is {view}, but a constant-latent model knows the object only as training view 0 shows it"
+            ),
+        ));
+    }
     let (object_pose, cloud) = set
         .views
         .get(view)
@@ -97,7 +107,7 @@ pub fn evaluate_level_set(
         let (_, label) = train_set.nearest(&local, Search::Tree);
         let outcome = shake.run(&mut data, &local)?;
         results.push(QueryResult {
-            final_pose: super::levelset::raw_from_pose(&local),
+            final_pose: crate::geometry::pose::to_raw(&local),
             predicted_distance: p.final_distance,
             train_set_error: label.iter().sum::<f64>() / label.len() as f64,
             success: outcome.success,

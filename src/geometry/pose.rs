@@ -37,6 +37,22 @@ pub fn to_pos_quat_wxyz(pose: &Pose) -> ([f64; 3], [f64; 4]) {
     ([t.x, t.y, t.z], [q.w, q.i, q.j, q.k])
 }
 
+/// A pose from its 7 numbers (position, quaternion w x y z; the form the field takes), the
+/// quaternion normalised.
+pub fn from_raw(p: &[f64; 7]) -> Result<Pose> {
+    let q = Quaternion::new(p[3], p[4], p[5], p[6]);
+    if !p.iter().all(|v| v.is_finite()) || q.norm() < 1e-9 {
+        return Err(Error::invalid("pose", format!("{p:?} is not a pose")));
+    }
+    Ok(Pose::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::new_normalize(q)))
+}
+
+/// The 7 numbers of a pose: position, quaternion w x y z.
+pub fn to_raw(pose: &Pose) -> [f64; 7] {
+    let (t, q) = to_pos_quat_wxyz(pose);
+    [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
+}
+
 /// A pose from a homogeneous 4x4 matrix, whose rotation block must be orthonormal with
 /// determinant +1 (within 1e-6) and whose last row must be (0, 0, 0, 1).
 pub fn from_matrix(what: &str, m: &Matrix4<f64>) -> Result<Pose> {

@@ -4,15 +4,14 @@
 
 use std::path::Path;
 
-use candle_core::{Device, Module, Tensor, Var};
+use candle_core::{Device, Tensor};
 use candle_nn::VarBuilder;
 use nalgebra::{Point3, Vector3};
 
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use super::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder};
-use super::ngdf::{NgdfNet, POSE_DIM};
+use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM};
 use super::occupancy::load_encoder;
-use super::train::input_row;
 use super::vn::DTYPE;
 use crate::geometry::Pose;
 use crate::geometry::grasp::N_CONTROL_POINTS;
@@ -34,16 +33,17 @@ impl std::fmt::Debug for FieldModel {
     }
 }
 
-/// The field for one cloud: the model with the cloud's latent cached.
+/// The field for one cloud: the model with the cloud's latent folded into its first layer.
 pub struct Field<'a> {
     model: &'a FieldModel,
-    latent: Vec<[f32; 3]>,
+    net: FrozenNgdf,
     mean: Vector3<f64>,
 }
 
 impl FieldModel {
     /// Loads a checkpoint folder (and the encoder it names).
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        super::flush_subnormals();
         let device = super::default_device()?;
         let (checkpoint, tensors) = NgdfCheckpoint::load(&dir, &device)?;
         // Plain tensors, not variables: a pose gradient then differentiates the input only,
@@ -81,7 +81,8 @@ impl FieldModel {
         let latent = self.encoder.encode(&[centred])?;
         let rows: Vec<Vec<f32>> =
             latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
-        Ok(Field { model: self, latent: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(), mean })
+        let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+        Ok(Field { model: self, net: self.net.freeze(&flat)?, mean })
     }
 }
 
@@ -95,18 +96,20 @@ pub struct FieldOutput {
 }
 
 impl Field<'_> {
-    fn input(&self, poses: &[Pose]) -> Result<Tensor> {
-        let mut rows = Vec::with_capacity(poses.len() * (POSE_DIM + 3 * self.latent.len()));
+    /// The (rows, 7) network input of raw poses: position relative to the cloud's mean,
+    /// quaternion as given.
+    fn input(&self, poses: &[[f64; POSE_DIM]]) -> Result<Tensor> {
+        let mut rows = Vec::with_capacity(poses.len() * POSE_DIM);
         for p in poses {
-            let t = p.translation.vector;
-            if !t.iter().chain(p.rotation.coords.iter()).all(|v| v.is_finite()) {
+            if !p.iter().all(|v| v.is_finite()) {
                 return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
             }
-            let local = Pose::from_parts((t - self.mean).into(), p.rotation);
-            input_row(&local, &self.latent, &mut rows);
+            rows.extend(
+                [p[0] - self.mean.x, p[1] - self.mean.y, p[2] - self.mean.z].iter().map(|v| *v as f32),
+            );
+            rows.extend(p[3..].iter().map(|v| *v as f32));
         }
-        Tensor::from_vec(rows, (poses.len(), POSE_DIM + 3 * self.latent.len()), &self.model.device)
-            .map_err(candle_err("field input"))
+        Tensor::from_vec(rows, (poses.len(), POSE_DIM), &self.model.device).map_err(candle_err("field input"))
     }
 
     /// Per-control-point distances of world-frame hand poses.
@@ -114,7 +117,7 @@ impl Field<'_> {
         if poses.is_empty() {
             return Ok(Vec::new());
         }
-        let out = self.model.net.forward(&self.input(poses)?).map_err(candle_err("field forward"))?;
+        let out = self.net.forward(&self.input(&raw(poses))?).map_err(candle_err("field forward"))?;
         let rows: Vec<Vec<f32>> = out.to_vec2().map_err(candle_err("field output"))?;
         Ok(rows.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect())
     }
@@ -125,29 +128,9 @@ impl Field<'_> {
         if poses.is_empty() {
             return Ok(FieldOutput { distances: vec![], gradients: vec![] });
         }
-        let width = POSE_DIM + 3 * self.latent.len();
-        let mut rows = Vec::with_capacity(poses.len() * width);
-        for p in poses {
-            if !p.iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
-            }
-            rows.extend(
-                [p[0] - self.mean.x, p[1] - self.mean.y, p[2] - self.mean.z].iter().map(|v| *v as f32),
-            );
-            rows.extend(p[3..].iter().map(|v| *v as f32));
-            rows.extend(self.latent.iter().flatten());
-        }
-        let x = Tensor::from_vec(rows, (poses.len(), width), &self.model.device)
-            .map_err(candle_err("field input"))?;
-        let var = Var::from_tensor(&x).map_err(candle_err("field input"))?;
-        let out = self.model.net.forward(var.as_tensor()).map_err(candle_err("field forward"))?;
-        let total = out.mean(1).and_then(|m| m.sum_all()).map_err(candle_err("field mean"))?;
-        let grads = total.backward().map_err(candle_err("field backward"))?;
-        let g = grads.get(&var).ok_or_else(|| Error::invalid("field gradient", "missing"))?;
-        let g = g
-            .narrow(1, 0, POSE_DIM)
-            .and_then(|g| g.to_vec2::<f32>())
-            .map_err(candle_err("field gradient"))?;
+        let (out, grad) =
+            self.net.forward_with_grad(&self.input(poses)?).map_err(candle_err("field forward"))?;
+        let g: Vec<Vec<f32>> = grad.to_vec2().map_err(candle_err("field gradient"))?;
         let d: Vec<Vec<f32>> = out.to_vec2().map_err(candle_err("field output"))?;
         Ok(FieldOutput {
             distances: d.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect(),
@@ -157,13 +140,11 @@ impl Field<'_> {
 
     /// [`Field::evaluate_raw`] of poses.
     pub fn evaluate(&self, poses: &[Pose]) -> Result<FieldOutput> {
-        let raw: Vec<[f64; POSE_DIM]> = poses
-            .iter()
-            .map(|p| {
-                let (t, q) = crate::geometry::pose::to_pos_quat_wxyz(p);
-                [t[0], t[1], t[2], q[0], q[1], q[2], q[3]]
-            })
-            .collect();
-        self.evaluate_raw(&raw)
+        self.evaluate_raw(&raw(poses))
     }
+}
+
+/// The 7 numbers of each pose (`geometry::pose::to_raw`).
+fn raw(poses: &[Pose]) -> Vec<[f64; POSE_DIM]> {
+    poses.iter().map(crate::geometry::pose::to_raw).collect()
 }

@@ -152,6 +152,7 @@ fn config(epochs: usize) -> TrainConfig {
         batch: 64,
         adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
         val_samples: 256,
+        augment_prob: 0.0,
         seed: 5,
         ..TrainConfig::default()
     }
@@ -202,7 +203,8 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
         ls.iter().map(|r| (r.epoch, r.step, r.val_loss)).collect::<Vec<_>>()
     );
 
-    // The checkpoint loads by path and answers as the trainer's network does.
+    // The checkpoint loads by path and answers as the trainer's network does (to float rounding:
+    // the field folds the latent into the first layer's bias and precomputes the weight norms).
     let model = FieldModel::load(root.join("straight")).unwrap();
     let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
     let field = model.for_cloud(&cloud).unwrap();
@@ -220,7 +222,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let direct: Vec<Vec<f32>> = direct.to_vec2().unwrap();
     for (d, o) in direct.iter().zip(&out.distances) {
         for k in 0..5 {
-            assert_eq!(d[k] as f64, o[k]);
+            assert!((d[k] as f64 - o[k]).abs() <= 1e-5 * o[k].abs().max(1e-3), "{} vs {}", d[k], o[k]);
         }
     }
     // The pose gradient against central differences (single precision: steps of 1e-3).
@@ -246,10 +248,19 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
 }
 
 #[test]
-fn a_nan_in_a_batch_or_a_diverging_loss_stops_training_and_keeps_the_last_checkpoint() {
+fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_last_checkpoint() {
     let root = std::env::temp_dir().join(format!("ngdf-model-nan-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let mut objs = objects(&tiny_set(&root));
+    // A constant latent cannot turn with the augmentation's rotation: refused, naming the setting.
+    let refused = Trainer::new(
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        EncoderSpec::Constant { channels: 2 },
+        objs.iter().map(|o| o.data.clone()).collect(),
+        TrainConfig { augment_prob: 0.7, ..config(1) },
+    );
+    let err = refused.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(err.contains("augment_prob") && err.contains("constant"), "{err}");
     let dir = root.join("run");
     let mut good = trainer(&objs, 1);
     good.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap();
