@@ -4,6 +4,8 @@
 //!
 //! `cargo bench --bench grasp_data` (NGDF_BENCH_QUICK=1 for a short run).
 
+ngdf::use_mimalloc!();
+
 use std::time::Instant;
 
 use ngdf::dataset::{GraspSet, Search};

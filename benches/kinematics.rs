@@ -3,6 +3,8 @@
 //! `cargo bench --bench kinematics`; criterion prints configurations per second ("elem/s").
 //! The goal: FK+Jacobian under 2 us per configuration at batch 1.
 
+ngdf::use_mimalloc!();
+
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use ngdf::kinematics::{FkWorkspace, SerialChain};
 use ngdf::robot::Panda;

@@ -3,6 +3,8 @@
 //!
 //! `RAYON_NUM_THREADS=2 cargo bench --bench levelset` (NGDF_BENCH_QUICK=1: 300 steps).
 
+ngdf::use_mimalloc!();
+
 use std::time::Instant;
 
 #[path = "common/mod.rs"]

@@ -2,6 +2,8 @@
 //!
 //! `cargo bench --bench mujoco_step`; criterion prints the throughput in steps/s ("elem/s").
 
+ngdf::use_mimalloc!();
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ngdf::sim::selftest;
 

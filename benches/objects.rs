@@ -2,6 +2,8 @@
 //!
 //! `cargo bench --bench objects`.
 
+ngdf::use_mimalloc!();
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use ngdf::geometry::Pose;
 use ngdf::objects::decompose::{DecomposeOptions, decompose};

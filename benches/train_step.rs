@@ -6,6 +6,8 @@
 //! `cargo bench --bench train_step` (RAYON_NUM_THREADS sets the threads, default 2;
 //! NGDF_PYTHON the interpreter, default ~/.cache/ngdf/torch-venv/bin/python, else python3).
 
+ngdf::use_mimalloc!();
+
 use std::time::Instant;
 
 #[path = "common/mod.rs"]

@@ -2,7 +2,8 @@
 # Runs notebooks/pipeline.ipynb headless: evcxr's Jupyter kernel (cargo install, ~7 min the first
 # time), Jupyter and nbconvert (PyPI, in ~/.cache/ngdf/jupyter-venv), the kernel registered with
 # the MuJoCo paths it needs (evcxr builds in a temporary folder, where .cargo/config.toml is not
-# read), then `jupyter nbconvert --execute`. Output: runs/notebooks/pipeline.ipynb.
+# read), then `jupyter nbconvert --execute`. Output: runs/notebooks/pipeline.ipynb. The kernel's
+# first build of the toolkit takes over 20 minutes on 2 cores; with evcxr's cache warm, ~3.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/setup-mujoco.sh

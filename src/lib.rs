@@ -37,11 +37,22 @@ pub mod sim;
 
 pub use error::{Error, Result};
 
-/// mimalloc for every program that links the toolkit: candle allocates a fresh buffer for every
-/// tensor op, and glibc's allocator hands megabyte buffers back to the kernel each time, so that
-/// page faults and page zeroing took a third of a training step (measured with perf).
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+/// Makes mimalloc the program's global allocator; the toolkit's binaries, tests and benches call
+/// it at their root. candle allocates a fresh buffer for every tensor op, and glibc's allocator
+/// hands megabyte buffers back to the kernel each time, so that page faults and page zeroing took
+/// a third of a training step (measured with perf). The library itself leaves the choice to its
+/// host: evcxr loads the toolkit as a dynamic library into a process with its own allocator, and
+/// an allocator declared in the library crashed the kernel on the first free.
+#[macro_export]
+macro_rules! use_mimalloc {
+    () => {
+        #[global_allocator]
+        static ALLOCATOR: $crate::mimalloc::MiMalloc = $crate::mimalloc::MiMalloc;
+    };
+}
+
+#[doc(hidden)]
+pub use mimalloc;
 
 /// The toolkit's version, from Cargo.toml.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

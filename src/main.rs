@@ -1,5 +1,7 @@
 //! `ngdf`: the command-line front end. Each subcommand composes library stages; no maths here.
 
+ngdf::use_mimalloc!();
+
 mod cli;
 
 use std::process::ExitCode;
@@ -7,6 +9,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    ngdf::model::flush_subnormals();
     let filter = tracing_subscriber::EnvFilter::try_from_env("NGDF_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
     tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();

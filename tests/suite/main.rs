@@ -1,6 +1,8 @@
 //! The integration suite: one test binary (each binary links the whole stack, so one is cheaper
 //! to build than many), one module per pipeline stage.
 
+ngdf::use_mimalloc!();
+
 mod cli;
 mod dataset;
 mod eval;
