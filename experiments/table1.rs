@@ -8,6 +8,8 @@
 //! run, or a run with one parameter changed, rebuilds only what depends on it. Results go to the
 //! config's `out` folder: results.parquet, results.csv, table1.md, table1.rrd, config.toml.
 
+ngdf::use_mimalloc!();
+
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -15,7 +17,7 @@ use ngdf::dataset::{TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::grasps::{CandidateOptions, Positives};
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::TrainConfig;
+use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
 use ngdf::model::field::FieldModel;
 use ngdf::model::ngdf::NgdfConfig;
 use ngdf::objects::Family;
@@ -43,12 +45,18 @@ struct Config {
     queries: usize,
     /// Training views per object.
     views: usize,
+    /// Share of the training queries drawn near positives (0: PROTOCOL.md's uniform ball).
+    near_fraction: f64,
     /// Epochs, and samples per epoch.
     epochs: usize,
     epoch_samples: usize,
-    /// Batch and learning rate.
+    /// Batch and learning rate, decayed by half a cosine to `lr * lr_final_fraction` (1: constant).
     batch: usize,
     lr: f64,
+    lr_final_fraction: f64,
+    /// Steps of linear learning-rate warm-up (0 if absent).
+    #[serde(default)]
+    warmup_steps: u64,
     /// Network size.
     layers: usize,
     hidden: usize,
@@ -85,6 +93,7 @@ struct Row {
 }
 
 fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
@@ -102,6 +111,7 @@ fn main() -> anyhow::Result<()> {
                 views: ViewOptions { views: config.views, ..ViewOptions::default() },
                 eval_queries: config.eval_queries.max(1),
                 seed: config.seed,
+                near_fraction: config.near_fraction,
                 ..TrainingSetSpec::default()
             };
             let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |_, _| {})?;
@@ -111,6 +121,14 @@ fn main() -> anyhow::Result<()> {
                 epoch_samples: Some(config.epoch_samples),
                 batch: config.batch,
                 adam: AdamParams { lr: config.lr, ..AdamParams::default() },
+                // One object, a constant latent: the rotation augmentation has nothing to carry it.
+                augment_prob: 0.0,
+                schedule: if config.lr_final_fraction < 1.0 {
+                    LrSchedule::Cosine { final_fraction: config.lr_final_fraction }
+                } else {
+                    LrSchedule::Constant
+                },
+                warmup_steps: config.warmup_steps,
                 seed: config.seed,
                 ..TrainConfig::default()
             };

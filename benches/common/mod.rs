@@ -19,7 +19,7 @@ pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {
         NgdfConfig::default(),
         EncoderSpec::Constant { channels: 256 },
         vec![],
-        TrainConfig::default(),
+        TrainConfig { augment_prob: 0.0, ..TrainConfig::default() },
     );
     ckpt.save(dir, &tensors).expect("save");
     FieldModel::load(dir).expect("load")

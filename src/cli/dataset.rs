@@ -44,12 +44,25 @@ enum Command {
         /// Seed of every random choice.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Share of the queries drawn near training positives (0: the paper's uniform ball).
+        #[arg(long, default_value_t = 0.0)]
+        near_fraction: f64,
     },
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let Command::Build { object, grasps, out, queries, shard_rows, positives, eval_queries, views, seed } =
-        args.command;
+    let Command::Build {
+        object,
+        grasps,
+        out,
+        queries,
+        shard_rows,
+        positives,
+        eval_queries,
+        views,
+        seed,
+        near_fraction,
+    } = args.command;
     let asset = ObjectAsset::load(&object)?;
     let table = GraspTable::load(&grasps)?;
     let spec = TrainingSetSpec {
@@ -59,6 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eval_queries,
         views: ViewOptions { views, ..ViewOptions::default() },
         seed,
+        near_fraction,
         ..TrainingSetSpec::default()
     };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");

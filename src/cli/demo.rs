@@ -9,7 +9,7 @@ use ngdf::dataset::{TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::grasps::CandidateOptions;
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::TrainConfig;
+use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
 use ngdf::model::field::FieldModel;
 use ngdf::model::ngdf::NgdfConfig;
 use ngdf::objects::Family;
@@ -28,13 +28,13 @@ pub struct Args {
     #[arg(long, default_value_t = 1000)]
     candidates: usize,
     /// Query poses of the training set.
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 500_000)]
     queries: usize,
     /// Training samples (drawn over 4 epochs).
-    #[arg(long, default_value_t = 300_000)]
+    #[arg(long, default_value_t = 2_000_000)]
     samples: usize,
     /// Level-set queries.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 20)]
     eval_queries: usize,
     /// Level-set steps.
     #[arg(long, default_value_t = 3000)]
@@ -85,6 +85,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         eval_queries: a.eval_queries.max(10),
         views: ViewOptions { views: 4, ..ViewOptions::default() },
         seed: a.seed,
+        // Half the queries near the positives: a field trained for a minute needs them.
+        near_fraction: 0.5,
         ..TrainingSetSpec::default()
     };
     let (set, set_dir) = pipeline::dataset(&cache, &asset, &table, &spec, &mut |done, total| {
@@ -100,6 +102,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         epoch_samples: Some(a.samples / epochs),
         batch: 256,
         adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
+        augment_prob: 0.0,
+        schedule: LrSchedule::Cosine { final_fraction: 0.01 },
+        // A network that collapses at the first steps' full rate never recovers (Table I's mug).
+        warmup_steps: 200,
         seed: a.seed,
         ..TrainConfig::default()
     };

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use ngdf::dataset::load_training_set;
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
+use ngdf::model::checkpoint::{EncoderSpec, LrSchedule, TrainConfig};
 use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder};
 use ngdf::model::ngdf::NgdfConfig;
 use ngdf::model::occupancy::{PretrainConfig, load_encoder, pretrain_encoder};
@@ -58,6 +58,12 @@ enum Command {
         /// Adam's learning rate.
         #[arg(long, default_value_t = 1e-4)]
         lr: f64,
+        /// Decay the rate by half a cosine to this share of --lr at the last step (default: constant).
+        #[arg(long)]
+        cosine_to: Option<f64>,
+        /// Ramp the rate up linearly over this many first steps.
+        #[arg(long, default_value_t = 0)]
+        warmup_steps: u64,
         /// Hidden layers and their width.
         #[arg(long, default_value_t = 8)]
         layers: usize,
@@ -104,6 +110,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             epoch_samples,
             batch,
             lr,
+            cosine_to,
+            warmup_steps,
             layers,
             hidden,
             seed,
@@ -139,6 +147,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 epoch_samples,
                 batch,
                 adam: AdamParams { lr, ..AdamParams::default() },
+                // The rotation augmentation needs a latent that turns with the cloud.
+                augment_prob: if matches!(spec, EncoderSpec::Vn { .. }) { 0.7 } else { 0.0 },
+                schedule: match cosine_to {
+                    Some(final_fraction) => LrSchedule::Cosine { final_fraction },
+                    None => LrSchedule::Constant,
+                },
+                warmup_steps,
                 seed,
                 ..TrainConfig::default()
             };

@@ -10,6 +10,6 @@ pub mod views;
 
 pub use labels::{GraspSet, Label, Search};
 pub use training_set::{
-    LoadedSet, TrainingSetManifest, TrainingSetSpec, build_training_set, load_training_set,
+    LoadedSet, NearGrasps, TrainingSetManifest, TrainingSetSpec, build_training_set, load_training_set,
 };
 pub use views::{View, ViewOptions, render_views};

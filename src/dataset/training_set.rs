@@ -16,12 +16,18 @@
 //!
 //! Validation: 5% of the queries and 5% of the positives (chosen by the seed) are marked `val`;
 //! every label is the distance to the whole positive set, the field's ground truth.
+//!
+//! Queries: PROTOCOL.md's are uniform in a 0.5 m ball (`near_fraction` 0, the default). With
+//! `near_fraction` > 0 that share of the queries are instead training positives (or their flips)
+//! moved by a random offset and turn ([`NearGrasps`]): samples near the zero level set, where
+//! the level-set optimiser ends, which uniform queries almost never reach. A model trained for
+//! far fewer steps than the original's million needs them (see experiments/table1.toml).
 
 use std::path::Path;
 
 use polars::prelude::{Column, DataFrame};
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +60,46 @@ pub struct TrainingSetSpec {
     pub views: ViewOptions,
     /// The seed of every random choice.
     pub seed: u64,
+    /// Share of the queries drawn near training positives instead of in the ball.
+    #[serde(default)]
+    pub near_fraction: f64,
+    /// How far from the positives those queries go.
+    #[serde(default)]
+    pub near: NearGrasps,
+}
+
+/// Queries near the positives: a positive (or flip) outside the validation split, moved by
+/// `u * N(0, position_m^2 I)` and turned by `u * N(0, angle_rad^2)` about a uniform axis, with
+/// one `u` uniform in [0, 1) per query, so that every scale from the grasp itself outwards is
+/// sampled.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NearGrasps {
+    /// Standard deviation of the offset per axis at `u = 1` (m).
+    pub position_m: f64,
+    /// Standard deviation of the turn at `u = 1` (rad).
+    pub angle_rad: f64,
+}
+
+impl Default for NearGrasps {
+    fn default() -> Self {
+        NearGrasps { position_m: 0.05, angle_rad: 0.5 }
+    }
+}
+
+impl NearGrasps {
+    /// A query near `grasp`.
+    pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R, grasp: &Pose) -> Pose {
+        use rand_distr::{Distribution, StandardNormal};
+        let u: f64 = rng.random();
+        let mut n = || -> f64 { StandardNormal.sample(rng) };
+        let offset = nalgebra::Vector3::new(n(), n(), n()) * (u * self.position_m);
+        let axis = nalgebra::Vector3::new(n(), n(), n());
+        let angle = n() * u * self.angle_rad;
+        let turn = nalgebra::UnitQuaternion::from_scaled_axis(
+            axis.try_normalize(1e-12).unwrap_or_else(nalgebra::Vector3::x) * angle,
+        );
+        Pose::from_parts((grasp.translation.vector + offset).into(), turn * grasp.rotation)
+    }
 }
 
 impl Default for TrainingSetSpec {
@@ -67,6 +113,8 @@ impl Default for TrainingSetSpec {
             eval_queries: 1000,
             views: ViewOptions::default(),
             seed: 0,
+            near_fraction: 0.0,
+            near: NearGrasps::default(),
         }
     }
 }
@@ -152,6 +200,15 @@ pub fn build_training_set(
     if spec.radius_m.is_nan() || spec.radius_m <= 0.0 {
         return Err(Error::invalid("query radius", format!("{} m is not positive", spec.radius_m)));
     }
+    if !(0.0..=1.0).contains(&spec.near_fraction) {
+        return Err(Error::invalid("near fraction", format!("{} is not in [0, 1]", spec.near_fraction)));
+    }
+    if !(spec.near.position_m >= 0.0 && spec.near.angle_rad >= 0.0) {
+        return Err(Error::invalid(
+            "near-grasp spread",
+            format!("{:?} is not finite and non-negative", spec.near),
+        ));
+    }
     if !(0.0..1.0).contains(&spec.val_fraction) {
         return Err(Error::invalid("validation fraction", format!("{} is not in [0, 1)", spec.val_fraction)));
     }
@@ -195,6 +252,21 @@ pub fn build_training_set(
         on_shard(done, total);
         Ok(())
     };
+    let mut order: Vec<usize> = (0..positives.len()).collect();
+    order.shuffle(&mut stream_rng(spec.seed, STREAM_SPLIT));
+    let n_val = (positives.len() as f64 * spec.val_fraction).round() as usize;
+    let mut val_grasp = vec![false; positives.len()];
+    for &i in &order[..n_val] {
+        val_grasp[i] = true;
+    }
+    // The grasps near-grasp queries start from: training positives and their flips.
+    let near_from: Vec<usize> = (0..set.len()).filter(|&i| !val_grasp[i / 2]).collect();
+    if spec.near_fraction > 0.0 && near_from.is_empty() {
+        return Err(Error::invalid(
+            "near fraction",
+            "is above 0 but no training positive is left to sample near",
+        ));
+    }
     let val_every =
         if spec.val_fraction > 0.0 { (1.0 / spec.val_fraction).round() as usize } else { usize::MAX };
     for s in 0..n_shards {
@@ -202,20 +274,21 @@ pub fn build_training_set(
         let rows = spec.shard_rows.min(spec.queries - lo);
         file(format!("queries_{s:03}.parquet"), rows, &mut || {
             let mut rng = stream_rng(spec.seed, STREAM_SHARD0 + s as u64);
-            let poses: Vec<Pose> =
-                (0..rows).map(|_| uniform_pose_in_ball(&mut rng, &centroid, spec.radius_m)).collect();
+            let poses: Vec<Pose> = (0..rows)
+                .map(|_| {
+                    if spec.near_fraction > 0.0 && rng.random_bool(spec.near_fraction) {
+                        let g = near_from[rng.random_range(0..near_from.len())];
+                        spec.near.sample(&mut rng, set.pose(g))
+                    } else {
+                        uniform_pose_in_ball(&mut rng, &centroid, spec.radius_m)
+                    }
+                })
+                .collect();
             let labels = set.label_all(&poses, Search::Tree);
             // Every `val_every`-th query, by global index, validates.
             let val: Vec<bool> = (lo..lo + rows).map(|i| i % val_every == val_every - 1).collect();
             pose_frame(&poses, &labels, &val)
         })?;
-    }
-    let mut order: Vec<usize> = (0..positives.len()).collect();
-    order.shuffle(&mut stream_rng(spec.seed, STREAM_SPLIT));
-    let n_val = (positives.len() as f64 * spec.val_fraction).round() as usize;
-    let mut val_grasp = vec![false; positives.len()];
-    for &i in &order[..n_val] {
-        val_grasp[i] = true;
     }
     file("positives.parquet".into(), set.len(), &mut || {
         let poses: Vec<Pose> = (0..set.len()).map(|i| *set.pose(i)).collect();

@@ -89,7 +89,8 @@ pub struct TrainConfig {
     pub batch: usize,
     /// Adam's settings.
     pub adam: AdamParams,
-    /// Probability of the random-rotation augmentation per sample.
+    /// Probability of the random-rotation augmentation per sample. Must be 0 with a constant
+    /// latent, which cannot turn with the cloud (`Trainer::new` refuses anything else).
     pub augment_prob: f64,
     /// Validation samples evaluated each epoch.
     pub val_samples: usize,
@@ -97,6 +98,57 @@ pub struct TrainConfig {
     pub divergence_factor: f64,
     /// The seed of every random choice.
     pub seed: u64,
+    /// How the learning rate changes over the run.
+    #[serde(default)]
+    pub schedule: LrSchedule,
+    /// Steps over which the rate ramps up linearly from `lr / warmup_steps` (0: none). Left
+    /// out of the JSON when 0, so configs from before it keep their cache keys.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub warmup_steps: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+impl TrainConfig {
+    /// The learning rate of step `step` (1-based) of `total`: the schedule times the warm-up.
+    pub fn rate(&self, step: u64, total: u64) -> f64 {
+        let ramp =
+            if self.warmup_steps > 0 { (step as f64 / self.warmup_steps as f64).min(1.0) } else { 1.0 };
+        ramp * self.schedule.rate(self.adam.lr, step, total)
+    }
+}
+
+/// The learning rate over a run of `T` steps (`epochs` x batches per epoch).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum LrSchedule {
+    /// Adam's `lr` throughout (the original's).
+    #[default]
+    Constant,
+    /// Half a cosine from `lr` at the first step to `lr * final_fraction` at the last.
+    Cosine {
+        /// The last step's share of `lr`.
+        final_fraction: f64,
+    },
+}
+
+impl LrSchedule {
+    /// The rate of step `step` (1-based) of `total`, for a base rate `lr`.
+    pub fn rate(&self, lr: f64, step: u64, total: u64) -> f64 {
+        match *self {
+            LrSchedule::Constant => lr,
+            LrSchedule::Cosine { final_fraction } => {
+                let t = if total > 1 {
+                    (step.saturating_sub(1) as f64 / (total - 1) as f64).min(1.0)
+                } else {
+                    1.0
+                };
+                lr * (final_fraction
+                    + (1.0 - final_fraction) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+            }
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -110,6 +162,8 @@ impl Default for TrainConfig {
             val_samples: 4096,
             divergence_factor: 100.0,
             seed: 0,
+            schedule: LrSchedule::Constant,
+            warmup_steps: 0,
         }
     }
 }
@@ -188,5 +242,32 @@ impl NgdfCheckpoint {
         }
         let tensors = load_tensors(&weights, device)?;
         Ok((me, tensors))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LrSchedule;
+
+    #[test]
+    fn the_cosine_schedule_runs_from_the_rate_down_to_its_final_share() {
+        let s = LrSchedule::Cosine { final_fraction: 0.01 };
+        assert_eq!(s.rate(1e-3, 1, 101), 1e-3);
+        assert!((s.rate(1e-3, 51, 101) - 1e-3 * 0.505).abs() < 1e-12);
+        assert!((s.rate(1e-3, 101, 101) - 1e-5).abs() < 1e-15);
+        assert!((1..101).all(|t| s.rate(1e-3, t + 1, 101) < s.rate(1e-3, t, 101)));
+        assert_eq!(LrSchedule::Constant.rate(1e-3, 77, 101), 1e-3);
+        let warm = super::TrainConfig {
+            adam: crate::model::adam::AdamParams { lr: 1e-3, ..Default::default() },
+            schedule: LrSchedule::Constant,
+            warmup_steps: 10,
+            ..Default::default()
+        };
+        assert!((warm.rate(1, 101) - 1e-4).abs() < 1e-15 && (warm.rate(5, 101) - 5e-4).abs() < 1e-15);
+        assert_eq!(warm.rate(10, 101), 1e-3);
+        assert_eq!(warm.rate(50, 101), 1e-3);
+        // A config without warm-up serialises as before the field existed (cache keys stay).
+        let json = serde_json::to_string(&super::TrainConfig::default()).unwrap();
+        assert!(!json.contains("warmup"), "{json}");
     }
 }

@@ -22,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::adam::Adam;
-use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig};
+use super::checkpoint::{DataRef, EncoderSpec, LrSchedule, NgdfCheckpoint, TrainConfig};
 use super::encoder::ShapeEncoder;
 use super::init::seeded_init;
 use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
@@ -243,6 +243,25 @@ impl Trainer {
         if config.batch == 0 || config.epochs == 0 {
             return Err(Error::invalid("training config", "batch and epochs must be at least 1"));
         }
+        if let LrSchedule::Cosine { final_fraction } = config.schedule
+            && !(0.0..=1.0).contains(&final_fraction)
+        {
+            return Err(Error::invalid(
+                "learning-rate schedule",
+                format!("the cosine's final share {final_fraction} is not in [0, 1]"),
+            ));
+        }
+        if matches!(encoder, EncoderSpec::Constant { .. }) && config.augment_prob > 0.0 {
+            // A rotated sample would teach the net a rotated object it cannot tell from the
+            // upright one: the field would learn the rotation average of the object's grasps.
+            return Err(Error::invalid(
+                "training config",
+                format!(
+                    "augment_prob is {} but the latent is constant, so it cannot carry the rotation; set it to 0 or train with a shape encoder",
+                    config.augment_prob
+                ),
+            ));
+        }
         if arch.latent_dim != 3 * encoder.channels() {
             return Err(Error::invalid(
                 "NGDF config",
@@ -293,6 +312,16 @@ impl Trainer {
         Ok(t)
     }
 
+    /// The views a sample of `object` may be seen in. A constant latent cannot tell views
+    /// apart, and each view holds the object in another pose: its samples are all seen in view 0,
+    /// the view the level-set evaluation optimises in.
+    fn usable_views(&self, object: &TrainObject) -> usize {
+        match self.checkpoint.encoder {
+            EncoderSpec::Constant { .. } => 1,
+            EncoderSpec::Vn { .. } => object.views.len(),
+        }
+    }
+
     /// Epochs completed.
     pub fn epoch(&self) -> usize {
         self.checkpoint.epoch
@@ -316,17 +345,18 @@ impl Trainer {
     }
 
     /// Mean validation L1 over the first `config.val_samples` validation samples of every object
-    /// (each in view `i mod views`, not augmented).
+    /// (each in view `i mod views`, view 0 for a constant latent; not augmented).
     pub fn validate(&self, objects: &[TrainObject]) -> Result<f64> {
         let per_object = (self.checkpoint.train.val_samples / objects.len().max(1)).max(1);
         let draws: Vec<Draw> = objects
             .iter()
             .enumerate()
             .flat_map(|(o, obj)| {
+                let views = self.usable_views(obj);
                 (0..obj.val.len().min(per_object)).map(move |i| Draw {
                     object: o,
                     sample: i,
-                    view: i % obj.views.len(),
+                    view: i % views,
                     rotation: None,
                     negate_quaternion: false,
                 })
@@ -362,6 +392,7 @@ impl Trainer {
         on_step: &mut dyn FnMut(u64, f64),
         on_epoch: &mut dyn FnMut(usize, f64),
     ) -> Result<TrainReport> {
+        super::flush_subnormals();
         let out_dir: PathBuf = out_dir.as_ref().to_path_buf();
         let config = self.checkpoint.train;
         if objects.is_empty() || objects.iter().any(|o| o.train.is_empty() || o.views.is_empty()) {
@@ -378,6 +409,11 @@ impl Trainer {
         let run_start = log.len();
         let mut val_losses = Vec::new();
         let mut reference: Option<f64> = None;
+        let per_epoch = config
+            .epoch_samples
+            .unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum())
+            .div_ceil(config.batch) as u64;
+        let total_steps = per_epoch * config.epochs as u64;
         while self.checkpoint.epoch < config.epochs {
             let epoch = self.checkpoint.epoch + 1;
             // Each epoch draws from its own stream: a run resumed at an epoch boundary repeats
@@ -402,13 +438,14 @@ impl Trainer {
                     let d = Draw {
                         object: o,
                         sample: i,
-                        view: rng.random_range(0..objects[o].views.len()),
+                        view: rng.random_range(0..self.usable_views(&objects[o])),
                         rotation: rng.random_bool(config.augment_prob).then(|| uniform_rotation(&mut rng)),
                         negate_quaternion: rng.random_bool(0.5),
                     };
                     sample_rows(objects, &d, false, &mut input, &mut label);
                 }
                 let step = self.adam.steps() + 1;
+                self.adam.params.lr = config.rate(step, total_steps);
                 if let Some(bad) = input.iter().chain(label.iter()).position(|v| !v.is_finite()) {
                     return Err(Error::invalid(
                         format!("training batch at step {step} (epoch {epoch})"),

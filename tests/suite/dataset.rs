@@ -2,7 +2,7 @@
 //! sharded training sets.
 
 use nalgebra::Point3;
-use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions, build_training_set};
+use ngdf::dataset::{GraspSet, NearGrasps, Search, TrainingSetSpec, ViewOptions, build_training_set};
 use ngdf::geometry::grasp::{control_point_distances, flip_about_approach, grasp_distance};
 use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable, Positives};
@@ -126,5 +126,43 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     let other = TrainingSetSpec { positives: Positives::All, ..spec };
     let err = build_training_set(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("other parameters"), "{err}");
+
+    // Near-grasp queries start from training positives only: with no spread each one is a
+    // positive or a flip outside the validation split (label 0); with the default spread, half
+    // of them pull the mean label well below the uniform ball's.
+    let small = TrainingSetSpec { queries: 2000, shard_rows: 2000, eval_queries: 10, ..spec };
+    let labels = |spec: &TrainingSetSpec, name: &str| {
+        let dir = root.join(name);
+        build_training_set(&asset, &table, spec, &dir, &mut |_, _| {}).unwrap();
+        let q = read_parquet(dir.join("queries_000.parquet")).unwrap();
+        let col =
+            |c: &str| q.column(c).unwrap().f32().unwrap().iter().map(|v| v.unwrap()).collect::<Vec<_>>();
+        let d: Vec<f32> =
+            (0..q.height()).map(|i| (0..5).map(|k| col(&format!("d{k}"))[i]).sum::<f32>() / 5.0).collect();
+        let nearest: Vec<u32> =
+            q.column("nearest").unwrap().u32().unwrap().iter().map(|v| v.unwrap()).collect();
+        let val: Vec<bool> = read_parquet(dir.join("positives.parquet"))
+            .unwrap()
+            .column("val")
+            .unwrap()
+            .bool()
+            .unwrap()
+            .iter()
+            .map(|v| v.unwrap())
+            .collect();
+        (d, nearest, val)
+    };
+    let exact =
+        TrainingSetSpec { near_fraction: 1.0, near: NearGrasps { position_m: 0.0, angle_rad: 0.0 }, ..small };
+    let (d, nearest, val) = labels(&exact, "exact");
+    assert!(d.iter().all(|&x| x < 1e-6), "every query sits on a grasp");
+    assert!(nearest.iter().all(|&i| !val[i as usize]), "none on a validation grasp");
+    let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len() as f32;
+    let (uniform, _, _) = labels(&small, "uniform");
+    let (near, _, _) = labels(&TrainingSetSpec { near_fraction: 0.5, ..small }, "near");
+    assert!(mean(&near) < 0.75 * mean(&uniform), "near {} vs uniform {}", mean(&near), mean(&uniform));
+    let bad = TrainingSetSpec { near_fraction: 1.5, ..small };
+    let err = build_training_set(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
+    assert!(err.to_string().contains("near fraction"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
 }

@@ -9,7 +9,7 @@ fn a_tiny_table1_config_runs_end_to_end_and_reuses_its_cache() {
     std::fs::create_dir_all(&dir).unwrap();
     let config = format!(
         "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"mug\"]\nobject_seed = 0\ncandidates = 120\n\
-         queries = 3000\nviews = 1\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlayers = 2\nhidden = 32\n\
+         queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
          eval_queries = 2\nlevelset_steps = 20\n",
         out = dir.join("out").display(),
         cache = dir.join("cache").display()
