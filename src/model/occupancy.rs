@@ -223,7 +223,7 @@ pub fn pretrain_encoder(
             let views = make_views(
                 &mesh,
                 config,
-                config.seed.wrapping_mul(1000).wrapping_add(seed * 7 + family as u64),
+                config.seed.wrapping_mul(1000).wrapping_add(seed.wrapping_mul(7).wrapping_add(family as u64)),
             )?;
             if s < config.train_shapes {
                 train_views.extend(views);

@@ -39,7 +39,8 @@ impl Family {
     /// Draws a member's parameters from `seed`.
     pub fn sample(self, seed: u64) -> ShapeParams {
         // The family is mixed into the stream so bottle 7 and mug 7 are unrelated draws.
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0x9E37_79B9_7F4A_7C15 * (self as u64 + 1)));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(self as u64 + 1));
         match self {
             Family::Bottle => ShapeParams::Bottle(BottleParams {
                 body_radius_m: rng.random_range(0.025..0.038),
