@@ -29,6 +29,15 @@ def main():
     torch.set_num_threads(threads)
     torch.manual_seed(0)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    for m in (256, 1024):  # its GEMM rate, to set beside the gemm crate's
+        a, b = torch.randn(m, 512), torch.randn(512, 512)
+        for _ in range(5):
+            a @ b
+        calls, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds / 4:
+            a @ b
+            calls += 1
+        print(f"gemm {m} gflops {calls * 2 * m * 512 * 512 / (time.perf_counter() - start) / 1e9:.1f}")
     for batch in [int(b) for b in sys.argv[3:]]:
         net = network()
         opt = torch.optim.Adam(net.parameters(), lr=1e-4)

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use ngdf::dataset::load_training_set;
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{EncoderSpec, LrSchedule, TrainConfig};
+use ngdf::model::checkpoint::{EncoderSpec, LrSchedule, TrainConfig, TrainEngine};
 use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder};
 use ngdf::model::ngdf::NgdfConfig;
 use ngdf::model::occupancy::{PretrainConfig, load_encoder, pretrain_encoder};
@@ -73,6 +73,10 @@ enum Command {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// The train step's implementation: `fused` (hand-fused, CPU) or `reference` (candle's
+        /// autograd). They agree to f32 rounding; the checkpoint records which ran.
+        #[arg(long, default_value = "fused", value_parser = ["fused", "reference"])]
+        engine: String,
         /// Continue the run whose checkpoint is in --out.
         #[arg(long)]
         resume: bool,
@@ -115,6 +119,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             layers,
             hidden,
             seed,
+            engine,
             resume,
             rrd,
         } => {
@@ -155,6 +160,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 },
                 warmup_steps,
                 seed,
+                engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
                 ..TrainConfig::default()
             };
             let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();

@@ -105,6 +105,29 @@ pub struct TrainConfig {
     /// out of the JSON when 0, so configs from before it keep their cache keys.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub warmup_steps: u64,
+    /// Which implementation runs the train step. The two agree to f32 rounding (tested), not
+    /// bitwise, so the checkpoint records which one made it; a checkpoint from before this
+    /// field was made by the reference.
+    #[serde(default = "TrainEngine::before_the_choice")]
+    pub engine: TrainEngine,
+}
+
+/// The implementation of the train step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainEngine {
+    /// `model::fused`: the step fused by hand over candle's variables (CPU only; on another
+    /// device the trainer runs the reference and records that).
+    #[default]
+    Fused,
+    /// candle's autograd through `NgdfNet` and `model::adam::Adam`.
+    Reference,
+}
+
+impl TrainEngine {
+    fn before_the_choice() -> Self {
+        TrainEngine::Reference
+    }
 }
 
 fn is_zero(n: &u64) -> bool {
@@ -164,6 +187,7 @@ impl Default for TrainConfig {
             seed: 0,
             schedule: LrSchedule::Constant,
             warmup_steps: 0,
+            engine: TrainEngine::Fused,
         }
     }
 }

@@ -14,8 +14,7 @@ use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
 use super::vn::{
-    DTYPE, VnLeakyRelu, VnLinear, VnLinearLeakyRelu, VnResBlock, edge_features, mean_over_neighbours,
-    mean_over_points,
+    DTYPE, VnLeakyRelu, VnLinear, VnLinearLeakyRelu, VnResBlock, edge_features, mean_over_points,
 };
 use crate::model::candle_err;
 use crate::{Error, Result};
@@ -92,8 +91,18 @@ impl VnEncoder {
     /// The encoder on precomputed edge features `(b, 3, 3, n * k)` of clouds already scaled by
     /// [`POINT_SCALE`] (see [`edge_features`]): latents `(b, latent, 3)`.
     pub fn forward_edges(&self, edges: &Tensor) -> candle_core::Result<Tensor> {
+        self.forward_edges_with(edges, true)
+    }
+
+    /// [`VnEncoder::forward_edges`] with the first layer and the mean over neighbours fused into
+    /// one op (`VnLinearLeakyRelu::forward_edges_mean`) or as the separate layers (the reference).
+    pub fn forward_edges_with(&self, edges: &Tensor, fused_first_layer: bool) -> candle_core::Result<Tensor> {
         let k = self.config.k;
-        let net = mean_over_neighbours(&self.conv_pos.forward(edges)?, k)?;
+        let net = if fused_first_layer {
+            self.conv_pos.forward_edges_mean(edges, k)?
+        } else {
+            super::vn::mean_over_neighbours(&self.conv_pos.forward(edges)?, k)?
+        };
         let mut net = self.fc_pos.forward(&net)?;
         let last = self.blocks.len() - 1;
         for (i, block) in self.blocks.iter().enumerate() {

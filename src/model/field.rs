@@ -10,6 +10,7 @@ use nalgebra::{Point3, Vector3};
 
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use super::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder};
+use super::fast_field::FastField;
 use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM};
 use super::occupancy::load_encoder;
 use super::vn::DTYPE;
@@ -33,10 +34,12 @@ impl std::fmt::Debug for FieldModel {
     }
 }
 
-/// The field for one cloud: the model with the cloud's latent folded into its first layer.
+/// The field for one cloud: the model with the cloud's latent folded into its first layer,
+/// evaluated by [`FastField`] (the candle path beside it is the reference).
 pub struct Field<'a> {
     model: &'a FieldModel,
     net: FrozenNgdf,
+    fast: FastField,
     mean: Vector3<f64>,
 }
 
@@ -82,7 +85,8 @@ impl FieldModel {
         let rows: Vec<Vec<f32>> =
             latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
         let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
-        Ok(Field { model: self, net: self.net.freeze(&flat)?, mean })
+        let net = self.net.freeze(&flat)?;
+        Ok(Field { model: self, fast: net.evaluator()?, net, mean })
     }
 }
 
@@ -122,9 +126,42 @@ impl Field<'_> {
         Ok(rows.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect())
     }
 
+    /// The 7 network inputs of raw poses: position relative to the cloud's mean, quaternion as
+    /// given.
+    pub fn network_inputs(&self, poses: &[[f64; POSE_DIM]], out: &mut Vec<[f32; POSE_DIM]>) -> Result<()> {
+        out.clear();
+        for p in poses {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
+            }
+            out.push(std::array::from_fn(|k| if k < 3 { (p[k] - self.mean[k]) as f32 } else { p[k] as f32 }));
+        }
+        Ok(())
+    }
+
+    /// The evaluator itself, for callers that keep their own buffers (no allocation per call):
+    /// it takes [`Field::network_inputs`].
+    pub fn evaluator(&self) -> &FastField {
+        &self.fast
+    }
+
     /// Distances of raw 7-number poses (position in the world, quaternion w x y z, taken as
     /// given, normalised or not) and the gradient of each mean distance with respect to them.
     pub fn evaluate_raw(&self, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
+        let mut inputs = Vec::with_capacity(poses.len());
+        self.network_inputs(poses, &mut inputs)?;
+        let mut d = vec![[0f32; N_CONTROL_POINTS]; poses.len()];
+        let mut g = vec![[0f32; POSE_DIM]; poses.len()];
+        self.fast.evaluate_into(&inputs, &mut d, &mut g)?;
+        Ok(FieldOutput {
+            distances: d.iter().map(|r| r.map(|v| v as f64)).collect(),
+            gradients: g.iter().map(|r| r.map(|v| v as f64)).collect(),
+        })
+    }
+
+    /// [`Field::evaluate_raw`] through candle (`FrozenNgdf::forward_with_grad`): the reference
+    /// the evaluator is tested against.
+    pub fn evaluate_raw_reference(&self, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
         if poses.is_empty() {
             return Ok(FieldOutput { distances: vec![], gradients: vec![] });
         }

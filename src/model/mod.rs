@@ -8,8 +8,11 @@
 pub mod adam;
 pub mod checkpoint;
 pub mod encoder;
+pub mod fast_field;
 pub mod field;
+pub mod fused;
 pub mod init;
+pub mod matmul;
 pub mod ngdf;
 pub mod occupancy;
 pub mod train;

@@ -162,6 +162,25 @@ impl NgdfNet {
 }
 
 impl FrozenNgdf {
+    /// The same network for [`super::fast_field::FastField`], the evaluator without candle.
+    pub fn evaluator(&self) -> Result<super::fast_field::FastField> {
+        let flat = |t: &Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>());
+        use super::fast_field::LayerWeights;
+        let make = || -> candle_core::Result<Vec<LayerWeights>> {
+            let mut layers = vec![LayerWeights {
+                d_in: POSE_DIM,
+                d_out: self.first_pose_t.dim(1)?,
+                w: flat(&self.first_pose_t)?,
+                bias: flat(&self.first_bias)?,
+            }];
+            for (w, b) in &self.layers {
+                layers.push(LayerWeights { d_in: w.dim(0)?, d_out: w.dim(1)?, w: flat(w)?, bias: flat(b)? });
+            }
+            Ok(layers)
+        };
+        super::fast_field::FastField::new(make().map_err(candle_err("the evaluator's weights"))?)
+    }
+
     /// Per-control-point distances of a (rows, 7) batch of poses.
     pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut h = x.matmul(&self.first_pose_t)?.broadcast_add(&self.first_bias)?.relu()?;

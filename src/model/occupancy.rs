@@ -191,7 +191,8 @@ pub struct PretrainReport {
     pub sha256: String,
 }
 
-fn bce_with_logits(logits: &Tensor, target: &Tensor) -> candle_core::Result<Tensor> {
+/// Mean binary cross-entropy of logits against 0/1 targets, stable for large |logits|.
+pub fn bce_with_logits(logits: &Tensor, target: &Tensor) -> candle_core::Result<Tensor> {
     // max(x, 0) - x y + ln(1 + e^-|x|)
     let loss = ((logits.relu()? - (logits * target)?)? + (logits.abs()?.neg()?.exp()? + 1.0)?.log()?)?;
     loss.mean_all()

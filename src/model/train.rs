@@ -22,8 +22,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::adam::Adam;
-use super::checkpoint::{DataRef, EncoderSpec, LrSchedule, NgdfCheckpoint, TrainConfig};
+use super::checkpoint::{DataRef, EncoderSpec, LrSchedule, NgdfCheckpoint, TrainConfig, TrainEngine};
 use super::encoder::ShapeEncoder;
+use super::fused::FusedNgdf;
 use super::init::seeded_init;
 use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
 use super::vn::DTYPE;
@@ -222,12 +223,57 @@ pub struct TrainReport {
     pub seconds: f64,
 }
 
+/// The train step's implementation (`TrainConfig::engine`).
+enum Engine {
+    /// candle's autograd and [`Adam`]; the loss of the batch whose backward pass is due.
+    Reference(Adam, Option<Tensor>),
+    /// [`FusedNgdf`].
+    Fused(Box<FusedNgdf>),
+}
+
+impl Engine {
+    fn steps(&self) -> u64 {
+        match self {
+            Engine::Reference(adam, _) => adam.steps(),
+            Engine::Fused(f) => f.steps(),
+        }
+    }
+
+    fn lr(&self) -> f64 {
+        match self {
+            Engine::Reference(adam, _) => adam.params.lr,
+            Engine::Fused(f) => f.lr(),
+        }
+    }
+
+    fn set_lr(&mut self, lr: f64) {
+        match self {
+            Engine::Reference(adam, _) => adam.params.lr = lr,
+            Engine::Fused(f) => f.set_lr(lr),
+        }
+    }
+
+    fn state(&self) -> Result<std::collections::HashMap<String, Tensor>> {
+        match self {
+            Engine::Reference(adam, _) => adam.state(),
+            Engine::Fused(f) => f.state(),
+        }
+    }
+
+    fn load_state(&mut self, state: &std::collections::HashMap<String, Tensor>) -> Result<()> {
+        match self {
+            Engine::Reference(adam, _) => adam.load_state(state),
+            Engine::Fused(f) => f.load_state(state),
+        }
+    }
+}
+
 /// A network, its variables and its optimiser.
 pub struct Trainer {
     /// The network.
     pub net: NgdfNet,
     varmap: VarMap,
-    adam: Adam,
+    engine: Engine,
     checkpoint: NgdfCheckpoint,
     device: Device,
 }
@@ -277,12 +323,19 @@ impl Trainer {
         let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
         let net = NgdfNet::new(arch, vb)?;
         seeded_init(&varmap, "", config.seed)?;
-        let vars = named_vars(&varmap);
-        let adam = Adam::new(vars, config.adam)?;
+        let mut config = config;
+        if !device.is_cpu() {
+            // The fused step is written for the CPU; the checkpoint records what ran.
+            config.engine = TrainEngine::Reference;
+        }
+        let engine = match config.engine {
+            TrainEngine::Reference => Engine::Reference(Adam::new(named_vars(&varmap), config.adam)?, None),
+            TrainEngine::Fused => Engine::Fused(Box::new(FusedNgdf::new(arch, &varmap, config.adam)?)),
+        };
         Ok(Trainer {
             net,
             varmap,
-            adam,
+            engine,
             checkpoint: NgdfCheckpoint::new(arch, encoder, data, config),
             device,
         })
@@ -305,7 +358,7 @@ impl Trainer {
                 tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
             var.set(value).map_err(candle_err(&name))?;
         }
-        t.adam.load_state(&tensors)?;
+        t.engine.load_state(&tensors)?;
         t.checkpoint.epoch = ckpt.epoch;
         t.checkpoint.step = ckpt.step;
         t.checkpoint.train.epochs = config.epochs;
@@ -329,7 +382,7 @@ impl Trainer {
 
     /// The weights and Adam's state, named.
     pub fn tensors(&self) -> Result<std::collections::HashMap<String, Tensor>> {
-        let mut out = self.adam.state()?;
+        let mut out = self.engine.state()?;
         for (name, var) in named_vars(&self.varmap) {
             out.insert(name, var.as_tensor().clone());
         }
@@ -342,6 +395,36 @@ impl Trainer {
         let y = Tensor::from_vec(label, (rows, N_CONTROL_POINTS), &self.device)
             .map_err(candle_err("batch label"))?;
         Ok((x, y))
+    }
+
+    /// The L1 loss of a batch (`rows` input rows and labels); the backward pass is
+    /// [`Trainer::backward_step`]'s.
+    pub fn forward_loss(&mut self, input: Vec<f32>, label: Vec<f32>, rows: usize) -> Result<f64> {
+        if let Engine::Fused(f) = &mut self.engine {
+            return f.forward_loss(&input, &label, rows);
+        }
+        let (x, y) = self.batch_tensors(input, label, rows)?;
+        let pred = self.net.forward(&x).map_err(candle_err("training forward"))?;
+        let loss =
+            (pred - y).and_then(|d| d.abs()).and_then(|d| d.mean_all()).map_err(candle_err("L1 loss"))?;
+        let value = loss.to_scalar::<f32>().map_err(candle_err("loss value"))? as f64;
+        if let Engine::Reference(_, pending) = &mut self.engine {
+            *pending = Some(loss);
+        }
+        Ok(value)
+    }
+
+    /// The backward pass of the last [`Trainer::forward_loss`] and one Adam step.
+    pub fn backward_step(&mut self) -> Result<()> {
+        match &mut self.engine {
+            Engine::Fused(f) => f.backward_step(),
+            Engine::Reference(adam, pending) => {
+                let loss = pending.take().ok_or_else(|| {
+                    Error::invalid("train step", "backward_step needs a forward_loss first")
+                })?;
+                adam.step(&loss.backward().map_err(candle_err("backward pass"))?)
+            }
+        }
     }
 
     /// Mean validation L1 over the first `config.val_samples` validation samples of every object
@@ -444,8 +527,8 @@ impl Trainer {
                     };
                     sample_rows(objects, &d, false, &mut input, &mut label);
                 }
-                let step = self.adam.steps() + 1;
-                self.adam.params.lr = config.rate(step, total_steps);
+                let step = self.engine.steps() + 1;
+                self.engine.set_lr(config.rate(step, total_steps));
                 if let Some(bad) = input.iter().chain(label.iter()).position(|v| !v.is_finite()) {
                     return Err(Error::invalid(
                         format!("training batch at step {step} (epoch {epoch})"),
@@ -456,13 +539,7 @@ impl Trainer {
                         ),
                     ));
                 }
-                let (x, y) = self.batch_tensors(input, label, chunk.len())?;
-                let pred = self.net.forward(&x).map_err(candle_err("training forward"))?;
-                let loss = (pred - y)
-                    .and_then(|d| d.abs())
-                    .and_then(|d| d.mean_all())
-                    .map_err(candle_err("L1 loss"))?;
-                let value = loss.to_scalar::<f32>().map_err(candle_err("loss value"))? as f64;
+                let value = self.forward_loss(input, label, chunk.len())?;
                 let diverged = reference.is_some_and(|r| value > config.divergence_factor * r);
                 if !value.is_finite() || diverged {
                     return Err(Error::invalid(
@@ -474,19 +551,18 @@ impl Trainer {
                         ),
                     ));
                 }
-                let grads = loss.backward().map_err(candle_err("backward pass"))?;
-                self.adam.step(&grads)?;
+                self.backward_step()?;
                 window_loss += value * chunk.len() as f64;
                 window_n += chunk.len();
                 epoch_loss = (epoch_loss.0 + value * chunk.len() as f64, epoch_loss.1 + chunk.len());
-                on_step(self.adam.steps(), value);
+                on_step(self.engine.steps(), value);
                 if window_n >= 2000 {
                     log.push(LogRow {
-                        step: self.adam.steps(),
+                        step: self.engine.steps(),
                         epoch,
                         loss: window_loss / window_n as f64,
                         val_loss: None,
-                        lr: self.adam.params.lr,
+                        lr: self.engine.lr(),
                         samples_per_s: window_n as f64 / window_start.elapsed().as_secs_f64(),
                     });
                     (window_loss, window_n, window_start) = (0.0, 0, std::time::Instant::now());
@@ -497,7 +573,7 @@ impl Trainer {
             }
             let val = self.validate(objects)?;
             log.push(LogRow {
-                step: self.adam.steps(),
+                step: self.engine.steps(),
                 epoch,
                 loss: if window_n > 0 {
                     window_loss / window_n as f64
@@ -505,12 +581,12 @@ impl Trainer {
                     epoch_loss.0 / epoch_loss.1.max(1) as f64
                 },
                 val_loss: Some(val),
-                lr: self.adam.params.lr,
+                lr: self.engine.lr(),
                 samples_per_s: window_n.max(1) as f64 / window_start.elapsed().as_secs_f64(),
             });
             val_losses.push(val);
             self.checkpoint.epoch = epoch;
-            self.checkpoint.step = self.adam.steps();
+            self.checkpoint.step = self.engine.steps();
             let tensors = self.tensors()?;
             self.checkpoint.save(&out_dir, &tensors)?;
             write_parquet(&log_path, &mut log_frame(&log)?)?;
@@ -518,7 +594,7 @@ impl Trainer {
         }
         Ok(TrainReport {
             epochs: self.checkpoint.epoch,
-            steps: self.adam.steps(),
+            steps: self.engine.steps(),
             val_losses,
             log: log.split_off(run_start),
             seconds: start.elapsed().as_secs_f64(),

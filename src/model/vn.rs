@@ -175,3 +175,236 @@ pub fn mean_over_points(x: &Tensor) -> candle_core::Result<Tensor> {
 
 /// The dtype all models use.
 pub const DTYPE: DType = DType::F32;
+
+/// The first VN layer and the mean over each point's neighbours, fused:
+/// `mean_over_neighbours(VnLinearLeakyRelu(edges), k)` without the per-edge tensors (each
+/// `(b, c_out, 3, n * k)`: 31 MB per op at 4 clouds of 256 points, and the layer made a dozen of
+/// them forward and back). A candle custom op over (edges, feature weights, direction
+/// weights), its backward recomputing each edge's features. Deterministic: the weight
+/// gradients are summed over fixed chunks of points in a fixed order.
+struct EdgeLayerMean {
+    k: usize,
+    slope: f32,
+}
+
+/// The edge features of one (cloud, edge) as 3 input channels x 3 coordinates.
+#[inline(always)]
+fn edge_at(edges: &[f32], m: usize, edge: usize) -> [[f32; 3]; 3] {
+    std::array::from_fn(|ch| std::array::from_fn(|x| edges[(ch * 3 + x) * m + edge]))
+}
+
+/// `p = W_f e` and `d = W_d e` of channel `c`.
+#[inline(always)]
+fn edge_pd(wf: &[f32], wd: &[f32], c: usize, e: &[[f32; 3]; 3]) -> ([f32; 3], [f32; 3]) {
+    let p = std::array::from_fn(|x| wf[3 * c] * e[0][x] + wf[3 * c + 1] * e[1][x] + wf[3 * c + 2] * e[2][x]);
+    let d = std::array::from_fn(|x| wd[3 * c] * e[0][x] + wd[3 * c + 1] * e[1][x] + wd[3 * c + 2] * e[2][x]);
+    (p, d)
+}
+
+fn dot3(a: &[f32; 3], b: &[f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Contiguous f32 values of a tensor on the CPU.
+fn cpu_values(t: &Tensor) -> candle_core::Result<Vec<f32>> {
+    t.flatten_all()?.to_vec1::<f32>()
+}
+
+impl candle_core::CustomOp3 for EdgeLayerMean {
+    fn name(&self) -> &'static str {
+        "vn-edge-layer-mean"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &candle_core::CpuStorage,
+        l1: &candle_core::Layout,
+        s2: &candle_core::CpuStorage,
+        l2: &candle_core::Layout,
+        s3: &candle_core::CpuStorage,
+        l3: &candle_core::Layout,
+    ) -> candle_core::Result<(candle_core::CpuStorage, candle_core::Shape)> {
+        use candle_core::CpuStorage::F32;
+        let (F32(edges), F32(wf), F32(wd)) = (s1, s2, s3) else {
+            candle_core::bail!("{}: f32 only", self.name())
+        };
+        let (Some((e0, e1)), Some((f0, f1)), Some((d0, d1))) =
+            (l1.contiguous_offsets(), l2.contiguous_offsets(), l3.contiguous_offsets())
+        else {
+            candle_core::bail!("{}: contiguous operands only", self.name())
+        };
+        let (edges, wf, wd) = (&edges[e0..e1], &wf[f0..f1], &wd[d0..d1]);
+        let (b, ch, three, m) = l1.shape().dims4()?;
+        let (c_out, c_in) = l2.shape().dims2()?;
+        if ch != 3 || three != 3 || c_in != 3 || l3.shape().dims2()? != (c_out, 3) || m % self.k != 0 {
+            candle_core::bail!(
+                "{}: edges {:?}, weights {:?} and {:?}",
+                self.name(),
+                l1.shape(),
+                l2.shape(),
+                l3.shape()
+            );
+        }
+        let (n, k) = (m / self.k, self.k);
+        let keep = 1.0 - self.slope;
+        let mut out = vec![0f32; b * c_out * 3 * n];
+        use rayon::prelude::*;
+        // One task per cloud and point: out[(cloud, c, x, point)].
+        let cols: Vec<(usize, Vec<f32>)> = (0..b * n)
+            .into_par_iter()
+            .map(|bi| {
+                let (cloud, i) = (bi / n, bi % n);
+                let edges = &edges[cloud * 9 * m..(cloud + 1) * 9 * m];
+                let mut acc = vec![0f32; 3 * c_out];
+                for e in 0..k {
+                    let ev = edge_at(edges, m, i * k + e);
+                    for c in 0..c_out {
+                        let (mut p, d) = edge_pd(wf, wd, c, &ev);
+                        let a = dot3(&p, &d);
+                        if a < 0.0 {
+                            let t = keep * a / (dot3(&d, &d) + 1e-6);
+                            for x in 0..3 {
+                                p[x] -= t * d[x];
+                            }
+                        }
+                        for x in 0..3 {
+                            acc[3 * c + x] += p[x];
+                        }
+                    }
+                }
+                (bi, acc)
+            })
+            .collect();
+        for (bi, acc) in cols {
+            let (cloud, i) = (bi / n, bi % n);
+            for c in 0..c_out {
+                for x in 0..3 {
+                    out[((cloud * c_out + c) * 3 + x) * n + i] = acc[3 * c + x] / k as f32;
+                }
+            }
+        }
+        Ok((candle_core::CpuStorage::F32(out), candle_core::Shape::from((b, c_out, 3, n))))
+    }
+
+    fn bwd(
+        &self,
+        edges: &Tensor,
+        wf: &Tensor,
+        wd: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (b, _, _, m) = edges.dims4()?;
+        let (c_out, _) = wf.dims2()?;
+        let (n, k) = (m / self.k, self.k);
+        let keep = 1.0 - self.slope;
+        let (ev, wfv, wdv, g) = (cpu_values(edges)?, cpu_values(wf)?, cpu_values(wd)?, cpu_values(grad)?);
+        use rayon::prelude::*;
+        // d loss / d W_f and W_d (each c_out x 3) per fixed chunk of (cloud, point)s.
+        const CHUNK: usize = 32;
+        let parts: Vec<(Vec<f32>, Vec<f32>)> = (0..(b * n).div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let (mut gf, mut gd) = (vec![0f32; 3 * c_out], vec![0f32; 3 * c_out]);
+                for bi in chunk * CHUNK..((chunk + 1) * CHUNK).min(b * n) {
+                    let (cloud, i) = (bi / n, bi % n);
+                    let edges = &ev[cloud * 9 * m..(cloud + 1) * 9 * m];
+                    for e in 0..k {
+                        let x_e = edge_at(edges, m, i * k + e);
+                        for c in 0..c_out {
+                            let go: [f32; 3] =
+                                std::array::from_fn(|x| g[((cloud * c_out + c) * 3 + x) * n + i] / k as f32);
+                            let (p, d) = edge_pd(&wfv, &wdv, c, &x_e);
+                            let a = dot3(&p, &d);
+                            let (dp, dd) = if a < 0.0 {
+                                let s = dot3(&d, &d) + 1e-6;
+                                let dg = dot3(&d, &go);
+                                let dp: [f32; 3] = std::array::from_fn(|x| go[x] - keep * dg / s * d[x]);
+                                let dd: [f32; 3] = std::array::from_fn(|x| {
+                                    -keep * (a / s * go[x] + dg * (p[x] / s - 2.0 * a * d[x] / (s * s)))
+                                });
+                                (dp, dd)
+                            } else {
+                                (go, [0.0; 3])
+                            };
+                            for j in 0..3 {
+                                gf[3 * c + j] += dot3(&dp, &x_e[j]);
+                                gd[3 * c + j] += dot3(&dd, &x_e[j]);
+                            }
+                        }
+                    }
+                }
+                (gf, gd)
+            })
+            .collect();
+        let (mut gf, mut gd) = (vec![0f32; 3 * c_out], vec![0f32; 3 * c_out]);
+        for (a, b2) in parts {
+            for i in 0..3 * c_out {
+                gf[i] += a[i];
+                gd[i] += b2[i];
+            }
+        }
+        let dev = wf.device();
+        Ok((None, Some(Tensor::from_vec(gf, (c_out, 3), dev)?), Some(Tensor::from_vec(gd, (c_out, 3), dev)?)))
+    }
+}
+
+impl VnLinearLeakyRelu {
+    /// `mean_over_neighbours(self.forward(edges), k)` for edge features `(b, 3, 3, n * k)` (a
+    /// layer with 3 input channels), by one fused op on the CPU; elsewhere by the layers.
+    pub fn forward_edges_mean(&self, edges: &Tensor, k: usize) -> candle_core::Result<Tensor> {
+        if !edges.device().is_cpu() || self.feat.weight.dim(1)? != 3 {
+            return mean_over_neighbours(&self.forward(edges)?, k);
+        }
+        let op = EdgeLayerMean { k, slope: self.act.slope as f32 };
+        edges.contiguous()?.apply_op3(
+            &self.feat.weight.contiguous()?,
+            &self.act.map_to_dir.weight.contiguous()?,
+            op,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{Device, Var};
+    use candle_nn::VarMap;
+
+    use super::*;
+
+    #[test]
+    fn the_fused_edge_layer_equals_the_layers_and_their_gradients() {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let layer = VnLinearLeakyRelu::new(3, 16, 0.0, vb.pp("l")).unwrap();
+        crate::model::init::seeded_init_kaiming(&varmap, "", 4).unwrap();
+        let points: Vec<[f32; 3]> = (0..40)
+            .map(|i| {
+                [
+                    ((i * 37 % 17) as f32 - 8.0) * 0.1,
+                    ((i * 11 % 7) as f32 - 3.0) * 0.2,
+                    (i as f32 * 0.05).sin(),
+                ]
+            })
+            .collect();
+        let k = 6;
+        let mut data = edge_features(&points, k);
+        data.extend(edge_features(&points.iter().rev().map(|p| [p[1], p[2], -p[0]]).collect::<Vec<_>>(), k));
+        let edges = Tensor::from_vec(data, (2, 3, 3, 40 * k), &Device::Cpu).unwrap();
+        let target = Tensor::randn(0f32, 1.0, (2, 16, 3, 40), &Device::Cpu).unwrap();
+        let vars: Vec<(String, Var)> = crate::model::train::named_vars(&varmap);
+        let loss = |out: &Tensor| (out * &target).unwrap().sum_all().unwrap();
+        let want = mean_over_neighbours(&layer.forward(&edges).unwrap(), k).unwrap();
+        let got = layer.forward_edges_mean(&edges, k).unwrap();
+        let (gw, gg) = (loss(&want).backward().unwrap(), loss(&got).backward().unwrap());
+        let close = |what: &str, a: &Tensor, b: &Tensor| {
+            let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            let m = b.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(d <= 1e-5 * m, "{what}: differs by {d} (scale {m})");
+        };
+        close("output", &got, &want);
+        for (name, var) in &vars {
+            close(name, gg.get(var).unwrap(), gw.get(var).unwrap());
+        }
+    }
+}

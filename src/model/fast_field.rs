@@ -1,0 +1,429 @@
+//! The frozen field evaluated on the CPU without candle: distances and the gradient of each
+//! pose's mean distance with respect to its 7 numbers, for batches of 1 to a few hundred poses,
+//! with no allocation per call once its buffers have grown to the batch.
+//!
+//! The weights are stored input-major (row `j` holds the weights leaving input `j`), the layout
+//! [`super::ngdf::FrozenNgdf`] keeps too. One pose at a time, a layer is then a sum of the rows
+//! of its active inputs (ReLU zeroes about half of them) and its backward pass a dot product
+//! with the same rows, so forward and backward together read each active row twice and skip
+//! the inactive ones (../shared/reference/PLANNER.md, section 11). Larger batches go through
+//! the `gemm` crate on every thread. The candle path (`FrozenNgdf::forward_with_grad`) stays
+//! the reference; a test checks this one against it.
+
+use std::sync::Mutex;
+
+use super::matmul::matmul;
+use super::ngdf::POSE_DIM;
+use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::{Error, Result};
+
+/// Batches up to this size run the one-pose kernel pose by pose; larger ones the GEMMs
+/// (`cargo bench --bench train_step` prints both sides of the crossing).
+pub const SPARSE_MAX_BATCH: usize = 2;
+
+/// Batches smaller than this run their GEMMs on the calling thread.
+const BATCH_FOR_THREADS: usize = 32;
+
+/// One layer: input-major weights (`d_in` rows of `d_out`), the same output-major (`d_out`
+/// rows of `d_in`: the batched backward reads them so, and gemm would otherwise repack the
+/// whole matrix on every call), and the bias.
+#[derive(Debug, Clone)]
+struct Dense {
+    d_in: usize,
+    d_out: usize,
+    w: Vec<f32>,
+    w_out_major: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+/// Buffers of one call.
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Activations of every layer, batch-major (rows x width), the output layer's last.
+    acts: Vec<Vec<f32>>,
+    grad_a: Vec<f32>,
+    grad_b: Vec<f32>,
+    active: Vec<u32>,
+}
+
+/// One layer as [`FastField::new`] takes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LayerWeights {
+    /// Inputs.
+    pub d_in: usize,
+    /// Outputs.
+    pub d_out: usize,
+    /// Input-major weights: `d_in` rows of `d_out`.
+    pub w: Vec<f32>,
+    /// `d_out` biases.
+    pub bias: Vec<f32>,
+}
+
+/// The frozen network as this evaluator runs it.
+#[derive(Debug)]
+pub struct FastField {
+    /// The first layer's pose rows (7 x hidden), its bias with the latent folded in, then the
+    /// weight-normalised layers with their effective weights, the output layer last.
+    layers: Vec<Dense>,
+    threads: usize,
+    scratch: Mutex<Scratch>,
+}
+
+impl FastField {
+    /// From each layer's weights, the first layer's pose rows first (with the latent folded
+    /// into its bias); the last layer has the control points as outputs.
+    pub fn new(layers: Vec<LayerWeights>) -> Result<Self> {
+        let bad = |why: String| Err(Error::invalid("field evaluator weights", why));
+        if layers.len() < 2 {
+            return bad(format!("need at least 2 layers, got {}", layers.len()));
+        }
+        let mut prev = POSE_DIM;
+        for (i, LayerWeights { d_in, d_out, w, bias: b }) in layers.iter().enumerate() {
+            if *d_in != prev || w.len() != d_in * d_out || b.len() != *d_out {
+                return bad(format!(
+                    "layer {i} has {d_in} x {d_out} with {} weights and {} biases after a width of {prev}",
+                    w.len(),
+                    b.len()
+                ));
+            }
+            prev = *d_out;
+        }
+        if prev != N_CONTROL_POINTS {
+            return bad(format!("the last layer has {prev} outputs, not {N_CONTROL_POINTS}"));
+        }
+        Ok(FastField {
+            layers: layers
+                .into_iter()
+                .map(|LayerWeights { d_in, d_out, w, bias }| {
+                    let mut w_out_major = vec![0f32; w.len()];
+                    for (i, row) in w.chunks_exact(d_out).enumerate() {
+                        for (o, v) in row.iter().enumerate() {
+                            w_out_major[o * d_in + i] = *v;
+                        }
+                    }
+                    Dense { d_in, d_out, w, w_out_major, bias }
+                })
+                .collect(),
+            threads: candle_core::utils::get_num_threads(),
+            scratch: Mutex::new(Scratch::default()),
+        })
+    }
+
+    /// Distances (`inputs.len()` rows of 5) and gradients of the mean distance (rows of 7) of
+    /// poses given as the network's 7 input numbers.
+    pub fn evaluate_into(
+        &self,
+        inputs: &[[f32; POSE_DIM]],
+        distances: &mut [[f32; N_CONTROL_POINTS]],
+        gradients: &mut [[f32; POSE_DIM]],
+    ) -> Result<()> {
+        if distances.len() != inputs.len() || gradients.len() != inputs.len() {
+            return Err(Error::invalid(
+                "field evaluation",
+                format!(
+                    "{} poses but room for {} distances and {} gradients",
+                    inputs.len(),
+                    distances.len(),
+                    gradients.len()
+                ),
+            ));
+        }
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        if inputs.len() <= SPARSE_MAX_BATCH {
+            for ((x, d), g) in inputs.iter().zip(distances.iter_mut()).zip(gradients.iter_mut()) {
+                one_pose(&self.layers, x, s, d, g);
+            }
+        } else {
+            self.batched(inputs, s, distances, gradients);
+        }
+        Ok(())
+    }
+
+    /// The GEMM path: every layer as one product over the batch, on every thread.
+    fn batched(
+        &self,
+        inputs: &[[f32; POSE_DIM]],
+        s: &mut Scratch,
+        distances: &mut [[f32; N_CONTROL_POINTS]],
+        gradients: &mut [[f32; POSE_DIM]],
+    ) {
+        let rows = inputs.len();
+        // A few rows run faster on one thread: 8 x 512 x 512 at 139-147 GFLOP/s alone, 54-94
+        // split in pieces (`cargo bench --bench train_step`, the product table).
+        let threads = if rows < BATCH_FOR_THREADS { 1 } else { self.threads };
+        let n = self.layers.len();
+        s.acts.resize_with(n, Vec::new);
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (done, rest) = s.acts.split_at_mut(l);
+            let out = &mut rest[0];
+            out.resize(rows * layer.d_out, 0.0);
+            let input: &[f32] = if l == 0 { inputs.as_flattened() } else { &done[l - 1] };
+            // out = input (rows x d_in) * w (d_in x d_out).
+            matmul(
+                threads,
+                (rows, layer.d_out, layer.d_in),
+                out,
+                (1, layer.d_out),
+                input,
+                (1, layer.d_in),
+                &layer.w,
+                (1, layer.d_out),
+            );
+            let last = l == n - 1;
+            for row in out.chunks_exact_mut(layer.d_out) {
+                for (v, b) in row.iter_mut().zip(&layer.bias) {
+                    *v += b;
+                    if !last {
+                        *v = v.max(0.0);
+                    }
+                }
+            }
+        }
+        // Distances, and d mean / d z at the output: sigmoid(z) / points.
+        let z = &s.acts[n - 1];
+        s.grad_a.clear();
+        for (r, d) in distances.iter_mut().enumerate() {
+            for k in 0..N_CONTROL_POINTS {
+                let zk = z[r * N_CONTROL_POINTS + k];
+                d[k] = softplus(zk);
+                s.grad_a.push(sigmoid(zk) / N_CONTROL_POINTS as f32);
+            }
+        }
+        for l in (0..n).rev() {
+            let layer = &self.layers[l];
+            if l != n - 1 {
+                for (g, h) in s.grad_a.iter_mut().zip(&s.acts[l]) {
+                    if *h <= 0.0 {
+                        *g = 0.0;
+                    }
+                }
+            }
+            s.grad_b.resize(rows * layer.d_in, 0.0);
+            // grad_in = grad_out (rows x d_out) * w^T, w^T being the output-major copy.
+            matmul(
+                threads,
+                (rows, layer.d_in, layer.d_out),
+                &mut s.grad_b,
+                (1, layer.d_in),
+                &s.grad_a,
+                (1, layer.d_out),
+                &layer.w_out_major,
+                (1, layer.d_in),
+            );
+            std::mem::swap(&mut s.grad_a, &mut s.grad_b);
+        }
+        for (g, src) in gradients.iter_mut().zip(s.grad_a.chunks_exact(POSE_DIM)) {
+            g.copy_from_slice(src);
+        }
+    }
+}
+
+#[inline]
+fn softplus(x: f32) -> f32 {
+    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
+}
+
+#[inline]
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// One pose, forward and backward, with the widest vector instructions the CPU has.
+fn one_pose(
+    layers: &[Dense],
+    x: &[f32; POSE_DIM],
+    s: &mut Scratch,
+    d: &mut [f32; N_CONTROL_POINTS],
+    g: &mut [f32; POSE_DIM],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has the features the function is compiled for.
+            return unsafe { one_pose_avx512(layers, x, s, d, g) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: as above.
+            return unsafe { one_pose_avx2(layers, x, s, d, g) };
+        }
+    }
+    one_pose_generic::<false>(layers, x, s, d, g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn one_pose_avx512(
+    layers: &[Dense],
+    x: &[f32; POSE_DIM],
+    s: &mut Scratch,
+    d: &mut [f32; N_CONTROL_POINTS],
+    g: &mut [f32; POSE_DIM],
+) {
+    one_pose_generic::<true>(layers, x, s, d, g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn one_pose_avx2(
+    layers: &[Dense],
+    x: &[f32; POSE_DIM],
+    s: &mut Scratch,
+    d: &mut [f32; N_CONTROL_POINTS],
+    g: &mut [f32; POSE_DIM],
+) {
+    one_pose_generic::<true>(layers, x, s, d, g)
+}
+
+/// `a * b + c`, fused where the CPU has FMA (the caller's target features).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA { a.mul_add(b, c) } else { a * b + c }
+}
+
+/// `out += a * row`.
+#[inline(always)]
+fn axpy<const FMA: bool>(a: f32, row: &[f32], out: &mut [f32]) {
+    for (o, w) in out.iter_mut().zip(row) {
+        *o = madd::<FMA>(a, *w, *o);
+    }
+}
+
+/// `row . v`, in 16 lanes.
+#[inline(always)]
+fn dot<const FMA: bool>(row: &[f32], v: &[f32]) -> f32 {
+    let mut acc = [0f32; 16];
+    let (rc, vc) = (row.chunks_exact(16), v.chunks_exact(16));
+    let (rr, vr) = (rc.remainder(), vc.remainder());
+    for (a, b) in rc.zip(vc) {
+        for l in 0..16 {
+            acc[l] = madd::<FMA>(a[l], b[l], acc[l]);
+        }
+    }
+    let mut sum = 0.0;
+    for (a, b) in rr.iter().zip(vr) {
+        sum = madd::<FMA>(*a, *b, sum);
+    }
+    acc.iter().sum::<f32>() + sum
+}
+
+#[inline(always)]
+fn one_pose_generic<const FMA: bool>(
+    layers: &[Dense],
+    x: &[f32; POSE_DIM],
+    s: &mut Scratch,
+    d: &mut [f32; N_CONTROL_POINTS],
+    g: &mut [f32; POSE_DIM],
+) {
+    let n = layers.len();
+    s.acts.resize_with(n, Vec::new);
+    for l in 0..n {
+        let layer = &layers[l];
+        let (done, rest) = s.acts.split_at_mut(l);
+        let out = &mut rest[0];
+        out.clear();
+        out.extend_from_slice(&layer.bias);
+        if l == 0 {
+            for (j, &a) in x.iter().enumerate() {
+                axpy::<FMA>(a, &layer.w[j * layer.d_out..(j + 1) * layer.d_out], out);
+            }
+        } else {
+            for (j, &a) in done[l - 1].iter().enumerate() {
+                if a > 0.0 {
+                    axpy::<FMA>(a, &layer.w[j * layer.d_out..(j + 1) * layer.d_out], out);
+                }
+            }
+        }
+        if l != n - 1 {
+            for v in out.iter_mut() {
+                *v = v.max(0.0);
+            }
+        }
+    }
+    let z = &s.acts[n - 1];
+    s.grad_a.clear();
+    for k in 0..N_CONTROL_POINTS {
+        d[k] = softplus(z[k]);
+        s.grad_a.push(sigmoid(z[k]) / N_CONTROL_POINTS as f32);
+    }
+    // Backward: the gradient reaching a hidden input that ReLU zeroed is zero, so only the
+    // active rows are read.
+    for l in (1..n).rev() {
+        let layer = &layers[l];
+        let h_in = &s.acts[l - 1];
+        s.active.clear();
+        s.active.extend((0..layer.d_in as u32).filter(|&j| h_in[j as usize] > 0.0));
+        s.grad_b.clear();
+        s.grad_b.resize(layer.d_in, 0.0);
+        for &j in &s.active {
+            let j = j as usize;
+            s.grad_b[j] = dot::<FMA>(&layer.w[j * layer.d_out..(j + 1) * layer.d_out], &s.grad_a);
+        }
+        std::mem::swap(&mut s.grad_a, &mut s.grad_b);
+    }
+    let first = &layers[0];
+    for (j, gj) in g.iter_mut().enumerate() {
+        *gj = dot::<FMA>(&first.w[j * first.d_out..(j + 1) * first.d_out], &s.grad_a);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Device, Tensor};
+    use candle_nn::{VarBuilder, VarMap};
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::model::ngdf::{NgdfConfig, NgdfNet};
+
+    #[test]
+    fn the_evaluator_equals_the_candle_path_for_single_poses_and_batches() {
+        let config = NgdfConfig::default();
+        let varmap = VarMap::new();
+        let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+        crate::model::init::seeded_init(&varmap, "", 11).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let latent: Vec<f32> = (0..config.latent_dim).map(|_| rng.random_range(-0.3f32..0.3)).collect();
+        let frozen = net.freeze(&latent).unwrap();
+        let fast = frozen.evaluator().unwrap();
+        let n = 1000;
+        let poses: Vec<[f32; POSE_DIM]> = (0..n)
+            .map(|_| std::array::from_fn(|k| rng.random_range(if k < 3 { -0.5f32..0.5 } else { -1.0..1.0 })))
+            .collect();
+        let x = Tensor::from_vec(poses.as_flattened().to_vec(), (n, POSE_DIM), &Device::Cpu).unwrap();
+        let (want_d, want_g) = frozen.forward_with_grad(&x).unwrap();
+        let (want_d, want_g): (Vec<Vec<f32>>, Vec<Vec<f32>>) =
+            (want_d.to_vec2().unwrap(), want_g.to_vec2().unwrap());
+        let scale_d = want_d.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
+        let scale_g = want_g.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
+        // Batches of 1 and 2 take the one-pose kernel, 3 and 50 the GEMMs.
+        for batch in [1, 2, 3, 50] {
+            let (mut worst_d, mut worst_g) = (0f32, 0f32);
+            for start in (0..n).step_by(batch) {
+                let end = (start + batch).min(n);
+                let mut d = vec![[0f32; N_CONTROL_POINTS]; end - start];
+                let mut g = vec![[0f32; POSE_DIM]; end - start];
+                fast.evaluate_into(&poses[start..end], &mut d, &mut g).unwrap();
+                for (i, r) in (start..end).enumerate() {
+                    for k in 0..N_CONTROL_POINTS {
+                        worst_d = worst_d.max((d[i][k] - want_d[r][k]).abs());
+                    }
+                    for k in 0..POSE_DIM {
+                        worst_g = worst_g.max((g[i][k] - want_g[r][k]).abs());
+                    }
+                }
+            }
+            assert!(
+                worst_d <= 1e-5 * scale_d,
+                "batch {batch}: distances differ by {worst_d} (scale {scale_d})"
+            );
+            assert!(
+                worst_g <= 1e-5 * scale_g,
+                "batch {batch}: gradients differ by {worst_g} (scale {scale_g})"
+            );
+        }
+        let mut short = vec![[0f32; N_CONTROL_POINTS]; 1];
+        let mut g = vec![[0f32; POSE_DIM]; 2];
+        assert!(fast.evaluate_into(&poses[..2], &mut short, &mut g).is_err());
+    }
+}

@@ -1,0 +1,896 @@
+//! The NGDF train step fused by hand: forward, backward and Adam for [`super::ngdf::NgdfNet`]
+//! in a handful of passes over contiguous buffers, GEMMs through the `gemm` crate (the one
+//! candle's CPU backend calls), buffers reused between steps.
+//!
+//! Why: candle's autograd spends most of a step outside the GEMMs (a buffer per op, strided
+//! copies of transposed gradients, Adam as ten element-wise tensor ops per variable). Here:
+//! - a weight-normalised layer scales its outputs by `g / |v|` instead of forming its weight;
+//!   its backward is one GEMM for `dV` and one for the input gradient, the `|v|` term of `dV`
+//!   folded into Adam;
+//! - Adam updates parameter and both moments in one pass over each tensor, split over the
+//!   threads, and refreshes the rows' norms as it goes;
+//! - the L1 loss and the softplus share one pass.
+//!
+//! The network's variables stay candle's: the [`VarMap`] the network was built from is the
+//! source of truth, read in place each step and updated in place by a candle in-place op, so
+//! checkpoints, validation (`NgdfNet::forward`) and resumption see exactly what was trained.
+//! Adam's moments live here and export under the names [`super::adam::Adam`] uses, so either
+//! engine resumes the other's checkpoints. The autograd path (`NgdfNet` + `Adam`) is the
+//! reference; a test checks this engine against it.
+
+use std::collections::HashMap;
+
+use candle_core::{CpuStorage, Device, InplaceOp1, Layout, Storage, Tensor, Var};
+use candle_nn::VarMap;
+use rayon::prelude::*;
+
+use super::adam::AdamParams;
+use super::matmul::matmul;
+use super::ngdf::{NgdfConfig, POSE_DIM};
+use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::model::candle_err;
+use crate::{Error, Result};
+
+/// Rows per task when a pass over a weight matrix is split over threads: small enough that a
+/// thread whose core is busy with another job leaves its share to the others.
+const ROWS_PER_TASK: usize = 32;
+
+/// One layer's variables, gradients and Adam moments. Layout as candle's: weight (out, in)
+/// row-major, gain (out, 1), bias (out).
+struct Layer {
+    d_in: usize,
+    d_out: usize,
+    /// `weight` (the first layer) or `weight_v` (weight-normalised).
+    weight: (String, Var),
+    /// `weight_g` of a weight-normalised layer.
+    gain: Option<(String, Var)>,
+    bias: (String, Var),
+    grad_w: Vec<f32>,
+    grad_g: Vec<f32>,
+    grad_b: Vec<f32>,
+    /// Per row of `grad_w`: the coefficient of the row's own weights that completes the weight
+    /// gradient of a weight-normalised layer (`-ds g / |v|^3`).
+    row_coef: Vec<f32>,
+    m: [Vec<f32>; 3],
+    v: [Vec<f32>; 3],
+    /// `|v|` of each row (weight-normalised layers), kept current by the Adam pass.
+    norm: Vec<f32>,
+    /// `g / |v|` of each row.
+    scale: Vec<f32>,
+}
+
+/// Per-batch buffers: inputs, activations and their gradients.
+#[derive(Default)]
+struct Buffers {
+    rows: usize,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    /// Pre-scale products `h_in V^T` of each weight-normalised layer (first layer: empty).
+    u: Vec<Vec<f32>>,
+    /// Activations after each layer (ReLU, softplus for the last).
+    h: Vec<Vec<f32>>,
+    /// The output layer's pre-activation.
+    z_out: Vec<f32>,
+    grad_a: Vec<f32>,
+    grad_b: Vec<f32>,
+    /// Per block of rows: its share of the column sums of a backward pass.
+    partials: Vec<f32>,
+}
+
+/// Time spent in each part of the last steps (seconds), for the bench's profile.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepProfile {
+    /// Forward GEMMs.
+    pub forward_gemm: f64,
+    /// Backward GEMMs (weight and input gradients).
+    pub backward_gemm: f64,
+    /// Element-wise passes: scale, bias, ReLU, softplus, loss, their gradients, column sums.
+    pub elementwise: f64,
+    /// The Adam passes (with the weight-norm gradient terms and the norms).
+    pub adam: f64,
+    /// Steps measured.
+    pub steps: u64,
+}
+
+/// The fused train step of one network.
+pub struct FusedNgdf {
+    config: NgdfConfig,
+    layers: Vec<Layer>,
+    buffers: Buffers,
+    params: AdamParams,
+    step: u64,
+    threads: usize,
+    /// Accumulated timings, when enabled.
+    pub profile: Option<StepProfile>,
+}
+
+fn var_of(varmap: &VarMap, name: &str) -> Result<(String, Var)> {
+    let data = varmap.data().lock().expect("varmap lock");
+    let var = data.get(name).ok_or_else(|| Error::invalid("NGDF variables", format!("have no {name}")))?;
+    Ok((name.to_string(), var.clone()))
+}
+
+/// The variable's values: a contiguous f32 tensor on the CPU.
+fn read<'a>(guard: &'a candle_core::StorageRef<'_>, layout: &Layout, what: &str) -> Result<&'a [f32]> {
+    match (&**guard, layout.contiguous_offsets()) {
+        (Storage::Cpu(CpuStorage::F32(v)), Some((a, b))) => Ok(&v[a..b]),
+        _ => Err(Error::invalid(
+            format!("variable {what}"),
+            "is not a contiguous f32 tensor on the CPU (the fused train step runs on the CPU only)",
+        )),
+    }
+}
+
+/// `f(row index, row)` for each `width`-long row of `data`, the rows split over the threads
+/// when there are enough of them to pay for it.
+fn par_rows(data: &mut [f32], width: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
+    let rows = data.len() / width.max(1);
+    if rows < 2 * ROWS_PER_TASK || rayon::current_num_threads() < 2 {
+        for (r, row) in data.chunks_exact_mut(width).enumerate() {
+            f(r, row);
+        }
+        return;
+    }
+    data.par_chunks_mut(ROWS_PER_TASK * width).enumerate().for_each(|(t, block)| {
+        for (i, row) in block.chunks_exact_mut(width).enumerate() {
+            f(t * ROWS_PER_TASK + i, row);
+        }
+    });
+}
+
+/// The element-wise part of a layer's backward pass over `grad` (rows of `width`): zero where
+/// `h_out` is not positive (a ReLU layer), the column sums into `db` and, for a weight-normalised
+/// layer (`wn` = its pre-scale products u and its scales s), `sum dz * u` into `ds` and
+/// `grad = dz * s`. Rows are split in fixed blocks whose sums are added in block order, so the
+/// result does not depend on the threads.
+fn backward_rows(
+    grad: &mut [f32],
+    width: usize,
+    h_out: Option<&[f32]>,
+    wn: Option<(&[f32], &[f32])>,
+    partials: &mut Vec<f32>,
+    db: &mut [f32],
+    ds: &mut [f32],
+) {
+    let rows = grad.len() / width;
+    let blocks = rows.div_ceil(ROWS_PER_TASK);
+    partials.clear();
+    partials.resize(blocks * 2 * width, 0.0);
+    let block = |t: usize, g: &mut [f32], part: &mut [f32]| {
+        let (pb, ps) = part.split_at_mut(width);
+        for (i, gr) in g.chunks_exact_mut(width).enumerate() {
+            let r = t * ROWS_PER_TASK + i;
+            if let Some(h) = h_out {
+                for (g, h) in gr.iter_mut().zip(&h[r * width..(r + 1) * width]) {
+                    if *h <= 0.0 {
+                        *g = 0.0;
+                    }
+                }
+            }
+            for (b, g) in pb.iter_mut().zip(gr.iter()) {
+                *b += g;
+            }
+            if let Some((u, scale)) = wn {
+                for (((s_acc, g), u), s) in
+                    ps.iter_mut().zip(gr.iter_mut()).zip(&u[r * width..(r + 1) * width]).zip(scale)
+                {
+                    *s_acc += *g * u;
+                    *g *= s;
+                }
+            }
+        }
+    };
+    if blocks < 2 || rayon::current_num_threads() < 2 {
+        for (t, (g, part)) in
+            grad.chunks_mut(ROWS_PER_TASK * width).zip(partials.chunks_exact_mut(2 * width)).enumerate()
+        {
+            block(t, g, part);
+        }
+    } else {
+        grad.par_chunks_mut(ROWS_PER_TASK * width)
+            .zip(partials.par_chunks_exact_mut(2 * width))
+            .enumerate()
+            .for_each(|(t, (g, part))| block(t, g, part));
+    }
+    db.iter_mut().for_each(|v| *v = 0.0);
+    ds.iter_mut().for_each(|v| *v = 0.0);
+    for part in partials.chunks_exact(2 * width) {
+        for (d, p) in db.iter_mut().zip(&part[..width]) {
+            *d += p;
+        }
+        for (d, p) in ds.iter_mut().zip(&part[width..]) {
+            *d += p;
+        }
+    }
+}
+
+/// Numerically the reference's softplus: `max(x, 0) + ln(1 + e^-|x|)` in f32.
+#[inline]
+fn softplus(x: f32) -> f32 {
+    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
+}
+
+impl FusedNgdf {
+    /// The engine for the network built from `varmap` with `config` (variables `l0.weight`,
+    /// `l0.bias`, `l{i}.weight_v`, `l{i}.weight_g`, `l{i}.bias`, `out.*`), Adam's moments zero.
+    /// Reads the variables' current values; rebuild it after setting them from outside.
+    pub fn new(config: NgdfConfig, varmap: &VarMap, params: AdamParams) -> Result<Self> {
+        let d_in = POSE_DIM + config.latent_dim;
+        let mut layers = Vec::with_capacity(config.layers + 1);
+        let names: Vec<(String, usize, usize, bool)> =
+            std::iter::once(("l0".to_string(), d_in, config.hidden, false))
+                .chain((1..config.layers).map(|i| (format!("l{i}"), config.hidden, config.hidden, true)))
+                .chain(std::iter::once(("out".to_string(), config.hidden, N_CONTROL_POINTS, true)))
+                .collect();
+        for (prefix, d_in, d_out, wn) in names {
+            let weight = var_of(varmap, &format!("{prefix}.{}", if wn { "weight_v" } else { "weight" }))?;
+            let gain = if wn { Some(var_of(varmap, &format!("{prefix}.weight_g"))?) } else { None };
+            let bias = var_of(varmap, &format!("{prefix}.bias"))?;
+            if weight.1.dims() != [d_out, d_in] || bias.1.dims() != [d_out] {
+                return Err(Error::invalid(
+                    format!("NGDF variables of {prefix}"),
+                    format!(
+                        "have shapes {:?} and {:?}; {config:?} needs ({d_out}, {d_in}) and ({d_out})",
+                        weight.1.dims(),
+                        bias.1.dims()
+                    ),
+                ));
+            }
+            let g_len = if wn { d_out } else { 0 };
+            layers.push(Layer {
+                d_in,
+                d_out,
+                weight,
+                gain,
+                bias,
+                grad_w: vec![0.0; d_out * d_in],
+                grad_g: vec![0.0; g_len],
+                grad_b: vec![0.0; d_out],
+                row_coef: vec![0.0; g_len],
+                m: [vec![0.0; d_out * d_in], vec![0.0; g_len], vec![0.0; d_out]],
+                v: [vec![0.0; d_out * d_in], vec![0.0; g_len], vec![0.0; d_out]],
+                norm: vec![0.0; g_len],
+                scale: vec![0.0; g_len],
+            });
+        }
+        let mut me = FusedNgdf {
+            config,
+            layers,
+            buffers: Buffers::default(),
+            params,
+            step: 0,
+            threads: candle_core::utils::get_num_threads(),
+            profile: None,
+        };
+        for layer in &mut me.layers {
+            layer.refresh_norms()?;
+        }
+        Ok(me)
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Sets the learning rate of the next steps.
+    pub fn set_lr(&mut self, lr: f64) {
+        self.params.lr = lr;
+    }
+
+    /// The learning rate in force.
+    pub fn lr(&self) -> f64 {
+        self.params.lr
+    }
+
+    /// Forward pass and L1 loss of a batch (`rows` inputs of 7 + latent numbers, `rows` x 5
+    /// labels); keeps what the backward pass needs. The mean absolute error, as the
+    /// reference's `mean_all`.
+    pub fn forward_loss(&mut self, input: &[f32], label: &[f32], rows: usize) -> Result<f64> {
+        let width = POSE_DIM + self.config.latent_dim;
+        if rows == 0 || input.len() != rows * width || label.len() != rows * N_CONTROL_POINTS {
+            return Err(Error::invalid(
+                "fused train step",
+                format!(
+                    "got {} inputs and {} labels for {rows} rows of {width} and {N_CONTROL_POINTS}",
+                    input.len(),
+                    label.len()
+                ),
+            ));
+        }
+        let t0 = std::time::Instant::now();
+        let (mut t_gemm, threads) = (0.0, self.threads);
+        let b = &mut self.buffers;
+        b.rows = rows;
+        b.x.clear();
+        b.x.extend_from_slice(input);
+        b.y.clear();
+        b.y.extend_from_slice(label);
+        b.u.resize_with(self.layers.len(), Vec::new);
+        b.h.resize_with(self.layers.len(), Vec::new);
+        let last = self.layers.len() - 1;
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (guard, layout) = layer.weight.1.as_tensor().storage_and_layout();
+            let w = read(&guard, layout, &layer.weight.0)?;
+            let (bguard, blayout) = layer.bias.1.as_tensor().storage_and_layout();
+            let bias = read(&bguard, blayout, &layer.bias.0)?;
+            let (d_in, d_out) = (layer.d_in, layer.d_out);
+            let (done, rest) = b.h.split_at_mut(l);
+            let h_in: &[f32] = if l == 0 { &b.x } else { &done[l - 1] };
+            let u = if layer.gain.is_some() { &mut b.u[l] } else { &mut rest[0] };
+            u.resize(rows * d_out, 0.0);
+            let tg = std::time::Instant::now();
+            // u = h_in W^T: W^T's element (k, j) is W[j, k].
+            matmul(threads, (rows, d_out, d_in), u, (1, d_out), h_in, (1, d_in), w, (d_in, 1));
+            t_gemm += tg.elapsed().as_secs_f64();
+            if l == last {
+                b.z_out.resize(rows * d_out, 0.0);
+                let h = &mut rest[0];
+                h.resize(rows * d_out, 0.0);
+                for ((hr, zr), ur) in h
+                    .chunks_exact_mut(d_out)
+                    .zip(b.z_out.chunks_exact_mut(d_out))
+                    .zip(b.u[l].chunks_exact(d_out))
+                {
+                    for (((h, z), u), (s, b)) in
+                        hr.iter_mut().zip(zr).zip(ur).zip(layer.scale.iter().zip(bias))
+                    {
+                        *z = u * s + b;
+                        *h = softplus(*z);
+                    }
+                }
+            } else if layer.gain.is_some() {
+                let h = &mut rest[0];
+                h.resize(rows * d_out, 0.0);
+                let (u, scale) = (&b.u[l], &layer.scale);
+                par_rows(h, d_out, |r, hr| {
+                    let ur = &u[r * d_out..(r + 1) * d_out];
+                    for ((h, u), (s, b)) in hr.iter_mut().zip(ur).zip(scale.iter().zip(bias)) {
+                        *h = (u * s + b).max(0.0);
+                    }
+                });
+            } else {
+                // The first layer: its product went straight into h.
+                par_rows(&mut rest[0], d_out, |_, hr| {
+                    for (h, b) in hr.iter_mut().zip(bias) {
+                        *h = (*h + b).max(0.0);
+                    }
+                });
+            }
+        }
+        let out = &b.h[last];
+        let loss: f64 =
+            out.iter().zip(&b.y).map(|(p, y)| (p - y).abs() as f64).sum::<f64>() / out.len() as f64;
+        if let Some(p) = &mut self.profile {
+            p.forward_gemm += t_gemm;
+            p.elementwise += t0.elapsed().as_secs_f64() - t_gemm;
+        }
+        Ok(loss)
+    }
+
+    /// Backward pass of the last [`FusedNgdf::forward_loss`] and one Adam step on every variable.
+    pub fn backward_step(&mut self) -> Result<()> {
+        self.backward()?;
+        self.adam_step()
+    }
+
+    /// The gradients of the last [`FusedNgdf::forward_loss`] (see [`FusedNgdf::gradients`]).
+    pub fn backward(&mut self) -> Result<()> {
+        if self.buffers.rows == 0 {
+            return Err(Error::invalid("fused train step", "backward_step needs a forward_loss first"));
+        }
+        let t0 = std::time::Instant::now();
+        let (mut t_gemm, threads) = (0.0, self.threads);
+        let rows = self.buffers.rows;
+        let last = self.layers.len() - 1;
+        let b = &mut self.buffers;
+        // d loss / d z_out = sign(p - y) sigmoid(z) / numel (sign(0) = +1, as candle's abs).
+        let numel = (rows * N_CONTROL_POINTS) as f32;
+        b.grad_a.clear();
+        b.grad_a.extend(b.h[last].iter().zip(&b.y).zip(&b.z_out).map(|((p, y), z)| {
+            let sign = if p - y >= 0.0 { 1.0 } else { -1.0 };
+            sign / (1.0 + (-z).exp()) / numel
+        }));
+        for l in (0..=last).rev() {
+            let layer = &mut self.layers[l];
+            let (d_in, d_out) = (layer.d_in, layer.d_out);
+            // grad_a holds d loss / d h of this layer. One pass: the ReLU's mask (hidden
+            // layers) makes it d loss / d z, whose column sums are the bias gradient and, with
+            // u, ds; a weight-normalised layer then turns it into d loss / d u = dz * s.
+            let wn = layer.gain.is_some();
+            backward_rows(
+                &mut b.grad_a,
+                d_out,
+                (l != last).then(|| b.h[l].as_slice()),
+                wn.then(|| (b.u[l].as_slice(), layer.scale.as_slice())),
+                &mut b.partials,
+                &mut layer.grad_b,
+                &mut layer.grad_g,
+            );
+            if wn {
+                let ds = &mut layer.grad_g;
+                let (gguard, glayout) = layer.gain.as_ref().expect("gain").1.as_tensor().storage_and_layout();
+                let g = read(&gguard, glayout, "weight_g")?;
+                for j in 0..d_out {
+                    let n = layer.norm[j];
+                    layer.row_coef[j] = -ds[j] * g[j] / (n * n * n);
+                    ds[j] /= n;
+                }
+            }
+            let h_in: &[f32] = if l == 0 { &b.x } else { &b.h[l - 1] };
+            let tg = std::time::Instant::now();
+            // grad_w = du^T h_in: du^T's element (j, r) is du[r, j].
+            matmul(
+                threads,
+                (d_out, d_in, rows),
+                &mut layer.grad_w,
+                (1, d_in),
+                &b.grad_a,
+                (d_out, 1),
+                h_in,
+                (1, d_in),
+            );
+            if l > 0 {
+                let (guard, layout) = layer.weight.1.as_tensor().storage_and_layout();
+                let w = read(&guard, layout, &layer.weight.0)?;
+                b.grad_b.resize(rows * d_in, 0.0);
+                // d h_in = du V.
+                matmul(
+                    threads,
+                    (rows, d_in, d_out),
+                    &mut b.grad_b,
+                    (1, d_in),
+                    &b.grad_a,
+                    (1, d_out),
+                    w,
+                    (1, d_in),
+                );
+            }
+            t_gemm += tg.elapsed().as_secs_f64();
+            std::mem::swap(&mut b.grad_a, &mut b.grad_b);
+        }
+        if let Some(prof) = &mut self.profile {
+            prof.backward_gemm += t_gemm;
+            prof.elementwise += t0.elapsed().as_secs_f64() - t_gemm;
+        }
+        Ok(())
+    }
+
+    /// One Adam step on every variable from the gradients of the last [`FusedNgdf::backward`].
+    pub fn adam_step(&mut self) -> Result<()> {
+        let t_adam = std::time::Instant::now();
+        self.step += 1;
+        let t = self.step as i32;
+        let p = self.params;
+        let hyper = AdamStep {
+            lr: p.lr as f32,
+            b1: p.beta1 as f32,
+            b2: p.beta2 as f32,
+            one_minus_b1: (1.0 - p.beta1) as f32,
+            one_minus_b2: (1.0 - p.beta2) as f32,
+            inv_c1: (1.0 / (1.0 - p.beta1.powi(t))) as f32,
+            inv_c2: (1.0 / (1.0 - p.beta2.powi(t))) as f32,
+            eps: p.eps as f32,
+        };
+        for layer in &mut self.layers {
+            layer.adam(&hyper)?;
+        }
+        if let Some(prof) = &mut self.profile {
+            prof.adam += t_adam.elapsed().as_secs_f64();
+            prof.steps += 1;
+        }
+        Ok(())
+    }
+
+    /// The gradients of the last [`FusedNgdf::backward`], by variable name, as the reference's
+    /// autograd would give them (the weight-norm term included); valid until the Adam step.
+    pub fn gradients(&self) -> Result<HashMap<String, Tensor>> {
+        let mut out = HashMap::new();
+        for layer in &self.layers {
+            let (guard, layout) = layer.weight.1.as_tensor().storage_and_layout();
+            let w = read(&guard, layout, &layer.weight.0)?;
+            let mut gw = layer.grad_w.clone();
+            if layer.gain.is_some() {
+                for (j, row) in gw.chunks_exact_mut(layer.d_in).enumerate() {
+                    for (g, v) in row.iter_mut().zip(&w[j * layer.d_in..]) {
+                        *g += layer.row_coef[j] * v;
+                    }
+                }
+            }
+            let t = |v: Vec<f32>, shape: &[usize]| {
+                Tensor::from_vec(v, shape, &Device::Cpu).map_err(candle_err("gradient"))
+            };
+            out.insert(layer.weight.0.clone(), t(gw, &[layer.d_out, layer.d_in])?);
+            if let Some((name, _)) = &layer.gain {
+                out.insert(name.clone(), t(layer.grad_g.clone(), &[layer.d_out, 1])?);
+            }
+            out.insert(layer.bias.0.clone(), t(layer.grad_b.clone(), &[layer.d_out])?);
+        }
+        Ok(out)
+    }
+
+    /// Adam's state under [`super::adam::Adam::state`]'s names (`adam.m.NAME`, `adam.v.NAME`,
+    /// `adam.step`).
+    pub fn state(&self) -> Result<HashMap<String, Tensor>> {
+        let mut out = HashMap::new();
+        for layer in &self.layers {
+            for (k, (name, var)) in layer.vars() {
+                let shape = var.dims().to_vec();
+                let t = |v: &[f32]| {
+                    Tensor::from_slice(v, shape.as_slice(), &Device::Cpu).map_err(candle_err("Adam moments"))
+                };
+                out.insert(format!("adam.m.{name}"), t(&layer.m[k])?);
+                out.insert(format!("adam.v.{name}"), t(&layer.v[k])?);
+            }
+        }
+        let step = Tensor::new(&[self.step as f64], &Device::Cpu).map_err(candle_err("Adam step count"))?;
+        out.insert("adam.step".into(), step);
+        Ok(out)
+    }
+
+    /// Restores a state written by [`FusedNgdf::state`] or by the reference Adam.
+    pub fn load_state(&mut self, state: &HashMap<String, Tensor>) -> Result<()> {
+        for layer in &mut self.layers {
+            let vars: Vec<(usize, String)> = layer.vars().map(|(k, (n, _))| (k, n.clone())).collect();
+            for (k, name) in vars {
+                for (which, dst) in [("m", &mut layer.m[k]), ("v", &mut layer.v[k])] {
+                    let key = format!("adam.{which}.{name}");
+                    let t = state
+                        .get(&key)
+                        .ok_or_else(|| Error::invalid("checkpoint", format!("has no {key}")))?;
+                    let values =
+                        t.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(candle_err(&key))?;
+                    if values.len() != dst.len() {
+                        return Err(Error::invalid(
+                            "checkpoint",
+                            format!("{key} has {} numbers, not {}", values.len(), dst.len()),
+                        ));
+                    }
+                    *dst = values;
+                }
+            }
+            layer.refresh_norms()?;
+        }
+        let step = state.get("adam.step").ok_or_else(|| Error::invalid("checkpoint", "has no adam.step"))?;
+        self.step = step.to_vec1::<f64>().map_err(candle_err("adam.step"))?[0] as u64;
+        Ok(())
+    }
+}
+
+impl Layer {
+    /// (index into m and v, variable): weight, gain (if any), bias.
+    fn vars(&self) -> impl Iterator<Item = (usize, &(String, Var))> {
+        std::iter::once((0, &self.weight))
+            .chain(self.gain.iter().map(|g| (1, g)))
+            .chain(std::iter::once((2, &self.bias)))
+    }
+
+    /// Recomputes `|v|` and `g / |v|` from the variables.
+    fn refresh_norms(&mut self) -> Result<()> {
+        let Some((gname, gvar)) = &self.gain else { return Ok(()) };
+        let (guard, layout) = self.weight.1.as_tensor().storage_and_layout();
+        let w = read(&guard, layout, &self.weight.0)?;
+        let (gguard, glayout) = gvar.as_tensor().storage_and_layout();
+        let g = read(&gguard, glayout, gname)?;
+        for (j, row) in w.chunks_exact(self.d_in).enumerate() {
+            // The same f32 sum, in the same order, as the Adam pass keeps: a resumed run
+            // continues bit for bit.
+            let mut sq = 0f32;
+            for v in row {
+                sq += v * v;
+            }
+            self.norm[j] = sq.sqrt();
+            self.scale[j] = g[j] / self.norm[j];
+        }
+        Ok(())
+    }
+
+    /// One Adam step on the layer's variables, in place.
+    fn adam(&mut self, hyper: &AdamStep) -> Result<()> {
+        let d_in = self.d_in;
+        let [mw, mg, mb] = &mut self.m;
+        let [vw, vg, vb] = &mut self.v;
+        let wn = self.gain.is_some();
+        let op = AdamPass {
+            hyper: *hyper,
+            grad: &self.grad_w,
+            row_len: d_in,
+            row_coef: wn.then_some(self.row_coef.as_slice()),
+            m: std::cell::RefCell::new(mw),
+            v: std::cell::RefCell::new(vw),
+            norms: std::cell::RefCell::new(if wn { Some(&mut self.norm) } else { None }),
+        };
+        self.weight
+            .1
+            .as_tensor()
+            .inplace_op1(&op)
+            .map_err(candle_err(format!("Adam step of {}", self.weight.0)))?;
+        if let Some((name, var)) = &self.gain {
+            let op = AdamPass {
+                hyper: *hyper,
+                grad: &self.grad_g,
+                row_len: self.d_out,
+                row_coef: None,
+                m: std::cell::RefCell::new(mg),
+                v: std::cell::RefCell::new(vg),
+                norms: std::cell::RefCell::new(None),
+            };
+            var.as_tensor().inplace_op1(&op).map_err(candle_err(format!("Adam step of {name}")))?;
+            let (gguard, glayout) = var.as_tensor().storage_and_layout();
+            let g = read(&gguard, glayout, name)?;
+            for ((s, g), n) in self.scale.iter_mut().zip(g).zip(&self.norm) {
+                *s = g / n;
+            }
+        }
+        let op = AdamPass {
+            hyper: *hyper,
+            grad: &self.grad_b,
+            row_len: self.d_out,
+            row_coef: None,
+            m: std::cell::RefCell::new(mb),
+            v: std::cell::RefCell::new(vb),
+            norms: std::cell::RefCell::new(None),
+        };
+        self.bias.1.as_tensor().inplace_op1(&op).map_err(candle_err(format!("Adam step of {}", self.bias.0)))
+    }
+}
+
+/// Adam's numbers for one step, in f32 as the reference's tensor ops use them.
+#[derive(Debug, Clone, Copy)]
+struct AdamStep {
+    lr: f32,
+    b1: f32,
+    b2: f32,
+    one_minus_b1: f32,
+    one_minus_b2: f32,
+    inv_c1: f32,
+    inv_c2: f32,
+    eps: f32,
+}
+
+/// Adam on one variable as a candle in-place op: parameter, moments and (weight-normalised
+/// weights) the rows' new norms in one pass, rows split over the threads.
+struct AdamPass<'a> {
+    hyper: AdamStep,
+    grad: &'a [f32],
+    row_len: usize,
+    /// Per row: the multiple of the row's own weights added to its gradient.
+    row_coef: Option<&'a [f32]>,
+    m: std::cell::RefCell<&'a mut Vec<f32>>,
+    v: std::cell::RefCell<&'a mut Vec<f32>>,
+    norms: std::cell::RefCell<Option<&'a mut Vec<f32>>>,
+}
+
+impl AdamPass<'_> {
+    /// One row: the update, then the row's new sum of squares (in order, as `refresh_norms`).
+    #[inline(always)]
+    fn row_generic(h: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], coef: f32) -> f32 {
+        for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+            let grad = g + coef * *p;
+            let mi = *m * h.b1 + grad * h.one_minus_b1;
+            let vi = *v * h.b2 + (grad * grad) * h.one_minus_b2;
+            let denom = (vi * h.inv_c2).sqrt() + h.eps;
+            *p -= ((mi * h.inv_c1) / denom) * h.lr;
+            *m = mi;
+            *v = vi;
+        }
+        let mut sq = 0f32;
+        for p in p.iter() {
+            sq += p * p;
+        }
+        sq
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn row_avx512(
+        h: &AdamStep,
+        p: &mut [f32],
+        g: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+        coef: f32,
+    ) -> f32 {
+        Self::row_generic(h, p, g, m, v, coef)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn row_avx2(
+        h: &AdamStep,
+        p: &mut [f32],
+        g: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+        coef: f32,
+    ) -> f32 {
+        Self::row_generic(h, p, g, m, v, coef)
+    }
+
+    /// [`AdamPass::row_generic`] in the widest vectors the CPU has. No FMA: the same roundings
+    /// as the reference's separate multiplies and adds, on every CPU.
+    fn row(h: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], coef: f32) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has the feature the function is compiled for.
+                return unsafe { Self::row_avx512(h, p, g, m, v, coef) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { Self::row_avx2(h, p, g, m, v, coef) };
+            }
+        }
+        Self::row_generic(h, p, g, m, v, coef)
+    }
+}
+
+impl InplaceOp1 for AdamPass<'_> {
+    fn name(&self) -> &'static str {
+        "fused-adam"
+    }
+
+    fn cpu_fwd(&self, storage: &mut CpuStorage, layout: &Layout) -> candle_core::Result<()> {
+        let (CpuStorage::F32(all), Some((a, b))) = (storage, layout.contiguous_offsets()) else {
+            candle_core::bail!("fused Adam needs a contiguous f32 variable");
+        };
+        let p = &mut all[a..b];
+        let mut m = self.m.borrow_mut();
+        let mut v = self.v.borrow_mut();
+        if p.len() != self.grad.len() || m.len() != p.len() || v.len() != p.len() {
+            candle_core::bail!("fused Adam: {} parameters, {} gradients", p.len(), self.grad.len());
+        }
+        let h = &self.hyper;
+        let n = self.row_len.max(1);
+        let mut norms = self.norms.borrow_mut();
+        let row_coef = self.row_coef;
+        let coef = move |r: usize| row_coef.map_or(0.0, |c| c[r]);
+        if p.len() < 4 * ROWS_PER_TASK * n || rayon::current_num_threads() < 2 {
+            for (r, (((pr, gr), mr), vr)) in
+                p.chunks_mut(n).zip(self.grad.chunks(n)).zip(m.chunks_mut(n)).zip(v.chunks_mut(n)).enumerate()
+            {
+                let sq = Self::row(h, pr, gr, mr, vr, coef(r));
+                if let Some(norms) = norms.as_mut() {
+                    norms[r] = sq.sqrt();
+                }
+            }
+            return Ok(());
+        }
+        let task = ROWS_PER_TASK * n;
+        let mut sums = vec![0f32; p.len().div_ceil(n)];
+        p.par_chunks_mut(task)
+            .zip(self.grad.par_chunks(task))
+            .zip(m.par_chunks_mut(task))
+            .zip(v.par_chunks_mut(task))
+            .zip(sums.par_chunks_mut(ROWS_PER_TASK))
+            .enumerate()
+            .for_each(|(t, ((((pt, gt), mt), vt), st))| {
+                for (i, (((pr, gr), mr), vr)) in
+                    pt.chunks_mut(n).zip(gt.chunks(n)).zip(mt.chunks_mut(n)).zip(vt.chunks_mut(n)).enumerate()
+                {
+                    st[i] = Self::row(h, pr, gr, mr, vr, coef(t * ROWS_PER_TASK + i));
+                }
+            });
+        if let Some(norms) = norms.as_mut() {
+            for (d, s) in norms.iter_mut().zip(&sums) {
+                *d = s.sqrt();
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Module};
+    use candle_nn::VarBuilder;
+    use rand::{Rng, SeedableRng};
+
+    use super::*;
+    use crate::model::adam::Adam;
+    use crate::model::ngdf::NgdfNet;
+    use crate::model::train::named_vars;
+
+    /// Tensors equal to `rel` of the larger one's largest magnitude.
+    fn assert_close(what: &str, got: &Tensor, want: &Tensor, rel: f32) {
+        let d = (got - want).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        let m = want.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(d <= rel * m.max(1e-30), "{what}: differs by {d} (largest value {m})");
+    }
+
+    fn network(seed: u64) -> (NgdfConfig, VarMap, NgdfNet) {
+        // Wide enough that the hidden layers' Adam runs split over threads (its parallel path).
+        let config = NgdfConfig { layers: 4, hidden: 160, latent_dim: 12 };
+        let varmap = VarMap::new();
+        let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+        crate::model::init::seeded_init(&varmap, "", seed).unwrap();
+        (config, varmap, net)
+    }
+
+    fn batch(rng: &mut impl Rng, rows: usize, width: usize) -> (Vec<f32>, Vec<f32>) {
+        let x = (0..rows * width).map(|_| rng.random_range(-0.5f32..0.5)).collect();
+        let y = (0..rows * N_CONTROL_POINTS).map(|_| rng.random_range(0f32..0.3)).collect();
+        (x, y)
+    }
+
+    #[test]
+    fn the_fused_step_equals_autograd_and_adam_over_twenty_steps() {
+        let (config, ref_map, ref_net) = network(7);
+        let (_, fused_map, _) = network(7);
+        let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
+        let mut adam = Adam::new(named_vars(&ref_map), params).unwrap();
+        let mut fused = FusedNgdf::new(config, &fused_map, params).unwrap();
+        let width = POSE_DIM + config.latent_dim;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for step in 1..=20 {
+            // 130 rows take the row passes' parallel path, 7 and 24 the sequential one.
+            let rows = [7, 24, 130][step % 3];
+            let (x, y) = batch(&mut rng, rows, width);
+            let xt = Tensor::from_vec(x.clone(), (rows, width), &Device::Cpu).unwrap();
+            let yt = Tensor::from_vec(y.clone(), (rows, N_CONTROL_POINTS), &Device::Cpu).unwrap();
+            let loss = (ref_net.forward(&xt).unwrap() - yt).unwrap().abs().unwrap().mean_all().unwrap();
+            let want_loss = loss.to_scalar::<f32>().unwrap() as f64;
+            let got_loss = fused.forward_loss(&x, &y, rows).unwrap();
+            assert!(
+                (got_loss - want_loss).abs() <= 1e-5 * want_loss,
+                "step {step}: loss {got_loss} vs {want_loss}"
+            );
+            let grads = loss.backward().unwrap();
+            fused.backward().unwrap();
+            if step == 1 || step == 20 {
+                let got = fused.gradients().unwrap();
+                for (name, var) in named_vars(&ref_map) {
+                    let want = grads.get(&var).unwrap();
+                    assert_close(&format!("step {step}: gradient of {name}"), &got[&name], want, 1e-5);
+                }
+            }
+            adam.step(&grads).unwrap();
+            fused.adam_step().unwrap();
+        }
+        let (want_state, got_state) = (adam.state().unwrap(), fused.state().unwrap());
+        for ((name, want), (_, got)) in named_vars(&ref_map).into_iter().zip(named_vars(&fused_map)) {
+            assert_close(&format!("{name} after 20 steps"), got.as_tensor(), want.as_tensor(), 1e-5);
+            for k in ["m", "v"] {
+                let key = format!("adam.{k}.{name}");
+                assert_close(&key, &got_state[&key], &want_state[&key], 1e-5);
+            }
+        }
+        assert_eq!(got_state["adam.step"].to_vec1::<f64>().unwrap(), vec![20.0]);
+    }
+
+    #[test]
+    fn a_restored_state_continues_as_the_engine_that_saved_it() {
+        let (config, map_a, _) = network(1);
+        let (_, map_b, _) = network(1);
+        let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
+        let width = POSE_DIM + config.latent_dim;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let batches: Vec<_> = (0..6).map(|_| batch(&mut rng, 16, width)).collect();
+        let mut a = FusedNgdf::new(config, &map_a, params).unwrap();
+        for (x, y) in &batches {
+            a.forward_loss(x, y, 16).unwrap();
+            a.backward_step().unwrap();
+        }
+        // b: three steps, then a fresh engine over the same variables with the saved state.
+        let mut b = FusedNgdf::new(config, &map_b, params).unwrap();
+        for (x, y) in &batches[..3] {
+            b.forward_loss(x, y, 16).unwrap();
+            b.backward_step().unwrap();
+        }
+        let state = b.state().unwrap();
+        let mut b = FusedNgdf::new(config, &map_b, params).unwrap();
+        b.load_state(&state).unwrap();
+        for (x, y) in &batches[3..] {
+            b.forward_loss(x, y, 16).unwrap();
+            b.backward_step().unwrap();
+        }
+        for ((name, va), (_, vb)) in named_vars(&map_a).into_iter().zip(named_vars(&map_b)) {
+            let (ta, tb) = (va.as_tensor().flatten_all().unwrap(), vb.as_tensor().flatten_all().unwrap());
+            assert_eq!(ta.to_vec1::<f32>().unwrap(), tb.to_vec1::<f32>().unwrap(), "{name}");
+        }
+        assert!(
+            b.forward_loss(&batches[0].0, &batches[0].1, 3).is_err(),
+            "a batch of the wrong size is refused"
+        );
+    }
+}
