@@ -160,17 +160,6 @@ fn python() -> String {
     if venv.is_file() { venv.display().to_string() } else { "python3".into() }
 }
 
-fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into())
-}
-
 fn main() {
     ngdf::model::flush_subnormals();
     let threads = candle_core::utils::get_num_threads();
@@ -179,7 +168,7 @@ fn main() {
     let batches = [20usize, 256, 1024];
     println!(
         "NGDF network 775 -> 8 x 512 -> 5, L1 + Adam; {threads} threads; {seconds} s per row; {}",
-        cpu_model()
+        ngdf::io::cpu_model()
     );
     println!(
         "AVX-512 in gemm: {}\n",
@@ -322,11 +311,14 @@ fn main() {
     let field = model.for_cloud(&[Point3::origin()]).expect("field");
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     println!(
-        "\nField value + pose gradient, 8 x 512, f32 (evaluator: one-pose kernel up to batch {}, GEMMs above)\n",
+        "\nField value + pose gradient, 8 x 512 (evaluator: one-pose kernel up to batch {}, GEMMs above; f16: that kernel with f16 weights)\n",
         ngdf::model::fast_field::SPARSE_MAX_BATCH
     );
-    println!("| batch | evaluator us/call | evaluator poses/s | candle us/call | candle poses/s |");
-    println!("|---|---|---|---|---|");
+    println!(
+        "| batch | evaluator f32 us/call | f32 poses/s | evaluator f16 us/call | f16 poses/s | candle us/call | candle poses/s |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let half = field.evaluator_with_half_weights().expect("half");
     for batch in [1, 2, 8, 50] {
         let poses: Vec<[f64; 7]> = (0..batch)
             .map(|_| ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.5)))
@@ -338,16 +330,56 @@ fn main() {
         let fast = rate(seconds / 2.0, || {
             field.evaluator().evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")
         });
+        let f16 = (batch <= ngdf::model::fast_field::SPARSE_MAX_BATCH)
+            .then(|| rate(seconds / 2.0, || half.evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")));
         let slow = rate(seconds / 2.0, || {
             std::hint::black_box(field.evaluate_raw_reference(&poses).expect("evaluate"));
         });
         println!(
-            "| {batch} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            "| {batch} | {:.0} | {:.0} | {} | {} | {:.0} | {:.0} |",
             1e6 / fast,
             fast * batch as f64,
+            f16.map_or("-".into(), |r| format!("{:.0}", 1e6 / r)),
+            f16.map_or("-".into(), |r| format!("{:.0}", r * batch as f64)),
             1e6 / slow,
             slow * batch as f64
         );
+    }
+    match std::env::var_os("NGDF_FIELD_MODEL") {
+        None => println!(
+            "\nf16 accuracy on trained weights: set NGDF_FIELD_MODEL=DIR (a checkpoint folder) to measure it"
+        ),
+        Some(dir) => {
+            let trained = ngdf::model::field::FieldModel::load(&dir).expect("trained model");
+            let tf = trained.for_cloud(&[Point3::origin()]).expect("field");
+            let poses: Vec<[f64; 7]> = (0..10_000)
+                .map(|_| {
+                    ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.5))
+                })
+                .collect();
+            let mut inputs = Vec::new();
+            tf.network_inputs(&poses, &mut inputs).expect("inputs");
+            let err = tf.evaluator().half_precision_error(&inputs).expect("compare");
+            println!(
+                "\nf16 against f32 on trained weights ({}; {} poses uniform in the 0.5 m ball)\n",
+                std::path::Path::new(&dir).display(),
+                err.poses
+            );
+            println!("| max distance error (m) | gradient relative error: max | p99 | median |");
+            println!("|---|---|---|---|");
+            println!(
+                "| {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
+                err.max_distance_error_m,
+                err.max_gradient_relative_error,
+                err.p99_gradient_relative_error,
+                err.median_gradient_relative_error
+            );
+            let pass = err.max_distance_error_m <= 1e-4 && err.max_gradient_relative_error <= 1e-2;
+            println!(
+                "\nthe test (distances within 1e-4 m, gradients within 1e-2 relative on every pose): {}",
+                if pass { "passed" } else { "failed" }
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

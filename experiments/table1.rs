@@ -82,6 +82,11 @@ struct Row {
     object: String,
     positives: String,
     n: usize,
+    /// Clean success: the trial held and the open hand did not start inside the object.
+    clean_success: f64,
+    clean_success_lo: f64,
+    clean_success_hi: f64,
+    /// The trial alone, collisions at the start included.
     success: f64,
     success_lo: f64,
     success_hi: f64,
@@ -144,11 +149,17 @@ fn main() -> anyhow::Result<()> {
             ngdf::log::object::log_object(rec.stream(), &format!("{entity}/object"), &asset.mesh, &[])?;
             rec.stream().log(format!("{entity}/object"), &ngdf::log::transform(&object_pose))?;
             ngdf::log::levelset::log_paths(rec.stream(), &format!("{entity}/levelset"), &paths)?;
-            println!("{} {label}: {}", asset.manifest.name, report.success);
+            println!(
+                "{} {label}: clean {}, raw {}",
+                asset.manifest.name, report.clean_success, report.success
+            );
             rows.push(Row {
                 object: asset.manifest.name.clone(),
                 positives: label.into(),
                 n: report.success.n,
+                clean_success: report.clean_success.rate,
+                clean_success_lo: report.clean_success.lo,
+                clean_success_hi: report.clean_success.hi,
                 success: report.success.rate,
                 success_lo: report.success.lo,
                 success_hi: report.success.hi,
@@ -163,14 +174,17 @@ fn main() -> anyhow::Result<()> {
     rec.finish()?;
     let secs = start.elapsed().as_secs_f64();
     let mut md = String::from(
-        "| object | positives | n | grasp success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|---|---|\n",
+        "| object | positives | n | clean success (95% CI) | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         md.push_str(&format!(
-            "| {} | {} | {} | {:.2} [{:.2}, {:.2}] | {:.2} | {:.4} | {:.2e} | {:.2} |\n",
+            "| {} | {} | {} | {:.2} [{:.2}, {:.2}] | {:.2} [{:.2}, {:.2}] | {:.2} | {:.4} | {:.2e} | {:.2} |\n",
             r.object,
             r.positives,
             r.n,
+            r.clean_success,
+            r.clean_success_lo,
+            r.clean_success_hi,
             r.success,
             r.success_lo,
             r.success_hi,
@@ -180,7 +194,13 @@ fn main() -> anyhow::Result<()> {
             r.collision_rate
         ));
     }
-    md.push_str(&format!("\nseed {}; {secs:.0} s wall on this machine\n", config.seed));
+    md.push_str(&format!(
+        "\nClean success counts a final pose whose open hand overlaps the object as a failure; the raw\n\
+         column is the shaking trial alone. Intervals: 95% Wilson. The paper's column is its grasp success.\n\
+         seed {}; {secs:.0} s wall on this machine ({})\n",
+        config.seed,
+        ngdf::io::cpu_model()
+    ));
     ngdf::io::write_atomic(config.out.join("table1.md"), md.as_bytes())?;
     ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
     let col_f = |name: &str, f: &dyn Fn(&Row) -> f64| {
@@ -192,6 +212,9 @@ fn main() -> anyhow::Result<()> {
             Column::new("object".into(), rows.iter().map(|r| r.object.clone()).collect::<Vec<_>>()),
             Column::new("positives".into(), rows.iter().map(|r| r.positives.clone()).collect::<Vec<_>>()),
             Column::new("n".into(), rows.iter().map(|r| r.n as u64).collect::<Vec<_>>()),
+            col_f("clean_success", &|r| r.clean_success),
+            col_f("clean_success_lo", &|r| r.clean_success_lo),
+            col_f("clean_success_hi", &|r| r.clean_success_hi),
             col_f("success", &|r| r.success),
             col_f("success_lo", &|r| r.success_lo),
             col_f("success_hi", &|r| r.success_hi),

@@ -95,3 +95,16 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Resu
     serde_json::from_slice(&text)
         .map_err(|e| Error::invalid(format!("JSON file {}", path.display()), e.to_string()))
 }
+
+/// The CPU's model name (Linux: from /proc/cpuinfo), for the record of where a number was
+/// measured: the machines here change between sessions, and figures compare only on one.
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
+}

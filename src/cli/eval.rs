@@ -62,11 +62,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (report, paths, object_pose) = evaluate_level_set(&model, &set, &asset, queries, 0, &opts)?;
     std::fs::create_dir_all(&out)?;
     ngdf::io::write_json(out.join("report.json"), &report)?;
-    let mut csv = String::from("px,py,pz,qw,qx,qy,qz,predicted_distance,train_set_error,success,collides\n");
+    let mut csv = String::from(
+        "px,py,pz,qw,qx,qy,qz,predicted_distance,train_set_error,success,collides,clean_success\n",
+    );
     for q in &report.queries {
         let p = q.final_pose;
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
             p[0],
             p[1],
             p[2],
@@ -77,7 +79,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             q.predicted_distance,
             q.train_set_error,
             q.success,
-            q.collides
+            q.collides,
+            q.clean_success()
         ));
     }
     ngdf::io::write_atomic(out.join("queries.csv"), csv.as_bytes())?;

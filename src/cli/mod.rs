@@ -12,7 +12,7 @@ mod step;
 
 use clap::{Parser, Subcommand};
 
-/// Neural Grasp Distance Fields: objects, grasp data, training, evaluation and planning.
+/// Neural Grasp Distance Fields: objects, grasp data, training and level-set evaluation (the reach-and-grasp planner is not built yet).
 #[derive(Debug, Parser)]
 #[command(name = "ngdf", version, about)]
 pub struct Cli {

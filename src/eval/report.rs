@@ -28,12 +28,23 @@ pub struct QueryResult {
     pub collides: bool,
 }
 
+impl QueryResult {
+    /// The honest outcome: the trial held and the open hand did not start inside the object.
+    /// A hand that starts in the object is not a grasp, whatever the simulator makes of it
+    /// (MuJoCo pushes the two apart, and the fingers may then close on something).
+    pub fn clean_success(&self) -> bool {
+        self.success && !self.collides
+    }
+}
+
 /// A level-set evaluation of one model on one object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LevelSetReport {
     /// Object name.
     pub object: String,
-    /// Grasp success.
+    /// Clean grasp success ([`QueryResult::clean_success`]): the headline rate.
+    pub clean_success: Rate,
+    /// Grasp success as the trial alone scores it, collisions at the start included.
     pub success: Rate,
     /// Open-hand collisions.
     pub collision: Rate,
@@ -50,13 +61,37 @@ pub struct LevelSetReport {
 }
 
 impl LevelSetReport {
+    /// The rates and means of measured queries.
+    pub fn from_results(
+        object: String,
+        queries: Vec<QueryResult>,
+        options: LevelSetOptions,
+        optimise_s: f64,
+    ) -> Self {
+        let n = queries.len();
+        let count = |f: &dyn Fn(&QueryResult) -> bool| Rate::new(queries.iter().filter(|q| f(q)).count(), n);
+        let mean = |f: &dyn Fn(&QueryResult) -> f64| queries.iter().map(f).sum::<f64>() / n.max(1) as f64;
+        LevelSetReport {
+            object,
+            clean_success: count(&|q| q.clean_success()),
+            success: count(&|q| q.success),
+            collision: count(&|q| q.collides),
+            mean_train_set_error: mean(&|q| q.train_set_error),
+            mean_predicted_distance: mean(&|q| q.predicted_distance),
+            queries,
+            options,
+            optimise_s,
+        }
+    }
+
     /// The report as a markdown table of one row (the paper's Table I columns and ours).
     pub fn markdown(&self) -> String {
         format!(
-            "| object | n | grasp success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n\
-             |---|---|---|---|---|---|\n| {} | {} | {} | {:.4} | {:.2e} | {} |\n",
+            "| object | n | clean success (95% CI) | raw trial success | train set error (m) | predicted distance (m) | collision rate |\n\
+             |---|---|---|---|---|---|---|\n| {} | {} | {} | {} | {:.4} | {:.2e} | {} |\n",
             self.object,
             self.success.n,
+            self.clean_success,
             self.success,
             self.mean_train_set_error,
             self.mean_predicted_distance,
@@ -114,17 +149,32 @@ pub fn evaluate_level_set(
             collides: collider.open_hand_collides(&local),
         });
     }
-    let n = results.len();
-    let mean = |f: &dyn Fn(&QueryResult) -> f64| results.iter().map(f).sum::<f64>() / n as f64;
-    let report = LevelSetReport {
-        object: set.manifest.object.clone(),
-        success: Rate::new(results.iter().filter(|r| r.success).count(), n),
-        collision: Rate::new(results.iter().filter(|r| r.collides).count(), n),
-        mean_train_set_error: mean(&|r| r.train_set_error),
-        mean_predicted_distance: mean(&|r| r.predicted_distance),
-        queries: results,
-        options: *opts,
-        optimise_s,
-    };
+    let report = LevelSetReport::from_results(set.manifest.object.clone(), results, *opts, optimise_s);
     Ok((report, paths, *object_pose))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn query(success: bool, collides: bool) -> QueryResult {
+        QueryResult {
+            final_pose: [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            predicted_distance: 0.01,
+            train_set_error: 0.02,
+            success,
+            collides,
+        }
+    }
+
+    #[test]
+    fn a_final_pose_that_starts_in_collision_fails_in_the_clean_column() {
+        let queries = vec![query(true, true), query(true, false), query(false, true), query(false, false)];
+        let r = LevelSetReport::from_results("box".into(), queries, LevelSetOptions::default(), 0.0);
+        assert_eq!((r.success.successes, r.clean_success.successes, r.collision.successes), (2, 1, 2));
+        assert_eq!(r.clean_success.n, 4);
+        assert!(!query(true, true).clean_success() && query(true, false).clean_success());
+        let md = r.markdown();
+        assert!(md.contains("clean success") && md.contains("raw trial success"), "{md}");
+    }
 }

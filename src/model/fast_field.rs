@@ -33,6 +33,8 @@ struct Dense {
     d_out: usize,
     w: Vec<f32>,
     w_out_major: Vec<f32>,
+    /// `w` in half precision (f16 bits), when the evaluator reads f16 weights.
+    w16: Vec<u16>,
     bias: Vec<f32>,
 }
 
@@ -59,12 +61,29 @@ pub struct LayerWeights {
     pub bias: Vec<f32>,
 }
 
+/// How far the f16 weights move the field from f32 ([`FastField::half_precision_error`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct HalfPrecisionError {
+    /// Poses compared.
+    pub poses: usize,
+    /// Largest difference of any control point's distance (m).
+    pub max_distance_error_m: f64,
+    /// Largest `|g16 - g32| / |g32|` of the 7-number gradient over the poses.
+    pub max_gradient_relative_error: f64,
+    /// Its 99th percentile.
+    pub p99_gradient_relative_error: f64,
+    /// Its median.
+    pub median_gradient_relative_error: f64,
+}
+
 /// The frozen network as this evaluator runs it.
 #[derive(Debug)]
 pub struct FastField {
     /// The first layer's pose rows (7 x hidden), its bias with the latent folded in, then the
     /// weight-normalised layers with their effective weights, the output layer last.
     layers: Vec<Dense>,
+    /// Whether single poses read the f16 copies of the weights after the first layer.
+    half: bool,
     threads: usize,
     scratch: Mutex<Scratch>,
 }
@@ -101,12 +120,75 @@ impl FastField {
                             w_out_major[o * d_in + i] = *v;
                         }
                     }
-                    Dense { d_in, d_out, w, w_out_major, bias }
+                    Dense { d_in, d_out, w, w_out_major, w16: Vec::new(), bias }
                 })
                 .collect(),
+            half: false,
             threads: candle_core::utils::get_num_threads(),
             scratch: Mutex::new(Scratch::default()),
         })
+    }
+
+    /// The same evaluator, its single poses (batches up to [`SPARSE_MAX_BATCH`]) reading f16
+    /// copies of the weights after the first layer (half the memory traffic; accumulation
+    /// stays f32) where the CPU has F16C, AVX2 and FMA. Larger batches keep f32. Use it only
+    /// where [`FastField::half_precision_error`] is within what the caller can accept.
+    pub fn with_half_weights(mut self) -> Self {
+        for layer in self.layers.iter_mut().skip(1) {
+            layer.w16 = layer.w.iter().map(|v| half::f16::from_f32(*v).to_bits()).collect();
+        }
+        self.half = true;
+        self
+    }
+
+    /// Whether single poses read f16 weights.
+    pub fn half_weights(&self) -> bool {
+        self.half
+    }
+
+    /// The f16 weights' error against f32 on these poses (network inputs), one at a time.
+    pub fn half_precision_error(&self, inputs: &[[f32; POSE_DIM]]) -> Result<HalfPrecisionError> {
+        let half = if self.half { None } else { Some(self.clone_layers().with_half_weights()) };
+        let h = half.as_ref().unwrap_or(self);
+        let f32_side = FastField {
+            layers: self.clone_layers().layers,
+            half: false,
+            threads: 1,
+            scratch: Mutex::default(),
+        };
+        let mut errs = Vec::with_capacity(inputs.len());
+        let mut worst_d = 0f64;
+        let (mut d32, mut g32, mut d16, mut g16) = ([[0f32; 5]], [[0f32; 7]], [[0f32; 5]], [[0f32; 7]]);
+        for x in inputs {
+            f32_side.evaluate_into(std::slice::from_ref(x), &mut d32, &mut g32)?;
+            h.evaluate_into(std::slice::from_ref(x), &mut d16, &mut g16)?;
+            for k in 0..N_CONTROL_POINTS {
+                worst_d = worst_d.max((d16[0][k] - d32[0][k]).abs() as f64);
+            }
+            let diff: f64 =
+                g16[0].iter().zip(&g32[0]).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>().sqrt();
+            let norm: f64 = g32[0].iter().map(|b| (*b as f64).powi(2)).sum::<f64>().sqrt();
+            errs.push(diff / norm.max(1e-12));
+        }
+        errs.sort_by(f64::total_cmp);
+        let pick =
+            |q: f64| errs.get(((errs.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0);
+        Ok(HalfPrecisionError {
+            poses: inputs.len(),
+            max_distance_error_m: worst_d,
+            max_gradient_relative_error: pick(1.0),
+            p99_gradient_relative_error: pick(0.99),
+            median_gradient_relative_error: pick(0.5),
+        })
+    }
+
+    fn clone_layers(&self) -> FastField {
+        FastField {
+            layers: self.layers.clone(),
+            half: false,
+            threads: self.threads,
+            scratch: Mutex::default(),
+        }
     }
 
     /// Distances (`inputs.len()` rows of 5) and gradients of the mean distance (rows of 7) of
@@ -132,7 +214,7 @@ impl FastField {
         let s = &mut *guard;
         if inputs.len() <= SPARSE_MAX_BATCH {
             for ((x, d), g) in inputs.iter().zip(distances.iter_mut()).zip(gradients.iter_mut()) {
-                one_pose(&self.layers, x, s, d, g);
+                one_pose(&self.layers, self.half, x, s, d, g);
             }
         } else {
             self.batched(inputs, s, distances, gradients);
@@ -229,9 +311,107 @@ fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
 
-/// One pose, forward and backward, with the widest vector instructions the CPU has.
+/// How a layer's rows are read: f32 weights (with FMA or without) or f16 weights.
+trait RowKernel {
+    /// `out += a * row j of the layer`.
+    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]);
+    /// `row j of the layer . v`.
+    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32;
+}
+
+/// f32 weights; `FMA` where the caller's target features have it.
+struct F32Rows<const FMA: bool>;
+
+impl<const FMA: bool> RowKernel for F32Rows<FMA> {
+    #[inline(always)]
+    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]) {
+        for (o, w) in out.iter_mut().zip(&layer.w[j * layer.d_out..(j + 1) * layer.d_out]) {
+            *o = madd::<FMA>(a, *w, *o);
+        }
+    }
+
+    #[inline(always)]
+    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32 {
+        let row = &layer.w[j * layer.d_out..(j + 1) * layer.d_out];
+        let mut acc = [0f32; 16];
+        let (rc, vc) = (row.chunks_exact(16), v.chunks_exact(16));
+        let (rr, vr) = (rc.remainder(), vc.remainder());
+        for (a, b) in rc.zip(vc) {
+            for l in 0..16 {
+                acc[l] = madd::<FMA>(a[l], b[l], acc[l]);
+            }
+        }
+        let mut sum = 0.0;
+        for (a, b) in rr.iter().zip(vr) {
+            sum = madd::<FMA>(*a, *b, sum);
+        }
+        acc.iter().sum::<f32>() + sum
+    }
+}
+
+/// f16 weights (`Dense::w16`), converted by F16C, accumulated in f32. Only instantiated inside
+/// [`one_pose_f16`], whose caller has checked AVX2, FMA and F16C.
+#[cfg(target_arch = "x86_64")]
+struct F16Rows;
+
+#[cfg(target_arch = "x86_64")]
+impl RowKernel for F16Rows {
+    #[inline(always)]
+    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]) {
+        use std::arch::x86_64::*;
+        let row = &layer.w16[j * layer.d_out..(j + 1) * layer.d_out];
+        let n = out.len().min(row.len());
+        let mut i = 0;
+        // SAFETY: the features were checked before one_pose_f16 was called (this kernel is
+        // inlined into it); every load and store stays below n.
+        unsafe {
+            let va = _mm256_set1_ps(a);
+            while i + 8 <= n {
+                let w = _mm256_cvtph_ps(_mm_loadu_si128(row.as_ptr().add(i) as *const __m128i));
+                let o = out.as_mut_ptr().add(i);
+                _mm256_storeu_ps(o, _mm256_fmadd_ps(va, w, _mm256_loadu_ps(o)));
+                i += 8;
+            }
+        }
+        for k in i..n {
+            out[k] += a * half::f16::from_bits(row[k]).to_f32();
+        }
+    }
+
+    #[inline(always)]
+    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32 {
+        use std::arch::x86_64::*;
+        let row = &layer.w16[j * layer.d_out..(j + 1) * layer.d_out];
+        let n = v.len().min(row.len());
+        let mut i = 0;
+        let mut sum = 0f32;
+        // SAFETY: as in axpy.
+        unsafe {
+            let mut acc = [_mm256_setzero_ps(); 4];
+            while i + 32 <= n {
+                for (q, a) in acc.iter_mut().enumerate() {
+                    let w = _mm256_cvtph_ps(_mm_loadu_si128(row.as_ptr().add(i + 8 * q) as *const __m128i));
+                    *a = _mm256_fmadd_ps(w, _mm256_loadu_ps(v.as_ptr().add(i + 8 * q)), *a);
+                }
+                i += 32;
+            }
+            let t = _mm256_add_ps(_mm256_add_ps(acc[0], acc[1]), _mm256_add_ps(acc[2], acc[3]));
+            let mut lanes = [0f32; 8];
+            _mm256_storeu_ps(lanes.as_mut_ptr(), t);
+            sum += lanes.iter().sum::<f32>();
+        }
+        for k in i..n {
+            sum += half::f16::from_bits(row[k]).to_f32() * v[k];
+        }
+        sum
+    }
+}
+
+/// One pose, forward and backward, with the widest vector instructions the CPU has, reading
+/// the hidden and output layers' f16 weights if `half` (and the CPU has F16C).
 fn one_pose(
     layers: &[Dense],
+    half: bool,
     x: &[f32; POSE_DIM],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
@@ -239,16 +419,21 @@ fn one_pose(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        let fma = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        if half && fma && std::arch::is_x86_feature_detected!("f16c") {
             // SAFETY: the CPU has the features the function is compiled for.
+            return unsafe { one_pose_f16(layers, x, s, d, g) };
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: as above.
             return unsafe { one_pose_avx512(layers, x, s, d, g) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if fma {
             // SAFETY: as above.
             return unsafe { one_pose_avx2(layers, x, s, d, g) };
         }
     }
-    one_pose_generic::<false>(layers, x, s, d, g)
+    one_pose_generic::<F32Rows<false>, F32Rows<false>>(layers, x, s, d, g)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -260,7 +445,7 @@ unsafe fn one_pose_avx512(
     d: &mut [f32; N_CONTROL_POINTS],
     g: &mut [f32; POSE_DIM],
 ) {
-    one_pose_generic::<true>(layers, x, s, d, g)
+    one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -272,7 +457,19 @@ unsafe fn one_pose_avx2(
     d: &mut [f32; N_CONTROL_POINTS],
     g: &mut [f32; POSE_DIM],
 ) {
-    one_pose_generic::<true>(layers, x, s, d, g)
+    one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,f16c")]
+unsafe fn one_pose_f16(
+    layers: &[Dense],
+    x: &[f32; POSE_DIM],
+    s: &mut Scratch,
+    d: &mut [f32; N_CONTROL_POINTS],
+    g: &mut [f32; POSE_DIM],
+) {
+    one_pose_generic::<F32Rows<true>, F16Rows>(layers, x, s, d, g)
 }
 
 /// `a * b + c`, fused where the CPU has FMA (the caller's target features).
@@ -281,34 +478,10 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA { a.mul_add(b, c) } else { a * b + c }
 }
 
-/// `out += a * row`.
+/// The one-pose pass: `First` reads the first layer's rows (the pose inputs'), `Rest` the
+/// others'.
 #[inline(always)]
-fn axpy<const FMA: bool>(a: f32, row: &[f32], out: &mut [f32]) {
-    for (o, w) in out.iter_mut().zip(row) {
-        *o = madd::<FMA>(a, *w, *o);
-    }
-}
-
-/// `row . v`, in 16 lanes.
-#[inline(always)]
-fn dot<const FMA: bool>(row: &[f32], v: &[f32]) -> f32 {
-    let mut acc = [0f32; 16];
-    let (rc, vc) = (row.chunks_exact(16), v.chunks_exact(16));
-    let (rr, vr) = (rc.remainder(), vc.remainder());
-    for (a, b) in rc.zip(vc) {
-        for l in 0..16 {
-            acc[l] = madd::<FMA>(a[l], b[l], acc[l]);
-        }
-    }
-    let mut sum = 0.0;
-    for (a, b) in rr.iter().zip(vr) {
-        sum = madd::<FMA>(*a, *b, sum);
-    }
-    acc.iter().sum::<f32>() + sum
-}
-
-#[inline(always)]
-fn one_pose_generic<const FMA: bool>(
+fn one_pose_generic<First: RowKernel, Rest: RowKernel>(
     layers: &[Dense],
     x: &[f32; POSE_DIM],
     s: &mut Scratch,
@@ -325,12 +498,12 @@ fn one_pose_generic<const FMA: bool>(
         out.extend_from_slice(&layer.bias);
         if l == 0 {
             for (j, &a) in x.iter().enumerate() {
-                axpy::<FMA>(a, &layer.w[j * layer.d_out..(j + 1) * layer.d_out], out);
+                First::axpy(layer, j, a, out);
             }
         } else {
             for (j, &a) in done[l - 1].iter().enumerate() {
                 if a > 0.0 {
-                    axpy::<FMA>(a, &layer.w[j * layer.d_out..(j + 1) * layer.d_out], out);
+                    Rest::axpy(layer, j, a, out);
                 }
             }
         }
@@ -356,14 +529,12 @@ fn one_pose_generic<const FMA: bool>(
         s.grad_b.clear();
         s.grad_b.resize(layer.d_in, 0.0);
         for &j in &s.active {
-            let j = j as usize;
-            s.grad_b[j] = dot::<FMA>(&layer.w[j * layer.d_out..(j + 1) * layer.d_out], &s.grad_a);
+            s.grad_b[j as usize] = Rest::dot(layer, j as usize, &s.grad_a);
         }
         std::mem::swap(&mut s.grad_a, &mut s.grad_b);
     }
-    let first = &layers[0];
     for (j, gj) in g.iter_mut().enumerate() {
-        *gj = dot::<FMA>(&first.w[j * first.d_out..(j + 1) * first.d_out], &s.grad_a);
+        *gj = First::dot(&layers[0], j, &s.grad_a);
     }
 }
 
@@ -422,6 +593,21 @@ mod tests {
                 "batch {batch}: gradients differ by {worst_g} (scale {scale_g})"
             );
         }
+        // f16 weights: the same function to within f16's rounding (a wrong kernel is off by
+        // the distances themselves); whether that is good enough is judged on trained weights.
+        let half = frozen.evaluator().unwrap().with_half_weights();
+        let err = half.half_precision_error(&poses[..200]).unwrap();
+        assert!(err.max_distance_error_m <= 1e-2 * scale_d as f64, "{err:?} (distance scale {scale_d})");
+        assert!(err.median_gradient_relative_error <= 2e-2, "{err:?}");
+        let mut d1 = [[0f32; N_CONTROL_POINTS]];
+        let mut g1 = [[0f32; POSE_DIM]];
+        half.evaluate_into(&poses[..1], &mut d1, &mut g1).unwrap();
+        assert!(
+            (d1[0][0] - want_d[0][0]).abs() <= 1e-2 * scale_d,
+            "f16 distance {} vs {}",
+            d1[0][0],
+            want_d[0][0]
+        );
         let mut short = vec![[0f32; N_CONTROL_POINTS]; 1];
         let mut g = vec![[0f32; POSE_DIM]; 2];
         assert!(fast.evaluate_into(&poses[..2], &mut short, &mut g).is_err());

@@ -145,6 +145,12 @@ impl Field<'_> {
         &self.fast
     }
 
+    /// A copy of the evaluator whose single poses read f16 weights
+    /// ([`FastField::with_half_weights`]); the field itself stays f32.
+    pub fn evaluator_with_half_weights(&self) -> Result<FastField> {
+        Ok(self.net.evaluator()?.with_half_weights())
+    }
+
     /// Distances of raw 7-number poses (position in the world, quaternion w x y z, taken as
     /// given, normalised or not) and the gradient of each mean distance with respect to them.
     pub fn evaluate_raw(&self, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {

@@ -7,9 +7,11 @@
 //! - a weight-normalised layer scales its outputs by `g / |v|` instead of forming its weight;
 //!   its backward is one GEMM for `dV` and one for the input gradient, the `|v|` term of `dV`
 //!   folded into Adam;
+//! - each layer takes one element-wise pass forward (scale, bias, ReLU) and one backward (the
+//!   ReLU's mask, the column sums of the bias and gain gradients, the scale), rows split over
+//!   the threads in fixed blocks (the sums do not depend on the threads);
 //! - Adam updates parameter and both moments in one pass over each tensor, split over the
-//!   threads, and refreshes the rows' norms as it goes;
-//! - the L1 loss and the softplus share one pass.
+//!   threads, and refreshes the rows' norms as it goes.
 //!
 //! The network's variables stay candle's: the [`VarMap`] the network was built from is the
 //! source of truth, read in place each step and updated in place by a candle in-place op, so
@@ -31,8 +33,8 @@ use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::model::candle_err;
 use crate::{Error, Result};
 
-/// Rows per task when a pass over a weight matrix is split over threads: small enough that a
-/// thread whose core is busy with another job leaves its share to the others.
+/// Rows per task when a pass is split over threads (weight rows in Adam, batch rows in the
+/// element-wise passes).
 const ROWS_PER_TASK: usize = 32;
 
 /// One layer's variables, gradients and Adam moments. Layout as candle's: weight (out, in)
