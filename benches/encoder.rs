@@ -1,7 +1,8 @@
 //! One step of the shape encoder's occupancy pretraining at its default size (4 clouds of 256
 //! points, k = 20, 512 occupancy queries each; encoder, decoder, BCE, backward, Adam), with the
-//! first VN layer fused (`VnLinearLeakyRelu::forward_edges_mean`, what pretraining runs) and as
-//! the separate layers (the reference). Prints a table.
+//! fused VN ops (the first layer with its mean over neighbours, the activations: what
+//! pretraining runs) and with candle's tensor ops alone (`VnEncoder::with_reference_ops`, the
+//! reference). Prints a table.
 //!
 //! `cargo bench --bench encoder` (RAYON_NUM_THREADS sets the threads).
 
@@ -45,7 +46,7 @@ fn main() {
         "Encoder pretraining step: {clouds} clouds x {points} points (k = {}), {queries} queries each\n",
         config.k
     );
-    println!("| first layer | forward ms | backward ms | Adam ms | step ms |");
+    println!("| VN ops | forward ms | backward ms | Adam ms | step ms |");
     println!("|---|---|---|---|---|");
     for fused in [false, true] {
         let varmap = VarMap::new();
@@ -56,11 +57,13 @@ fn main() {
         seeded_init_kaiming(&varmap, "encoder.", 0).expect("init");
         let mut adam =
             Adam::new(named_vars(&varmap), AdamParams { lr: 1e-3, ..Default::default() }).expect("adam");
+        let reference = encoder.with_reference_ops();
         let mut split = [0.0f64; 3];
         let steps = if fused { 10 } else { 4 };
         for s in 0..steps + 1 {
             let t0 = Instant::now();
-            let latent = encoder.forward_edges_with(&edges, fused).expect("encoder");
+            let latent = if fused { encoder.forward_edges(&edges) } else { reference.forward_edges(&edges) }
+                .expect("encoder");
             let loss =
                 bce_with_logits(&decoder.forward(&latent, &pts).expect("decoder"), &lab).expect("loss");
             std::hint::black_box(loss.to_scalar::<f32>().expect("loss"));
@@ -77,7 +80,7 @@ fn main() {
         let ms = split.map(|t| 1e3 * t / steps as f64);
         println!(
             "| {} | {:.0} | {:.0} | {:.1} | {:.0} |",
-            if fused { "fused op" } else { "separate layers (reference)" },
+            if fused { "fused VN ops" } else { "tensor ops (reference)" },
             ms[0],
             ms[1],
             ms[2],
@@ -91,6 +94,8 @@ fn main() {
     let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &Device::Cpu);
     let layer = VnLinearLeakyRelu::new(3, config.hidden, 0.0, vb.pp("l")).expect("layer");
     seeded_init_kaiming(&varmap, "", 0).expect("init");
+    let mut reference = layer.clone();
+    reference.set_fused(false);
     let target = Tensor::randn(0f32, 1.0, (clouds, config.hidden, 3, points), &Device::Cpu).expect("target");
     for fused in [false, true] {
         let (mut f, mut b) = (0.0, 0.0);
@@ -99,7 +104,7 @@ fn main() {
             let out = if fused {
                 layer.forward_edges_mean(&edges, config.k)
             } else {
-                layer.forward(&edges).and_then(|x| mean_over_neighbours(&x, config.k))
+                reference.forward(&edges).and_then(|x| mean_over_neighbours(&x, config.k))
             }
             .expect("layer");
             let loss = (out * &target).and_then(|x| x.sum_all()).expect("loss");

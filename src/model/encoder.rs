@@ -88,21 +88,24 @@ impl VnEncoder {
         self.config
     }
 
+    /// The same encoder (the same variables) computed by candle's tensor ops alone: the first
+    /// layer and its mean over neighbours as separate layers, the VN activations as a dozen
+    /// ops each. The reference of the fused ops; slower.
+    pub fn with_reference_ops(&self) -> VnEncoder {
+        let mut e = self.clone();
+        e.conv_pos.set_fused(false);
+        for b in &mut e.blocks {
+            b.set_fused(false);
+        }
+        e.act_c.set_fused(false);
+        e
+    }
+
     /// The encoder on precomputed edge features `(b, 3, 3, n * k)` of clouds already scaled by
     /// [`POINT_SCALE`] (see [`edge_features`]): latents `(b, latent, 3)`.
     pub fn forward_edges(&self, edges: &Tensor) -> candle_core::Result<Tensor> {
-        self.forward_edges_with(edges, true)
-    }
-
-    /// [`VnEncoder::forward_edges`] with the first layer and the mean over neighbours fused into
-    /// one op (`VnLinearLeakyRelu::forward_edges_mean`) or as the separate layers (the reference).
-    pub fn forward_edges_with(&self, edges: &Tensor, fused_first_layer: bool) -> candle_core::Result<Tensor> {
         let k = self.config.k;
-        let net = if fused_first_layer {
-            self.conv_pos.forward_edges_mean(edges, k)?
-        } else {
-            super::vn::mean_over_neighbours(&self.conv_pos.forward(edges)?, k)?
-        };
+        let net = self.conv_pos.forward_edges_mean(edges, k)?;
         let mut net = self.fc_pos.forward(&net)?;
         let last = self.blocks.len() - 1;
         for (i, block) in self.blocks.iter().enumerate() {

@@ -37,18 +37,27 @@ impl Module for VnLinear {
 pub struct VnLeakyRelu {
     map_to_dir: VnLinear,
     slope: f64,
+    /// The element-wise part as one op ([`VnLeakyRelu::apply`]); off: the tensor ops.
+    fused: bool,
 }
 
 impl VnLeakyRelu {
     /// Directions from the input's `c_dir_in` channels to `c` directions.
     pub fn new(c_dir_in: usize, c: usize, slope: f64, vb: VarBuilder) -> Result<Self> {
-        Ok(VnLeakyRelu { map_to_dir: VnLinear::new(c_dir_in, c, vb.pp("map_to_dir"))?, slope })
+        Ok(VnLeakyRelu { map_to_dir: VnLinear::new(c_dir_in, c, vb.pp("map_to_dir"))?, slope, fused: true })
     }
 
     /// Applies the nonlinearity to `p` with directions taken from `x` (the same tensor for a
-    /// plain activation; the layer's input for [`VnLinearLeakyRelu`]).
+    /// plain activation; the layer's input for [`VnLinearLeakyRelu`]). On the CPU the
+    /// element-wise part is one candle op with its own backward (a dozen tensor ops and their
+    /// gradients otherwise, each a pass over the features); the tensor ops are the reference
+    /// (`fused` off, tested to agree).
     pub fn apply(&self, p: &Tensor, x: &Tensor) -> candle_core::Result<Tensor> {
         let d = self.map_to_dir.forward(x)?;
+        if self.fused && p.device().is_cpu() && p.dims().len() == 4 && p.dim(2)? == 3 {
+            let op = VnReluOp { keep: (1.0 - self.slope) as f32 };
+            return p.contiguous()?.apply_op2(&d.contiguous()?, op);
+        }
         let dot = (p * &d)?.sum_keepdim(2)?;
         let d_sq = d.sqr()?.sum_keepdim(2)?;
         let negative = dot.lt(0.0)?.to_dtype(p.dtype())?;
@@ -62,9 +71,102 @@ impl VnLeakyRelu {
     }
 }
 
+impl VnLeakyRelu {
+    /// Runs the element-wise part as one op (`true`, the default) or as the tensor ops.
+    pub fn set_fused(&mut self, fused: bool) {
+        self.fused = fused;
+    }
+}
+
 impl Module for VnLeakyRelu {
     fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         self.apply(x, x)
+    }
+}
+
+/// The VN leaky ReLU's element-wise part: features `p` and directions `d`, both
+/// `(b, c, 3, m)`, to [`vn_clip`] of every vector; its backward by [`vn_clip_grad`].
+struct VnReluOp {
+    keep: f32,
+}
+
+/// Rows of `(b, c)`, each 3 planes of `m` points: `f(p_row, d_row, out_row)` over the threads.
+fn vn_rows(p: &[f32], d: &[f32], m: usize, out: &mut [f32], f: impl Fn(&[f32], &[f32], &mut [f32]) + Sync) {
+    use rayon::prelude::*;
+    out.par_chunks_mut(3 * m)
+        .zip(p.par_chunks(3 * m).zip(d.par_chunks(3 * m)))
+        .for_each(|(o, (pr, dr))| f(pr, dr, o));
+}
+
+impl candle_core::CustomOp2 for VnReluOp {
+    fn name(&self) -> &'static str {
+        "vn-leaky-relu"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &candle_core::CpuStorage,
+        l1: &candle_core::Layout,
+        s2: &candle_core::CpuStorage,
+        l2: &candle_core::Layout,
+    ) -> candle_core::Result<(candle_core::CpuStorage, candle_core::Shape)> {
+        use candle_core::CpuStorage::F32;
+        let (F32(p), F32(d)) = (s1, s2) else { candle_core::bail!("{}: f32 only", self.name()) };
+        let (Some((p0, p1)), Some((d0, d1))) = (l1.contiguous_offsets(), l2.contiguous_offsets()) else {
+            candle_core::bail!("{}: contiguous operands only", self.name())
+        };
+        let (_, _, three, m) = l1.shape().dims4()?;
+        if three != 3 || l1.shape() != l2.shape() {
+            candle_core::bail!("{}: features {:?} and directions {:?}", self.name(), l1.shape(), l2.shape());
+        }
+        let mut out = vec![0f32; p1 - p0];
+        let keep = self.keep;
+        vn_rows(&p[p0..p1], &d[d0..d1], m, &mut out, |pr, dr, o| {
+            for i in 0..m {
+                let q = vn_clip([pr[i], pr[m + i], pr[2 * m + i]], [dr[i], dr[m + i], dr[2 * m + i]], keep);
+                (o[i], o[m + i], o[2 * m + i]) = (q[0], q[1], q[2]);
+            }
+        });
+        Ok((F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(
+        &self,
+        p: &Tensor,
+        d: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let m = p.dim(3)?;
+        let (pv, dv, gv) = (cpu_values(p)?, cpu_values(d)?, cpu_values(grad)?);
+        let keep = self.keep;
+        // Both gradients in one pass: rows of 6 planes (3 for p, 3 for d).
+        let mut both = vec![0f32; 2 * pv.len()];
+        {
+            use rayon::prelude::*;
+            both.par_chunks_mut(6 * m)
+                .zip(pv.par_chunks(3 * m).zip(dv.par_chunks(3 * m)).zip(gv.par_chunks(3 * m)))
+                .for_each(|(o, ((pr, dr), gr))| {
+                    for i in 0..m {
+                        let at = |r: &[f32]| [r[i], r[m + i], r[2 * m + i]];
+                        let (dp, dd) = vn_clip_grad(at(pr), at(dr), at(gr), keep);
+                        for x in 0..3 {
+                            o[x * m + i] = dp[x];
+                            o[(3 + x) * m + i] = dd[x];
+                        }
+                    }
+                });
+        }
+        let (mut gp, mut gd) = (Vec::with_capacity(pv.len()), Vec::with_capacity(pv.len()));
+        for row in both.chunks_exact(6 * m) {
+            gp.extend_from_slice(&row[..3 * m]);
+            gd.extend_from_slice(&row[3 * m..]);
+        }
+        let shape = p.shape().clone();
+        Ok((
+            Some(Tensor::from_vec(gp, shape.clone(), p.device())?),
+            Some(Tensor::from_vec(gd, shape, p.device())?),
+        ))
     }
 }
 
@@ -113,6 +215,14 @@ impl VnResBlock {
             fc_1: VnLinear::new(c_h, c_out, vb.pp("fc_1"))?,
             shortcut: if c_in == c_out { None } else { Some(VnLinear::new(c_in, c_out, vb.pp("shortcut"))?) },
         })
+    }
+}
+
+impl VnResBlock {
+    /// Fused ops (the default) or the tensor ops for its activations.
+    pub fn set_fused(&mut self, fused: bool) {
+        self.act_0.set_fused(fused);
+        self.act_1.set_fused(fused);
     }
 }
 
@@ -201,8 +311,38 @@ fn edge_pd(wf: &[f32], wd: &[f32], c: usize, e: &[[f32; 3]; 3]) -> ([f32; 3], [f
     (p, d)
 }
 
+#[inline(always)]
 fn dot3(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The VN leaky ReLU of one feature vector `p` against its direction `d`: `p` loses `keep`
+/// (`1 - slope`) times its component along `d` where the two point apart. The same numbers as
+/// [`VnLeakyRelu::apply`]'s tensor ops: `t = a / (|d|^2 + 1e-6)` for `a = p . d < 0`.
+#[inline(always)]
+fn vn_clip(p: [f32; 3], d: [f32; 3], keep: f32) -> [f32; 3] {
+    let a = dot3(&p, &d);
+    if a < 0.0 {
+        let t = keep * (a / (dot3(&d, &d) + 1e-6));
+        [p[0] - t * d[0], p[1] - t * d[1], p[2] - t * d[2]]
+    } else {
+        p
+    }
+}
+
+/// The gradients of [`vn_clip`] with respect to `p` and `d` for an upstream gradient `g`
+/// (the mask `a < 0` carries none, as in the tensor ops).
+#[inline(always)]
+fn vn_clip_grad(p: [f32; 3], d: [f32; 3], g: [f32; 3], keep: f32) -> ([f32; 3], [f32; 3]) {
+    let a = dot3(&p, &d);
+    if a >= 0.0 {
+        return (g, [0.0; 3]);
+    }
+    let s = dot3(&d, &d) + 1e-6;
+    let dg = dot3(&d, &g);
+    let dp = std::array::from_fn(|x| g[x] - keep * dg / s * d[x]);
+    let dd = std::array::from_fn(|x| -keep * (a / s * g[x] + dg * (p[x] / s - 2.0 * a * d[x] / (s * s))));
+    (dp, dd)
 }
 
 /// Contiguous f32 values of a tensor on the CPU.
@@ -259,14 +399,8 @@ impl candle_core::CustomOp3 for EdgeLayerMean {
                 for e in 0..k {
                     let ev = edge_at(edges, m, i * k + e);
                     for c in 0..c_out {
-                        let (mut p, d) = edge_pd(wf, wd, c, &ev);
-                        let a = dot3(&p, &d);
-                        if a < 0.0 {
-                            let t = keep * a / (dot3(&d, &d) + 1e-6);
-                            for x in 0..3 {
-                                p[x] -= t * d[x];
-                            }
-                        }
+                        let (p, d) = edge_pd(wf, wd, c, &ev);
+                        let p = vn_clip(p, d, keep);
                         for x in 0..3 {
                             acc[3 * c + x] += p[x];
                         }
@@ -315,18 +449,7 @@ impl candle_core::CustomOp3 for EdgeLayerMean {
                             let go: [f32; 3] =
                                 std::array::from_fn(|x| g[((cloud * c_out + c) * 3 + x) * n + i] / k as f32);
                             let (p, d) = edge_pd(&wfv, &wdv, c, &x_e);
-                            let a = dot3(&p, &d);
-                            let (dp, dd) = if a < 0.0 {
-                                let s = dot3(&d, &d) + 1e-6;
-                                let dg = dot3(&d, &go);
-                                let dp: [f32; 3] = std::array::from_fn(|x| go[x] - keep * dg / s * d[x]);
-                                let dd: [f32; 3] = std::array::from_fn(|x| {
-                                    -keep * (a / s * go[x] + dg * (p[x] / s - 2.0 * a * d[x] / (s * s)))
-                                });
-                                (dp, dd)
-                            } else {
-                                (go, [0.0; 3])
-                            };
+                            let (dp, dd) = vn_clip_grad(p, d, go, keep);
                             for j in 0..3 {
                                 gf[3 * c + j] += dot3(&dp, &x_e[j]);
                                 gd[3 * c + j] += dot3(&dd, &x_e[j]);
@@ -350,10 +473,16 @@ impl candle_core::CustomOp3 for EdgeLayerMean {
 }
 
 impl VnLinearLeakyRelu {
+    /// Fused ops (the default) or the tensor ops, for its activation and
+    /// [`VnLinearLeakyRelu::forward_edges_mean`].
+    pub fn set_fused(&mut self, fused: bool) {
+        self.act.set_fused(fused);
+    }
+
     /// `mean_over_neighbours(self.forward(edges), k)` for edge features `(b, 3, 3, n * k)` (a
     /// layer with 3 input channels), by one fused op on the CPU; elsewhere by the layers.
     pub fn forward_edges_mean(&self, edges: &Tensor, k: usize) -> candle_core::Result<Tensor> {
-        if !edges.device().is_cpu() || self.feat.weight.dim(1)? != 3 {
+        if !self.act.fused || !edges.device().is_cpu() || self.feat.weight.dim(1)? != 3 {
             return mean_over_neighbours(&self.forward(edges)?, k);
         }
         let op = EdgeLayerMean { k, slope: self.act.slope as f32 };
@@ -394,7 +523,9 @@ mod tests {
         let target = Tensor::randn(0f32, 1.0, (2, 16, 3, 40), &Device::Cpu).unwrap();
         let vars: Vec<(String, Var)> = crate::model::train::named_vars(&varmap);
         let loss = |out: &Tensor| (out * &target).unwrap().sum_all().unwrap();
-        let want = mean_over_neighbours(&layer.forward(&edges).unwrap(), k).unwrap();
+        let mut reference = layer.clone();
+        reference.set_fused(false);
+        let want = mean_over_neighbours(&reference.forward(&edges).unwrap(), k).unwrap();
         let got = layer.forward_edges_mean(&edges, k).unwrap();
         let (gw, gg) = (loss(&want).backward().unwrap(), loss(&got).backward().unwrap());
         let close = |what: &str, a: &Tensor, b: &Tensor| {
@@ -405,6 +536,34 @@ mod tests {
         close("output", &got, &want);
         for (name, var) in &vars {
             close(name, gg.get(var).unwrap(), gw.get(var).unwrap());
+        }
+    }
+
+    #[test]
+    fn the_fused_vn_relu_equals_the_tensor_ops_and_their_gradients() {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        for slope in [0.0, 0.2] {
+            let act = VnLeakyRelu::new(8, 8, slope, vb.pp(format!("a{slope}"))).unwrap();
+            crate::model::init::seeded_init_kaiming(&varmap, "", 5).unwrap();
+            let x =
+                Var::from_tensor(&Tensor::randn(0f32, 1.0, (2, 8, 3, 37), &Device::Cpu).unwrap()).unwrap();
+            let target = Tensor::randn(0f32, 1.0, (2, 8, 3, 37), &Device::Cpu).unwrap();
+            let mut reference = act.clone();
+            reference.set_fused(false);
+            let (got, want) =
+                (act.forward(x.as_tensor()).unwrap(), reference.forward(x.as_tensor()).unwrap());
+            let loss = |out: &Tensor| (out * &target).unwrap().sum_all().unwrap();
+            let (gg, gw) = (loss(&got).backward().unwrap(), loss(&want).backward().unwrap());
+            let close = |what: &str, a: &Tensor, b: &Tensor| {
+                let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                let m = b.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                assert!(d <= 1e-5 * m, "slope {slope}, {what}: differs by {d} (scale {m})");
+            };
+            close("output", &got, &want);
+            close("input gradient", gg.get(&x).unwrap(), gw.get(&x).unwrap());
+            let w = varmap.data().lock().unwrap()[&format!("a{slope}.map_to_dir.weight")].clone();
+            close("direction weights' gradient", gg.get(&w).unwrap(), gw.get(&w).unwrap());
         }
     }
 }
