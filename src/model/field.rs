@@ -103,17 +103,10 @@ impl Field<'_> {
     /// The (rows, 7) network input of raw poses: position relative to the cloud's mean,
     /// quaternion as given.
     fn input(&self, poses: &[[f64; POSE_DIM]]) -> Result<Tensor> {
-        let mut rows = Vec::with_capacity(poses.len() * POSE_DIM);
-        for p in poses {
-            if !p.iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
-            }
-            rows.extend(
-                [p[0] - self.mean.x, p[1] - self.mean.y, p[2] - self.mean.z].iter().map(|v| *v as f32),
-            );
-            rows.extend(p[3..].iter().map(|v| *v as f32));
-        }
-        Tensor::from_vec(rows, (poses.len(), POSE_DIM), &self.model.device).map_err(candle_err("field input"))
+        let mut rows = Vec::with_capacity(poses.len());
+        self.network_inputs(poses, &mut rows)?;
+        Tensor::from_vec(rows.as_flattened().to_vec(), (poses.len(), POSE_DIM), &self.model.device)
+            .map_err(candle_err("field input"))
     }
 
     /// Per-control-point distances of world-frame hand poses.
