@@ -42,7 +42,10 @@ pub fn object(root: &Path, family: Family, seed: u64) -> Result<(ObjectAsset, Pa
     }
     let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
     asset.save(&dir)?;
-    Ok((asset, dir))
+    // Every run works on the asset as stored. The mesh is written in f32: a first run that kept
+    // the f64 mesh it built simulated another object than its reruns, and borderline shaking
+    // trials came out differently (the demo's level set: 6 of 20 held, then 7 of 20).
+    Ok((ObjectAsset::load(&dir)?, dir))
 }
 
 /// The object's relabelled candidates (cached under `root/grasps`; a killed run resumes).
@@ -66,7 +69,8 @@ pub fn grasps(
     let candidates = sample_candidates(asset, options, seed)?;
     let origin = GraspOrigin::Sampled { seed, options: *options };
     match relabel(asset, &candidates, origin, shake, &dir, &RunOptions::default(), on_chunk)? {
-        RelabelOutcome::Complete(t) => Ok((*t, dir)),
+        // As the object: what later stages get is what was written.
+        RelabelOutcome::Complete(_) => Ok((GraspTable::load(&dir)?, dir)),
         RelabelOutcome::Stopped { .. } => Err(Error::invalid("relabelling", "stopped before the end")),
     }
 }
@@ -106,4 +110,24 @@ pub fn single_object_model(
     };
     trainer.train(&objects, &dir, on_step, &mut |_, _| {})?;
     Ok(dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_object_stage_gives_the_same_asset_when_it_builds_and_when_it_reads() {
+        let root = std::env::temp_dir().join(format!("ngdf-pipeline-object-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let (built, dir) = object(&root, Family::Bowl, 3).unwrap();
+        let (read, again) = object(&root, Family::Bowl, 3).unwrap();
+        assert_eq!(dir, again);
+        assert_eq!(built.mesh.vertices, read.mesh.vertices, "the first run must see the stored mesh");
+        assert_eq!(built.parts.len(), read.parts.len());
+        for (a, b) in built.parts.iter().zip(&read.parts) {
+            assert_eq!(a.vertices, b.vertices);
+        }
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }
