@@ -13,7 +13,7 @@
 use std::sync::Mutex;
 
 use super::matmul::matmul;
-use super::ngdf::POSE_DIM;
+use super::ngdf::{POSE_DIM, softplus_f32 as softplus};
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::{Error, Result};
 
@@ -141,33 +141,38 @@ impl FastField {
         self
     }
 
-    /// Whether single poses read f16 weights.
-    pub fn half_weights(&self) -> bool {
-        self.half
-    }
-
     /// The f16 weights' error against f32 on these poses (network inputs), one at a time.
     pub fn half_precision_error(&self, inputs: &[[f32; POSE_DIM]]) -> Result<HalfPrecisionError> {
-        let half = if self.half { None } else { Some(self.clone_layers().with_half_weights()) };
-        let h = half.as_ref().unwrap_or(self);
-        let f32_side = FastField {
-            layers: self.clone_layers().layers,
-            half: false,
-            threads: 1,
-            scratch: Mutex::default(),
-        };
+        if !half_kernel_available() {
+            return Err(Error::invalid(
+                "f16 weights",
+                "this CPU lacks F16C, AVX2 or FMA, so single poses would read f32 weights: there is no f16 error to measure",
+            ));
+        }
+        // One copy with the f16 weights serves both sides: the f32 kernel ignores them.
+        let copy = (!self.half).then(|| {
+            FastField {
+                layers: self.layers.clone(),
+                half: false,
+                threads: self.threads,
+                scratch: Mutex::default(),
+            }
+            .with_half_weights()
+        });
+        let layers = &copy.as_ref().unwrap_or(self).layers;
+        let mut s = Scratch::default();
         let mut errs = Vec::with_capacity(inputs.len());
         let mut worst_d = 0f64;
-        let (mut d32, mut g32, mut d16, mut g16) = ([[0f32; 5]], [[0f32; 7]], [[0f32; 5]], [[0f32; 7]]);
+        let (mut d32, mut g32) = ([0f32; N_CONTROL_POINTS], [0f32; POSE_DIM]);
+        let (mut d16, mut g16) = (d32, g32);
         for x in inputs {
-            f32_side.evaluate_into(std::slice::from_ref(x), &mut d32, &mut g32)?;
-            h.evaluate_into(std::slice::from_ref(x), &mut d16, &mut g16)?;
-            for k in 0..N_CONTROL_POINTS {
-                worst_d = worst_d.max((d16[0][k] - d32[0][k]).abs() as f64);
+            one_pose(layers, false, x, &mut s, &mut d32, &mut g32);
+            one_pose(layers, true, x, &mut s, &mut d16, &mut g16);
+            for (a, b) in d16.iter().zip(&d32) {
+                worst_d = worst_d.max((a - b).abs() as f64);
             }
-            let diff: f64 =
-                g16[0].iter().zip(&g32[0]).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>().sqrt();
-            let norm: f64 = g32[0].iter().map(|b| (*b as f64).powi(2)).sum::<f64>().sqrt();
+            let diff: f64 = g16.iter().zip(&g32).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>().sqrt();
+            let norm: f64 = g32.iter().map(|b| (*b as f64).powi(2)).sum::<f64>().sqrt();
             errs.push(diff / norm.max(1e-12));
         }
         errs.sort_by(f64::total_cmp);
@@ -180,15 +185,6 @@ impl FastField {
             p99_gradient_relative_error: pick(0.99),
             median_gradient_relative_error: pick(0.5),
         })
-    }
-
-    fn clone_layers(&self) -> FastField {
-        FastField {
-            layers: self.layers.clone(),
-            half: false,
-            threads: self.threads,
-            scratch: Mutex::default(),
-        }
     }
 
     /// Distances (`inputs.len()` rows of 5) and gradients of the mean distance (rows of 7) of
@@ -302,11 +298,6 @@ impl FastField {
 }
 
 #[inline]
-fn softplus(x: f32) -> f32 {
-    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
-}
-
-#[inline]
 fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + (-x).exp())
 }
@@ -407,6 +398,20 @@ impl RowKernel for F16Rows {
     }
 }
 
+/// Whether the CPU runs the f16 kernel (F16C, AVX2 and FMA); elsewhere f16 weights go unread.
+fn half_kernel_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("f16c")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// One pose, forward and backward, with the widest vector instructions the CPU has, reading
 /// the hidden and output layers' f16 weights if `half` (and the CPU has F16C).
 fn one_pose(
@@ -420,7 +425,7 @@ fn one_pose(
     #[cfg(target_arch = "x86_64")]
     {
         let fma = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
-        if half && fma && std::arch::is_x86_feature_detected!("f16c") {
+        if half && half_kernel_available() {
             // SAFETY: the CPU has the features the function is compiled for.
             return unsafe { one_pose_f16(layers, x, s, d, g) };
         }

@@ -28,7 +28,7 @@ use rayon::prelude::*;
 
 use super::adam::AdamParams;
 use super::matmul::matmul;
-use super::ngdf::{NgdfConfig, POSE_DIM};
+use super::ngdf::{NgdfConfig, POSE_DIM, softplus_f32 as softplus};
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::model::candle_err;
 use crate::{Error, Result};
@@ -204,12 +204,6 @@ fn backward_rows(
             *d += p;
         }
     }
-}
-
-/// Numerically the reference's softplus: `max(x, 0) + ln(1 + e^-|x|)` in f32.
-#[inline]
-fn softplus(x: f32) -> f32 {
-    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
 }
 
 impl FusedNgdf {

@@ -74,6 +74,12 @@ pub fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
     x.relu()? + (x.abs()?.neg()?.exp()? + 1.0)?.log()?
 }
 
+/// [`softplus`] of one f32, by the same formula (the hand-written paths match the tensor one).
+#[inline]
+pub(crate) fn softplus_f32(x: f32) -> f32 {
+    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
+}
+
 /// The NGDF network.
 #[derive(Debug, Clone)]
 pub struct NgdfNet {

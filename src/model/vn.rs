@@ -90,14 +90,6 @@ struct VnReluOp {
     keep: f32,
 }
 
-/// Rows of `(b, c)`, each 3 planes of `m` points: `f(p_row, d_row, out_row)` over the threads.
-fn vn_rows(p: &[f32], d: &[f32], m: usize, out: &mut [f32], f: impl Fn(&[f32], &[f32], &mut [f32]) + Sync) {
-    use rayon::prelude::*;
-    out.par_chunks_mut(3 * m)
-        .zip(p.par_chunks(3 * m).zip(d.par_chunks(3 * m)))
-        .for_each(|(o, (pr, dr))| f(pr, dr, o));
-}
-
 impl candle_core::CustomOp2 for VnReluOp {
     fn name(&self) -> &'static str {
         "vn-leaky-relu"
@@ -121,12 +113,17 @@ impl candle_core::CustomOp2 for VnReluOp {
         }
         let mut out = vec![0f32; p1 - p0];
         let keep = self.keep;
-        vn_rows(&p[p0..p1], &d[d0..d1], m, &mut out, |pr, dr, o| {
-            for i in 0..m {
-                let q = vn_clip([pr[i], pr[m + i], pr[2 * m + i]], [dr[i], dr[m + i], dr[2 * m + i]], keep);
-                (o[i], o[m + i], o[2 * m + i]) = (q[0], q[1], q[2]);
-            }
-        });
+        // Rows of (b, c), each 3 planes of m points, over the threads.
+        use rayon::prelude::*;
+        out.par_chunks_mut(3 * m).zip(p[p0..p1].par_chunks(3 * m).zip(d[d0..d1].par_chunks(3 * m))).for_each(
+            |(o, (pr, dr))| {
+                for i in 0..m {
+                    let q =
+                        vn_clip([pr[i], pr[m + i], pr[2 * m + i]], [dr[i], dr[m + i], dr[2 * m + i]], keep);
+                    (o[i], o[m + i], o[2 * m + i]) = (q[0], q[1], q[2]);
+                }
+            },
+        );
         Ok((F32(out), l1.shape().clone()))
     }
 
