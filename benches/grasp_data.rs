@@ -1,6 +1,7 @@
-//! Grasp data: shaking trials per second on one core, per object, and labels per second for
-//! 1M queries against 4000 grasps (2000 positives and their flips), k-d tree against the blocked
-//! brute force. Prints a table.
+//! Grasp data: shaking trials per second on one core, per object and per trial setting (the
+//! first release's and today's default, with the share of positives each finds), and labels
+//! per second for 1M queries against 4000 grasps (2000 positives and their flips), k-d tree
+//! against the blocked brute force. Prints tables.
 //!
 //! `cargo bench --bench grasp_data` (NGDF_BENCH_QUICK=1 for a short run).
 
@@ -17,27 +18,51 @@ use ngdf::objects::{DEFAULT_CELL_M, Family, TriMesh};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-fn trials_per_second(asset: &ObjectAsset, n: usize) -> (f64, f64, usize) {
+/// (trials/s, steps/s, convex parts, share of positives).
+fn trials_per_second(asset: &ObjectAsset, n: usize, params: ShakeParams) -> (f64, f64, usize, f64) {
     let candidates =
         sample_candidates(asset, &CandidateOptions { count: n, ..CandidateOptions::default() }, 0)
             .expect("candidates");
-    let scene = ShakeScene::new(asset, ShakeParams::default()).expect("scene");
+    let scene = ShakeScene::new(asset, params).expect("scene");
     let mut data = scene.make_data();
     let start = Instant::now();
     let mut steps = 0;
+    let mut held = 0;
     for c in &candidates {
-        steps += scene.run(&mut data, &c.pose).expect("trial").steps;
+        let outcome = scene.run(&mut data, &c.pose).expect("trial");
+        steps += outcome.steps;
+        held += outcome.success as usize;
     }
     let secs = start.elapsed().as_secs_f64();
-    (n as f64 / secs, steps as f64 / secs, asset.parts.len())
+    (n as f64 / secs, steps as f64 / secs, asset.parts.len(), held as f64 / n as f64)
+}
+
+/// A family mug written to STL in millimetres, off-centre, with a sliver glued on (a face and
+/// its reverse on a surface edge), imported as a user's file would be.
+fn imported_mug() -> ObjectAsset {
+    let mut mesh = ngdf::objects::make_mesh(&Family::Mug.sample(3), DEFAULT_CELL_M).expect("mesh");
+    let [a, b, _] = mesh.triangles[0];
+    mesh.vertices.push(nalgebra::Point3::new(0.0, 0.0, 0.4));
+    let x = (mesh.vertices.len() - 1) as u32;
+    mesh.triangles.extend([[a, b, x], [a, x, b]]);
+    for v in &mut mesh.vertices {
+        *v = nalgebra::Point3::from((v.coords + nalgebra::Vector3::new(0.03, 0.01, 0.0)) * 1000.0);
+    }
+    let path = std::env::temp_dir().join(format!("ngdf-bench-mug-{}.stl", std::process::id()));
+    std::fs::write(&path, ngdf::objects::import::to_stl(&mesh).expect("stl")).expect("write");
+    let options = ngdf::objects::import::ImportOptions { scale: 0.001, ..Default::default() };
+    let asset =
+        ObjectAsset::from_file("imported_mug_3", &path, options, ObjectPhysics::default()).expect("import");
+    let _ = std::fs::remove_file(&path);
+    asset
 }
 
 fn main() {
     let quick = std::env::var_os("NGDF_BENCH_QUICK").is_some();
     let n_trials = if quick { 32 } else { 200 };
     println!("shaking trials, one thread, {n_trials} sampled candidates each");
-    println!("| object | convex parts | trials/s | steps/s |");
-    println!("|---|---|---|---|");
+    println!("| object | convex parts | trial | trials/s | steps/s | positives |");
+    println!("|---|---|---|---|---|---|");
     let cylinder = ObjectAsset::build(
         "cylinder",
         ObjectSource::Primitive { shape: "cylinder r=0.025 h=0.12".into() },
@@ -52,9 +77,13 @@ fn main() {
                 .expect("object"),
         );
     }
+    objects.push(imported_mug());
+    let trials = [("first release", ShakeParams::first_release()), ("default", ShakeParams::default())];
     for asset in objects.iter().filter(|_| std::env::var_os("NGDF_BENCH_LABELS_ONLY").is_none()) {
-        let (tps, sps, parts) = trials_per_second(asset, n_trials);
-        println!("| {} | {parts} | {tps:.1} | {sps:.0} |", asset.manifest.name);
+        for (name, params) in trials {
+            let (tps, sps, parts, positives) = trials_per_second(asset, n_trials, params);
+            println!("| {} | {parts} | {name} | {tps:.1} | {sps:.0} | {positives:.2} |", asset.manifest.name);
+        }
     }
 
     // Two grasp sets of 2000 (4000 with their flips): antipodal grasps on the mug, as real

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use ngdf::grasps::import::{GraspFrame, read_grasp_file};
+use ngdf::grasps::import::{GraspFrame, GraspsGivenIn, grasp_fit, read_grasp_file};
 use ngdf::grasps::table::GraspSummary;
 use ngdf::grasps::{
     CandidateOptions, GraspOrigin, RelabelOutcome, RunOptions, ShakeParams, relabel, sample_candidates,
@@ -30,6 +30,40 @@ struct Common {
     /// Also write a Rerun recording of the object and the grasps coloured by outcome.
     #[arg(long)]
     rrd: Option<PathBuf>,
+    /// The shaking trial's parameters: `default`, `first_release` (the trial of the first
+    /// release, to compare with), or a JSON object of fields that replace the default's
+    /// (e.g. '{"hand_lag_s": 0.05}'); every value is recorded in the table's manifest.
+    #[arg(long, default_value = "default")]
+    trial: String,
+}
+
+/// The trial parameters named by `--trial`.
+fn trial_params(spec: &str) -> anyhow::Result<ShakeParams> {
+    let params = match spec {
+        "default" => ShakeParams::default(),
+        "first_release" => ShakeParams::first_release(),
+        json => {
+            let mut base = serde_json::to_value(ShakeParams::default())?;
+            let changes: serde_json::Value = serde_json::from_str(json).map_err(|e| {
+                anyhow::anyhow!("--trial {json:?}: not default, first_release or a JSON object: {e}")
+            })?;
+            let (Some(fields), serde_json::Value::Object(changes)) = (base.as_object_mut(), changes) else {
+                anyhow::bail!("--trial {json:?}: a JSON object of trial fields is expected");
+            };
+            for (k, v) in changes {
+                if !fields.contains_key(&k) {
+                    anyhow::bail!(
+                        "--trial: {k:?} is not a trial parameter (known: {:?})",
+                        fields.keys().collect::<Vec<_>>()
+                    );
+                }
+                fields.insert(k, v);
+            }
+            serde_json::from_value(base).map_err(|e| anyhow::anyhow!("--trial {json:?}: {e}"))?
+        }
+    };
+    params.validate()?;
+    Ok(params)
 }
 
 #[derive(Debug, clap::Subcommand)]
@@ -57,9 +91,25 @@ enum Command {
         /// The file's frame convention.
         #[arg(long, value_enum, default_value = "acronym")]
         frame: GraspFrame,
+        /// The frame the poses are given in: the source mesh file's (moved by the scale and
+        /// shift the object's import applied, as its manifest records) or the object's.
+        #[arg(long, value_enum, default_value = "mesh")]
+        grasp_frame: GivenIn,
+        /// Relabel even a set whose pads mostly close on nothing (it does not fit the object).
+        #[arg(long)]
+        force: bool,
         #[command(flatten)]
         common: Common,
     },
+}
+
+/// `--grasp-frame`: where a grasp file's poses are given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum GivenIn {
+    /// The source mesh file's frame.
+    Mesh,
+    /// The object asset's frame.
+    Object,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -75,12 +125,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             (asset, candidates, GraspOrigin::Sampled { seed, options }, common)
         }
-        Command::Import { file, object, frame, common } => {
+        Command::Import { file, object, frame, grasp_frame, force, common } => {
             let asset = ObjectAsset::load(&object)?;
-            let (candidates, origin) = read_grasp_file(&file, frame)?;
+            let given_in = match grasp_frame {
+                GivenIn::Mesh => GraspsGivenIn::SourceMesh,
+                GivenIn::Object => GraspsGivenIn::Object,
+            };
+            let source = asset.source_frame();
+            let (candidates, origin) = read_grasp_file(&file, frame, given_in, &source)?;
+            if given_in == GraspsGivenIn::SourceMesh && source != ngdf::objects::import::SourceFrame::IDENTITY
+            {
+                println!(
+                    "moved the grasps from the mesh file's frame: scale {}, shift {:?} m",
+                    source.scale, source.translation_m
+                );
+            }
+            let fit = grasp_fit(&asset, &candidates)?;
+            println!(
+                "{} of {} grasps have the object between their pads",
+                fit.grasps - fit.closing_on_nothing,
+                fit.grasps
+            );
+            if !force {
+                fit.check(&format!("grasp file {}", file.display()), &asset.manifest.name)?;
+            }
             (asset, candidates, origin, common)
         }
     };
+    let shake = trial_params(&common.trial)?;
     let run = RunOptions { threads: common.threads, chunk_size: common.chunk, stop_after_chunks: None };
     let bar = super::progress_bar(
         0,
@@ -89,19 +161,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let start = std::time::Instant::now();
     let mut reused: Option<usize> = None;
-    let outcome = relabel(
-        &object,
-        &candidates,
-        origin,
-        ShakeParams::default(),
-        &common.out,
-        &run,
-        &mut |done, total| {
-            reused.get_or_insert(done);
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        },
-    )?;
+    let outcome = relabel(&object, &candidates, origin, shake, &common.out, &run, &mut |done, total| {
+        reused.get_or_insert(done);
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
     bar.finish_and_clear();
     let RelabelOutcome::Complete(table) = outcome else { anyhow::bail!("relabelling stopped early") };
     let secs = start.elapsed().as_secs_f64();

@@ -6,6 +6,7 @@ use anyhow::Context;
 use ngdf::geometry::Pose;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::ImportOptions;
+use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::objects::{DEFAULT_CELL_M, Family};
 use ngdf::perception::camera::back_project;
 use ngdf::perception::{default_rig, farthest_point_sample, render_depth};
@@ -45,6 +46,12 @@ enum Command {
         /// Asset folder to write.
         #[arg(long)]
         out: PathBuf,
+        /// The object's mass (kg) in simulation (default: the protocol's 0.5 kg).
+        #[arg(long, conflicts_with = "density")]
+        mass_kg: Option<f64>,
+        /// The object's density (kg/m^3): its mass is this times the mesh's volume.
+        #[arg(long)]
+        density: Option<f64>,
         /// Also write a Rerun recording.
         #[arg(long)]
         rrd: Option<PathBuf>,
@@ -76,14 +83,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
             finish(&asset, &out, rrd)
         }
-        Command::Import { file, scale, out, rrd } => {
+        Command::Import { file, scale, out, mass_kg, density, rrd } => {
             let name = file
                 .file_stem()
                 .and_then(|s| s.to_str())
                 .unwrap_or("object")
                 .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
-            let asset =
-                ObjectAsset::from_file(&name, &file, ImportOptions { scale, ..ImportOptions::default() })?;
+            let options = ImportOptions { scale, ..ImportOptions::default() };
+            let physics = match (mass_kg, density) {
+                (Some(m), _) if !(m > 0.0 && m.is_finite()) => {
+                    anyhow::bail!("--mass-kg {m}: a mass must be a positive number of kilograms")
+                }
+                (Some(m), _) => ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() },
+                (None, Some(d)) => {
+                    // The volume is the repaired mesh's: read it once more (cheap beside the
+                    // decomposition) rather than guess it.
+                    let (mesh, _) = ngdf::objects::import::import_mesh(&file, &options)?;
+                    ObjectPhysics::from_density(d, mesh.signed_volume())?
+                }
+                (None, None) => ObjectPhysics::default(),
+            };
+            let asset = ObjectAsset::from_file(&name, &file, options, physics)?;
             if let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source {
                 println!("import: {}", serde_json::to_string(report)?);
             }

@@ -4,6 +4,12 @@
 //! A file holds one grasp per row in 16 numeric columns, the matrix row by row (a CSV has a
 //! header line; the names do not matter, their order does). Any other columns are refused, so
 //! that a shifted column cannot pass unnoticed.
+//!
+//! A published set gives its grasps in its mesh file's frame, and the import of that mesh
+//! re-centres (and may scale) it: [`read_grasp_file`] moves grasps given in the mesh's frame by
+//! the same transform ([`SourceFrame`], recorded in the object's manifest). [`grasp_fit`] then
+//! tells whether the set fits its object at all: a set whose pads mostly close on nothing
+//! belongs to another object or another frame, and relabelling it would only yield failures.
 
 use std::path::Path;
 
@@ -11,11 +17,67 @@ use nalgebra::Matrix4;
 use polars::prelude::{CsvReadOptions, DataType, SerReader};
 
 use super::candidates::{Candidate, GraspSource};
+use super::contact::finger_contacts;
+use super::hand::HandCollider;
 use super::table::GraspOrigin;
 use crate::geometry::grasp::from_fingers_along_x;
 use crate::geometry::pose::from_matrix;
 use crate::io::{file_sha256, read_parquet};
+use crate::objects::asset::ObjectAsset;
+use crate::objects::import::SourceFrame;
 use crate::{Error, Result};
+
+/// The frame a grasp file's poses are given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspsGivenIn {
+    /// The source mesh file's frame, as published sets give them: moved by the object's
+    /// [`SourceFrame`] (scale and re-centring of its import).
+    SourceMesh,
+    /// The object frame of the asset (already moved): taken as they are.
+    Object,
+}
+
+/// How well a grasp set fits its object, before any simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct GraspFit {
+    /// Grasps looked at.
+    pub grasps: usize,
+    /// Grasps with a pad that would close on nothing (its sweep from fully open misses the
+    /// mesh).
+    pub closing_on_nothing: usize,
+}
+
+impl GraspFit {
+    /// Whether most grasps have the object between their pads.
+    pub fn fits(&self) -> bool {
+        2 * self.closing_on_nothing <= self.grasps
+    }
+
+    /// An error naming the file and the count when the set does not fit its object.
+    pub fn check(&self, what: &str, object: &str) -> Result<()> {
+        if self.fits() {
+            return Ok(());
+        }
+        Err(Error::invalid(
+            what,
+            format!(
+                "does not fit object {object}: {} of {} grasps would close a pad on nothing \
+                 (another object, another frame, or grasps given in the object frame; see --grasp-frame, \
+                 or force it)",
+                self.closing_on_nothing, self.grasps
+            ),
+        ))
+    }
+}
+
+/// Counts the grasps (hand poses, object frame) whose pads would close on nothing.
+pub fn grasp_fit(asset: &ObjectAsset, candidates: &[Candidate]) -> Result<GraspFit> {
+    let collider = HandCollider::new(asset)?;
+    let closing_on_nothing =
+        candidates.iter().filter(|c| finger_contacts(&collider, &c.pose).is_none()).count();
+    Ok(GraspFit { grasps: candidates.len(), closing_on_nothing })
+}
 
 /// The frame convention of a grasp file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
@@ -36,8 +98,14 @@ impl GraspFrame {
     }
 }
 
-/// Reads the grasps of `path` (`.csv` or `.parquet`), converted to the hand frame.
-pub fn read_grasp_file(path: impl AsRef<Path>, frame: GraspFrame) -> Result<(Vec<Candidate>, GraspOrigin)> {
+/// Reads the grasps of `path` (`.csv` or `.parquet`), converted to the hand frame and, when
+/// `given_in` is the source mesh's frame, moved into the object frame by `source`.
+pub fn read_grasp_file(
+    path: impl AsRef<Path>,
+    frame: GraspFrame,
+    given_in: GraspsGivenIn,
+    source: &SourceFrame,
+) -> Result<(Vec<Candidate>, GraspOrigin)> {
     let path = path.as_ref();
     let what = format!("grasp file {}", path.display());
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -81,12 +149,20 @@ pub fn read_grasp_file(path: impl AsRef<Path>, frame: GraspFrame) -> Result<(Vec
             GraspFrame::Ngdf => pose,
             GraspFrame::Acronym => from_fingers_along_x(&pose),
         };
+        let pose = match given_in {
+            GraspsGivenIn::SourceMesh => source.pose(&pose),
+            GraspsGivenIn::Object => pose,
+        };
         out.push(Candidate { pose, source: GraspSource::Imported });
     }
     let origin = GraspOrigin::Imported {
         path: path.display().to_string(),
         sha256: file_sha256(path)?,
         frame: frame.name().to_string(),
+        moved_by: match given_in {
+            GraspsGivenIn::SourceMesh => Some(*source),
+            GraspsGivenIn::Object => None,
+        },
     };
     Ok((out, origin))
 }

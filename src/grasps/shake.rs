@@ -9,10 +9,13 @@
 //! 3. rotational shake: roll 180 deg about the approach axis and back, 0.15 s each way;
 //! 4. the linear shake again at half speed.
 //!
-//! After each stage the grasp holds if the jaw has not closed (gap > 1 mm) and the object still
-//! touches both fingers (within the stage's last [`HOLD_WINDOW_STEPS`] steps). Every motion follows a half-cosine profile (zero velocity at both ends;
-//! peak 1.6 m/s and 33 m/s^2 for the linear shake), so the hand can really follow it: the trial
-//! can record the hand's actual path, and a test checks its amplitudes.
+//! After each stage the grasp holds if both fingers are still open by more than 1 mm (the
+//! original's rule; [`ShakeParams::require_touch`] adds the first release's "and touching both
+//! fingers"). The commands are the original's: each leg a constant-velocity ramp from where the
+//! hand is, and the hand lags them as the original's position-controlled arm did (a first-order
+//! lag of 0.1 s, [`ShakeParams::hand_lag_s`]): it travels about half of each commanded shake, at
+//! a bounded acceleration, where a stiff weld had snapped a 0.5 kg object through 180 deg in
+//! 0.15 s. The trial can record the hand's actual path, and tests check its amplitudes.
 //!
 //! Every physical parameter in force (the hand's and the object's from the MJCF, the solver's,
 //! the trial's) is read back from the compiled model by [`ShakeScene::physical_parameters`]
@@ -35,12 +38,31 @@ use crate::{Error, Result};
 /// this many steps (40 ms): a squeezed contact chatters, and one step without it is not a drop.
 pub const HOLD_WINDOW_STEPS: usize = 20;
 
+/// How the commanded hand motion is shaped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandProfile {
+    /// Each leg from its start to its end along a half cosine (zero velocity at both ends),
+    /// legs fixed relative to the rest pose.
+    #[default]
+    HalfCosine,
+    /// The original's: each leg a constant-velocity ramp by its amplitude, starting from
+    /// where the hand's setpoint is when the leg begins (so a lagging hand is not snapped back).
+    Ramp,
+}
+
 /// The parameters of the trial.
+///
+/// Defaults follow the original's protocol as its code ran it (PROTOCOL.md;
+/// tools/pybullet_reference/shake.py runs it in PyBullet): stage durations, constant-velocity
+/// commands, a hand that lags its commands as the original's position-controlled arm did, and
+/// its success rule (both fingers open more than 1 mm). Fields added after the first release
+/// read, when absent from an older manifest, as the trial that wrote it ran.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ShakeParams {
-    /// Time the fingers are given to close (s). The original gave 0.13 s to PyBullet's fast
-    /// fingers; the Panda hand closes at 0.2 m/s, 0.2 s from fully open to shut, so a closing
-    /// that stopped at 0.13 s could not tell a grasp on air from a grasp on a 25 mm object.
+    /// Time the fingers are given to close (s). The original's 0.13 s; fingers still short of
+    /// the object then close on during the shakes (the command stays shut), and the close
+    /// stage fails only a jaw already shut.
     pub close_s: f64,
     /// Amplitude of the linear shake along the approach axis (m).
     pub linear_m: f64,
@@ -54,26 +76,116 @@ pub struct ShakeParams {
     pub slow_factor: f64,
     /// The smallest jaw gap (sum of both finger openings, m) that still counts as holding.
     pub min_gap_m: f64,
+    /// The smallest opening of each finger (m) that still counts as holding: the original's
+    /// and the paper's rule, both fingers open more than 1 mm.
+    #[serde(default)]
+    pub min_finger_m: f64,
+    /// Whether a holding grasp must also touch the object with both fingers at the end of each
+    /// stage (the first release's rule; the original had none).
+    #[serde(default = "yes")]
+    pub require_touch: bool,
+    /// Command shape (see [`CommandProfile`]).
+    #[serde(default)]
+    pub profile: CommandProfile,
+    /// Time constant (s) of the first-order lag between the commanded hand pose and the
+    /// setpoint its weld follows; 0 follows the command exactly. The original's arm moved by
+    /// PyBullet position motors with gain 0.01 per 1 ms step: a lag of 0.1 s, which let the
+    /// hand travel about half of each commanded shake.
+    #[serde(default)]
+    pub hand_lag_s: f64,
+    /// Simulation timestep (s).
+    #[serde(default = "first_timestep_s")]
+    pub timestep_s: f64,
+    /// Torsional friction of the finger pads (m): the largest torque about the contact normal
+    /// per newton of normal force. A pad presses a patch; for a disc of radius a under uniform
+    /// pressure the torque limit is (2/3) mu a.
+    #[serde(default = "first_pad_torsion_m")]
+    pub pad_torsion_m: f64,
+    /// The hand's largest linear acceleration along its approach axis (m/s^2; 0: unbounded).
+    /// The Panda's end effector reaches 13 m/s^2 at most (Franka's datasheet).
+    #[serde(default)]
+    pub hand_max_accel_m_s2: f64,
+    /// The hand's largest angular acceleration about its approach axis (rad/s^2; 0:
+    /// unbounded): the Panda's joint 7 reaches 20 rad/s^2 at most.
+    #[serde(default)]
+    pub hand_max_angular_accel_rad_s2: f64,
+    /// The force each finger squeezes with once it meets the object (N). The Panda hand holds
+    /// 70 N continuously and 140 N at most.
+    #[serde(default = "first_finger_force_n")]
+    pub finger_force_n: f64,
+    /// End a trial at the first step its fingers break the success rule, instead of at the
+    /// end of the stage: a jaw shut on nothing does not reopen, so the label is the same, in
+    /// a fraction of the steps.
+    #[serde(default)]
+    pub early_exit: bool,
 }
+
+fn yes() -> bool {
+    true
+}
+
+fn first_timestep_s() -> f64 {
+    0.002
+}
+
+fn first_pad_torsion_m() -> f64 {
+    0.01
+}
+
+fn first_finger_force_n() -> f64 {
+    70.0
+}
+
+/// Radius (m) of the disc of the same area as a pad's face (17.5 x 18.5 mm, PROTOCOL.md).
+pub const PAD_PATCH_RADIUS_M: f64 = 0.0101;
 
 impl Default for ShakeParams {
     fn default() -> Self {
         ShakeParams {
-            close_s: 0.3,
+            close_s: 0.13,
             linear_m: 0.15,
             linear_s: 0.15,
             roll_rad: std::f64::consts::PI,
             roll_s: 0.15,
             slow_factor: 2.0,
             min_gap_m: 0.001,
+            min_finger_m: 0.001,
+            require_touch: false,
+            profile: CommandProfile::Ramp,
+            hand_lag_s: 0.1,
+            timestep_s: 0.002,
+            // (2/3) mu a with the pads' mu = 1.0.
+            pad_torsion_m: 2.0 / 3.0 * PAD_PATCH_RADIUS_M,
+            finger_force_n: 70.0,
+            hand_max_accel_m_s2: 13.0,
+            hand_max_angular_accel_rad_s2: 20.0,
+            early_exit: true,
         }
     }
 }
 
 impl ShakeParams {
-    /// An error naming the first parameter that is not a positive finite number.
+    /// The trial of the first release (half-cosine commands tracked exactly, 0.3 s to close,
+    /// contact with both fingers required), kept to compare with.
+    pub fn first_release() -> Self {
+        ShakeParams {
+            close_s: 0.3,
+            min_finger_m: 0.0,
+            require_touch: true,
+            profile: CommandProfile::HalfCosine,
+            hand_lag_s: 0.0,
+            timestep_s: first_timestep_s(),
+            pad_torsion_m: first_pad_torsion_m(),
+            early_exit: false,
+            hand_max_accel_m_s2: 0.0,
+            hand_max_angular_accel_rad_s2: 0.0,
+            ..ShakeParams::default()
+        }
+    }
+
+    /// An error naming the first parameter out of its domain.
     pub fn validate(&self) -> Result<()> {
-        let fields = [
+        let positive = [
             ("close_s", self.close_s),
             ("linear_m", self.linear_m),
             ("linear_s", self.linear_s),
@@ -81,14 +193,37 @@ impl ShakeParams {
             ("roll_s", self.roll_s),
             ("slow_factor", self.slow_factor),
             ("min_gap_m", self.min_gap_m),
+            ("timestep_s", self.timestep_s),
+            ("finger_force_n", self.finger_force_n),
         ];
-        for (name, v) in fields {
+        for (name, v) in positive {
             if v.is_nan() || v <= 0.0 || v.is_infinite() {
                 return Err(Error::invalid(
                     format!("shake parameter {name}"),
                     format!("{v} is not positive"),
                 ));
             }
+        }
+        let non_negative = [
+            ("min_finger_m", self.min_finger_m),
+            ("hand_lag_s", self.hand_lag_s),
+            ("pad_torsion_m", self.pad_torsion_m),
+            ("hand_max_accel_m_s2", self.hand_max_accel_m_s2),
+            ("hand_max_angular_accel_rad_s2", self.hand_max_angular_accel_rad_s2),
+        ];
+        for (name, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("shake parameter {name}"),
+                    format!("{v} is not a non-negative number"),
+                ));
+            }
+        }
+        if self.timestep_s > 0.01 {
+            return Err(Error::invalid(
+                "shake parameter timestep_s",
+                format!("{} s is above 0.01 s: the finger contact would not resolve", self.timestep_s),
+            ));
         }
         Ok(())
     }
@@ -160,8 +295,8 @@ pub struct TraceStep {
     pub gap_m: f64,
 }
 
-/// A motion of the hand target relative to its rest pose, from `from` to `to` along a
-/// half-cosine profile.
+/// One leg of a stage: the hand's command moves along or about its approach axis (relative to
+/// the rest pose), or stands still.
 #[derive(Debug, Clone, Copy)]
 enum Motion {
     /// Translation along the hand's approach axis (m).
@@ -181,18 +316,27 @@ impl Motion {
         }
     }
 
-    /// The target relative to the rest pose at fraction `u` (0..1) of the motion.
-    fn offset(&self, u: f64) -> Pose {
-        let s = |from: f64, to: f64| from + (to - from) * 0.5 * (1.0 - (std::f64::consts::PI * u).cos());
+    /// The axis it moves (0: along, 1: about the approach axis) and the command at fraction `u`
+    /// (0..1) of the leg, given where the setpoint was when the leg began (`base`).
+    fn command(&self, profile: CommandProfile, u: f64, base: [f64; 2]) -> Option<(usize, f64)> {
+        let value = |axis: usize, from: f64, to: f64| match profile {
+            CommandProfile::HalfCosine => from + (to - from) * 0.5 * (1.0 - (std::f64::consts::PI * u).cos()),
+            CommandProfile::Ramp => base[axis] + (to - from) * u,
+        };
         match *self {
-            Motion::Approach { from, to, .. } => Pose::translation(0.0, 0.0, s(from, to)),
-            Motion::Roll { from, to, .. } => Pose::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s(from, to)),
-            ),
-            Motion::Hold { .. } => Pose::identity(),
+            Motion::Approach { from, to, .. } => Some((0, value(0, from, to))),
+            Motion::Roll { from, to, .. } => Some((1, value(1, from, to))),
+            Motion::Hold { .. } => None,
         }
     }
+}
+
+/// The hand target for a setpoint (m along, rad about the approach axis) from the rest pose.
+fn offset_pose(setpoint: [f64; 2]) -> Pose {
+    Pose::from_parts(
+        Translation3::new(0.0, 0.0, setpoint[0]),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), setpoint[1]),
+    )
 }
 
 /// The hand and one object as a MuJoCo scene for shaking trials; immutable, shared by every
@@ -225,10 +369,20 @@ impl ShakeScene {
         let (asset_xml, body_xml) = asset.to_mjcf(&Pose::translation(0.0, 0.0, -1.0))?;
         let xml = add_sections(&Panda::hand_scene_xml_with(&body_xml)?, &asset_xml)?;
         let name = &asset.manifest.name;
-        let scene = Scene::from_xml_str(&xml, &format!("shaking scene of object {name}"))?;
+        let mut scene = Scene::from_xml_str(&xml, &format!("shaking scene of object {name}"))?;
         if scene.gravity() != [0.0; 3] {
             return Err(Error::invalid("shaking scene", "gravity must be off (mjcf/hand.xml)"));
         }
+        scene.set_timestep(params.timestep_s)?;
+        for pad in ["left_pad", "right_pad"] {
+            let g = scene.id(ObjKind::Geom, pad)?;
+            let mut friction = scene.model().geom_friction()[g];
+            friction[1] = params.pad_torsion_m;
+            scene.set_geom_friction(g, friction)?;
+        }
+        // The drive pulls the tendon (the mean of both openings): twice each finger's force.
+        let drive = scene.id(ObjKind::Actuator, "fingers")?;
+        scene.set_actuator_forcerange(drive, [-2.0 * params.finger_force_n, 2.0 * params.finger_force_n])?;
         let m = scene.model();
         let qpos_of =
             |joint: &str| -> Result<usize> { Ok(m.jnt_qposadr()[scene.id(ObjKind::Joint, joint)?] as usize) };
@@ -321,6 +475,20 @@ impl ShakeScene {
             ("trial.roll_s".into(), p.roll_s),
             ("trial.slow_factor".into(), p.slow_factor),
             ("trial.min_gap_m".into(), p.min_gap_m),
+            ("trial.min_finger_m".into(), p.min_finger_m),
+            ("trial.require_touch (0 no, 1 yes)".into(), p.require_touch as u8 as f64),
+            (
+                "trial.profile (0 half cosine, 1 ramp from the setpoint)".into(),
+                match p.profile {
+                    CommandProfile::HalfCosine => 0.0,
+                    CommandProfile::Ramp => 1.0,
+                },
+            ),
+            ("trial.hand_lag_s".into(), p.hand_lag_s),
+            ("trial.early_exit (0 no, 1 yes)".into(), p.early_exit as u8 as f64),
+            ("trial.hand_max_accel_m_s2 (0 unbounded)".into(), p.hand_max_accel_m_s2),
+            ("trial.hand_max_angular_accel_rad_s2 (0 unbounded)".into(), p.hand_max_angular_accel_rad_s2),
+            ("trial.finger_force_n".into(), p.finger_force_n),
         ]);
         v
     }
@@ -416,6 +584,15 @@ impl ShakeScene {
         }
         self.place(data, grasp);
         let dt = self.scene.timestep();
+        let p = &self.params;
+        // The setpoint follows the command through a first-order lag (exact for a constant
+        // command over one step).
+        let alpha = if p.hand_lag_s > 0.0 { 1.0 - (-dt / p.hand_lag_s).exp() } else { 1.0 };
+        // The largest change of the setpoint's velocity per step, along and about the axis.
+        let dv_max = [p.hand_max_accel_m_s2 * dt, p.hand_max_angular_accel_rad_s2 * dt];
+        let mut velocity = [0.0f64; 2];
+        let mut setpoint = [0.0f64; 2];
+        let mut command = [0.0f64; 2];
         let mut steps = 0usize;
         for stage in Stage::ALL {
             if stage == Stage::Close {
@@ -428,13 +605,38 @@ impl ShakeScene {
             let mut touched = [false; 2];
             for motion in motions {
                 let n = (motion.duration_s() / dt).round().max(1.0) as usize;
+                // Each leg starts from where the hand is: the original commanded every joint
+                // from its measured state at the start of a shake, so an axis a leg does not
+                // move holds still rather than chasing an earlier leg's end.
+                if p.profile == CommandProfile::Ramp {
+                    command = setpoint;
+                }
+                let base = setpoint;
                 for i in 1..=n {
-                    let target = self.rest * motion.offset(i as f64 / n as f64);
+                    if let Some((axis, value)) = motion.command(p.profile, i as f64 / n as f64, base) {
+                        command[axis] = value;
+                    }
+                    for k in 0..2 {
+                        // The lag's velocity, reached no faster than the hand can accelerate.
+                        let wanted = alpha * (command[k] - setpoint[k]) / dt;
+                        let dv = wanted - velocity[k];
+                        velocity[k] += if dv_max[k] > 0.0 { dv.clamp(-dv_max[k], dv_max[k]) } else { dv };
+                        setpoint[k] += velocity[k] * dt;
+                    }
+                    let target = self.rest * offset_pose(setpoint);
                     self.set_target(data, &target);
                     data.step();
                     steps += 1;
                     step_in_stage += 1;
-                    if step_in_stage + HOLD_WINDOW_STEPS > stage_steps {
+                    if p.early_exit && !self.fingers_open(data) {
+                        return Ok(TrialOutcome {
+                            success: false,
+                            failed_stage: Some(stage),
+                            final_gap_m: self.gap(data),
+                            steps,
+                        });
+                    }
+                    if p.require_touch && step_in_stage + HOLD_WINDOW_STEPS > stage_steps {
                         let t = self.touching(data);
                         touched = [touched[0] || t[0], touched[1] || t[1]];
                     }
@@ -457,18 +659,26 @@ impl ShakeScene {
                     format!("the simulation became non-finite during stage {}", stage.name()),
                 ));
             }
-            let gap = self.gap(data);
-            if gap <= self.params.min_gap_m || !(touched[0] && touched[1]) {
+            let holds = self.fingers_open(data) && (!p.require_touch || (touched[0] && touched[1]));
+            if !holds {
                 return Ok(TrialOutcome {
                     success: false,
                     failed_stage: Some(stage),
-                    final_gap_m: gap,
+                    final_gap_m: self.gap(data),
                     steps,
                 });
             }
         }
         let gap = self.gap(data);
         Ok(TrialOutcome { success: true, failed_stage: None, final_gap_m: gap, steps })
+    }
+
+    /// The success rule on the fingers: the jaw gap and each finger's opening above their
+    /// minima.
+    fn fingers_open(&self, data: &MjData<&MjModel>) -> bool {
+        let qpos = data.qpos();
+        let f = self.finger_qpos.map(|a| qpos[a]);
+        self.gap(data) > self.params.min_gap_m && f.iter().all(|&v| v > self.params.min_finger_m)
     }
 
     /// The normal force (N) each finger presses on the object with, summed over its contacts.

@@ -74,6 +74,10 @@ pub enum GraspOrigin {
         sha256: String,
         /// The frame convention it was read in.
         frame: String,
+        /// The transform from the source mesh's frame that moved the grasps into the object
+        /// frame (`None`: given in the object frame; tables written before it was recorded).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        moved_by: Option<crate::objects::import::SourceFrame>,
     },
 }
 

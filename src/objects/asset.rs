@@ -10,9 +10,9 @@ use sha2::{Digest, Sha256};
 
 use super::decompose::{CoverReport, DecomposeOptions, decompose};
 use super::family::ShapeParams;
-use super::import::{ImportOptions, ImportReport, import_mesh, read_mesh_file, to_obj};
+use super::import::{ImportOptions, ImportReport, SourceFrame, import_mesh, read_mesh_file, to_obj};
 use super::mesh::TriMesh;
-use super::mjcf::{ObjectPhysics, object_mjcf};
+use super::mjcf::{MassProperties, ObjectPhysics, object_mjcf};
 use crate::geometry::Pose;
 use crate::io::write_atomic;
 use crate::{Error, Result};
@@ -63,6 +63,11 @@ pub struct Manifest {
     pub inertia_kg_m2: [[f64; 3]; 3],
     /// Bounding box, object frame (m).
     pub bounds_m: [[f64; 3]; 2],
+    /// The transform from the source file's frame to the object frame (identity for an object
+    /// made in its own frame). Absent in manifests written before it was recorded: read it with
+    /// [`ObjectAsset::source_frame`], which then derives it from the import's scale and shift.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source_to_object: Option<SourceFrame>,
     /// Simulated mass and friction.
     pub physics: ObjectPhysics,
     /// Decomposition settings and how well the parts cover the mesh.
@@ -107,8 +112,13 @@ impl ObjectAsset {
         let inertia = mesh
             .inertia_about_centroid(physics.mass_kg)
             .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
+        let source_to_object = Some(match &source {
+            ObjectSource::File { options, report, .. } => report.source_frame(options),
+            ObjectSource::Family { .. } | ObjectSource::Primitive { .. } => SourceFrame::IDENTITY,
+        });
         let manifest = Manifest {
             name: name.to_string(),
+            source_to_object,
             source,
             volume_m3: mesh.signed_volume(),
             centroid_m: [centroid.x, centroid.y, centroid.z],
@@ -128,8 +138,15 @@ impl ObjectAsset {
         Self::build(name, ObjectSource::Family { seed, params, cell_m }, mesh, ObjectPhysics::default())
     }
 
-    /// An imported OBJ or STL file; it must come out watertight.
-    pub fn from_file(name: &str, path: &Path, options: ImportOptions) -> Result<Self> {
+    /// An imported OBJ or STL file; it must come out watertight. `physics` gives its simulated
+    /// mass and friction (the protocol's 0.5 kg and 0.9 by default; see
+    /// [`ObjectPhysics::from_density`] for a real object of known material).
+    pub fn from_file(
+        name: &str,
+        path: &Path,
+        options: ImportOptions,
+        physics: ObjectPhysics,
+    ) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let (mesh, report) = import_mesh(path, &options)?;
         if !report.watertight {
@@ -147,7 +164,7 @@ impl ObjectAsset {
             options,
             report,
         };
-        Self::build(name, source, mesh, ObjectPhysics::default())
+        Self::build(name, source, mesh, physics)
     }
 
     /// Writes the asset into folder `dir` (created): mesh.obj, part_NNN.obj, manifest.json.
@@ -189,8 +206,18 @@ impl ObjectAsset {
         Ok(ObjectAsset { manifest, mesh, parts })
     }
 
+    /// The transform from the source file's frame to the object frame (see [`SourceFrame`]).
+    pub fn source_frame(&self) -> SourceFrame {
+        self.manifest.source_to_object.unwrap_or(match &self.manifest.source {
+            ObjectSource::File { options, report, .. } => report.source_frame(options),
+            ObjectSource::Family { .. } | ObjectSource::Primitive { .. } => SourceFrame::IDENTITY,
+        })
+    }
+
     /// The object as MJCF (`<asset>`, `<body>`) placed at `pose`; see [`object_mjcf`].
     pub fn to_mjcf(&self, pose: &Pose) -> Result<(String, String)> {
-        object_mjcf(&self.manifest.name, &self.parts, &self.manifest.physics, pose)
+        let mass =
+            MassProperties { centre_m: self.manifest.centroid_m, inertia_kg_m2: self.manifest.inertia_kg_m2 };
+        object_mjcf(&self.manifest.name, &self.parts, &self.manifest.physics, Some(&mass), pose)
     }
 }

@@ -1,10 +1,14 @@
 //! Mesh files: OBJ (tobj) and STL (stl_io) in and out, with the repairs scanned meshes need.
 //!
-//! Import scales (for files in other units), merges duplicate vertices, drops degenerate
-//! triangles and tiny disconnected pieces, re-centres into the object frame (bounding-box
-//! centre on the z axis, base on z = 0) and reports what it changed. A mesh that cannot be used
-//! is an error naming the file and the fault; one that is not watertight is accepted with a
-//! warning in the report (each later stage checks what it needs).
+//! Import scales (for files in other units), merges duplicate vertices, and removes what real
+//! scanned and CAD meshes carry beside their surface: degenerate triangles, duplicate faces, a
+//! face glued to its own reverse (a zero-volume sliver), needle triangles (their T-junction
+//! closed by splitting the neighbour), fins hanging off a non-manifold edge and tiny
+//! disconnected pieces. It then re-centres into the object frame (bounding-box centre on the z
+//! axis, base on z = 0) and reports what it changed, with the transform from the file's frame
+//! ([`SourceFrame`]). A mesh that cannot be used is an error naming the file and the fault; one
+//! that is not watertight is accepted with a warning in the report (each later stage checks what
+//! it needs: an object asset refuses it).
 
 use std::collections::HashMap;
 use std::io::Cursor;
@@ -43,8 +47,21 @@ pub struct ImportReport {
     pub triangles_in: usize,
     /// Vertices removed by merging duplicates.
     pub merged_vertices: usize,
-    /// Triangles removed as degenerate (repeated vertex, zero area).
+    /// Triangles removed as degenerate (a corner repeated once vertices are merged).
     pub degenerate_triangles: usize,
+    /// Extra copies of a face with the same corners and orientation, removed.
+    #[serde(default)]
+    pub duplicate_triangles: usize,
+    /// Triangles removed in pairs with their own reverse (a zero-volume sliver).
+    #[serde(default)]
+    pub reversed_duplicate_triangles: usize,
+    /// Needle triangles (a corner within the merge tolerance of the opposite edge) removed;
+    /// the neighbour across the long edge is split at that corner so the surface stays closed.
+    #[serde(default)]
+    pub sliver_triangles: usize,
+    /// Triangles of fins (hanging off a non-manifold edge by one edge) removed.
+    #[serde(default)]
+    pub fin_triangles: usize,
     /// Disconnected pieces dropped as tiny, and their triangles.
     pub dropped_pieces: usize,
     /// Triangles of the dropped pieces.
@@ -57,6 +74,40 @@ pub struct ImportReport {
     pub watertight: bool,
     /// Problems that were accepted.
     pub warnings: Vec<String>,
+}
+
+/// The transform from a mesh file's frame to the object frame: `p_object = scale * p_file +
+/// translation_m`, rotation unchanged. Grasps given in the file's frame move by it too.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SourceFrame {
+    /// The import's scale.
+    pub scale: f64,
+    /// The re-centring shift after scaling (m).
+    pub translation_m: [f64; 3],
+}
+
+impl SourceFrame {
+    /// The identity: an object made in its own frame.
+    pub const IDENTITY: SourceFrame = SourceFrame { scale: 1.0, translation_m: [0.0; 3] };
+
+    /// A point of the file's frame in the object frame.
+    pub fn point(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(p.coords * self.scale + Vector3::from(self.translation_m))
+    }
+
+    /// A pose (a hand, a camera) given in the file's frame, in the object frame: its origin
+    /// moves as a point, its axes stay.
+    pub fn pose(&self, pose: &crate::geometry::Pose) -> crate::geometry::Pose {
+        let t = self.point(&Point3::from(pose.translation.vector));
+        crate::geometry::Pose::from_parts(t.coords.into(), pose.rotation)
+    }
+}
+
+impl ImportReport {
+    /// The transform from the file's frame to the object frame that this import applied.
+    pub fn source_frame(&self, opts: &ImportOptions) -> SourceFrame {
+        SourceFrame { scale: opts.scale, translation_m: self.recentred_by_m }
+    }
 }
 
 /// Largest and smallest sizes (m) of an object a Panda hand can deal with.
@@ -182,6 +233,10 @@ fn repair(
         triangles_in: triangles.len(),
         merged_vertices: 0,
         degenerate_triangles: 0,
+        duplicate_triangles: 0,
+        reversed_duplicate_triangles: 0,
+        sliver_triangles: 0,
+        fin_triangles: 0,
         dropped_pieces: 0,
         dropped_triangles: 0,
         flipped: false,
@@ -206,8 +261,9 @@ fn repair(
     let mut tris: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
     for t in &triangles {
         let t = t.map(|i| remap[i as usize]);
-        let [a, b, c] = t.map(|i| merged[i as usize]);
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] || (b - a).cross(&(c - a)).norm() == 0.0 {
+        // Three distinct corners on one line go to the sliver repair, which closes the
+        // T-junction they leave; a repeated corner has no neighbour to mend.
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
             report.degenerate_triangles += 1;
         } else {
             tris.push(t);
@@ -215,6 +271,11 @@ fn repair(
     }
     if tris.is_empty() {
         return Err(Error::invalid(what, "every triangle is degenerate"));
+    }
+    let tris = remove_duplicate_faces(tris, &mut report);
+    let tris = remove_slivers(&merged, tris, opts.merge_tolerance_m, &mut report);
+    if tris.is_empty() {
+        return Err(Error::invalid(what, "no triangle is left once duplicates and slivers are removed"));
     }
     // Connected pieces (through shared vertices); drop the tiny ones.
     let pieces = pieces_of(merged.len(), &tris);
@@ -238,6 +299,17 @@ fn repair(
         }
     }
     let tris: Vec<[u32; 3]> = tris.into_iter().zip(keep).filter(|(_, k)| *k).map(|(t, _)| t).collect();
+    // Strip fins only where that closes the surface: an open surface keeps its faults, so the
+    // report (and an asset's refusal) names what is really wrong with it.
+    let mut tris = tris;
+    let with = |triangles: Vec<[u32; 3]>| TriMesh { vertices: merged.clone(), triangles };
+    if with(tris.clone()).topology().non_manifold_edges > 0 {
+        let (stripped, removed) = strip_fins(&tris);
+        if removed > 0 && with(stripped.clone()).topology().is_watertight() {
+            report.fin_triangles = removed;
+            tris = stripped;
+        }
+    }
     // Compact the vertices that are still used.
     let mut used = vec![u32::MAX; merged.len()];
     let mut out_vertices = Vec::new();
@@ -284,6 +356,154 @@ fn repair(
         report.recentred_by_m = [shift.x, shift.y, shift.z];
     }
     Ok((mesh, report))
+}
+
+/// Removes repeated faces: of the faces on one set of three corners, each one facing the other
+/// way from another cancels with it (a face glued to its reverse encloses nothing), and of
+/// those left, one stays.
+fn remove_duplicate_faces(tris: Vec<[u32; 3]>, report: &mut ImportReport) -> Vec<[u32; 3]> {
+    // Corners sorted, and the orientation: whether the face is an even rotation of them.
+    let key = |t: &[u32; 3]| {
+        let mut s = *t;
+        s.sort_unstable();
+        let even = [[t[0], t[1], t[2]], [t[1], t[2], t[0]], [t[2], t[0], t[1]]].contains(&s);
+        (s, even)
+    };
+    let mut groups: HashMap<[u32; 3], (usize, usize)> = HashMap::with_capacity(tris.len());
+    for t in &tris {
+        let (s, even) = key(t);
+        let g = groups.entry(s).or_default();
+        if even {
+            g.0 += 1;
+        } else {
+            g.1 += 1;
+        }
+    }
+    // Per group: the orientation that stays (or none), counted on the way.
+    let mut keep: HashMap<[u32; 3], Option<bool>> = HashMap::with_capacity(groups.len());
+    for (s, (even, odd)) in groups {
+        let pairs = even.min(odd);
+        report.reversed_duplicate_triangles += 2 * pairs;
+        let left = even.max(odd) - pairs;
+        report.duplicate_triangles += left.saturating_sub(1);
+        keep.insert(s, (left > 0).then_some(even > odd));
+    }
+    tris.into_iter()
+        .filter(|t| {
+            let (s, even) = key(t);
+            let slot = keep.get_mut(&s).expect("every face was grouped");
+            if *slot == Some(even) {
+                *slot = None; // the first of its orientation stays; later copies go
+                true
+            } else {
+                false
+            }
+        })
+        .collect()
+}
+
+/// Removes needle triangles, whose corner lies within `tol_m` of the opposite (longest) edge,
+/// and splits the face across that edge at the corner, so the surface around stays closed (the
+/// T-junction a needle leaves when dropped alone).
+fn remove_slivers(
+    vertices: &[Point3<f64>],
+    mut tris: Vec<[u32; 3]>,
+    tol_m: f64,
+    report: &mut ImportReport,
+) -> Vec<[u32; 3]> {
+    // A needle is split at most this many times over (a fan of needles on one edge).
+    for _ in 0..8 {
+        // Directed edge -> face, to find the neighbour across an edge.
+        let mut by_edge: HashMap<(u32, u32), Vec<usize>> = HashMap::with_capacity(tris.len() * 3);
+        for (f, t) in tris.iter().enumerate() {
+            for k in 0..3 {
+                by_edge.entry((t[k], t[(k + 1) % 3])).or_default().push(f);
+            }
+        }
+        let mut removed = vec![false; tris.len()];
+        let mut added: Vec<[u32; 3]> = Vec::new();
+        let mut changed = false;
+        for f in 0..tris.len() {
+            if removed[f] {
+                continue;
+            }
+            let t = tris[f];
+            let p = t.map(|i| vertices[i as usize]);
+            // k: the corner opposite the longest edge (from corner k+1 to corner k+2).
+            let k = (0..3)
+                .max_by(|&a, &b| {
+                    let la = (p[(a + 2) % 3] - p[(a + 1) % 3]).norm();
+                    let lb = (p[(b + 2) % 3] - p[(b + 1) % 3]).norm();
+                    la.total_cmp(&lb)
+                })
+                .expect("three corners");
+            let (a, b) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+            let long = (vertices[b as usize] - vertices[a as usize]).norm();
+            let area = 0.5 * (p[1] - p[0]).cross(&(p[2] - p[0])).norm();
+            if long == 0.0 || 2.0 * area / long >= tol_m {
+                continue;
+            }
+            // The neighbour holds the long edge the other way round (b -> a).
+            let neighbours: Vec<usize> = by_edge
+                .get(&(b, a))
+                .map(|v| v.iter().copied().filter(|&g| !removed[g] && g != f).collect())
+                .unwrap_or_default();
+            removed[f] = true;
+            report.sliver_triangles += 1;
+            changed = true;
+            if let [g] = neighbours[..] {
+                // Neighbour (b, a, x) becomes (b, c, x) and (c, a, x), c the needle's corner.
+                let n = tris[g];
+                let j = (0..3).find(|&j| n[j] == b && n[(j + 1) % 3] == a).expect("edge b -> a");
+                let x = n[(j + 2) % 3];
+                let c = t[k];
+                removed[g] = true;
+                added.push([b, c, x]);
+                added.push([c, a, x]);
+            }
+        }
+        if !changed {
+            break;
+        }
+        tris = tris.into_iter().zip(removed).filter(|(_, r)| !r).map(|(t, _)| t).chain(added).collect();
+    }
+    tris
+}
+
+/// Removes fins: faces with two or more edges that no other face uses, over and over (a strip
+/// of faces hanging off the surface by one edge goes from its free end in). Returns the faces
+/// left and how many went.
+fn strip_fins(tris: &[[u32; 3]]) -> (Vec<[u32; 3]>, usize) {
+    let edge = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut uses: HashMap<(u32, u32), usize> = HashMap::with_capacity(tris.len() * 3 / 2);
+    for t in tris {
+        for k in 0..3 {
+            *uses.entry(edge(t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let mut alive = vec![true; tris.len()];
+    let mut removed = 0;
+    loop {
+        let mut changed = false;
+        for (f, t) in tris.iter().enumerate() {
+            if !alive[f] {
+                continue;
+            }
+            let free = (0..3).filter(|&k| uses[&edge(t[k], t[(k + 1) % 3])] == 1).count();
+            if free >= 2 {
+                alive[f] = false;
+                removed += 1;
+                changed = true;
+                for k in 0..3 {
+                    *uses.get_mut(&edge(t[k], t[(k + 1) % 3])).expect("counted") -= 1;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    (tris.iter().zip(&alive).filter(|(_, a)| **a).map(|(t, _)| *t).collect(), removed)
 }
 
 /// The piece (a representative vertex) of each triangle, by union-find over shared vertices.

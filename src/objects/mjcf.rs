@@ -16,6 +16,21 @@ pub struct ObjectPhysics {
     pub friction: f64,
 }
 
+impl ObjectPhysics {
+    /// A real object's physics from its material: the density (kg/m^3) times the mesh's
+    /// volume (m^3) gives its mass; friction stays the protocol's 0.9.
+    pub fn from_density(density_kg_m3: f64, volume_m3: f64) -> Result<Self> {
+        let mass_kg = density_kg_m3 * volume_m3;
+        if !(density_kg_m3 > 0.0 && density_kg_m3.is_finite() && mass_kg > 0.0 && mass_kg.is_finite()) {
+            return Err(Error::invalid(
+                "object density",
+                format!("{density_kg_m3} kg/m^3 over {volume_m3} m^3 is not a positive mass"),
+            ));
+        }
+        Ok(ObjectPhysics { mass_kg, ..ObjectPhysics::default() })
+    }
+}
+
 impl Default for ObjectPhysics {
     /// 0.5 kg and friction 0.9, as the original shaking trials (PROTOCOL.md).
     fn default() -> Self {
@@ -23,14 +38,27 @@ impl Default for ObjectPhysics {
     }
 }
 
+/// The mass distribution of a body: its centre of mass (body frame, m) and inertia tensor about
+/// it (body axes, kg m^2) at the simulated mass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassProperties {
+    /// Centre of mass (m).
+    pub centre_m: [f64; 3],
+    /// Inertia about the centre of mass (kg m^2).
+    pub inertia_kg_m2: [[f64; 3]; 3],
+}
+
 /// MJCF for an object made of convex `parts` (object frame), named `name`, placed at `pose`:
 /// returns (the `<asset>` element, the `<body>` element). The body has a free joint
-/// `{name}_free`; its geoms collide with the robot (contype 2, conaffinity 1). The density is
-/// set so the parts weigh `physics.mass_kg` in total.
+/// `{name}_free`; its geoms collide with the robot (contype 2, conaffinity 1). With `mass`
+/// (the mesh's own, which convex parts overfill: a mug's cavity, a bowl's hollow), the body
+/// carries it as an explicit `<inertial>`; without, MuJoCo derives it from the parts at the
+/// density that makes them weigh `physics.mass_kg`.
 pub fn object_mjcf(
     name: &str,
     parts: &[TriMesh],
     physics: &ObjectPhysics,
+    mass: Option<&MassProperties>,
     pose: &Pose,
 ) -> Result<(String, String)> {
     if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
@@ -63,6 +91,22 @@ pub fn object_mjcf(
     )
     .unwrap();
     writeln!(body, "  <freejoint name=\"{name}_free\"/>").unwrap();
+    if let Some(m) = mass {
+        let [c, i] = [m.centre_m, [0, 1, 2].map(|k| m.inertia_kg_m2[k][k])];
+        let off = m.inertia_kg_m2;
+        if !(c.iter().chain(i.iter()).all(|v| v.is_finite()) && i.iter().all(|v| *v > 0.0)) {
+            return Err(Error::invalid(
+                format!("mass properties of object {name}"),
+                format!("{m:?} are not physical"),
+            ));
+        }
+        writeln!(
+            body,
+            "  <inertial pos=\"{} {} {}\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>",
+            c[0], c[1], c[2], physics.mass_kg, i[0], i[1], i[2], off[0][1], off[0][2], off[1][2]
+        )
+        .unwrap();
+    }
     for (i, part) in parts.iter().enumerate() {
         let verts: Vec<String> =
             part.vertices.iter().map(|v| format!("{:.7} {:.7} {:.7}", v.x, v.y, v.z)).collect();

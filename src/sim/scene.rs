@@ -95,6 +95,64 @@ impl Scene {
         Ok(())
     }
 
+    /// Sets the simulation timestep (s). Needs the scene unborrowed, as [`Scene::set_gravity`].
+    pub fn set_timestep(&mut self, timestep_s: f64) -> Result<()> {
+        if !(timestep_s > 0.0 && timestep_s.is_finite()) {
+            return Err(Error::invalid("timestep", format!("{timestep_s} s is not positive")));
+        }
+        // SAFETY: a plain numeric field of mjOption; `&mut self` proves no MjData borrows it.
+        unsafe { self.model.ffi_mut().opt.timestep = timestep_s };
+        Ok(())
+    }
+
+    /// Sets geom `geom`'s friction (sliding, torsional (m), rolling (m)).
+    pub fn set_geom_friction(&mut self, geom: usize, friction: [f64; 3]) -> Result<()> {
+        let ngeom = self.model.ffi().ngeom as usize;
+        if geom >= ngeom {
+            return Err(Error::invalid(format!("geom {geom}"), format!("the scene has {ngeom} geoms")));
+        }
+        if !friction.iter().all(|f| *f >= 0.0 && f.is_finite()) {
+            return Err(Error::invalid(
+                format!("friction of geom {geom}"),
+                format!("{friction:?} is not non-negative"),
+            ));
+        }
+        // SAFETY: geom_friction holds 3 * ngeom numbers and `geom < ngeom`; `&mut self` proves
+        // no MjData borrows the model while it changes.
+        unsafe {
+            let row = self.model.ffi_mut().geom_friction.add(3 * geom);
+            for (k, f) in friction.iter().enumerate() {
+                *row.add(k) = *f;
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets actuator `actuator`'s force range (N or N m): `[lower, upper]`.
+    pub fn set_actuator_forcerange(&mut self, actuator: usize, range: [f64; 2]) -> Result<()> {
+        let nu = self.model.ffi().nu as usize;
+        if actuator >= nu {
+            return Err(Error::invalid(
+                format!("actuator {actuator}"),
+                format!("the scene has {nu} actuators"),
+            ));
+        }
+        if !(range[0] <= range[1] && range.iter().all(|f| f.is_finite())) {
+            return Err(Error::invalid(
+                format!("force range of actuator {actuator}"),
+                format!("{range:?} is not a range"),
+            ));
+        }
+        // SAFETY: actuator_forcerange holds 2 * nu numbers and `actuator < nu`; `&mut self`
+        // proves no MjData borrows the model while it changes.
+        unsafe {
+            let row = self.model.ffi_mut().actuator_forcerange.add(2 * actuator);
+            *row = range[0];
+            *row.add(1) = range[1];
+        }
+        Ok(())
+    }
+
     /// Gravity of the scene (m/s^2, world frame).
     pub fn gravity(&self) -> [f64; 3] {
         self.model.ffi().opt.gravity

@@ -75,7 +75,12 @@ fn table_for(asset: &ObjectAsset, positives: &[ngdf::geometry::Pose]) -> GraspTa
             contact_cosine: Some(if i % 2 == 0 { -0.99 } else { -0.5 }),
         })
         .collect();
-    let origin = GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() };
+    let origin = GraspOrigin::Imported {
+        path: "test".into(),
+        sha256: "0".into(),
+        frame: "ngdf".into(),
+        moved_by: None,
+    };
     GraspTable::new(asset, origin, ShakeParams::default(), vec![], records)
 }
 

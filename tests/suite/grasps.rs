@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use ngdf::geometry::Pose;
 use ngdf::grasps::hand::OPEN_HAND;
-use ngdf::grasps::import::{GraspFrame, read_grasp_file};
+use ngdf::grasps::import::{GraspFrame, GraspsGivenIn, grasp_fit, read_grasp_file};
 use ngdf::grasps::table::GraspTable;
 use ngdf::grasps::{
     CandidateOptions, GraspOrigin, GraspSource, HandCollider, RelabelOutcome, RunOptions, ShakeParams,
@@ -11,6 +11,7 @@ use ngdf::grasps::{
 };
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+use ngdf::objects::import::SourceFrame;
 use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::robot::panda::HAND_MJCF;
 use ngdf::robot::panda::TCP_OFFSET_M;
@@ -47,15 +48,9 @@ fn centred_cylinder_grasp() -> Pose {
     grasp_at(Point3::new(0.0, 0.0, 0.06), Vector3::x(), Vector3::y())
 }
 
-#[test]
-fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_the_commanded_path() {
-    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
-    let mut data = shake.make_data();
-    let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
-    assert!(outcome.success, "{outcome:?}");
-    assert!((outcome.final_gap_m - 0.05).abs() < 0.005, "jaw gap {} on a 5 cm cylinder", outcome.final_gap_m);
-    // The hand's own path, in its rest frame: the shakes reach their amplitudes.
-    let rest = shake.rest_pose();
+/// How far the hand really travelled in a traced trial, in its rest frame: (linear shake,
+/// slow linear shake (m), roll (rad)).
+fn reached(trace: &[ngdf::grasps::shake::TraceStep], rest: &Pose) -> (f64, f64, f64) {
     let reach = |stage: Stage| {
         trace
             .iter()
@@ -69,23 +64,47 @@ fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_the_commanded_
         .map(|s| {
             let r = (rest.inverse() * s.hand).rotation;
             let x = r * Vector3::x();
-            x.y.atan2(x.x).rem_euclid(std::f64::consts::TAU)
+            // Signed, with a half turn read as +pi: a lagging hand rolls back a little past 0.
+            let a = x.y.atan2(x.x);
+            if a < -std::f64::consts::FRAC_PI_2 { a + std::f64::consts::TAU } else { a }
         })
         .fold(0.0, f64::max);
-    assert!((reach(Stage::Linear) - 0.15).abs() < 0.002, "linear shake reached {}", reach(Stage::Linear));
+    (reach(Stage::Linear), reach(Stage::SlowLinear), roll)
+}
+
+/// Where a first-order lag of time constant `tau` (s) is at the end of a ramp of `amplitude`
+/// over `duration` (s), starting at rest on the ramp's start.
+fn lagged_ramp(amplitude: f64, duration: f64, tau: f64) -> f64 {
+    amplitude / duration * (duration - tau * (1.0 - (-duration / tau).exp()))
+}
+
+#[test]
+fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_as_the_original_arm_did() {
+    let params = ShakeParams::default();
+    let shake = ShakeScene::new(&cylinder(), params).unwrap();
+    let mut data = shake.make_data();
+    let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
+    assert!(outcome.success, "{outcome:?}");
+    assert!((outcome.final_gap_m - 0.05).abs() < 0.005, "jaw gap {} on a 5 cm cylinder", outcome.final_gap_m);
+    // The hand lags its commands as the original's position-controlled arm did (0.1 s): it
+    // travels what a first-order lag travels of each ramp, about half the commanded shake.
+    let (linear, slow, roll) = reached(&trace, &shake.rest_pose());
+    let tau = params.hand_lag_s;
+    let expect_linear = lagged_ramp(params.linear_m, params.linear_s, tau);
+    let expect_slow = lagged_ramp(params.linear_m, params.linear_s * params.slow_factor, tau);
+    let expect_roll = lagged_ramp(params.roll_rad, params.roll_s, tau);
     assert!(
-        (reach(Stage::SlowLinear) - 0.15).abs() < 0.002,
-        "slow shake reached {}",
-        reach(Stage::SlowLinear)
+        (linear - expect_linear).abs() < 0.003,
+        "linear shake reached {linear}, a 0.1 s lag {expect_linear}"
     );
-    assert!((roll.to_degrees() - 180.0).abs() < 2.0, "roll reached {} deg", roll.to_degrees());
-    let worst_lag = trace
+    assert!((slow - expect_slow).abs() < 0.003, "slow shake reached {slow}, a 0.1 s lag {expect_slow}");
+    assert!((roll - expect_roll).abs() < 0.03, "roll reached {roll} rad, a 0.1 s lag {expect_roll}");
+    // The weld follows the lagging setpoint closely.
+    let worst = trace
         .iter()
         .map(|s| (s.hand.translation.vector - s.target.translation.vector).norm())
         .fold(0.0, f64::max);
-    // The weld is a stiff spring, not a rigid link: at the shake's peak speed (1.6 m/s) the
-    // hand trails its target by about a centimetre, and still reaches the amplitude.
-    assert!(worst_lag < 0.02, "the hand lagged its target by {worst_lag} m");
+    assert!(worst < 0.01, "the hand trailed its setpoint by {worst} m");
     // The object is still across the jaw: the cylinder's axis passes within 3 mm of the tcp
     // (it may slide along its own axis).
     let last = trace.last().unwrap();
@@ -96,20 +115,67 @@ fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_the_commanded_
     assert!(off_axis < 0.003, "the cylinder's axis is {off_axis} m from the tcp");
 
     // The squeeze: each finger presses with the Panda hand's 70 N, give or take the drive's
-    // proportional band.
-    shake.close_only(&mut data, &centred_cylinder_grasp()).unwrap();
-    for f in shake.finger_forces_n(&data) {
+    // proportional band (0.3 s: long enough for the fingers to reach the cylinder and settle).
+    let settle = ShakeScene::new(&cylinder(), ShakeParams { close_s: 0.3, ..params }).unwrap();
+    let mut data = settle.make_data();
+    settle.close_only(&mut data, &centred_cylinder_grasp()).unwrap();
+    for f in settle.finger_forces_n(&data) {
         assert!((60.0..=90.0).contains(&f), "finger force {f} N");
     }
 }
 
 #[test]
-fn grasp_on_empty_air_fails_at_the_close_stage() {
-    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
+fn the_first_release_trial_tracks_its_commands_exactly() {
+    let shake = ShakeScene::new(&cylinder(), ShakeParams::first_release()).unwrap();
+    let mut data = shake.make_data();
+    let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
+    assert!(outcome.success, "{outcome:?}");
+    let (linear, slow, roll) = reached(&trace, &shake.rest_pose());
+    assert!((linear - 0.15).abs() < 0.002, "linear shake reached {linear}");
+    assert!((slow - 0.15).abs() < 0.002, "slow shake reached {slow}");
+    assert!((roll.to_degrees() - 180.0).abs() < 2.0, "roll reached {} deg", roll.to_degrees());
+    // The weld is a stiff spring, not a rigid link: at the shake's peak speed (1.6 m/s) the
+    // hand trails its target by about a centimetre, and still reaches the amplitude.
+    let worst = trace
+        .iter()
+        .map(|s| (s.hand.translation.vector - s.target.translation.vector).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 0.02, "the hand lagged its target by {worst} m");
+}
+
+#[test]
+fn grasp_on_empty_air_fails_once_the_jaw_has_shut() {
     let air = grasp_at(Point3::new(0.5, 0.5, 0.5), Vector3::x(), Vector3::y());
+    // The original's 0.13 s leaves the fingers still travelling (0.2 m/s): the jaw shuts
+    // during the linear shake, and the trial fails there, as the original's did.
+    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
     let outcome = shake.run(&mut shake.make_data(), &air).unwrap();
-    assert_eq!(outcome.failed_stage, Some(Stage::Close), "{outcome:?}");
+    assert_eq!(outcome.failed_stage, Some(Stage::Linear), "{outcome:?}");
     assert!(outcome.final_gap_m < 0.002, "the jaw should have closed: gap {}", outcome.final_gap_m);
+    // The first release gave the fingers 0.3 s and failed it at the close.
+    let first = ShakeScene::new(&cylinder(), ShakeParams::first_release()).unwrap();
+    let outcome = first.run(&mut first.make_data(), &air).unwrap();
+    assert_eq!(outcome.failed_stage, Some(Stage::Close), "{outcome:?}");
+}
+
+#[test]
+fn trial_parameters_out_of_their_domain_are_refused_by_name() {
+    let cases = [
+        (ShakeParams { hand_lag_s: -0.1, ..ShakeParams::default() }, "hand_lag_s"),
+        (ShakeParams { timestep_s: 0.05, ..ShakeParams::default() }, "timestep_s"),
+        (ShakeParams { pad_torsion_m: f64::NAN, ..ShakeParams::default() }, "pad_torsion_m"),
+        (ShakeParams { close_s: 0.0, ..ShakeParams::default() }, "close_s"),
+    ];
+    for (params, name) in cases {
+        let e = ShakeScene::new(&cylinder(), params).unwrap_err().to_string();
+        assert!(e.contains(name), "{name}: {e}");
+    }
+    // What the scene runs is what the manifest says: the timestep and the pads' torsion.
+    let p = ShakeParams { timestep_s: 0.001, pad_torsion_m: 0.004, ..ShakeParams::default() };
+    let shake = ShakeScene::new(&cylinder(), p).unwrap();
+    let read: std::collections::HashMap<_, _> = shake.physical_parameters().into_iter().collect();
+    assert_eq!(read["solver.timestep_s"], 0.001);
+    assert_eq!(read["pad.friction_torsion"], 0.004);
 }
 
 #[test]
@@ -255,16 +321,104 @@ fn imported_acronym_transforms_become_hand_frame_grasps() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("grasps.csv");
     std::fs::write(&path, format!("{}\n{}\n", header.join(","), row.join(","))).unwrap();
-    let (grasps, origin) = read_grasp_file(&path, GraspFrame::Acronym).unwrap();
+    let (grasps, origin) =
+        read_grasp_file(&path, GraspFrame::Acronym, GraspsGivenIn::Object, &SourceFrame::IDENTITY).unwrap();
     assert_eq!(grasps.len(), 1);
     assert!(ngdf::geometry::grasp::grasp_distance(&grasps[0].pose, &ours) < 1e-12);
     assert!(matches!(origin, GraspOrigin::Imported { .. }));
     // Wrong shapes and values are refused by name.
     std::fs::write(&path, "a,b\n1,2\n").unwrap();
-    assert!(read_grasp_file(&path, GraspFrame::Acronym).unwrap_err().to_string().contains("16"));
+    assert!(
+        read_grasp_file(&path, GraspFrame::Acronym, GraspsGivenIn::Object, &SourceFrame::IDENTITY)
+            .unwrap_err()
+            .to_string()
+            .contains("16")
+    );
     let mut bad = row.clone();
     bad[0] = "2.0".into();
     std::fs::write(&path, format!("{}\n{}\n", header.join(","), bad.join(","))).unwrap();
-    assert!(read_grasp_file(&path, GraspFrame::Ngdf).unwrap_err().to_string().contains("row 1"));
+    assert!(
+        read_grasp_file(&path, GraspFrame::Ngdf, GraspsGivenIn::Object, &SourceFrame::IDENTITY)
+            .unwrap_err()
+            .to_string()
+            .contains("row 1")
+    );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn grasps_given_in_the_source_mesh_frame_land_where_they_were_on_the_imported_object() {
+    // The cylinder as a file would hold it: in millimetres, 4 cm off its axis and 3 cm up.
+    let source = TriMesh::cylinder(0.025, 0.12, 48);
+    let offset = Vector3::new(0.04, -0.01, 0.03);
+    let to_file = |p: &Point3<f64>| Point3::from((p.coords + offset) * 1000.0);
+    let file_mesh = TriMesh {
+        vertices: source.vertices.iter().map(to_file).collect(),
+        triangles: source.triangles.clone(),
+    };
+    let opts = ngdf::objects::import::ImportOptions { scale: 0.001, ..Default::default() };
+    let (mesh, report) =
+        ngdf::objects::import::repair_mesh(file_mesh.clone(), &opts, "cylinder file").unwrap();
+    let frame = report.source_frame(&opts);
+    let asset = ObjectAsset::build(
+        "cylinder",
+        ObjectSource::File { path: "cylinder.stl".into(), sha256: "0".into(), options: opts, report },
+        mesh,
+        ObjectPhysics::default(),
+    )
+    .unwrap();
+    assert_eq!(asset.source_frame(), frame);
+    // Grasps across the cylinder at several heights and angles (tcp on its axis, pads closing
+    // on the surface points either side), given in the file's frame (ngdf hand frame).
+    let grasps: Vec<(Pose, Point3<f64>)> = (0..8)
+        .map(|k| {
+            let angle = k as f64 * 0.7;
+            let radial = Vector3::new(angle.cos(), angle.sin(), 0.0);
+            let centre = Point3::new(0.0, 0.0, 0.02 + 0.01 * k as f64);
+            let g = grasp_at(centre, -radial, Vector3::z().cross(&radial));
+            let in_file = Pose::from_parts(
+                Translation3::from(to_file(&Point3::from(g.translation.vector)).coords),
+                g.rotation,
+            );
+            (in_file, centre)
+        })
+        .collect();
+    let header: Vec<String> = (0..16).map(|k| format!("m{}{}", k / 4, k % 4)).collect();
+    let mut csv = header.join(",") + "\n";
+    for (g, _) in &grasps {
+        let m = ngdf::geometry::pose::to_matrix(g);
+        csv += &(0..16).map(|k| format!("{:.17e}", m[(k / 4, k % 4)])).collect::<Vec<_>>().join(",");
+        csv += "\n";
+    }
+    let dir = std::env::temp_dir().join(format!("ngdf-frames-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("grasps.csv");
+    std::fs::write(&path, csv).unwrap();
+    let (moved, origin) =
+        read_grasp_file(&path, GraspFrame::Ngdf, GraspsGivenIn::SourceMesh, &asset.source_frame()).unwrap();
+    let (unmoved, _) =
+        read_grasp_file(&path, GraspFrame::Ngdf, GraspsGivenIn::Object, &SourceFrame::IDENTITY).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(matches!(origin, GraspOrigin::Imported { moved_by: Some(_), .. }));
+    // Mesh and grasps move together: every file vertex lands on the imported mesh's vertex,
+    // and every grasp on the same point of the object (here the cylinder's own frame again).
+    for v in &file_mesh.vertices {
+        let moved_v = frame.point(v);
+        let nearest = asset.mesh.vertices.iter().map(|w| (w - moved_v).norm()).fold(f64::INFINITY, f64::min);
+        assert!(nearest < 1e-9, "file vertex {v} lands {nearest} m from the imported mesh");
+    }
+    for (c, (g, centre)) in moved.iter().zip(&grasps) {
+        let tcp = c.pose * Point3::new(0.0, 0.0, TCP_OFFSET_M);
+        assert!((tcp - frame.point(&to_file(centre))).norm() < 1e-9);
+        assert!((tcp - centre).norm() < 1e-9, "tcp {tcp} for {centre}");
+        assert!(c.pose.rotation.angle_to(&g.rotation) < 1e-12);
+    }
+    // The moved set fits its object; the same file taken as object-frame poses does not, and
+    // the refusal names the count.
+    let fit = grasp_fit(&asset, &moved).unwrap();
+    assert!(fit.fits() && fit.closing_on_nothing == 0, "{fit:?}");
+    let misfit = grasp_fit(&asset, &unmoved).unwrap();
+    assert!(!misfit.fits(), "{misfit:?}");
+    let e = misfit.check("grasp file grasps.csv", "cylinder").unwrap_err().to_string();
+    assert!(e.contains("grasps.csv") && e.contains(&format!("{} of 8", misfit.closing_on_nothing)), "{e}");
 }

@@ -125,7 +125,12 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
             contact_cosine: Some(-1.0),
         })
         .collect();
-    let origin = GraspOrigin::Imported { path: "test".into(), sha256: "0".into(), frame: "ngdf".into() };
+    let origin = GraspOrigin::Imported {
+        path: "test".into(),
+        sha256: "0".into(),
+        frame: "ngdf".into(),
+        moved_by: None,
+    };
     let table = GraspTable::new(&asset, origin, ShakeParams::default(), vec![], records);
     let spec = TrainingSetSpec {
         queries: 1500,

@@ -142,7 +142,8 @@ fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
         for p in &parts {
             assert!(p.topology().is_watertight() && p.signed_volume() > 0.0);
         }
-        let (asset, body) = object_mjcf("obj", &parts, &ObjectPhysics::default(), &Pose::identity()).unwrap();
+        let (asset, body) =
+            object_mjcf("obj", &parts, &ObjectPhysics::default(), None, &Pose::identity()).unwrap();
         let xml = add_sections(&Panda::hand_scene_xml_with(&body).unwrap(), &asset).unwrap();
         let scene = Scene::from_xml_str(&xml, "hand with a decomposed object").unwrap();
         let obj = scene.id(ObjKind::Body, "obj").unwrap();

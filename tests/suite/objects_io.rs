@@ -1,8 +1,10 @@
 //! Objects on disk: OBJ/STL import and export with repairs, and asset folders.
 
+use nalgebra::{Point3, Vector3};
 use ngdf::geometry::Pose;
+use ngdf::objects::TriMesh;
 use ngdf::objects::asset::ObjectAsset;
-use ngdf::objects::import::{ImportOptions, import_mesh, to_obj, to_stl};
+use ngdf::objects::import::{ImportOptions, import_mesh, repair_mesh, to_obj, to_stl};
 use ngdf::objects::{DEFAULT_CELL_M, Family, make_mesh};
 use ngdf::robot::Panda;
 use ngdf::robot::panda::add_sections;
@@ -87,7 +89,7 @@ fn import_repairs_seams_strays_and_units_and_says_so() {
     std::fs::write(&open_path, open).unwrap();
     let (_, report) = import_mesh(&open_path, &opts).unwrap();
     assert!(!report.watertight && report.warnings[0].contains("boundary_edges"), "{report:?}");
-    let e = ObjectAsset::from_file("open", &open_path, opts).unwrap_err().to_string();
+    let e = ObjectAsset::from_file("open", &open_path, opts, Default::default()).unwrap_err().to_string();
     assert!(e.contains("not watertight"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -129,7 +131,7 @@ fn unusable_mesh_files_are_refused_by_name_and_fault() {
     let path = dir.join("flat.obj");
     std::fs::write(&path, "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nf 1 2 3\nf 1 3 2\n").unwrap();
     let e = import_mesh(&path, &ImportOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("flat.obj") && (e.contains("no volume") || e.contains("across")), "{e}");
+    assert!(e.contains("flat.obj") && e.contains("no triangle is left"), "{e}");
     let e = import_mesh(dir.join("missing.obj"), &ImportOptions::default()).unwrap_err().to_string();
     assert!(e.contains("missing.obj"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -167,4 +169,151 @@ fn asset_folder_round_trips_and_loads_into_mujoco() {
     let scene = Scene::from_xml_str(&xml, "hand and mug_3").unwrap();
     let summary = ngdf::sim::scene::step_summary(&scene, 10).unwrap();
     assert_eq!(summary.bodies, 1 + 1 + 3 + 1, "world, target, hand + fingers, mug");
+    // MuJoCo simulates the mesh's own mass distribution (not the convex parts', which fill
+    // the mug's cavity): the protocol's 0.5 kg, the principal moments of the mesh's inertia.
+    let m = scene.model();
+    let body = scene.id(ngdf::sim::scene::ObjKind::Body, "mug_3").unwrap();
+    assert!((m.body_mass()[body] - 0.5).abs() < 1e-12);
+    let inertia = nalgebra::Matrix3::from_fn(|r, c| back.manifest.inertia_kg_m2[r][c]);
+    let mut expected: Vec<f64> = inertia.symmetric_eigenvalues().iter().copied().collect();
+    let mut got = m.body_inertia()[body].to_vec();
+    expected.sort_by(f64::total_cmp);
+    got.sort_by(f64::total_cmp);
+    for (g, e) in got.iter().zip(&expected) {
+        assert!((g / e - 1.0).abs() < 1e-6, "principal moments {got:?} vs the mesh's {expected:?}");
+    }
+}
+
+/// A closed 6 cm x 10 cm cylinder carrying every defect the import repairs, each once: a
+/// duplicate face, a face glued to its reverse along a surface edge (the two-triangle sliver
+/// of real household meshes), a fin hanging off an edge, and a needle triangle (a vertex
+/// 1e-8 m off the edge it splits). Returns (the mesh, the clean cylinder's triangle count).
+fn cylinder_with_defects() -> (TriMesh, usize) {
+    let mut m = TriMesh::cylinder(0.03, 0.1, 24);
+    let clean = m.triangles.len();
+    let add = |m: &mut TriMesh, p: Point3<f64>| {
+        m.vertices.push(p);
+        (m.vertices.len() - 1) as u32
+    };
+    // The needle: triangle t1 = (a, b, c) becomes (a, n, c) + (n, b, c), and the needle
+    // (n, a, b) fills the gap to the neighbour across a-b.
+    let t1 = m.triangles[0];
+    let [a, b, c] = t1;
+    let (pa, pb) = (m.vertices[a as usize], m.vertices[b as usize]);
+    let off = (pb - pa).cross(&Vector3::z()).normalize() * 1e-8;
+    let n = add(&mut m, Point3::from((pa.coords + pb.coords) / 2.0 + off));
+    m.triangles[0] = [a, n, c];
+    m.triangles.push([n, b, c]);
+    m.triangles.push([n, a, b]);
+    // A duplicate of another face.
+    let dup = m.triangles[5];
+    m.triangles.push(dup);
+    // The glued sliver: a face on a surface edge and its reverse.
+    let [d, e, _] = m.triangles[9];
+    let x = add(&mut m, Point3::new(0.0, 0.0, 0.3));
+    m.triangles.push([d, e, x]);
+    m.triangles.push([d, x, e]);
+    // A fin on another edge.
+    let [f, g, _] = m.triangles[14];
+    let y = add(&mut m, Point3::new(0.2, 0.0, 0.05));
+    m.triangles.push([f, g, y]);
+    (m, clean)
+}
+
+#[test]
+fn import_removes_duplicates_glued_slivers_fins_and_needles_and_counts_each() {
+    let (mesh, clean) = cylinder_with_defects();
+    let reference = TriMesh::cylinder(0.03, 0.1, 24).signed_volume();
+    assert!(mesh.topology().non_manifold_edges > 0, "{:?}", mesh.topology());
+    let opts = ImportOptions { recentre: false, ..ImportOptions::default() };
+    let (fixed, report) = repair_mesh(mesh, &opts, "defect fixture").unwrap();
+    assert!(report.watertight, "{report:?}");
+    assert_eq!(
+        (
+            report.duplicate_triangles,
+            report.reversed_duplicate_triangles,
+            report.fin_triangles,
+            report.sliver_triangles
+        ),
+        (1, 2, 1, 1),
+        "{report:?}"
+    );
+    // The needle's neighbour was split at the needle's corner: two triangles more than the
+    // clean cylinder, the same volume.
+    assert_eq!(fixed.triangles.len(), clean + 2);
+    // (The needle's corner sits 1e-8 m off the edge: the split moves the surface by that.)
+    assert!((fixed.signed_volume() / reference - 1.0).abs() < 1e-7);
+    // Each repair alone, too: the sliver pair by itself leaves the cylinder's own faces.
+    let mut only_sliver = TriMesh::cylinder(0.03, 0.1, 24);
+    let [d, e, _] = only_sliver.triangles[3];
+    only_sliver.vertices.push(Point3::new(0.0, 0.1, 0.3));
+    let x = (only_sliver.vertices.len() - 1) as u32;
+    only_sliver.triangles.extend([[d, e, x], [d, x, e]]);
+    let (fixed, report) = repair_mesh(only_sliver, &opts, "sliver fixture").unwrap();
+    assert!(report.watertight && report.reversed_duplicate_triangles == 2, "{report:?}");
+    assert_eq!(fixed.triangles.len(), clean);
+}
+
+#[test]
+fn an_open_main_surface_is_still_refused_with_its_fault_named() {
+    let (mut mesh, _) = cylinder_with_defects();
+    mesh.triangles.remove(20); // a hole in the surface itself
+    let (_, report) = repair_mesh(mesh.clone(), &ImportOptions::default(), "holed fixture").unwrap();
+    assert!(!report.watertight, "{report:?}");
+    // The fin stays when stripping it cannot close the surface: the report names the hole.
+    assert_eq!(report.fin_triangles, 0);
+    assert!(report.warnings.iter().any(|w| w.contains("boundary_edges")), "{report:?}");
+    let dir = tmp_dir("holed");
+    let path = dir.join("holed.obj");
+    std::fs::write(&path, to_obj(&mesh)).unwrap();
+    let e = ObjectAsset::from_file("holed", &path, ImportOptions::default(), Default::default())
+        .unwrap_err()
+        .to_string();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(e.contains("holed.obj") && e.contains("not watertight"), "{e}");
+}
+
+#[test]
+fn object_import_of_a_sliver_glued_mesh_succeeds_with_the_repairs_in_its_manifest() {
+    let dir = tmp_dir("sliver-cli");
+    let (mesh, _) = cylinder_with_defects();
+    // In millimetres, off-centre: the import scales and shifts it.
+    let mm = TriMesh {
+        vertices: mesh
+            .vertices
+            .iter()
+            .map(|p| Point3::from((p.coords + Vector3::new(0.05, 0.0, 0.02)) * 1000.0))
+            .collect(),
+        triangles: mesh.triangles.clone(),
+    };
+    let path = dir.join("glued.stl");
+    std::fs::write(&path, to_stl(&mm).unwrap()).unwrap();
+    let out = dir.join("asset");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_ngdf"))
+        .args([
+            "object",
+            "import",
+            path.to_str().unwrap(),
+            "--scale",
+            "0.001",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&status.stdout).to_string();
+    assert!(status.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&status.stderr));
+    let asset = ObjectAsset::load(&out).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source else {
+        panic!("an imported asset records its file")
+    };
+    assert!(report.reversed_duplicate_triangles == 2 && report.fin_triangles == 1, "{report:?}");
+    // The manifest records the frame: 1 mm per unit, and the shift that re-centred it.
+    let frame = asset.source_frame();
+    assert_eq!(frame.scale, 0.001);
+    assert!(
+        (frame.translation_m[0] + 0.05).abs() < 1e-6 && (frame.translation_m[2] + 0.02).abs() < 1e-6,
+        "{frame:?}"
+    );
 }

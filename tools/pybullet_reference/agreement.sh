@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Our shaking labels against the PyBullet reference on the three families:
+#   tools/pybullet_reference/agreement.sh [COUNT] [TRIAL] [SEEDS] [IMPORTED]
+# COUNT candidates per object (default 400), TRIAL as `ngdf grasps relabel --trial` takes it
+# (default: default), SEEDS the family seeds (default "0"), IMPORTED family:seed pairs (e.g.
+# "mug:5 bottle:7") whose meshes go through `ngdf object import` as a scanned file would (in
+# millimetres, off-centre, with a glued sliver: as_scanned.py). Objects, candidates and the
+# reference labels are cached under runs/reference/ (the reference depends only on them);
+# our labels go to runs/reference/ours/<TRIAL's hash>/. Prints the agreement table (compare.py).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+count="${1:-400}"
+trial="${2:-default}"
+seeds="${3:-0}"
+imported="${4:-}"
+venv="${NGDF_PYBULLET_VENV:-$HOME/.cache/ngdf/pybullet-venv}"
+[[ -x "$venv/bin/python" ]] || scripts/setup-pybullet.sh >&2
+cargo build --release --locked --bin ngdf >&2
+ngdf=target/release/ngdf
+[[ -n "${CARGO_TARGET_DIR:-}" ]] && ngdf="$CARGO_TARGET_DIR/release/ngdf"
+root=runs/reference
+tag=$(printf '%s' "$trial" | sha256sum | cut -c1-12)
+args=()
+for family in bottle bowl mug; do
+  for seed in $seeds; do
+    name="${family}_${seed}"
+    obj="$root/objects/$name"
+    [[ -f "$obj/manifest.json" ]] || "$ngdf" object make --family "$family" --seed "$seed" --out "$obj" >&2
+    ours="$root/ours/$tag/${name}_n${count}"
+    [[ -f "$ours/manifest.json" ]] || "$ngdf" grasps relabel "$obj" --count "$count" --seed "$seed" --trial "$trial" --out "$ours" >&2
+    ref="$root/pybullet/${name}_n${count}.csv"
+    [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
+    args+=("$name" "$ours" "$ref")
+  done
+done
+for spec in $imported; do
+  family="${spec%%:*}"; seed="${spec##*:}"
+  made="$root/objects/${family}_${seed}"
+  [[ -f "$made/manifest.json" ]] || "$ngdf" object make --family "$family" --seed "$seed" --out "$made" >&2
+  name="imported_${family}_${seed}"
+  obj="$root/objects/$name"
+  if [[ ! -f "$obj/manifest.json" ]]; then
+    "$venv/bin/python" tools/pybullet_reference/as_scanned.py "$made" "$root/$name.obj"
+    "$ngdf" object import "$root/$name.obj" --scale 0.001 --out "$obj" >&2
+  fi
+  ours="$root/ours/$tag/${name}_n${count}"
+  [[ -f "$ours/manifest.json" ]] || "$ngdf" grasps relabel "$obj" --count "$count" --seed "$seed" --trial "$trial" --out "$ours" >&2
+  ref="$root/pybullet/${name}_n${count}.csv"
+  [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
+  args+=("$name" "$ours" "$ref")
+done
+echo "trial: $trial ($tag)"
+"$venv/bin/python" tools/pybullet_reference/compare.py "${args[@]}"
