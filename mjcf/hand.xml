@@ -8,7 +8,7 @@
 -->
 <mujoco model="panda_hand">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="3" gravity="0 0 0"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="0" gravity="0 0 0"/>
 
   <default>
     <default class="panda">

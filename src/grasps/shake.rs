@@ -109,10 +109,29 @@ pub struct ShakeParams {
     /// unbounded): the Panda's joint 7 reaches 20 rad/s^2 at most.
     #[serde(default)]
     pub hand_max_angular_accel_rad_s2: f64,
+    /// The hand's largest speed along its approach axis (m/s; 0: unbounded): the Panda's
+    /// end effector moves at 1.7 m/s at most.
+    #[serde(default)]
+    pub hand_max_speed_m_s: f64,
+    /// The hand's largest angular speed about its approach axis (rad/s; 0: unbounded): the
+    /// Panda's joint 7 turns at 2.61 rad/s at most.
+    #[serde(default)]
+    pub hand_max_angular_speed_rad_s: f64,
     /// The force each finger squeezes with once it meets the object (N). The Panda hand holds
     /// 70 N continuously and 140 N at most.
     #[serde(default = "first_finger_force_n")]
     pub finger_force_n: f64,
+    /// MuJoCo's multi-point convex collision (`multiccd`, MuJoCo's default) for the finger and
+    /// object contacts; off, each convex pair touches at one point. Off by default: against the
+    /// PyBullet reference it agreed as well or better (0.912 against 0.899 on 1200 grasps) at
+    /// twice the trials per second.
+    #[serde(default = "yes")]
+    pub multiccd: bool,
+    /// MuJoCo's no-slip solver passes after each step (the first release ran 3). None by
+    /// default: against the PyBullet reference they changed the agreement by 0.005 and cost
+    /// a quarter of the step.
+    #[serde(default = "first_noslip_iterations")]
+    pub noslip_iterations: u32,
     /// End a trial at the first step its fingers break the success rule, instead of at the
     /// end of the stage: a jaw shut on nothing does not reopen, so the label is the same, in
     /// a fraction of the steps.
@@ -130,6 +149,10 @@ fn first_timestep_s() -> f64 {
 
 fn first_pad_torsion_m() -> f64 {
     0.01
+}
+
+fn first_noslip_iterations() -> u32 {
+    3
 }
 
 fn first_finger_force_n() -> f64 {
@@ -159,7 +182,11 @@ impl Default for ShakeParams {
             finger_force_n: 70.0,
             hand_max_accel_m_s2: 13.0,
             hand_max_angular_accel_rad_s2: 20.0,
+            hand_max_speed_m_s: 1.7,
+            hand_max_angular_speed_rad_s: 2.61,
             early_exit: true,
+            multiccd: false,
+            noslip_iterations: 0,
         }
     }
 }
@@ -177,8 +204,12 @@ impl ShakeParams {
             timestep_s: first_timestep_s(),
             pad_torsion_m: first_pad_torsion_m(),
             early_exit: false,
+            multiccd: true,
+            noslip_iterations: first_noslip_iterations(),
             hand_max_accel_m_s2: 0.0,
             hand_max_angular_accel_rad_s2: 0.0,
+            hand_max_speed_m_s: 0.0,
+            hand_max_angular_speed_rad_s: 0.0,
             ..ShakeParams::default()
         }
     }
@@ -210,6 +241,8 @@ impl ShakeParams {
             ("pad_torsion_m", self.pad_torsion_m),
             ("hand_max_accel_m_s2", self.hand_max_accel_m_s2),
             ("hand_max_angular_accel_rad_s2", self.hand_max_angular_accel_rad_s2),
+            ("hand_max_speed_m_s", self.hand_max_speed_m_s),
+            ("hand_max_angular_speed_rad_s", self.hand_max_angular_speed_rad_s),
         ];
         for (name, v) in non_negative {
             if !(v >= 0.0 && v.is_finite()) {
@@ -374,6 +407,8 @@ impl ShakeScene {
             return Err(Error::invalid("shaking scene", "gravity must be off (mjcf/hand.xml)"));
         }
         scene.set_timestep(params.timestep_s)?;
+        scene.set_multiccd(params.multiccd);
+        scene.set_noslip_iterations(params.noslip_iterations);
         for pad in ["left_pad", "right_pad"] {
             let g = scene.id(ObjKind::Geom, pad)?;
             let mut friction = scene.model().geom_friction()[g];
@@ -444,6 +479,11 @@ impl ShakeScene {
             ("solver.impratio".into(), opt.impratio),
             ("solver.noslip_iterations".into(), opt.noslip_iterations as f64),
             ("solver.iterations".into(), opt.iterations as f64),
+            (
+                "solver.multiccd (0 off, 1 on)".into(),
+                ((opt.disableflags & mujoco_rs::mujoco_c::mjtDisableBit::mjDSBL_MULTICCD as i32) == 0) as u8
+                    as f64,
+            ),
             ("gravity_z_m_s2".into(), opt.gravity[2]),
             ("hand.mass_kg".into(), m.body_mass()[self.hand_body]),
             ("finger.mass_kg".into(), m.body_mass()[self.finger_bodies[0]]),
@@ -488,6 +528,8 @@ impl ShakeScene {
             ("trial.early_exit (0 no, 1 yes)".into(), p.early_exit as u8 as f64),
             ("trial.hand_max_accel_m_s2 (0 unbounded)".into(), p.hand_max_accel_m_s2),
             ("trial.hand_max_angular_accel_rad_s2 (0 unbounded)".into(), p.hand_max_angular_accel_rad_s2),
+            ("trial.hand_max_speed_m_s (0 unbounded)".into(), p.hand_max_speed_m_s),
+            ("trial.hand_max_angular_speed_rad_s (0 unbounded)".into(), p.hand_max_angular_speed_rad_s),
             ("trial.finger_force_n".into(), p.finger_force_n),
         ]);
         v
@@ -590,6 +632,7 @@ impl ShakeScene {
         let alpha = if p.hand_lag_s > 0.0 { 1.0 - (-dt / p.hand_lag_s).exp() } else { 1.0 };
         // The largest change of the setpoint's velocity per step, along and about the axis.
         let dv_max = [p.hand_max_accel_m_s2 * dt, p.hand_max_angular_accel_rad_s2 * dt];
+        let v_max = [p.hand_max_speed_m_s, p.hand_max_angular_speed_rad_s];
         let mut velocity = [0.0f64; 2];
         let mut setpoint = [0.0f64; 2];
         let mut command = [0.0f64; 2];
@@ -621,6 +664,9 @@ impl ShakeScene {
                         let wanted = alpha * (command[k] - setpoint[k]) / dt;
                         let dv = wanted - velocity[k];
                         velocity[k] += if dv_max[k] > 0.0 { dv.clamp(-dv_max[k], dv_max[k]) } else { dv };
+                        if v_max[k] > 0.0 {
+                            velocity[k] = velocity[k].clamp(-v_max[k], v_max[k]);
+                        }
                         setpoint[k] += velocity[k] * dt;
                     }
                     let target = self.rest * offset_pose(setpoint);

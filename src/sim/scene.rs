@@ -105,6 +105,27 @@ impl Scene {
         Ok(())
     }
 
+    /// Turns MuJoCo's multi-point convex collision (`multiccd`, on by default) on or off: off,
+    /// a pair of convex geoms touches at one point.
+    pub fn set_multiccd(&mut self, on: bool) {
+        let bit = mujoco_rs::mujoco_c::mjtDisableBit::mjDSBL_MULTICCD as i32;
+        // SAFETY: a plain bit field of mjOption; `&mut self` proves no MjData borrows it.
+        unsafe {
+            let opt = &mut self.model.ffi_mut().opt;
+            if on {
+                opt.disableflags &= !bit;
+            } else {
+                opt.disableflags |= bit;
+            }
+        }
+    }
+
+    /// Sets the passes of MuJoCo's no-slip solver after each step (0: none).
+    pub fn set_noslip_iterations(&mut self, iterations: u32) {
+        // SAFETY: a plain numeric field of mjOption; `&mut self` proves no MjData borrows it.
+        unsafe { self.model.ffi_mut().opt.noslip_iterations = iterations.min(i32::MAX as u32) as i32 };
+    }
+
     /// Sets geom `geom`'s friction (sliding, torsional (m), rolling (m)).
     pub fn set_geom_friction(&mut self, geom: usize, friction: [f64; 3]) -> Result<()> {
         let ngeom = self.model.ffi().ngeom as usize;

@@ -86,19 +86,54 @@ fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_as_the_origina
     let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
     assert!(outcome.success, "{outcome:?}");
     assert!((outcome.final_gap_m - 0.05).abs() < 0.005, "jaw gap {} on a 5 cm cylinder", outcome.final_gap_m);
-    // The hand lags its commands as the original's position-controlled arm did (0.1 s): it
-    // travels what a first-order lag travels of each ramp, about half the commanded shake.
+    // The hand lags its commands as the original's position-controlled arm did (0.1 s), at
+    // no more than the Panda's speeds and accelerations: along the axis it travels at least
+    // what a first-order lag travels of each ramp (about half the commanded shake), and a
+    // little more, since it cannot stop dead when a leg turns back. About the axis the
+    // Panda's joint 7 (20 rad/s^2, 2.61 rad/s) allows less than a third of the original's roll.
     let (linear, slow, roll) = reached(&trace, &shake.rest_pose());
     let tau = params.hand_lag_s;
-    let expect_linear = lagged_ramp(params.linear_m, params.linear_s, tau);
-    let expect_slow = lagged_ramp(params.linear_m, params.linear_s * params.slow_factor, tau);
-    let expect_roll = lagged_ramp(params.roll_rad, params.roll_s, tau);
-    assert!(
-        (linear - expect_linear).abs() < 0.003,
-        "linear shake reached {linear}, a 0.1 s lag {expect_linear}"
-    );
-    assert!((slow - expect_slow).abs() < 0.003, "slow shake reached {slow}, a 0.1 s lag {expect_slow}");
-    assert!((roll - expect_roll).abs() < 0.03, "roll reached {roll} rad, a 0.1 s lag {expect_roll}");
+    let expect = [
+        (linear, lagged_ramp(params.linear_m, params.linear_s, tau), "linear shake"),
+        (slow, lagged_ramp(params.linear_m, params.linear_s * params.slow_factor, tau), "slow shake"),
+    ];
+    for (got, lag, what) in expect {
+        assert!(got > lag - 0.002 && got < lag + 0.03, "{what} reached {got}, a 0.1 s lag {lag}");
+    }
+    assert!(roll > 0.3 && roll < 0.5, "roll reached {roll} rad");
+    // Speeds and accelerations of the setpoints' path (10 ms differences), within the bounds.
+    let rest = shake.rest_pose();
+    let dt = params.timestep_s;
+    let w = 5;
+    let along: Vec<f64> = trace.iter().map(|s| (rest.inverse() * s.target).translation.z).collect();
+    let about: Vec<f64> = trace
+        .iter()
+        .map(|s| {
+            let x = (rest.inverse() * s.target).rotation * Vector3::x();
+            x.y.atan2(x.x)
+        })
+        .collect();
+    let peak = |x: &[f64], order: i32| {
+        (w..x.len() - w)
+            .map(|i| {
+                let d =
+                    if order == 1 { (x[i + w] - x[i - w]) / 2.0 } else { x[i + w] - 2.0 * x[i] + x[i - w] };
+                (d / (w as f64 * dt).powi(order)).abs()
+            })
+            .fold(0.0, f64::max)
+    };
+    let bounds = [
+        (peak(&along, 1), params.hand_max_speed_m_s, "speed (m/s)"),
+        (peak(&along, 2), params.hand_max_accel_m_s2, "acceleration (m/s^2)"),
+        (peak(&about, 1), params.hand_max_angular_speed_rad_s, "angular speed (rad/s)"),
+        (peak(&about, 2), params.hand_max_angular_accel_rad_s2, "angular acceleration (rad/s^2)"),
+    ];
+    for (got, bound, what) in bounds {
+        assert!(
+            got <= bound * 1.01 && got > 0.3 * bound,
+            "the hand's peak {what} {got} against its bound {bound}"
+        );
+    }
     // The weld follows the lagging setpoint closely.
     let worst = trace
         .iter()

@@ -19,15 +19,23 @@ cargo build --release --locked --bin ngdf >&2
 ngdf=target/release/ngdf
 [[ -n "${CARGO_TARGET_DIR:-}" ]] && ngdf="$CARGO_TARGET_DIR/release/ngdf"
 root=runs/reference
-tag=$(printf '%s' "$trial" | sha256sum | cut -c1-12)
+tag=$( (printf "%s" "$trial"; sha256sum < "$ngdf") | sha256sum | cut -c1-12)  # a new binary relabels anew
 args=()
+# One thread, so the log's trials/s is per core.
+relabel() {
+  if [[ ! -f "$3/manifest.json" ]]; then
+    mkdir -p "$(dirname "$3")"
+    "$ngdf" grasps relabel "$1" --count "$count" --seed "$2" --trial "$trial" --threads 1 --out "$3" > "$3.log" 2>&1 \
+      || { cat "$3.log" >&2; exit 1; }
+  fi
+}
 for family in bottle bowl mug; do
   for seed in $seeds; do
     name="${family}_${seed}"
     obj="$root/objects/$name"
     [[ -f "$obj/manifest.json" ]] || "$ngdf" object make --family "$family" --seed "$seed" --out "$obj" >&2
     ours="$root/ours/$tag/${name}_n${count}"
-    [[ -f "$ours/manifest.json" ]] || "$ngdf" grasps relabel "$obj" --count "$count" --seed "$seed" --trial "$trial" --out "$ours" >&2
+    relabel "$obj" "$seed" "$ours"
     ref="$root/pybullet/${name}_n${count}.csv"
     [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
     args+=("$name" "$ours" "$ref")
@@ -44,10 +52,13 @@ for spec in $imported; do
     "$ngdf" object import "$root/$name.obj" --scale 0.001 --out "$obj" >&2
   fi
   ours="$root/ours/$tag/${name}_n${count}"
-  [[ -f "$ours/manifest.json" ]] || "$ngdf" grasps relabel "$obj" --count "$count" --seed "$seed" --trial "$trial" --out "$ours" >&2
+  relabel "$obj" "$seed" "$ours"
   ref="$root/pybullet/${name}_n${count}.csv"
   [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
   args+=("$name" "$ours" "$ref")
 done
 echo "trial: $trial ($tag)"
+for ((k = 0; k < ${#args[@]}; k += 3)); do
+  echo "ngdf, ${args[k]}: $(grep -ho '[0-9]* trials run in [0-9.]* s ([0-9]* trials/s)' "${args[k+1]}.log" 2>/dev/null || echo 'labels from an earlier run')"
+done
 "$venv/bin/python" tools/pybullet_reference/compare.py "${args[@]}"
