@@ -12,10 +12,16 @@
 //! After each stage the grasp holds if both fingers are still open by more than 1 mm (the
 //! original's rule; [`ShakeParams::require_touch`] adds the first release's "and touching both
 //! fingers"). The commands are the original's: each leg a constant-velocity ramp from where the
-//! hand is, and the hand lags them as the original's position-controlled arm did (a first-order
-//! lag of 0.1 s, [`ShakeParams::hand_lag_s`]): it travels about half of each commanded shake, at
-//! a bounded acceleration, where a stiff weld had snapped a 0.5 kg object through 180 deg in
-//! 0.15 s. The trial can record the hand's actual path, and tests check its amplitudes.
+//! hand is. The hand follows them as a real arm does: the original's lag (its position motors
+//! made a first-order lag of 0.1 s, [`ShakeParams::hand_lag_s`]) within the Panda's speed and
+//! acceleration limits. It travels about 0.095 m of each linear shake and 0.45 rad of the roll,
+//! where the first release's stiff weld snapped a 0.5 kg object through 180 deg in 0.15 s (and
+//! the original's arm, at over 1000 rad/s^2, through 1.5 rad). The trial can record the hand's
+//! actual path, and tests check its amplitudes, speeds and accelerations.
+//!
+//! The defaults were checked against the original's protocol run in PyBullet
+//! (tools/pybullet_reference/): each choice kept only where the labels agreed as well or
+//! better, never tuned to one object.
 //!
 //! Every physical parameter in force (the hand's and the object's from the MJCF, the solver's,
 //! the trial's) is read back from the compiled model by [`ShakeScene::physical_parameters`]

@@ -6,7 +6,8 @@
 OURS_DIR is an ngdf grasp table folder (grasps.parquet), REFERENCE.csv what shake.py wrote for
 the same candidates. Prints one markdown row per object and one for all of them together:
 n, agreement, Cohen's kappa, each simulator's positive rate, the failures by stage of each, and
-(for the grasps both simulated to the end of a stage) the agreement on whether it failed there.
+per stage, of the grasps both simulators brought to it, the share on whose failing there they
+agree.
 """
 
 import csv
@@ -45,8 +46,16 @@ def row(name, pairs):
     agree = sum(x == y for x, y in zip(a, b)) / max(n, 1)
     fails = lambda which, k: sum(1 for p in pairs if p[which][1] == k)
     stages = " / ".join(f"{fails(0, s)}:{fails(1, s)}" for s in STAGES)
+    # Per stage: of the grasps both simulators brought to it, the share on whose failing there
+    # they agree.
+    per_stage = []
+    for k, st in enumerate(STAGES):
+        reached = [p for p in pairs if all(p[w][1] not in STAGES[:k] for w in (0, 1))]
+        same = sum((p[0][1] == st) == (p[1][1] == st) for p in reached)
+        per_stage.append(f"{same / len(reached):.2f}" if reached else "-")
     return (
-        f"| {name} | {n} | {agree:.3f} | {kappa(a, b):.3f} | {sum(a) / max(n, 1):.3f} | {sum(b) / max(n, 1):.3f} | {stages} |"
+        f"| {name} | {n} | {agree:.3f} | {kappa(a, b):.3f} | {sum(a) / max(n, 1):.3f} | {sum(b) / max(n, 1):.3f} "
+        f"| {stages} | {' / '.join(per_stage)} |"
     )
 
 
@@ -54,8 +63,11 @@ def main():
     args = sys.argv[1:]
     if len(args) == 0 or len(args) % 3:
         sys.exit(__doc__)
-    print("| object | n | agreement | kappa | positive rate (ngdf) | positive rate (PyBullet) | failures ngdf:PyBullet (close / linear / roll / slow_linear) |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| object | n | agreement | kappa | positive rate (ngdf) | positive rate (PyBullet) "
+        "| failures ngdf:PyBullet (close / linear / roll / slow_linear) | agreement per stage |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     everything = []
     for k in range(0, len(args), 3):
         pairs = load(args[k + 1], args[k + 2])
