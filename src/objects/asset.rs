@@ -48,6 +48,16 @@ pub enum ObjectSource {
     },
 }
 
+impl ObjectSource {
+    /// The transform from the source's frame to the object frame its import applied.
+    fn frame(&self) -> SourceFrame {
+        match self {
+            ObjectSource::File { options, report, .. } => report.source_frame(options),
+            ObjectSource::Family { .. } | ObjectSource::Primitive { .. } => SourceFrame::IDENTITY,
+        }
+    }
+}
+
 /// The manifest of an asset folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -112,10 +122,7 @@ impl ObjectAsset {
         let inertia = mesh
             .inertia_about_centroid(physics.mass_kg)
             .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
-        let source_to_object = Some(match &source {
-            ObjectSource::File { options, report, .. } => report.source_frame(options),
-            ObjectSource::Family { .. } | ObjectSource::Primitive { .. } => SourceFrame::IDENTITY,
-        });
+        let source_to_object = Some(source.frame());
         let manifest = Manifest {
             name: name.to_string(),
             source_to_object,
@@ -208,10 +215,7 @@ impl ObjectAsset {
 
     /// The transform from the source file's frame to the object frame (see [`SourceFrame`]).
     pub fn source_frame(&self) -> SourceFrame {
-        self.manifest.source_to_object.unwrap_or(match &self.manifest.source {
-            ObjectSource::File { options, report, .. } => report.source_frame(options),
-            ObjectSource::Family { .. } | ObjectSource::Primitive { .. } => SourceFrame::IDENTITY,
-        })
+        self.manifest.source_to_object.unwrap_or_else(|| self.manifest.source.frame())
     }
 
     /// The object as MJCF (`<asset>`, `<body>`) placed at `pose`; see [`object_mjcf`].

@@ -21,41 +21,39 @@ ngdf=target/release/ngdf
 root=runs/reference
 tag=$( (printf "%s" "$trial"; sha256sum < "$ngdf") | sha256sum | cut -c1-12)  # a new binary relabels anew
 args=()
-# One thread, so the log's trials/s is per core.
-relabel() {
-  if [[ ! -f "$3/manifest.json" ]]; then
-    mkdir -p "$(dirname "$3")"
-    "$ngdf" grasps relabel "$1" --count "$count" --seed "$2" --trial "$trial" --threads 1 --out "$3" > "$3.log" 2>&1 \
-      || { cat "$3.log" >&2; exit 1; }
+# Labels the object in folder $1 (named $2, candidates from seed $3) both ways and queues the pair for the
+# comparison. Ours on one thread, so the log's trials/s is per core.
+label_both() {
+  local obj="$1" name="$2" seed="$3"
+  local ours="$root/ours/$tag/${name}_n${count}" ref="$root/pybullet/${name}_n${count}.csv"
+  if [[ ! -f "$ours/manifest.json" ]]; then
+    mkdir -p "$(dirname "$ours")"
+    "$ngdf" grasps relabel "$obj" --count "$count" --seed "$seed" --trial "$trial" --threads 1 --out "$ours" \
+      > "$ours.log" 2>&1 || { cat "$ours.log" >&2; exit 1; }
   fi
+  [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
+  args+=("$name" "$ours" "$ref")
+}
+made() {
+  local obj="$root/objects/$1_$2"
+  [[ -f "$obj/manifest.json" ]] || "$ngdf" object make --family "$1" --seed "$2" --out "$obj" >&2
 }
 for family in bottle bowl mug; do
   for seed in $seeds; do
-    name="${family}_${seed}"
-    obj="$root/objects/$name"
-    [[ -f "$obj/manifest.json" ]] || "$ngdf" object make --family "$family" --seed "$seed" --out "$obj" >&2
-    ours="$root/ours/$tag/${name}_n${count}"
-    relabel "$obj" "$seed" "$ours"
-    ref="$root/pybullet/${name}_n${count}.csv"
-    [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
-    args+=("$name" "$ours" "$ref")
+    made "$family" "$seed"
+    label_both "$root/objects/${family}_${seed}" "${family}_${seed}" "$seed"
   done
 done
 for spec in $imported; do
   family="${spec%%:*}"; seed="${spec##*:}"
-  made="$root/objects/${family}_${seed}"
-  [[ -f "$made/manifest.json" ]] || "$ngdf" object make --family "$family" --seed "$seed" --out "$made" >&2
+  made "$family" "$seed"
   name="imported_${family}_${seed}"
   obj="$root/objects/$name"
   if [[ ! -f "$obj/manifest.json" ]]; then
-    "$venv/bin/python" tools/pybullet_reference/as_scanned.py "$made" "$root/$name.obj"
+    "$venv/bin/python" tools/pybullet_reference/as_scanned.py "$root/objects/${family}_${seed}" "$root/$name.obj"
     "$ngdf" object import "$root/$name.obj" --scale 0.001 --out "$obj" >&2
   fi
-  ours="$root/ours/$tag/${name}_n${count}"
-  relabel "$obj" "$seed" "$ours"
-  ref="$root/pybullet/${name}_n${count}.csv"
-  [[ -f "$ref" ]] || "$venv/bin/python" tools/pybullet_reference/shake.py --object "$obj" --grasps "$ours" --out "$ref"
-  args+=("$name" "$ours" "$ref")
+  label_both "$obj" "$name" "$seed"
 done
 echo "trial: $trial ($tag)"
 for ((k = 0; k < ${#args[@]}; k += 3)); do
