@@ -1,8 +1,9 @@
 //! Published grasp sets: 4x4 hand transforms (object frame) read from CSV or Parquet, so that
 //! they can be relabelled by the same shaking trial.
 //!
-//! A file holds one grasp per row in 16 numeric columns, the matrix row by row (a CSV has a
-//! header line; the names do not matter, their order does). Any other columns are refused, so
+//! A file holds one grasp per row in 16 numeric columns, the matrix row by row (a CSV's first
+//! line is a header when any of its fields is not a number; the names do not matter, their
+//! order does). Any other columns are refused, so
 //! that a shifted column cannot pass unnoticed.
 //!
 //! A published set gives its grasps in its mesh file's frame, and the import of that mesh
@@ -98,6 +99,16 @@ impl GraspFrame {
     }
 }
 
+/// Whether a CSV file's first line is a header: any field that is not a number makes it one.
+/// A file of bare numbers has none, and its first line is its first grasp.
+fn csv_has_header(path: &Path) -> Result<bool> {
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut first = String::new();
+    std::io::BufReader::new(file).read_line(&mut first).map_err(|e| Error::io(path, e))?;
+    Ok(first.trim().split(',').any(|f| f.trim().parse::<f64>().is_err()))
+}
+
 /// Reads the grasps of `path` (`.csv` or `.parquet`), converted to the hand frame and, when
 /// `given_in` is the source mesh's frame, moved into the object frame by `source`.
 pub fn read_grasp_file(
@@ -112,7 +123,7 @@ pub fn read_grasp_file(
     let df = match ext.as_str() {
         "parquet" => read_parquet(path)?,
         "csv" => CsvReadOptions::default()
-            .with_has_header(true)
+            .with_has_header(csv_has_header(path)?)
             .try_into_reader_with_file_path(Some(path.to_path_buf()))
             .and_then(|r| r.finish())
             .map_err(|e| Error::invalid(what.clone(), e.to_string()))?,

@@ -55,6 +55,7 @@ pub enum RelabelOutcome {
 #[derive(Serialize)]
 struct Fingerprint<'a> {
     mesh_sha256: &'a str,
+    parts_sha256: &'a [String],
     origin: &'a GraspOrigin,
     shake: &'a ShakeParams,
     chunk_size: usize,
@@ -95,6 +96,7 @@ pub fn relabel(
     }
     let fingerprint = Fingerprint {
         mesh_sha256: &asset.manifest.mesh_sha256,
+        parts_sha256: &asset.manifest.parts_sha256,
         origin: &origin,
         shake: &shake,
         chunk_size: run.chunk_size,

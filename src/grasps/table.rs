@@ -113,6 +113,9 @@ pub struct GraspManifest {
     pub object: String,
     /// The object's mesh hash (its asset manifest's `mesh_sha256`).
     pub object_mesh_sha256: String,
+    /// The hashes of the convex parts the trials simulated (its manifest's `parts_sha256`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub object_parts_sha256: Vec<String>,
     /// Where the grasps came from.
     pub origin: GraspOrigin,
     /// The trial's parameters.
@@ -254,6 +257,7 @@ impl GraspTable {
             manifest: GraspManifest {
                 object: asset.manifest.name.clone(),
                 object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+                object_parts_sha256: asset.manifest.parts_sha256.clone(),
                 origin,
                 shake,
                 physical_parameters,

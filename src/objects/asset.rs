@@ -84,6 +84,10 @@ pub struct Manifest {
     pub decomposition: (DecomposeOptions, CoverReport),
     /// SHA-256 of mesh.obj as written.
     pub mesh_sha256: String,
+    /// SHA-256 of each part_NNN.obj as written: the geometry MuJoCo simulates (absent in
+    /// manifests written before it was recorded, whose parts are then read unchecked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parts_sha256: Vec<String>,
     /// The toolkit version that wrote it.
     pub ngdf_version: String,
 }
@@ -134,6 +138,7 @@ impl ObjectAsset {
             physics,
             decomposition: (opts, cover),
             mesh_sha256: sha256_hex(to_obj(&mesh).as_bytes()),
+            parts_sha256: parts.iter().map(|p| sha256_hex(to_obj(p).as_bytes())).collect(),
             ngdf_version: crate::VERSION.to_string(),
         };
         Ok(ObjectAsset { manifest, mesh, parts })
@@ -190,7 +195,8 @@ impl ObjectAsset {
     }
 
     /// Reads an asset folder written by [`ObjectAsset::save`] (coordinates come back in the
-    /// files' single precision). An error if mesh.obj is not the one the manifest describes.
+    /// files' single precision). An error if mesh.obj or a convex part is not the one the
+    /// manifest describes.
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         let dir = dir.as_ref();
         let path = dir.join("manifest.json");
@@ -208,7 +214,20 @@ impl ObjectAsset {
         }
         let mesh = read("mesh.obj")?;
         let parts = (0..manifest.decomposition.1.parts)
-            .map(|i| read(&format!("part_{i:03}.obj")))
+            .map(|i| {
+                let name = format!("part_{i:03}.obj");
+                if let Some(expected) = manifest.parts_sha256.get(i) {
+                    let file = dir.join(&name);
+                    let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
+                    if sha256_hex(&bytes) != *expected {
+                        return Err(Error::invalid(
+                            format!("object asset {}", dir.display()),
+                            format!("{name} does not match the manifest's parts_sha256 (edited, swapped or half-written)"),
+                        ));
+                    }
+                }
+                read(&name)
+            })
             .collect::<Result<_>>()?;
         Ok(ObjectAsset { manifest, mesh, parts })
     }

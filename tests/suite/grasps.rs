@@ -361,6 +361,11 @@ fn imported_acronym_transforms_become_hand_frame_grasps() {
     assert_eq!(grasps.len(), 1);
     assert!(ngdf::geometry::grasp::grasp_distance(&grasps[0].pose, &ours) < 1e-12);
     assert!(matches!(origin, GraspOrigin::Imported { .. }));
+    // A file of bare numbers has no header: its first line is its first grasp.
+    std::fs::write(&path, format!("{}\n{}\n", row.join(","), row.join(","))).unwrap();
+    let (bare, _) =
+        read_grasp_file(&path, GraspFrame::Acronym, GraspsGivenIn::Object, &SourceFrame::IDENTITY).unwrap();
+    assert_eq!(bare.len(), 2);
     // Wrong shapes and values are refused by name.
     std::fs::write(&path, "a,b\n1,2\n").unwrap();
     assert!(

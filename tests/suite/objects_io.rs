@@ -158,6 +158,15 @@ fn asset_folder_round_trips_and_loads_into_mujoco() {
     assert!(worst < 1e-8, "corners moved {worst} m");
     let json = std::fs::read_to_string(dir.join("mug_3/manifest.json")).unwrap();
     assert!(json.contains("\"family\": \"mug\"") && json.contains("\"seed\": 3"), "{json}");
+    // Swapping two convex parts (both valid meshes: what MuJoCo simulates) is caught.
+    let (p0, p1) = (dir.join("mug_3/part_000.obj"), dir.join("mug_3/part_001.obj"));
+    let (b0, b1) = (std::fs::read(&p0).unwrap(), std::fs::read(&p1).unwrap());
+    std::fs::write(&p0, &b1).unwrap();
+    std::fs::write(&p1, &b0).unwrap();
+    let e = ObjectAsset::load(dir.join("mug_3")).unwrap_err().to_string();
+    assert!(e.contains("part_000.obj") && e.contains("parts_sha256"), "{e}");
+    std::fs::write(&p0, &b0).unwrap();
+    std::fs::write(&p1, &b1).unwrap();
     // Editing the mesh behind the manifest's back is caught.
     std::fs::write(dir.join("mug_3/mesh.obj"), "v 0 0 0\n").unwrap();
     let e = ObjectAsset::load(dir.join("mug_3")).unwrap_err().to_string();
