@@ -30,6 +30,9 @@ struct Common {
     /// Also write a Rerun recording of the object and the grasps coloured by outcome.
     #[arg(long)]
     rrd: Option<PathBuf>,
+    /// Replace a finished table of other inputs in the output folder.
+    #[arg(long)]
+    replace: bool,
     /// The shaking trial's parameters: `default`, `first_release` (the trial of the first
     /// release, to compare with), or a JSON object of fields that replace the default's
     /// (e.g. '{"hand_lag_s": 0.05}'); every value is recorded in the table's manifest.
@@ -153,7 +156,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let shake = trial_params(&common.trial)?;
-    let run = RunOptions { threads: common.threads, chunk_size: common.chunk, stop_after_chunks: None };
+    let run = RunOptions {
+        threads: common.threads,
+        chunk_size: common.chunk,
+        stop_after_chunks: None,
+        overwrite: common.replace,
+    };
     let bar = super::progress_bar(
         0,
         format!("shaking {} grasps of {}", candidates.len(), object.manifest.name),

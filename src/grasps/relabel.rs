@@ -30,11 +30,13 @@ pub struct RunOptions {
     /// Stop after this many chunks have been computed in this call (for budgets, and to test
     /// resumption); `None` runs to the end.
     pub stop_after_chunks: Option<usize>,
+    /// Replace a finished table of other inputs already in the folder (otherwise an error).
+    pub overwrite: bool,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { threads: None, chunk_size: 256, stop_after_chunks: None }
+        RunOptions { threads: None, chunk_size: 256, stop_after_chunks: None, overwrite: false }
     }
 }
 
@@ -105,6 +107,38 @@ pub fn relabel(
     let json =
         serde_json::to_vec(&fingerprint).map_err(|e| Error::invalid("relabelling inputs", e.to_string()))?;
     let tag = sha256_hex(&json)[..16].to_string();
+    // A finished table in the folder: the same inputs give it back as it is; other inputs (or
+    // a table that no longer loads) are refused unless asked to replace it.
+    let manifest_path = out_dir.join("manifest.json");
+    if manifest_path.is_file() && !run.overwrite {
+        let same = GraspTable::load(out_dir).map(|t| {
+            let same = t.manifest.object_mesh_sha256 == asset.manifest.mesh_sha256
+                && t.manifest.origin == origin
+                && t.manifest.shake == shake
+                && t.records.len() == candidates.len()
+                && t.records.iter().zip(candidates).all(|(r, c)| r.pose == c.pose && r.source == c.source);
+            (same, t)
+        });
+        return match same {
+            Ok((true, table)) => Ok(RelabelOutcome::Complete(Box::new(table))),
+            Ok((false, t)) => Err(Error::invalid(
+                format!("grasp table folder {}", out_dir.display()),
+                format!(
+                    "already holds a finished table of other inputs ({} grasps of {}, {:?}); \
+                     choose another folder or replace it (RunOptions::overwrite, `--replace`)",
+                    t.records.len(),
+                    t.manifest.object,
+                    t.manifest.origin
+                ),
+            )),
+            Err(e) => Err(Error::invalid(
+                format!("grasp table folder {}", out_dir.display()),
+                format!(
+                    "holds a table that does not load ({e}); replace it (RunOptions::overwrite, `--replace`) or remove it"
+                ),
+            )),
+        };
+    }
     let chunk_dir = out_dir.join("chunks");
     std::fs::create_dir_all(&chunk_dir).map_err(|e| Error::io(&chunk_dir, e))?;
     let chunk_path = |i: usize| -> PathBuf { chunk_dir.join(format!("{tag}_{i:05}.parquet")) };

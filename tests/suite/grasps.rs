@@ -300,7 +300,7 @@ fn relabel_into(dir: &std::path::Path, threads: usize, stop: Option<usize>) -> R
     let c = cylinder();
     let options = CandidateOptions { count: 40, ..CandidateOptions::default() };
     let candidates = sample_candidates(&c, &options, 3).unwrap();
-    let run = RunOptions { threads: Some(threads), chunk_size: 8, stop_after_chunks: stop };
+    let run = RunOptions { threads: Some(threads), chunk_size: 8, stop_after_chunks: stop, overwrite: false };
     relabel(
         &c,
         &candidates,
@@ -339,8 +339,47 @@ fn relabelling_is_identical_for_1_and_2_threads_and_after_a_resumed_kill() {
     assert!(
         one.manifest.physical_parameters.iter().any(|(k, v)| k == "object.mass_kg" && (v - 0.5).abs() < 0.01)
     );
+    // A rerun on the finished folder gives its table back without simulating (no chunk
+    // written); other inputs are refused unless asked to replace it.
+    let RelabelOutcome::Complete(again) = relabel_into(&root.join("one"), 2, Some(0)) else {
+        panic!("a finished table is returned, not recomputed")
+    };
+    assert_eq!(again, one);
+    let c = cylinder();
+    let fewer =
+        sample_candidates(&c, &CandidateOptions { count: 10, ..CandidateOptions::default() }, 3).unwrap();
+    let origin = GraspOrigin::Sampled {
+        seed: 3,
+        options: CandidateOptions { count: 10, ..CandidateOptions::default() },
+    };
+    let mut run = RunOptions { threads: Some(2), chunk_size: 8, stop_after_chunks: None, overwrite: false };
+    let e =
+        relabel(&c, &fewer, origin.clone(), ShakeParams::default(), root.join("one"), &run, &mut |_, _| {})
+            .unwrap_err()
+            .to_string();
+    assert!(e.contains("already holds a finished table") && e.contains("40 grasps"), "{e}");
+    assert_eq!(GraspTable::load(root.join("one")).unwrap(), *one, "the refused rerun left the table alone");
+    run.overwrite = true;
+    let RelabelOutcome::Complete(replaced) =
+        relabel(&c, &fewer, origin, ShakeParams::default(), root.join("one"), &run, &mut |_, _| {}).unwrap()
+    else {
+        panic!()
+    };
+    assert_eq!(replaced.records.len(), 10);
     std::fs::write(root.join("one/grasps.parquet"), b"not a table").unwrap();
     assert!(GraspTable::load(root.join("one")).unwrap_err().to_string().contains("table_sha256"));
+    // A table that no longer loads is not silently replaced either.
+    let candidates =
+        sample_candidates(&c, &CandidateOptions { count: 40, ..CandidateOptions::default() }, 3).unwrap();
+    run.overwrite = false;
+    let origin = GraspOrigin::Sampled {
+        seed: 3,
+        options: CandidateOptions { count: 40, ..CandidateOptions::default() },
+    };
+    let e = relabel(&c, &candidates, origin, ShakeParams::default(), root.join("one"), &run, &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("does not load") && e.contains("table_sha256"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
