@@ -105,8 +105,17 @@ pub fn optimise_poses(
     queries: &[Pose],
     opts: &LevelSetOptions,
 ) -> Result<Vec<LevelSetPath>> {
-    if opts.lr.is_nan() || opts.lr <= 0.0 {
-        return Err(Error::invalid("level-set learning rate", format!("{} is not positive", opts.lr)));
+    if !(opts.lr > 0.0 && opts.lr <= 1.0) {
+        return Err(Error::invalid(
+            "level-set learning rate",
+            format!("{} is not in (0, 1] (the pose is in metres and a unit quaternion)", opts.lr),
+        ));
+    }
+    if opts.steps == 0 {
+        return Err(Error::invalid("level-set steps", "0 is not at least 1: no step would be taken"));
+    }
+    if !(0.0..1.0).contains(&opts.betas.0) || !(0.0..1.0).contains(&opts.betas.1) {
+        return Err(Error::invalid("level-set Adam betas", format!("{:?} are not in [0, 1)", opts.betas)));
     }
     let mut x: Vec<[f64; 7]> = queries.iter().map(pose::to_raw).collect();
     let mut m = vec![[0.0; 7]; x.len()];

@@ -112,6 +112,52 @@ pub struct TrainConfig {
     pub engine: TrainEngine,
 }
 
+impl TrainConfig {
+    /// An error naming the first setting outside its domain, with the value and the range.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name: &str, v: String, range: &str| {
+            Err(Error::invalid(format!("training setting {name}"), format!("{v} is not {range}")))
+        };
+        if self.epochs == 0 {
+            return bad("epochs", self.epochs.to_string(), "at least 1");
+        }
+        if self.batch == 0 {
+            return bad("batch", self.batch.to_string(), "at least 1");
+        }
+        if self.epoch_samples == Some(0) {
+            return bad("epoch_samples", "0".into(), "at least 1");
+        }
+        let a = &self.adam;
+        if !(a.lr > 0.0 && a.lr <= 1.0) {
+            return bad(
+                "lr",
+                a.lr.to_string(),
+                "in (0, 1] (a negative rate climbs the loss, 0 learns nothing)",
+            );
+        }
+        for (name, b) in [("beta1", a.beta1), ("beta2", a.beta2)] {
+            if !(0.0..1.0).contains(&b) {
+                return bad(name, b.to_string(), "in [0, 1)");
+            }
+        }
+        if !(a.eps > 0.0 && a.eps.is_finite()) {
+            return bad("eps", a.eps.to_string(), "a positive number");
+        }
+        if !(0.0..=1.0).contains(&self.augment_prob) {
+            return bad("augment_prob", self.augment_prob.to_string(), "a probability in [0, 1]");
+        }
+        if !(self.divergence_factor > 0.0 && self.divergence_factor.is_finite()) {
+            return bad("divergence_factor", self.divergence_factor.to_string(), "a positive number");
+        }
+        if let LrSchedule::Cosine { final_fraction } = self.schedule
+            && !(0.0..=1.0).contains(&final_fraction)
+        {
+            return bad("the cosine's final share", final_fraction.to_string(), "in [0, 1]");
+        }
+        Ok(())
+    }
+}
+
 /// The implementation of the train step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -22,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::adam::Adam;
-use super::checkpoint::{DataRef, EncoderSpec, LrSchedule, NgdfCheckpoint, TrainConfig, TrainEngine};
+use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig, TrainEngine};
 use super::encoder::ShapeEncoder;
 use super::fused::FusedNgdf;
 use super::init::seeded_init;
@@ -286,17 +286,7 @@ impl Trainer {
         data: Vec<DataRef>,
         config: TrainConfig,
     ) -> Result<Self> {
-        if config.batch == 0 || config.epochs == 0 {
-            return Err(Error::invalid("training config", "batch and epochs must be at least 1"));
-        }
-        if let LrSchedule::Cosine { final_fraction } = config.schedule
-            && !(0.0..=1.0).contains(&final_fraction)
-        {
-            return Err(Error::invalid(
-                "learning-rate schedule",
-                format!("the cosine's final share {final_fraction} is not in [0, 1]"),
-            ));
-        }
+        config.check()?;
         if matches!(encoder, EncoderSpec::Constant { .. }) && config.augment_prob > 0.0 {
             // A rotated sample would teach the net a rotated object it cannot tell from the
             // upright one: the field would learn the rotation average of the object's grasps.

@@ -323,3 +323,46 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
     assert!(report.val_losses[0].is_finite() && report.val_losses[0] > 0.0);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A field that is zero everywhere: the settings are refused before it is asked.
+struct Flat;
+
+impl ngdf::eval::levelset::PoseField for Flat {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {
+        Ok(poses.iter().map(|_| (0.0, [0.0; 7])).collect())
+    }
+}
+
+#[test]
+fn training_and_level_set_settings_outside_their_domain_are_refused_by_name() {
+    use ngdf::model::adam::AdamParams;
+    let base = config(1);
+    let adam = |lr: f64| TrainConfig { adam: AdamParams { lr, ..base.adam }, ..base };
+    let cases = [
+        (adam(-0.001), "lr"),
+        (adam(0.0), "lr"),
+        (adam(f64::NAN), "lr"),
+        (TrainConfig { epoch_samples: Some(0), ..base }, "epoch_samples"),
+        (TrainConfig { epochs: 0, ..base }, "epochs"),
+        (TrainConfig { batch: 0, ..base }, "batch"),
+        (TrainConfig { augment_prob: 1.5, ..base }, "augment_prob"),
+        (TrainConfig { divergence_factor: f64::INFINITY, ..base }, "divergence_factor"),
+        (TrainConfig { adam: AdamParams { beta2: 1.0, ..base.adam }, ..base }, "beta2"),
+    ];
+    for (c, name) in cases {
+        let e = c.check().unwrap_err().to_string();
+        assert!(e.contains(name), "{name}: {e}");
+    }
+    assert!(base.check().is_ok());
+    let opts = ngdf::eval::levelset::LevelSetOptions::default();
+    for (o, fragment) in [
+        (ngdf::eval::levelset::LevelSetOptions { steps: 0, ..opts }, "steps"),
+        (ngdf::eval::levelset::LevelSetOptions { lr: 1e30, ..opts }, "learning rate"),
+        (ngdf::eval::levelset::LevelSetOptions { lr: -1.0, ..opts }, "learning rate"),
+    ] {
+        let e = ngdf::eval::levelset::optimise_poses(&Flat, &[ngdf::geometry::Pose::identity()], &o)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(fragment), "{fragment}: {e}");
+    }
+}
