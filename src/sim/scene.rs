@@ -44,6 +44,19 @@ impl Scene {
             return Err(Error::Mjcf { origin: origin.to_string(), message: "the MJCF text is empty".into() });
         }
         let model = MjModel::from_xml_string(xml).map_err(|e| mjcf_error(origin, e))?;
+        Scene::checked(model, origin)
+    }
+
+    /// A compiled model whose options a simulation can run with: MuJoCo compiles a zero or
+    /// negative timestep without a word, and steps time backwards with it.
+    fn checked(model: MjModel, origin: &str) -> Result<Self> {
+        let dt = model.ffi().opt.timestep;
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(Error::Mjcf {
+                origin: origin.to_string(),
+                message: format!("option timestep=\"{dt}\" is not a positive number of seconds"),
+            });
+        }
         Ok(Scene { model, origin: origin.to_string() })
     }
 
@@ -63,7 +76,7 @@ impl Scene {
         }
         let origin = path.display().to_string();
         let model = MjModel::from_xml(path).map_err(|e| mjcf_error(&origin, e))?;
-        Ok(Scene { model, origin })
+        Scene::checked(model, &origin)
     }
 
     /// The MuJoCo model.

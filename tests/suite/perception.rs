@@ -56,6 +56,10 @@ fn four_view_rig_sees_a_mug_and_fps_spreads_1500_points_over_it() {
         let mut img = render_depth(cam, &parry, &Pose::identity(), 3.0);
         assert!(img.valid_pixels() > 100, "a view sees {} pixels", img.valid_pixels());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for bad in [-1.0, f64::NAN] {
+            let e = img.clone().add_noise(bad, &mut rng).unwrap_err().to_string();
+            assert!(e.contains("depth noise"), "{bad}: {e}");
+        }
         img.add_noise(0.0005, &mut rng).unwrap();
         cloud.extend(back_project(cam, &img));
     }

@@ -53,6 +53,15 @@ fn malformed_mjcf_error_names_the_fault() {
 }
 
 #[test]
+fn a_zero_or_negative_timestep_is_refused_naming_it() {
+    for dt in ["0", "-0.01"] {
+        let xml = format!("<mujoco><option timestep=\"{dt}\"/><worldbody/></mujoco>");
+        let err = Scene::from_xml_str(&xml, "scene with a bad timestep").unwrap_err().to_string();
+        assert!(err.contains("scene with a bad timestep") && err.contains("timestep"), "{dt}: {err}");
+    }
+}
+
+#[test]
 fn unbalanced_xml_is_refused_with_a_parse_error() {
     let err = Scene::from_xml_str("<mujoco><worldbody><body name=\"a\"></worldbody></mujoco>", "unbalanced")
         .unwrap_err()
