@@ -113,6 +113,7 @@ pub fn relabel(
     if manifest_path.is_file() && !run.overwrite {
         let same = GraspTable::load(out_dir).map(|t| {
             let same = t.manifest.object_mesh_sha256 == asset.manifest.mesh_sha256
+                && t.manifest.object_parts_sha256 == asset.manifest.parts_sha256
                 && t.manifest.origin == origin
                 && t.manifest.shake == shake
                 && t.records.len() == candidates.len()

@@ -134,8 +134,8 @@ pub struct ShakeParams {
     #[serde(default = "yes")]
     pub multiccd: bool,
     /// MuJoCo's no-slip solver passes after each step (the first release ran 3). None by
-    /// default: against the PyBullet reference they changed the agreement by 0.005 and cost
-    /// a quarter of the step.
+    /// default: against the PyBullet reference dropping them moved the agreement from 0.912 to
+    /// 0.917 and made a trial 10-35% faster.
     #[serde(default = "first_noslip_iterations")]
     pub noslip_iterations: u32,
     /// End a trial at the first step its fingers break the success rule, instead of at the
