@@ -11,6 +11,7 @@
 //! - [`grasps`]: grasp candidates, MuJoCo shaking trials, the contact-normal filter.
 //! - [`pipeline`]: the stages composed with a content-keyed cache (for the demo and experiments).
 //! - [`perception`]: depth cameras by ray casting, point clouds.
+//! - [`plan`]: reach-and-grasp planning, CHOMP with Adam and the field as goal cost (pure).
 //! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
 //! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
 //! - [`model`]: the field itself, in candle (for now, the choice of device).
@@ -32,6 +33,7 @@ pub mod model;
 pub mod objects;
 pub mod perception;
 pub mod pipeline;
+pub mod plan;
 pub mod robot;
 pub mod sim;
 

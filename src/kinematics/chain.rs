@@ -209,6 +209,31 @@ impl SerialChain {
         Ok(())
     }
 
+    /// The same chain with every finite joint limit moved `padding` inwards (rad or m): the
+    /// "soft limits" a planner keeps to. Refused when a joint's range is narrower than twice
+    /// the padding or the padding is negative or not finite.
+    pub fn with_limits_shrunk(&self, padding: f64) -> Result<SerialChain> {
+        if !(padding >= 0.0 && padding.is_finite()) {
+            return Err(Error::invalid(
+                "joint limit padding",
+                format!("{padding} is not a finite value >= 0"),
+            ));
+        }
+        let mut chain = self.clone();
+        for &ji in &chain.dof_joint {
+            let j = &mut chain.joints[ji];
+            if j.upper - j.lower <= 2.0 * padding {
+                return Err(Error::invalid(
+                    "joint limit padding",
+                    format!("{padding} leaves nothing of {}'s range [{}, {}]", j.name, j.lower, j.upper),
+                ));
+            }
+            j.lower += padding;
+            j.upper -= padding;
+        }
+        Ok(chain)
+    }
+
     /// Clamps a configuration into the joint limits, in place.
     pub fn clamp_to_limits(&self, q: &mut [f64]) {
         for (v, j) in q.iter_mut().zip(self.dof_joints()) {

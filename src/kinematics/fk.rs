@@ -4,7 +4,7 @@
 //! [`FkWorkspace`]) and allocate nothing; they assume a configuration already checked with
 //! [`SerialChain::check_config`]. The plain functions check their input and allocate.
 
-use nalgebra::{Matrix6xX, Point3, Translation3, UnitQuaternion};
+use nalgebra::{Matrix6xX, Point3, Translation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
 use super::chain::{JointKind, SerialChain};
@@ -27,6 +27,40 @@ impl FkWorkspace {
         FkWorkspace {
             frames: vec![Pose::identity(); chain.n_frames()],
             jacobian: Matrix6xX::zeros(chain.dof()),
+        }
+    }
+}
+
+/// One moving joint's axis in the world at a configuration ([`SerialChain::joint_axes_into`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointAxis {
+    /// A point on the axis (the joint frame's origin).
+    pub origin: Point3<f64>,
+    /// Unit direction.
+    pub axis: Vector3<f64>,
+    /// Whether the joint slides (else it turns).
+    pub prismatic: bool,
+    /// The first frame the joint moves: it moves this frame and every later one.
+    pub first_frame: usize,
+}
+
+impl Default for JointAxis {
+    fn default() -> Self {
+        JointAxis { origin: Point3::origin(), axis: Vector3::z(), prismatic: false, first_frame: usize::MAX }
+    }
+}
+
+impl JointAxis {
+    /// This joint's entry of `J^T f`: the generalised force of a world force `f` applied at
+    /// world point `point` of frame `frame` (0 when the joint does not move that frame).
+    #[inline]
+    pub fn generalised_force(&self, frame: usize, point: &Point3<f64>, f: &Vector3<f64>) -> f64 {
+        if frame < self.first_frame {
+            0.0
+        } else if self.prismatic {
+            self.axis.dot(f)
+        } else {
+            self.axis.dot(&(point - self.origin).cross(f))
         }
     }
 }
@@ -120,6 +154,23 @@ impl SerialChain {
         }
     }
 
+    /// The world axis of every moving joint, given frames from [`SerialChain::fk_into`]: what
+    /// the Jacobian of any point is made of, for callers that apply many forces on one
+    /// configuration (a planner's obstacle term) and want `J^T f` without building `J`.
+    pub fn joint_axes_into(&self, frames: &[Pose], out: &mut [JointAxis]) {
+        debug_assert_eq!(out.len(), self.dof());
+        for (a, &ji) in out.iter_mut().zip(&self.dof_joint) {
+            let j = &self.joints[ji];
+            let joint_frame = frames[ji] * j.origin;
+            *a = JointAxis {
+                origin: Point3::from(joint_frame.translation.vector),
+                axis: joint_frame.rotation * j.axis.into_inner(),
+                prismatic: j.kind == JointKind::Prismatic,
+                first_frame: ji + 1,
+            };
+        }
+    }
+
     /// FK and the Jacobian at the tip frame's origin, into `ws`; `q` must be checked.
     pub fn fk_jacobian_into(&self, q: &[f64], ws: &mut FkWorkspace) {
         self.fk_into(q, &mut ws.frames);
@@ -162,5 +213,35 @@ impl SerialChain {
             },
         );
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Matrix6xX, Point3, Vector3};
+
+    use super::JointAxis;
+    use crate::robot::Panda;
+
+    #[test]
+    fn generalised_forces_equal_the_jacobian_transpose() {
+        let chain = Panda::chain().unwrap();
+        let q = [0.3, -0.5, 0.2, -2.0, 0.4, 1.8, -0.6];
+        let frames = chain.fk(&q).unwrap();
+        let mut axes = vec![JointAxis::default(); chain.dof()];
+        chain.joint_axes_into(&frames, &mut axes);
+        let f = Vector3::new(0.3, -1.2, 0.7);
+        for frame in [3, 6, chain.n_frames() - 1] {
+            let point = frames[frame] * Point3::new(0.02, -0.05, 0.1);
+            let mut jac = Matrix6xX::zeros(chain.dof());
+            chain.point_jacobian_into(&frames, frame, &point, &mut jac);
+            let jt_f = jac.fixed_rows::<3>(0).transpose() * f;
+            for (c, a) in axes.iter().enumerate() {
+                assert!(
+                    (a.generalised_force(frame, &point, &f) - jt_f[c]).abs() < 1e-12,
+                    "frame {frame} joint {c}"
+                );
+            }
+        }
     }
 }

@@ -8,5 +8,5 @@ pub mod fk;
 pub mod ik;
 
 pub use chain::{ChainJoint, JointKind, SerialChain};
-pub use fk::FkWorkspace;
+pub use fk::{FkWorkspace, JointAxis};
 pub use ik::{IkOptions, IkSolution, solve_ik};

@@ -60,6 +60,12 @@ impl Panda {
         SerialChain::from_urdf_str(PANDA_URDF, "link0", "tcp", "urdf/panda.urdf")
     }
 
+    /// The arm's chain from `link0` to the `hand` frame (the flange, turned -45 deg about z):
+    /// the frame the field's poses are in, and the planner's chain. Frames: link0..link7, hand.
+    pub fn hand_chain() -> Result<SerialChain> {
+        SerialChain::from_urdf_str(PANDA_URDF, "link0", "hand", "urdf/panda.urdf")
+    }
+
     /// The arm alone as a MuJoCo scene (no floor, gravity on).
     pub fn scene() -> Result<Scene> {
         Scene::from_xml_str(PANDA_MJCF, "mjcf/panda.xml")

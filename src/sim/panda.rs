@@ -123,3 +123,98 @@ pub fn body_pose(data: &MjData<&MjModel>, body: usize) -> Pose {
         UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])),
     )
 }
+
+/// The Panda's collision spheres for the planner, read off the MJCF's collision geometry
+/// (mjcf/panda.xml): each capsule as spheres of its radius along its axis at most one radius
+/// apart, each box as spheres of its smallest half-size on a grid over its other two axes.
+/// Spheres ride on the frames of `chain` (link0 to hand: [`crate::robot::Panda::hand_chain`]);
+/// the fingers' on the hand, open 0.04 m each (the planner keeps them open). `link0` never
+/// moves and gets none, as in the original. The finger spheres count for collisions only
+/// (no cost, no gradient: the original's `consider_finger: False`).
+pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<crate::plan::Sphere>> {
+    use mujoco_rs::prelude::MjtGeomBase as mjtGeom;
+
+    use crate::robot::panda::{BODIES, HOME_Q};
+    let scene = crate::robot::Panda::scene()?;
+    let panda = PandaHandles::find(&scene)?;
+    let mut data = scene.make_data();
+    panda.set_state(&mut data, &HOME_Q, FINGER_MAX_OPENING_M)?;
+    let frames = chain.fk(&HOME_Q)?;
+    let m = scene.model();
+    let mut spheres = Vec::new();
+    for body in &BODIES[1..] {
+        let is_finger = body.ends_with("_finger");
+        let frame_name = if is_finger { "hand" } else { body };
+        let frame = chain.frame_index(frame_name)?;
+        let body_id = scene.id(ObjKind::Body, body)?;
+        // The chain's frame and MuJoCo's body must agree, or the spheres would sit elsewhere.
+        let mj = body_pose(&data, scene.id(ObjKind::Body, frame_name)?);
+        let gap = (mj.translation.vector - frames[frame].translation.vector).norm()
+            + mj.rotation.angle_to(&frames[frame].rotation);
+        if gap > 1e-6 {
+            return Err(Error::invalid(
+                "planning chain",
+                format!("its frame `{frame_name}` is {gap:.2e} off mjcf/panda.xml's body at the home pose"),
+            ));
+        }
+        let to_frame = frames[frame].inverse();
+        for g in (0..m.ffi().ngeom as usize).filter(|&g| m.geom_bodyid()[g] as usize == body_id) {
+            let p = data.geom_xpos()[g];
+            let r = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&data.geom_xmat()[g]));
+            let geom = to_frame
+                * Pose::from_parts(
+                    Translation3::new(p[0], p[1], p[2]),
+                    UnitQuaternion::from_rotation_matrix(&r),
+                );
+            let size = m.geom_size()[g];
+            let local: Vec<([f64; 3], f64)> = match m.geom_type()[g] {
+                mjtGeom::mjGEOM_CAPSULE => {
+                    let (radius, half) = (size[0], size[1]);
+                    along(half, radius).into_iter().map(|z| ([0.0, 0.0, z], radius)).collect()
+                }
+                mjtGeom::mjGEOM_SPHERE => vec![([0.0; 3], size[0])],
+                mjtGeom::mjGEOM_BOX => {
+                    let radius = size.iter().copied().fold(f64::INFINITY, f64::min);
+                    let axes: Vec<Vec<f64>> = size.iter().map(|&h| along(h - radius, radius)).collect();
+                    let mut out = Vec::new();
+                    for &x in &axes[0] {
+                        for &y in &axes[1] {
+                            for &z in &axes[2] {
+                                out.push(([x, y, z], radius));
+                            }
+                        }
+                    }
+                    out
+                }
+                other => {
+                    return Err(Error::invalid(
+                        format!("collision geom {g} of body `{body}` in mjcf/panda.xml"),
+                        format!(
+                            "has type {other:?}; the planner's sphere model covers capsules, spheres and boxes"
+                        ),
+                    ));
+                }
+            };
+            for (c, radius) in local {
+                let centre = geom * nalgebra::Point3::from(c);
+                spheres.push(crate::plan::Sphere {
+                    frame,
+                    centre: [centre.x, centre.y, centre.z],
+                    radius,
+                    cost: !is_finger,
+                    body: body.to_string(),
+                });
+            }
+        }
+    }
+    Ok(spheres)
+}
+
+/// Points from `-half` to `half` at most `spacing` apart (one point, 0, when `half <= 0`).
+fn along(half: f64, spacing: f64) -> Vec<f64> {
+    if half <= 1e-12 {
+        return vec![0.0];
+    }
+    let count = (2.0 * half / spacing).ceil() as usize + 1;
+    (0..count).map(|i| -half + 2.0 * half * i as f64 / (count - 1) as f64).collect()
+}

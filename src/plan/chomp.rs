@@ -1,0 +1,526 @@
+//! The optimiser (PLANNER.md 3-4): the initial IK and smoothstep trajectory, then per
+//! iteration the grasp, smoothness and obstacle gradients, preconditioned by `A^-1`, a step of
+//! Adam (CHOMP-Adam) or a fixed covariant step (the "no Adam" ablation), and the limit pass.
+
+use std::time::Instant;
+
+use nalgebra::{Point3, Translation3};
+use serde::{Deserialize, Serialize};
+
+use super::goal::field_goal;
+use super::limits::{JointLimits, limit_pass};
+use super::obstacle::{
+    ObjectSdf, ObstacleEval, ObstacleOptions, ObstacleWorkspace, Sphere, obstacle_gradient,
+};
+use super::smooth::Smoothness;
+use super::trajectory::{Config, DOF, Trajectory};
+use crate::eval::levelset::PoseField;
+use crate::geometry::{Pose, pose};
+use crate::kinematics::{IkOptions, JointAxis, SerialChain, solve_ik};
+use crate::{Error, Result};
+
+/// How a step is taken from the preconditioned gradient `U = A^-1 G`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Optimizer {
+    /// Adam on `U` with a decaying rate (the paper's CHOMP-Adam).
+    #[default]
+    ChompAdam,
+    /// `xi -= lr U` (CHOMP's covariant step; the "no Adam" ablation).
+    Chomp,
+}
+
+/// An exponential schedule `base * rate^k` held beyond a bound.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSchedule {
+    /// The value at iteration 0.
+    pub base: f64,
+    /// Growth per iteration.
+    pub rate: f64,
+    /// The floor (the original's `min_obstacle_weight`).
+    pub min: f64,
+}
+
+impl ObstacleSchedule {
+    /// The weight at iteration `k`: `max(base rate^k, min)`.
+    pub fn at(&self, k: usize) -> f64 {
+        (self.base * self.rate.powi(k as i32)).max(self.min)
+    }
+}
+
+/// Every setting of the planner; the defaults are the original's (PLANNER.md 10).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Waypoints between start and anchor.
+    pub waypoints: usize,
+    /// Time between waypoints in the smoothness cost (s).
+    pub dt_s: f64,
+    /// Iterations (the NGDF planner never stops early).
+    pub iterations: usize,
+    /// CHOMP-Adam or plain covariant steps.
+    pub optimizer: Optimizer,
+    /// Step size at iteration 0.
+    pub lr: f64,
+    /// The step size's decay per iteration.
+    pub lr_decay: f64,
+    /// Adam's moment decays.
+    pub betas: (f64, f64),
+    /// Adam's epsilon.
+    pub adam_eps: f64,
+    /// Weight of the grasp cost.
+    pub grasp_weight: f64,
+    /// Weight of the smoothness cost.
+    pub smooth_weight: f64,
+    /// Weight of the obstacle cost, per iteration.
+    pub obstacle_weight: ObstacleSchedule,
+    /// The obstacle term.
+    pub obstacle: ObstacleOptions,
+    /// The weighted obstacle gradient is clipped elementwise to this.
+    pub obstacle_clip: f64,
+    /// The soft limits lie this far inside the arm's (rad).
+    pub soft_limit_padding_rad: f64,
+    /// At most this many limit passes per iteration.
+    pub limit_passes: usize,
+    /// The limit pass stops below this violation (Frobenius norm, rad).
+    pub limit_tolerance_rad: f64,
+    /// Start from IK to a pose `init_standoff_m` back from the cloud's centre (else every
+    /// waypoint at the start: the "no initial IK" ablation).
+    pub initial_ik: bool,
+    /// How far back along the start's approach axis the initial hand pose sits (m).
+    pub init_standoff_m: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            waypoints: 30,
+            dt_s: 0.1,
+            iterations: 500,
+            optimizer: Optimizer::ChompAdam,
+            lr: 0.03,
+            lr_decay: 0.999,
+            betas: (0.9, 0.999),
+            adam_eps: 1e-8,
+            grasp_weight: 1000.0,
+            smooth_weight: 0.01,
+            obstacle_weight: ObstacleSchedule { base: 0.001, rate: 1.01, min: 0.1 },
+            obstacle: ObstacleOptions::default(),
+            obstacle_clip: 10.0,
+            soft_limit_padding_rad: 0.2,
+            limit_passes: 10,
+            limit_tolerance_rad: 1e-2,
+            initial_ik: true,
+            init_standoff_m: 0.28,
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// Checks every setting; the error names it, its value and its range.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name: &str, value: String, range: &str| {
+            Err(Error::invalid(format!("planner setting {name}"), format!("{value} is not {range}")))
+        };
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        let non_negative = |v: f64| v >= 0.0 && v.is_finite();
+        if self.waypoints < 2 {
+            return bad("waypoints", self.waypoints.to_string(), "at least 2");
+        }
+        if self.iterations == 0 {
+            return bad("iterations", "0".into(), "at least 1");
+        }
+        for (name, v) in [
+            ("dt_s", self.dt_s),
+            ("lr", self.lr),
+            ("lr_decay", self.lr_decay),
+            ("adam_eps", self.adam_eps),
+            ("obstacle_clip", self.obstacle_clip),
+            ("obstacle.epsilon_m", self.obstacle.epsilon_m),
+            ("obstacle.penalize_inside", self.obstacle.penalize_inside),
+            ("obstacle_weight.rate", self.obstacle_weight.rate),
+            ("limit_tolerance_rad", self.limit_tolerance_rad),
+        ] {
+            if !positive(v) {
+                return bad(name, v.to_string(), "a positive finite number");
+            }
+        }
+        for (name, v) in [
+            ("grasp_weight", self.grasp_weight),
+            ("smooth_weight", self.smooth_weight),
+            ("obstacle_weight.base", self.obstacle_weight.base),
+            ("obstacle_weight.min", self.obstacle_weight.min),
+            ("obstacle.clearance_m", self.obstacle.clearance_m),
+            ("soft_limit_padding_rad", self.soft_limit_padding_rad),
+            ("init_standoff_m", self.init_standoff_m),
+        ] {
+            if !non_negative(v) {
+                return bad(name, v.to_string(), "a finite number >= 0");
+            }
+        }
+        if self.lr > 1.0 {
+            return bad("lr", self.lr.to_string(), "in (0, 1] (a step in radians)");
+        }
+        if self.lr_decay > 1.0 {
+            return bad("lr_decay", self.lr_decay.to_string(), "in (0, 1]");
+        }
+        for (name, b) in [("betas.0", self.betas.0), ("betas.1", self.betas.1)] {
+            if !(0.0..1.0).contains(&b) {
+                return bad(name, b.to_string(), "in [0, 1)");
+            }
+        }
+        if self.obstacle.top_k == 0 {
+            return bad("obstacle.top_k", "0".into(), "at least 1");
+        }
+        Ok(())
+    }
+
+    /// The step size at iteration `t` (1-based): `lr * lr_decay^t`.
+    pub fn step_size(&self, t: usize) -> f64 {
+        self.lr * self.lr_decay.powi(t as i32)
+    }
+}
+
+/// The world the planner plans in: the arm (a chain from `link0` to `hand`, with its true
+/// limits), its collision spheres and the object's distance grid at its pose.
+#[derive(Debug, Clone)]
+pub struct PlanningScene<'a> {
+    /// The arm, base to the hand (flange) frame.
+    pub chain: &'a SerialChain,
+    /// Collision spheres on the chain's frames.
+    pub spheres: &'a [Sphere],
+    /// The object.
+    pub object: ObjectSdf<'a>,
+}
+
+/// How the trajectory started.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum InitialGuess {
+    /// IK reached the standoff pose: the anchor is its solution.
+    Ik {
+        /// The solution (the anchor).
+        q: Config,
+    },
+    /// IK did not reach it: every waypoint at the start, as the original falls back.
+    IkFailed {
+        /// Why.
+        reason: String,
+    },
+    /// Every waypoint at the start by choice (the "no initial IK" ablation).
+    AtRest,
+}
+
+/// One iteration's costs (before its step).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct IterationRecord {
+    /// The grasp cost (the field's mean distance, m).
+    pub grasp: f64,
+    /// The smoothness cost (unweighted).
+    pub smooth: f64,
+    /// The obstacle cost (unweighted) and collisions.
+    pub obstacle: ObstacleEval,
+    /// The obstacle weight used.
+    pub obstacle_weight: f64,
+}
+
+/// A planned trajectory and how it came about.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// The result: the last iterate.
+    pub trajectory: Trajectory,
+    /// How it started.
+    pub init: InitialGuess,
+    /// Per iteration.
+    pub history: Vec<IterationRecord>,
+    /// The hand (flange) pose at the last waypoint (world; position, quaternion w x y z).
+    pub final_hand_pose: [f64; 7],
+    /// The field's mean distance there (m).
+    pub final_grasp_distance: f64,
+    /// The obstacle term on the final trajectory.
+    pub final_obstacle: ObstacleEval,
+    /// Wall time of the plan, initialisation included (s).
+    pub time_s: f64,
+}
+
+/// The initial trajectory: IK to the start's orientation `standoff` back from `centre` along
+/// the approach axis (one seed, the start; the soft limits), smoothstep-interpolated; or every
+/// waypoint at the start when IK fails or is off.
+pub fn initial_trajectory(
+    soft_chain: &SerialChain,
+    start: &Config,
+    centre: &Point3<f64>,
+    cfg: &PlannerConfig,
+) -> Result<(Trajectory, InitialGuess)> {
+    if !cfg.initial_ik {
+        return Ok((Trajectory::at_rest(*start, cfg.waypoints)?, InitialGuess::AtRest));
+    }
+    let mut frames = vec![Pose::identity(); soft_chain.n_frames()];
+    soft_chain.fk_into(start, &mut frames);
+    let hand = frames[frames.len() - 1];
+    let target = Pose::from_parts(Translation3::from(centre.coords), hand.rotation)
+        * Pose::translation(0.0, 0.0, -cfg.init_standoff_m);
+    let opts = IkOptions { random_restarts: 0, ..IkOptions::default() };
+    match solve_ik(soft_chain, &target, &[start.to_vec()], &opts) {
+        Ok(sol) => {
+            let q: Config = std::array::from_fn(|j| sol.q[j]);
+            Ok((Trajectory::smoothstep(*start, q, cfg.waypoints)?, InitialGuess::Ik { q }))
+        }
+        Err(Error::IkUnreachable { detail }) => {
+            Ok((Trajectory::at_rest(*start, cfg.waypoints)?, InitialGuess::IkFailed { reason: detail }))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Adam's state over the waypoints.
+#[derive(Debug, Clone)]
+struct Adam {
+    m: Vec<Config>,
+    v: Vec<Config>,
+}
+
+impl Adam {
+    fn new(n: usize) -> Self {
+        Adam { m: vec![[0.0; DOF]; n], v: vec![[0.0; DOF]; n] }
+    }
+
+    /// One step on `u` at iteration `t` (1-based), with step size `lr`.
+    fn step(&mut self, u: &[Config], t: usize, lr: f64, cfg: &PlannerConfig, xi: &mut [Config]) {
+        let (b1, b2) = cfg.betas;
+        let (c1, c2) = (1.0 - b1.powi(t as i32), 1.0 - b2.powi(t as i32));
+        for i in 0..u.len() {
+            for j in 0..DOF {
+                let g = u[i][j];
+                self.m[i][j] = b1 * self.m[i][j] + (1.0 - b1) * g;
+                self.v[i][j] = b2 * self.v[i][j] + (1.0 - b2) * g * g;
+                xi[i][j] -= lr * (self.m[i][j] / c1) / ((self.v[i][j] / c2).sqrt() + cfg.adam_eps);
+            }
+        }
+    }
+}
+
+/// Buffers of one plan: frames and joint axes of every configuration, gradients.
+struct Workspace {
+    frames: Vec<Vec<Pose>>,
+    axes: Vec<[JointAxis; DOF]>,
+    g_obs: Vec<Config>,
+    g_smooth: Vec<Config>,
+    g: Vec<Config>,
+    u: Vec<Config>,
+    obstacle: ObstacleWorkspace,
+    limit_scratch: (Vec<Config>, Vec<Config>),
+}
+
+impl Workspace {
+    fn new(chain: &SerialChain, t: &Trajectory) -> Self {
+        let n = t.waypoints.len();
+        let mut frames = vec![vec![Pose::identity(); chain.n_frames()]; n + 2];
+        chain.fk_into(&t.start, &mut frames[0]);
+        chain.fk_into(&t.anchor, &mut frames[n + 1]);
+        Workspace {
+            frames,
+            axes: vec![[JointAxis::default(); DOF]; n],
+            g_obs: vec![[0.0; DOF]; n],
+            g_smooth: vec![[0.0; DOF]; n],
+            g: vec![[0.0; DOF]; n],
+            u: vec![[0.0; DOF]; n],
+            obstacle: ObstacleWorkspace::default(),
+            limit_scratch: (Vec::new(), Vec::new()),
+        }
+    }
+
+    /// FK and joint axes of every waypoint.
+    fn kinematics(&mut self, chain: &SerialChain, t: &Trajectory) {
+        for (i, q) in t.waypoints.iter().enumerate() {
+            chain.fk_into(q, &mut self.frames[i + 1]);
+            chain.joint_axes_into(&self.frames[i + 1], &mut self.axes[i]);
+        }
+    }
+}
+
+/// Plans a reach and grasp with `field` as the goal cost from arm configuration `start`;
+/// `cloud_centre` is the centre of the cloud the field was given (the initial IK aims at it).
+pub fn plan_with_field(
+    scene: &PlanningScene,
+    field: &dyn PoseField,
+    start: &Config,
+    cloud_centre: &Point3<f64>,
+    cfg: &PlannerConfig,
+) -> Result<Plan> {
+    let began = Instant::now();
+    cfg.check()?;
+    let chain = scene.chain;
+    chain.check_config(start).map_err(|e| Error::invalid("planning start", e.to_string()))?;
+    if !cloud_centre.coords.iter().all(|v| v.is_finite()) {
+        return Err(Error::invalid("cloud centre", format!("{cloud_centre:?} is not finite")));
+    }
+    let soft = chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
+    let limits = JointLimits::of(&soft)?;
+    let smooth = Smoothness::new(cfg.waypoints, cfg.dt_s)?;
+    let (mut traj, init) = initial_trajectory(&soft, start, cloud_centre, cfg)?;
+    let n = traj.waypoints.len();
+    let hand = chain.n_frames() - 1;
+    let mut ws = Workspace::new(chain, &traj);
+    let mut adam = Adam::new(n);
+    let mut history = Vec::with_capacity(cfg.iterations);
+    for t in 1..=cfg.iterations {
+        ws.kinematics(chain, &traj);
+        let (grasp, g_goal) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
+        let w_obs = cfg.obstacle_weight.at(t);
+        let obstacle = obstacle_gradient(
+            scene.spheres,
+            &scene.object,
+            &ws.frames,
+            &ws.axes,
+            cfg.dt_s,
+            &cfg.obstacle,
+            0,
+            &mut ws.obstacle,
+            &mut ws.g_obs,
+        );
+        smooth.gradient_into(&traj, &mut ws.g_smooth);
+        for i in 0..n {
+            for j in 0..DOF {
+                ws.g[i][j] = (w_obs * ws.g_obs[i][j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip)
+                    + cfg.smooth_weight * ws.g_smooth[i][j];
+            }
+        }
+        for j in 0..DOF {
+            ws.g[n - 1][j] += cfg.grasp_weight * g_goal[j];
+        }
+        history.push(IterationRecord { grasp, smooth: smooth.cost(&traj), obstacle, obstacle_weight: w_obs });
+        smooth.apply_a_inv(&ws.g, &mut ws.u);
+        let lr = cfg.step_size(t);
+        match cfg.optimizer {
+            Optimizer::ChompAdam => adam.step(&ws.u, t, lr, cfg, &mut traj.waypoints),
+            Optimizer::Chomp => {
+                for (q, u) in traj.waypoints.iter_mut().zip(&ws.u) {
+                    for j in 0..DOF {
+                        q[j] -= lr * u[j];
+                    }
+                }
+            }
+        }
+        limit_pass(
+            &mut traj.waypoints,
+            &limits,
+            &smooth,
+            cfg.limit_passes,
+            cfg.limit_tolerance_rad,
+            &mut ws.limit_scratch,
+        );
+        if !traj.waypoints.iter().flatten().all(|v| v.is_finite()) {
+            return Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {t}")));
+        }
+    }
+    ws.kinematics(chain, &traj);
+    let (final_grasp_distance, _) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
+    let final_obstacle = obstacle_gradient(
+        scene.spheres,
+        &scene.object,
+        &ws.frames,
+        &ws.axes,
+        cfg.dt_s,
+        &cfg.obstacle,
+        0,
+        &mut ws.obstacle,
+        &mut ws.g_obs,
+    );
+    Ok(Plan {
+        final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
+        trajectory: traj,
+        init,
+        history,
+        final_grasp_distance,
+        final_obstacle,
+        time_s: began.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Panda;
+    use crate::robot::panda::PLANNING_START_Q;
+
+    #[test]
+    fn the_start_pose_and_the_initial_target_are_the_originals() {
+        // PLANNER.md 12.3: hand origin (0.1461, 0, 0.7060), approach (0.4794, 0, -0.8776);
+        // the target 0.28 m back from a cloud centred at (0.5, 0, 0.5): (0.3658, 0, 0.7457).
+        let chain = Panda::hand_chain().unwrap();
+        let hand = chain.tip_pose(&PLANNING_START_Q).unwrap();
+        let p = hand.translation.vector;
+        let z = hand.rotation * nalgebra::Vector3::z();
+        for (got, want) in
+            [(p.x, 0.1461), (p.y, 0.0), (p.z, 0.7060), (z.x, 0.4794), (z.y, 0.0), (z.z, -0.8776)]
+        {
+            assert!((got - want).abs() < 1e-4, "{got} vs {want}");
+        }
+        let soft = chain.with_limits_shrunk(0.2).unwrap();
+        let cfg = PlannerConfig::default();
+        let (t, init) =
+            initial_trajectory(&soft, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg).unwrap();
+        let InitialGuess::Ik { q } = init else { panic!("IK failed: {init:?}") };
+        assert_eq!(t.anchor, q);
+        let reached = soft.tip_pose(&q).unwrap();
+        let r = reached.translation.vector;
+        for (got, want) in [(r.x, 0.3658), (r.y, 0.0), (r.z, 0.7457)] {
+            assert!((got - want).abs() < 1e-4, "{got} vs {want}");
+        }
+        assert!(reached.rotation.angle_to(&hand.rotation) < 1e-4);
+        // The smoothstep start: xi_30 = q_s + 0.99695 (q_e - q_s).
+        for j in 0..DOF {
+            let want = PLANNING_START_Q[j] + 0.996_946_9 * (q[j] - PLANNING_START_Q[j]);
+            assert!((t.last()[j] - want).abs() < 1e-6);
+        }
+        let cfg = PlannerConfig { initial_ik: false, ..cfg };
+        let (t, init) =
+            initial_trajectory(&soft, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg).unwrap();
+        assert_eq!(init, InitialGuess::AtRest);
+        assert!(t.waypoints.iter().all(|w| *w == PLANNING_START_Q) && t.anchor == PLANNING_START_Q);
+    }
+
+    #[test]
+    fn adam_moves_every_element_by_the_step_size_at_first_and_the_schedule_is_the_originals() {
+        let cfg = PlannerConfig::default();
+        let mut adam = Adam::new(3);
+        let u = vec![[1.0, -2.0, 1e-3, 0.0, 5.0, -1e-4, 3.0]; 3];
+        let mut xi = vec![[0.0; DOF]; 3];
+        adam.step(&u, 1, cfg.step_size(1), &cfg, &mut xi);
+        for row in &xi {
+            for (x, g) in row.iter().zip(&u[0]) {
+                let want = if *g == 0.0 { 0.0 } else { -0.03 * 0.999 * g.signum() };
+                // Exactly lr * g / (|g| + eps): the sign, up to Adam's epsilon.
+                let tol = if *g == 0.0 { 0.0 } else { 0.03 * 2e-8 / g.abs() };
+                assert!((x - want).abs() <= tol, "{x} vs {want}");
+            }
+        }
+        // Bias correction: a constant gradient keeps moving by the step size.
+        let before = xi.clone();
+        adam.step(&u, 2, cfg.step_size(2), &cfg, &mut xi);
+        assert!((before[0][0] - xi[0][0] - 0.03 * 0.999f64.powi(2)).abs() < 1e-9);
+        let w = |k| cfg.obstacle_weight.at(k);
+        assert_eq!(w(1), 0.1);
+        assert_eq!(w(462), 0.1);
+        assert!((w(463) - 0.1002).abs() < 1e-4, "{}", w(463));
+        assert!((w(500) - 0.1448).abs() < 1e-4, "{}", w(500));
+        assert!((cfg.step_size(500) - 0.0182).abs() < 1e-4);
+    }
+
+    #[test]
+    fn settings_out_of_their_domain_are_refused_by_name() {
+        for (cfg, name) in [
+            (PlannerConfig { lr: -0.03, ..Default::default() }, "lr"),
+            (PlannerConfig { iterations: 0, ..Default::default() }, "iterations"),
+            (PlannerConfig { waypoints: 1, ..Default::default() }, "waypoints"),
+            (PlannerConfig { betas: (0.9, 1.0), ..Default::default() }, "betas.1"),
+            (PlannerConfig { grasp_weight: f64::NAN, ..Default::default() }, "grasp_weight"),
+        ] {
+            let e = cfg.check().unwrap_err().to_string();
+            assert!(e.contains(&format!("planner setting {name}")), "{e}");
+        }
+        PlannerConfig::default().check().unwrap();
+    }
+}

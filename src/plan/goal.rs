@@ -1,0 +1,87 @@
+//! The NGDF goal cost (PLANNER.md 5.2): the field's mean distance at the last waypoint's hand
+//! pose, and its gradient carried into joint space through the analytic Jacobian, the
+//! quaternion part included.
+
+use nalgebra::{Point3, Vector3};
+
+use super::trajectory::{Config, DOF};
+use crate::eval::levelset::PoseField;
+use crate::geometry::{Pose, pose};
+use crate::kinematics::JointAxis;
+use crate::{Error, Result};
+
+/// `F_g = |mean distance|` of the field at `hand` (world frame, the `hand` frame of the chain:
+/// the flange, no tool offset) and `dF_g/dq` at the configuration whose joint axes are `axes`.
+///
+/// The quaternion goes to the field as the chain's products make it, never canonicalised:
+/// the planning start is a half turn (w = 5e-5), where a `w >= 0` rule would flip the input
+/// between iterations. With `q = (w, v)` and `quat_dot = 1/2 (0, omega) * quat`, the rotation
+/// part is `J_w^T G^T g_q` with `G = 1/2 [-v^T; w I - [v]x]`.
+pub fn field_goal(
+    field: &dyn PoseField,
+    hand: &Pose,
+    hand_frame: usize,
+    axes: &[JointAxis; DOF],
+) -> Result<(f64, Config)> {
+    let raw = pose::to_raw(hand);
+    let out = field.mean_distance_and_gradient(&[raw])?;
+    let (d, g) = out.first().copied().ok_or_else(|| Error::invalid("grasp field", "gave no output"))?;
+    if !(d.is_finite() && g.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid(
+            "grasp field",
+            format!("gave a non-finite distance {d} or gradient {g:?} at hand pose {raw:?}"),
+        ));
+    }
+    let sign = if d < 0.0 { -1.0 } else { 1.0 };
+    let p = Point3::new(raw[0], raw[1], raw[2]);
+    let g_p = Vector3::new(g[0], g[1], g[2]) * sign;
+    let (g_w, g_v) = (g[3] * sign, Vector3::new(g[4], g[5], g[6]) * sign);
+    let (w, v) = (raw[3], Vector3::new(raw[4], raw[5], raw[6]));
+    // G^T g_q = 1/2 (-g_w v + w g_v + v x g_v): the torque-like vector of the rotation part.
+    let h = 0.5 * (-g_w * v + w * g_v + v.cross(&g_v));
+    let grad = std::array::from_fn(|j| {
+        let a = &axes[j];
+        let rot = if a.prismatic || hand_frame < a.first_frame { 0.0 } else { a.axis.dot(&h) };
+        a.generalised_force(hand_frame, &p, &g_p) + rot
+    });
+    Ok((d.abs(), grad))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::levelset::NearestGraspField;
+    use crate::robot::Panda;
+
+    #[test]
+    fn the_joint_space_gradient_matches_central_differences() {
+        let chain = Panda::hand_chain().unwrap();
+        let hand = chain.n_frames() - 1;
+        let grasp = Pose::from_parts(
+            nalgebra::Translation3::new(0.5, 0.05, 0.45),
+            nalgebra::UnitQuaternion::from_euler_angles(2.8, 0.3, 0.6),
+        );
+        let field = NearestGraspField { grasps: vec![grasp] };
+        let value = |q: &Config| {
+            let frames = chain.fk(q).unwrap();
+            let mut axes = [JointAxis::default(); DOF];
+            chain.joint_axes_into(&frames, &mut axes);
+            field_goal(&field, &frames[hand], hand, &axes).unwrap()
+        };
+        for q in [
+            crate::robot::panda::PLANNING_START_Q,
+            [0.3, 0.2, -0.4, -1.9, 0.5, 2.1, -0.3],
+            [-0.6, 0.6, 0.2, -1.2, -0.8, 1.4, 1.9],
+        ] {
+            let (_, g) = value(&q);
+            for j in 0..DOF {
+                let h = 1e-6;
+                let (mut up, mut down) = (q, q);
+                up[j] += h;
+                down[j] -= h;
+                let fd = (value(&up).0 - value(&down).0) / (2.0 * h);
+                assert!((fd - g[j]).abs() < 1e-4 * fd.abs().max(1e-2), "q {q:?} joint {j}: {} vs {fd}", g[j]);
+            }
+        }
+    }
+}

@@ -1,0 +1,24 @@
+//! Reach-and-grasp planning (the paper's Table II): CHOMP with Adam over 30 waypoints of the
+//! arm, the NGDF as the goal cost, as PLANNER.md reads the original code. Pure maths: no files,
+//! no MuJoCo. The robot's collision spheres come in as data (`sim::panda::collision_spheres`
+//! reads them off mjcf/panda.xml), the object as a signed distance grid at a pose.
+//!
+//! - [`trajectory`]: the waypoints between a fixed start and end anchor, the smoothstep start.
+//! - [`smooth`]: the smoothness cost, `A` and its inverse.
+//! - [`obstacle`]: spheres against the object's distance grid, CHOMP's functional gradient.
+//! - [`goal`]: the field's distance at the last hand pose, into joint space.
+//! - [`limits`]: soft joint limits and the smooth limit pass.
+//! - [`chomp`]: the optimiser (CHOMP-Adam, or plain covariant steps) and its initialisation.
+
+pub mod chomp;
+pub mod goal;
+pub mod limits;
+pub mod obstacle;
+pub mod smooth;
+pub mod trajectory;
+
+pub use chomp::{
+    InitialGuess, IterationRecord, Optimizer, Plan, PlannerConfig, PlanningScene, plan_with_field,
+};
+pub use obstacle::{ObjectSdf, ObstacleOptions, Sphere};
+pub use trajectory::{Config, DOF, Trajectory};
