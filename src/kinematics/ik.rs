@@ -25,6 +25,9 @@ pub struct IkOptions {
     pub rng_seed: u64,
     /// Constant part of the damping; the error's squared norm is added to it each step.
     pub damping: f64,
+    /// Whether the target's orientation counts; without it only the tip's position is solved
+    /// for (and the rotation tolerance is not checked), as a "position only" IK.
+    pub match_orientation: bool,
 }
 
 impl Default for IkOptions {
@@ -36,6 +39,7 @@ impl Default for IkOptions {
             random_restarts: 15,
             rng_seed: 0,
             damping: 1e-4,
+            match_orientation: true,
         }
     }
 }
@@ -82,8 +86,15 @@ fn attempt(
     let mut stalled = 0;
     for it in 0..=opts.max_iterations {
         chain.fk_jacobian_into(&q, ws);
-        let e = tip_error(ws.frames.last().expect("frames"), target);
-        let (pos_err, rot_err) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+        let mut e = tip_error(ws.frames.last().expect("frames"), target);
+        let (pos_err, mut rot_err) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+        if !opts.match_orientation {
+            // Rows that are zero in the error and the Jacobian: the damping keeps the solve
+            // well posed.
+            e.fixed_rows_mut::<3>(3).fill(0.0);
+            ws.jacobian.fixed_rows_mut::<3>(3).fill(0.0);
+            rot_err = 0.0;
+        }
         let cost = e.norm_squared();
         if cost < best_cost * (1.0 - 1e-6) {
             best_cost = cost;

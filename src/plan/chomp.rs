@@ -387,8 +387,8 @@ pub fn plan_with_field(
                     + cfg.smooth_weight * ws.g_smooth[i][j];
             }
         }
-        for j in 0..DOF {
-            ws.g[n - 1][j] += cfg.grasp_weight * g_goal[j];
+        for (g, goal) in ws.g[n - 1].iter_mut().zip(g_goal) {
+            *g += cfg.grasp_weight * goal;
         }
         history.push(IterationRecord { grasp, smooth: smooth.cost(&traj), obstacle, obstacle_weight: w_obs });
         smooth.apply_a_inv(&ws.g, &mut ws.u);

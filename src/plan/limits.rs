@@ -105,15 +105,11 @@ mod tests {
         let mut scratch = (Vec::new(), Vec::new());
         let passes = limit_pass(&mut xi, &soft, &smooth, 10, 1e-2, &mut scratch);
         assert!(passes >= 1);
-        let residual: f64 = xi.iter().map(|q| soft.violation(q)).flatten().map(|v| v * v).sum::<f64>().sqrt();
+        let residual: f64 = xi.iter().flat_map(|q| soft.violation(q)).map(|v| v * v).sum::<f64>().sqrt();
         assert!(passes == 10 || residual <= 1e-2, "{passes} passes left {residual}");
         for q in &xi {
-            for j in 0..DOF {
-                assert!(
-                    q[j] >= hard.lower[j] && q[j] <= hard.upper[j],
-                    "joint {j} at {} beyond its limit",
-                    q[j]
-                );
+            for (j, v) in q.iter().enumerate() {
+                assert!(*v >= hard.lower[j] && *v <= hard.upper[j], "joint {j} at {v} beyond its limit");
             }
         }
         // Smooth, not a clamp: waypoints that were inside moved too, by less the farther away.

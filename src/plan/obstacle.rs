@@ -22,9 +22,9 @@ pub struct Sphere {
     pub centre: [f64; 3],
     /// Radius (m).
     pub radius: f64,
-    /// Whether it enters the cost and the gradient; spheres without (the fingers, as in the
-    /// original) still count for collisions.
-    pub cost: bool,
+    /// Whether it covers a finger: finger spheres enter the cost only with
+    /// [`ObstacleOptions::finger_cost`], and always count for collisions.
+    pub finger: bool,
     /// The body it covers (for recordings and messages).
     pub body: String,
 }
@@ -55,6 +55,9 @@ pub struct ObstacleOptions {
     pub clearance_m: f64,
     /// The curvature term's form.
     pub curvature: Curvature,
+    /// Whether the finger spheres enter the cost and the gradient (the original: no,
+    /// `consider_finger: False`, so its fingers could sweep through the object).
+    pub finger_cost: bool,
 }
 
 impl Default for ObstacleOptions {
@@ -65,6 +68,7 @@ impl Default for ObstacleOptions {
             top_k: 1000,
             clearance_m: 0.01,
             curvature: Curvature::Omg,
+            finger_cost: false,
         }
     }
 }
@@ -105,10 +109,15 @@ pub fn potential(d: f64, eps: f64) -> (f64, f64) {
 pub struct ObstacleEval {
     /// The arc-length weighted cost of the selected potentials (unweighted).
     pub cost: f64,
-    /// Waypoints with a sphere closer than the clearance to the object.
+    /// Waypoints with a sphere closer than the clearance to the object (the original's count,
+    /// fingers included: at a grasp the open fingers are about this close).
     pub colliding_waypoints: usize,
+    /// Waypoints with a sphere inside the object.
+    pub penetrating_waypoints: usize,
     /// The smallest sphere-to-object distance over the waypoints (m).
     pub min_distance_m: f64,
+    /// The sphere (index into the model) and waypoint (1-based) where it is.
+    pub closest: (usize, usize),
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -162,13 +171,17 @@ pub fn obstacle_gradient(
     ws.pairs.clear();
     let mut eval = ObstacleEval { min_distance_m: f64::INFINITY, ..ObstacleEval::default() };
     for k in 1..=n {
-        let mut collides = false;
+        let (mut collides, mut penetrates) = (false, false);
         for (si, s) in spheres.iter().enumerate() {
             let (d, gd) = sdf.distance_and_gradient(&ws.centres[k * s_count + si]);
             let d = d - s.radius;
-            eval.min_distance_m = eval.min_distance_m.min(d);
+            if d < eval.min_distance_m {
+                eval.min_distance_m = d;
+                eval.closest = (si, k);
+            }
             collides |= d < opts.clearance_m;
-            if !s.cost || k + tail_without_cost > n {
+            penetrates |= d < 0.0;
+            if (s.finger && !opts.finger_cost) || k + tail_without_cost > n {
                 continue;
             }
             let (scale, d_eff) =
@@ -179,6 +192,7 @@ pub fn obstacle_gradient(
             }
         }
         eval.colliding_waypoints += collides as usize;
+        eval.penetrating_waypoints += penetrates as usize;
     }
     if ws.pairs.len() > opts.top_k {
         ws.pairs.select_nth_unstable_by(opts.top_k, |a, b| b.c.total_cmp(&a.c));
@@ -243,7 +257,7 @@ mod tests {
         };
         let sdf = ObjectSdf { grid: &grid, pose: Pose::identity() };
         let spheres =
-            [Sphere { frame: 0, centre: [0.19, 0.0, 0.0], radius: 0.0, cost: true, body: "b".into() }];
+            [Sphere { frame: 0, centre: [0.19, 0.0, 0.0], radius: 0.0, finger: false, body: "b".into() }];
         // A chain frame that moves along x across the waypoints (so x' is not zero).
         let frames: Vec<Vec<Pose>> =
             (0..3).map(|k| vec![Pose::translation(0.01 * (k as f64 - 1.0), 0.0, 0.0)]).collect();

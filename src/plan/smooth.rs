@@ -137,10 +137,10 @@ mod tests {
         let mut u = vec![[0.0; 7]; 30];
         s.gradient_into(&t, &mut g);
         s.apply_a_inv(&g, &mut u);
-        for i in 0..30 {
+        for (i, (ui, wi)) in u.iter().zip(&t.waypoints).enumerate() {
             for j in 0..7 {
                 let lin = start[j] + (i + 1) as f64 / 31.0 * (anchor[j] - start[j]);
-                assert!((u[i][j] - (t.waypoints[i][j] - lin)).abs() < 1e-12, "row {i} joint {j}");
+                assert!((ui[j] - (wi[j] - lin)).abs() < 1e-12, "row {i} joint {j}");
             }
         }
         // The gradient is the cost's: central differences.

@@ -4,6 +4,7 @@
 //! the loaded library's version and routes MuJoCo's messages to `tracing` (MuJoCo would
 //! otherwise write them to `MUJOCO_LOG.TXT` in the working directory).
 
+pub mod execute;
 pub mod panda;
 pub mod runtime;
 pub mod scene;

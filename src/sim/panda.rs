@@ -129,8 +129,8 @@ pub fn body_pose(data: &MjData<&MjModel>, body: usize) -> Pose {
 /// apart, each box as spheres of its smallest half-size on a grid over its other two axes.
 /// Spheres ride on the frames of `chain` (link0 to hand: [`crate::robot::Panda::hand_chain`]);
 /// the fingers' on the hand, open 0.04 m each (the planner keeps them open). `link0` never
-/// moves and gets none, as in the original. The finger spheres count for collisions only
-/// (no cost, no gradient: the original's `consider_finger: False`).
+/// moves and gets none, as in the original. The finger spheres are marked as such (the
+/// original gave its fingers no cost: `plan::ObstacleOptions::finger_cost`).
 pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<crate::plan::Sphere>> {
     use mujoco_rs::prelude::MjtGeomBase as mjtGeom;
 
@@ -201,7 +201,7 @@ pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<c
                     frame,
                     centre: [centre.x, centre.y, centre.z],
                     radius,
-                    cost: !is_finger,
+                    finger: is_finger,
                     body: body.to_string(),
                 });
             }

@@ -13,5 +13,6 @@ mod notebooks;
 mod objects;
 mod objects_io;
 mod perception;
+mod plan;
 mod robot;
 mod sim;

@@ -1,0 +1,253 @@
+//! Executing a plan with the simulated Panda (PLANNER.md 6): the object floating at its pose,
+//! gravity off (the paper's protocol), the arm's position servos commanded to each waypoint in
+//! turn, then the fingers closed, the hand lifted 0.3 m in 10 steps and held.
+//!
+//! Success as the paper scores it: both fingers still open more than 1 mm at the end. Beside
+//! it, stricter: both pads touch the object at the end and it rose with the hand.
+
+use serde::{Deserialize, Serialize};
+
+use super::panda::{PandaHandles, body_pose};
+use super::scene::{ObjKind, Scene};
+use crate::geometry::Pose;
+use crate::kinematics::{IkOptions, SerialChain, solve_ik};
+use crate::objects::asset::ObjectAsset;
+use crate::plan::Config;
+use crate::robot::Panda;
+use crate::robot::panda::{BODIES, FINGER_MAX_OPENING_M, add_sections};
+use crate::{Error, Result};
+
+/// Timing and amounts of an execution; the defaults are the original's, except where noted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExecutionOptions {
+    /// Each waypoint is commanded for this long (s).
+    pub waypoint_s: f64,
+    /// The last waypoint is held this long before closing (s; the original closed at once, its
+    /// arm still 27% of a step behind; the servos' lag here is about 0.1 s, as PyBullet's).
+    pub settle_s: f64,
+    /// Closing, then each hold and lift step, takes this long (s).
+    pub step_s: f64,
+    /// Hold steps after closing.
+    pub hold_steps: usize,
+    /// Total lift (m).
+    pub lift_m: f64,
+    /// Lift steps.
+    pub lift_steps: usize,
+    /// Hold steps after the lift.
+    pub lift_hold_steps: usize,
+    /// A finger closed to this or less failed (m).
+    pub min_finger_m: f64,
+    /// The strict success needs the object to rise at least this much (m).
+    pub min_object_rise_m: f64,
+}
+
+impl Default for ExecutionOptions {
+    fn default() -> Self {
+        ExecutionOptions {
+            waypoint_s: 0.13,
+            settle_s: 0.5,
+            step_s: 0.13,
+            hold_steps: 3,
+            lift_m: 0.3,
+            lift_steps: 10,
+            lift_hold_steps: 10,
+            min_finger_m: 0.001,
+            min_object_rise_m: 0.25,
+        }
+    }
+}
+
+/// What happened when a plan ran.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Execution {
+    /// The paper's success: both fingers open more than `min_finger_m` at the end.
+    pub success: bool,
+    /// Both pads touch the object at the end and it rose at least `min_object_rise_m`.
+    pub held: bool,
+    /// The fingers' openings at the end (m).
+    pub final_fingers_m: [f64; 2],
+    /// How far the object rose (m).
+    pub object_rise_m: f64,
+    /// How far the object was pushed before the fingers closed (m).
+    pub pushed_before_close_m: f64,
+    /// Whether any part of the arm touched the object during the reach.
+    pub contact_during_reach: bool,
+    /// The hand's distance from the planned last waypoint's hand pose when closing (m).
+    pub tracking_error_m: f64,
+    /// The first lift step whose pose could not keep the hand's orientation (from it on the
+    /// lift solves for the position only, as the original's lift always did).
+    pub lift_orientation_dropped_at: Option<usize>,
+    /// A lift step not even the position of which could be reached (the lift then held).
+    pub lift_ik_failed: Option<usize>,
+}
+
+/// The Panda and one floating object, gravity off: the planning scene of the paper.
+pub struct ExecutionScene {
+    scene: Scene,
+    panda: PandaHandles,
+    object_body: usize,
+    robot_bodies: Vec<usize>,
+    finger_bodies: [usize; 2],
+    chain: SerialChain,
+}
+
+impl ExecutionScene {
+    /// The arm (mjcf/panda.xml) with `asset` floating at `object_pose`, gravity off.
+    pub fn new(asset: &ObjectAsset, object_pose: &Pose) -> Result<Self> {
+        let (asset_xml, body_xml) = asset.to_mjcf(object_pose)?;
+        let xml = add_sections(&Panda::scene_xml_with(&body_xml)?, &asset_xml)?;
+        let name = &asset.manifest.name;
+        let mut scene = Scene::from_xml_str(&xml, &format!("planning scene of object {name}"))?;
+        scene.set_gravity([0.0; 3])?;
+        let panda = PandaHandles::find(&scene)?;
+        let object_body = scene.id(ObjKind::Body, name)?;
+        let robot_bodies = BODIES.iter().map(|b| scene.id(ObjKind::Body, b)).collect::<Result<_>>()?;
+        let finger_bodies =
+            [scene.id(ObjKind::Body, "left_finger")?, scene.id(ObjKind::Body, "right_finger")?];
+        Ok(ExecutionScene {
+            scene,
+            panda,
+            object_body,
+            robot_bodies,
+            finger_bodies,
+            chain: Panda::hand_chain()?,
+        })
+    }
+
+    /// The MuJoCo scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Runs `waypoints` from `start` and scores the grasp.
+    pub fn execute(
+        &self,
+        start: &Config,
+        waypoints: &[Config],
+        opts: &ExecutionOptions,
+    ) -> Result<Execution> {
+        let Some(last) = waypoints.last() else {
+            return Err(Error::invalid("plan to execute", "has no waypoints"));
+        };
+        self.chain.check_config(start).map_err(|e| Error::invalid("execution start", e.to_string()))?;
+        for (i, q) in waypoints.iter().enumerate() {
+            if !q.iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid(
+                    "plan to execute",
+                    format!("waypoint {} is not finite: {q:?}", i + 1),
+                ));
+            }
+        }
+        let dt = self.scene.timestep();
+        let steps = |s: f64| (s / dt).round().max(1.0) as usize;
+        let mut data = self.scene.make_data();
+        self.panda.set_state(&mut data, start, FINGER_MAX_OPENING_M)?;
+        let object_start = body_pose(&data, self.object_body);
+        let mut contact_during_reach = false;
+        let run = |data: &mut mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
+                   q: &Config,
+                   opening: f64,
+                   n: usize,
+                   watch: bool|
+         -> Result<bool> {
+            self.panda.command(data, q, opening)?;
+            let mut touched = false;
+            for _ in 0..n {
+                data.step();
+                if watch {
+                    touched |= self.robot_touches_object(data);
+                }
+            }
+            if !data.qpos().iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid("execution", "the simulation state became non-finite"));
+            }
+            Ok(touched)
+        };
+        for q in waypoints {
+            contact_during_reach |= run(&mut data, q, FINGER_MAX_OPENING_M, steps(opts.waypoint_s), true)?;
+        }
+        contact_during_reach |= run(&mut data, last, FINGER_MAX_OPENING_M, steps(opts.settle_s), true)?;
+        let planned_hand = self.chain.tip_pose(last)?;
+        let actual = self.panda.arm_q(&data);
+        let actual_hand = self.chain.tip_pose(&actual).unwrap_or(planned_hand);
+        let tracking_error_m = (planned_hand.translation.vector - actual_hand.translation.vector).norm();
+        let pushed_before_close_m =
+            (body_pose(&data, self.object_body).translation.vector - object_start.translation.vector).norm();
+        // Close, hold, lift with the hand's orientation kept, hold.
+        let mut command = actual;
+        run(&mut data, &command, 0.0, steps(opts.step_s) * (1 + opts.hold_steps), false)?;
+        let lift_from = self.chain.tip_pose(&self.panda.arm_q(&data)).unwrap_or(actual_hand);
+        let (mut lift_ik_failed, mut lift_orientation_dropped_at) = (None, None);
+        let mut ik = IkOptions { random_restarts: 0, ..IkOptions::default() };
+        for k in 1..=opts.lift_steps {
+            let target =
+                Pose::translation(0.0, 0.0, opts.lift_m * k as f64 / opts.lift_steps as f64) * lift_from;
+            let mut solved = solve_ik(&self.chain, &target, &[command.to_vec()], &ik);
+            if ik.match_orientation && matches!(solved, Err(Error::IkUnreachable { .. })) {
+                lift_orientation_dropped_at = Some(k);
+                ik.match_orientation = false;
+                solved = solve_ik(&self.chain, &target, &[command.to_vec()], &ik);
+            }
+            match solved {
+                Ok(sol) => command = std::array::from_fn(|j| sol.q[j]),
+                Err(Error::IkUnreachable { .. }) => {
+                    lift_ik_failed = Some(k);
+                    break;
+                }
+                Err(e) => return Err(e),
+            }
+            run(&mut data, &command, 0.0, steps(opts.step_s), false)?;
+        }
+        run(&mut data, &command, 0.0, steps(opts.step_s) * opts.lift_hold_steps, false)?;
+        let fingers = self.panda.finger_openings(&data);
+        let success = fingers.iter().all(|&f| f > opts.min_finger_m);
+        let object_rise_m = body_pose(&data, self.object_body).translation.z - object_start.translation.z;
+        let touching = self.fingers_touch_object(&data);
+        Ok(Execution {
+            success,
+            held: success && touching.iter().all(|&t| t) && object_rise_m >= opts.min_object_rise_m,
+            final_fingers_m: fingers,
+            object_rise_m,
+            pushed_before_close_m,
+            contact_during_reach,
+            tracking_error_m,
+            lift_orientation_dropped_at,
+            lift_ik_failed,
+        })
+    }
+
+    fn contacts_with_object<'d>(
+        &'d self,
+        data: &'d mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
+    ) -> impl Iterator<Item = usize> + 'd {
+        let body_of = data.model().geom_bodyid();
+        data.contact().iter().filter(|c| c.exclude == 0).filter_map(move |c| {
+            let (b1, b2) = (body_of[c.geom1 as usize] as usize, body_of[c.geom2 as usize] as usize);
+            if b1 == self.object_body {
+                Some(b2)
+            } else if b2 == self.object_body {
+                Some(b1)
+            } else {
+                None
+            }
+        })
+    }
+
+    fn robot_touches_object(&self, data: &mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>) -> bool {
+        self.contacts_with_object(data).any(|b| self.robot_bodies.contains(&b))
+    }
+
+    fn fingers_touch_object(
+        &self,
+        data: &mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
+    ) -> [bool; 2] {
+        let mut t = [false; 2];
+        for b in self.contacts_with_object(data) {
+            for (k, f) in self.finger_bodies.iter().enumerate() {
+                t[k] |= b == *f;
+            }
+        }
+        t
+    }
+}

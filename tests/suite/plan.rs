@@ -1,0 +1,181 @@
+//! The planner against MuJoCo: its collision spheres on the geoms they cover, and plans on an
+//! analytic field executed by the simulated arm.
+
+use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use ngdf::eval::levelset::NearestGraspField;
+use ngdf::geometry::Pose;
+use ngdf::objects::asset::{ObjectAsset, ObjectSource};
+use ngdf::objects::mesh::TriMesh;
+use ngdf::objects::sdf_grid::{SdfGrid, SdfGridOptions};
+use ngdf::plan::{ObjectSdf, PlannerConfig, PlanningScene, plan_with_field};
+use ngdf::robot::Panda;
+use ngdf::robot::panda::{FINGER_MAX_OPENING_M, PLANNING_START_Q};
+use ngdf::sim::execute::{ExecutionOptions, ExecutionScene};
+use ngdf::sim::panda::{PandaHandles, collision_spheres};
+use ngdf::sim::scene::ObjKind;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[test]
+fn every_collision_sphere_rides_on_the_mujoco_geom_it_covers_at_any_configuration() {
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let bodies: std::collections::BTreeSet<&str> = spheres.iter().map(|s| s.body.as_str()).collect();
+    assert_eq!(bodies.len(), 10, "{bodies:?}: link1..link7, hand and both fingers");
+    assert!(spheres.iter().all(|s| s.finger == s.body.ends_with("_finger")));
+    let scene = Panda::scene().unwrap();
+    let panda = PandaHandles::find(&scene).unwrap();
+    let mut data = scene.make_data();
+    let m = scene.model();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..5 {
+        let q: [f64; 7] = std::array::from_fn(|j| {
+            let joint = chain.dof_joint(j);
+            rng.random_range(joint.lower..joint.upper)
+        });
+        panda.set_state(&mut data, &q, FINGER_MAX_OPENING_M).unwrap();
+        let frames = chain.fk(&q).unwrap();
+        for s in &spheres {
+            let centre = frames[s.frame] * Point3::from(s.centre);
+            let body = scene.id(ObjKind::Body, &s.body).unwrap();
+            // Some geom of its body holds the centre on its axis (capsule) or inside (box),
+            // with the sphere's radius no larger than the geom's.
+            let on_a_geom =
+                (0..m.ffi().ngeom as usize).filter(|&g| m.geom_bodyid()[g] as usize == body).any(|g| {
+                    let p = data.geom_xpos()[g];
+                    let r = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&data.geom_xmat()[g]));
+                    let geom = Pose::from_parts(
+                        Translation3::new(p[0], p[1], p[2]),
+                        UnitQuaternion::from_rotation_matrix(&r),
+                    );
+                    let local = geom.inverse_transform_point(&centre);
+                    let size = m.geom_size()[g];
+                    let tol = 1e-9;
+                    match m.geom_type()[g] as i32 {
+                        3 => {
+                            local.x.hypot(local.y) < tol
+                                && local.z.abs() <= size[1] + tol
+                                && s.radius <= size[0] + tol
+                        }
+                        6 => (0..3).all(|k| local[k].abs() <= size[k] - s.radius + tol),
+                        _ => false,
+                    }
+                });
+            assert!(on_a_geom, "a sphere of {} at {centre:?} lies on none of its geoms", s.body);
+        }
+    }
+}
+
+/// A 6 cm wide, 12 cm tall cylinder standing with its centre at (0.5, 0, 0.5), and a grasp from
+/// the side across it at its centre.
+fn cylinder_and_grasp() -> (ObjectAsset, Pose, Pose) {
+    let asset = ObjectAsset::build(
+        "cylinder",
+        ObjectSource::Primitive { shape: "cylinder r 3 cm h 12 cm".into() },
+        TriMesh::cylinder(0.03, 0.12, 32),
+        Default::default(),
+    )
+    .unwrap();
+    let object_pose = Pose::translation(0.5, 0.0, 0.44);
+    // Hand z along +x (towards the cylinder), fingers along y; the tcp, 0.1034 m along z, on the
+    // cylinder's axis.
+    let r =
+        Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[-Vector3::z(), Vector3::y(), Vector3::x()]));
+    let grasp =
+        Pose::from_parts(Translation3::new(0.5 - 0.1034, 0.0, 0.5), UnitQuaternion::from_rotation_matrix(&r));
+    (asset, object_pose, grasp)
+}
+
+#[test]
+fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_the_cylinder() {
+    let (asset, object_pose, grasp) = cylinder_and_grasp();
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
+        .unwrap();
+    let scene = PlanningScene {
+        chain: &chain,
+        spheres: &spheres,
+        object: ObjectSdf { grid: &grid, pose: object_pose },
+    };
+    let field = NearestGraspField { grasps: vec![grasp] };
+    let centre = Point3::new(0.5, 0.0, 0.5);
+    let plan =
+        plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &PlannerConfig::default()).unwrap();
+    assert!(matches!(plan.init, ngdf::plan::InitialGuess::Ik { .. }), "{:?}", plan.init);
+    assert_eq!(plan.history.len(), 500);
+    // Adam's last steps are still 0.018 rad per joint (its rate decays only to 0.6 of the
+    // first), so the hand ends within about a centimetre, not on the grasp.
+    assert!(plan.final_grasp_distance < 0.02, "ended {:.4} m from the grasp", plan.final_grasp_distance);
+    assert_eq!(plan.final_obstacle.penetrating_waypoints, 0, "{:?}", plan.final_obstacle);
+    let exec = ExecutionScene::new(&asset, &object_pose).unwrap();
+    let run =
+        exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &ExecutionOptions::default()).unwrap();
+    assert!(!run.contact_during_reach, "{run:?}");
+    assert!(run.success && run.held, "{run:?}");
+    assert!(run.object_rise_m > 0.25, "{run:?}");
+    // The same plan with the cylinder 20 cm aside closes on nothing.
+    let away = ExecutionScene::new(&asset, &(Pose::translation(0.0, 0.2, 0.0) * object_pose)).unwrap();
+    let miss =
+        away.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &ExecutionOptions::default()).unwrap();
+    assert!(!miss.success && !miss.held, "{miss:?}");
+}
+
+#[test]
+fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fields_grasps() {
+    // PLANNER.md 12.9 on an analytic field whose zero set is known: 8 side grasps around a
+    // cylinder at (0.5, 0, 0.5), turned with it to 6 seeded orientations; "no Adam" beside it
+    // (the paper: much worse). The original gives the fingers no obstacle cost, and here too
+    // they sweep through the cylinder on some approaches: the count is printed, not asserted
+    // (the arm's other bodies are what the cost keeps out).
+    let (asset, _, side) = cylinder_and_grasp();
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
+        .unwrap();
+    let centre = Point3::new(0.5, 0.0, 0.5);
+    let about_axis = |a: f64| {
+        Pose::translation(0.5, 0.0, 0.5)
+            * Pose::rotation(Vector3::z() * a)
+            * Pose::translation(-0.5, 0.0, -0.5)
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let configs = [
+        ("default", PlannerConfig::default()),
+        ("no IK", PlannerConfig { initial_ik: false, ..PlannerConfig::default() }),
+        ("no Adam", PlannerConfig { optimizer: ngdf::plan::Optimizer::Chomp, ..PlannerConfig::default() }),
+    ];
+    let (mut reached, mut penetrated) = ([0usize; 3], [0usize; 3]);
+    for _ in 0..6 {
+        let turn = Pose::translation(0.5, 0.0, 0.5)
+            * Pose::from_parts(Translation3::identity(), ngdf::geometry::random::uniform_rotation(&mut rng))
+            * Pose::translation(-0.5, 0.0, -0.5);
+        let object_pose = turn * Pose::translation(0.5, 0.0, 0.44);
+        let grasps =
+            (0..8).map(|k| turn * about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect();
+        let field = NearestGraspField { grasps };
+        let scene = PlanningScene {
+            chain: &chain,
+            spheres: &spheres,
+            object: ObjectSdf { grid: &grid, pose: object_pose },
+        };
+        for (k, (_, cfg)) in configs.iter().enumerate() {
+            let plan = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, cfg).unwrap();
+            reached[k] += (plan.final_grasp_distance < 0.01) as usize;
+            penetrated[k] += (plan.final_obstacle.penetrating_waypoints > 0) as usize;
+            let closest = &spheres[plan.final_obstacle.closest.0];
+            if k == 0 && plan.final_obstacle.penetrating_waypoints > 0 {
+                assert!(
+                    closest.finger,
+                    "{} went {:.3} m into the object",
+                    closest.body, -plan.final_obstacle.min_distance_m
+                );
+            }
+        }
+    }
+    eprintln!(
+        "within 1 cm of a grasp (default, no IK, no Adam): {reached:?} of 6; fingers through the object: {penetrated:?}"
+    );
+    assert!(reached[0] >= 5, "{reached:?}");
+    assert!(reached[2] < reached[0], "{reached:?}");
+}
