@@ -7,12 +7,13 @@ mod grasps;
 mod info;
 mod model;
 mod object;
+mod plan;
 mod robot;
 mod step;
 
 use clap::{Parser, Subcommand};
 
-/// Neural Grasp Distance Fields: objects, grasp data, training and level-set evaluation (the reach-and-grasp planner is not built yet).
+/// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation and reach-and-grasp planning.
 #[derive(Debug, Parser)]
 #[command(name = "ngdf", version, about)]
 pub struct Cli {
@@ -36,6 +37,8 @@ enum Command {
     Model(model::Args),
     /// Objects: make a family member, import a mesh, render what the cameras see.
     Object(object::Args),
+    /// Reach-and-grasp: plan with the NGDF (or a baseline), execute with the simulated arm, score.
+    Plan(plan::Args),
     /// Forward kinematics of the Panda at a configuration; a Rerun recording; URDF export.
     Robot(robot::Args),
     /// Load an MJCF file and step it: a quick check that a scene loads and simulates.
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Model(a) => model::run(a),
         Command::Object(a) => object::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::Robot(a) => robot::run(a),
         Command::Step(a) => step::run(a),
     }

@@ -1,10 +1,12 @@
-//! Evaluation: rates with Wilson intervals, and the level-set optimiser that drives query poses
-//! onto the field's zero set.
+//! Evaluation: rates with their intervals, the level-set optimiser that drives query poses
+//! onto the field's zero set (Table I), and reach-and-grasp trials (Table II).
 
 pub mod levelset;
+pub mod reach;
 pub mod report;
 pub mod stats;
 
 pub use levelset::{LevelSetOptions, LevelSetPath, NearestGraspField, PoseField, optimise_poses};
+pub use reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
 pub use report::{LevelSetReport, QueryResult, evaluate_level_set};
-pub use stats::{Rate, wilson_interval};
+pub use stats::{Rate, clopper_pearson_interval, wilson_interval};

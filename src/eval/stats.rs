@@ -1,5 +1,5 @@
 //! Rates with their uncertainty: every success rate the toolkit reports carries n and a 95%
-//! Wilson score interval.
+//! interval (Wilson's score interval; the exact Clopper-Pearson one where the paper used it).
 
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +20,50 @@ pub fn wilson_interval(successes: usize, n: usize, z: f64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// P(X <= k) for X ~ Binomial(n, p), summed in log space (exact for the n of an experiment).
+fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
+    if p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return if k >= n { 1.0 } else { 0.0 };
+    }
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    // log C(n, i), built up term by term.
+    let mut log_c = 0.0;
+    let mut sum = 0.0;
+    for i in 0..=k.min(n) {
+        if i > 0 {
+            log_c += ((n - i + 1) as f64).ln() - (i as f64).ln();
+        }
+        sum += (log_c + i as f64 * lp + (n - i) as f64 * lq).exp();
+    }
+    sum.min(1.0)
+}
+
+/// The exact (Clopper-Pearson) two-sided interval of `successes` out of `n` at level
+/// `1 - alpha`, by bisection on the binomial tails; `(0, 1)` when `n` is 0. The paper's Table II
+/// intervals are these.
+pub fn clopper_pearson_interval(successes: usize, n: usize, alpha: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let k = successes.min(n);
+    let bisect = |f: &dyn Fn(f64) -> bool| {
+        // The smallest p in [0, 1] where f turns true (f is monotone).
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) { hi = mid } else { lo = mid }
+        }
+        0.5 * (lo + hi)
+    };
+    // Lower end: P(X >= k | p) = alpha / 2; upper end: P(X <= k | p) = alpha / 2.
+    let lo = if k == 0 { 0.0 } else { bisect(&|p| 1.0 - binomial_cdf(k - 1, n, p) >= alpha / 2.0) };
+    let hi = if k == n { 1.0 } else { bisect(&|p| binomial_cdf(k, n, p) <= alpha / 2.0) };
+    (lo, hi)
+}
+
 /// A success rate, its count and its 95% Wilson interval.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Rate {
@@ -36,10 +80,17 @@ pub struct Rate {
 }
 
 impl Rate {
-    /// The rate of `successes` in `n`.
+    /// The rate of `successes` in `n`, with its Wilson interval.
     pub fn new(successes: usize, n: usize) -> Self {
         let (lo, hi) = wilson_interval(successes, n, Z_95);
         Rate { successes, n, rate: if n == 0 { 0.0 } else { successes as f64 / n as f64 }, lo, hi }
+    }
+
+    /// The rate of `successes` in `n`, with its exact (Clopper-Pearson) interval, as the paper's
+    /// Table II reports it.
+    pub fn exact(successes: usize, n: usize) -> Self {
+        let (lo, hi) = clopper_pearson_interval(successes, n, 0.05);
+        Rate { lo, hi, ..Rate::new(successes, n) }
     }
 }
 
@@ -69,5 +120,20 @@ mod tests {
         let r = Rate::new(44, 50);
         assert_eq!(r.to_string(), "0.88 [0.76, 0.94] (n=50)");
         assert_eq!(Rate::new(0, 0).n, 0);
+    }
+
+    #[test]
+    fn clopper_pearson_matches_the_papers_table_ii_intervals() {
+        // NGDF 55/90 -> (0.503, 0.712); B2 35/90 -> (0.288, 0.497); B4 28/90 -> (0.218, 0.417)
+        // (PLANNER.md 8), and the ends: 0/20 -> (0, 0.1684), 20/20 -> (0.8316, 1).
+        for (k, n, lo, hi) in [(55, 90, 0.503, 0.712), (35, 90, 0.288, 0.497), (28, 90, 0.218, 0.417)] {
+            let (l, h) = clopper_pearson_interval(k, n, 0.05);
+            assert!((l - lo).abs() < 6e-4 && (h - hi).abs() < 6e-4, "{k}/{n}: ({l:.4}, {h:.4})");
+        }
+        let (l, h) = clopper_pearson_interval(0, 20, 0.05);
+        assert!(l == 0.0 && (h - 0.1684).abs() < 1e-4, "{h}");
+        let (l, h) = clopper_pearson_interval(20, 20, 0.05);
+        assert!((l - 0.8316).abs() < 1e-4 && h == 1.0, "{l}");
+        assert_eq!(clopper_pearson_interval(0, 0, 0.05), (0.0, 1.0));
     }
 }

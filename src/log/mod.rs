@@ -7,6 +7,7 @@
 pub mod grasps;
 pub mod levelset;
 pub mod object;
+pub mod plan;
 pub mod robot;
 pub mod training;
 

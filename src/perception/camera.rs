@@ -79,6 +79,24 @@ pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
         .collect()
 }
 
+/// The original's reach-and-grasp cameras (PLANNER.md 2): four 640x480 cameras with
+/// fx = fy = 450 px (56.1 deg vertical field of view), 0.9 m from a point 3.5 cm below
+/// `centre`, looking down 34 deg, at PyBullet yaws 45, 225, 135 and 325 deg, which are 315, 135,
+/// 45 and 235 deg in this module's convention (PyBullet's yaw is 90 deg off).
+pub fn planning_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
+    let intrinsics = Intrinsics::from_vertical_fov(640, 480, 2.0 * (240.0f64 / 450.0).atan())?;
+    let target = centre - Vector3::new(0.0, 0.0, 0.035);
+    [315.0f64, 135.0, 45.0, 235.0]
+        .iter()
+        .map(|yaw_deg| {
+            let (yaw, pitch) = (yaw_deg.to_radians(), 34f64.to_radians());
+            let dir = Vector3::new(yaw.cos() * pitch.cos(), yaw.sin() * pitch.cos(), pitch.sin());
+            let eye = target + dir * 0.9;
+            Ok(Camera { intrinsics, pose: look_at(&eye, &target, &Vector3::z())? })
+        })
+        .collect()
+}
+
 /// A depth image: metres along the optical axis, 0 where the ray hit nothing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DepthImage {

@@ -210,6 +210,13 @@ pub enum InitialGuess {
     },
     /// Every waypoint at the start by choice (the "no initial IK" ablation).
     AtRest,
+    /// Towards a goal of a goal set (the baselines): the anchor is its configuration.
+    Goal {
+        /// Its index in the goal set.
+        index: usize,
+        /// Its configuration (the anchor).
+        q: Config,
+    },
 }
 
 /// One iteration's costs (before its step).
@@ -236,8 +243,11 @@ pub struct Plan {
     pub history: Vec<IterationRecord>,
     /// The hand (flange) pose at the last waypoint (world; position, quaternion w x y z).
     pub final_hand_pose: [f64; 7],
-    /// The field's mean distance there (m).
+    /// The goal cost there: the field's mean distance (m) for a field goal; for a goal set,
+    /// the last waypoint's joint-space distance to its goal (rad; 0 after the projection).
     pub final_grasp_distance: f64,
+    /// The goal of a goal set the plan ended on (index into the set).
+    pub final_goal: Option<usize>,
     /// The obstacle term on the final trajectory.
     pub final_obstacle: ObstacleEval,
     /// Wall time of the plan, initialisation included (s).
@@ -276,7 +286,7 @@ pub fn initial_trajectory(
 
 /// Adam's state over the waypoints.
 #[derive(Debug, Clone)]
-struct Adam {
+pub(super) struct Adam {
     m: Vec<Config>,
     v: Vec<Config>,
 }
@@ -302,19 +312,19 @@ impl Adam {
 }
 
 /// Buffers of one plan: frames and joint axes of every configuration, gradients.
-struct Workspace {
-    frames: Vec<Vec<Pose>>,
-    axes: Vec<[JointAxis; DOF]>,
-    g_obs: Vec<Config>,
-    g_smooth: Vec<Config>,
-    g: Vec<Config>,
-    u: Vec<Config>,
-    obstacle: ObstacleWorkspace,
-    limit_scratch: (Vec<Config>, Vec<Config>),
+pub(super) struct Workspace {
+    pub(super) frames: Vec<Vec<Pose>>,
+    pub(super) axes: Vec<[JointAxis; DOF]>,
+    pub(super) g_obs: Vec<Config>,
+    pub(super) g_smooth: Vec<Config>,
+    pub(super) g: Vec<Config>,
+    pub(super) u: Vec<Config>,
+    pub(super) obstacle: ObstacleWorkspace,
+    pub(super) limit_scratch: (Vec<Config>, Vec<Config>),
 }
 
 impl Workspace {
-    fn new(chain: &SerialChain, t: &Trajectory) -> Self {
+    pub(super) fn new(chain: &SerialChain, t: &Trajectory) -> Self {
         let n = t.waypoints.len();
         let mut frames = vec![vec![Pose::identity(); chain.n_frames()]; n + 2];
         chain.fk_into(&t.start, &mut frames[0]);
@@ -332,7 +342,7 @@ impl Workspace {
     }
 
     /// FK and joint axes of every waypoint.
-    fn kinematics(&mut self, chain: &SerialChain, t: &Trajectory) {
+    pub(super) fn kinematics(&mut self, chain: &SerialChain, t: &Trajectory) {
         for (i, q) in t.waypoints.iter().enumerate() {
             chain.fk_into(q, &mut self.frames[i + 1]);
             chain.joint_axes_into(&self.frames[i + 1], &mut self.axes[i]);
@@ -434,6 +444,7 @@ pub fn plan_with_field(
         init,
         history,
         final_grasp_distance,
+        final_goal: None,
         final_obstacle,
         time_s: began.elapsed().as_secs_f64(),
     })

@@ -47,6 +47,42 @@ pub fn field_goal(
     Ok((d.abs(), grad))
 }
 
+/// A field that takes poses in another frame, seen from the world: `frame` is that frame's pose
+/// in the world (an object's pose, for a field trained in the object's frame). World poses go
+/// in as `frame^-1 * pose`; gradients come back by the chain rule (`R g_p` for the position;
+/// for the quaternion, left multiplication by `frame`'s conjugate is orthogonal, so its
+/// transpose is left multiplication by `frame`'s rotation).
+pub struct FieldInFrame<'a> {
+    /// The field, in `frame`'s coordinates.
+    pub field: &'a dyn PoseField,
+    /// The frame, in the world.
+    pub frame: Pose,
+}
+
+impl PoseField for FieldInFrame<'_> {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
+        let (r, inv) = (self.frame.rotation, self.frame.rotation.inverse());
+        let t = self.frame.translation.vector;
+        let local: Vec<[f64; 7]> = poses
+            .iter()
+            .map(|p| {
+                let pos = inv * (Vector3::new(p[0], p[1], p[2]) - t);
+                let q = inv.quaternion() * nalgebra::Quaternion::new(p[3], p[4], p[5], p[6]);
+                [pos.x, pos.y, pos.z, q.w, q.i, q.j, q.k]
+            })
+            .collect();
+        let out = self.field.mean_distance_and_gradient(&local)?;
+        Ok(out
+            .into_iter()
+            .map(|(d, g)| {
+                let gp = r * Vector3::new(g[0], g[1], g[2]);
+                let gq = r.quaternion() * nalgebra::Quaternion::new(g[3], g[4], g[5], g[6]);
+                (d, [gp.x, gp.y, gp.z, gq.w, gq.i, gq.j, gq.k])
+            })
+            .collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,6 +118,37 @@ mod tests {
                 let fd = (value(&up).0 - value(&down).0) / (2.0 * h);
                 assert!((fd - g[j]).abs() < 1e-4 * fd.abs().max(1e-2), "q {q:?} joint {j}: {} vs {fd}", g[j]);
             }
+        }
+    }
+
+    #[test]
+    fn a_field_in_an_objects_frame_answers_as_the_field_there_with_the_gradient_of_the_world_pose() {
+        let grasp = Pose::from_parts(
+            nalgebra::Translation3::new(0.02, -0.01, 0.05),
+            nalgebra::UnitQuaternion::from_euler_angles(0.4, -0.2, 1.1),
+        );
+        let local = NearestGraspField { grasps: vec![grasp] };
+        let frame = Pose::from_parts(
+            nalgebra::Translation3::new(0.5, 0.1, 0.4),
+            nalgebra::UnitQuaternion::from_euler_angles(1.3, 0.7, -2.0),
+        );
+        let seen = FieldInFrame { field: &local, frame };
+        // The L1 metric is not rotation invariant: the answer is the local field's at the local
+        // pose, and the gradient is that of the composition (central differences).
+        let world_pose = frame * Pose::translation(0.05, 0.03, -0.02) * grasp;
+        let raw = pose::to_raw(&world_pose);
+        let (a, g) = seen.mean_distance_and_gradient(&[raw]).unwrap()[0];
+        let b =
+            local.mean_distance_and_gradient(&[pose::to_raw(&(frame.inverse() * world_pose))]).unwrap()[0].0;
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        for k in 0..7 {
+            let h = 1e-5;
+            let (mut up, mut down) = (raw, raw);
+            up[k] += h;
+            down[k] -= h;
+            let f = |p| seen.mean_distance_and_gradient(&[p]).unwrap()[0].0;
+            let fd = (f(up) - f(down)) / (2.0 * h);
+            assert!((fd - g[k]).abs() < 1e-4, "d/dx{k}: {} vs {fd}", g[k]);
         }
     }
 }

@@ -9,9 +9,12 @@
 //! - [`goal`]: the field's distance at the last hand pose, into joint space.
 //! - [`limits`]: soft joint limits and the smooth limit pass.
 //! - [`chomp`]: the optimiser (CHOMP-Adam, or plain covariant steps) and its initialisation.
+//! - [`goalset`]: the goal-set baselines: goals by IK with a standoff, O1's choice, the
+//!   goal-set step.
 
 pub mod chomp;
 pub mod goal;
+pub mod goalset;
 pub mod limits;
 pub mod obstacle;
 pub mod smooth;

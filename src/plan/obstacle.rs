@@ -135,6 +135,33 @@ pub struct ObstacleWorkspace {
     pairs: Vec<Pair>,
 }
 
+/// The obstacle potential of one configuration (its frames): the sum of every sphere's
+/// potential, the fingers' scaled by `finger_scale`, and whether a sphere other than a finger's
+/// is closer than the clearance (the original's goal filter: finger potentials x0.1, finger
+/// collisions ignored).
+pub fn configuration_potential(
+    spheres: &[Sphere],
+    sdf: &ObjectSdf,
+    frames: &[Pose],
+    opts: &ObstacleOptions,
+    finger_scale: f64,
+) -> (f64, bool) {
+    let (mut sum, mut collides) = (0.0, false);
+    for s in spheres {
+        let (d, _) = sdf.distance_and_gradient(&(frames[s.frame] * Point3::from(s.centre)));
+        let d = d - s.radius;
+        let d_eff = if d < 0.0 { opts.penalize_inside * d } else { d };
+        let c = potential(d_eff, opts.epsilon_m).0;
+        if s.finger {
+            sum += finger_scale * c;
+        } else {
+            sum += c;
+            collides |= d < opts.clearance_m;
+        }
+    }
+    (sum, collides)
+}
+
 /// safe_div of OMG: 0 where the divisor vanishes.
 fn safe_div(a: f64, b: f64) -> f64 {
     if b.abs() < 1e-12 { 0.0 } else { a / b }

@@ -1,0 +1,140 @@
+//! `ngdf plan`
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use ngdf::dataset::load_training_set;
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
+use ngdf::grasps::{GraspTable, Positives};
+use ngdf::model::field::FieldModel;
+use ngdf::objects::asset::ObjectAsset;
+
+/// Arguments of `ngdf plan`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The object's asset folder.
+    #[arg(long)]
+    object: PathBuf,
+    /// The method: the NGDF, its ablations, or O1 (known grasps, fixed goal).
+    #[arg(long, value_enum, default_value = "ngdf")]
+    method: Method,
+    /// Model checkpoint folder (the NGDF methods).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// The model's training set (a constant-latent model plans in its view 0; default: the
+    /// set the checkpoint names).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// The object's grasp table (O1: its successes are the known grasps).
+    #[arg(long)]
+    grasps: Option<PathBuf>,
+    /// Which of the seeded orientations (0-based).
+    #[arg(long, default_value_t = 0)]
+    orientation: usize,
+    /// Reach settings (TOML of `ReachOptions`: planner, goal set, execution); defaults: the paper's.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Write the trial and the plan as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also write a Rerun recording of the trial.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let options: ReachOptions = match &args.config {
+        Some(path) => {
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str(&text).with_context(|| format!("parsing reach settings {}", path.display()))?
+        }
+        None => ReachOptions::default(),
+    };
+    let asset = ObjectAsset::load(&args.object)?;
+    let world = ReachWorld::new(&asset, options)?;
+    let (model, set, grasps);
+    let view = if args.method == Method::O1 {
+        let dir = args.grasps.as_ref().context("--method o1 needs --grasps (the object's grasp table)")?;
+        let table = GraspTable::load(dir)?;
+        if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
+            anyhow::bail!("grasp table {} is not of object {}", dir.display(), args.object.display());
+        }
+        grasps = table.positives(Positives::All);
+        None
+    } else {
+        grasps = Vec::new();
+        let dir = args.model.as_ref().context("the NGDF methods need --model")?;
+        model = FieldModel::load(dir)?;
+        let data = match (&args.data, model.checkpoint.data.first()) {
+            (Some(d), _) => Some(d.clone()),
+            (None, Some(r)) => Some(PathBuf::from(&r.path)),
+            (None, None) => None,
+        };
+        set = data
+            .map(|d| load_training_set(&d).with_context(|| format!("loading {}", d.display())))
+            .transpose()?;
+        if let Some(s) = &set
+            && s.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256
+        {
+            anyhow::bail!("the model's training set is not of object {}", args.object.display());
+        }
+        Some(FieldView::of(&model, set.as_ref())?)
+    };
+    let (trial, plan) = world.trial(args.method, args.orientation, view.as_ref(), &grasps)?;
+    println!(
+        "{} on {}, orientation {}: {} (clean: {}, held: {}); {} iterations in {:.3} s, final goal cost {:.4}",
+        args.method.label(),
+        trial.object,
+        trial.orientation,
+        if trial.success { "success" } else { "failure" },
+        trial.clean_success(),
+        trial.held,
+        trial.iterations,
+        trial.plan_s,
+        trial.final_goal_cost
+    );
+    if let Some(run) = &trial.execution {
+        println!(
+            "hand ends inside the object: {}; plan penetrates: {}; arm touched the object on the way: {}; fingers {:.4} / {:.4} m; object rose {:.3} m",
+            trial.hand_overlaps,
+            trial.plan_penetrates,
+            run.contact_during_reach,
+            run.final_fingers_m[0],
+            run.final_fingers_m[1],
+            run.object_rise_m
+        );
+    }
+    if trial.no_goal {
+        println!("no known grasp had a reachable, collision-free goal");
+    }
+    if let Some(path) = &args.out {
+        let json = serde_json::json!({ "trial": trial, "plan": plan, "options": world.options() });
+        ngdf::io::write_json(path, &json)?;
+        println!("wrote {}", path.display());
+    }
+    if let (Some(path), Some(plan)) = (&args.rrd, &plan) {
+        let rec = ngdf::log::Recording::create(path, "ngdf-plan")?;
+        let pose = world.object_pose(args.orientation)?;
+        let cloud = world.cloud(&pose, args.orientation as u64)?;
+        let goal = match (&plan.init, plan.final_goal) {
+            (_, Some(_)) => {
+                Some(ngdf::kinematics::SerialChain::tip_pose(&world.chain, plan.trajectory.last())?)
+            }
+            _ => None,
+        };
+        let robot = ngdf::log::robot::RobotDrawing::panda()?;
+        ngdf::log::plan::log_plan(
+            rec.stream(),
+            "world",
+            &robot,
+            &asset.mesh,
+            &pose,
+            &cloud,
+            plan,
+            goal.as_ref(),
+        )?;
+        println!("wrote {} (open with `rerun {}`)", rec.finish()?.display(), path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,404 @@
+//! Reach-and-grasp trials (the paper's Table II, one trial): the object floating at one of 30
+//! seeded orientations, a plan by the NGDF or a baseline, its execution by the simulated arm,
+//! scored as the paper does and honestly (a hand that ends inside the object has failed).
+
+use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand::seq::IndexedRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::LoadedSet;
+use crate::geometry::Pose;
+use crate::geometry::random::uniform_rotation;
+use crate::grasps::HandCollider;
+use crate::kinematics::SerialChain;
+use crate::model::checkpoint::EncoderSpec;
+use crate::model::field::FieldModel;
+use crate::objects::asset::ObjectAsset;
+use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
+use crate::perception::camera::back_project;
+use crate::perception::{farthest_point_sample, planning_rig, render_depth};
+use crate::plan::goal::FieldInFrame;
+use crate::plan::goalset::{GoalSetOptions, goal_set, nearest_goal, plan_with_goal};
+use crate::plan::{ObjectSdf, Optimizer, Plan, PlannerConfig, PlanningScene, Sphere, plan_with_field};
+use crate::robot::Panda;
+use crate::robot::panda::PLANNING_START_Q;
+use crate::sim::execute::{Execution, ExecutionOptions, ExecutionScene};
+use crate::sim::panda::collision_spheres;
+use crate::{Error, Result};
+
+/// The methods of Table II this toolkit runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// CHOMP-Adam with the NGDF as goal cost.
+    Ngdf,
+    /// The same without Adam (plain covariant steps).
+    NgdfNoAdam,
+    /// The same from a trajectory at rest (no initial IK).
+    NgdfNoIk,
+    /// Known grasps (the object's relabelled positives), the nearest goal, fixed.
+    O1,
+}
+
+impl Method {
+    /// Every method, in the table's order.
+    pub const ALL: [Method; 4] = [Method::O1, Method::Ngdf, Method::NgdfNoAdam, Method::NgdfNoIk];
+
+    /// The row's name.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::Ngdf => "NGDF",
+            Method::NgdfNoAdam => "NGDF, no Adam",
+            Method::NgdfNoIk => "NGDF, no initial IK",
+            Method::O1 => "O1 (known grasps, fixed goal)",
+        }
+    }
+
+    /// The paper's success rate for the method (Tables II and III).
+    pub fn paper_success(self) -> f64 {
+        match self {
+            Method::Ngdf => 0.61,
+            Method::NgdfNoAdam => 0.18,
+            Method::NgdfNoIk => 0.44,
+            Method::O1 => 0.96,
+        }
+    }
+
+    /// The planner settings of the method.
+    pub fn planner(self, base: &PlannerConfig) -> PlannerConfig {
+        match self {
+            Method::NgdfNoAdam => PlannerConfig { optimizer: Optimizer::Chomp, ..*base },
+            Method::NgdfNoIk => PlannerConfig { initial_ik: false, ..*base },
+            Method::Ngdf | Method::O1 => *base,
+        }
+    }
+}
+
+/// Settings of reach-and-grasp trials; the defaults are the paper's protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReachOptions {
+    /// Orientations per object.
+    pub orientations: usize,
+    /// Seed of the orientations (uniform on SO(3)); the same for every object.
+    pub rotation_seed: u64,
+    /// Where the object's centroid floats (robot base frame, m).
+    pub centre_m: [f64; 3],
+    /// The object's distance grid: cell (m).
+    pub sdf_cell_m: f64,
+    /// ... and its margin (m): at least the potential's reach, so the cost never leaves it.
+    pub sdf_padding_m: f64,
+    /// Points of the cloud the encoder gets (farthest-point sampled).
+    pub cloud_points: usize,
+    /// The planner.
+    pub planner: PlannerConfig,
+    /// The goal-set baselines.
+    pub goal_set: GoalSetOptions,
+    /// At most this many known grasps go into a goal set (a seeded sample; each costs up to 65
+    /// IK solves).
+    pub goal_set_grasps: usize,
+    /// The execution.
+    pub execution: ExecutionOptions,
+}
+
+impl Default for ReachOptions {
+    fn default() -> Self {
+        ReachOptions {
+            orientations: 30,
+            rotation_seed: 0,
+            centre_m: [0.5, 0.0, 0.5],
+            sdf_cell_m: 0.005,
+            sdf_padding_m: 0.2,
+            cloud_points: 1500,
+            planner: PlannerConfig::default(),
+            goal_set: GoalSetOptions::default(),
+            goal_set_grasps: 200,
+            execution: ExecutionOptions::default(),
+        }
+    }
+}
+
+/// The `n` orientations of the trials, from `seed`.
+pub fn trial_rotations(n: usize, seed: u64) -> Vec<UnitQuaternion<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n).map(|_| uniform_rotation(&mut rng)).collect()
+}
+
+/// The object's pose with its centroid at `centre`, turned by `rotation` about it (the original
+/// put its mesh origin there; a centroid is where the cloud's centre is).
+pub fn placed(asset: &ObjectAsset, rotation: &UnitQuaternion<f64>, centre: &Point3<f64>) -> Pose {
+    let c = Vector3::from(asset.manifest.centroid_m);
+    Pose::from_parts(Translation3::from(centre.coords), *rotation)
+        * Pose::from_parts(Translation3::from(-c), UnitQuaternion::identity())
+}
+
+/// What one object needs for every trial: the arm, its spheres, the object's grid and collider.
+pub struct ReachWorld<'a> {
+    /// The object.
+    pub asset: &'a ObjectAsset,
+    /// The arm to its hand frame.
+    pub chain: SerialChain,
+    /// Its collision spheres.
+    pub spheres: Vec<Sphere>,
+    /// The object's signed distance grid (object frame).
+    pub grid: SdfGrid,
+    collider: HandCollider,
+    options: ReachOptions,
+}
+
+/// How a model sees the object in a trial.
+pub enum FieldView<'a> {
+    /// A constant-latent model knows one object as one training view showed it: the object's
+    /// pose is given (privileged, as the original's obstacle grid was) and hand poses go to the
+    /// field in that view's frame.
+    KnownPose {
+        /// The model.
+        model: &'a FieldModel,
+        /// The training view: the object's pose in it and its cloud.
+        view: (Pose, Vec<Point3<f64>>),
+    },
+    /// An encoder sees the trial's own four-camera cloud.
+    Cloud(&'a FieldModel),
+}
+
+impl<'a> FieldView<'a> {
+    /// The view a model needs: with a constant latent, training view 0 of its set.
+    pub fn of(model: &'a FieldModel, set: Option<&LoadedSet>) -> Result<Self> {
+        match model.checkpoint.encoder {
+            EncoderSpec::Constant { .. } => {
+                let set = set.ok_or_else(|| {
+                    Error::invalid("reach trial", "a constant-latent model needs its training set (view 0)")
+                })?;
+                let view = set
+                    .views
+                    .first()
+                    .cloned()
+                    .ok_or_else(|| Error::invalid("training set", "has no views"))?;
+                Ok(FieldView::KnownPose { model, view })
+            }
+            EncoderSpec::Vn { .. } => Ok(FieldView::Cloud(model)),
+        }
+    }
+}
+
+/// One trial, measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReachTrial {
+    /// The object.
+    pub object: String,
+    /// The method.
+    pub method: Method,
+    /// Which orientation (0-based).
+    pub orientation: usize,
+    /// The paper's success: both fingers still open after the lift.
+    pub success: bool,
+    /// Held: the fingers on the object and the object lifted.
+    pub held: bool,
+    /// The open hand at the last waypoint overlaps the object (the grasp starts inside it).
+    pub hand_overlaps: bool,
+    /// A sphere of the plan inside the object at some waypoint.
+    pub plan_penetrates: bool,
+    /// The plan's goal cost at the end (m for the field; rad for a goal set).
+    pub final_goal_cost: f64,
+    /// Plan iterations.
+    pub iterations: usize,
+    /// Plan time (s), goal-set IK included.
+    pub plan_s: f64,
+    /// The initial IK failed (the trajectory started at rest).
+    pub ik_failed: bool,
+    /// No goal could be planned to (a goal-set method with an empty set).
+    pub no_goal: bool,
+    /// The execution.
+    pub execution: Option<Execution>,
+}
+
+impl ReachTrial {
+    /// The honest outcome: the paper's success, and the hand did not end inside the object.
+    pub fn clean_success(&self) -> bool {
+        self.success && !self.hand_overlaps
+    }
+}
+
+impl<'a> ReachWorld<'a> {
+    /// Prepares `asset` for trials.
+    pub fn new(asset: &'a ObjectAsset, options: ReachOptions) -> Result<Self> {
+        options.planner.check()?;
+        if options.sdf_padding_m < options.planner.obstacle.epsilon_m {
+            return Err(Error::invalid(
+                "reach setting sdf_padding_m",
+                format!(
+                    "{} m is less than the obstacle potential's reach {} m",
+                    options.sdf_padding_m, options.planner.obstacle.epsilon_m
+                ),
+            ));
+        }
+        let chain = Panda::hand_chain()?;
+        let spheres = collision_spheres(&chain)?;
+        let grid = SdfGrid::from_mesh(
+            &asset.mesh,
+            &SdfGridOptions { cell_m: Some(options.sdf_cell_m), padding_m: Some(options.sdf_padding_m) },
+        )?;
+        Ok(ReachWorld { asset, chain, spheres, grid, collider: HandCollider::new(asset)?, options })
+    }
+
+    /// The settings.
+    pub fn options(&self) -> &ReachOptions {
+        &self.options
+    }
+
+    /// The object's pose in trial `k`.
+    pub fn object_pose(&self, k: usize) -> Result<Pose> {
+        let rotations = trial_rotations(self.options.orientations, self.options.rotation_seed);
+        let r = rotations.get(k).ok_or_else(|| {
+            Error::invalid("orientation", format!("{k} is not below the {} orientations", rotations.len()))
+        })?;
+        Ok(placed(self.asset, r, &Point3::from(self.options.centre_m)))
+    }
+
+    /// The four-camera cloud of the object at `pose`, farthest-point sampled (start point from
+    /// `seed`).
+    pub fn cloud(&self, pose: &Pose, seed: u64) -> Result<Vec<Point3<f64>>> {
+        let mesh = self.asset.mesh.to_parry()?;
+        let mut points = Vec::new();
+        for camera in planning_rig(&Point3::from(self.options.centre_m))? {
+            points.extend(back_project(&camera, &render_depth(&camera, &mesh, pose, 6.0)));
+        }
+        if points.is_empty() {
+            return Err(Error::invalid("planning cloud", "the cameras see nothing of the object"));
+        }
+        let n = self.options.cloud_points.min(points.len());
+        let start = (seed as usize) % points.len();
+        farthest_point_sample(&points, n, start)
+    }
+
+    fn scene(&self, pose: &Pose) -> PlanningScene<'_> {
+        PlanningScene {
+            chain: &self.chain,
+            spheres: &self.spheres,
+            object: ObjectSdf { grid: &self.grid, pose: *pose },
+        }
+    }
+
+    /// Plans trial `k` with an NGDF method; returns the plan and the object's pose.
+    pub fn plan_ngdf(&self, view: &FieldView, method: Method, k: usize) -> Result<(Plan, Pose)> {
+        if method == Method::O1 {
+            return Err(Error::invalid("method", "O1 plans with a goal set, not a field"));
+        }
+        let pose = self.object_pose(k)?;
+        let cfg = method.planner(&self.options.planner);
+        let plan = match view {
+            FieldView::KnownPose { model, view: (view_pose, cloud) } => {
+                let field = model.for_cloud(cloud)?;
+                let seen = FieldInFrame { field: &field, frame: pose * view_pose.inverse() };
+                let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
+                let centre = pose * view_pose.inverse() * Point3::from(mean);
+                plan_with_field(&self.scene(&pose), &seen, &PLANNING_START_Q, &centre, &cfg)?
+            }
+            FieldView::Cloud(model) => {
+                let cloud = self.cloud(&pose, k as u64)?;
+                let field = model.for_cloud(&cloud)?;
+                let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
+                plan_with_field(&self.scene(&pose), &field, &PLANNING_START_Q, &Point3::from(mean), &cfg)?
+            }
+        };
+        Ok((plan, pose))
+    }
+
+    /// Plans trial `k` with O1 over `grasps` (object frame: the object's known positives);
+    /// `None` when no grasp has a reachable, collision-free goal.
+    pub fn plan_o1(&self, grasps: &[Pose], k: usize) -> Result<(Option<Plan>, Pose, f64)> {
+        let began = std::time::Instant::now();
+        let pose = self.object_pose(k)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(self.options.goal_set.seed ^ k as u64);
+        let chosen: Vec<Pose> = if grasps.len() > self.options.goal_set_grasps {
+            grasps.choose_multiple(&mut rng, self.options.goal_set_grasps).copied().collect()
+        } else {
+            grasps.to_vec()
+        };
+        let world: Vec<Pose> = chosen.iter().map(|g| pose * g).collect();
+        let cfg = &self.options.planner;
+        let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
+        let scene = self.scene(&pose);
+        let goals = goal_set(&scene, &soft, &world, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
+        let Some(goal) = nearest_goal(&goals, &PLANNING_START_Q, self.options.goal_set.joint_distance_weight)
+        else {
+            return Ok((None, pose, began.elapsed().as_secs_f64()));
+        };
+        let plan = plan_with_goal(&scene, &goals, goal, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
+        Ok((Some(plan), pose, began.elapsed().as_secs_f64()))
+    }
+
+    /// Executes `plan` with the object at `pose` and measures the trial.
+    pub fn measure(
+        &self,
+        method: Method,
+        k: usize,
+        plan: Option<&Plan>,
+        pose: &Pose,
+        plan_s: f64,
+    ) -> Result<ReachTrial> {
+        let object = self.asset.manifest.name.clone();
+        let Some(plan) = plan else {
+            return Ok(ReachTrial {
+                object,
+                method,
+                orientation: k,
+                success: false,
+                held: false,
+                hand_overlaps: false,
+                plan_penetrates: false,
+                final_goal_cost: f64::NAN,
+                iterations: 0,
+                plan_s,
+                ik_failed: false,
+                no_goal: true,
+                execution: None,
+            });
+        };
+        let hand = crate::geometry::pose::from_raw(&plan.final_hand_pose)?;
+        let hand_overlaps = self.collider.open_hand_collides(&(pose.inverse() * hand));
+        let exec = ExecutionScene::new(self.asset, pose)?;
+        let run = exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &self.options.execution)?;
+        Ok(ReachTrial {
+            object,
+            method,
+            orientation: k,
+            success: run.success,
+            held: run.held,
+            hand_overlaps,
+            plan_penetrates: plan.final_obstacle.penetrating_waypoints > 0,
+            final_goal_cost: plan.final_grasp_distance,
+            iterations: plan.history.len(),
+            plan_s,
+            ik_failed: matches!(plan.init, crate::plan::InitialGuess::IkFailed { .. }),
+            no_goal: false,
+            execution: Some(run),
+        })
+    }
+
+    /// Plans, executes and measures trial `k` of `method` (`view` for the NGDF methods, `grasps`
+    /// for O1).
+    pub fn trial(
+        &self,
+        method: Method,
+        k: usize,
+        view: Option<&FieldView>,
+        grasps: &[Pose],
+    ) -> Result<(ReachTrial, Option<Plan>)> {
+        match method {
+            Method::O1 => {
+                let (plan, pose, plan_s) = self.plan_o1(grasps, k)?;
+                Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
+            }
+            _ => {
+                let view = view
+                    .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
+                let (plan, pose) = self.plan_ngdf(view, method, k)?;
+                let t = plan.time_s;
+                Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
+            }
+        }
+    }
+}

@@ -1,0 +1,373 @@
+//! The goal-set baselines (PLANNER.md 7): grasps turned into goal configurations by IK with a
+//! 5-row standoff, filtered; a goal chosen (O1: the nearest in joint space plus its obstacle
+//! potential, fixed); and CHOMP's goal-set step, which keeps the last 5 waypoints on the goal's
+//! approach exactly (a projected covariant step, no Adam), stopping once the path is clear and
+//! smooth.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, SMatrix};
+use rand::SeedableRng;
+use rand::seq::IndexedRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerConfig, PlanningScene, Workspace};
+use super::limits::{JointLimits, limit_pass};
+use super::obstacle::{configuration_potential, obstacle_gradient};
+use super::smooth::Smoothness;
+use super::trajectory::{Config, DOF, Trajectory};
+use crate::geometry::{Pose, pose};
+use crate::kinematics::{IkOptions, SerialChain, solve_ik};
+use crate::{Error, Result};
+
+/// Rows of the standoff: the goal's last 5 waypoints.
+pub const STANDOFF_ROWS: usize = 5;
+
+/// IK seeds of OMG-Planner after the start (`util_anchor_seeds[:12]` of `omg/util.py`, arm
+/// joints only).
+pub const ANCHOR_SEEDS: [Config; 12] = [
+    [2.5, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
+    [2.8, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
+    [2.0, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
+    [2.5, 0.83, -2.89, -1.69, 0.056, 1.46, -1.27],
+    [0.049, 1.22, -1.87, -0.67, 2.12, 0.99, -0.85],
+    [-2.28, -0.43, 2.47, -1.35, 0.62, 2.28, -0.27],
+    [-2.02, -1.29, 2.20, -0.83, 0.22, 1.18, 0.74],
+    [-2.2, 0.03, -2.89, -1.69, 0.056, 1.46, -1.27],
+    [-2.5, -0.71, -2.73, -0.82, -0.7, 0.62, -0.56],
+    [-2.0, -0.71, -2.73, -0.82, -0.7, 0.62, -0.56],
+    [-2.66, -0.55, 2.06, -1.77, 0.96, 1.77, -1.35],
+    [1.51, -1.48, -1.12, -1.55, -1.57, 1.15, 0.24],
+];
+
+/// Settings of the goal sets and of the goal-set planner; the defaults are the original's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GoalSetOptions {
+    /// The standoff's farthest row lies this far back along the approach axis, times 0.8 (m).
+    pub standoff_m: f64,
+    /// IK seeds: the start and this many of [`ANCHOR_SEEDS`].
+    pub anchor_seeds: usize,
+    /// At most this many goals are kept (a seeded sample).
+    pub max_goals: usize,
+    /// A goal is kept only this far (rad, joint space) from every kept one.
+    pub diversity_rad: f64,
+    /// Add each goal turned by +-pi about joint 7 where that stays inside the soft limits.
+    pub flips: bool,
+    /// O1's rule: potential + this times the joint distance to the start.
+    pub joint_distance_weight: f64,
+    /// The fixed step of the goal-set update.
+    pub step: f64,
+    /// Stop once the path is clear and its smoothness cost is below this.
+    pub smooth_threshold: f64,
+    /// Seed of the goal sample.
+    pub seed: u64,
+}
+
+impl Default for GoalSetOptions {
+    fn default() -> Self {
+        GoalSetOptions {
+            standoff_m: 0.08,
+            anchor_seeds: 12,
+            max_goals: 100,
+            diversity_rad: 0.5,
+            flips: true,
+            joint_distance_weight: 0.1,
+            step: 0.03,
+            smooth_threshold: 35.0,
+            seed: 0,
+        }
+    }
+}
+
+/// A goal: a grasp's configuration and its approach.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Goal {
+    /// The grasp it reaches (index into the grasps given).
+    pub grasp: usize,
+    /// The approach: configurations 6.4, 4.8, 3.2, 1.6 and 0 cm back from the grasp.
+    pub approach: [Config; STANDOFF_ROWS],
+    /// Its obstacle potential (the fingers' x0.1).
+    pub potential: f64,
+}
+
+impl Goal {
+    /// The configuration at the grasp.
+    pub fn q(&self) -> &Config {
+        &self.approach[STANDOFF_ROWS - 1]
+    }
+}
+
+fn joint_distance(a: &Config, b: &Config) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
+}
+
+/// The approach of one grasp from one seed: IK of the farthest standoff, then each nearer row
+/// from the one before; `None` unless all 5 solve and the rows stay within 2 rad of each other.
+fn approach_from(
+    chain: &SerialChain,
+    grasp: &Pose,
+    seed: &Config,
+    standoff_m: f64,
+) -> Option<[Config; STANDOFF_ROWS]> {
+    let opts = IkOptions { random_restarts: 0, ..IkOptions::default() };
+    let mut rows = [[0.0; DOF]; STANDOFF_ROWS];
+    let mut from = seed.to_vec();
+    for (r, row) in rows.iter_mut().enumerate() {
+        // Rows run from the farthest (-0.8 standoff) to the grasp.
+        let back = standoff_m * 0.2 * (STANDOFF_ROWS - 1 - r) as f64;
+        let target = grasp * Pose::translation(0.0, 0.0, -back);
+        let sol = solve_ik(chain, &target, &[from.clone()], &opts).ok()?;
+        *row = std::array::from_fn(|j| sol.q[j]);
+        from = sol.q;
+    }
+    let spread: f64 = rows.windows(2).map(|w| joint_distance(&w[0], &w[1])).sum();
+    (spread < 2.0).then_some(rows)
+}
+
+/// The goal set of `grasps` (hand poses, world): every seed's approach that solves, the flips,
+/// without goals whose configuration collides, diverse, at most `max_goals` (a seeded sample).
+pub fn goal_set(
+    scene: &PlanningScene,
+    soft_chain: &SerialChain,
+    grasps: &[Pose],
+    start: &Config,
+    cfg: &PlannerConfig,
+    opts: &GoalSetOptions,
+) -> Result<Vec<Goal>> {
+    let limits = JointLimits::of(soft_chain)?;
+    let seeds: Vec<Config> =
+        std::iter::once(*start).chain(ANCHOR_SEEDS.iter().copied().take(opts.anchor_seeds)).collect();
+    let mut frames = vec![Pose::identity(); soft_chain.n_frames()];
+    let mut kept: Vec<Goal> = Vec::new();
+    for (gi, grasp) in grasps.iter().enumerate() {
+        for seed in &seeds {
+            let Some(approach) = approach_from(soft_chain, grasp, seed, opts.standoff_m) else { continue };
+            let mut candidates = vec![approach];
+            if opts.flips {
+                for turn in [std::f64::consts::PI, -std::f64::consts::PI] {
+                    let flipped = approach.map(|mut q| {
+                        q[6] += turn;
+                        q
+                    });
+                    if flipped.iter().all(|q| q[6] >= limits.lower[6] && q[6] <= limits.upper[6]) {
+                        candidates.push(flipped);
+                    }
+                }
+            }
+            for approach in candidates {
+                let q = approach[STANDOFF_ROWS - 1];
+                soft_chain.fk_into(&q, &mut frames);
+                let (potential, collides) =
+                    configuration_potential(scene.spheres, &scene.object, &frames, &cfg.obstacle, 0.1);
+                if collides || kept.iter().any(|k| joint_distance(k.q(), &q) < opts.diversity_rad) {
+                    continue;
+                }
+                kept.push(Goal { grasp: gi, approach, potential });
+            }
+        }
+    }
+    if kept.len() > opts.max_goals {
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        kept = kept.choose_multiple(&mut rng, opts.max_goals).cloned().collect();
+    }
+    Ok(kept)
+}
+
+/// O1's choice: the goal with the smallest potential plus `weight` times its joint distance to
+/// the start.
+pub fn nearest_goal(goals: &[Goal], start: &Config, weight: f64) -> Option<usize> {
+    (0..goals.len()).min_by(|&a, &b| {
+        let cost = |g: &Goal| g.potential + weight * joint_distance(start, g.q());
+        cost(&goals[a]).total_cmp(&cost(&goals[b]))
+    })
+}
+
+/// `M = A^-1 C^T (C A^-1 C^T)^-1` of the goal-set step, `C = [0 | I_5]` (n x 5).
+fn projection(smooth: &Smoothness) -> Result<DMatrix<f64>> {
+    let n = smooth.n();
+    if n < STANDOFF_ROWS {
+        return Err(Error::invalid(
+            "goal-set planner",
+            format!("{n} waypoints is fewer than the {STANDOFF_ROWS} standoff rows"),
+        ));
+    }
+    let tail = n - STANDOFF_ROWS;
+    let block =
+        SMatrix::<f64, STANDOFF_ROWS, STANDOFF_ROWS>::from_fn(|r, c| smooth.a_inv_entry(tail + r, tail + c));
+    let inv =
+        block.try_inverse().ok_or_else(|| Error::invalid("goal-set planner", "C A^-1 C^T is singular"))?;
+    Ok(DMatrix::from_fn(n, STANDOFF_ROWS, |i, c| {
+        (0..STANDOFF_ROWS).map(|k| smooth.a_inv_entry(i, tail + k) * inv[(k, c)]).sum()
+    }))
+}
+
+/// One goal-set step (PLANNER.md 7.2): `xi -= eta U - eta M C U + M b` with `U = A^-1 G` and
+/// `b` the last rows' offset from the goal's approach; afterwards those rows equal it exactly.
+fn goal_set_step(
+    xi: &mut [Config],
+    u: &[Config],
+    m: &DMatrix<f64>,
+    approach: &[Config; STANDOFF_ROWS],
+    eta: f64,
+) {
+    let n = xi.len();
+    let tail = n - STANDOFF_ROWS;
+    let cu: Vec<Config> = u[tail..].to_vec();
+    let b: Vec<Config> =
+        (0..STANDOFF_ROWS).map(|r| std::array::from_fn(|j| xi[tail + r][j] - approach[r][j])).collect();
+    for (i, q) in xi.iter_mut().enumerate() {
+        for j in 0..DOF {
+            let mut corr = 0.0;
+            for k in 0..STANDOFF_ROWS {
+                corr += m[(i, k)] * (eta * cu[k][j] - b[k][j]);
+            }
+            q[j] += -eta * u[i][j] + corr;
+        }
+    }
+}
+
+/// Plans to a fixed goal of `goals` (O1: [`nearest_goal`]) with the goal-set step: smoothness
+/// and obstacle gradients only (the obstacle's on the last 5 waypoints zeroed), a fixed step,
+/// stopping after at least 2 iterations once no waypoint before the approach collides and the
+/// smoothness cost is below the threshold, or after `cfg.iterations`.
+pub fn plan_with_goal(
+    scene: &PlanningScene,
+    goals: &[Goal],
+    goal: usize,
+    start: &Config,
+    cfg: &PlannerConfig,
+    opts: &GoalSetOptions,
+) -> Result<Plan> {
+    let began = Instant::now();
+    cfg.check()?;
+    let Some(chosen) = goals.get(goal) else {
+        return Err(Error::invalid("goal", format!("index {goal} is not in a goal set of {}", goals.len())));
+    };
+    let chain = scene.chain;
+    chain.check_config(start).map_err(|e| Error::invalid("planning start", e.to_string()))?;
+    let soft = chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
+    let limits = JointLimits::of(&soft)?;
+    let smooth = Smoothness::new(cfg.waypoints, cfg.dt_s)?;
+    let m = projection(&smooth)?;
+    let mut traj = Trajectory::smoothstep(*start, *chosen.q(), cfg.waypoints)?;
+    let n = traj.waypoints.len();
+    let hand = chain.n_frames() - 1;
+    let mut ws = Workspace::new(chain, &traj);
+    let mut history = Vec::new();
+    for t in 1..=cfg.iterations {
+        ws.kinematics(chain, &traj);
+        let w_obs = cfg.obstacle_weight.min;
+        let obstacle = obstacle_gradient(
+            scene.spheres,
+            &scene.object,
+            &ws.frames,
+            &ws.axes,
+            cfg.dt_s,
+            &cfg.obstacle,
+            STANDOFF_ROWS,
+            &mut ws.obstacle,
+            &mut ws.g_obs,
+        );
+        let smooth_cost = smooth.cost(&traj);
+        let clear = clear_before_approach(scene, &ws, cfg);
+        let dist = joint_distance(traj.last(), chosen.q());
+        history.push(IterationRecord { grasp: dist, smooth: smooth_cost, obstacle, obstacle_weight: w_obs });
+        if t > 2 && clear && smooth_cost < opts.smooth_threshold && dist < 1e-7 {
+            break;
+        }
+        smooth.gradient_into(&traj, &mut ws.g_smooth);
+        for i in 0..n {
+            for j in 0..DOF {
+                ws.g[i][j] = (w_obs * ws.g_obs[i][j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip)
+                    + cfg.smooth_weight * ws.g_smooth[i][j];
+            }
+        }
+        smooth.apply_a_inv(&ws.g, &mut ws.u);
+        goal_set_step(&mut traj.waypoints, &ws.u, &m, &chosen.approach, opts.step);
+        limit_pass(
+            &mut traj.waypoints,
+            &limits,
+            &smooth,
+            cfg.limit_passes,
+            cfg.limit_tolerance_rad,
+            &mut ws.limit_scratch,
+        );
+        if !traj.waypoints.iter().flatten().all(|v| v.is_finite()) {
+            return Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {t}")));
+        }
+    }
+    ws.kinematics(chain, &traj);
+    let final_obstacle = obstacle_gradient(
+        scene.spheres,
+        &scene.object,
+        &ws.frames,
+        &ws.axes,
+        cfg.dt_s,
+        &cfg.obstacle,
+        0,
+        &mut ws.obstacle,
+        &mut ws.g_obs,
+    );
+    Ok(Plan {
+        final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
+        final_grasp_distance: joint_distance(traj.last(), chosen.q()),
+        trajectory: traj,
+        init: InitialGuess::Goal { index: goal, q: *chosen.q() },
+        history,
+        final_goal: Some(goal),
+        final_obstacle,
+        time_s: began.elapsed().as_secs_f64(),
+    })
+}
+
+/// No waypoint before the approach has a sphere (fingers included) within the clearance.
+fn clear_before_approach(scene: &PlanningScene, ws: &Workspace, cfg: &PlannerConfig) -> bool {
+    let n = ws.axes.len();
+    ws.frames[1..=n - STANDOFF_ROWS].iter().all(|frames| {
+        scene.spheres.iter().all(|s| {
+            let (d, _) =
+                scene.object.distance_and_gradient(&(frames[s.frame] * nalgebra::Point3::from(s.centre)));
+            d - s.radius >= cfg.obstacle.clearance_m
+        })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn after_a_goal_set_step_the_last_rows_are_the_goals_approach_exactly() {
+        let smooth = Smoothness::new(30, 0.1).unwrap();
+        let m = projection(&smooth).unwrap();
+        let mut xi: Vec<Config> =
+            (0..30).map(|i| std::array::from_fn(|j| 0.01 * (i * 7 + j) as f64)).collect();
+        let u: Vec<Config> = (0..30).map(|i| std::array::from_fn(|j| ((i + 2 * j) as f64).sin())).collect();
+        let approach: [Config; 5] =
+            std::array::from_fn(|r| std::array::from_fn(|j| 1.0 + 0.1 * r as f64 - 0.05 * j as f64));
+        let before = xi.clone();
+        goal_set_step(&mut xi, &u, &m, &approach, 0.03);
+        for r in 0..5 {
+            for j in 0..DOF {
+                assert!((xi[25 + r][j] - approach[r][j]).abs() < 1e-12, "row {} joint {j}", 25 + r);
+            }
+        }
+        // The rest moved: by the projected covariant step, not left alone.
+        assert!((xi[10][0] - before[10][0]).abs() > 1e-6);
+    }
+
+    #[test]
+    fn the_nearest_goal_weighs_potential_against_joint_distance() {
+        let g = |q0: f64, potential: f64| Goal {
+            grasp: 0,
+            approach: [[q0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0]; 5],
+            potential,
+        };
+        let goals = vec![g(1.0, 0.0), g(0.2, 0.5), g(0.3, 0.0)];
+        let start = [0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0];
+        assert_eq!(nearest_goal(&goals, &start, 0.1), Some(2));
+        assert_eq!(nearest_goal(&[], &start, 0.1), None);
+    }
+}
