@@ -6,13 +6,15 @@ use std::path::PathBuf;
 /// The MuJoCo version mujoco-rs 7.0.0 was written for; scripts/setup-mujoco.sh provisions it.
 const MUJOCO_VERSION: &str = "3.17.0";
 
-/// The code cells of notebooks/pipeline.ipynb as one Rust block for tests/suite/notebooks.rs,
-/// so that the suite compiles and runs the notebook's code (evcxr's `:` commands dropped).
-fn extract_notebook() {
-    let path = "notebooks/pipeline.ipynb";
+/// The code cells of notebooks/NAME.ipynb as one Rust block (OUT_DIR/notebook_NAME.rs) for
+/// tests/suite/notebooks.rs, so that the suite compiles and runs the notebook's code (evcxr's
+/// `:` commands dropped).
+fn extract_notebook(name: &str) {
+    let path = format!("notebooks/{name}.ipynb");
     println!("cargo::rerun-if-changed={path}");
-    let text = std::fs::read_to_string(path).expect("notebooks/pipeline.ipynb is readable");
-    let nb: serde_json::Value = serde_json::from_str(&text).expect("notebooks/pipeline.ipynb is JSON");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path} is not readable: {e}"));
+    let nb: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path} is not JSON: {e}"));
     let mut code = String::from("{\n");
     for cell in nb["cells"].as_array().expect("cells") {
         if cell["cell_type"] != "code" {
@@ -29,13 +31,15 @@ fn extract_notebook() {
         }
     }
     code.push_str("}\n");
-    let out =
-        PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("notebook_pipeline.rs");
+    let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"))
+        .join(format!("notebook_{name}.rs"));
     std::fs::write(out, code).expect("OUT_DIR is writable");
 }
 
 fn main() {
-    extract_notebook();
+    for name in ["pipeline", "planning"] {
+        extract_notebook(name);
+    }
     println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
     println!("cargo::rerun-if-changed=build.rs");
     let dir = match std::env::var_os("MUJOCO_DYNAMIC_LINK_DIR") {

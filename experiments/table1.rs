@@ -10,60 +10,18 @@
 
 ngdf::use_mimalloc!();
 
-use std::path::PathBuf;
+// Shared with table2, which also reads the grasp tables.
+#[allow(dead_code)]
+mod table1_setup;
 
 use anyhow::Context;
-use ngdf::dataset::{TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
-use ngdf::grasps::{CandidateOptions, Positives};
-use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
+use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
-use ngdf::model::ngdf::NgdfConfig;
 use ngdf::objects::Family;
-use ngdf::pipeline;
 use polars::prelude::{Column, DataFrame, SerWriter};
-use serde::{Deserialize, Serialize};
-
-/// The experiment's parameters.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Config {
-    /// Seed of every random choice.
-    seed: u64,
-    /// Results folder.
-    out: PathBuf,
-    /// Artifact cache folder.
-    cache: PathBuf,
-    /// Families, one object each.
-    families: Vec<Family>,
-    /// The objects' seed.
-    object_seed: u64,
-    /// Grasp candidates per object.
-    candidates: usize,
-    /// Training queries per object.
-    queries: usize,
-    /// Training views per object.
-    views: usize,
-    /// Share of the training queries drawn near positives (0: PROTOCOL.md's uniform ball).
-    near_fraction: f64,
-    /// Epochs, and samples per epoch.
-    epochs: usize,
-    epoch_samples: usize,
-    /// Batch and learning rate, decayed by half a cosine to `lr * lr_final_fraction` (1: constant).
-    batch: usize,
-    lr: f64,
-    lr_final_fraction: f64,
-    /// Steps of linear learning-rate warm-up (0 if absent).
-    #[serde(default)]
-    warmup_steps: u64,
-    /// Network size.
-    layers: usize,
-    hidden: usize,
-    /// Level-set queries and steps.
-    eval_queries: usize,
-    levelset_steps: usize,
-}
+use serde::Serialize;
+use table1_setup::{Artifacts, Config, artifacts};
 
 /// The paper's Table I: (family, filtered?) -> grasp success.
 fn paper(family: Family, filtered: bool) -> f64 {
@@ -106,39 +64,8 @@ fn main() -> anyhow::Result<()> {
     let mut rows = Vec::new();
     let rec = ngdf::log::Recording::create(config.out.join("table1.rrd"), "ngdf-table1")?;
     for &family in &config.families {
-        let (asset, _) = pipeline::object(&config.cache, family, config.object_seed)?;
-        let options = CandidateOptions { count: config.candidates, ..CandidateOptions::default() };
-        let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
         for positives in [Positives::Filtered, Positives::All] {
-            let spec = TrainingSetSpec {
-                queries: config.queries,
-                positives,
-                views: ViewOptions { views: config.views, ..ViewOptions::default() },
-                eval_queries: config.eval_queries.max(1),
-                seed: config.seed,
-                near_fraction: config.near_fraction,
-                ..TrainingSetSpec::default()
-            };
-            let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |_, _| {})?;
-            let arch = NgdfConfig { layers: config.layers, hidden: config.hidden, latent_dim: 768 };
-            let train = TrainConfig {
-                epochs: config.epochs,
-                epoch_samples: Some(config.epoch_samples),
-                batch: config.batch,
-                adam: AdamParams { lr: config.lr, ..AdamParams::default() },
-                // One object, a constant latent: the rotation augmentation has nothing to carry it.
-                augment_prob: 0.0,
-                schedule: if config.lr_final_fraction < 1.0 {
-                    LrSchedule::Cosine { final_fraction: config.lr_final_fraction }
-                } else {
-                    LrSchedule::Constant
-                },
-                warmup_steps: config.warmup_steps,
-                seed: config.seed,
-                ..TrainConfig::default()
-            };
-            let model_dir =
-                pipeline::single_object_model(&config.cache, &set, &set_dir, arch, &train, &mut |_, _| {})?;
+            let Artifacts { asset, set, model_dir, .. } = artifacts(&config, family, positives)?;
             let model = FieldModel::load(&model_dir)?;
             let opts = LevelSetOptions { steps: config.levelset_steps, ..LevelSetOptions::default() };
             let (report, paths, object_pose) =

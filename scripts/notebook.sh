@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Runs notebooks/pipeline.ipynb headless: evcxr's Jupyter kernel (cargo install, ~7 min the first
+# Runs the notebooks (notebooks/NAME.ipynb for each NAME given; default: pipeline and planning)
+# headless: evcxr's Jupyter kernel (cargo install, ~7 min the first
 # time), Jupyter and nbconvert (PyPI, in ~/.cache/ngdf/jupyter-venv), the kernel registered with
 # the MuJoCo paths it needs (evcxr builds in a temporary folder, where .cargo/config.toml is not
-# read), then `jupyter nbconvert --execute`. Output: runs/notebooks/pipeline.ipynb. The kernel's
+# read), then `jupyter nbconvert --execute`. Output: runs/notebooks/NAME.ipynb. The kernel's
 # first build of the toolkit takes over 20 minutes on 2 cores; with evcxr's cache warm, ~3.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -28,6 +29,10 @@ json.dump(k, open(path, "w"), indent=1)
 PY
 mkdir -p runs/notebooks
 cd notebooks
-jupyter nbconvert --to notebook --execute --ExecutePreprocessor.timeout=3600 \
-  --output "$root/runs/notebooks/pipeline.ipynb" pipeline.ipynb
-echo "executed: runs/notebooks/pipeline.ipynb"
+names=("$@")
+[[ ${#names[@]} -gt 0 ]] || names=(pipeline planning)
+for name in "${names[@]}"; do
+  jupyter nbconvert --to notebook --execute --ExecutePreprocessor.timeout=3600 \
+    --output "$root/runs/notebooks/$name.ipynb" "$name.ipynb"
+  echo "executed: runs/notebooks/$name.ipynb"
+done

@@ -40,11 +40,15 @@ pub enum Method {
     NgdfNoIk,
     /// Known grasps (the object's relabelled positives), the nearest goal, fixed.
     O1,
+    /// The NGDF with the fingers in the obstacle cost and an obstacle weight of 1 (this
+    /// toolkit's variant: the original's fingers sweep through objects on the approach).
+    NgdfGuarded,
 }
 
 impl Method {
     /// Every method, in the table's order.
-    pub const ALL: [Method; 4] = [Method::O1, Method::Ngdf, Method::NgdfNoAdam, Method::NgdfNoIk];
+    pub const ALL: [Method; 5] =
+        [Method::O1, Method::Ngdf, Method::NgdfNoAdam, Method::NgdfNoIk, Method::NgdfGuarded];
 
     /// The row's name.
     pub fn label(self) -> &'static str {
@@ -53,16 +57,18 @@ impl Method {
             Method::NgdfNoAdam => "NGDF, no Adam",
             Method::NgdfNoIk => "NGDF, no initial IK",
             Method::O1 => "O1 (known grasps, fixed goal)",
+            Method::NgdfGuarded => "NGDF, fingers in the obstacle cost, obstacle weight 1 (ngdf-rs)",
         }
     }
 
-    /// The paper's success rate for the method (Tables II and III).
-    pub fn paper_success(self) -> f64 {
+    /// The paper's success rate for the method (Tables II and III), where it has one.
+    pub fn paper_success(self) -> Option<f64> {
         match self {
-            Method::Ngdf => 0.61,
-            Method::NgdfNoAdam => 0.18,
-            Method::NgdfNoIk => 0.44,
-            Method::O1 => 0.96,
+            Method::Ngdf => Some(0.61),
+            Method::NgdfNoAdam => Some(0.18),
+            Method::NgdfNoIk => Some(0.44),
+            Method::O1 => Some(0.96),
+            Method::NgdfGuarded => None,
         }
     }
 
@@ -71,6 +77,12 @@ impl Method {
         match self {
             Method::NgdfNoAdam => PlannerConfig { optimizer: Optimizer::Chomp, ..*base },
             Method::NgdfNoIk => PlannerConfig { initial_ik: false, ..*base },
+            Method::NgdfGuarded => {
+                let mut c = *base;
+                c.obstacle.finger_cost = true;
+                c.obstacle_weight = crate::plan::chomp::ObstacleSchedule { base: 0.01, rate: 1.01, min: 1.0 };
+                c
+            }
             Method::Ngdf | Method::O1 => *base,
         }
     }
@@ -273,7 +285,8 @@ impl<'a> ReachWorld<'a> {
         farthest_point_sample(&points, n, start)
     }
 
-    fn scene(&self, pose: &Pose) -> PlanningScene<'_> {
+    /// The planning scene with the object at `pose`.
+    pub fn scene(&self, pose: &Pose) -> PlanningScene<'_> {
         PlanningScene {
             chain: &self.chain,
             spheres: &self.spheres,
@@ -359,7 +372,7 @@ impl<'a> ReachWorld<'a> {
         };
         let hand = crate::geometry::pose::from_raw(&plan.final_hand_pose)?;
         let hand_overlaps = self.collider.open_hand_collides(&(pose.inverse() * hand));
-        let exec = ExecutionScene::new(self.asset, pose)?;
+        let exec = ExecutionScene::new(self.asset, pose, &self.options.execution)?;
         let run = exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &self.options.execution)?;
         Ok(ReachTrial {
             object,

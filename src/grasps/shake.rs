@@ -400,6 +400,26 @@ impl std::fmt::Debug for ShakeScene {
     }
 }
 
+impl ShakeParams {
+    /// Gives a scene holding the Panda hand (floating, or on the arm) this trial's contact
+    /// model: the timestep, multiccd, the no-slip passes, the pads' torsional friction and the
+    /// finger force. Grasps are then held the way their labels were made.
+    pub fn apply_hand_physics(&self, scene: &mut Scene) -> Result<()> {
+        scene.set_timestep(self.timestep_s)?;
+        scene.set_multiccd(self.multiccd);
+        scene.set_noslip_iterations(self.noslip_iterations);
+        for pad in ["left_pad", "right_pad"] {
+            let g = scene.id(ObjKind::Geom, pad)?;
+            let mut friction = scene.model().geom_friction()[g];
+            friction[1] = self.pad_torsion_m;
+            scene.set_geom_friction(g, friction)?;
+        }
+        // The drive pulls the tendon (the mean of both openings): twice each finger's force.
+        let drive = scene.id(ObjKind::Actuator, "fingers")?;
+        scene.set_actuator_forcerange(drive, [-2.0 * self.finger_force_n, 2.0 * self.finger_force_n])
+    }
+}
+
 impl ShakeScene {
     /// The floating hand with `asset` beside it.
     pub fn new(asset: &ObjectAsset, params: ShakeParams) -> Result<Self> {
@@ -412,18 +432,7 @@ impl ShakeScene {
         if scene.gravity() != [0.0; 3] {
             return Err(Error::invalid("shaking scene", "gravity must be off (mjcf/hand.xml)"));
         }
-        scene.set_timestep(params.timestep_s)?;
-        scene.set_multiccd(params.multiccd);
-        scene.set_noslip_iterations(params.noslip_iterations);
-        for pad in ["left_pad", "right_pad"] {
-            let g = scene.id(ObjKind::Geom, pad)?;
-            let mut friction = scene.model().geom_friction()[g];
-            friction[1] = params.pad_torsion_m;
-            scene.set_geom_friction(g, friction)?;
-        }
-        // The drive pulls the tendon (the mean of both openings): twice each finger's force.
-        let drive = scene.id(ObjKind::Actuator, "fingers")?;
-        scene.set_actuator_forcerange(drive, [-2.0 * params.finger_force_n, 2.0 * params.finger_force_n])?;
+        params.apply_hand_physics(&mut scene)?;
         let m = scene.model();
         let qpos_of =
             |joint: &str| -> Result<usize> { Ok(m.jnt_qposadr()[scene.id(ObjKind::Joint, joint)?] as usize) };

@@ -40,6 +40,13 @@ pub struct ExecutionOptions {
     pub min_finger_m: f64,
     /// The strict success needs the object to rise at least this much (m).
     pub min_object_rise_m: f64,
+    /// The simulation step (s): 1 ms, as the original's PyBullet ran. At MuJoCo's 2 ms the
+    /// fingers chatter against a held object on the arm (not on the floating hand) and walk it
+    /// out of the grasp.
+    pub timestep_s: f64,
+    /// Each command is reached by a linear ramp of the setpoint over its duration (the real
+    /// robot's plans were interpolated at 1 kHz); without, the setpoint jumps (PyBullet's).
+    pub ramp: bool,
 }
 
 impl Default for ExecutionOptions {
@@ -54,6 +61,8 @@ impl Default for ExecutionOptions {
             lift_hold_steps: 10,
             min_finger_m: 0.001,
             min_object_rise_m: 0.25,
+            timestep_s: 0.001,
+            ramp: true,
         }
     }
 }
@@ -93,13 +102,18 @@ pub struct ExecutionScene {
 }
 
 impl ExecutionScene {
-    /// The arm (mjcf/panda.xml) with `asset` floating at `object_pose`, gravity off.
-    pub fn new(asset: &ObjectAsset, object_pose: &Pose) -> Result<Self> {
+    /// The arm (mjcf/panda.xml) with `asset` floating at `object_pose`, gravity off, the hand's
+    /// contact model that of the labelling trial, stepped at `opts.timestep_s`.
+    pub fn new(asset: &ObjectAsset, object_pose: &Pose, opts: &ExecutionOptions) -> Result<Self> {
         let (asset_xml, body_xml) = asset.to_mjcf(object_pose)?;
         let xml = add_sections(&Panda::scene_xml_with(&body_xml)?, &asset_xml)?;
         let name = &asset.manifest.name;
         let mut scene = Scene::from_xml_str(&xml, &format!("planning scene of object {name}"))?;
         scene.set_gravity([0.0; 3])?;
+        // The hand's contact model of the trial that labelled the grasps.
+        crate::grasps::ShakeParams::default().apply_hand_physics(&mut scene)?;
+        scene.set_timestep(opts.timestep_s)?;
+
         let panda = PandaHandles::find(&scene)?;
         let object_body = scene.id(ObjKind::Body, name)?;
         let robot_bodies = BODIES.iter().map(|b| scene.id(ObjKind::Body, b)).collect::<Result<_>>()?;
@@ -145,20 +159,27 @@ impl ExecutionScene {
         self.panda.set_state(&mut data, start, FINGER_MAX_OPENING_M)?;
         let object_start = body_pose(&data, self.object_body);
         let mut contact_during_reach = false;
-        let run = |data: &mut mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
-                   q: &Config,
-                   opening: f64,
-                   n: usize,
-                   watch: bool|
+        // The arm's setpoint moves from where it was to each new command over the command's
+        // duration (linearly, with `ramp`), or jumps there.
+        let mut setpoint = *start;
+        let mut run = |data: &mut mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
+                       q: &Config,
+                       opening: f64,
+                       n: usize,
+                       watch: bool|
          -> Result<bool> {
-            self.panda.command(data, q, opening)?;
+            let from = setpoint;
             let mut touched = false;
-            for _ in 0..n {
+            for s in 1..=n {
+                let t = if opts.ramp { s as f64 / n as f64 } else { 1.0 };
+                let c: Config = std::array::from_fn(|j| from[j] + (q[j] - from[j]) * t);
+                self.panda.command(data, &c, opening)?;
                 data.step();
                 if watch {
                     touched |= self.robot_touches_object(data);
                 }
             }
+            setpoint = *q;
             if !data.qpos().iter().all(|v| v.is_finite()) {
                 return Err(Error::invalid("execution", "the simulation state became non-finite"));
             }
@@ -175,9 +196,9 @@ impl ExecutionScene {
         let pushed_before_close_m =
             (body_pose(&data, self.object_body).translation.vector - object_start.translation.vector).norm();
         // Close, hold, lift with the hand's orientation kept, hold.
-        let mut command = actual;
+        let mut command = *last;
         run(&mut data, &command, 0.0, steps(opts.step_s) * (1 + opts.hold_steps), false)?;
-        let lift_from = self.chain.tip_pose(&self.panda.arm_q(&data)).unwrap_or(actual_hand);
+        let lift_from = self.chain.tip_pose(&command)?;
         let (mut lift_ik_failed, mut lift_orientation_dropped_at) = (None, None);
         let mut ik = IkOptions { random_restarts: 0, ..IkOptions::default() };
         for k in 1..=opts.lift_steps {

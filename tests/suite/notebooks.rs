@@ -1,7 +1,12 @@
-//! The notebooks' code, compiled and run: notebooks/pipeline.ipynb's cells (extracted by
-//! build.rs) must keep working against the library.
+//! The notebooks' code, compiled and run: the cells of notebooks/pipeline.ipynb and
+//! notebooks/planning.ipynb (extracted by build.rs) must keep working against the library.
 
 #[test]
 fn pipeline_notebook_cells_compile_and_run() {
     include!(concat!(env!("OUT_DIR"), "/notebook_pipeline.rs"));
+}
+
+#[test]
+fn planning_notebook_cells_compile_and_run() {
+    include!(concat!(env!("OUT_DIR"), "/notebook_planning.rs"));
 }

@@ -108,14 +108,19 @@ fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_
     // first), so the hand ends within about a centimetre, not on the grasp.
     assert!(plan.final_grasp_distance < 0.02, "ended {:.4} m from the grasp", plan.final_grasp_distance);
     assert_eq!(plan.final_obstacle.penetrating_waypoints, 0, "{:?}", plan.final_obstacle);
-    let exec = ExecutionScene::new(&asset, &object_pose).unwrap();
+    let exec = ExecutionScene::new(&asset, &object_pose, &ExecutionOptions::default()).unwrap();
     let run =
         exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &ExecutionOptions::default()).unwrap();
     assert!(!run.contact_during_reach, "{run:?}");
     assert!(run.success && run.held, "{run:?}");
     assert!(run.object_rise_m > 0.25, "{run:?}");
     // The same plan with the cylinder 20 cm aside closes on nothing.
-    let away = ExecutionScene::new(&asset, &(Pose::translation(0.0, 0.2, 0.0) * object_pose)).unwrap();
+    let away = ExecutionScene::new(
+        &asset,
+        &(Pose::translation(0.0, 0.2, 0.0) * object_pose),
+        &ExecutionOptions::default(),
+    )
+    .unwrap();
     let miss =
         away.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &ExecutionOptions::default()).unwrap();
     assert!(!miss.success && !miss.held, "{miss:?}");

@@ -1,0 +1,260 @@
+//! The paper's Table II (with Table III's ablations): reach-and-grasp planning with the NGDF as
+//! goal cost against the O1 baseline, over a bottle, a bowl and a mug at 30 seeded orientations
+//! each, executed by the simulated Panda: success as the paper scores it and clean (a hand
+//! that ends inside the object has failed), with n and exact 95% Clopper-Pearson intervals,
+//! plan time median and 95th percentile, the final goal cost, and how often the arm touched the
+//! object on the way, beside the paper's numbers.
+//!
+//! `cargo run --release --bin table2 -- experiments/table2.toml`. The models are Table I's
+//! (its config names them; they are built, or read from its cache). Results go to the config's
+//! `out` folder: trials.parquet, trials.csv, table2.md, table2.rrd, config.toml.
+
+ngdf::use_mimalloc!();
+
+mod table1_setup;
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use ngdf::eval::Rate;
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
+use ngdf::grasps::Positives;
+use ngdf::model::field::FieldModel;
+use polars::prelude::{Column, DataFrame, SerWriter};
+use serde::{Deserialize, Serialize};
+
+/// The experiment's parameters.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Config {
+    /// Table I's config: its objects, grasp tables and models.
+    table1: PathBuf,
+    /// The models trained on these positives.
+    positives: Positives,
+    /// Results folder.
+    out: PathBuf,
+    /// The methods, in the table's order.
+    methods: Vec<Method>,
+    /// The trials.
+    #[serde(default)]
+    reach: ReachOptions,
+}
+
+fn rate_cell(r: &Rate) -> String {
+    format!("{:.2} [{:.2}, {:.2}] ({}/{})", r.rate, r.lo, r.hi, r.successes, r.n)
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted[i]
+}
+
+/// One row of the table: a method on one object or on all.
+struct Summary {
+    method: Method,
+    object: String,
+    success: Rate,
+    clean: Rate,
+    held: Rate,
+    overlap: Rate,
+    contact: Rate,
+    penetrates: Rate,
+    ik_failed: usize,
+    no_goal: usize,
+    plan_median_s: f64,
+    plan_p95_s: f64,
+}
+
+fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
+    let n = trials.len();
+    let count = |f: &dyn Fn(&ReachTrial) -> bool| trials.iter().filter(|t| f(t)).count();
+    let mut times: Vec<f64> = trials.iter().map(|t| t.plan_s).collect();
+    times.sort_by(f64::total_cmp);
+    Summary {
+        method,
+        object: object.to_string(),
+        success: Rate::exact(count(&|t| t.success), n),
+        clean: Rate::exact(count(&|t| t.clean_success()), n),
+        held: Rate::exact(count(&|t| t.held), n),
+        overlap: Rate::exact(count(&|t| t.hand_overlaps), n),
+        contact: Rate::exact(count(&|t| t.execution.as_ref().is_some_and(|e| e.contact_during_reach)), n),
+        penetrates: Rate::exact(count(&|t| t.plan_penetrates), n),
+        ik_failed: count(&|t| t.ik_failed),
+        no_goal: count(&|t| t.no_goal),
+        plan_median_s: percentile(&times, 0.5),
+        plan_p95_s: percentile(&times, 0.95),
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
+    let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
+    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
+    let t1_text = std::fs::read_to_string(&config.table1)
+        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
+    let t1: table1_setup::Config =
+        toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
+    let start = std::time::Instant::now();
+    std::fs::create_dir_all(&config.out)?;
+    let rec = ngdf::log::Recording::create(config.out.join("table2.rrd"), "ngdf-table2")?;
+    let robot = ngdf::log::robot::RobotDrawing::panda()?;
+    let mut trials: Vec<ReachTrial> = Vec::new();
+    for (fi, &family) in t1.families.iter().enumerate() {
+        let a = table1_setup::artifacts(&t1, family, config.positives)?;
+        let model = FieldModel::load(&a.model_dir)?;
+        let view = FieldView::of(&model, Some(&a.set))?;
+        let known = a.table.positives(Positives::All);
+        let world = ReachWorld::new(&a.asset, config.reach)?;
+        for &method in &config.methods {
+            let began = std::time::Instant::now();
+            let mut held = 0;
+            for k in 0..config.reach.orientations {
+                let (trial, plan) = world.trial(method, k, Some(&view), &known)?;
+                held += trial.clean_success() as usize;
+                // One trial of the NGDF and one of O1, on the first object's first orientation.
+                if fi == 0
+                    && k == 0
+                    && matches!(method, Method::Ngdf | Method::O1)
+                    && let Some(plan) = &plan
+                {
+                    let pose = world.object_pose(k)?;
+                    let cloud = world.cloud(&pose, k as u64)?;
+                    let goal =
+                        plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
+                    let prefix = format!("{}/{method:?}", a.asset.manifest.name);
+                    ngdf::log::plan::log_plan(
+                        rec.stream(),
+                        &prefix,
+                        &robot,
+                        &a.asset.mesh,
+                        &pose,
+                        &cloud,
+                        plan,
+                        goal.as_ref(),
+                    )?;
+                }
+                trials.push(trial);
+            }
+            println!(
+                "{} {}: clean {held}/{} in {:.0} s",
+                a.asset.manifest.name,
+                method.label(),
+                config.reach.orientations,
+                began.elapsed().as_secs_f64()
+            );
+        }
+    }
+    rec.finish()?;
+    let secs = start.elapsed().as_secs_f64();
+
+    let objects: Vec<String> = {
+        let mut o: Vec<String> = trials.iter().map(|t| t.object.clone()).collect();
+        o.dedup();
+        o
+    };
+    let mut rows = Vec::new();
+    for &method in &config.methods {
+        let all: Vec<&ReachTrial> = trials.iter().filter(|t| t.method == method).collect();
+        rows.push(summarise(method, "all", &all));
+        for o in &objects {
+            let of: Vec<&ReachTrial> = all.iter().copied().filter(|t| &t.object == o).collect();
+            rows.push(summarise(method, o, &of));
+        }
+    }
+    let mut md = String::from(
+        "| method | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        let paper = match (r.object.as_str(), r.method.paper_success()) {
+            ("all", Some(p)) => format!("{p:.2}"),
+            _ => String::new(),
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
+            r.method.label(),
+            r.object,
+            rate_cell(&r.success),
+            rate_cell(&r.clean),
+            r.held.rate,
+            r.overlap.rate,
+            r.contact.rate,
+            r.penetrates.rate,
+            r.ik_failed,
+            r.no_goal,
+            r.plan_median_s,
+            r.plan_p95_s
+        ));
+    }
+    md.push_str(&format!(
+        "\nThe paper's rule: both fingers still open more than 1 mm after the lift. Clean: that, and the open\n\
+         hand did not end inside the object. Held and lifted: both pads on the object at the end and it rose\n\
+         at least 0.25 m. Intervals: exact 95% Clopper-Pearson (the paper's). The NGDF rows use Table I's\n\
+         {:?}-positive models, which have a constant latent: each sees the object in its training view's frame,\n\
+         with the object's pose given (as the original's obstacle grid had it), not through a cloud.\n\
+         {} orientations per object (rotation seed {}); {secs:.0} s wall on this machine ({}).\n",
+        config.positives,
+        config.reach.orientations,
+        config.reach.rotation_seed,
+        ngdf::io::cpu_model()
+    ));
+    ngdf::io::write_atomic(config.out.join("table2.md"), md.as_bytes())?;
+    ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
+
+    let col_f = |name: &str, f: &dyn Fn(&ReachTrial) -> f64| {
+        Column::new(name.into(), trials.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_b = |name: &str, f: &dyn Fn(&ReachTrial) -> bool| {
+        Column::new(name.into(), trials.iter().map(f).collect::<Vec<bool>>())
+    };
+    let exec = |t: &ReachTrial| {
+        t.execution.clone().unwrap_or(ngdf::sim::execute::Execution {
+            success: false,
+            held: false,
+            final_fingers_m: [f64::NAN; 2],
+            object_rise_m: f64::NAN,
+            pushed_before_close_m: f64::NAN,
+            contact_during_reach: false,
+            tracking_error_m: f64::NAN,
+            lift_orientation_dropped_at: None,
+            lift_ik_failed: None,
+        })
+    };
+    let mut df = DataFrame::new(
+        trials.len(),
+        vec![
+            Column::new("object".into(), trials.iter().map(|t| t.object.clone()).collect::<Vec<_>>()),
+            Column::new(
+                "method".into(),
+                trials.iter().map(|t| format!("{:?}", t.method)).collect::<Vec<_>>(),
+            ),
+            Column::new(
+                "orientation".into(),
+                trials.iter().map(|t| t.orientation as u64).collect::<Vec<_>>(),
+            ),
+            col_b("success", &|t| t.success),
+            col_b("clean_success", &|t| t.clean_success()),
+            col_b("held", &|t| t.held),
+            col_b("hand_overlaps", &|t| t.hand_overlaps),
+            col_b("plan_penetrates", &|t| t.plan_penetrates),
+            col_b("contact_during_reach", &|t| exec(t).contact_during_reach),
+            col_b("ik_failed", &|t| t.ik_failed),
+            col_b("no_goal", &|t| t.no_goal),
+            col_f("final_goal_cost", &|t| t.final_goal_cost),
+            col_f("plan_s", &|t| t.plan_s),
+            Column::new("iterations".into(), trials.iter().map(|t| t.iterations as u64).collect::<Vec<_>>()),
+            col_f("pushed_before_close_m", &|t| exec(t).pushed_before_close_m),
+            col_f("object_rise_m", &|t| exec(t).object_rise_m),
+        ],
+    )?;
+    ngdf::io::write_parquet(config.out.join("trials.parquet"), &mut df)?;
+    let mut csv = Vec::new();
+    polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;
+    ngdf::io::write_atomic(config.out.join("trials.csv"), &csv)?;
+    print!("\n{md}");
+    println!("wrote {} (and trials.parquet, trials.csv, table2.rrd)", config.out.join("table2.md").display());
+    Ok(())
+}
