@@ -87,7 +87,7 @@ fn main() {
     let scene = PlanningScene {
         chain: &chain,
         spheres: &spheres,
-        object: ObjectSdf { grid: &grid, pose: Pose::translation(0.5, 0.0, 0.44) },
+        object: ObjectSdf::new(&grid, Pose::translation(0.5, 0.0, 0.44)),
     };
     let cfg = PlannerConfig::default();
     let soft = chain.with_limits_shrunk(0.2).expect("soft");

@@ -290,7 +290,7 @@ impl<'a> ReachWorld<'a> {
         PlanningScene {
             chain: &self.chain,
             spheres: &self.spheres,
-            object: ObjectSdf { grid: &self.grid, pose: *pose },
+            object: ObjectSdf::new(&self.grid, *pose),
         }
     }
 

@@ -55,6 +55,9 @@ pub struct ObstacleOptions {
     pub clearance_m: f64,
     /// The curvature term's form.
     pub curvature: Curvature,
+    /// Skip the grid for spheres whose centre is farther from the object's bounding sphere than
+    /// the potential's reach (they have no cost and no collision); the same result, faster.
+    pub cull: bool,
     /// Whether the finger spheres enter the cost and the gradient (the original: no,
     /// `consider_finger: False`, so its fingers could sweep through the object).
     pub finger_cost: bool,
@@ -68,6 +71,7 @@ impl Default for ObstacleOptions {
             top_k: 1000,
             clearance_m: 0.01,
             curvature: Curvature::Omg,
+            cull: true,
             finger_cost: false,
         }
     }
@@ -80,9 +84,39 @@ pub struct ObjectSdf<'a> {
     pub grid: &'a SdfGrid,
     /// Object frame to world.
     pub pose: Pose,
+    /// A sphere around the object's surface (world frame): centre and radius.
+    bound: (Point3<f64>, f64),
 }
 
-impl ObjectSdf<'_> {
+impl<'a> ObjectSdf<'a> {
+    /// The grid `grid` (object frame) placed at `pose`; finds a sphere holding every sample
+    /// within a cell of the surface, for culling.
+    pub fn new(grid: &'a SdfGrid, pose: Pose) -> Self {
+        let (mut lo, mut hi) = (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3]));
+        let [nx, ny, _] = grid.dims;
+        for (i, v) in grid.values.iter().enumerate() {
+            if (*v as f64) <= grid.cell_m {
+                let p = grid.origin
+                    + Vector3::new((i % nx) as f64, ((i / nx) % ny) as f64, (i / (nx * ny)) as f64)
+                        * grid.cell_m;
+                lo = lo.inf(&p);
+                hi = hi.sup(&p);
+            }
+        }
+        let bound = if lo.x.is_finite() {
+            (pose * nalgebra::center(&lo, &hi), 0.5 * (hi - lo).norm() + grid.cell_m)
+        } else {
+            // No surface in the grid: nothing to cull against, so cull nothing.
+            (pose * grid.origin, f64::INFINITY)
+        };
+        ObjectSdf { grid, pose, bound }
+    }
+
+    /// A lower bound on the distance from `p` (world) to the object, without the grid.
+    pub fn distance_lower_bound(&self, p: &Point3<f64>) -> f64 {
+        (p - self.bound.0).norm() - self.bound.1
+    }
+
     /// Signed distance (m) at a world point and its gradient in the world frame.
     pub fn distance_and_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
         let local = self.pose.inverse_transform_point(p);
@@ -114,7 +148,8 @@ pub struct ObstacleEval {
     pub colliding_waypoints: usize,
     /// Waypoints with a sphere inside the object.
     pub penetrating_waypoints: usize,
-    /// The smallest sphere-to-object distance over the waypoints (m).
+    /// The smallest sphere-to-object distance over the waypoints (m); beyond the potential's
+    /// reach, a culled sphere counts by a lower bound of its distance.
     pub min_distance_m: f64,
     /// The sphere (index into the model) and waypoint (1-based) where it is.
     pub closest: (usize, usize),
@@ -200,7 +235,18 @@ pub fn obstacle_gradient(
     for k in 1..=n {
         let (mut collides, mut penetrates) = (false, false);
         for (si, s) in spheres.iter().enumerate() {
-            let (d, gd) = sdf.distance_and_gradient(&ws.centres[k * s_count + si]);
+            let centre = &ws.centres[k * s_count + si];
+            if opts.cull {
+                let bound = sdf.distance_lower_bound(centre) - s.radius;
+                if bound > opts.epsilon_m.max(opts.clearance_m) {
+                    if bound < eval.min_distance_m {
+                        eval.min_distance_m = bound;
+                        eval.closest = (si, k);
+                    }
+                    continue;
+                }
+            }
+            let (d, gd) = sdf.distance_and_gradient(centre);
             let d = d - s.radius;
             if d < eval.min_distance_m {
                 eval.min_distance_m = d;
@@ -282,7 +328,7 @@ mod tests {
             dims: [5, 5, 5],
             values: (0..125).map(|i| ((i % 5) as f32 * 0.5 - 1.0) - 0.2).collect(),
         };
-        let sdf = ObjectSdf { grid: &grid, pose: Pose::identity() };
+        let sdf = ObjectSdf::new(&grid, Pose::identity());
         let spheres =
             [Sphere { frame: 0, centre: [0.19, 0.0, 0.0], radius: 0.0, finger: false, body: "b".into() }];
         // A chain frame that moves along x across the waypoints (so x' is not zero).

@@ -93,11 +93,8 @@ fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_
     let spheres = collision_spheres(&chain).unwrap();
     let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
         .unwrap();
-    let scene = PlanningScene {
-        chain: &chain,
-        spheres: &spheres,
-        object: ObjectSdf { grid: &grid, pose: object_pose },
-    };
+    let scene =
+        PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
     let field = NearestGraspField { grasps: vec![grasp] };
     let centre = Point3::new(0.5, 0.0, 0.5);
     let plan =
@@ -159,11 +156,8 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
         let grasps =
             (0..8).map(|k| turn * about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect();
         let field = NearestGraspField { grasps };
-        let scene = PlanningScene {
-            chain: &chain,
-            spheres: &spheres,
-            object: ObjectSdf { grid: &grid, pose: object_pose },
-        };
+        let scene =
+            PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
         for (k, (_, cfg)) in configs.iter().enumerate() {
             let plan = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, cfg).unwrap();
             reached[k] += (plan.final_grasp_distance < 0.01) as usize;
@@ -183,4 +177,57 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
     );
     assert!(reached[0] >= 5, "{reached:?}");
     assert!(reached[2] < reached[0], "{reached:?}");
+}
+
+#[test]
+fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
+    let (asset, object_pose, grasp) = cylinder_and_grasp();
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
+        .unwrap();
+    let sdf = ObjectSdf::new(&grid, object_pose);
+    let scene = PlanningScene { chain: &chain, spheres: &spheres, object: sdf.clone() };
+    let field = NearestGraspField { grasps: vec![grasp] };
+    let centre = Point3::new(0.5, 0.0, 0.5);
+    let cfg = PlannerConfig { iterations: 60, ..PlannerConfig::default() };
+    let plan = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &cfg).unwrap();
+    let soft = chain.with_limits_shrunk(0.2).unwrap();
+    let (init, _) = ngdf::plan::chomp::initial_trajectory(&soft, &PLANNING_START_Q, &centre, &cfg).unwrap();
+    let mut checked = 0;
+    for t in [&init, &plan.trajectory] {
+        let n = t.waypoints.len();
+        let configs: Vec<&[f64; 7]> =
+            std::iter::once(&t.start).chain(&t.waypoints).chain(std::iter::once(&t.anchor)).collect();
+        let frames: Vec<Vec<Pose>> = configs.iter().map(|q| chain.fk(&q[..]).unwrap()).collect();
+        let axes: Vec<[ngdf::kinematics::JointAxis; 7]> = frames[1..=n]
+            .iter()
+            .map(|f| {
+                let mut a = [ngdf::kinematics::JointAxis::default(); 7];
+                chain.joint_axes_into(f, &mut a);
+                a
+            })
+            .collect();
+        let run = |cull: bool| {
+            let opts = ngdf::plan::ObstacleOptions { cull, ..Default::default() };
+            let mut g = vec![[0.0; 7]; n];
+            let mut ws = ngdf::plan::obstacle::ObstacleWorkspace::default();
+            let e = ngdf::plan::obstacle::obstacle_gradient(
+                &spheres, &sdf, &frames, &axes, 0.1, &opts, 0, &mut ws, &mut g,
+            );
+            (e, g)
+        };
+        let ((a, ga), (b, gb)) = (run(true), run(false));
+        assert_eq!(
+            (a.cost, a.colliding_waypoints, a.penetrating_waypoints),
+            (b.cost, b.colliding_waypoints, b.penetrating_waypoints)
+        );
+        assert_eq!(ga, gb);
+        assert!(a.min_distance_m <= b.min_distance_m + 1e-12);
+        if b.min_distance_m < 0.2 {
+            assert_eq!(a.min_distance_m, b.min_distance_m);
+        }
+        checked += (a.cost > 0.0) as usize;
+    }
+    assert!(checked >= 1, "no trajectory came near the object");
 }
