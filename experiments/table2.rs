@@ -60,6 +60,7 @@ struct Summary {
     clean: Rate,
     held: Rate,
     overlap: Rate,
+    holds: Rate,
     contact: Rate,
     penetrates: Rate,
     ik_failed: usize,
@@ -80,6 +81,7 @@ fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
         clean: Rate::exact(count(&|t| t.clean_success()), n),
         held: Rate::exact(count(&|t| t.held), n),
         overlap: Rate::exact(count(&|t| t.hand_overlaps), n),
+        holds: Rate::exact(count(&|t| t.final_pose_holds), n),
         contact: Rate::exact(count(&|t| t.execution.as_ref().is_some_and(|e| e.contact_during_reach)), n),
         penetrates: Rate::exact(count(&|t| t.plan_penetrates), n),
         ik_failed: count(&|t| t.ik_failed),
@@ -166,7 +168,7 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let mut md = String::from(
-        "| method | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| method | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | final pose holds in the labelling trial | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in &rows {
         let paper = match (r.object.as_str(), r.method.paper_success()) {
@@ -174,13 +176,14 @@ fn main() -> anyhow::Result<()> {
             _ => String::new(),
         };
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
+            "| {} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
             r.method.label(),
             r.object,
             rate_cell(&r.success),
             rate_cell(&r.clean),
             r.held.rate,
             r.overlap.rate,
+            r.holds.rate,
             r.contact.rate,
             r.penetrates.rate,
             r.ik_failed,
@@ -192,7 +195,8 @@ fn main() -> anyhow::Result<()> {
     md.push_str(&format!(
         "\nThe paper's rule: both fingers still open more than 1 mm after the lift. Clean: that, and the open\n\
          hand did not end inside the object. Held and lifted: both pads on the object at the end and it rose\n\
-         at least 0.25 m. Intervals: exact 95% Clopper-Pearson (the paper's). The NGDF rows use Table I's\n\
+         at least 0.25 m. Final pose holds: the last waypoint's hand pose, outside the object, holds in the\n\
+         floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's). The NGDF rows use Table I's\n\
          {:?}-positive models, which have a constant latent: each sees the object in its training view's frame,\n\
          with the object's pose given (as the original's obstacle grid had it), not through a cloud.\n\
          {} orientations per object (rotation seed {}); {secs:.0} s wall on this machine ({}).\n",
@@ -239,6 +243,7 @@ fn main() -> anyhow::Result<()> {
             col_b("clean_success", &|t| t.clean_success()),
             col_b("held", &|t| t.held),
             col_b("hand_overlaps", &|t| t.hand_overlaps),
+            col_b("final_pose_holds", &|t| t.final_pose_holds),
             col_b("plan_penetrates", &|t| t.plan_penetrates),
             col_b("contact_during_reach", &|t| exec(t).contact_during_reach),
             col_b("ik_failed", &|t| t.ik_failed),

@@ -43,6 +43,9 @@ pub enum Method {
     /// The NGDF with the fingers in the obstacle cost and an obstacle weight of 1 (this
     /// toolkit's variant: the original's fingers sweep through objects on the approach).
     NgdfGuarded,
+    /// The NGDF chooses the grasp (its plan's last hand pose), then the goal-set planner reaches
+    /// it along its approach axis, as O1 reaches a known grasp (this toolkit's variant).
+    NgdfApproach,
 }
 
 impl Method {
@@ -58,6 +61,7 @@ impl Method {
             Method::NgdfNoIk => "NGDF, no initial IK",
             Method::O1 => "O1 (known grasps, fixed goal)",
             Method::NgdfGuarded => "NGDF, fingers in the obstacle cost, obstacle weight 1 (ngdf-rs)",
+            Method::NgdfApproach => "NGDF grasp, reached along its approach (ngdf-rs)",
         }
     }
 
@@ -68,7 +72,7 @@ impl Method {
             Method::NgdfNoAdam => Some(0.18),
             Method::NgdfNoIk => Some(0.44),
             Method::O1 => Some(0.96),
-            Method::NgdfGuarded => None,
+            Method::NgdfGuarded | Method::NgdfApproach => None,
         }
     }
 
@@ -83,7 +87,7 @@ impl Method {
                 c.obstacle_weight = crate::plan::chomp::ObstacleSchedule { base: 0.01, rate: 1.01, min: 1.0 };
                 c
             }
-            Method::Ngdf | Method::O1 => *base,
+            Method::Ngdf | Method::O1 | Method::NgdfApproach => *base,
         }
     }
 }
@@ -157,6 +161,7 @@ pub struct ReachWorld<'a> {
     /// The object's signed distance grid (object frame).
     pub grid: SdfGrid,
     collider: HandCollider,
+    shake: crate::grasps::ShakeScene,
     options: ReachOptions,
 }
 
@@ -210,6 +215,9 @@ pub struct ReachTrial {
     pub held: bool,
     /// The open hand at the last waypoint overlaps the object (the grasp starts inside it).
     pub hand_overlaps: bool,
+    /// The hand pose at the last waypoint, put through the shaking trial that labelled the
+    /// grasps (the floating hand): whether the plan ends on a grasp at all, apart from the reach.
+    pub final_pose_holds: bool,
     /// A sphere of the plan inside the object at some waypoint.
     pub plan_penetrates: bool,
     /// The plan's goal cost at the end (m for the field; rad for a goal set).
@@ -252,7 +260,8 @@ impl<'a> ReachWorld<'a> {
             &asset.mesh,
             &SdfGridOptions { cell_m: Some(options.sdf_cell_m), padding_m: Some(options.sdf_padding_m) },
         )?;
-        Ok(ReachWorld { asset, chain, spheres, grid, collider: HandCollider::new(asset)?, options })
+        let shake = crate::grasps::ShakeScene::new(asset, crate::grasps::ShakeParams::default())?;
+        Ok(ReachWorld { asset, chain, spheres, grid, collider: HandCollider::new(asset)?, shake, options })
     }
 
     /// The settings.
@@ -361,6 +370,7 @@ impl<'a> ReachWorld<'a> {
                 success: false,
                 held: false,
                 hand_overlaps: false,
+                final_pose_holds: false,
                 plan_penetrates: false,
                 final_goal_cost: f64::NAN,
                 iterations: 0,
@@ -371,7 +381,9 @@ impl<'a> ReachWorld<'a> {
             });
         };
         let hand = crate::geometry::pose::from_raw(&plan.final_hand_pose)?;
-        let hand_overlaps = self.collider.open_hand_collides(&(pose.inverse() * hand));
+        let local = pose.inverse() * hand;
+        let hand_overlaps = self.collider.open_hand_collides(&local);
+        let final_pose_holds = self.shake.run(&mut self.shake.make_data(), &local)?.success && !hand_overlaps;
         let exec = ExecutionScene::new(self.asset, pose, &self.options.execution)?;
         let run = exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &self.options.execution)?;
         Ok(ReachTrial {
@@ -381,6 +393,7 @@ impl<'a> ReachWorld<'a> {
             success: run.success,
             held: run.held,
             hand_overlaps,
+            final_pose_holds,
             plan_penetrates: plan.final_obstacle.penetrating_waypoints > 0,
             final_goal_cost: plan.final_grasp_distance,
             iterations: plan.history.len(),
@@ -404,6 +417,32 @@ impl<'a> ReachWorld<'a> {
             Method::O1 => {
                 let (plan, pose, plan_s) = self.plan_o1(grasps, k)?;
                 Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
+            }
+            Method::NgdfApproach => {
+                let view = view
+                    .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
+                let (first, pose) = self.plan_ngdf(view, Method::Ngdf, k)?;
+                let cfg = &self.options.planner;
+                let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
+                let scene = self.scene(&pose);
+                let grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
+                let goal = crate::plan::goalset::goal_of(
+                    &scene,
+                    &soft,
+                    &grasp,
+                    first.trajectory.last(),
+                    cfg,
+                    &self.options.goal_set,
+                );
+                let plan = match goal {
+                    Some(g) => {
+                        plan_with_goal(&scene, &[g], 0, &PLANNING_START_Q, cfg, &self.options.goal_set)?
+                    }
+                    // No collision-free approach to the field's grasp: the field's own plan runs.
+                    None => first.clone(),
+                };
+                let t = first.time_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
+                Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }
             _ => {
                 let view = view

@@ -175,6 +175,24 @@ pub fn goal_set(
     Ok(kept)
 }
 
+/// The goal of one grasp pose (world) reached from one seed: its approach by IK (the 5-row
+/// standoff), its potential; `None` when the approach does not solve or its configuration
+/// collides.
+pub fn goal_of(
+    scene: &PlanningScene,
+    soft_chain: &SerialChain,
+    grasp: &Pose,
+    seed: &Config,
+    cfg: &PlannerConfig,
+    opts: &GoalSetOptions,
+) -> Option<Goal> {
+    let approach = approach_from(soft_chain, grasp, seed, opts.standoff_m)?;
+    let frames = soft_chain.fk(&approach[STANDOFF_ROWS - 1]).ok()?;
+    let (potential, collides) =
+        configuration_potential(scene.spheres, &scene.object, &frames, &cfg.obstacle, 0.1);
+    (!collides).then_some(Goal { grasp: 0, approach, potential })
+}
+
 /// O1's choice: the goal with the smallest potential plus `weight` times its joint distance to
 /// the start.
 pub fn nearest_goal(goals: &[Goal], start: &Config, weight: f64) -> Option<usize> {
