@@ -119,6 +119,66 @@ pub struct ReachOptions {
     pub execution: ExecutionOptions,
 }
 
+impl ReachOptions {
+    /// Checks every setting (the planner's and the execution's too); the error names it.
+    pub fn check(&self) -> Result<()> {
+        self.planner.check()?;
+        self.execution.check()?;
+        let bad = |name: &str, why: String| Err(Error::invalid(format!("reach setting {name}"), why));
+        if self.orientations == 0 {
+            return bad("orientations", "0 is not at least 1".into());
+        }
+        if self.cloud_points == 0 {
+            return bad("cloud_points", "0 is not at least 1".into());
+        }
+        if self.goal_set_grasps == 0 {
+            return bad("goal_set_grasps", "0 is not at least 1".into());
+        }
+        if !self.centre_m.iter().all(|v| v.is_finite()) {
+            return bad("centre_m", format!("{:?} is not finite", self.centre_m));
+        }
+        if !(self.sdf_cell_m > 0.0 && self.sdf_cell_m.is_finite()) {
+            return bad("sdf_cell_m", format!("{} is not a positive finite number", self.sdf_cell_m));
+        }
+        if !(self.sdf_padding_m >= self.planner.obstacle.epsilon_m && self.sdf_padding_m.is_finite()) {
+            return bad(
+                "sdf_padding_m",
+                format!(
+                    "{} m is less than the obstacle potential's reach {} m",
+                    self.sdf_padding_m, self.planner.obstacle.epsilon_m
+                ),
+            );
+        }
+        let g = &self.goal_set;
+        for (name, v) in [
+            ("goal_set.standoff_m", g.standoff_m),
+            ("goal_set.step", g.step),
+            ("goal_set.smooth_threshold", g.smooth_threshold),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(name, format!("{v} is not a positive finite number"));
+            }
+        }
+        if !(g.diversity_rad >= 0.0
+            && g.joint_distance_weight >= 0.0
+            && g.diversity_rad.is_finite()
+            && g.joint_distance_weight.is_finite())
+        {
+            return bad(
+                "goal_set",
+                format!(
+                    "diversity {} and joint distance weight {} must be finite and >= 0",
+                    g.diversity_rad, g.joint_distance_weight
+                ),
+            );
+        }
+        if g.max_goals == 0 {
+            return bad("goal_set.max_goals", "0 is not at least 1".into());
+        }
+        Ok(())
+    }
+}
+
 impl Default for ReachOptions {
     fn default() -> Self {
         ReachOptions {
@@ -244,16 +304,7 @@ impl ReachTrial {
 impl<'a> ReachWorld<'a> {
     /// Prepares `asset` for trials.
     pub fn new(asset: &'a ObjectAsset, options: ReachOptions) -> Result<Self> {
-        options.planner.check()?;
-        if options.sdf_padding_m < options.planner.obstacle.epsilon_m {
-            return Err(Error::invalid(
-                "reach setting sdf_padding_m",
-                format!(
-                    "{} m is less than the obstacle potential's reach {} m",
-                    options.sdf_padding_m, options.planner.obstacle.epsilon_m
-                ),
-            ));
-        }
+        options.check()?;
         let chain = Panda::hand_chain()?;
         let spheres = collision_spheres(&chain)?;
         let grid = SdfGrid::from_mesh(

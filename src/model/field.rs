@@ -78,6 +78,9 @@ impl FieldModel {
         if cloud.is_empty() {
             return Err(Error::invalid("point cloud", "is empty"));
         }
+        if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+            return Err(Error::invalid("point cloud", format!("point {i} is not finite: {:?}", cloud[i])));
+        }
         let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
         let centred: Vec<[f32; 3]> =
             cloud.iter().map(|p| (p.coords - mean).map(|v| v as f32).into()).collect();

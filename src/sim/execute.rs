@@ -67,6 +67,50 @@ impl Default for ExecutionOptions {
     }
 }
 
+impl ExecutionOptions {
+    /// Checks every setting; the error names it, its value and its range.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in [
+            ("waypoint_s", self.waypoint_s),
+            ("step_s", self.step_s),
+            ("timestep_s", self.timestep_s),
+            ("min_finger_m", self.min_finger_m),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("execution setting {name}"),
+                    format!("{v} is not a positive finite number"),
+                ));
+            }
+        }
+        for (name, v) in [
+            ("settle_s", self.settle_s),
+            ("lift_m", self.lift_m),
+            ("min_object_rise_m", self.min_object_rise_m),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(Error::invalid(
+                    format!("execution setting {name}"),
+                    format!("{v} is not a finite number >= 0"),
+                ));
+            }
+        }
+        if self.lift_steps == 0 {
+            return Err(Error::invalid("execution setting lift_steps", "0 is not at least 1"));
+        }
+        if self.timestep_s > self.waypoint_s.min(self.step_s) {
+            return Err(Error::invalid(
+                "execution setting timestep_s",
+                format!(
+                    "{} s is longer than a waypoint ({} s) or a step ({} s)",
+                    self.timestep_s, self.waypoint_s, self.step_s
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// What happened when a plan ran.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Execution {
@@ -105,6 +149,7 @@ impl ExecutionScene {
     /// The arm (mjcf/panda.xml) with `asset` floating at `object_pose`, gravity off, the hand's
     /// contact model that of the labelling trial, stepped at `opts.timestep_s`.
     pub fn new(asset: &ObjectAsset, object_pose: &Pose, opts: &ExecutionOptions) -> Result<Self> {
+        opts.check()?;
         let (asset_xml, body_xml) = asset.to_mjcf(object_pose)?;
         let xml = add_sections(&Panda::scene_xml_with(&body_xml)?, &asset_xml)?;
         let name = &asset.manifest.name;
@@ -141,6 +186,7 @@ impl ExecutionScene {
         waypoints: &[Config],
         opts: &ExecutionOptions,
     ) -> Result<Execution> {
+        opts.check()?;
         let Some(last) = waypoints.last() else {
             return Err(Error::invalid("plan to execute", "has no waypoints"));
         };

@@ -213,6 +213,10 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let model = FieldModel::load(root.join("straight")).unwrap();
     let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
     let field = model.for_cloud(&cloud).unwrap();
+    // An empty or non-finite cloud is refused, naming the point.
+    assert!(model.for_cloud(&[]).is_err());
+    let e = model.for_cloud(&[cloud[0], Point3::new(f64::NAN, 0.0, 0.0)]).err().unwrap().to_string();
+    assert!(e.contains("point 1 is not finite"), "{e}");
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let poses: Vec<Pose> = (0..6).map(|_| uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3)).collect();
     let out = field.evaluate(&poses).unwrap();

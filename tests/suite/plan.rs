@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use ngdf::eval::levelset::NearestGraspField;
+use ngdf::eval::reach::{Method, ReachOptions, ReachWorld};
 use ngdf::geometry::Pose;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mesh::TriMesh;
@@ -230,4 +231,55 @@ fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
         checked += (a.cost > 0.0) as usize;
     }
     assert!(checked >= 1, "no trajectory came near the object");
+}
+
+/// A field that answers NaN: what a broken model would give.
+struct NanField;
+
+impl ngdf::eval::PoseField for NanField {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {
+        Ok(poses.iter().map(|_| (f64::NAN, [0.0; 7])).collect())
+    }
+}
+
+#[test]
+fn bad_starts_broken_fields_out_of_reach_objects_and_bad_settings_are_errors_or_reported_outcomes() {
+    let (asset, object_pose, grasp) = cylinder_and_grasp();
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.01), padding_m: Some(0.2) })
+        .unwrap();
+    let scene =
+        PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
+    let field = NearestGraspField { grasps: vec![grasp] };
+    let centre = Point3::new(0.5, 0.0, 0.5);
+    let cfg = PlannerConfig { iterations: 20, ..PlannerConfig::default() };
+    // A start outside the joint limits.
+    let mut bad = PLANNING_START_Q;
+    bad[3] = 0.5;
+    let e = plan_with_field(&scene, &field, &bad, &centre, &cfg).unwrap_err().to_string();
+    assert!(e.contains("planning start") && e.contains("joint4"), "{e}");
+    // A field that answers NaN stops the plan with an error naming it.
+    let e = plan_with_field(&scene, &NanField, &PLANNING_START_Q, &centre, &cfg).unwrap_err().to_string();
+    assert!(e.contains("grasp field") && e.contains("non-finite"), "{e}");
+    // An object 3 m away: the initial IK fails, which the plan reports; the plan stays finite.
+    let far = Point3::new(3.0, 0.0, 0.5);
+    let plan = plan_with_field(&scene, &field, &PLANNING_START_Q, &far, &cfg).unwrap();
+    assert!(matches!(plan.init, ngdf::plan::InitialGuess::IkFailed { .. }), "{:?}", plan.init);
+    assert!(plan.trajectory.waypoints.iter().flatten().all(|v| v.is_finite()));
+    // Settings out of their domain, by name.
+    let e = ReachWorld::new(&asset, ReachOptions { orientations: 0, ..Default::default() })
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("reach setting orientations"), "{e}");
+    let exec = ExecutionOptions { timestep_s: 0.5, ..Default::default() };
+    let e = ExecutionScene::new(&asset, &object_pose, &exec).err().unwrap().to_string();
+    assert!(e.contains("execution setting timestep_s"), "{e}");
+    let world = ReachWorld::new(&asset, ReachOptions { orientations: 2, ..Default::default() }).unwrap();
+    let e = world.object_pose(2).unwrap_err().to_string();
+    assert!(e.contains("orientation") && e.contains("2"), "{e}");
+    // O1 with no known grasps: no goal, reported as such.
+    let (trial, plan) = world.trial(Method::O1, 0, None, &[]).unwrap();
+    assert!(trial.no_goal && !trial.success && plan.is_none());
 }
