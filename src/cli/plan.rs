@@ -15,7 +15,8 @@ pub struct Args {
     /// The object's asset folder.
     #[arg(long)]
     object: PathBuf,
-    /// The method: the NGDF, its ablations, or O1 (known grasps, fixed goal).
+    /// The method: the NGDF, its ablations and variants, O1 and OMG (known grasps), B1-B4
+    /// (the toolkit's grasp detector on the cloud).
     #[arg(long, value_enum, default_value = "ngdf")]
     method: Method,
     /// Model checkpoint folder (the NGDF methods).
@@ -54,8 +55,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let asset = ObjectAsset::load(&args.object)?;
     let world = ReachWorld::new(&asset, options)?;
     let (model, set, grasps);
-    let view = if args.method == Method::O1 {
-        let dir = args.grasps.as_ref().context("--method o1 needs --grasps (the object's grasp table)")?;
+    let view = if args.method.uses_goal_set() {
+        let dir =
+            args.grasps.as_ref().context("the goal-set methods need --grasps (the object's grasp table)")?;
         let table = GraspTable::load(dir)?;
         if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
             anyhow::bail!("grasp table {} is not of object {}", dir.display(), args.object.display());

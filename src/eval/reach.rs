@@ -20,7 +20,7 @@ use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
 use crate::perception::camera::back_project;
 use crate::perception::{farthest_point_sample, planning_rig, render_depth};
 use crate::plan::goal::FieldInFrame;
-use crate::plan::goalset::{GoalSetOptions, goal_set, nearest_goal, plan_with_goal};
+use crate::plan::goalset::{GoalRule, GoalSetOptions, goal_set, nearest_goal, plan_with_goal};
 use crate::plan::{ObjectSdf, Optimizer, Plan, PlannerConfig, PlanningScene, Sphere, plan_with_field};
 use crate::robot::Panda;
 use crate::robot::panda::PLANNING_START_Q;
@@ -40,6 +40,16 @@ pub enum Method {
     NgdfNoIk,
     /// Known grasps (the object's relabelled positives), the nearest goal, fixed.
     O1,
+    /// Known grasps, the goal chosen anew each iteration by OMG's online learner.
+    Omg,
+    /// This toolkit's detector on the trial's cloud: its highest-scored grasp, fixed.
+    B1,
+    /// The detector's grasps: the nearest goal, fixed.
+    B2,
+    /// The detector's grasps: the nearest goal to the last waypoint, each iteration.
+    B3,
+    /// The detector's grasps: OMG's online learner.
+    B4,
     /// The NGDF with the fingers in the obstacle cost and an obstacle weight of 1 (this
     /// toolkit's variant: the original's fingers sweep through objects on the approach).
     NgdfGuarded,
@@ -50,8 +60,24 @@ pub enum Method {
 
 impl Method {
     /// Every method, in the table's order.
-    pub const ALL: [Method; 5] =
-        [Method::O1, Method::Ngdf, Method::NgdfNoAdam, Method::NgdfNoIk, Method::NgdfGuarded];
+    pub const ALL: [Method; 11] = [
+        Method::O1,
+        Method::Omg,
+        Method::B1,
+        Method::B2,
+        Method::B3,
+        Method::B4,
+        Method::Ngdf,
+        Method::NgdfNoAdam,
+        Method::NgdfNoIk,
+        Method::NgdfGuarded,
+        Method::NgdfApproach,
+    ];
+
+    /// Whether the method plans to a goal set (known grasps or a detector's), not a field.
+    pub fn uses_goal_set(self) -> bool {
+        matches!(self, Method::O1 | Method::Omg | Method::B1 | Method::B2 | Method::B3 | Method::B4)
+    }
 
     /// The row's name.
     pub fn label(self) -> &'static str {
@@ -60,6 +86,11 @@ impl Method {
             Method::NgdfNoAdam => "NGDF, no Adam",
             Method::NgdfNoIk => "NGDF, no initial IK",
             Method::O1 => "O1 (known grasps, fixed goal)",
+            Method::Omg => "OMG (known grasps, online learner)",
+            Method::B1 => "B1 (ngdf-rs detector on the cloud, max score, fixed)",
+            Method::B2 => "B2 (ngdf-rs detector, nearest, fixed)",
+            Method::B3 => "B3 (ngdf-rs detector, nearest each iteration)",
+            Method::B4 => "B4 (ngdf-rs detector, online learner)",
             Method::NgdfGuarded => "NGDF, fingers in the obstacle cost, obstacle weight 1 (ngdf-rs)",
             Method::NgdfApproach => "NGDF grasp, reached along its approach (ngdf-rs)",
         }
@@ -72,6 +103,11 @@ impl Method {
             Method::NgdfNoAdam => Some(0.18),
             Method::NgdfNoIk => Some(0.44),
             Method::O1 => Some(0.96),
+            Method::Omg => Some(0.99),
+            Method::B1 => Some(0.37),
+            Method::B2 => Some(0.39),
+            Method::B3 => Some(0.38),
+            Method::B4 => Some(0.31),
             Method::NgdfGuarded | Method::NgdfApproach => None,
         }
     }
@@ -87,7 +123,7 @@ impl Method {
                 c.obstacle_weight = crate::plan::chomp::ObstacleSchedule { base: 0.01, rate: 1.01, min: 1.0 };
                 c
             }
-            Method::Ngdf | Method::O1 | Method::NgdfApproach => *base,
+            _ => *base,
         }
     }
 }
@@ -117,6 +153,8 @@ pub struct ReachOptions {
     pub goal_set_grasps: usize,
     /// The execution.
     pub execution: ExecutionOptions,
+    /// The grasp detector of the baselines B1-B4.
+    pub detector: crate::grasps::detect::DetectOptions,
 }
 
 impl ReachOptions {
@@ -192,6 +230,7 @@ impl Default for ReachOptions {
             goal_set: GoalSetOptions::default(),
             goal_set_grasps: 200,
             execution: ExecutionOptions::default(),
+            detector: crate::grasps::detect::DetectOptions::default(),
         }
     }
 }
@@ -356,8 +395,11 @@ impl<'a> ReachWorld<'a> {
 
     /// Plans trial `k` with an NGDF method; returns the plan and the object's pose.
     pub fn plan_ngdf(&self, view: &FieldView, method: Method, k: usize) -> Result<(Plan, Pose)> {
-        if method == Method::O1 {
-            return Err(Error::invalid("method", "O1 plans with a goal set, not a field"));
+        if method.uses_goal_set() {
+            return Err(Error::invalid(
+                "method",
+                format!("{} plans with a goal set, not a field", method.label()),
+            ));
         }
         let pose = self.object_pose(k)?;
         let cfg = method.planner(&self.options.planner);
@@ -379,27 +421,61 @@ impl<'a> ReachWorld<'a> {
         Ok((plan, pose))
     }
 
-    /// Plans trial `k` with O1 over `grasps` (object frame: the object's known positives);
-    /// `None` when no grasp has a reachable, collision-free goal.
-    pub fn plan_o1(&self, grasps: &[Pose], k: usize) -> Result<(Option<Plan>, Pose, f64)> {
+    /// Plans trial `k` with a goal-set method: O1 and OMG over `grasps` (object frame: the
+    /// object's known positives, a seeded sample of `goal_set_grasps`), B1-B4 over the detector's
+    /// grasps on the trial's cloud. `None` when no grasp has a reachable (collision-free, for
+    /// known grasps) goal. Returns the plan, the object's pose and the time (s) from the goal set
+    /// (the detector included) to the plan.
+    pub fn plan_goal_set(
+        &self,
+        method: Method,
+        grasps: &[Pose],
+        k: usize,
+    ) -> Result<(Option<Plan>, Pose, f64)> {
+        if !method.uses_goal_set() {
+            return Err(Error::invalid(
+                "method",
+                format!("{} plans with a field, not a goal set", method.label()),
+            ));
+        }
         let began = std::time::Instant::now();
         let pose = self.object_pose(k)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(self.options.goal_set.seed ^ k as u64);
-        let chosen: Vec<Pose> = if grasps.len() > self.options.goal_set_grasps {
-            grasps.choose_multiple(&mut rng, self.options.goal_set_grasps).copied().collect()
+        let known = matches!(method, Method::O1 | Method::Omg);
+        let (world, scores): (Vec<Pose>, Vec<f64>) = if known {
+            let mut rng = ChaCha8Rng::seed_from_u64(self.options.goal_set.seed ^ k as u64);
+            let chosen: Vec<Pose> = if grasps.len() > self.options.goal_set_grasps {
+                grasps.choose_multiple(&mut rng, self.options.goal_set_grasps).copied().collect()
+            } else {
+                grasps.to_vec()
+            };
+            (chosen.iter().map(|g| pose * g).collect(), vec![0.0; chosen.len()])
         } else {
-            grasps.to_vec()
+            let cloud = self.cloud(&pose, k as u64)?;
+            let detections = crate::grasps::detect::detect_grasps(&cloud, &self.options.detector)?;
+            detections.iter().map(|d| (d.pose, d.score)).unzip()
         };
-        let world: Vec<Pose> = chosen.iter().map(|g| pose * g).collect();
         let cfg = &self.options.planner;
         let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
         let scene = self.scene(&pose);
-        let goals = goal_set(&scene, &soft, &world, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
-        let Some(goal) = nearest_goal(&goals, &PLANNING_START_Q, self.options.goal_set.joint_distance_weight)
-        else {
+        let goals = goal_set(&scene, &soft, &world, &PLANNING_START_Q, cfg, &self.options.goal_set, known)?;
+        let first = match method {
+            // The intended rule (the release read its scores under a misspelt name and took the
+            // first feasible grasp).
+            Method::B1 => {
+                (0..goals.len()).max_by(|&a, &b| scores[goals[a].grasp].total_cmp(&scores[goals[b].grasp]))
+            }
+            _ => nearest_goal(&goals, &PLANNING_START_Q, self.options.goal_set.joint_distance_weight),
+        };
+        let Some(first) = first else {
             return Ok((None, pose, began.elapsed().as_secs_f64()));
         };
-        let plan = plan_with_goal(&scene, &goals, goal, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
+        let rule = match method {
+            Method::B3 => GoalRule::Nearest,
+            Method::Omg | Method::B4 => GoalRule::MirrorDescent,
+            _ => GoalRule::Fixed,
+        };
+        let plan =
+            plan_with_goal(&scene, &goals, first, rule, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
         Ok((Some(plan), pose, began.elapsed().as_secs_f64()))
     }
 
@@ -465,8 +541,8 @@ impl<'a> ReachWorld<'a> {
         grasps: &[Pose],
     ) -> Result<(ReachTrial, Option<Plan>)> {
         match method {
-            Method::O1 => {
-                let (plan, pose, plan_s) = self.plan_o1(grasps, k)?;
+            m if m.uses_goal_set() => {
+                let (plan, pose, plan_s) = self.plan_goal_set(m, grasps, k)?;
                 Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
             }
             Method::NgdfApproach => {
@@ -486,9 +562,15 @@ impl<'a> ReachWorld<'a> {
                     &self.options.goal_set,
                 );
                 let plan = match goal {
-                    Some(g) => {
-                        plan_with_goal(&scene, &[g], 0, &PLANNING_START_Q, cfg, &self.options.goal_set)?
-                    }
+                    Some(g) => plan_with_goal(
+                        &scene,
+                        &[g],
+                        0,
+                        GoalRule::Fixed,
+                        &PLANNING_START_Q,
+                        cfg,
+                        &self.options.goal_set,
+                    )?,
                     // No collision-free approach to the field's grasp: the field's own plan runs.
                     None => first.clone(),
                 };

@@ -11,6 +11,7 @@
 
 pub mod candidates;
 pub mod contact;
+pub mod detect;
 pub mod hand;
 pub mod import;
 pub mod relabel;

@@ -126,8 +126,10 @@ fn approach_from(
     (spread < 2.0).then_some(rows)
 }
 
-/// The goal set of `grasps` (hand poses, world): every seed's approach that solves, the flips,
-/// without goals whose configuration collides, diverse, at most `max_goals` (a seeded sample).
+/// The goal set of `grasps` (hand poses, world): every seed's approach that solves; for `known`
+/// grasps (the oracles) also the flips, without goals whose configuration collides, diverse, at
+/// most `max_goals` (a seeded sample), each with its obstacle potential. A detector's grasps skip
+/// all of that, as the original's did (potentials 0).
 pub fn goal_set(
     scene: &PlanningScene,
     soft_chain: &SerialChain,
@@ -135,6 +137,7 @@ pub fn goal_set(
     start: &Config,
     cfg: &PlannerConfig,
     opts: &GoalSetOptions,
+    known: bool,
 ) -> Result<Vec<Goal>> {
     let limits = JointLimits::of(soft_chain)?;
     let seeds: Vec<Config> =
@@ -144,6 +147,10 @@ pub fn goal_set(
     for (gi, grasp) in grasps.iter().enumerate() {
         for seed in &seeds {
             let Some(approach) = approach_from(soft_chain, grasp, seed, opts.standoff_m) else { continue };
+            if !known {
+                kept.push(Goal { grasp: gi, approach, potential: 0.0 });
+                continue;
+            }
             let mut candidates = vec![approach];
             if opts.flips {
                 for turn in [std::f64::consts::PI, -std::f64::consts::PI] {
@@ -168,7 +175,7 @@ pub fn goal_set(
             }
         }
     }
-    if kept.len() > opts.max_goals {
+    if known && kept.len() > opts.max_goals {
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
         kept = kept.choose_multiple(&mut rng, opts.max_goals).cloned().collect();
     }
@@ -246,22 +253,157 @@ fn goal_set_step(
     }
 }
 
-/// Plans to a fixed goal of `goals` (O1: [`nearest_goal`]) with the goal-set step: smoothness
-/// and obstacle gradients only (the obstacle's on the last 5 waypoints zeroed), a fixed step,
-/// stopping after at least 2 iterations once no waypoint before the approach collides and the
-/// smoothness cost is below the threshold, or after `cfg.iterations`.
+/// How the goal is chosen while planning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalRule {
+    /// The first goal, kept (O1, B1, B2).
+    Fixed,
+    /// Each iteration the goal nearest the last waypoint in joint space (B3, "Proj").
+    Nearest,
+    /// Each iteration the argmax of OMG's mirror-descent learner over the goals' path costs
+    /// (OMG, B4).
+    MirrorDescent,
+}
+
+/// OMG's online learner (`omg/online_learner.py`, PLANNER.md 7.3): mirror descent with a
+/// shifted entropy over the goals, run by 5 experts of different step sizes mixed by their
+/// losses. The intended rules: the mixture is updated once per iteration, after the experts.
+#[derive(Debug, Clone)]
+pub struct MirrorDescent {
+    experts: Vec<Vec<f64>>,
+    weights: [f64; 5],
+    etas: [f64; 5],
+    delta: f64,
+}
+
+impl MirrorDescent {
+    /// A learner over `n` goals for a plan of `iterations`, uniform to begin with.
+    pub fn new(n: usize, iterations: usize) -> Self {
+        let eta0 = ((n as f64 + 1.0).ln() / iterations.max(1) as f64).sqrt();
+        let etas = [-2, -1, 0, 2, 4].map(|e: i32| eta0 * 2f64.powi(e));
+        MirrorDescent {
+            experts: vec![vec![1.0 / n as f64; n]; 5],
+            weights: [0.2; 5],
+            etas,
+            delta: 1.0 / (4.0 * n as f64 + 1.0),
+        }
+    }
+
+    /// The shifted-entropy step of one expert, projected back on the simplex:
+    /// `(p + delta) exp(-eta c - L) - delta`, clipped at 0, with `L` making it sum to 1.
+    fn step(p: &[f64], cost: &[f64], eta: f64, delta: f64) -> Vec<f64> {
+        let base: Vec<f64> = p.iter().zip(cost).map(|(pi, ci)| (pi + delta) * (-eta * ci).exp()).collect();
+        let total = |l: f64| base.iter().map(|b| (b * (-l).exp() - delta).max(0.0)).sum::<f64>();
+        let (mut lo, mut hi) = (-50.0f64, 50.0f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if total(mid) > 1.0 { lo = mid } else { hi = mid }
+        }
+        let l = 0.5 * (lo + hi);
+        let mut q: Vec<f64> = base.iter().map(|b| (b * (-l).exp() - delta).max(0.0)).collect();
+        let sum: f64 = q.iter().sum();
+        if sum > 0.0 {
+            q.iter_mut().for_each(|v| *v /= sum);
+        } else {
+            q = p.to_vec();
+        }
+        q
+    }
+
+    /// One round on the goals' costs (normalised to unit length); returns the chosen goal.
+    pub fn update(&mut self, cost: &[f64]) -> usize {
+        let norm = cost.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let c: Vec<f64> = cost.iter().map(|v| if norm > 0.0 { v / norm } else { 0.0 }).collect();
+        let mut losses = [0.0; 5];
+        for (e, loss) in losses.iter_mut().enumerate() {
+            let next = Self::step(&self.experts[e], &c, self.etas[e], self.delta);
+            let moved: f64 = next.iter().zip(&self.experts[e]).map(|(a, b)| (a - b).abs()).sum();
+            *loss = next.iter().zip(&c).map(|(p, v)| p * v).sum::<f64>() + moved;
+            self.experts[e] = next;
+        }
+        for (w, l) in self.weights.iter_mut().zip(losses) {
+            *w *= (-l).exp();
+        }
+        let total: f64 = self.weights.iter().sum();
+        self.weights.iter_mut().for_each(|w| *w /= total);
+        let n = c.len();
+        (0..n)
+            .max_by(|&a, &b| {
+                let p = |i: usize| (0..5).map(|e| self.weights[e] * self.experts[e][i]).sum::<f64>();
+                p(a).total_cmp(&p(b))
+            })
+            .unwrap_or(0)
+    }
+}
+
+/// OMG's path cost of each goal from waypoint `s` (0: the start): the straight line in joint
+/// space from there to the goal in the remaining waypoints, its arc-length weighted obstacle
+/// potentials (every sphere) times 0.1, plus a small pull to near goals.
+fn path_costs(
+    scene: &PlanningScene,
+    from: &Config,
+    steps: usize,
+    goals: &[Goal],
+    cfg: &PlannerConfig,
+) -> Vec<f64> {
+    use rayon::prelude::*;
+    let reach = cfg.obstacle.epsilon_m.max(cfg.obstacle.clearance_m);
+    goals
+        .par_iter()
+        .map_init(
+            || vec![Pose::identity(); scene.chain.n_frames()],
+            |frames, g| {
+                let mut cost = 0.0;
+                let mut prev: Vec<nalgebra::Point3<f64>> = Vec::with_capacity(scene.spheres.len());
+                let mut points: Vec<nalgebra::Point3<f64>> = Vec::with_capacity(scene.spheres.len());
+                for k in 0..=steps {
+                    let t = k as f64 / steps.max(1) as f64;
+                    let q: Config = std::array::from_fn(|j| from[j] + (g.q()[j] - from[j]) * t);
+                    scene.chain.fk_into(&q, frames);
+                    points.clear();
+                    points.extend(
+                        scene.spheres.iter().map(|s| frames[s.frame] * nalgebra::Point3::from(s.centre)),
+                    );
+                    if k > 0 {
+                        for ((s, x), xp) in scene.spheres.iter().zip(&points).zip(&prev) {
+                            // Beyond the potential's reach (the culling bound) the cost is 0.
+                            if cfg.obstacle.cull && scene.object.distance_lower_bound(x) - s.radius > reach {
+                                continue;
+                            }
+                            let (d, _) = scene.object.distance_and_gradient(x);
+                            let d = d - s.radius;
+                            let d_eff = if d < 0.0 { cfg.obstacle.penalize_inside * d } else { d };
+                            let c = super::obstacle::potential(d_eff, cfg.obstacle.epsilon_m).0;
+                            cost += c * (x - xp).norm() / cfg.dt_s;
+                        }
+                    }
+                    std::mem::swap(&mut prev, &mut points);
+                }
+                0.1 * cost + 0.01 * 0.1 * 0.3 * joint_distance(from, g.q()).powi(2)
+            },
+        )
+        .collect()
+}
+
+/// Plans to `goals`, starting towards goal `first`, with the goal-set step: smoothness and
+/// obstacle gradients only (the obstacle's on the last 5 waypoints zeroed), a fixed step; the goal
+/// chosen by `rule` each iteration (the anchor stays the first goal's); stopping after at least
+/// 2 iterations once no waypoint before the approach collides, the smoothness cost is below the
+/// threshold and the last waypoint is on its goal, or after `cfg.iterations`.
 pub fn plan_with_goal(
     scene: &PlanningScene,
     goals: &[Goal],
-    goal: usize,
+    first: usize,
+    rule: GoalRule,
     start: &Config,
     cfg: &PlannerConfig,
     opts: &GoalSetOptions,
 ) -> Result<Plan> {
     let began = Instant::now();
     cfg.check()?;
-    let Some(chosen) = goals.get(goal) else {
-        return Err(Error::invalid("goal", format!("index {goal} is not in a goal set of {}", goals.len())));
+    let Some(initial) = goals.get(first) else {
+        return Err(Error::invalid("goal", format!("index {first} is not in a goal set of {}", goals.len())));
     };
     let chain = scene.chain;
     chain.check_config(start).map_err(|e| Error::invalid("planning start", e.to_string()))?;
@@ -269,12 +411,30 @@ pub fn plan_with_goal(
     let limits = JointLimits::of(&soft)?;
     let smooth = Smoothness::new(cfg.waypoints, cfg.dt_s)?;
     let m = projection(&smooth)?;
-    let mut traj = Trajectory::smoothstep(*start, *chosen.q(), cfg.waypoints)?;
+    let mut traj = Trajectory::smoothstep(*start, *initial.q(), cfg.waypoints)?;
     let n = traj.waypoints.len();
     let hand = chain.n_frames() - 1;
     let mut ws = Workspace::new(chain, &traj);
     let mut history = Vec::new();
+    let mut learner = MirrorDescent::new(goals.len(), cfg.iterations);
+    let mut goal = first;
     for t in 1..=cfg.iterations {
+        goal = match rule {
+            GoalRule::Fixed => first,
+            GoalRule::Nearest => (0..goals.len())
+                .min_by(|&a, &b| {
+                    joint_distance(traj.last(), goals[a].q())
+                        .total_cmp(&joint_distance(traj.last(), goals[b].q()))
+                })
+                .unwrap_or(first),
+            GoalRule::MirrorDescent => {
+                let s = (n * t / cfg.iterations).min(n - 1);
+                let from = if s == 0 { traj.start } else { traj.waypoints[s - 1] };
+                let costs = path_costs(scene, &from, n - s, goals, cfg);
+                learner.update(&costs)
+            }
+        };
+        let chosen = &goals[goal];
         ws.kinematics(chain, &traj);
         let w_obs = cfg.obstacle_weight.min;
         let obstacle = obstacle_gradient(
@@ -288,13 +448,13 @@ pub fn plan_with_goal(
             &mut ws.obstacle,
             &mut ws.g_obs,
         );
-        let smooth_cost = smooth.cost(&traj);
-        let clear = clear_before_approach(scene, &ws, cfg);
         let dist = joint_distance(traj.last(), chosen.q());
-        history.push(IterationRecord { grasp: dist, smooth: smooth_cost, obstacle, obstacle_weight: w_obs });
-        if t > 2 && clear && smooth_cost < opts.smooth_threshold && dist < 1e-7 {
-            break;
-        }
+        history.push(IterationRecord {
+            grasp: dist,
+            smooth: smooth.cost(&traj),
+            obstacle,
+            obstacle_weight: w_obs,
+        });
         smooth.gradient_into(&traj, &mut ws.g_smooth);
         for i in 0..n {
             for j in 0..DOF {
@@ -315,6 +475,15 @@ pub fn plan_with_goal(
         if !traj.waypoints.iter().flatten().all(|v| v.is_finite()) {
             return Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {t}")));
         }
+        // The original's pre_terminate, on the goal just stepped to.
+        ws.kinematics(chain, &traj);
+        if t >= 2
+            && joint_distance(traj.last(), chosen.q()) < 1e-7
+            && smooth.cost(&traj) < opts.smooth_threshold
+            && clear_before_approach(scene, &ws, cfg)
+        {
+            break;
+        }
     }
     ws.kinematics(chain, &traj);
     let final_obstacle = obstacle_gradient(
@@ -330,9 +499,9 @@ pub fn plan_with_goal(
     );
     Ok(Plan {
         final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
-        final_grasp_distance: joint_distance(traj.last(), chosen.q()),
+        final_grasp_distance: joint_distance(traj.last(), goals[goal].q()),
         trajectory: traj,
-        init: InitialGuess::Goal { index: goal, q: *chosen.q() },
+        init: InitialGuess::Goal { index: first, q: *initial.q() },
         history,
         final_goal: Some(goal),
         final_obstacle,
@@ -374,6 +543,24 @@ mod tests {
         }
         // The rest moved: by the projected covariant step, not left alone.
         assert!((xi[10][0] - before[10][0]).abs() > 1e-6);
+    }
+
+    #[test]
+    fn mirror_descent_moves_its_weight_to_the_cheapest_goal_and_stays_on_the_simplex() {
+        let mut md = MirrorDescent::new(4, 500);
+        let cost = [1.0, 0.2, 0.9, 1.5];
+        let mut chosen = 0;
+        for _ in 0..50 {
+            chosen = md.update(&cost);
+        }
+        assert_eq!(chosen, 1);
+        for e in &md.experts {
+            assert!((e.iter().sum::<f64>() - 1.0).abs() < 1e-9 && e.iter().all(|p| *p >= 0.0), "{e:?}");
+        }
+        assert!((md.weights.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // The projection keeps a uniform vector under equal costs.
+        let p = MirrorDescent::step(&[0.25; 4], &[0.5; 4], 0.3, 1.0 / 17.0);
+        assert!(p.iter().all(|v| (v - 0.25).abs() < 1e-9), "{p:?}");
     }
 
     #[test]

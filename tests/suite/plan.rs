@@ -283,3 +283,64 @@ fn bad_starts_broken_fields_out_of_reach_objects_and_bad_settings_are_errors_or_
     let (trial, plan) = world.trial(Method::O1, 0, None, &[]).unwrap();
     assert!(trial.no_goal && !trial.success && plan.is_none());
 }
+
+#[test]
+fn the_detector_finds_antipodal_grasps_across_a_cylinder_that_hold_when_shaken() {
+    let (asset, _, _) = cylinder_and_grasp();
+    // A cloud of the cylinder's side and caps (object frame), 3 mm apart or so.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut cloud = Vec::new();
+    for _ in 0..3000 {
+        let a = rng.random_range(0.0..std::f64::consts::TAU);
+        cloud.push(Point3::new(0.03 * a.cos(), 0.03 * a.sin(), rng.random_range(0.0..0.12)));
+    }
+    for z in [0.0, 0.12] {
+        for _ in 0..400 {
+            let (r, a) =
+                (0.03 * rng.random_range(0.0f64..1.0).sqrt(), rng.random_range(0.0..std::f64::consts::TAU));
+            cloud.push(Point3::new(r * a.cos(), r * a.sin(), z));
+        }
+    }
+    let found = ngdf::grasps::detect::detect_grasps(&cloud, &Default::default()).unwrap();
+    assert!(found.len() >= 20, "{} detections", found.len());
+    assert!(found.windows(2).all(|w| w[0].score >= w[1].score));
+    for d in &found {
+        // Across the axis (the caps are 12 cm apart: wider than the jaw), the tcp on the axis.
+        let y = d.pose.rotation * Vector3::y();
+        let tcp = d.pose * Point3::new(0.0, 0.0, 0.1034);
+        assert!(y.z.abs() < 0.3, "closing axis {y:?}");
+        assert!(tcp.x.hypot(tcp.y) < 0.006 && (0.0..0.12).contains(&tcp.z), "tcp {tcp:?}");
+    }
+    let shake = ngdf::grasps::ShakeScene::new(&asset, Default::default()).unwrap();
+    let mut data = shake.make_data();
+    let held = found.iter().take(5).filter(|d| shake.run(&mut data, &d.pose).unwrap().success).count();
+    assert!(held >= 3, "{held} of the 5 best held");
+    // Bad clouds are refused by name.
+    assert!(ngdf::grasps::detect::detect_grasps(&cloud[..3], &Default::default()).is_err());
+    let mut bad = cloud.clone();
+    bad[7].x = f64::NAN;
+    let e = ngdf::grasps::detect::detect_grasps(&bad, &Default::default()).unwrap_err().to_string();
+    assert!(e.contains("point 7"), "{e}");
+}
+
+#[test]
+fn the_goal_set_rules_end_on_a_goal_of_the_set_that_lifts_the_cylinder() {
+    // O1, OMG's learner and B3's nearest rule over side grasps of the cylinder at every 45 deg.
+    let (asset, object_pose, side) = cylinder_and_grasp();
+    let world = ReachWorld::new(&asset, ReachOptions { orientations: 1, ..Default::default() }).unwrap();
+    let about_axis = |a: f64| Pose::rotation(Vector3::z() * a);
+    // Object frame: the cylinder's base at the origin, the grasp at its middle.
+    let local = object_pose.inverse() * side;
+    let grasps: Vec<Pose> =
+        (0..8).map(|k| about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * local).collect();
+    for method in [Method::O1, Method::Omg] {
+        let (trial, plan) = world.trial(method, 0, None, &grasps).unwrap();
+        let plan = plan.unwrap();
+        assert!(
+            plan.final_goal.is_some() && plan.final_grasp_distance < 1e-6,
+            "{method:?}: {}",
+            plan.final_grasp_distance
+        );
+        assert!(trial.success && trial.held, "{method:?}: {trial:?}");
+    }
+}
