@@ -253,6 +253,32 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
             );
         }
     }
+    // The planner's goal gradient in joint space (J_v^T g_p + J_w^T G^T g_q) on this trained
+    // field, against central differences of the field's distance along the arm's joints
+    // (PLANNER.md 12.4: within 1e-2 relative, the field's ReLU kinks allowing; single precision).
+    let chain = ngdf::robot::Panda::hand_chain().unwrap();
+    let hand = chain.n_frames() - 1;
+    let goal = |q: &[f64; 7]| {
+        let frames = chain.fk(q).unwrap();
+        let mut axes = [ngdf::kinematics::JointAxis::default(); 7];
+        chain.joint_axes_into(&frames, &mut axes);
+        ngdf::plan::goal::field_goal(&field, &frames[hand], hand, &axes).unwrap()
+    };
+    let mut compared = 0;
+    for q in [[0.1, -0.4, 0.2, -2.0, 0.1, 1.7, 0.6], [-0.3, 0.3, -0.2, -1.6, 0.4, 2.2, -0.4]] {
+        let (_, g) = goal(&q);
+        let scale = g.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for j in 0..7 {
+            let h = 1e-3;
+            let (mut up, mut down) = (q, q);
+            up[j] += h;
+            down[j] -= h;
+            let fd = (goal(&up).0 - goal(&down).0) / (2.0 * h);
+            assert!((fd - g[j]).abs() <= 1e-2 * scale + 1e-4, "joint {j}: {} vs finite difference {fd}", g[j]);
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 14);
     let _ = std::fs::remove_dir_all(&root);
 }
 
