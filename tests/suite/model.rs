@@ -274,7 +274,11 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
             up[j] += h;
             down[j] -= h;
             let fd = (goal(&up).0 - goal(&down).0) / (2.0 * h);
-            assert!((fd - g[j]).abs() <= 1e-2 * scale + 1e-4, "joint {j}: {} vs finite difference {fd}", g[j]);
+            assert!(
+                (fd - g[j]).abs() <= 1e-2 * scale + 1e-4,
+                "joint {j}: {} vs finite difference {fd}",
+                g[j]
+            );
             compared += 1;
         }
     }
