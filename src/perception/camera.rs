@@ -64,19 +64,24 @@ pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up: &Vector3<f64>) -> Re
     Ok(Pose::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&r)))
 }
 
-/// The default rig of PROTOCOL.md: four 640x480 cameras (58 deg vertical field of view)
-/// 0.9 m from `centre`, at yaw 45, 135, 225 and 315 deg, looking down 34 deg.
-pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
-    let intrinsics = Intrinsics::from_vertical_fov(640, 480, 58f64.to_radians())?;
-    [45.0f64, 135.0, 225.0, 315.0]
+/// Cameras 0.9 m from `target` at each of `yaws_deg` (this module's convention: yaw 0 looks
+/// from +x), looking down 34 deg at it, z up.
+fn ring(target: &Point3<f64>, yaws_deg: &[f64], intrinsics: Intrinsics) -> Result<Vec<Camera>> {
+    yaws_deg
         .iter()
         .map(|yaw_deg| {
             let (yaw, pitch) = (yaw_deg.to_radians(), 34f64.to_radians());
             let dir = Vector3::new(yaw.cos() * pitch.cos(), yaw.sin() * pitch.cos(), pitch.sin());
-            let eye = centre + dir * 0.9;
-            Ok(Camera { intrinsics, pose: look_at(&eye, centre, &Vector3::z())? })
+            let eye = target + dir * 0.9;
+            Ok(Camera { intrinsics, pose: look_at(&eye, target, &Vector3::z())? })
         })
         .collect()
+}
+
+/// The default rig of PROTOCOL.md: four 640x480 cameras (58 deg vertical field of view)
+/// 0.9 m from `centre`, at yaw 45, 135, 225 and 315 deg, looking down 34 deg.
+pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
+    ring(centre, &[45.0, 135.0, 225.0, 315.0], Intrinsics::from_vertical_fov(640, 480, 58f64.to_radians())?)
 }
 
 /// The original's reach-and-grasp cameras (PLANNER.md 2): four 640x480 cameras with
@@ -85,16 +90,7 @@ pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
 /// 45 and 235 deg in this module's convention (PyBullet's yaw is 90 deg off).
 pub fn planning_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
     let intrinsics = Intrinsics::from_vertical_fov(640, 480, 2.0 * (240.0f64 / 450.0).atan())?;
-    let target = centre - Vector3::new(0.0, 0.0, 0.035);
-    [315.0f64, 135.0, 45.0, 235.0]
-        .iter()
-        .map(|yaw_deg| {
-            let (yaw, pitch) = (yaw_deg.to_radians(), 34f64.to_radians());
-            let dir = Vector3::new(yaw.cos() * pitch.cos(), yaw.sin() * pitch.cos(), pitch.sin());
-            let eye = target + dir * 0.9;
-            Ok(Camera { intrinsics, pose: look_at(&eye, &target, &Vector3::z())? })
-        })
-        .collect()
+    ring(&(centre - Vector3::new(0.0, 0.0, 0.035)), &[315.0, 135.0, 45.0, 235.0], intrinsics)
 }
 
 /// A depth image: metres along the optical axis, 0 where the ray hit nothing.

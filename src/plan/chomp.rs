@@ -348,6 +348,68 @@ impl Workspace {
             chain.joint_axes_into(&self.frames[i + 1], &mut self.axes[i]);
         }
     }
+
+    /// The obstacle term on the current kinematics into `g_obs` (none on the last
+    /// `tail_without_cost` waypoints).
+    pub(super) fn obstacle(
+        &mut self,
+        scene: &PlanningScene,
+        cfg: &PlannerConfig,
+        tail_without_cost: usize,
+    ) -> ObstacleEval {
+        obstacle_gradient(
+            scene.spheres,
+            &scene.object,
+            &self.frames,
+            &self.axes,
+            cfg.dt_s,
+            &cfg.obstacle,
+            tail_without_cost,
+            &mut self.obstacle,
+            &mut self.g_obs,
+        )
+    }
+
+    /// `g` = the obstacle gradient weighted by `w_obs` and clipped elementwise, plus the
+    /// weighted smoothness gradient of `t`.
+    pub(super) fn smooth_and_obstacle_gradient(
+        &mut self,
+        smooth: &Smoothness,
+        t: &Trajectory,
+        w_obs: f64,
+        cfg: &PlannerConfig,
+    ) {
+        smooth.gradient_into(t, &mut self.g_smooth);
+        for ((g, o), s) in self.g.iter_mut().zip(&self.g_obs).zip(&self.g_smooth) {
+            for j in 0..DOF {
+                g[j] = (w_obs * o[j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip) + cfg.smooth_weight * s[j];
+            }
+        }
+    }
+
+    /// The limit pass on `t`'s waypoints, then an error if any became non-finite.
+    pub(super) fn keep_limits(
+        &mut self,
+        t: &mut Trajectory,
+        limits: &JointLimits,
+        smooth: &Smoothness,
+        cfg: &PlannerConfig,
+        iteration: usize,
+    ) -> Result<()> {
+        limit_pass(
+            &mut t.waypoints,
+            limits,
+            smooth,
+            cfg.limit_passes,
+            cfg.limit_tolerance_rad,
+            &mut self.limit_scratch,
+        );
+        if t.waypoints.iter().flatten().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {iteration}")))
+        }
+    }
 }
 
 /// Plans a reach and grasp with `field` as the goal cost from arm configuration `start`;
@@ -379,24 +441,8 @@ pub fn plan_with_field(
         ws.kinematics(chain, &traj);
         let (grasp, g_goal) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
         let w_obs = cfg.obstacle_weight.at(t);
-        let obstacle = obstacle_gradient(
-            scene.spheres,
-            &scene.object,
-            &ws.frames,
-            &ws.axes,
-            cfg.dt_s,
-            &cfg.obstacle,
-            0,
-            &mut ws.obstacle,
-            &mut ws.g_obs,
-        );
-        smooth.gradient_into(&traj, &mut ws.g_smooth);
-        for i in 0..n {
-            for j in 0..DOF {
-                ws.g[i][j] = (w_obs * ws.g_obs[i][j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip)
-                    + cfg.smooth_weight * ws.g_smooth[i][j];
-            }
-        }
+        let obstacle = ws.obstacle(scene, cfg, 0);
+        ws.smooth_and_obstacle_gradient(&smooth, &traj, w_obs, cfg);
         for (g, goal) in ws.g[n - 1].iter_mut().zip(g_goal) {
             *g += cfg.grasp_weight * goal;
         }
@@ -413,31 +459,11 @@ pub fn plan_with_field(
                 }
             }
         }
-        limit_pass(
-            &mut traj.waypoints,
-            &limits,
-            &smooth,
-            cfg.limit_passes,
-            cfg.limit_tolerance_rad,
-            &mut ws.limit_scratch,
-        );
-        if !traj.waypoints.iter().flatten().all(|v| v.is_finite()) {
-            return Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {t}")));
-        }
+        ws.keep_limits(&mut traj, &limits, &smooth, cfg, t)?;
     }
     ws.kinematics(chain, &traj);
     let (final_grasp_distance, _) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
-    let final_obstacle = obstacle_gradient(
-        scene.spheres,
-        &scene.object,
-        &ws.frames,
-        &ws.axes,
-        cfg.dt_s,
-        &cfg.obstacle,
-        0,
-        &mut ws.obstacle,
-        &mut ws.g_obs,
-    );
+    let final_obstacle = ws.obstacle(scene, cfg, 0);
     Ok(Plan {
         final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
         trajectory: traj,

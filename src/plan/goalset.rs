@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerConfig, PlanningScene, Workspace};
-use super::limits::{JointLimits, limit_pass};
-use super::obstacle::{configuration_potential, obstacle_gradient};
+use super::limits::JointLimits;
+use super::obstacle::configuration_potential;
 use super::smooth::Smoothness;
 use super::trajectory::{Config, DOF, Trajectory};
 use crate::geometry::{Pose, pose};
@@ -437,17 +437,7 @@ pub fn plan_with_goal(
         let chosen = &goals[goal];
         ws.kinematics(chain, &traj);
         let w_obs = cfg.obstacle_weight.min;
-        let obstacle = obstacle_gradient(
-            scene.spheres,
-            &scene.object,
-            &ws.frames,
-            &ws.axes,
-            cfg.dt_s,
-            &cfg.obstacle,
-            STANDOFF_ROWS,
-            &mut ws.obstacle,
-            &mut ws.g_obs,
-        );
+        let obstacle = ws.obstacle(scene, cfg, STANDOFF_ROWS);
         let dist = joint_distance(traj.last(), chosen.q());
         history.push(IterationRecord {
             grasp: dist,
@@ -455,26 +445,10 @@ pub fn plan_with_goal(
             obstacle,
             obstacle_weight: w_obs,
         });
-        smooth.gradient_into(&traj, &mut ws.g_smooth);
-        for i in 0..n {
-            for j in 0..DOF {
-                ws.g[i][j] = (w_obs * ws.g_obs[i][j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip)
-                    + cfg.smooth_weight * ws.g_smooth[i][j];
-            }
-        }
+        ws.smooth_and_obstacle_gradient(&smooth, &traj, w_obs, cfg);
         smooth.apply_a_inv(&ws.g, &mut ws.u);
         goal_set_step(&mut traj.waypoints, &ws.u, &m, &chosen.approach, opts.step);
-        limit_pass(
-            &mut traj.waypoints,
-            &limits,
-            &smooth,
-            cfg.limit_passes,
-            cfg.limit_tolerance_rad,
-            &mut ws.limit_scratch,
-        );
-        if !traj.waypoints.iter().flatten().all(|v| v.is_finite()) {
-            return Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {t}")));
-        }
+        ws.keep_limits(&mut traj, &limits, &smooth, cfg, t)?;
         // The original's pre_terminate, on the goal just stepped to.
         ws.kinematics(chain, &traj);
         if t >= 2
@@ -486,17 +460,7 @@ pub fn plan_with_goal(
         }
     }
     ws.kinematics(chain, &traj);
-    let final_obstacle = obstacle_gradient(
-        scene.spheres,
-        &scene.object,
-        &ws.frames,
-        &ws.axes,
-        cfg.dt_s,
-        &cfg.obstacle,
-        0,
-        &mut ws.obstacle,
-        &mut ws.g_obs,
-    );
+    let final_obstacle = ws.obstacle(scene, cfg, 0);
     Ok(Plan {
         final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
         final_grasp_distance: joint_distance(traj.last(), goals[goal].q()),
