@@ -80,6 +80,9 @@ enum Command {
         /// Continue the run whose checkpoint is in --out.
         #[arg(long)]
         resume: bool,
+        /// Start over even if --out holds a checkpoint (without, such a folder is refused).
+        #[arg(long, conflicts_with = "resume")]
+        replace: bool,
         /// Also write the training curves as a Rerun recording.
         #[arg(long)]
         rrd: Option<PathBuf>,
@@ -121,8 +124,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             seed,
             engine,
             resume,
+            replace,
             rrd,
         } => {
+            if !resume && !replace && out.join("model.json").is_file() {
+                anyhow::bail!(
+                    "{} holds a checkpoint already: --resume continues it, --replace starts over",
+                    out.display()
+                );
+            }
             let device = ngdf::model::default_device()?;
             let (enc, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &encoder {
                 Some(dir) => {

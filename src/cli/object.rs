@@ -110,6 +110,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             finish(&asset, &out, rrd)
         }
         Command::Render { asset, points, noise, seed, rrd } => {
+            if points == 0 {
+                anyhow::bail!("--points 0: a cloud needs at least one point");
+            }
             let a = ObjectAsset::load(&asset)?;
             let parry = a.mesh.to_parry()?;
             let centre = a.mesh.volume_centroid().context("object without volume")?;

@@ -287,6 +287,7 @@ impl<'a> FieldView<'a> {
                 let set = set.ok_or_else(|| {
                     Error::invalid("reach trial", "a constant-latent model needs its training set (view 0)")
                 })?;
+                model.check_trained_on(set)?;
                 let view = set
                     .views
                     .first()

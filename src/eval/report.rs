@@ -120,6 +120,7 @@ pub fn evaluate_level_set(
             ),
         ));
     }
+    model.check_trained_on(set)?;
     let (object_pose, cloud) = set
         .views
         .get(view)

@@ -73,6 +73,25 @@ impl FieldModel {
         Ok(FieldModel { checkpoint, net, encoder, device })
     }
 
+    /// Checks that a training set is one the model was trained on (its manifest's hash among
+    /// the checkpoint's): a constant-latent model knows nothing else, so it must be. A model with
+    /// an encoder may meet other objects and is not checked.
+    pub fn check_trained_on(&self, set: &crate::dataset::LoadedSet) -> Result<()> {
+        if matches!(self.checkpoint.encoder, EncoderSpec::Constant { .. })
+            && !self.checkpoint.data.iter().any(|d| d.manifest_sha256 == set.manifest_sha256)
+        {
+            let trained: Vec<&str> = self.checkpoint.data.iter().map(|d| d.object.as_str()).collect();
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "has a constant latent and was trained on {trained:?}, not on this training set of {}: it knows no other object",
+                    set.manifest.object
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The field of a cloud (world frame), its latent computed once.
     pub fn for_cloud(&self, cloud: &[Point3<f64>]) -> Result<Field<'_>> {
         if cloud.is_empty() {

@@ -127,6 +127,43 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     let (ok, _, stderr) =
         ngdf(&["dataset", "build", "--object", &p("object"), "--grasps", &p("object"), "--out", &p("x")]);
     assert!(!ok && stderr.contains("manifest.json") && !stderr.contains("panicked"), "{stderr}");
+    // A model trains on the set; a second run into its folder without --resume is refused (the
+    // finished checkpoint is kept), with --replace it starts over.
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "model",
+            "train",
+            "--data",
+            &p("set"),
+            "--out",
+            &p("model"),
+            "--epochs",
+            "1",
+            "--epoch-samples",
+            "256",
+            "--layers",
+            "2",
+            "--hidden",
+            "16",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let refs: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        ngdf(&refs)
+    };
+    let (ok, stdout, stderr) = train(&[]);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    let before = std::fs::read(dir.join("model/model.json")).unwrap();
+    let (ok, _, stderr) = train(&[]);
+    assert!(!ok && stderr.contains("holds a checkpoint already") && stderr.contains("--resume"), "{stderr}");
+    assert_eq!(std::fs::read(dir.join("model/model.json")).unwrap(), before);
+    let (ok, _, stderr) = train(&["--replace"]);
+    assert!(ok, "{stderr}");
+    // A cloud of no points is refused.
+    let (ok, _, stderr) = ngdf(&["object", "render", &p("object"), "--points", "0"]);
+    assert!(!ok && stderr.contains("--points 0"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

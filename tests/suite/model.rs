@@ -213,6 +213,12 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let model = FieldModel::load(root.join("straight")).unwrap();
     let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
     let field = model.for_cloud(&cloud).unwrap();
+    // A constant-latent model answers for its own training set only.
+    let own = load_training_set(root.join("set")).unwrap();
+    model.check_trained_on(&own).unwrap();
+    let other = load_training_set(tiny_set_of(&root, "cylinder", TriMesh::cylinder(0.03, 0.1, 24))).unwrap();
+    let e = model.check_trained_on(&other).unwrap_err().to_string();
+    assert!(e.contains("constant latent") && e.contains("cylinder"), "{e}");
     // An empty or non-finite cloud is refused, naming the point.
     assert!(model.for_cloud(&[]).is_err());
     let e = model.for_cloud(&[cloud[0], Point3::new(f64::NAN, 0.0, 0.0)]).err().unwrap().to_string();
