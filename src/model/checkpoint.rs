@@ -257,10 +257,19 @@ pub struct NgdfCheckpoint {
     pub epoch: usize,
     /// Optimiser steps taken.
     pub step: u64,
-    /// SHA-256 of model.safetensors.
+    /// SHA-256 of the tensors' file.
     pub tensors_sha256: String,
+    /// The tensors' file in the folder, named by its hash: a new checkpoint's tensors never
+    /// overwrite the file the JSON still names, so a kill at any instant leaves the old or the
+    /// new checkpoint loadable (older checkpoints: `model.safetensors`).
+    #[serde(default = "legacy_tensors_file")]
+    pub tensors_file: String,
     /// Toolkit version.
     pub ngdf_version: String,
+}
+
+fn legacy_tensors_file() -> String {
+    "model.safetensors".to_string()
 }
 
 /// Description of the inputs, stored with every checkpoint.
@@ -285,24 +294,52 @@ impl NgdfCheckpoint {
             epoch: 0,
             step: 0,
             tensors_sha256: String::new(),
+            tensors_file: legacy_tensors_file(),
             ngdf_version: crate::VERSION.to_string(),
         }
     }
 
-    /// Writes `dir/model.safetensors` then `dir/model.json`.
+    /// Writes the tensors to `dir/model-HASH.safetensors`, then `dir/model.json` naming them
+    /// (each atomically), then removes the tensors' files it superseded. Until the JSON is renamed
+    /// into place the previous checkpoint stays whole; after, the new one is.
     pub fn save(&mut self, dir: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
         let dir = dir.as_ref();
-        let weights = dir.join("model.safetensors");
-        save_tensors(&weights, tensors)?;
-        self.tensors_sha256 = file_sha256(&weights)?;
-        write_json(dir.join("model.json"), self)
+        let staged = dir.join(format!("model.safetensors.new{}", std::process::id()));
+        save_tensors(&staged, tensors)?;
+        let sha = file_sha256(&staged)?;
+        let name = format!("model-{}.safetensors", &sha[..16]);
+        std::fs::rename(&staged, dir.join(&name)).map_err(|e| Error::io(dir.join(&name), e))?;
+        self.tensors_sha256 = sha;
+        self.tensors_file = name;
+        write_json(dir.join("model.json"), self)?;
+        // Superseded tensors (a previous epoch's, or a legacy model.safetensors): the JSON no
+        // longer names them.
+        let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+        for entry in entries.flatten() {
+            let file = entry.file_name().to_string_lossy().into_owned();
+            if file.starts_with("model") && file.ends_with(".safetensors") && file != self.tensors_file {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+        Ok(())
+    }
+
+    /// The path of the tensors' file of the checkpoint in `dir`.
+    pub fn tensors_path(&self, dir: impl AsRef<Path>) -> std::path::PathBuf {
+        dir.as_ref().join(&self.tensors_file)
     }
 
     /// Reads a checkpoint folder; an error if the tensors are not the ones the JSON describes.
     pub fn load(dir: impl AsRef<Path>, device: &Device) -> Result<(Self, HashMap<String, Tensor>)> {
         let dir = dir.as_ref();
         let me: NgdfCheckpoint = read_json(dir.join("model.json"))?;
-        let weights = dir.join("model.safetensors");
+        if me.tensors_file.contains(['/', '\\']) || me.tensors_file.starts_with('.') {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.display()),
+                format!("names tensors outside its folder: {:?}", me.tensors_file),
+            ));
+        }
+        let weights = me.tensors_path(dir);
         verify_file_sha256(&weights, &me.tensors_sha256, "checkpoint tensors", "tensors_sha256")?;
         if me.control_points_m != CONTROL_POINTS_M {
             return Err(Error::invalid(

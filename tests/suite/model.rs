@@ -190,7 +190,14 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let mut resumed = Trainer::resume(root.join("resumed"), &data, &config(2)).unwrap();
     assert_eq!(resumed.epoch(), 1);
     resumed.train(&objs, root.join("resumed"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
-    let (a, b) = (straight.tensors().unwrap(), resumed.tensors().unwrap());
+    // Each checkpoint's tensors replaced the last epoch's: one file is left, the one its JSON names.
+    let files: Vec<String> = std::fs::read_dir(root.join("straight"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|f| f.ends_with(".safetensors"))
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+        let (a, b) = (straight.tensors().unwrap(), resumed.tensors().unwrap());
     for (name, t) in &a {
         let diff = (t - &b[name]).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap();
         assert_eq!(
@@ -309,7 +316,16 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
     let dir = root.join("run");
     let mut good = trainer(&objs, 1);
     good.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap();
-    let before = std::fs::read(dir.join("model.safetensors")).unwrap();
+    let tensors = |d: &std::path::Path| {
+        let ckpt: ngdf::model::checkpoint::NgdfCheckpoint =
+            ngdf::io::read_json(d.join("model.json")).unwrap();
+        std::fs::read(ckpt.tensors_path(d)).unwrap()
+    };
+    let before = tensors(&dir);
+    // A kill after the next checkpoint's tensors are written and before its JSON: the old one
+    // still loads, whole.
+    std::fs::write(dir.join("model-0123456789abcdef.safetensors"), b"half a checkpoint").unwrap();
+    FieldModel::load(&dir).unwrap();
     for v in &mut objs[0].views {
         v.latent[0][1] = f32::NAN;
     }
@@ -317,7 +333,7 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
     let mut resumed = Trainer::resume(&dir, &data, &config(2)).unwrap();
     let err = resumed.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("non-finite") && err.contains("epoch 1"), "{err}");
-    assert_eq!(std::fs::read(dir.join("model.safetensors")).unwrap(), before);
+    assert_eq!(tensors(&dir), before);
     FieldModel::load(&dir).unwrap();
 
     // A loss far above the first epoch's stops the run too (here the threshold is set so low
