@@ -242,12 +242,49 @@ pub fn build_training_set(
     let total = n_shards + 3;
     let mut files = Vec::with_capacity(total);
     let mut done = 0usize;
+    // Files already in the folder are reused only where a record vouches for them: the finished
+    // set's manifest (a file that no longer matches it is an error: the set was altered), or the
+    // progress record a killed build left, each file entered once it was written whole. Anything
+    // else there is built again.
+    let manifest_path = out.join("manifest.json");
+    let finished: Option<TrainingSetManifest> =
+        if manifest_path.is_file() { Some(read_json(&manifest_path)?) } else { None };
+    let progress_path = out.join("progress.json");
+    let mut vouched: std::collections::BTreeMap<String, String> = match &finished {
+        Some(m) => m.files.iter().map(|f| (f.file.clone(), f.sha256.clone())).collect(),
+        None if progress_path.is_file() => read_json(&progress_path)?,
+        None => Default::default(),
+    };
+    let altered = |name: &str| {
+        Error::invalid(
+            format!("training set {}", out.display()),
+            format!(
+                "{name} does not match its manifest (its hash differs): the finished set was altered; build into a new folder"
+            ),
+        )
+    };
     let mut file = |name: String, rows: usize, make: &mut dyn FnMut() -> Result<DataFrame>| -> Result<()> {
         let path = out.join(&name);
-        if !path.is_file() {
-            write_parquet(&path, &mut make()?)?;
-        }
-        files.push(ShardEntry { file: name, rows, sha256: file_sha256(&path)? });
+        let existing = if path.is_file() { Some(file_sha256(&path)?) } else { None };
+        let sha = match existing {
+            Some(sha) if vouched.get(&name) == Some(&sha) => sha,
+            Some(_) if finished.is_some() => return Err(altered(&name)),
+            _ => {
+                write_parquet(&path, &mut make()?)?;
+                let sha = file_sha256(&path)?;
+                if finished.is_some() {
+                    // A missing file of a finished set, built again: it must be the same.
+                    if vouched.get(&name) != Some(&sha) {
+                        return Err(altered(&name));
+                    }
+                } else {
+                    vouched.insert(name.clone(), sha.clone());
+                    write_json(&progress_path, &vouched)?;
+                }
+                sha
+            }
+        };
+        files.push(ShardEntry { file: name, rows, sha256: sha });
         done += 1;
         on_shard(done, total);
         Ok(())
@@ -342,6 +379,8 @@ pub fn build_training_set(
         ngdf_version: crate::VERSION.to_string(),
     };
     write_json(out.join("manifest.json"), &manifest)?;
+    // The manifest vouches for the files now.
+    let _ = std::fs::remove_file(&progress_path);
     Ok(manifest)
 }
 

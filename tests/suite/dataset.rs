@@ -127,6 +127,24 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     }
     let resumed = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
     assert_eq!(resumed, full);
+    // A finished set rebuilt in place is checked, not re-blessed: a truncated shard, or one
+    // shard copied over another, is refused by name, and nothing is rewritten.
+    let manifest = std::fs::read(part.join("manifest.json")).unwrap();
+    let shard = std::fs::read(part.join("queries_001.parquet")).unwrap();
+    std::fs::write(part.join("queries_001.parquet"), &shard[..shard.len() / 2]).unwrap();
+    let err = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
+    assert!(err.contains("queries_001.parquet") && err.contains("altered"), "{err}");
+    std::fs::copy(part.join("queries_000.parquet"), part.join("queries_001.parquet")).unwrap();
+    let err = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
+    assert!(err.contains("queries_001.parquet"), "{err}");
+    assert_eq!(std::fs::read(part.join("manifest.json")).unwrap(), manifest);
+    // A shard a killed build left without vouching for it (no progress record) is built again.
+    std::fs::write(part.join("queries_001.parquet"), &shard).unwrap();
+    std::fs::remove_file(part.join("manifest.json")).unwrap();
+    std::fs::write(part.join("queries_002.parquet"), b"torn").unwrap();
+    let resumed = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    assert_eq!(resumed, full);
+    assert!(!part.join("progress.json").exists());
     // Other parameters in the same folder are refused.
     let other = TrainingSetSpec { positives: Positives::All, ..spec };
     let err = build_training_set(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();

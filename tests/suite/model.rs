@@ -197,7 +197,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
         .filter(|f| f.ends_with(".safetensors"))
         .collect();
     assert_eq!(files.len(), 1, "{files:?}");
-        let (a, b) = (straight.tensors().unwrap(), resumed.tensors().unwrap());
+    let (a, b) = (straight.tensors().unwrap(), resumed.tensors().unwrap());
     for (name, t) in &a {
         let diff = (t - &b[name]).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap();
         assert_eq!(
