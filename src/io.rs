@@ -108,3 +108,55 @@ pub fn cpu_model() -> String {
         })
         .unwrap_or_else(|| "unknown CPU".into())
 }
+
+/// Memory the system can give a new job (Linux: `MemAvailable` of /proc/meminfo), in bytes;
+/// `None` where it cannot be read.
+pub fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+fn gib(bytes: f64) -> String {
+    format!("{:.1} GiB", bytes / (1u64 << 30) as f64)
+}
+
+/// Refuses up front a job whose memory, `bytes` by its own estimate, is more than the machine
+/// has available; `what` names the input that sizes it. Passes where the memory is unknown.
+pub fn check_memory(what: &str, bytes: f64) -> Result<()> {
+    match available_memory() {
+        Some(free) if bytes > free => Err(Error::invalid(
+            what.to_string(),
+            format!("needs about {} of memory, and {} is available", gib(bytes), gib(free)),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses up front a job that would write more than the free space of the file system
+/// holding `dir` (or the nearest folder above it that exists): `bytes` by its own estimate.
+pub fn check_disk(dir: &Path, what: &str, bytes: f64) -> Result<()> {
+    let mut probe = dir;
+    while !probe.exists() {
+        match probe.parent() {
+            Some(p) if !p.as_os_str().is_empty() => probe = p,
+            _ => {
+                probe = Path::new(".");
+                break;
+            }
+        }
+    }
+    match fs4::available_space(probe) {
+        Ok(free) if bytes > free as f64 => Err(Error::invalid(
+            what.to_string(),
+            format!(
+                "would write about {} to {}, which has {} free",
+                gib(bytes),
+                dir.display(),
+                gib(free as f64)
+            ),
+        )),
+        _ => Ok(()),
+    }
+}

@@ -197,6 +197,17 @@ pub fn build_training_set(
     if spec.shard_rows == 0 || spec.queries == 0 {
         return Err(Error::invalid("training set", "queries and shard rows must be at least 1"));
     }
+    // In memory: a shard's or the evaluation queries' poses and labels, and their columns (about
+    // 300 bytes a row); on disk, about 60 bytes a query.
+    crate::io::check_memory(
+        &format!("training set shard rows {} / eval queries {}", spec.shard_rows, spec.eval_queries),
+        spec.shard_rows.max(spec.eval_queries) as f64 * 300.0,
+    )?;
+    crate::io::check_disk(
+        out,
+        &format!("training set queries {}", spec.queries),
+        spec.queries as f64 * 60.0,
+    )?;
     if spec.radius_m.is_nan() || spec.radius_m <= 0.0 {
         return Err(Error::invalid("query radius", format!("{} m is not positive", spec.radius_m)));
     }

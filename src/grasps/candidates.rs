@@ -227,6 +227,11 @@ fn antipodal(
 /// the object offers too few collision-free grasps.
 pub fn sample_candidates(asset: &ObjectAsset, opts: &CandidateOptions, seed: u64) -> Result<Vec<Candidate>> {
     opts.validate()?;
+    // The candidates, their labels and the table's columns: a few copies of each.
+    crate::io::check_memory(
+        &format!("grasp candidate count {}", opts.count),
+        opts.count as f64 * 4.0 * std::mem::size_of::<Candidate>() as f64,
+    )?;
     let mesh = &asset.mesh;
     let collider = HandCollider::new(asset)?;
     let sampler = SurfaceSampler::new(mesh)?;

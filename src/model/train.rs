@@ -287,6 +287,18 @@ impl Trainer {
         config: TrainConfig,
     ) -> Result<Self> {
         config.check()?;
+        // Weights, gradients and Adam's two moments (f32), and a batch's activations forward and
+        // back; the epoch's sample order (16 bytes a sample).
+        let (h, l) = (arch.hidden as f64, arch.layers as f64);
+        let weights = (7.0 + arch.latent_dim as f64 + 5.0) * h + (l - 1.0).max(0.0) * h * h;
+        let activations = config.batch as f64 * h * l * 3.0;
+        crate::io::check_memory(
+            &format!("network of {} layers of {}", arch.layers, arch.hidden),
+            (4.0 * weights + activations) * 4.0,
+        )?;
+        if let Some(n) = config.epoch_samples {
+            crate::io::check_memory(&format!("training setting epoch_samples {n}"), n as f64 * 16.0)?;
+        }
         if matches!(encoder, EncoderSpec::Constant { .. }) && config.augment_prob > 0.0 {
             // A rotated sample would teach the net a rotated object it cannot tell from the
             // upright one: the field would learn the rotation average of the object's grasps.

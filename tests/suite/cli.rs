@@ -161,6 +161,51 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     assert_eq!(std::fs::read(dir.join("model/model.json")).unwrap(), before);
     let (ok, _, stderr) = train(&["--replace"]);
     assert!(ok, "{stderr}");
+    // Sizes beyond the machine are refused before anything is reserved, naming the input.
+    let sized = |flag: &str, n: &str| {
+        let other = if flag == "--hidden" { ["--epoch-samples", "256"] } else { ["--hidden", "16"] };
+        ngdf(&[
+            "model",
+            "train",
+            "--data",
+            &p("set"),
+            "--out",
+            &p("model_big"),
+            "--epochs",
+            "1",
+            "--layers",
+            "2",
+            other[0],
+            other[1],
+            flag,
+            n,
+        ])
+    };
+    let (ok, _, stderr) = sized("--hidden", "1000000000");
+    assert!(!ok && stderr.contains("layers of 1000000000") && stderr.contains("memory"), "{stderr}");
+    let (ok, _, stderr) = sized("--epoch-samples", "1000000000000");
+    assert!(!ok && stderr.contains("epoch_samples") && stderr.contains("memory"), "{stderr}");
+    let (ok, _, stderr) =
+        ngdf(&["grasps", "relabel", &p("object"), "--count", "1000000000000", "--out", &p("g2")]);
+    assert!(!ok && stderr.contains("grasp candidate count") && stderr.contains("memory"), "{stderr}");
+    let big = |flag: &str, n: &str, out: &str| {
+        ngdf(&[
+            "dataset",
+            "build",
+            "--object",
+            &p("object"),
+            "--grasps",
+            &p("grasps"),
+            "--out",
+            &p(out),
+            flag,
+            n,
+        ])
+    };
+    let (ok, _, stderr) = big("--queries", "1000000000000000", "big_q");
+    assert!(!ok && stderr.contains("queries 1000000000000000") && stderr.contains("free"), "{stderr}");
+    let (ok, _, stderr) = big("--eval-queries", "1000000000000", "big_e");
+    assert!(!ok && stderr.contains("eval queries 1000000000000") && stderr.contains("memory"), "{stderr}");
     // A cloud of no points is refused.
     let (ok, _, stderr) = ngdf(&["object", "render", &p("object"), "--points", "0"]);
     assert!(!ok && stderr.contains("--points 0"), "{stderr}");
