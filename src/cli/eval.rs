@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
+
 use nalgebra::Point3;
 use ngdf::dataset::{GraspSet, Search, load_training_set};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
@@ -58,9 +60,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             data.display()
         );
     }
+    // The output folder before the run, not after it.
+    if out.exists() && !out.is_dir() {
+        anyhow::bail!("--out {} is a file, not a folder", out.display());
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("creating the output folder {}", out.display()))?;
     let opts = LevelSetOptions { steps, lr, ..LevelSetOptions::default() };
     let (report, paths, object_pose) = evaluate_level_set(&model, &set, &asset, queries, 0, &opts)?;
-    std::fs::create_dir_all(&out)?;
     ngdf::io::write_json(out.join("report.json"), &report)?;
     let mut csv = String::from(
         "px,py,pz,qw,qx,qy,qz,predicted_distance,train_set_error,success,collides,clean_success\n",

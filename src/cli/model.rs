@@ -133,6 +133,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     out.display()
                 );
             }
+            for (i, d) in data.iter().enumerate() {
+                if data[..i].iter().any(|e| e.canonicalize().ok() == d.canonicalize().ok() || e == d) {
+                    anyhow::bail!("training set {} is given twice in --data", d.display());
+                }
+            }
             let device = ngdf::model::default_device()?;
             let (enc, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &encoder {
                 Some(dir) => {

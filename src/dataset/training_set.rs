@@ -229,7 +229,7 @@ pub fn build_training_set(
             format!("was made for another mesh than object {}'s", asset.manifest.name),
         ));
     }
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let _lock = crate::io::FolderLock::acquire(out)?;
     // A folder holding another spec's shards would mix two sets: refuse it.
     let spec_path = out.join("spec.json");
     let key = (spec, &table.manifest.table_sha256);

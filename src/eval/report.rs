@@ -127,7 +127,14 @@ pub fn evaluate_level_set(
         .ok_or_else(|| Error::invalid("evaluation view", format!("the set has no view {view}")))?;
     let queries: Vec<Pose> = set.eval_queries.iter().take(n).map(|q| object_pose * q).collect();
     if queries.is_empty() {
-        return Err(Error::invalid("evaluation queries", "the training set holds none"));
+        return Err(Error::invalid(
+            "evaluation queries",
+            if n == 0 {
+                "0 were asked for: at least 1".to_string()
+            } else {
+                "the training set holds none".to_string()
+            },
+        ));
     }
     let field = model.for_cloud(cloud)?;
     let start = std::time::Instant::now();

@@ -86,6 +86,7 @@ pub fn relabel(
     if run.threads == Some(0) {
         return Err(Error::invalid("relabelling threads", "must be at least 1"));
     }
+    let _lock = crate::io::FolderLock::acquire(out_dir)?;
     let scene = ShakeScene::new(asset, shake)?;
     let collider = HandCollider::new(asset)?;
     let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);

@@ -479,6 +479,7 @@ impl Trainer {
     ) -> Result<TrainReport> {
         super::flush_subnormals();
         let out_dir: PathBuf = out_dir.as_ref().to_path_buf();
+        let _lock = crate::io::FolderLock::acquire(&out_dir)?;
         let config = self.checkpoint.train;
         if objects.is_empty() || objects.iter().any(|o| o.train.is_empty() || o.views.is_empty()) {
             return Err(Error::invalid("training data", "every object needs training samples and views"));

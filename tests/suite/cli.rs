@@ -161,6 +161,33 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     assert_eq!(std::fs::read(dir.join("model/model.json")).unwrap(), before);
     let (ok, _, stderr) = train(&["--replace"]);
     assert!(ok, "{stderr}");
+    // The same set twice, zero evaluation queries and an output that is a file: each named.
+    let (ok, _, stderr) = ngdf(&["model", "train", "--data", &p("set"), &p("set"), "--out", &p("m2")]);
+    assert!(!ok && stderr.contains("given twice"), "{stderr}");
+    let eval = |queries: &str, out: &str| {
+        ngdf(&[
+            "eval",
+            "levelset",
+            "--model",
+            &p("model"),
+            "--data",
+            &p("set"),
+            "--object",
+            &p("object"),
+            "--queries",
+            queries,
+            "--steps",
+            "5",
+            "--out",
+            out,
+        ])
+    };
+    let (ok, _, stderr) = eval("0", &p("ev"));
+    assert!(!ok && stderr.contains("0 were asked for"), "{stderr}");
+    let (ok, _, stderr) = eval("2", &p("set/manifest.json"));
+    assert!(!ok && stderr.contains("is a file"), "{stderr}");
+    let (ok, stdout, stderr) = eval("2", &p("ev"));
+    assert!(ok && dir.join("ev/report.json").is_file(), "{stdout}\n{stderr}");
     // Sizes beyond the machine are refused before anything is reserved, naming the input.
     let sized = |flag: &str, n: &str| {
         let other = if flag == "--hidden" { ["--epoch-samples", "256"] } else { ["--hidden", "16"] };
