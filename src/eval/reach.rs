@@ -259,6 +259,8 @@ pub struct ReachWorld<'a> {
     pub spheres: Vec<Sphere>,
     /// The object's signed distance grid (object frame).
     pub grid: SdfGrid,
+    /// The grid's surface bound (object frame), found once.
+    surface: (Point3<f64>, f64),
     collider: HandCollider,
     shake: crate::grasps::ShakeScene,
     options: ReachOptions,
@@ -352,7 +354,17 @@ impl<'a> ReachWorld<'a> {
             &SdfGridOptions { cell_m: Some(options.sdf_cell_m), padding_m: Some(options.sdf_padding_m) },
         )?;
         let shake = crate::grasps::ShakeScene::new(asset, crate::grasps::ShakeParams::default())?;
-        Ok(ReachWorld { asset, chain, spheres, grid, collider: HandCollider::new(asset)?, shake, options })
+        let surface = crate::plan::obstacle::surface_bound(&grid);
+        Ok(ReachWorld {
+            asset,
+            chain,
+            spheres,
+            grid,
+            surface,
+            collider: HandCollider::new(asset)?,
+            shake,
+            options,
+        })
     }
 
     /// The settings.
@@ -390,7 +402,7 @@ impl<'a> ReachWorld<'a> {
         PlanningScene {
             chain: &self.chain,
             spheres: &self.spheres,
-            object: ObjectSdf::new(&self.grid, *pose),
+            object: ObjectSdf::with_bound(&self.grid, *pose, self.surface),
         }
     }
 

@@ -77,6 +77,27 @@ impl Default for ObstacleOptions {
     }
 }
 
+/// A sphere (object frame: centre, radius) holding every sample of `grid` within a cell of the
+/// surface; an infinite one when the grid holds no surface (nothing is then culled). One pass
+/// over the grid.
+pub fn surface_bound(grid: &SdfGrid) -> (Point3<f64>, f64) {
+    let (mut lo, mut hi) = (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3]));
+    let [nx, ny, _] = grid.dims;
+    for (i, v) in grid.values.iter().enumerate() {
+        if (*v as f64) <= grid.cell_m {
+            let p = grid.origin
+                + Vector3::new((i % nx) as f64, ((i / nx) % ny) as f64, (i / (nx * ny)) as f64) * grid.cell_m;
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+    }
+    if lo.x.is_finite() {
+        (nalgebra::center(&lo, &hi), 0.5 * (hi - lo).norm() + grid.cell_m)
+    } else {
+        (grid.origin, f64::INFINITY)
+    }
+}
+
 /// The object as the planner sees it: its signed distance grid (object frame) at a pose.
 #[derive(Debug, Clone)]
 pub struct ObjectSdf<'a> {
@@ -89,27 +110,15 @@ pub struct ObjectSdf<'a> {
 }
 
 impl<'a> ObjectSdf<'a> {
-    /// The grid `grid` (object frame) placed at `pose`; finds a sphere holding every sample
-    /// within a cell of the surface, for culling.
+    /// The grid `grid` (object frame) placed at `pose`, with its [`surface_bound`] for culling.
     pub fn new(grid: &'a SdfGrid, pose: Pose) -> Self {
-        let (mut lo, mut hi) = (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3]));
-        let [nx, ny, _] = grid.dims;
-        for (i, v) in grid.values.iter().enumerate() {
-            if (*v as f64) <= grid.cell_m {
-                let p = grid.origin
-                    + Vector3::new((i % nx) as f64, ((i / nx) % ny) as f64, (i / (nx * ny)) as f64)
-                        * grid.cell_m;
-                lo = lo.inf(&p);
-                hi = hi.sup(&p);
-            }
-        }
-        let bound = if lo.x.is_finite() {
-            (pose * nalgebra::center(&lo, &hi), 0.5 * (hi - lo).norm() + grid.cell_m)
-        } else {
-            // No surface in the grid: nothing to cull against, so cull nothing.
-            (pose * grid.origin, f64::INFINITY)
-        };
-        ObjectSdf { grid, pose, bound }
+        Self::with_bound(grid, pose, surface_bound(grid))
+    }
+
+    /// The grid placed at `pose` with a bound already found by [`surface_bound`] (object frame):
+    /// for callers that place one grid many times.
+    pub fn with_bound(grid: &'a SdfGrid, pose: Pose, bound: (Point3<f64>, f64)) -> Self {
+        ObjectSdf { grid, pose, bound: (pose * bound.0, bound.1) }
     }
 
     /// A lower bound on the distance from `p` (world) to the object, without the grid.

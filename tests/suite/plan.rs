@@ -67,6 +67,20 @@ fn every_collision_sphere_rides_on_the_mujoco_geom_it_covers_at_any_configuratio
     }
 }
 
+/// The arm to its hand frame, its collision spheres, and `asset`'s distance grid at `cell_m`
+/// with the potential's 0.2 m of margin.
+fn arm_and_grid(
+    asset: &ObjectAsset,
+    cell_m: f64,
+) -> (ngdf::kinematics::SerialChain, Vec<ngdf::plan::Sphere>, SdfGrid) {
+    let chain = Panda::hand_chain().unwrap();
+    let spheres = collision_spheres(&chain).unwrap();
+    let grid =
+        SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(cell_m), padding_m: Some(0.2) })
+            .unwrap();
+    (chain, spheres, grid)
+}
+
 /// A 6 cm wide, 12 cm tall cylinder standing with its centre at (0.5, 0, 0.5), and a grasp from
 /// the side across it at its centre.
 fn cylinder_and_grasp() -> (ObjectAsset, Pose, Pose) {
@@ -90,10 +104,7 @@ fn cylinder_and_grasp() -> (ObjectAsset, Pose, Pose) {
 #[test]
 fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_the_cylinder() {
     let (asset, object_pose, grasp) = cylinder_and_grasp();
-    let chain = Panda::hand_chain().unwrap();
-    let spheres = collision_spheres(&chain).unwrap();
-    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
-        .unwrap();
+    let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let scene =
         PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
     let field = NearestGraspField { grasps: vec![grasp] };
@@ -132,10 +143,7 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
     // they sweep through the cylinder on some approaches: the count is printed, not asserted
     // (the arm's other bodies are what the cost keeps out).
     let (asset, _, side) = cylinder_and_grasp();
-    let chain = Panda::hand_chain().unwrap();
-    let spheres = collision_spheres(&chain).unwrap();
-    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
-        .unwrap();
+    let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let centre = Point3::new(0.5, 0.0, 0.5);
     let about_axis = |a: f64| {
         Pose::translation(0.5, 0.0, 0.5)
@@ -183,10 +191,7 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
 #[test]
 fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
     let (asset, object_pose, grasp) = cylinder_and_grasp();
-    let chain = Panda::hand_chain().unwrap();
-    let spheres = collision_spheres(&chain).unwrap();
-    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
-        .unwrap();
+    let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let sdf = ObjectSdf::new(&grid, object_pose);
     let scene = PlanningScene { chain: &chain, spheres: &spheres, object: sdf.clone() };
     let field = NearestGraspField { grasps: vec![grasp] };
@@ -245,10 +250,7 @@ impl ngdf::eval::PoseField for NanField {
 #[test]
 fn bad_starts_broken_fields_out_of_reach_objects_and_bad_settings_are_errors_or_reported_outcomes() {
     let (asset, object_pose, grasp) = cylinder_and_grasp();
-    let chain = Panda::hand_chain().unwrap();
-    let spheres = collision_spheres(&chain).unwrap();
-    let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.01), padding_m: Some(0.2) })
-        .unwrap();
+    let (chain, spheres, grid) = arm_and_grid(&asset, 0.01);
     let scene =
         PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
     let field = NearestGraspField { grasps: vec![grasp] };
