@@ -27,8 +27,8 @@ use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::model::adam::{Adam, AdamParams};
 use ngdf::model::fused::{FusedNgdf, StepProfile};
 use ngdf::model::init::seeded_init;
+use ngdf::model::named_vars;
 use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::train::named_vars;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use ngdf::dataset::{LoadedSet, TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
 use ngdf::grasps::{CandidateOptions, GraspTable, Positives};
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
@@ -61,7 +61,7 @@ pub struct Artifacts {
     /// Its relabelled candidates.
     pub table: GraspTable,
     /// The training set.
-    pub set: LoadedSet,
+    pub set: TrainingSet,
     /// The trained model's folder.
     pub model_dir: PathBuf,
 }

@@ -54,6 +54,43 @@ pub enum Error {
         source: std::io::Error,
     },
 
+    /// A tensor computation failed in candle (shapes, devices, a file of tensors).
+    #[error("tensor computation ({what}): {source}")]
+    Tensor {
+        /// The computation or file concerned.
+        what: String,
+        /// candle's error.
+        #[source]
+        source: candle_core::Error,
+    },
+
+    /// Polars could not build, read or write a table.
+    #[error("{what}: {source}")]
+    Table {
+        /// The table or file concerned.
+        what: String,
+        /// Polars' error.
+        #[source]
+        source: polars::error::PolarsError,
+    },
+
+    /// A JSON file or value could not be read or written.
+    #[error("{what}: {source}")]
+    Json {
+        /// The file or value concerned.
+        what: String,
+        /// serde_json's error (it names line and column).
+        #[source]
+        source: serde_json::Error,
+    },
+
+    /// A training run's loss left the range a learning run stays in: not an input's fault.
+    #[error("training diverged: {detail}")]
+    Diverged {
+        /// When, by how much, and what is kept.
+        detail: String,
+    },
+
     /// An argument is outside what the function accepts.
     #[error("invalid {name}: {reason}")]
     InvalidInput {
@@ -71,6 +108,18 @@ impl Error {
     /// An [`Error::InvalidInput`] for argument `name`.
     pub fn invalid(name: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidInput { name: name.into(), reason: reason.into() }
+    }
+
+    /// An [`Error::Table`] for table `what`.
+    pub fn table(what: impl Into<String>) -> impl FnOnce(polars::error::PolarsError) -> Self {
+        let what = what.into();
+        move |source| Error::Table { what, source }
+    }
+
+    /// An [`Error::Json`] for file or value `what`.
+    pub fn json(what: impl Into<String>) -> impl FnOnce(serde_json::Error) -> Self {
+        let what = what.into();
+        move |source| Error::Json { what, source }
     }
 
     /// An [`Error::Io`] for `path`.

@@ -1,22 +1,24 @@
 //! The pipeline's stages with a cache: each stage writes its artifact into a folder named by a
 //! hash of everything that decides it (its inputs' hashes and its parameters), and a folder that
-//! is already complete is read instead of rebuilt. The demo and the experiment programs compose
-//! these; any stage can still be run alone from the CLI.
+//! is already complete is read instead of rebuilt. A folder without its manifest is absent
+//! (built, or resumed where its stage resumes); one with a manifest that does not load (a file
+//! edited or half-written, another version's format) is an error naming the file, never
+//! rebuilt over. The demo and the experiment programs compose these; any stage can still be run
+//! alone from the CLI.
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::dataset::{LoadedSet, TrainingSetSpec, build_training_set, load_training_set};
+use crate::dataset::{TrainingSet, TrainingSetSpec};
 use crate::grasps::{
     CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeParams, relabel,
     sample_candidates,
 };
-use crate::io::sha256_hex;
-use crate::model::checkpoint::{EncoderSpec, TrainConfig};
-use crate::model::encoder::ConstantEncoder;
+use crate::io::{Artifact, sha256_hex};
+use crate::model::checkpoint::TrainConfig;
 use crate::model::ngdf::NgdfConfig;
-use crate::model::train::{Trainer, prepare_object};
+use crate::model::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::{DEFAULT_CELL_M, Family};
 use crate::{Error, Result};
@@ -37,7 +39,7 @@ pub fn object(root: &Path, family: Family, seed: u64) -> Result<(ObjectAsset, Pa
     let name = format!("{family}_{seed}");
     let dir =
         folder(root, "objects", &name, &key(&(family.to_string(), seed, DEFAULT_CELL_M, crate::VERSION))?);
-    if let Ok(a) = ObjectAsset::load(&dir) {
+    if let Some(a) = ObjectAsset::load_if_present(&dir)? {
         return Ok((a, dir));
     }
     let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
@@ -63,7 +65,7 @@ pub fn grasps(
         &asset.manifest.name,
         &key(&(&asset.manifest.mesh_sha256, options, seed, shake))?,
     );
-    if let Ok(t) = GraspTable::load(&dir) {
+    if let Some(t) = GraspTable::load_if_present(&dir)? {
         return Ok((t, dir));
     }
     let candidates = sample_candidates(asset, options, seed)?;
@@ -82,33 +84,41 @@ pub fn dataset(
     table: &GraspTable,
     spec: &TrainingSetSpec,
     on_file: &mut dyn FnMut(usize, usize),
-) -> Result<(LoadedSet, PathBuf)> {
+) -> Result<(TrainingSet, PathBuf)> {
     let dir = folder(root, "datasets", &asset.manifest.name, &key(&(&table.manifest.table_sha256, spec))?);
-    if !dir.join("manifest.json").is_file() {
-        build_training_set(asset, table, spec, &dir, on_file)?;
+    if let Some(set) = TrainingSet::load_if_present(&dir)? {
+        return Ok((set, dir));
     }
-    Ok((load_training_set(&dir)?, dir))
+    TrainingSet::build(asset, table, spec, &dir, on_file)?;
+    Ok((TrainingSet::load(&dir)?, dir))
 }
 
 /// A single-object NGDF (constant latent) trained on a training set (cached under
-/// `root/models`; an interrupted run resumes from its last epoch).
+/// `root/models`; an interrupted run resumes from its last epoch). `arch.latent_dim` must be
+/// the constant latent's (3 x [`CONSTANT_LATENT_CHANNELS`]).
 pub fn single_object_model(
     root: &Path,
-    set: &LoadedSet,
+    set: &TrainingSet,
     set_dir: &Path,
     arch: NgdfConfig,
     config: &TrainConfig,
     on_step: &mut dyn FnMut(u64, f64),
 ) -> Result<PathBuf> {
-    let dir = folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, config))?);
-    let encoder = ConstantEncoder { channels: arch.latent_dim / 3, device: crate::model::default_device()? };
-    let objects = vec![prepare_object(set_dir, set, &encoder, 1500)?];
-    let refs = vec![objects[0].data.clone()];
-    let mut trainer = match Trainer::resume(&dir, &refs, config) {
-        Ok(t) => t,
-        Err(_) => Trainer::new(arch, EncoderSpec::Constant { channels: arch.latent_dim / 3 }, refs, *config)?,
-    };
-    trainer.train(&objects, &dir, on_step, &mut |_, _| {})?;
+    if arch.latent_dim != 3 * CONSTANT_LATENT_CHANNELS {
+        return Err(Error::invalid(
+            "single-object model",
+            format!(
+                "latent_dim {} is not the constant latent's {}",
+                arch.latent_dim,
+                3 * CONSTANT_LATENT_CHANNELS
+            ),
+        ));
+    }
+    let run = TrainingRun { encoder: None, layers: arch.layers, hidden: arch.hidden, config: *config };
+    let dir =
+        folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, run.config()))?);
+    let prepared = run.prepare(&[(set_dir, set)], &dir, Start::ResumeOrNew)?;
+    prepared.train(&dir, on_step, &mut |_, _| {})?;
     Ok(dir)
 }
 
@@ -128,6 +138,11 @@ mod tests {
         for (a, b) in built.parts.iter().zip(&read.parts) {
             assert_eq!(a.vertices, b.vertices);
         }
+        // A finished folder that no longer matches its manifest is an error naming the file,
+        // not silently built over.
+        std::fs::write(dir.join("part_000.obj"), b"v 0 0 0\n").unwrap();
+        let e = object(&root, Family::Bowl, 3).unwrap_err().to_string();
+        assert!(e.contains("part_000.obj") && e.contains("parts_sha256"), "{e}");
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -5,8 +5,8 @@ use candle_nn::{VarBuilder, VarMap};
 use ngdf::model::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
 use ngdf::model::field::FieldModel;
 use ngdf::model::init::seeded_init;
+use ngdf::model::named_vars;
 use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::train::named_vars;
 
 /// The default 8 x 512 network with weights from seed 0, through a checkpoint in `dir`.
 pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
-use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set};
+use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
 use ngdf::grasps::{GraspTable, Positives};
+use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
 
 /// Arguments of `ngdf dataset`.
@@ -77,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
     let start = std::time::Instant::now();
-    let manifest = build_training_set(&asset, &table, &spec, &out, &mut |done, total| {
+    let manifest = TrainingSet::build(&asset, &table, &spec, &out, &mut |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })?;

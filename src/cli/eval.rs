@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use nalgebra::Point3;
-use ngdf::dataset::{GraspSet, Search, load_training_set};
+use ngdf::dataset::{GraspSet, Search, TrainingSet};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
+use ngdf::io::Artifact;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
 
@@ -51,7 +52,7 @@ enum Command {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let Command::Levelset { model, data, object, queries, steps, lr, out, rrd } = args.command;
     let model = FieldModel::load(&model)?;
-    let set = load_training_set(&data)?;
+    let set = TrainingSet::load(&data)?;
     let asset = ObjectAsset::load(&object)?;
     if asset.manifest.mesh_sha256 != set.manifest.object_mesh_sha256 {
         anyhow::bail!(

@@ -7,6 +7,7 @@ use ngdf::grasps::table::GraspSummary;
 use ngdf::grasps::{
     CandidateOptions, GraspOrigin, RelabelOutcome, RunOptions, ShakeParams, relabel, sample_candidates,
 };
+use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
 
 /// Arguments of `ngdf grasps`.

@@ -3,13 +3,12 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use ngdf::dataset::load_training_set;
+use ngdf::dataset::TrainingSet;
+use ngdf::io::Artifact;
 use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{EncoderSpec, LrSchedule, TrainConfig, TrainEngine};
-use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder};
-use ngdf::model::ngdf::NgdfConfig;
-use ngdf::model::occupancy::{PretrainConfig, load_encoder, pretrain_encoder};
-use ngdf::model::train::{Trainer, prepare_object};
+use ngdf::model::checkpoint::{LrSchedule, TrainConfig, TrainEngine};
+use ngdf::model::occupancy::{PretrainConfig, pretrain_encoder};
+use ngdf::model::run::{Start, TrainingRun};
 
 /// Arguments of `ngdf model`.
 #[derive(Debug, clap::Args)]
@@ -138,37 +137,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     anyhow::bail!("training set {} is given twice in --data", d.display());
                 }
             }
-            let device = ngdf::model::default_device()?;
-            let (enc, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &encoder {
-                Some(dir) => {
-                    let (e, sha) = load_encoder(dir, &device)?;
-                    let config = e.config();
-                    (Box::new(e), EncoderSpec::Vn { config, path: dir.display().to_string(), sha256: sha })
-                }
-                None => {
-                    if data.len() > 1 {
-                        anyhow::bail!(
-                            "several objects need a shape encoder (--encoder DIR) to tell them apart"
-                        );
-                    }
-                    (
-                        Box::new(ConstantEncoder { channels: 256, device: device.clone() }),
-                        EncoderSpec::Constant { channels: 256 },
-                    )
-                }
-            };
-            let mut objects = Vec::new();
-            for dir in &data {
-                let set = load_training_set(dir).with_context(|| format!("loading {}", dir.display()))?;
-                objects.push(prepare_object(dir, &set, enc.as_ref(), 1500)?);
-            }
+            let sets = data
+                .iter()
+                .map(|dir| TrainingSet::load(dir).with_context(|| format!("loading {}", dir.display())))
+                .collect::<anyhow::Result<Vec<_>>>()?;
             let config = TrainConfig {
                 epochs,
                 epoch_samples,
                 batch,
                 adam: AdamParams { lr, ..AdamParams::default() },
-                // The rotation augmentation needs a latent that turns with the cloud.
-                augment_prob: if matches!(spec, EncoderSpec::Vn { .. }) { 0.7 } else { 0.0 },
                 schedule: match cosine_to {
                     Some(final_fraction) => LrSchedule::Cosine { final_fraction },
                     None => LrSchedule::Constant,
@@ -178,16 +155,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
                 ..TrainConfig::default()
             };
-            let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();
-            let mut trainer = if resume {
-                Trainer::resume(&out, &refs, &config)?
-            } else {
-                let arch = NgdfConfig { layers, hidden, latent_dim: 3 * spec.channels() };
-                Trainer::new(arch, spec, refs, config)?
-            };
-            let per_epoch =
-                epoch_samples.unwrap_or(objects.iter().map(|o| o.train.len()).sum()).div_ceil(batch);
-            let done = trainer.epoch();
+            let run = TrainingRun { encoder, layers, hidden, config };
+            let inputs: Vec<(&std::path::Path, &TrainingSet)> =
+                data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
+            let prepared = run.prepare(&inputs, &out, if resume { Start::Resume } else { Start::New })?;
+            let per_epoch = prepared.steps_per_epoch();
+            let done = prepared.trainer.epoch();
             let pb = super::progress_bar(
                 ((epochs.saturating_sub(done)) * per_epoch) as u64,
                 format!("training from epoch {done}"),
@@ -198,8 +171,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             // Both callbacks note into these; errors of the recording surface after training.
             let last_step = std::cell::Cell::new(0u64);
             let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
-            let report = trainer.train(
-                &objects,
+            let report = prepared.train(
                 &out,
                 &mut |step, loss| {
                     pb.set_position(step.saturating_sub(start_step));

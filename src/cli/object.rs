@@ -4,13 +4,13 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use ngdf::geometry::Pose;
+use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::ImportOptions;
 use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::objects::{DEFAULT_CELL_M, Family};
 use ngdf::perception::camera::back_project;
 use ngdf::perception::{default_rig, farthest_point_sample, render_depth};
-use rand::SeedableRng;
 
 /// Arguments of `ngdf object`.
 #[derive(Debug, clap::Args)]
@@ -117,7 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let parry = a.mesh.to_parry()?;
             let centre = a.mesh.volume_centroid().context("object without volume")?;
             let rig = default_rig(&centre)?;
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut rng = ngdf::geometry::random::stream_rng(seed, ngdf::geometry::random::Stream::Main);
             let mut cloud = Vec::new();
             for cam in &rig {
                 let mut img = render_depth(cam, &parry, &Pose::identity(), 3.0);

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use ngdf::dataset::load_training_set;
+use ngdf::dataset::TrainingSet;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
 use ngdf::grasps::{GraspTable, Positives};
+use ngdf::io::Artifact;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
 
@@ -74,7 +75,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (None, None) => None,
         };
         set = data
-            .map(|d| load_training_set(&d).with_context(|| format!("loading {}", d.display())))
+            .map(|d| TrainingSet::load(&d).with_context(|| format!("loading {}", d.display())))
             .transpose()?;
         if let Some(s) = &set
             && s.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256

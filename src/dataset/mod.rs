@@ -9,7 +9,5 @@ pub mod training_set;
 pub mod views;
 
 pub use labels::{GraspSet, Label, Search};
-pub use training_set::{
-    LoadedSet, NearGrasps, TrainingSetManifest, TrainingSetSpec, build_training_set, load_training_set,
-};
+pub use training_set::{NearGrasps, TrainingSet, TrainingSetManifest, TrainingSetSpec, split_validation};
 pub use views::{View, ViewOptions, render_views};

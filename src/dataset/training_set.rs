@@ -8,8 +8,10 @@
 //!   (bool: in the 5% validation split);
 //! - `positives.parquet`: the positives and their flips, same columns, labels 0;
 //! - `eval_queries.parquet`: held-out queries (same columns, never trained on);
-//! - `views.parquet`: `view`, `x y z` (world frame, m), and `views.json`: each view's object pose;
-//! - `manifest.json`, written last: a folder with it is complete.
+//! - `views.parquet`: `view`, `x y z` (world frame, m), and `views.json`: each view's object pose
+//!   (listed in the manifest with its hash; a set built before it was listed lists only its
+//!   Parquet files, and its views.json is read unverified);
+//! - `manifest.json`, written last: a folder with it is complete (see [`crate::io::artifact`]).
 //!
 //! Each shard is written atomically and draws its queries from its own random stream, so a
 //! killed build resumes at the first missing shard and produces the same files.
@@ -26,9 +28,8 @@
 use std::path::Path;
 
 use polars::prelude::{Column, DataFrame};
+use rand::Rng;
 use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::labels::{GraspSet, Label, Search};
@@ -36,8 +37,10 @@ use super::views::{ViewOptions, render_views};
 use crate::geometry::Pose;
 use crate::geometry::pose::to_pos_quat_wxyz;
 use crate::geometry::random::uniform_pose_in_ball;
+use crate::geometry::random::{Stream, stream_rng, stream_seed};
 use crate::grasps::table::{GraspTable, Positives};
-use crate::io::{file_sha256, read_json, write_json, write_parquet};
+use crate::io::table::{self, Precision, frame, pose_columns};
+use crate::io::{Artifact, Listed, Manifest, artifact, file_sha256, parquet_bytes, read_json, write_json};
 use crate::objects::asset::ObjectAsset;
 use crate::{Error, Result};
 
@@ -151,28 +154,9 @@ pub struct TrainingSetManifest {
     pub ngdf_version: String,
 }
 
-fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(stream);
-    rng
-}
-
-const STREAM_SPLIT: u64 = 1;
-const STREAM_EVAL: u64 = 2;
-const STREAM_VIEWS: u64 = 3;
-const STREAM_SHARD0: u64 = 1000;
-
 /// Rows of labelled poses as a table.
 fn pose_frame(poses: &[Pose], labels: &[(usize, Label)], val: &[bool]) -> Result<DataFrame> {
-    let n = poses.len();
-    let pq: Vec<([f64; 3], [f64; 4])> = poses.iter().map(to_pos_quat_wxyz).collect();
-    let mut cols = Vec::with_capacity(14);
-    for (k, name) in ["px", "py", "pz"].iter().enumerate() {
-        cols.push(Column::new((*name).into(), pq.iter().map(|p| p.0[k] as f32).collect::<Vec<f32>>()));
-    }
-    for (k, name) in ["qw", "qx", "qy", "qz"].iter().enumerate() {
-        cols.push(Column::new((*name).into(), pq.iter().map(|p| p.1[k] as f32).collect::<Vec<f32>>()));
-    }
+    let mut cols = pose_columns(poses, Precision::F32);
     for k in 0..labels.first().map_or(5, |l| l.1.len()) {
         cols.push(Column::new(
             format!("d{k}").into(),
@@ -181,58 +165,205 @@ fn pose_frame(poses: &[Pose], labels: &[(usize, Label)], val: &[bool]) -> Result
     }
     cols.push(Column::new("nearest".into(), labels.iter().map(|l| l.0 as u32).collect::<Vec<u32>>()));
     cols.push(Column::new("val".into(), val.to_vec()));
-    DataFrame::new(n, cols).map_err(|e| Error::invalid("training-set table", e.to_string()))
+    frame(poses.len(), cols, "training-set table")
 }
 
-/// Builds (or resumes) the training set of `asset` from its grasp `table` into `out_dir`.
-/// `on_shard(done, total)` reports progress.
-pub fn build_training_set(
-    asset: &ObjectAsset,
-    table: &GraspTable,
-    spec: &TrainingSetSpec,
-    out_dir: impl AsRef<Path>,
-    on_shard: &mut dyn FnMut(usize, usize),
-) -> Result<TrainingSetManifest> {
-    let out = out_dir.as_ref();
-    if spec.shard_rows == 0 || spec.queries == 0 {
-        return Err(Error::invalid("training set", "queries and shard rows must be at least 1"));
+impl TrainingSetSpec {
+    /// An error naming the first setting outside its domain.
+    pub fn check(&self) -> Result<()> {
+        if self.shard_rows == 0 || self.queries == 0 {
+            return Err(Error::invalid("training set", "queries and shard rows must be at least 1"));
+        }
+        if self.radius_m.is_nan() || self.radius_m <= 0.0 {
+            return Err(Error::invalid("query radius", format!("{} m is not positive", self.radius_m)));
+        }
+        if !(0.0..=1.0).contains(&self.near_fraction) {
+            return Err(Error::invalid("near fraction", format!("{} is not in [0, 1]", self.near_fraction)));
+        }
+        if !(self.near.position_m >= 0.0 && self.near.angle_rad >= 0.0) {
+            return Err(Error::invalid(
+                "near-grasp spread",
+                format!("{:?} is not finite and non-negative", self.near),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.val_fraction) {
+            return Err(Error::invalid(
+                "validation fraction",
+                format!("{} is not in [0, 1)", self.val_fraction),
+            ));
+        }
+        Ok(())
     }
-    // In memory: a shard's or the evaluation queries' poses and labels, and their columns (about
-    // 300 bytes a row); on disk, about 60 bytes a query.
-    crate::io::check_memory(
-        &format!("training set shard rows {} / eval queries {}", spec.shard_rows, spec.eval_queries),
-        spec.shard_rows.max(spec.eval_queries) as f64 * 300.0,
-    )?;
-    crate::io::check_disk(
-        out,
-        &format!("training set queries {}", spec.queries),
-        spec.queries as f64 * 60.0,
-    )?;
-    if spec.radius_m.is_nan() || spec.radius_m <= 0.0 {
-        return Err(Error::invalid("query radius", format!("{} m is not positive", spec.radius_m)));
+
+    /// Refuses a set larger than the machine: in memory a shard's or the evaluation queries'
+    /// poses, labels and columns (about 300 bytes a row); on the disk of `out`, about 60 bytes
+    /// a query.
+    fn check_size(&self, out: &Path) -> Result<()> {
+        crate::io::check_memory(
+            &format!("training set shard rows {} / eval queries {}", self.shard_rows, self.eval_queries),
+            self.shard_rows.max(self.eval_queries) as f64 * 300.0,
+        )?;
+        crate::io::check_disk(
+            out,
+            &format!("training set queries {}", self.queries),
+            self.queries as f64 * 60.0,
+        )
     }
-    if !(0.0..=1.0).contains(&spec.near_fraction) {
-        return Err(Error::invalid("near fraction", format!("{} is not in [0, 1]", spec.near_fraction)));
+}
+
+/// Which positives validate: `val_fraction` of them, chosen by the seed's split stream.
+pub fn split_validation(positives: usize, spec: &TrainingSetSpec) -> Vec<bool> {
+    let mut order: Vec<usize> = (0..positives).collect();
+    order.shuffle(&mut stream_rng(spec.seed, Stream::ValidationSplit));
+    let n_val = (positives as f64 * spec.val_fraction).round() as usize;
+    let mut val = vec![false; positives];
+    for &i in &order[..n_val] {
+        val[i] = true;
     }
-    if !(spec.near.position_m >= 0.0 && spec.near.angle_rad >= 0.0) {
-        return Err(Error::invalid(
-            "near-grasp spread",
-            format!("{:?} is not finite and non-negative", spec.near),
-        ));
+    val
+}
+
+/// What the query shards draw from: the grasp set, the grasps near-grasp queries start from
+/// (training positives and their flips), the ball's centre.
+struct QuerySource<'a> {
+    set: &'a GraspSet,
+    near_from: Vec<usize>,
+    centre: nalgebra::Point3<f64>,
+}
+
+impl QuerySource<'_> {
+    /// Query shard `s`: its poses from its own stream, their labels, and which validate (every
+    /// `1 / val_fraction`-th query by global index).
+    fn shard(&self, spec: &TrainingSetSpec, s: usize) -> (Vec<Pose>, Vec<(usize, Label)>, Vec<bool>) {
+        let lo = s * spec.shard_rows;
+        let rows = spec.shard_rows.min(spec.queries - lo);
+        let mut rng = stream_rng(spec.seed, Stream::QueryShard(s as u64));
+        let poses: Vec<Pose> = (0..rows)
+            .map(|_| {
+                if spec.near_fraction > 0.0 && rng.random_bool(spec.near_fraction) {
+                    let g = self.near_from[rng.random_range(0..self.near_from.len())];
+                    spec.near.sample(&mut rng, self.set.pose(g))
+                } else {
+                    uniform_pose_in_ball(&mut rng, &self.centre, spec.radius_m)
+                }
+            })
+            .collect();
+        let labels = self.set.label_all(&poses, Search::Tree);
+        let val_every =
+            if spec.val_fraction > 0.0 { (1.0 / spec.val_fraction).round() as usize } else { usize::MAX };
+        let val: Vec<bool> = (lo..lo + rows).map(|i| i % val_every == val_every - 1).collect();
+        (poses, labels, val)
     }
-    if !(0.0..1.0).contains(&spec.val_fraction) {
-        return Err(Error::invalid("validation fraction", format!("{} is not in [0, 1)", spec.val_fraction)));
+
+    /// The held-out evaluation queries, uniform in the ball, and their labels.
+    fn eval_queries(&self, spec: &TrainingSetSpec) -> (Vec<Pose>, Vec<(usize, Label)>) {
+        let mut rng = stream_rng(spec.seed, Stream::EvalQueries);
+        let poses: Vec<Pose> = (0..spec.eval_queries)
+            .map(|_| uniform_pose_in_ball(&mut rng, &self.centre, spec.radius_m))
+            .collect();
+        let labels = self.set.label_all(&poses, Search::Tree);
+        (poses, labels)
     }
-    if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
-        return Err(Error::invalid(
-            "grasp table",
-            format!("was made for another mesh than object {}'s", asset.manifest.name),
-        ));
+}
+
+/// The training views as their two files: the points (`views.parquet`) and each view's object
+/// pose and camera (`views.json`).
+fn views_files(views: &[super::views::View]) -> Result<(Vec<u8>, Vec<u8>)> {
+    let poses: Vec<([f64; 3], [f64; 4], usize)> = views
+        .iter()
+        .map(|v| (to_pos_quat_wxyz(&v.object_pose).0, to_pos_quat_wxyz(&v.object_pose).1, v.camera))
+        .collect();
+    let json = serde_json::to_vec_pretty(&poses).map_err(Error::json("training views"))?;
+    let idx: Vec<u32> =
+        views.iter().enumerate().flat_map(|(i, v)| std::iter::repeat_n(i as u32, v.points.len())).collect();
+    let pts: Vec<_> = views.iter().flat_map(|v| v.points.iter().copied()).collect();
+    let cols = vec![
+        Column::new("view".into(), idx),
+        Column::new("x".into(), pts.iter().map(|p| p.x as f32).collect::<Vec<f32>>()),
+        Column::new("y".into(), pts.iter().map(|p| p.y as f32).collect::<Vec<f32>>()),
+        Column::new("z".into(), pts.iter().map(|p| p.z as f32).collect::<Vec<f32>>()),
+    ];
+    let parquet = parquet_bytes(&mut frame(pts.len(), cols, "views table")?, "views table")?;
+    Ok((parquet, json))
+}
+
+/// The files of a set being built, each reused only where a record vouches for it: the finished
+/// set's manifest (a file that no longer matches it is an error: the set was altered), or the
+/// progress record a killed build left, each file entered once it was written whole. Anything
+/// else there is built again.
+struct Files<'a> {
+    out: &'a Path,
+    finished: Option<TrainingSetManifest>,
+    vouched: std::collections::BTreeMap<String, String>,
+    progress: std::path::PathBuf,
+    entries: Vec<ShardEntry>,
+    total: usize,
+    on_file: &'a mut dyn FnMut(usize, usize),
+}
+
+impl<'a> Files<'a> {
+    fn open(out: &'a Path, total: usize, on_file: &'a mut dyn FnMut(usize, usize)) -> Result<Self> {
+        let finished: Option<TrainingSetManifest> = if artifact::is_present::<TrainingSetManifest>(out) {
+            Some(artifact::read_manifest_unverified(out)?)
+        } else {
+            None
+        };
+        let progress = out.join("progress.json");
+        let vouched = match &finished {
+            Some(m) => m.files.iter().map(|f| (f.file.clone(), f.sha256.clone())).collect(),
+            None if progress.is_file() => read_json(&progress)?,
+            None => Default::default(),
+        };
+        Ok(Files { out, finished, vouched, progress, entries: Vec::new(), total, on_file })
     }
-    let _lock = crate::io::FolderLock::acquire(out)?;
-    // A folder holding another spec's shards would mix two sets: refuse it.
+
+    fn altered(&self, name: &str) -> Error {
+        Error::invalid(
+            format!("training set {}", self.out.display()),
+            format!(
+                "{name} does not match its manifest (its hash differs): the finished set was altered; build into a new folder"
+            ),
+        )
+    }
+
+    /// File `name` of `rows` rows: the one in the folder if vouched for, else `make()`'s bytes.
+    /// A finished set from before its views' poses were hashed lists no `views.json`: its file
+    /// is kept as it is.
+    fn file(&mut self, name: &str, rows: usize, make: &mut dyn FnMut() -> Result<Vec<u8>>) -> Result<()> {
+        if self.finished.as_ref().is_some_and(|m| !m.files.iter().any(|f| f.file == name))
+            && name == "views.json"
+        {
+            return Ok(());
+        }
+        let path = self.out.join(name);
+        let existing = if path.is_file() { Some(file_sha256(&path)?) } else { None };
+        let sha = match existing {
+            Some(sha) if self.vouched.get(name) == Some(&sha) => sha,
+            Some(_) if self.finished.is_some() => return Err(self.altered(name)),
+            _ => {
+                let sha = artifact::write_file(self.out, name, &make()?)?;
+                if self.finished.is_some() {
+                    // A missing file of a finished set, built again: it must be the same.
+                    if self.vouched.get(name) != Some(&sha) {
+                        return Err(self.altered(name));
+                    }
+                } else {
+                    self.vouched.insert(name.to_string(), sha.clone());
+                    write_json(&self.progress, &self.vouched)?;
+                }
+                sha
+            }
+        };
+        self.entries.push(ShardEntry { file: name.to_string(), rows, sha256: sha });
+        (self.on_file)(self.entries.len(), self.total);
+        Ok(())
+    }
+}
+
+/// The folder must hold this spec's set or none: a folder holding another spec's shards would
+/// mix two sets.
+fn claim_folder(out: &Path, spec: &TrainingSetSpec, table: &GraspTable) -> Result<()> {
     let spec_path = out.join("spec.json");
-    let key = (spec, &table.manifest.table_sha256);
     if spec_path.is_file() {
         let (old_spec, old_table): (TrainingSetSpec, String) = read_json(&spec_path)?;
         if (&old_spec, &old_table) != (spec, &table.manifest.table_sha256) {
@@ -241,163 +372,106 @@ pub fn build_training_set(
                 "holds a set built with other parameters or grasps; choose another folder",
             ));
         }
-    } else {
-        write_json(&spec_path, &key)?;
-    }
-
-    let positives = table.positives(spec.positives);
-    let set = GraspSet::new(&positives)?;
-    let centroid =
-        asset.mesh.volume_centroid().ok_or_else(|| Error::invalid("object mesh", "has no volume"))?;
-    let n_shards = spec.queries.div_ceil(spec.shard_rows);
-    let total = n_shards + 3;
-    let mut files = Vec::with_capacity(total);
-    let mut done = 0usize;
-    // Files already in the folder are reused only where a record vouches for them: the finished
-    // set's manifest (a file that no longer matches it is an error: the set was altered), or the
-    // progress record a killed build left, each file entered once it was written whole. Anything
-    // else there is built again.
-    let manifest_path = out.join("manifest.json");
-    let finished: Option<TrainingSetManifest> =
-        if manifest_path.is_file() { Some(read_json(&manifest_path)?) } else { None };
-    let progress_path = out.join("progress.json");
-    let mut vouched: std::collections::BTreeMap<String, String> = match &finished {
-        Some(m) => m.files.iter().map(|f| (f.file.clone(), f.sha256.clone())).collect(),
-        None if progress_path.is_file() => read_json(&progress_path)?,
-        None => Default::default(),
-    };
-    let altered = |name: &str| {
-        Error::invalid(
-            format!("training set {}", out.display()),
-            format!(
-                "{name} does not match its manifest (its hash differs): the finished set was altered; build into a new folder"
-            ),
-        )
-    };
-    let mut file = |name: String, rows: usize, make: &mut dyn FnMut() -> Result<DataFrame>| -> Result<()> {
-        let path = out.join(&name);
-        let existing = if path.is_file() { Some(file_sha256(&path)?) } else { None };
-        let sha = match existing {
-            Some(sha) if vouched.get(&name) == Some(&sha) => sha,
-            Some(_) if finished.is_some() => return Err(altered(&name)),
-            _ => {
-                write_parquet(&path, &mut make()?)?;
-                let sha = file_sha256(&path)?;
-                if finished.is_some() {
-                    // A missing file of a finished set, built again: it must be the same.
-                    if vouched.get(&name) != Some(&sha) {
-                        return Err(altered(&name));
-                    }
-                } else {
-                    vouched.insert(name.clone(), sha.clone());
-                    write_json(&progress_path, &vouched)?;
-                }
-                sha
-            }
-        };
-        files.push(ShardEntry { file: name, rows, sha256: sha });
-        done += 1;
-        on_shard(done, total);
         Ok(())
-    };
-    let mut order: Vec<usize> = (0..positives.len()).collect();
-    order.shuffle(&mut stream_rng(spec.seed, STREAM_SPLIT));
-    let n_val = (positives.len() as f64 * spec.val_fraction).round() as usize;
-    let mut val_grasp = vec![false; positives.len()];
-    for &i in &order[..n_val] {
-        val_grasp[i] = true;
+    } else {
+        write_json(&spec_path, &(spec, &table.manifest.table_sha256))
     }
-    // The grasps near-grasp queries start from: training positives and their flips.
-    let near_from: Vec<usize> = (0..set.len()).filter(|&i| !val_grasp[i / 2]).collect();
-    if spec.near_fraction > 0.0 && near_from.is_empty() {
-        return Err(Error::invalid(
-            "near fraction",
-            "is above 0 but no training positive is left to sample near",
-        ));
-    }
-    let val_every =
-        if spec.val_fraction > 0.0 { (1.0 / spec.val_fraction).round() as usize } else { usize::MAX };
-    for s in 0..n_shards {
-        let lo = s * spec.shard_rows;
-        let rows = spec.shard_rows.min(spec.queries - lo);
-        file(format!("queries_{s:03}.parquet"), rows, &mut || {
-            let mut rng = stream_rng(spec.seed, STREAM_SHARD0 + s as u64);
-            let poses: Vec<Pose> = (0..rows)
-                .map(|_| {
-                    if spec.near_fraction > 0.0 && rng.random_bool(spec.near_fraction) {
-                        let g = near_from[rng.random_range(0..near_from.len())];
-                        spec.near.sample(&mut rng, set.pose(g))
-                    } else {
-                        uniform_pose_in_ball(&mut rng, &centroid, spec.radius_m)
-                    }
-                })
-                .collect();
-            let labels = set.label_all(&poses, Search::Tree);
-            // Every `val_every`-th query, by global index, validates.
-            let val: Vec<bool> = (lo..lo + rows).map(|i| i % val_every == val_every - 1).collect();
-            pose_frame(&poses, &labels, &val)
-        })?;
-    }
-    file("positives.parquet".into(), set.len(), &mut || {
-        let poses: Vec<Pose> = (0..set.len()).map(|i| *set.pose(i)).collect();
-        let labels: Vec<(usize, Label)> = (0..set.len()).map(|i| (i, [0.0; 5])).collect();
-        let val: Vec<bool> = (0..set.len()).map(|i| val_grasp[i / 2]).collect();
-        pose_frame(&poses, &labels, &val)
-    })?;
-    file("eval_queries.parquet".into(), spec.eval_queries, &mut || {
-        let mut rng = stream_rng(spec.seed, STREAM_EVAL);
-        let poses: Vec<Pose> = (0..spec.eval_queries)
-            .map(|_| uniform_pose_in_ball(&mut rng, &centroid, spec.radius_m))
-            .collect();
-        let labels = set.label_all(&poses, Search::Tree);
-        pose_frame(&poses, &labels, &vec![true; poses.len()])
-    })?;
-    let views_json = out.join("views.json");
-    file("views.parquet".into(), spec.views.views * spec.views.points, &mut || {
-        let views = render_views(
-            &asset.mesh,
-            &spec.views,
-            rand::RngCore::next_u64(&mut stream_rng(spec.seed, STREAM_VIEWS)),
-        )?;
-        let poses: Vec<([f64; 3], [f64; 4], usize)> = views
-            .iter()
-            .map(|v| (to_pos_quat_wxyz(&v.object_pose).0, to_pos_quat_wxyz(&v.object_pose).1, v.camera))
-            .collect();
-        write_json(&views_json, &poses)?;
-        let idx: Vec<u32> = views
-            .iter()
-            .enumerate()
-            .flat_map(|(i, v)| std::iter::repeat_n(i as u32, v.points.len()))
-            .collect();
-        let pts: Vec<_> = views.iter().flat_map(|v| v.points.iter().copied()).collect();
-        let n = pts.len();
-        let cols = vec![
-            Column::new("view".into(), idx),
-            Column::new("x".into(), pts.iter().map(|p| p.x as f32).collect::<Vec<f32>>()),
-            Column::new("y".into(), pts.iter().map(|p| p.y as f32).collect::<Vec<f32>>()),
-            Column::new("z".into(), pts.iter().map(|p| p.z as f32).collect::<Vec<f32>>()),
-        ];
-        DataFrame::new(n, cols).map_err(|e| Error::invalid("views table", e.to_string()))
-    })?;
-    let manifest = TrainingSetManifest {
-        spec: *spec,
-        object: asset.manifest.name.clone(),
-        object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
-        grasp_table_sha256: table.manifest.table_sha256.clone(),
-        centre_m: [centroid.x, centroid.y, centroid.z],
-        positives: positives.len(),
-        files,
-        ngdf_version: crate::VERSION.to_string(),
-    };
-    write_json(out.join("manifest.json"), &manifest)?;
-    // The manifest vouches for the files now.
-    let _ = std::fs::remove_file(&progress_path);
-    Ok(manifest)
 }
 
-/// A training set read back into memory, every file checked against the manifest's hashes.
+impl TrainingSet {
+    /// Builds (or resumes) the training set of `asset` from its grasp `table` into `out`, and
+    /// returns its manifest. `on_file(done, total)` reports progress. A folder that already
+    /// holds the finished set is checked file by file against its manifest (a missing file is
+    /// made again and must come out the same) and its manifest returned unchanged.
+    pub fn build(
+        asset: &ObjectAsset,
+        table: &GraspTable,
+        spec: &TrainingSetSpec,
+        out: impl AsRef<Path>,
+        on_file: &mut dyn FnMut(usize, usize),
+    ) -> Result<TrainingSetManifest> {
+        let out = out.as_ref();
+        spec.check()?;
+        spec.check_size(out)?;
+        if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
+            return Err(Error::invalid(
+                "grasp table",
+                format!("was made for another mesh than object {}'s", asset.manifest.name),
+            ));
+        }
+        let _lock = crate::io::FolderLock::acquire(out)?;
+        claim_folder(out, spec, table)?;
+
+        let positives = table.positives(spec.positives);
+        let set = GraspSet::new(&positives)?;
+        let centre =
+            asset.mesh.volume_centroid().ok_or_else(|| Error::invalid("object mesh", "has no volume"))?;
+        let val_grasp = split_validation(positives.len(), spec);
+        let near_from: Vec<usize> = (0..set.len()).filter(|&i| !val_grasp[i / 2]).collect();
+        if spec.near_fraction > 0.0 && near_from.is_empty() {
+            return Err(Error::invalid(
+                "near fraction",
+                "is above 0 but no training positive is left to sample near",
+            ));
+        }
+        let source = QuerySource { set: &set, near_from, centre };
+        let n_shards = spec.queries.div_ceil(spec.shard_rows);
+        let mut files = Files::open(out, n_shards + 4, on_file)?;
+        for s in 0..n_shards {
+            let rows = spec.shard_rows.min(spec.queries - s * spec.shard_rows);
+            files.file(&format!("queries_{s:03}.parquet"), rows, &mut || {
+                let (poses, labels, val) = source.shard(spec, s);
+                parquet_bytes(&mut pose_frame(&poses, &labels, &val)?, "training-set shard")
+            })?;
+        }
+        files.file("positives.parquet", set.len(), &mut || {
+            let poses: Vec<Pose> = (0..set.len()).map(|i| *set.pose(i)).collect();
+            let labels: Vec<(usize, Label)> = (0..set.len()).map(|i| (i, [0.0; 5])).collect();
+            let val: Vec<bool> = (0..set.len()).map(|i| val_grasp[i / 2]).collect();
+            parquet_bytes(&mut pose_frame(&poses, &labels, &val)?, "positives table")
+        })?;
+        files.file("eval_queries.parquet", spec.eval_queries, &mut || {
+            let (poses, labels) = source.eval_queries(spec);
+            parquet_bytes(&mut pose_frame(&poses, &labels, &vec![true; poses.len()])?, "evaluation queries")
+        })?;
+        // Both view files come from one render, made at most once.
+        let mut rendered: Option<(Vec<u8>, Vec<u8>)> = None;
+        let mut render = |json: bool| -> Result<Vec<u8>> {
+            if rendered.is_none() {
+                let views =
+                    render_views(&asset.mesh, &spec.views, stream_seed(spec.seed, Stream::TrainingViews))?;
+                rendered = Some(views_files(&views)?);
+            }
+            let (parquet, poses) = rendered.as_ref().expect("rendered above");
+            Ok(if json { poses.clone() } else { parquet.clone() })
+        };
+        let view_points = spec.views.views * spec.views.points;
+        files.file("views.parquet", view_points, &mut || render(false))?;
+        files.file("views.json", spec.views.views, &mut || render(true))?;
+        if let Some(finished) = files.finished.take() {
+            return Ok(finished);
+        }
+        let manifest = TrainingSetManifest {
+            spec: *spec,
+            object: asset.manifest.name.clone(),
+            object_mesh_sha256: asset.manifest.mesh_sha256.clone(),
+            grasp_table_sha256: table.manifest.table_sha256.clone(),
+            centre_m: [centre.x, centre.y, centre.z],
+            positives: positives.len(),
+            files: files.entries,
+            ngdf_version: crate::VERSION.to_string(),
+        };
+        artifact::write_manifest(out, &manifest)?;
+        // The manifest vouches for the files now.
+        let _ = std::fs::remove_file(out.join("progress.json"));
+        Ok(manifest)
+    }
+}
+
+/// A training set in memory (read back by [`Artifact::load`], every file checked against the
+/// manifest's hashes).
 #[derive(Debug, Clone)]
-pub struct LoadedSet {
+pub struct TrainingSet {
     /// The manifest.
     pub manifest: TrainingSetManifest,
     /// SHA-256 of manifest.json.
@@ -412,118 +486,88 @@ pub struct LoadedSet {
     pub views: Vec<(Pose, Vec<nalgebra::Point3<f64>>)>,
 }
 
-impl LoadedSet {
+impl TrainingSet {
     /// The positives (without their flips) outside the validation split.
     pub fn train_positives(&self) -> Vec<Pose> {
         self.grasps.iter().step_by(2).filter(|g| !g.1).map(|g| g.0).collect()
     }
 }
 
-fn column_f32(df: &DataFrame, name: &str, what: &str) -> Result<Vec<f32>> {
-    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
-    df.column(name)
-        .map_err(bad)?
-        .f32()
-        .map_err(bad)?
-        .iter()
-        .enumerate()
-        .map(|(i, v)| v.ok_or_else(|| Error::invalid(what.to_string(), format!("row {i}: {name} is null"))))
-        .collect()
+impl Manifest for TrainingSetManifest {
+    const FILE: &'static str = "manifest.json";
+    const KIND: &'static str = "training set";
+    fn files(&self) -> Vec<Listed> {
+        self.files.iter().map(|f| Listed::new(&f.file, &f.sha256, "sha256")).collect()
+    }
 }
 
-fn read_poses(df: &DataFrame, what: &str) -> Result<Vec<Pose>> {
-    let cols: Vec<Vec<f32>> = ["px", "py", "pz", "qw", "qx", "qy", "qz"]
+/// The views of a set: `views.json`'s object poses and `views.parquet`'s points by view.
+fn read_views(dir: &Path, df: &DataFrame, what: &str) -> Result<Vec<(Pose, Vec<nalgebra::Point3<f64>>)>> {
+    let poses: Vec<([f64; 3], [f64; 4], usize)> = read_json(dir.join("views.json"))?;
+    let idx = table::u32s(df, "view", what)?;
+    let xyz: Vec<Vec<f32>> =
+        ["x", "y", "z"].iter().map(|c| table::f32s(df, c, what)).collect::<Result<_>>()?;
+    poses
         .iter()
-        .map(|c| column_f32(df, c, what))
-        .collect::<Result<_>>()?;
-    (0..df.height())
-        .map(|i| {
-            let q = nalgebra::Quaternion::new(
-                cols[3][i] as f64,
-                cols[4][i] as f64,
-                cols[5][i] as f64,
-                cols[6][i] as f64,
-            );
-            if (q.norm() - 1.0).abs() > 1e-4 {
-                return Err(Error::invalid(
-                    what.to_string(),
-                    format!("row {i}: quaternion of norm {}", q.norm()),
-                ));
-            }
-            Ok(Pose::from_parts(
-                nalgebra::Translation3::new(cols[0][i] as f64, cols[1][i] as f64, cols[2][i] as f64),
-                nalgebra::UnitQuaternion::new_normalize(q),
-            ))
+        .enumerate()
+        .map(|(v, (p, q, _))| {
+            let pose = crate::geometry::pose::from_pos_quat_wxyz("training view pose", *p, *q)?;
+            let pts = (0..idx.len())
+                .filter(|&i| idx[i] as usize == v)
+                .map(|i| nalgebra::Point3::new(xyz[0][i] as f64, xyz[1][i] as f64, xyz[2][i] as f64))
+                .collect();
+            Ok((pose, pts))
         })
         .collect()
 }
 
-fn read_flags(df: &DataFrame, name: &str, what: &str) -> Result<Vec<bool>> {
-    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
-    Ok(df.column(name).map_err(bad)?.bool().map_err(bad)?.iter().map(|v| v.unwrap_or(false)).collect())
-}
+impl Artifact for TrainingSet {
+    type Manifest = TrainingSetManifest;
 
-fn read_u32(df: &DataFrame, name: &str, what: &str) -> Result<Vec<u32>> {
-    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
-    Ok(df.column(name).map_err(bad)?.u32().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect())
-}
-
-/// Reads a training-set folder written by [`build_training_set`].
-pub fn load_training_set(dir: impl AsRef<Path>) -> Result<LoadedSet> {
-    let dir = dir.as_ref();
-    let manifest_path = dir.join("manifest.json");
-    let manifest: TrainingSetManifest = read_json(&manifest_path)?;
-    let manifest_sha256 = file_sha256(&manifest_path)?;
-    let mut queries = Vec::new();
-    let mut grasps = Vec::new();
-    let mut eval_queries = Vec::new();
-    let mut views = Vec::new();
-    for entry in &manifest.files {
-        let path = dir.join(&entry.file);
-        crate::io::verify_file_sha256(&path, &entry.sha256, "training-set file", "sha256")?;
-        let what = path.display().to_string();
-        let df = crate::io::read_parquet(&path)?;
-        if entry.file.starts_with("queries_") {
-            let poses = read_poses(&df, &what)?;
-            let nearest = read_u32(&df, "nearest", &what)?;
-            let val = read_flags(&df, "val", &what)?;
-            queries.extend(poses.into_iter().zip(nearest).zip(val).map(|((p, n), v)| (p, n, v)));
-        } else if entry.file == "positives.parquet" {
-            let poses = read_poses(&df, &what)?;
-            let val = read_flags(&df, "val", &what)?;
-            grasps.extend(poses.into_iter().zip(val));
-        } else if entry.file == "eval_queries.parquet" {
-            eval_queries = read_poses(&df, &what)?;
-        } else if entry.file == "views.parquet" {
-            let poses: Vec<([f64; 3], [f64; 4], usize)> = read_json(dir.join("views.json"))?;
-            let idx = read_u32(&df, "view", &what)?;
-            let xyz: Vec<Vec<f32>> =
-                ["x", "y", "z"].iter().map(|c| column_f32(&df, c, &what)).collect::<Result<_>>()?;
-            views = poses
-                .iter()
-                .enumerate()
-                .map(|(v, (p, q, _))| {
-                    let pose = crate::geometry::pose::from_pos_quat_wxyz("training view pose", *p, *q)?;
-                    let pts = (0..idx.len())
-                        .filter(|&i| idx[i] as usize == v)
-                        .map(|i| nalgebra::Point3::new(xyz[0][i] as f64, xyz[1][i] as f64, xyz[2][i] as f64))
-                        .collect();
-                    Ok((pose, pts))
-                })
-                .collect::<Result<_>>()?;
+    /// Reads a training-set folder written by [`TrainingSet::build`], every file checked
+    /// against the manifest's hashes.
+    fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let manifest: TrainingSetManifest = artifact::read_manifest(dir)?;
+        let manifest_sha256 = artifact::manifest_sha256::<TrainingSetManifest>(dir)?;
+        let mut queries = Vec::new();
+        let mut grasps = Vec::new();
+        let mut eval_queries = Vec::new();
+        let mut views = Vec::new();
+        for entry in &manifest.files {
+            let path = dir.join(&entry.file);
+            let what = path.display().to_string();
+            if !entry.file.ends_with(".parquet") {
+                continue;
+            }
+            let df = crate::io::read_parquet(&path)?;
+            if entry.file.starts_with("queries_") {
+                let poses = table::read_poses(&df, &what)?;
+                let nearest = table::u32s(&df, "nearest", &what)?;
+                let val = table::bools(&df, "val", &what)?;
+                queries.extend(poses.into_iter().zip(nearest).zip(val).map(|((p, n), v)| (p, n, v)));
+            } else if entry.file == "positives.parquet" {
+                let poses = table::read_poses(&df, &what)?;
+                let val = table::bools(&df, "val", &what)?;
+                grasps.extend(poses.into_iter().zip(val));
+            } else if entry.file == "eval_queries.parquet" {
+                eval_queries = table::read_poses(&df, &what)?;
+            } else if entry.file == "views.parquet" {
+                views = read_views(dir, &df, &what)?;
+            }
         }
+        if grasps.is_empty() || views.is_empty() || queries.is_empty() {
+            return Err(Error::invalid(
+                format!("training set {}", dir.display()),
+                "lacks queries, positives or views",
+            ));
+        }
+        if queries.iter().any(|q| q.1 as usize >= grasps.len()) {
+            return Err(Error::invalid(
+                format!("training set {}", dir.display()),
+                "a query names a grasp it does not have",
+            ));
+        }
+        Ok(TrainingSet { manifest, manifest_sha256, queries, grasps, eval_queries, views })
     }
-    if grasps.is_empty() || views.is_empty() || queries.is_empty() {
-        return Err(Error::invalid(
-            format!("training set {}", dir.display()),
-            "lacks queries, positives or views",
-        ));
-    }
-    if queries.iter().any(|q| q.1 as usize >= grasps.len()) {
-        return Err(Error::invalid(
-            format!("training set {}", dir.display()),
-            "a query names a grasp it does not have",
-        ));
-    }
-    Ok(LoadedSet { manifest, manifest_sha256, queries, grasps, eval_queries, views })
 }

@@ -3,8 +3,7 @@
 //! clouds, stored with the object pose that produced them.
 
 use nalgebra::{Point3, Translation3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use crate::geometry::Pose;
 use crate::geometry::random::uniform_rotation;
@@ -50,7 +49,7 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
     let centroid = mesh.volume_centroid().ok_or_else(|| Error::invalid("object mesh", "has no volume"))?;
     let parry = mesh.to_parry()?;
     let rig = default_rig(&Point3::origin())?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
     (0..opts.views)
         .map(|_| {
             let rot = uniform_rotation(&mut rng);

@@ -3,12 +3,10 @@
 //! scored as the paper does and honestly (a hand that ends inside the object has failed).
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
 use rand::seq::IndexedRandom;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::LoadedSet;
+use crate::dataset::TrainingSet;
 use crate::geometry::Pose;
 use crate::geometry::random::uniform_rotation;
 use crate::grasps::HandCollider;
@@ -237,7 +235,7 @@ impl Default for ReachOptions {
 
 /// The `n` orientations of the trials, from `seed`.
 pub fn trial_rotations(n: usize, seed: u64) -> Vec<UnitQuaternion<f64>> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
     (0..n).map(|_| uniform_rotation(&mut rng)).collect()
 }
 
@@ -283,7 +281,7 @@ pub enum FieldView<'a> {
 
 impl<'a> FieldView<'a> {
     /// The view a model needs: with a constant latent, training view 0 of its set.
-    pub fn of(model: &'a FieldModel, set: Option<&LoadedSet>) -> Result<Self> {
+    pub fn of(model: &'a FieldModel, set: Option<&TrainingSet>) -> Result<Self> {
         match model.checkpoint.encoder {
             EncoderSpec::Constant { .. } => {
                 let set = set.ok_or_else(|| {
@@ -455,7 +453,10 @@ impl<'a> ReachWorld<'a> {
         let pose = self.object_pose(k)?;
         let known = matches!(method, Method::O1 | Method::Omg);
         let (world, scores): (Vec<Pose>, Vec<f64>) = if known {
-            let mut rng = ChaCha8Rng::seed_from_u64(self.options.goal_set.seed ^ k as u64);
+            let mut rng = crate::geometry::random::stream_rng(
+                self.options.goal_set.seed,
+                crate::geometry::random::Stream::GoalSeeds(k as u64),
+            );
             let chosen: Vec<Pose> = if grasps.len() > self.options.goal_set_grasps {
                 grasps.choose_multiple(&mut rng, self.options.goal_set_grasps).copied().collect()
             } else {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::levelset::{LevelSetOptions, LevelSetPath, optimise_poses};
 use super::stats::Rate;
-use crate::dataset::{GraspSet, LoadedSet, Search};
+use crate::dataset::{GraspSet, Search, TrainingSet};
 use crate::geometry::Pose;
 use crate::grasps::{HandCollider, ShakeParams, ShakeScene};
 use crate::model::field::FieldModel;
@@ -105,7 +105,7 @@ impl LevelSetReport {
 /// them. Returns the report and the paths (world frame).
 pub fn evaluate_level_set(
     model: &FieldModel,
-    set: &LoadedSet,
+    set: &TrainingSet,
     asset: &ObjectAsset,
     n: usize,
     view: usize,

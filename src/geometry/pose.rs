@@ -7,8 +7,11 @@ use crate::{Error, Result};
 /// A rigid transform, child frame to parent frame.
 pub type Pose = Isometry3<f64>;
 
-/// Tolerance on `|q| - 1` and on `R^T R - I` when reading rotations from outside.
-const UNIT_TOL: f64 = 1e-6;
+/// Tolerance on `|q| - 1` and on `R^T R - I` when reading rotations from outside: 1e-6, which
+/// double precision as written meets, and single precision too (its rounding of a unit
+/// quaternion stays below 2e-7); within it a quaternion is normalised.
+pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-6;
+const UNIT_TOL: f64 = UNIT_QUATERNION_TOLERANCE;
 
 /// A pose from a position (m) and a w-first quaternion, which must be unit length within 1e-6
 /// (it is then renormalised, unless it is unit to rounding already: a pose written and read

@@ -5,7 +5,6 @@
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d::query::{Ray, RayCast};
 use rand::Rng;
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
@@ -235,7 +234,7 @@ pub fn sample_candidates(asset: &ObjectAsset, opts: &CandidateOptions, seed: u64
     let mesh = &asset.mesh;
     let collider = HandCollider::new(asset)?;
     let sampler = SurfaceSampler::new(mesh)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
     let n_random = (opts.count as f64 * opts.random_share).round() as usize;
     let n_perturbed =
         ((opts.count as f64 * opts.perturbed_share).round() as usize).min(opts.count - n_random);

@@ -8,8 +8,7 @@
 use kiddo::float::distance::SquaredEuclidean;
 use kiddo::float::kdtree::KdTree;
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::hand::OPEN_HAND;
@@ -119,7 +118,7 @@ pub fn detect_grasps(cloud: &[Point3<f64>], opts: &DetectOptions) -> Result<Vec<
     }
     let normals = normals(cloud, &tree, opts.neighbours.max(3));
     let max_width = 2.0 * FINGER_MAX_OPENING_M;
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let mut rng = crate::geometry::random::stream_rng(opts.seed, crate::geometry::random::Stream::Main);
     let mut found = Vec::new();
     for _ in 0..opts.samples {
         let i = rng.random_range(0..cloud.len());

@@ -16,7 +16,7 @@ use super::contact::finger_contacts;
 use super::hand::HandCollider;
 use super::shake::{ShakeParams, ShakeScene};
 use super::table::{GraspOrigin, GraspRecord, GraspTable, from_frame, to_frame};
-use crate::io::{read_parquet, sha256_hex, write_parquet};
+use crate::io::{Artifact, read_parquet, sha256_hex, write_parquet};
 use crate::objects::asset::ObjectAsset;
 use crate::{Error, Result};
 

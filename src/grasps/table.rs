@@ -14,10 +14,10 @@ use serde::{Deserialize, Serialize};
 use super::candidates::GraspSource;
 use super::contact::passes_filter;
 use super::shake::{ShakeParams, Stage};
+use crate::Result;
 use crate::geometry::Pose;
-use crate::geometry::pose::{from_pos_quat_wxyz, to_pos_quat_wxyz};
-use crate::io::{file_sha256, read_json, read_parquet, verify_file_sha256, write_json, write_parquet};
-use crate::{Error, Result};
+use crate::io::table::{self, Precision, frame, pose_columns};
+use crate::io::{Artifact, Listed, Manifest, artifact, parquet_bytes, read_parquet};
 
 /// One tried grasp.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -166,77 +166,51 @@ pub fn summarize(records: &[GraspRecord]) -> GraspSummary {
 /// The records as a table, with the object's name and the seed in every row.
 pub fn to_frame(records: &[GraspRecord], object: &str, seed: u64) -> Result<DataFrame> {
     let n = records.len();
-    let poses: Vec<([f64; 3], [f64; 4])> = records.iter().map(|r| to_pos_quat_wxyz(&r.pose)).collect();
-    let f = |name: &str, get: &dyn Fn(usize) -> f64| -> Column {
-        Column::new(name.into(), (0..n).map(get).collect::<Vec<f64>>())
-    };
-    let columns = vec![
+    let poses: Vec<Pose> = records.iter().map(|r| r.pose).collect();
+    let mut columns = vec![
         Column::new("id".into(), records.iter().map(|r| r.id).collect::<Vec<u32>>()),
         Column::new("object".into(), vec![object; n]),
         Column::new("seed".into(), vec![seed; n]),
         Column::new("source".into(), records.iter().map(|r| r.source.name()).collect::<Vec<_>>()),
-        f("px", &|i| poses[i].0[0]),
-        f("py", &|i| poses[i].0[1]),
-        f("pz", &|i| poses[i].0[2]),
-        f("qw", &|i| poses[i].1[0]),
-        f("qx", &|i| poses[i].1[1]),
-        f("qy", &|i| poses[i].1[2]),
-        f("qz", &|i| poses[i].1[3]),
+    ];
+    columns.extend(pose_columns(&poses, Precision::F64));
+    columns.extend([
         Column::new("success".into(), records.iter().map(|r| r.success).collect::<Vec<bool>>()),
         Series::new(
             "failed_stage".into(),
             records.iter().map(|r| r.failed_stage.map(Stage::name)).collect::<Vec<_>>(),
         )
         .into(),
-        f("final_gap_m", &|i| records[i].final_gap_m),
+        Column::new("final_gap_m".into(), records.iter().map(|r| r.final_gap_m).collect::<Vec<f64>>()),
         Series::new("contact_cosine".into(), records.iter().map(|r| r.contact_cosine).collect::<Vec<_>>())
             .into(),
         Column::new(
             "positive_filtered".into(),
             records.iter().map(|r| r.positive_filtered()).collect::<Vec<bool>>(),
         ),
-    ];
-    DataFrame::new(n, columns).map_err(|e| Error::invalid("grasp table", e.to_string()))
+    ]);
+    frame(n, columns, "grasp table")
 }
 
 /// Records read back from a table written by [`to_frame`] (named `what` in errors).
+/// `failed_stage` and `contact_cosine` may be null (a success; a pad closing on nothing).
 pub fn from_frame(df: &DataFrame, what: &str) -> Result<Vec<GraspRecord>> {
-    let bad = |e: polars::error::PolarsError| Error::invalid(what.to_string(), e.to_string());
-    let f64s = |name: &str| -> Result<Vec<Option<f64>>> {
-        Ok(df.column(name).map_err(bad)?.f64().map_err(bad)?.iter().collect())
-    };
-    let need = |v: Vec<Option<f64>>, name: &str| -> Result<Vec<f64>> {
-        v.into_iter()
-            .enumerate()
-            .map(|(i, x)| {
-                x.ok_or_else(|| Error::invalid(what.to_string(), format!("row {i}: {name} is null")))
-            })
-            .collect()
-    };
-    let cols: Vec<Vec<f64>> = ["px", "py", "pz", "qw", "qx", "qy", "qz", "final_gap_m"]
-        .iter()
-        .map(|c| need(f64s(c)?, c))
-        .collect::<Result<_>>()?;
-    let cosine = f64s("contact_cosine")?;
-    let ids: Vec<Option<u32>> = df.column("id").map_err(bad)?.u32().map_err(bad)?.iter().collect();
-    let success: Vec<Option<bool>> = df.column("success").map_err(bad)?.bool().map_err(bad)?.iter().collect();
-    let stage_col = df.column("failed_stage").map_err(bad)?.str().map_err(bad)?.clone();
-    let source_col = df.column("source").map_err(bad)?.str().map_err(bad)?.clone();
+    let poses = table::read_poses(df, what)?;
+    let ids = table::u32s(df, "id", what)?;
+    let success = table::bools(df, "success", what)?;
+    let gap = table::f64s(df, "final_gap_m", what)?;
+    let cosine = table::optional_f64s(df, "contact_cosine", what)?;
+    let stages = table::optional_strs(df, "failed_stage", what)?;
+    let sources = table::strs(df, "source", what)?;
     (0..df.height())
         .map(|i| {
-            let row = |m: &str| Error::invalid(what.to_string(), format!("row {i}: {m}"));
-            let pose = from_pos_quat_wxyz(
-                &format!("{what} row {i}"),
-                [cols[0][i], cols[1][i], cols[2][i]],
-                [cols[3][i], cols[4][i], cols[5][i], cols[6][i]],
-            )?;
             Ok(GraspRecord {
-                id: ids[i].ok_or_else(|| row("id is null"))?,
-                source: GraspSource::from_name(source_col.get(i).ok_or_else(|| row("source is null"))?)?,
-                pose,
-                success: success[i].ok_or_else(|| row("success is null"))?,
-                failed_stage: stage_col.get(i).map(Stage::from_name).transpose()?,
-                final_gap_m: cols[7][i],
+                id: ids[i],
+                source: GraspSource::from_name(&sources[i])?,
+                pose: poses[i],
+                success: success[i],
+                failed_stage: stages[i].as_deref().map(Stage::from_name).transpose()?,
+                final_gap_m: gap[i],
                 contact_cosine: cosine[i],
             })
         })
@@ -273,24 +247,10 @@ impl GraspTable {
     /// Writes grasps.parquet, then manifest.json (with the table's hash) into `dir`.
     pub fn save(&mut self, dir: impl AsRef<Path>) -> Result<PathBuf> {
         let dir = dir.as_ref();
-        let table = dir.join("grasps.parquet");
         let mut df = to_frame(&self.records, &self.manifest.object, self.manifest.origin.seed())?;
-        write_parquet(&table, &mut df)?;
-        self.manifest.table_sha256 = file_sha256(&table)?;
-        let path = dir.join("manifest.json");
-        write_json(&path, &self.manifest)?;
-        Ok(path)
-    }
-
-    /// Reads a folder written by [`GraspTable::save`]; an error if the table is not the one the
-    /// manifest describes.
-    pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
-        let dir = dir.as_ref();
-        let manifest: GraspManifest = read_json(dir.join("manifest.json"))?;
-        let table = dir.join("grasps.parquet");
-        verify_file_sha256(&table, &manifest.table_sha256, "grasp table", "table_sha256")?;
-        let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
-        Ok(GraspTable { manifest, records })
+        let bytes = parquet_bytes(&mut df, "grasp table")?;
+        self.manifest.table_sha256 = artifact::write_file(dir, "grasps.parquet", &bytes)?;
+        artifact::write_manifest(dir, &self.manifest)
     }
 
     /// The positive grasps of the table, filtered or all.
@@ -303,5 +263,27 @@ impl GraspTable {
             })
             .map(|r| r.pose)
             .collect()
+    }
+}
+
+impl Manifest for GraspManifest {
+    const FILE: &'static str = "manifest.json";
+    const KIND: &'static str = "grasp table";
+    fn files(&self) -> Vec<Listed> {
+        vec![Listed::new("grasps.parquet", &self.table_sha256, "table_sha256")]
+    }
+}
+
+impl Artifact for GraspTable {
+    type Manifest = GraspManifest;
+
+    /// Reads a folder written by [`GraspTable::save`]; an error if the table is not the one the
+    /// manifest describes.
+    fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let manifest: GraspManifest = artifact::read_manifest(dir)?;
+        let table = dir.join("grasps.parquet");
+        let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
+        Ok(GraspTable { manifest, records })
     }
 }

@@ -2,8 +2,7 @@
 //! error) with joint limits kept by clamping, restarted from several seeds.
 
 use nalgebra::{Matrix6, Point3, Vector6};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use super::chain::SerialChain;
 use super::fk::FkWorkspace;
@@ -149,7 +148,7 @@ pub fn solve_ik(
             ));
         }
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(opts.rng_seed);
+    let mut rng = crate::geometry::random::stream_rng(opts.rng_seed, crate::geometry::random::Stream::Main);
     let mut ws = FkWorkspace::new(chain);
     let mut best: Option<Attempt> = None;
     let total = seeds.len() + opts.random_restarts;

@@ -12,7 +12,7 @@ use super::adam::AdamParams;
 use super::encoder::VnEncoderConfig;
 use super::ngdf::NgdfConfig;
 use crate::geometry::grasp::CONTROL_POINTS_M;
-use crate::io::{file_sha256, read_json, verify_file_sha256, write_json};
+use crate::io::{Artifact, Listed, Manifest, artifact, file_sha256};
 use crate::model::candle_err;
 use crate::{Error, Result};
 
@@ -311,7 +311,7 @@ impl NgdfCheckpoint {
         std::fs::rename(&staged, dir.join(&name)).map_err(|e| Error::io(dir.join(&name), e))?;
         self.tensors_sha256 = sha;
         self.tensors_file = name;
-        write_json(dir.join("model.json"), self)?;
+        artifact::write_manifest(dir, self)?;
         // Superseded tensors (a previous epoch's, or a legacy model.safetensors): the JSON no
         // longer names them.
         let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
@@ -329,26 +329,43 @@ impl NgdfCheckpoint {
         dir.as_ref().join(&self.tensors_file)
     }
 
-    /// Reads a checkpoint folder; an error if the tensors are not the ones the JSON describes.
-    pub fn load(dir: impl AsRef<Path>, device: &Device) -> Result<(Self, HashMap<String, Tensor>)> {
+    /// Reads a checkpoint folder and its tensors onto `device`; an error if the tensors are not
+    /// the ones the JSON describes.
+    pub fn load_with_tensors(
+        dir: impl AsRef<Path>,
+        device: &Device,
+    ) -> Result<(Self, HashMap<String, Tensor>)> {
         let dir = dir.as_ref();
-        let me: NgdfCheckpoint = read_json(dir.join("model.json"))?;
-        if me.tensors_file.contains(['/', '\\']) || me.tensors_file.starts_with('.') {
-            return Err(Error::invalid(
-                format!("checkpoint {}", dir.display()),
-                format!("names tensors outside its folder: {:?}", me.tensors_file),
-            ));
-        }
-        let weights = me.tensors_path(dir);
-        verify_file_sha256(&weights, &me.tensors_sha256, "checkpoint tensors", "tensors_sha256")?;
+        let me = <Self as Artifact>::load(dir)?;
+        let tensors = load_tensors(me.tensors_path(dir), device)?;
+        Ok((me, tensors))
+    }
+}
+
+impl Manifest for NgdfCheckpoint {
+    const FILE: &'static str = "model.json";
+    const KIND: &'static str = "checkpoint";
+    fn files(&self) -> Vec<Listed> {
+        vec![Listed::new(&self.tensors_file, &self.tensors_sha256, "tensors_sha256")]
+    }
+}
+
+impl Artifact for NgdfCheckpoint {
+    type Manifest = NgdfCheckpoint;
+
+    /// Reads a checkpoint's description and verifies its tensors' file (without reading the
+    /// tensors: [`NgdfCheckpoint::load_with_tensors`]); an error for other control points than
+    /// this toolkit's.
+    fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let me: NgdfCheckpoint = artifact::read_manifest(dir)?;
         if me.control_points_m != CONTROL_POINTS_M {
             return Err(Error::invalid(
                 format!("checkpoint {}", dir.display()),
                 "was trained with other control points than this toolkit's",
             ));
         }
-        let tensors = load_tensors(&weights, device)?;
-        Ok((me, tensors))
+        Ok(me)
     }
 }
 

@@ -9,10 +9,10 @@ use candle_nn::VarBuilder;
 use nalgebra::{Point3, Vector3};
 
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
-use super::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder};
+use super::encoder::{ConstantEncoder, ShapeEncoder};
 use super::fast_field::FastField;
 use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM};
-use super::occupancy::load_encoder;
+use super::pretrained::PretrainedEncoder;
 use super::vn::DTYPE;
 use crate::geometry::Pose;
 use crate::geometry::grasp::N_CONTROL_POINTS;
@@ -48,7 +48,7 @@ impl FieldModel {
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         super::flush_subnormals();
         let device = super::default_device()?;
-        let (checkpoint, tensors) = NgdfCheckpoint::load(&dir, &device)?;
+        let (checkpoint, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
         // Plain tensors, not variables: a pose gradient then differentiates the input only,
         // never the 2M weights.
         let weights: std::collections::HashMap<String, Tensor> =
@@ -60,8 +60,8 @@ impl FieldModel {
                 Box::new(ConstantEncoder { channels: *channels, device: device.clone() })
             }
             EncoderSpec::Vn { path, sha256, .. } => {
-                let (enc, hash): (VnEncoder, String) = load_encoder(path, &device)?;
-                if &hash != sha256 {
+                let PretrainedEncoder { report, encoder: enc } = PretrainedEncoder::load_on(path, &device)?;
+                if &report.sha256 != sha256 {
                     return Err(Error::invalid(
                         format!("encoder {path}"),
                         "is not the one the model was trained with (its hash differs)",
@@ -76,7 +76,7 @@ impl FieldModel {
     /// Checks that a training set is one the model was trained on (its manifest's hash among
     /// the checkpoint's): a constant-latent model knows nothing else, so it must be. A model with
     /// an encoder may meet other objects and is not checked.
-    pub fn check_trained_on(&self, set: &crate::dataset::LoadedSet) -> Result<()> {
+    pub fn check_trained_on(&self, set: &crate::dataset::TrainingSet) -> Result<()> {
         if matches!(self.checkpoint.encoder, EncoderSpec::Constant { .. })
             && !self.checkpoint.data.iter().any(|d| d.manifest_sha256 == set.manifest_sha256)
         {

@@ -784,8 +784,8 @@ mod tests {
 
     use super::*;
     use crate::model::adam::Adam;
+    use crate::model::named_vars;
     use crate::model::ngdf::NgdfNet;
-    use crate::model::train::named_vars;
 
     /// Tensors equal to `rel` of the larger one's largest magnitude.
     fn assert_close(what: &str, got: &Tensor, want: &Tensor, rel: f32) {

@@ -6,8 +6,7 @@
 
 use candle_core::Tensor;
 use candle_nn::VarMap;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use crate::Result;
 use crate::model::candle_err;
@@ -29,7 +28,7 @@ fn seeded_init_with(varmap: &VarMap, prefix: &str, seed: u64, gain: f64) -> Resu
     let vars = varmap.data().lock().expect("varmap lock");
     let mut names: Vec<&String> = vars.keys().filter(|k| k.starts_with(prefix)).collect();
     names.sort();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
     let fan_in = |name: &str| -> Option<usize> {
         let stem = name.rsplit_once('.').map_or("", |(s, _)| s);
         ["weight", "weight_v"].iter().find_map(|w| vars.get(&format!("{stem}.{w}")).map(|v| v.dims()[1]))

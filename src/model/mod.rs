@@ -15,6 +15,8 @@ pub mod init;
 pub mod matmul;
 pub mod ngdf;
 pub mod occupancy;
+pub mod pretrained;
+pub mod run;
 pub mod train;
 pub mod vn;
 
@@ -28,7 +30,8 @@ pub fn default_device() -> Result<Device> {
     #[cfg(feature = "cuda")]
     {
         if candle_core::utils::cuda_is_available() {
-            return Device::new_cuda(0).map_err(|e| crate::Error::invalid("CUDA device 0", e.to_string()));
+            return Device::new_cuda(0)
+                .map_err(|source| crate::Error::Tensor { what: "CUDA device 0".into(), source });
         }
     }
     Ok(Device::Cpu)
@@ -77,7 +80,15 @@ pub fn describe_device(device: &Device) -> String {
 /// Wraps a candle error with what was being done (candle's own message names the op and shapes).
 pub(crate) fn candle_err(what: impl std::fmt::Display) -> impl Fn(candle_core::Error) -> Error {
     let what = what.to_string();
-    move |e| Error::invalid(format!("tensor computation ({what})"), e.to_string())
+    move |source| Error::Tensor { what: what.clone(), source }
+}
+
+/// The variables of a varmap, with their names.
+pub fn named_vars(varmap: &candle_nn::VarMap) -> Vec<(String, candle_core::Var)> {
+    let data = varmap.data().lock().expect("varmap lock");
+    let mut v: Vec<(String, candle_core::Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
 }
 
 #[cfg(test)]

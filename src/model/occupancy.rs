@@ -5,7 +5,6 @@
 //! learned mix of them, the point's squared norm), as the vector-neuron occupancy network does,
 //! so the predicted occupancy turns with the cloud.
 
-use std::collections::HashMap;
 use std::path::Path;
 
 use candle_core::{Device, Module, Tensor};
@@ -13,19 +12,16 @@ use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Point3, Vector3};
 use parry3d::query::PointQuery;
 use parry3d::shape::TriMeshFlags;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use rand_distr::{Distribution, Normal};
-use serde::{Deserialize, Serialize};
 
 use super::adam::{Adam, AdamParams};
-use super::checkpoint::{load_tensors, save_tensors};
-use super::encoder::{POINT_SCALE, VnEncoder, VnEncoderConfig};
+use super::encoder::{POINT_SCALE, VnEncoder};
 use super::init::{seeded_init, seeded_init_kaiming};
-use super::train::named_vars;
+use super::named_vars;
+pub use super::pretrained::{PretrainConfig, PretrainReport, PretrainedEncoder};
 use super::vn::{DTYPE, VnLinear, edge_features};
 use crate::dataset::{ViewOptions, render_views};
-use crate::io::{file_sha256, read_json, write_json};
 use crate::model::candle_err;
 use crate::objects::{Family, TriMesh, make_mesh};
 use crate::{Error, Result};
@@ -72,54 +68,6 @@ impl OccupancyDecoder {
     }
 }
 
-/// Settings of [`pretrain_encoder`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PretrainConfig {
-    /// Training shapes per family (seeds 0..).
-    pub train_shapes: usize,
-    /// Held-out shapes per family (the seeds after them).
-    pub test_shapes: usize,
-    /// Views of each shape.
-    pub views: usize,
-    /// Points of each cloud.
-    pub points: usize,
-    /// Occupancy samples of each view (half uniform in the bounding ball, half near the surface).
-    pub samples: usize,
-    /// Occupancy samples per cloud in a step.
-    pub samples_per_step: usize,
-    /// Clouds per step.
-    pub batch: usize,
-    /// Optimiser steps.
-    pub steps: usize,
-    /// Adam's learning rate.
-    pub lr: f64,
-    /// Mesh resolution of the shapes (m).
-    pub cell_m: f64,
-    /// The encoder's architecture.
-    pub encoder: VnEncoderConfig,
-    /// The seed of every random choice.
-    pub seed: u64,
-}
-
-impl Default for PretrainConfig {
-    fn default() -> Self {
-        PretrainConfig {
-            train_shapes: 12,
-            test_shapes: 2,
-            views: 4,
-            points: 256,
-            samples: 2048,
-            samples_per_step: 512,
-            batch: 4,
-            steps: 200,
-            lr: 1e-3,
-            cell_m: crate::objects::DEFAULT_CELL_M,
-            encoder: VnEncoderConfig::default(),
-            seed: 0,
-        }
-    }
-}
-
 /// One view of a shape with its occupancy samples, in the cloud's mean frame.
 #[derive(Debug, Clone)]
 struct OccupancyView {
@@ -135,7 +83,8 @@ fn make_views(mesh: &TriMesh, config: &PretrainConfig, seed: u64) -> Result<Vec<
     let radius = mesh.vertices.iter().map(|v| (v - centroid).norm()).fold(0.0, f64::max) * 1.1;
     let opts = ViewOptions { views: config.views, points: config.points, noise_m: 0.001 };
     let views = render_views(mesh, &opts, seed)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
+    let mut rng =
+        crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::OccupancyQueries);
     let noise = Normal::new(0.0, 0.005).expect("valid");
     views
         .iter()
@@ -174,23 +123,6 @@ fn make_views(mesh: &TriMesh, config: &PretrainConfig, seed: u64) -> Result<Vec<
         .collect()
 }
 
-/// What pretraining measured.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PretrainReport {
-    /// The settings.
-    pub config: PretrainConfig,
-    /// Mean binary cross-entropy of the last 20 steps.
-    pub final_loss: f64,
-    /// IoU of predicted and true occupancy on the held-out shapes, per family, and their mean.
-    pub test_iou: Vec<(String, f64)>,
-    /// Mean test IoU.
-    pub mean_test_iou: f64,
-    /// Wall-clock seconds.
-    pub seconds: f64,
-    /// SHA-256 of encoder.safetensors.
-    pub sha256: String,
-}
-
 /// Mean binary cross-entropy of logits against 0/1 targets, stable for large |logits|.
 pub fn bce_with_logits(logits: &Tensor, target: &Tensor) -> candle_core::Result<Tensor> {
     // max(x, 0) - x y + ln(1 + e^-|x|)
@@ -198,33 +130,23 @@ pub fn bce_with_logits(logits: &Tensor, target: &Tensor) -> candle_core::Result<
     loss.mean_all()
 }
 
-/// Pretrains a VN encoder with an occupancy decoder on bottles, bowls and mugs, and writes
-/// `dir/encoder.safetensors` and `dir/encoder.json`. `on_step(step, loss)` reports.
-pub fn pretrain_encoder(
-    config: &PretrainConfig,
-    dir: impl AsRef<Path>,
-    on_step: &mut dyn FnMut(usize, f64),
-) -> Result<PretrainReport> {
-    let start = std::time::Instant::now();
-    let dir = dir.as_ref();
-    if config.batch == 0 || config.steps == 0 || config.train_shapes == 0 || config.samples_per_step == 0 {
-        return Err(Error::invalid(
-            "pretraining config",
-            "batch, steps, shapes and samples must be at least 1",
-        ));
-    }
-    let device = super::default_device()?;
-    let families = [Family::Bottle, Family::Bowl, Family::Mug];
+/// The pretraining clouds: every view of the training shapes, and the held-out shapes' views
+/// by family.
+type PretrainViews = (Vec<OccupancyView>, Vec<(String, Vec<OccupancyView>)>);
+
+/// The views pretraining learns from and is tested on: `train_shapes` shapes of each family
+/// (seeds 0..), then `test_shapes` held out.
+fn pretraining_views(config: &PretrainConfig) -> Result<PretrainViews> {
     let mut train_views = Vec::new();
     let mut test_views: Vec<(String, Vec<OccupancyView>)> = Vec::new();
-    for family in families {
+    for family in [Family::Bottle, Family::Bowl, Family::Mug] {
         for s in 0..config.train_shapes + config.test_shapes {
             let seed = s as u64;
             let mesh = make_mesh(&family.sample(seed), config.cell_m)?;
             let views = make_views(
                 &mesh,
                 config,
-                config.seed.wrapping_mul(1000).wrapping_add(seed.wrapping_mul(7).wrapping_add(family as u64)),
+                crate::geometry::random::pretrain_shape_seed(config.seed, seed, family as u64),
             )?;
             if s < config.train_shapes {
                 train_views.extend(views);
@@ -233,16 +155,34 @@ pub fn pretrain_encoder(
             }
         }
     }
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
-    let encoder = VnEncoder::new(config.encoder, vb.pp("encoder"))?;
-    let decoder = OccupancyDecoder::new(config.encoder.latent, 256, vb.pp("decoder"))?;
-    seeded_init(&varmap, "decoder.", config.seed)?;
-    seeded_init_kaiming(&varmap, "encoder.", config.seed)?;
-    let mut adam = Adam::new(named_vars(&varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let k = config.encoder.k.min(config.points);
-    let forward = |views: &[&OccupancyView], picks: &[Vec<usize>]| -> Result<(Tensor, Tensor)> {
+    Ok((train_views, test_views))
+}
+
+/// An encoder and an occupancy decoder being fitted, and the device they live on.
+struct Occupancy {
+    varmap: VarMap,
+    encoder: VnEncoder,
+    decoder: OccupancyDecoder,
+    device: Device,
+    k: usize,
+}
+
+impl Occupancy {
+    /// Fresh networks initialised from the seed.
+    fn new(config: &PretrainConfig) -> Result<Self> {
+        let device = super::default_device()?;
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
+        let encoder = VnEncoder::new(config.encoder, vb.pp("encoder"))?;
+        let decoder = OccupancyDecoder::new(config.encoder.latent, 256, vb.pp("decoder"))?;
+        seeded_init(&varmap, "decoder.", config.seed)?;
+        seeded_init_kaiming(&varmap, "encoder.", config.seed)?;
+        Ok(Occupancy { varmap, encoder, decoder, device, k: config.encoder.k.min(config.points) })
+    }
+
+    /// Logits and labels of the samples `picks` of each view.
+    fn forward(&self, views: &[&OccupancyView], picks: &[Vec<usize>]) -> Result<(Tensor, Tensor)> {
+        let (device, k) = (&self.device, self.k);
         let n = views[0].cloud_len;
         if views.iter().any(|v| v.cloud_len != n) {
             return Err(Error::invalid(
@@ -252,96 +192,105 @@ pub fn pretrain_encoder(
         }
         let edges: Vec<f32> = views.iter().flat_map(|v| v.edges.iter().copied()).collect();
         let edges =
-            Tensor::from_vec(edges, (views.len(), 3, 3, n * k), &device).map_err(candle_err("edges"))?;
+            Tensor::from_vec(edges, (views.len(), 3, 3, n * k), device).map_err(candle_err("edges"))?;
         let t = picks[0].len();
         let pts: Vec<f32> =
             views.iter().zip(picks).flat_map(|(v, p)| p.iter().flat_map(|&i| v.points[i])).collect();
         let lab: Vec<f32> =
             views.iter().zip(picks).flat_map(|(v, p)| p.iter().map(|&i| v.inside[i])).collect();
-        let pts = Tensor::from_vec(pts, (views.len(), t, 3), &device).map_err(candle_err("points"))?;
-        let lab = Tensor::from_vec(lab, (views.len(), t), &device).map_err(candle_err("labels"))?;
-        let latent = encoder.forward_edges(&edges).map_err(candle_err("encoder"))?;
-        let logits = decoder.forward(&latent, &pts).map_err(candle_err("decoder"))?;
+        let pts = Tensor::from_vec(pts, (views.len(), t, 3), device).map_err(candle_err("points"))?;
+        let lab = Tensor::from_vec(lab, (views.len(), t), device).map_err(candle_err("labels"))?;
+        let latent = self.encoder.forward_edges(&edges).map_err(candle_err("encoder"))?;
+        let logits = self.decoder.forward(&latent, &pts).map_err(candle_err("decoder"))?;
         Ok((logits, lab))
-    };
-    let mut recent = Vec::new();
-    for step in 1..=config.steps {
-        let views: Vec<&OccupancyView> =
-            (0..config.batch).map(|_| &train_views[rng.random_range(0..train_views.len())]).collect();
-        let picks: Vec<Vec<usize>> = views
-            .iter()
-            .map(|v| (0..config.samples_per_step).map(|_| rng.random_range(0..v.points.len())).collect())
-            .collect();
-        let (logits, lab) = forward(&views, &picks)?;
-        let loss = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
-        let value = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
-        if !value.is_finite() {
-            return Err(Error::invalid(
-                format!("encoder pretraining at step {step}"),
-                format!("the loss is {value}"),
-            ));
-        }
-        let grads = loss.backward().map_err(candle_err("backward"))?;
-        adam.step(&grads)?;
-        recent.push(value);
-        on_step(step, value);
     }
-    let tail = &recent[recent.len().saturating_sub(20)..];
-    let final_loss = tail.iter().sum::<f64>() / tail.len() as f64;
-    let mut test_iou: Vec<(String, f64)> = Vec::new();
-    for (family, views) in &test_views {
-        let (mut inter, mut union) = (0usize, 0usize);
-        for v in views {
-            let idx: Vec<usize> = (0..v.points.len()).step_by(2).collect(); // the uniform samples
-            let (logits, lab) = forward(&[v], &[idx])?;
-            let l: Vec<f32> = logits.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("logits"))?;
-            let y: Vec<f32> = lab.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("labels"))?;
-            for (p, t) in l.iter().zip(&y) {
-                let (pred, truth) = (*p > 0.0, *t > 0.5);
-                inter += usize::from(pred && truth);
-                union += usize::from(pred || truth);
+
+    /// `config.steps` Adam steps on random batches of `train`; the mean loss of the last 20.
+    fn fit(
+        &self,
+        config: &PretrainConfig,
+        train: &[OccupancyView],
+        on_step: &mut dyn FnMut(usize, f64),
+    ) -> Result<f64> {
+        let mut adam =
+            Adam::new(named_vars(&self.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
+        let mut rng = crate::geometry::random::stream_rng(config.seed, crate::geometry::random::Stream::Main);
+        let mut recent = Vec::new();
+        for step in 1..=config.steps {
+            let views: Vec<&OccupancyView> =
+                (0..config.batch).map(|_| &train[rng.random_range(0..train.len())]).collect();
+            let picks: Vec<Vec<usize>> = views
+                .iter()
+                .map(|v| (0..config.samples_per_step).map(|_| rng.random_range(0..v.points.len())).collect())
+                .collect();
+            let (logits, lab) = self.forward(&views, &picks)?;
+            let loss = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
+            let value = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+            if !value.is_finite() {
+                return Err(Error::Diverged {
+                    detail: format!("encoder pretraining at step {step}: the loss is {value}"),
+                });
+            }
+            let grads = loss.backward().map_err(candle_err("backward"))?;
+            adam.step(&grads)?;
+            recent.push(value);
+            on_step(step, value);
+        }
+        let tail = &recent[recent.len().saturating_sub(20)..];
+        Ok(tail.iter().sum::<f64>() / tail.len() as f64)
+    }
+
+    /// IoU of predicted (logit > 0) and true occupancy on the uniform samples of each family's
+    /// held-out views.
+    fn test_iou(&self, test: &[(String, Vec<OccupancyView>)]) -> Result<Vec<(String, f64)>> {
+        let mut test_iou: Vec<(String, f64)> = Vec::new();
+        for (family, views) in test {
+            let (mut inter, mut union) = (0usize, 0usize);
+            for v in views {
+                let idx: Vec<usize> = (0..v.points.len()).step_by(2).collect(); // the uniform samples
+                let (logits, lab) = self.forward(&[v], &[idx])?;
+                let l: Vec<f32> =
+                    logits.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("logits"))?;
+                let y: Vec<f32> =
+                    lab.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("labels"))?;
+                for (p, t) in l.iter().zip(&y) {
+                    let (pred, truth) = (*p > 0.0, *t > 0.5);
+                    inter += usize::from(pred && truth);
+                    union += usize::from(pred || truth);
+                }
+            }
+            let iou = if union == 0 { 1.0 } else { inter as f64 / union as f64 };
+            match test_iou.iter_mut().find(|(f, _)| f == family) {
+                Some(e) => e.1 = 0.5 * (e.1 + iou),
+                None => test_iou.push((family.clone(), iou)),
             }
         }
-        let iou = if union == 0 { 1.0 } else { inter as f64 / union as f64 };
-        match test_iou.iter_mut().find(|(f, _)| f == family) {
-            Some(e) => e.1 = 0.5 * (e.1 + iou),
-            None => test_iou.push((family.clone(), iou)),
-        }
+        Ok(test_iou)
     }
+}
+
+/// Pretrains a VN encoder with an occupancy decoder on bottles, bowls and mugs, and writes it
+/// into `dir` as a [`PretrainedEncoder`] (`encoder.safetensors`, then `encoder.json`).
+/// `on_step(step, loss)` reports.
+pub fn pretrain_encoder(
+    config: &PretrainConfig,
+    dir: impl AsRef<Path>,
+    on_step: &mut dyn FnMut(usize, f64),
+) -> Result<PretrainReport> {
+    let start = std::time::Instant::now();
+    config.check()?;
+    let (train_views, test_views) = pretraining_views(config)?;
+    let nets = Occupancy::new(config)?;
+    let final_loss = nets.fit(config, &train_views, on_step)?;
+    let test_iou = nets.test_iou(&test_views)?;
     let mean_test_iou = test_iou.iter().map(|x| x.1).sum::<f64>() / test_iou.len().max(1) as f64;
-    let tensors: HashMap<String, Tensor> = named_vars(&varmap)
-        .into_iter()
-        .filter(|(n, _)| n.starts_with("encoder."))
-        .map(|(n, v)| (n, v.as_tensor().clone()))
-        .collect();
-    save_tensors(dir.join("encoder.safetensors"), &tensors)?;
     let report = PretrainReport {
         config: *config,
         final_loss,
         test_iou,
         mean_test_iou,
         seconds: start.elapsed().as_secs_f64(),
-        sha256: file_sha256(dir.join("encoder.safetensors"))?,
+        sha256: String::new(),
     };
-    write_json(dir.join("encoder.json"), &report)?;
-    Ok(report)
-}
-
-/// Loads an encoder written by [`pretrain_encoder`]: the encoder and its tensors' hash.
-pub fn load_encoder(dir: impl AsRef<Path>, device: &Device) -> Result<(VnEncoder, String)> {
-    let dir = dir.as_ref();
-    let report: PretrainReport = read_json(dir.join("encoder.json"))?;
-    let weights = dir.join("encoder.safetensors");
-    let sha = crate::io::verify_file_sha256(&weights, &report.sha256, "encoder tensors", "sha256")?;
-    let tensors = load_tensors(&weights, device)?;
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DTYPE, device);
-    let encoder = VnEncoder::new(report.config.encoder, vb.pp("encoder"))?;
-    for (name, var) in named_vars(&varmap) {
-        let value = tensors
-            .get(&name)
-            .ok_or_else(|| Error::invalid("encoder checkpoint", format!("has no {name}")))?;
-        var.set(value).map_err(candle_err(&name))?;
-    }
-    Ok((encoder, sha))
+    PretrainedEncoder::save(dir, &nets.varmap, report)
 }

@@ -17,9 +17,8 @@ use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use polars::prelude::{Column, DataFrame, NamedFrom, Series};
+use rand::Rng;
 use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 use super::adam::Adam;
 use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig, TrainEngine};
@@ -28,7 +27,7 @@ use super::fused::FusedNgdf;
 use super::init::seeded_init;
 use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
 use super::vn::DTYPE;
-use crate::dataset::LoadedSet;
+use crate::dataset::TrainingSet;
 use crate::geometry::Pose;
 use crate::geometry::grasp::{N_CONTROL_POINTS, control_point_distances};
 use crate::geometry::pose::to_pos_quat_wxyz;
@@ -67,7 +66,7 @@ pub struct TrainObject {
 /// ones: they are farthest-point ordered) and splits its samples.
 pub fn prepare_object(
     dir: &Path,
-    set: &LoadedSet,
+    set: &TrainingSet,
     encoder: &dyn ShapeEncoder,
     points: usize,
 ) -> Result<TrainObject> {
@@ -331,7 +330,9 @@ impl Trainer {
             config.engine = TrainEngine::Reference;
         }
         let engine = match config.engine {
-            TrainEngine::Reference => Engine::Reference(Adam::new(named_vars(&varmap), config.adam)?, None),
+            TrainEngine::Reference => {
+                Engine::Reference(Adam::new(super::named_vars(&varmap), config.adam)?, None)
+            }
             TrainEngine::Fused => Engine::Fused(Box::new(FusedNgdf::new(arch, &varmap, config.adam)?)),
         };
         Ok(Trainer {
@@ -347,7 +348,7 @@ impl Trainer {
     /// the folder was made with other settings or data than `config` and `data`.
     pub fn resume(dir: impl AsRef<Path>, data: &[DataRef], config: &TrainConfig) -> Result<Self> {
         let device = super::default_device()?;
-        let (ckpt, tensors) = NgdfCheckpoint::load(&dir, &device)?;
+        let (ckpt, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
         if ckpt.data != data || ckpt.train.seed != config.seed || ckpt.train.batch != config.batch {
             return Err(Error::invalid(
                 format!("checkpoint {}", dir.as_ref().display()),
@@ -355,7 +356,7 @@ impl Trainer {
             ));
         }
         let mut t = Trainer::new(ckpt.architecture, ckpt.encoder.clone(), ckpt.data.clone(), *config)?;
-        for (name, var) in named_vars(&t.varmap) {
+        for (name, var) in super::named_vars(&t.varmap) {
             let value =
                 tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
             var.set(value).map_err(candle_err(&name))?;
@@ -385,7 +386,7 @@ impl Trainer {
     /// The weights and Adam's state, named.
     pub fn tensors(&self) -> Result<std::collections::HashMap<String, Tensor>> {
         let mut out = self.engine.state()?;
-        for (name, var) in named_vars(&self.varmap) {
+        for (name, var) in super::named_vars(&self.varmap) {
             out.insert(name, var.as_tensor().clone());
         }
         Ok(out)
@@ -504,8 +505,10 @@ impl Trainer {
             let epoch = self.checkpoint.epoch + 1;
             // Each epoch draws from its own stream: a run resumed at an epoch boundary repeats
             // what the uninterrupted run would have done.
-            let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-            rng.set_stream(100 + epoch as u64);
+            let mut rng = crate::geometry::random::stream_rng(
+                config.seed,
+                crate::geometry::random::Stream::EpochOrder(epoch as u64),
+            );
             let mut order: Vec<(usize, usize)> = objects
                 .iter()
                 .enumerate()
@@ -545,14 +548,13 @@ impl Trainer {
                 let value = self.forward_loss(input, label, chunk.len())?;
                 let diverged = reference.is_some_and(|r| value > config.divergence_factor * r);
                 if !value.is_finite() || diverged {
-                    return Err(Error::invalid(
-                        format!("training at step {step} (epoch {epoch})"),
-                        format!(
-                            "the loss is {value} ({}); training stopped, the last good checkpoint (epoch {}) is intact; try a lower learning rate",
-                            if diverged { "diverged" } else { "not finite" },
+                    return Err(Error::Diverged {
+                        detail: format!(
+                            "at step {step} (epoch {epoch}) the loss is {value} ({}); training stopped, the last good checkpoint (epoch {}) is intact; try a lower learning rate",
+                            if diverged { "above the limit" } else { "not finite" },
                             self.checkpoint.epoch
                         ),
-                    ));
+                    });
                 }
                 self.backward_step()?;
                 window_loss += value * chunk.len() as f64;
@@ -603,12 +605,4 @@ impl Trainer {
             seconds: start.elapsed().as_secs_f64(),
         })
     }
-}
-
-/// The variables of a varmap, with their names.
-pub fn named_vars(varmap: &VarMap) -> Vec<(String, candle_core::Var)> {
-    let data = varmap.data().lock().expect("varmap lock");
-    let mut v: Vec<(String, candle_core::Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    v
 }

@@ -518,7 +518,7 @@ mod tests {
         data.extend(edge_features(&points.iter().rev().map(|p| [p[1], p[2], -p[0]]).collect::<Vec<_>>(), k));
         let edges = Tensor::from_vec(data, (2, 3, 3, 40 * k), &Device::Cpu).unwrap();
         let target = Tensor::randn(0f32, 1.0, (2, 16, 3, 40), &Device::Cpu).unwrap();
-        let vars: Vec<(String, Var)> = crate::model::train::named_vars(&varmap);
+        let vars: Vec<(String, Var)> = crate::model::named_vars(&varmap);
         let loss = |out: &Tensor| (out * &target).unwrap().sum_all().unwrap();
         let mut reference = layer.clone();
         reference.set_fused(false);

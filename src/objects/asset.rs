@@ -6,7 +6,6 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use super::decompose::{CoverReport, DecomposeOptions, decompose};
 use super::family::ShapeParams;
@@ -14,7 +13,7 @@ use super::import::{ImportOptions, ImportReport, SourceFrame, import_mesh, read_
 use super::mesh::TriMesh;
 use super::mjcf::{MassProperties, ObjectPhysics, object_mjcf};
 use crate::geometry::Pose;
-use crate::io::write_atomic;
+use crate::io::{Artifact, Listed, Manifest, artifact, sha256_hex};
 use crate::{Error, Result};
 
 /// Where an object came from.
@@ -60,7 +59,7 @@ impl ObjectSource {
 
 /// The manifest of an asset folder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
+pub struct AssetManifest {
     /// The asset's name (also its MuJoCo body name).
     pub name: String,
     /// Where it came from.
@@ -96,15 +95,11 @@ pub struct Manifest {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectAsset {
     /// The manifest.
-    pub manifest: Manifest,
+    pub manifest: AssetManifest,
     /// The watertight mesh, object frame.
     pub mesh: TriMesh,
     /// Convex parts for MuJoCo, object frame.
     pub parts: Vec<TriMesh>,
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 impl ObjectAsset {
@@ -127,7 +122,7 @@ impl ObjectAsset {
             .inertia_about_centroid(physics.mass_kg)
             .ok_or_else(|| Error::invalid(format!("object {name}"), "has no volume"))?;
         let source_to_object = Some(source.frame());
-        let manifest = Manifest {
+        let manifest = AssetManifest {
             name: name.to_string(),
             source_to_object,
             source,
@@ -179,57 +174,14 @@ impl ObjectAsset {
         Self::build(name, source, mesh, physics)
     }
 
-    /// Writes the asset into folder `dir` (created): mesh.obj, part_NNN.obj, manifest.json.
+    /// Writes the asset into folder `dir` (created): mesh.obj, part_NNN.obj, then manifest.json.
     pub fn save(&self, dir: impl AsRef<Path>) -> Result<PathBuf> {
         let dir = dir.as_ref();
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        write_atomic(dir.join("mesh.obj"), to_obj(&self.mesh).as_bytes())?;
+        artifact::write_file(dir, "mesh.obj", to_obj(&self.mesh).as_bytes())?;
         for (i, p) in self.parts.iter().enumerate() {
-            write_atomic(dir.join(format!("part_{i:03}.obj")), to_obj(p).as_bytes())?;
+            artifact::write_file(dir, &format!("part_{i:03}.obj"), to_obj(p).as_bytes())?;
         }
-        let json = serde_json::to_vec_pretty(&self.manifest)
-            .map_err(|e| Error::invalid("object manifest", e.to_string()))?;
-        let path = dir.join("manifest.json");
-        write_atomic(&path, &json)?;
-        Ok(path)
-    }
-
-    /// Reads an asset folder written by [`ObjectAsset::save`] (coordinates come back in the
-    /// files' single precision). An error if mesh.obj or a convex part is not the one the
-    /// manifest describes.
-    pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
-        let dir = dir.as_ref();
-        let path = dir.join("manifest.json");
-        let text = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-        let manifest: Manifest = serde_json::from_slice(&text)
-            .map_err(|e| Error::invalid(format!("manifest {}", path.display()), e.to_string()))?;
-        let read = |name: &str| read_mesh_file(dir.join(name));
-        let mesh_bytes =
-            std::fs::read(dir.join("mesh.obj")).map_err(|e| Error::io(dir.join("mesh.obj"), e))?;
-        if sha256_hex(&mesh_bytes) != manifest.mesh_sha256 {
-            return Err(Error::invalid(
-                format!("object asset {}", dir.display()),
-                "mesh.obj does not match the manifest's mesh_sha256 (edited or half-written)",
-            ));
-        }
-        let mesh = read("mesh.obj")?;
-        let parts = (0..manifest.decomposition.1.parts)
-            .map(|i| {
-                let name = format!("part_{i:03}.obj");
-                if let Some(expected) = manifest.parts_sha256.get(i) {
-                    let file = dir.join(&name);
-                    let bytes = std::fs::read(&file).map_err(|e| Error::io(&file, e))?;
-                    if sha256_hex(&bytes) != *expected {
-                        return Err(Error::invalid(
-                            format!("object asset {}", dir.display()),
-                            format!("{name} does not match the manifest's parts_sha256 (edited, swapped or half-written)"),
-                        ));
-                    }
-                }
-                read(&name)
-            })
-            .collect::<Result<_>>()?;
-        Ok(ObjectAsset { manifest, mesh, parts })
+        artifact::write_manifest(dir, &self.manifest)
     }
 
     /// The transform from the source file's frame to the object frame (see [`SourceFrame`]).
@@ -242,5 +194,40 @@ impl ObjectAsset {
         let mass =
             MassProperties { centre_m: self.manifest.centroid_m, inertia_kg_m2: self.manifest.inertia_kg_m2 };
         object_mjcf(&self.manifest.name, &self.parts, &self.manifest.physics, Some(&mass), pose)
+    }
+}
+
+impl Manifest for AssetManifest {
+    const FILE: &'static str = "manifest.json";
+    const KIND: &'static str = "object asset";
+    /// The mesh and every convex part (a manifest from before the parts were hashed lists the
+    /// mesh alone).
+    fn files(&self) -> Vec<Listed> {
+        std::iter::once(Listed::new("mesh.obj", &self.mesh_sha256, "mesh_sha256"))
+            .chain(
+                self.parts_sha256
+                    .iter()
+                    .enumerate()
+                    .map(|(i, sha)| Listed::new(format!("part_{i:03}.obj"), sha, "parts_sha256")),
+            )
+            .collect()
+    }
+}
+
+impl Artifact for ObjectAsset {
+    type Manifest = AssetManifest;
+
+    /// Reads an asset folder written by [`ObjectAsset::save`] (coordinates come back in the
+    /// files' single precision). An error if mesh.obj or a convex part is not the one the
+    /// manifest describes.
+    fn load(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let manifest: AssetManifest = artifact::read_manifest(dir)?;
+        let read = |name: &str| read_mesh_file(dir.join(name));
+        let mesh = read("mesh.obj")?;
+        let parts = (0..manifest.decomposition.1.parts)
+            .map(|i| read(&format!("part_{i:03}.obj")))
+            .collect::<Result<_>>()?;
+        Ok(ObjectAsset { manifest, mesh, parts })
     }
 }

@@ -5,8 +5,7 @@
 //! [`super::mesher`]; the parameter ranges keep a graspable feature (a bottle's body, a bowl's
 //! wall or rim, a mug's wall or handle) narrower than the Panda's 0.08 m jaw.
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::shape_sdf::{Revolved, torus_xz};
@@ -39,8 +38,10 @@ impl Family {
     /// Draws a member's parameters from `seed`.
     pub fn sample(self, seed: u64) -> ShapeParams {
         // The family is mixed into the stream so bottle 7 and mug 7 are unrelated draws.
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(self as u64 + 1));
+        let mut rng = crate::geometry::random::stream_rng(
+            seed,
+            crate::geometry::random::Stream::Shape { family: self as u64 },
+        );
         match self {
             Family::Bottle => ShapeParams::Bottle(BottleParams {
                 body_radius_m: rng.random_range(0.025..0.038),

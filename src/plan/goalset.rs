@@ -7,9 +7,7 @@
 use std::time::Instant;
 
 use nalgebra::{DMatrix, SMatrix};
-use rand::SeedableRng;
 use rand::seq::IndexedRandom;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerConfig, PlanningScene, Workspace};
@@ -176,7 +174,7 @@ pub fn goal_set(
         }
     }
     if known && kept.len() > opts.max_goals {
-        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        let mut rng = crate::geometry::random::stream_rng(opts.seed, crate::geometry::random::Stream::Main);
         kept = kept.choose_multiple(&mut rng, opts.max_goals).cloned().collect();
     }
     Ok(kept)

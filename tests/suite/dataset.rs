@@ -2,12 +2,12 @@
 //! sharded training sets.
 
 use nalgebra::Point3;
-use ngdf::dataset::{GraspSet, NearGrasps, Search, TrainingSetSpec, ViewOptions, build_training_set};
+use ngdf::dataset::{GraspSet, NearGrasps, Search, TrainingSet, TrainingSetSpec, ViewOptions};
 use ngdf::geometry::grasp::{control_point_distances, flip_about_approach, grasp_distance};
 use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable, Positives};
 use ngdf::grasps::{GraspSource, ShakeParams};
-use ngdf::io::read_parquet;
+use ngdf::io::{Artifact, read_parquet};
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mjcf::ObjectPhysics;
@@ -104,11 +104,13 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     };
     let root = std::env::temp_dir().join(format!("ngdf-dataset-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let full = build_training_set(&asset, &table, &spec, root.join("full"), &mut |_, _| {}).unwrap();
+    let full = TrainingSet::build(&asset, &table, &spec, root.join("full"), &mut |_, _| {}).unwrap();
     // Filtered positives: successes (i % 3 != 0) with cosine -0.99 (even i).
     let filtered = (0..60).filter(|i| i % 3 != 0 && i % 2 == 0).count();
     assert_eq!(full.positives, filtered);
-    assert_eq!(full.files.len(), 3 + 3);
+    // Three shards, the positives, the evaluation queries, the views' points and their poses.
+    assert_eq!(full.files.len(), 3 + 4);
+    assert_eq!(full.files.last().unwrap().file, "views.json");
     let shard = read_parquet(root.join("full/queries_000.parquet")).unwrap();
     assert_eq!(shard.height(), 2000);
     let val = shard.column("val").unwrap().bool().unwrap().iter().filter(|v| *v == Some(true)).count();
@@ -117,37 +119,54 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     assert_eq!(pos.height(), 2 * filtered);
     assert!(pos.column("d0").unwrap().f32().unwrap().iter().all(|d| d == Some(0.0)));
 
+    // Every file that decides a result is vouched for: an edited view pose is refused by name.
+    let views_json = std::fs::read(root.join("full/views.json")).unwrap();
+    std::fs::write(
+        root.join("full/views.json"),
+        String::from_utf8_lossy(&views_json).replacen('1', "2", 1).as_bytes(),
+    )
+    .unwrap();
+    let err = TrainingSet::load(root.join("full")).unwrap_err().to_string();
+    assert!(err.contains("views.json") && err.contains("training set"), "{err}");
+    std::fs::write(root.join("full/views.json"), &views_json).unwrap();
+    TrainingSet::load(root.join("full")).unwrap();
+
     // A build killed after its first shard (here: the other files removed) resumes to the same bytes.
     let part = root.join("part");
-    build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
-    for f in
-        ["queries_001.parquet", "queries_002.parquet", "positives.parquet", "views.parquet", "manifest.json"]
-    {
+    TrainingSet::build(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    for f in [
+        "queries_001.parquet",
+        "queries_002.parquet",
+        "positives.parquet",
+        "views.parquet",
+        "views.json",
+        "manifest.json",
+    ] {
         std::fs::remove_file(part.join(f)).unwrap();
     }
-    let resumed = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    let resumed = TrainingSet::build(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
     assert_eq!(resumed, full);
     // A finished set rebuilt in place is checked, not re-blessed: a truncated shard, or one
     // shard copied over another, is refused by name, and nothing is rewritten.
     let manifest = std::fs::read(part.join("manifest.json")).unwrap();
     let shard = std::fs::read(part.join("queries_001.parquet")).unwrap();
     std::fs::write(part.join("queries_001.parquet"), &shard[..shard.len() / 2]).unwrap();
-    let err = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
+    let err = TrainingSet::build(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("queries_001.parquet") && err.contains("altered"), "{err}");
     std::fs::copy(part.join("queries_000.parquet"), part.join("queries_001.parquet")).unwrap();
-    let err = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
+    let err = TrainingSet::build(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("queries_001.parquet"), "{err}");
     assert_eq!(std::fs::read(part.join("manifest.json")).unwrap(), manifest);
     // A shard a killed build left without vouching for it (no progress record) is built again.
     std::fs::write(part.join("queries_001.parquet"), &shard).unwrap();
     std::fs::remove_file(part.join("manifest.json")).unwrap();
     std::fs::write(part.join("queries_002.parquet"), b"torn").unwrap();
-    let resumed = build_training_set(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
+    let resumed = TrainingSet::build(&asset, &table, &spec, &part, &mut |_, _| {}).unwrap();
     assert_eq!(resumed, full);
     assert!(!part.join("progress.json").exists());
     // Other parameters in the same folder are refused.
     let other = TrainingSetSpec { positives: Positives::All, ..spec };
-    let err = build_training_set(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();
+    let err = TrainingSet::build(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("other parameters"), "{err}");
 
     // Near-grasp queries start from training positives only: with no spread each one is a
@@ -156,7 +175,7 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     let small = TrainingSetSpec { queries: 2000, shard_rows: 2000, eval_queries: 10, ..spec };
     let labels = |spec: &TrainingSetSpec, name: &str| {
         let dir = root.join(name);
-        build_training_set(&asset, &table, spec, &dir, &mut |_, _| {}).unwrap();
+        TrainingSet::build(&asset, &table, spec, &dir, &mut |_, _| {}).unwrap();
         let q = read_parquet(dir.join("queries_000.parquet")).unwrap();
         let col =
             |c: &str| q.column(c).unwrap().f32().unwrap().iter().map(|v| v.unwrap()).collect::<Vec<_>>();
@@ -185,7 +204,7 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     let (near, _, _) = labels(&TrainingSetSpec { near_fraction: 0.5, ..small }, "near");
     assert!(mean(&near) < 0.75 * mean(&uniform), "near {} vs uniform {}", mean(&near), mean(&uniform));
     let bad = TrainingSetSpec { near_fraction: 1.5, ..small };
-    let err = build_training_set(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
+    let err = TrainingSet::build(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("near fraction"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
 }

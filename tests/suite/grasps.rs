@@ -9,6 +9,7 @@ use ngdf::grasps::{
     CandidateOptions, GraspOrigin, GraspSource, HandCollider, RelabelOutcome, RunOptions, ShakeParams,
     ShakeScene, Stage, finger_contacts, relabel, sample_candidates,
 };
+use ngdf::io::Artifact;
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::import::SourceFrame;

@@ -4,11 +4,12 @@
 use candle_core::{Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Point3, Vector3};
-use ngdf::dataset::{TrainingSetSpec, ViewOptions, build_training_set, load_training_set};
+use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
 use ngdf::geometry::Pose;
 use ngdf::geometry::random::{uniform_pose_in_ball, uniform_rotation};
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable};
 use ngdf::grasps::{GraspSource, ShakeParams};
+use ngdf::io::Artifact;
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
 use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder, VnEncoderConfig};
@@ -89,7 +90,7 @@ fn ngdf_network_overfits_a_tiny_batch() {
     let x = Tensor::from_vec(x, (32, 13), &candle_core::Device::Cpu).unwrap();
     let y = Tensor::from_vec(y, (32, 5), &candle_core::Device::Cpu).unwrap();
     let mut adam = ngdf::model::adam::Adam::new(
-        ngdf::model::train::named_vars(&varmap),
+        ngdf::model::named_vars(&varmap),
         AdamParams { lr: 1e-3, ..AdamParams::default() },
     )
     .unwrap();
@@ -140,12 +141,12 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
         ..TrainingSetSpec::default()
     };
     let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
-    build_training_set(&asset, &table, &spec, &dir, &mut |_, _| {}).unwrap();
+    TrainingSet::build(&asset, &table, &spec, &dir, &mut |_, _| {}).unwrap();
     dir
 }
 
 fn objects(dir: &std::path::Path) -> Vec<TrainObject> {
-    let set = load_training_set(dir).unwrap();
+    let set = TrainingSet::load(dir).unwrap();
     let enc = ConstantEncoder { channels: 2, device: candle_core::Device::Cpu };
     vec![prepare_object(dir, &set, &enc, 100).unwrap()]
 }
@@ -221,9 +222,9 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
     let field = model.for_cloud(&cloud).unwrap();
     // A constant-latent model answers for its own training set only.
-    let own = load_training_set(root.join("set")).unwrap();
+    let own = TrainingSet::load(root.join("set")).unwrap();
     model.check_trained_on(&own).unwrap();
-    let other = load_training_set(tiny_set_of(&root, "cylinder", TriMesh::cylinder(0.03, 0.1, 24))).unwrap();
+    let other = TrainingSet::load(tiny_set_of(&root, "cylinder", TriMesh::cylinder(0.03, 0.1, 24))).unwrap();
     let e = model.check_trained_on(&other).unwrap_err().to_string();
     assert!(e.contains("constant latent") && e.contains("cylinder"), "{e}");
     // An empty or non-finite cloud is refused, naming the point.
@@ -362,7 +363,7 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
         tiny_set_of(&root, "rod", TriMesh::cylinder(0.01, 0.12, 24)),
     ];
     let objs: Vec<TrainObject> =
-        dirs.iter().map(|d| prepare_object(d, &load_training_set(d).unwrap(), &enc, 100).unwrap()).collect();
+        dirs.iter().map(|d| prepare_object(d, &TrainingSet::load(d).unwrap(), &enc, 100).unwrap()).collect();
     // The encoder sees a box and a rod differently.
     let (a, b) = (&objs[0].views[0].latent, &objs[1].views[0].latent);
     let diff: f32 = a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();

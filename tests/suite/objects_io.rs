@@ -2,6 +2,7 @@
 
 use nalgebra::{Point3, Vector3};
 use ngdf::geometry::Pose;
+use ngdf::io::Artifact;
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::{ImportOptions, import_mesh, repair_mesh, to_obj, to_stl};

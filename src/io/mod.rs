@@ -1,5 +1,14 @@
 //! Files: atomic writes, so that a killed job never leaves a half-written artifact under its
-//! final name.
+//! final name; the artifact convention every stage's output folder follows ([`artifact`]); the
+//! one Parquet codec for tables of poses ([`table`]); folder locks ([`lock`]); the machine's
+//! memory, disk and CPU as the size checks and the records of measurements see them.
+
+pub mod artifact;
+pub mod lock;
+pub mod table;
+
+pub use artifact::{Artifact, Listed, Manifest};
+pub use lock::FolderLock;
 
 use std::io::Write;
 use std::path::Path;
@@ -30,15 +39,22 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Writes a table as Parquet (uncompressed: the build carries no codec) atomically.
-pub fn write_parquet(path: impl AsRef<Path>, df: &mut polars::prelude::DataFrame) -> Result<()> {
+/// A table as Parquet bytes (uncompressed: the build carries no codec); `what` names it in
+/// errors.
+pub fn parquet_bytes(df: &mut polars::prelude::DataFrame, what: &str) -> Result<Vec<u8>> {
     use polars::prelude::{ParquetCompression, ParquetWriter};
-    let path = path.as_ref();
     let mut bytes = Vec::new();
     ParquetWriter::new(&mut bytes)
         .with_compression(ParquetCompression::Uncompressed)
         .finish(df)
-        .map_err(|e| Error::invalid(format!("table for {}", path.display()), e.to_string()))?;
+        .map_err(Error::table(format!("table {what}")))?;
+    Ok(bytes)
+}
+
+/// Writes a table as Parquet atomically.
+pub fn write_parquet(path: impl AsRef<Path>, df: &mut polars::prelude::DataFrame) -> Result<()> {
+    let path = path.as_ref();
+    let bytes = parquet_bytes(df, &format!("for {}", path.display()))?;
     write_atomic(path, &bytes)
 }
 
@@ -47,9 +63,7 @@ pub fn read_parquet(path: impl AsRef<Path>) -> Result<polars::prelude::DataFrame
     use polars::prelude::{ParquetReader, SerReader};
     let path = path.as_ref();
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    ParquetReader::new(file)
-        .finish()
-        .map_err(|e| Error::invalid(format!("Parquet file {}", path.display()), e.to_string()))
+    ParquetReader::new(file).finish().map_err(Error::table(format!("Parquet file {}", path.display())))
 }
 
 /// SHA-256 of a file's bytes, as lower-case hex.
@@ -83,8 +97,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Writes `value` as pretty JSON atomically.
 pub fn write_json<T: serde::Serialize>(path: impl AsRef<Path>, value: &T) -> Result<()> {
     let path = path.as_ref();
-    let json = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::invalid(format!("JSON for {}", path.display()), e.to_string()))?;
+    let json =
+        serde_json::to_vec_pretty(value).map_err(Error::json(format!("JSON for {}", path.display())))?;
     write_atomic(path, &json)
 }
 
@@ -92,8 +106,7 @@ pub fn write_json<T: serde::Serialize>(path: impl AsRef<Path>, value: &T) -> Res
 pub fn read_json<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
     let path = path.as_ref();
     let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_slice(&text)
-        .map_err(|e| Error::invalid(format!("JSON file {}", path.display()), e.to_string()))
+    serde_json::from_slice(&text).map_err(Error::json(format!("JSON file {}", path.display())))
 }
 
 /// The CPU's model name (Linux: from /proc/cpuinfo), for the record of where a number was
@@ -158,85 +171,5 @@ pub fn check_disk(dir: &Path, what: &str, bytes: f64) -> Result<()> {
             ),
         )),
         _ => Ok(()),
-    }
-}
-
-/// An exclusive hold on a folder that a long job writes (its `.lock` file, locked with the
-/// operating system's advisory lock): a second job on the same folder is refused at once, not
-/// left to interleave its files with the first's. Released when dropped (or when the process
-/// dies, however it dies).
-#[derive(Debug)]
-pub struct FolderLock {
-    _file: std::fs::File,
-}
-
-impl FolderLock {
-    /// Creates `dir` if needed and takes its lock; an error naming it if another process holds
-    /// it. With the lock held no other writer is alive there, so the temporary files a killed job
-    /// left (`NAME.tmpPID`, `NAME.newPID`) are removed.
-    pub fn acquire(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let path = dir.join(".lock");
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .map_err(|e| Error::io(&path, e))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(Error::invalid(
-                    format!("folder {}", dir.display()),
-                    "is being written by another process (its .lock is held); wait for it, or choose another folder",
-                ));
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&path, e)),
-        }
-        remove_stale_temporaries(dir);
-        Ok(FolderLock { _file: file })
-    }
-}
-
-/// Whether `name` is one of the toolkit's temporary names: `X.tmpPID` or `X.newPID`.
-fn is_temporary(name: &str) -> bool {
-    [".tmp", ".new"].iter().any(|tag| {
-        name.rfind(tag).is_some_and(|i| {
-            let digits = &name[i + tag.len()..];
-            !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
-        })
-    })
-}
-
-fn remove_stale_temporaries(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for entry in entries.flatten() {
-        if entry.file_name().to_str().is_some_and(is_temporary) && entry.path().is_file() {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_locked_folder_refuses_a_second_writer_and_its_stale_temporaries_go() {
-        let dir = std::env::temp_dir().join(format!("ngdf-lock-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(dir.join("queries_000.parquet.tmp29707"), b"torn").unwrap();
-        std::fs::write(dir.join("keep.tmp"), b"not ours").unwrap();
-        let first = FolderLock::acquire(&dir).unwrap();
-        assert!(!dir.join("queries_000.parquet.tmp29707").exists() && dir.join("keep.tmp").exists());
-        let e = FolderLock::acquire(&dir).unwrap_err().to_string();
-        assert!(e.contains("another process") && e.contains(&dir.display().to_string()), "{e}");
-        drop(first);
-        FolderLock::acquire(&dir).unwrap();
-        assert!(
-            is_temporary("model.safetensors.new123") && !is_temporary("a.tmpx1") && !is_temporary("b.new")
-        );
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,0 +1,145 @@
+//! A training run as every front end starts it (the CLI's `ngdf model train`, the pipeline, the
+//! experiment programs, the notebooks): the policy that decides a run beyond its numbers lives
+//! here, once. The encoder: a pretrained one when given, else a constant latent of
+//! [`CONSTANT_LATENT_CHANNELS`] (one object only: a constant cannot tell objects apart). The
+//! rotation augmentation: [`AUGMENT_WITH_ENCODER`] with a shape encoder, none with a constant
+//! latent (it cannot turn with the cloud). Each view's cloud: its first [`CLOUD_POINTS`] points
+//! (farthest-point ordered). A new run, or the continuation of the checkpoint in the folder.
+
+use std::path::{Path, PathBuf};
+
+use super::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
+use super::encoder::{ConstantEncoder, ShapeEncoder};
+use super::ngdf::NgdfConfig;
+use super::pretrained::PretrainedEncoder;
+use super::train::{TrainObject, TrainReport, Trainer, prepare_object};
+use crate::dataset::TrainingSet;
+use crate::io::artifact;
+use crate::{Error, Result};
+
+/// The channels of the constant latent of a single-object field (its latent is 3 x this).
+pub const CONSTANT_LATENT_CHANNELS: usize = 256;
+
+/// The share of samples turned by a random rotation when a shape encoder sees the cloud.
+pub const AUGMENT_WITH_ENCODER: f64 = 0.7;
+
+/// The points of each training view's cloud the encoder sees.
+pub const CLOUD_POINTS: usize = 1500;
+
+/// How a run treats a checkpoint already in its folder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// A new run (its first checkpoint replaces any there).
+    New,
+    /// Continue the checkpoint there (an error if there is none, or it is another run's).
+    Resume,
+    /// Continue the checkpoint there if there is one, else start: the pipeline's cache. A
+    /// checkpoint there that is corrupt or another run's is an error, never silently replaced.
+    ResumeOrNew,
+}
+
+/// Everything that decides a training run, as a researcher states it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainingRun {
+    /// The pretrained encoder's folder; `None`: a constant latent (one object).
+    pub encoder: Option<PathBuf>,
+    /// Hidden layers of the NGDF.
+    pub layers: usize,
+    /// Their width.
+    pub hidden: usize,
+    /// The optimisation (its `augment_prob` is set by the encoder rule above).
+    pub config: TrainConfig,
+}
+
+/// A run ready to train: the trainer (fresh or resumed) and its objects' prepared samples.
+pub struct PreparedRun {
+    /// The network, its optimiser and its checkpoint's description.
+    pub trainer: Trainer,
+    /// The objects, their views encoded.
+    pub objects: Vec<TrainObject>,
+    config: TrainConfig,
+}
+
+impl TrainingRun {
+    /// The run's training settings after the augmentation rule.
+    pub fn config(&self) -> TrainConfig {
+        let augment_prob = if self.encoder.is_some() { AUGMENT_WITH_ENCODER } else { 0.0 };
+        TrainConfig { augment_prob, ..self.config }
+    }
+
+    /// Loads the encoder, encodes the sets' views and makes (or resumes, per `start`) the
+    /// trainer whose checkpoints go to `out`. `sets`: each training set's folder and contents.
+    pub fn prepare(&self, sets: &[(&Path, &TrainingSet)], out: &Path, start: Start) -> Result<PreparedRun> {
+        if sets.is_empty() {
+            return Err(Error::invalid("training run", "has no training set"));
+        }
+        let device = super::default_device()?;
+        let (encoder, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &self.encoder {
+            Some(dir) => {
+                let pretrained = PretrainedEncoder::load_on(dir, &device)?;
+                let config = pretrained.encoder.config();
+                let spec = EncoderSpec::Vn {
+                    config,
+                    path: dir.display().to_string(),
+                    sha256: pretrained.report.sha256,
+                };
+                (Box::new(pretrained.encoder), spec)
+            }
+            None => {
+                if sets.len() > 1 {
+                    return Err(Error::invalid(
+                        "training run",
+                        format!(
+                            "has {} training sets and no shape encoder: a constant latent cannot tell objects apart (give a pretrained encoder)",
+                            sets.len()
+                        ),
+                    ));
+                }
+                let channels = CONSTANT_LATENT_CHANNELS;
+                (
+                    Box::new(ConstantEncoder { channels, device: device.clone() }),
+                    EncoderSpec::Constant { channels },
+                )
+            }
+        };
+        let objects = sets
+            .iter()
+            .map(|(dir, set)| prepare_object(dir, set, encoder.as_ref(), CLOUD_POINTS))
+            .collect::<Result<Vec<_>>>()?;
+        let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();
+        let config = self.config();
+        let arch = NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 3 * spec.channels() };
+        let resume = match start {
+            Start::New => false,
+            Start::Resume => true,
+            Start::ResumeOrNew => artifact::is_present::<NgdfCheckpoint>(out),
+        };
+        let trainer = if resume {
+            Trainer::resume(out, &refs, &config)?
+        } else {
+            Trainer::new(arch, spec, refs, config)?
+        };
+        Ok(PreparedRun { trainer, objects, config })
+    }
+}
+
+impl PreparedRun {
+    /// Optimiser steps in one epoch.
+    pub fn steps_per_epoch(&self) -> usize {
+        self.config
+            .epoch_samples
+            .unwrap_or(self.objects.iter().map(|o| o.train.len()).sum())
+            .div_ceil(self.config.batch)
+    }
+
+    /// Trains to the configured epochs, checkpointing into `out` after each;
+    /// `on_step(step, loss)` and `on_epoch(epoch, validation loss)` report.
+    pub fn train(
+        mut self,
+        out: &Path,
+        on_step: &mut dyn FnMut(u64, f64),
+        on_epoch: &mut dyn FnMut(usize, f64),
+    ) -> Result<TrainReport> {
+        self.trainer.train(&self.objects, out, on_step, on_epoch)
+    }
+}
