@@ -83,7 +83,7 @@ fn main() {
     let grid = SdfGrid::from_mesh(&asset.mesh, &SdfGridOptions { cell_m: Some(0.005), padding_m: Some(0.2) })
         .expect("grid");
     let chain = Panda::hand_chain().expect("chain");
-    let spheres = ngdf::sim::panda::collision_spheres(&chain).expect("spheres");
+    let spheres = ngdf::sim::arm::collision_spheres(&chain).expect("spheres");
     let scene = PlanningScene {
         chain: &chain,
         spheres: &spheres,

@@ -73,9 +73,15 @@ fn main() -> anyhow::Result<()> {
             let filtered = positives == Positives::Filtered;
             let label = if filtered { "filtered" } else { "unfiltered" };
             let entity = format!("{}/{label}", asset.manifest.name);
-            ngdf::log::object::log_object(rec.stream(), &format!("{entity}/object"), &asset.mesh, &[])?;
-            rec.stream().log(format!("{entity}/object"), &ngdf::log::transform(&object_pose))?;
-            ngdf::log::levelset::log_paths(rec.stream(), &format!("{entity}/levelset"), &paths)?;
+            let scene = ngdf::log::levelset::LevelSetScene {
+                mesh: &asset.mesh,
+                object_pose,
+                cloud: &set.views[0].1,
+                paths: &paths,
+                closest: None,
+                slice: None,
+            };
+            ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
             println!(
                 "{} {label}: clean {}, raw {}",
                 asset.manifest.name, report.clean_success, report.success

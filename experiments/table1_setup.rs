@@ -87,8 +87,6 @@ pub fn artifacts(config: &Config, family: Family, positives: Positives) -> anyho
         epoch_samples: Some(config.epoch_samples),
         batch: config.batch,
         adam: AdamParams { lr: config.lr, ..AdamParams::default() },
-        // One object, a constant latent: the rotation augmentation has nothing to carry it.
-        augment_prob: 0.0,
         schedule: if config.lr_final_fraction < 1.0 {
             LrSchedule::Cosine { final_fraction: config.lr_final_fraction }
         } else {

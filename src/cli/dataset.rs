@@ -34,7 +34,7 @@ enum Command {
         #[arg(long, default_value_t = 250_000)]
         shard_rows: usize,
         /// Filtered (the paper's) or all positives.
-        #[arg(long, value_enum, default_value = "filtered")]
+        #[arg(long, value_parser = super::library_enum::<Positives>(super::POSITIVES), default_value = "filtered")]
         positives: Positives,
         /// Held-out evaluation queries.
         #[arg(long, default_value_t = 1000)]

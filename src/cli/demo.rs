@@ -102,7 +102,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         epoch_samples: Some(a.samples / epochs),
         batch: 256,
         adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
-        augment_prob: 0.0,
         schedule: LrSchedule::Cosine { final_fraction: 0.01 },
         // A network that collapses at the first steps' full rate never recovers (Table I's mug).
         warmup_steps: 200,
@@ -125,10 +124,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     let rrd = dir("demo.rrd");
     let rec = ngdf::log::Recording::create(&rrd, "ngdf-demo")?;
-    ngdf::log::object::log_object(rec.stream(), "world/object", &asset.mesh, &[])?;
-    rec.stream().log("world/object", &ngdf::log::transform(&object_pose))?;
-    ngdf::log::object::log_cloud(rec.stream(), "world/cloud", &set.views[0].1)?;
-    ngdf::log::levelset::log_paths(rec.stream(), "world/levelset", &paths)?;
+    let scene = ngdf::log::levelset::LevelSetScene {
+        mesh: &asset.mesh,
+        object_pose,
+        cloud: &set.views[0].1,
+        paths: &paths,
+        closest: None,
+        slice: None,
+    };
+    ngdf::log::levelset::log_run(rec.stream(), "world", &scene)?;
     rec.finish()?;
 
     let table_md = ls.markdown();

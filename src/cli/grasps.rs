@@ -93,7 +93,7 @@ enum Command {
         #[arg(long)]
         object: PathBuf,
         /// The file's frame convention.
-        #[arg(long, value_enum, default_value = "acronym")]
+        #[arg(long, value_parser = super::library_enum::<GraspFrame>(super::GRASP_FRAMES), default_value = "acronym")]
         frame: GraspFrame,
         /// The frame the poses are given in: the source mesh file's (moved by the scale and
         /// shift the object's import applied, as its manifest records) or the object's.

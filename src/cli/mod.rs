@@ -11,7 +11,41 @@ mod plan;
 mod robot;
 mod step;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
+use serde::de::DeserializeOwned;
+
+/// A parser for one of the library's enums by name: `names` are its values as the command line
+/// writes them (kebab-case, as clap writes enum values), each the serde name of a variant with
+/// `-` for `_`. The library's types carry no clap derive; the tests below check every list.
+fn library_enum<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+where
+    T: DeserializeOwned + Clone + Send + Sync + 'static,
+{
+    PossibleValuesParser::new(names).map(|s| parse_library_enum(&s).expect("a listed name parses"))
+}
+
+fn parse_library_enum<T: DeserializeOwned>(name: &str) -> Result<T, serde_json::Error> {
+    serde_json::from_value(serde_json::Value::String(name.replace('-', "_")))
+}
+
+/// The command line's names of each library enum.
+const FAMILIES: &[&str] = &["bottle", "bowl", "mug"];
+const POSITIVES: &[&str] = &["filtered", "all"];
+const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
+const METHODS: &[&str] = &[
+    "ngdf",
+    "ngdf-no-adam",
+    "ngdf-no-ik",
+    "o1",
+    "omg",
+    "b1",
+    "b2",
+    "b3",
+    "b4",
+    "ngdf-guarded",
+    "ngdf-approach",
+];
 
 /// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation and reach-and-grasp planning.
 #[derive(Debug, Parser)]
@@ -70,5 +104,34 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(a) => plan::run(a),
         Command::Robot(a) => robot::run(a),
         Command::Step(a) => step::run(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ngdf::eval::reach::Method;
+    use ngdf::grasps::import::GraspFrame;
+    use ngdf::grasps::table::Positives;
+    use ngdf::objects::Family;
+
+    /// Every variant is listed, and every listed name parses to a distinct variant.
+    fn check<T: DeserializeOwned + serde::Serialize + PartialEq + std::fmt::Debug>(
+        names: &[&str],
+        all: &[T],
+    ) {
+        let parsed: Vec<T> = names.iter().map(|n| parse_library_enum(n).expect(n)).collect();
+        assert_eq!(parsed.len(), all.len(), "{names:?}");
+        for v in all {
+            assert_eq!(parsed.iter().filter(|p| *p == v).count(), 1, "{v:?} in {names:?}");
+        }
+    }
+
+    #[test]
+    fn the_command_line_names_every_variant_of_the_library_enums() {
+        check(FAMILIES, &Family::ALL);
+        check(POSITIVES, &[Positives::Filtered, Positives::All]);
+        check(GRASP_FRAMES, &[GraspFrame::Ngdf, GraspFrame::Acronym]);
+        check(METHODS, &Method::ALL);
     }
 }

@@ -9,8 +9,7 @@ use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::ImportOptions;
 use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::objects::{DEFAULT_CELL_M, Family};
-use ngdf::perception::camera::back_project;
-use ngdf::perception::{default_rig, farthest_point_sample, render_depth};
+use ngdf::perception::{default_rig, farthest_point_sample, fused_cloud};
 
 /// Arguments of `ngdf object`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +23,7 @@ enum Command {
     /// Make a member of a shape family and write its asset folder.
     Make {
         /// bottle, bowl or mug.
-        #[arg(long, value_enum)]
+        #[arg(long, value_parser = super::library_enum::<Family>(super::FAMILIES))]
         family: Family,
         /// Seed of the member's parameters.
         #[arg(long, default_value_t = 0)]
@@ -118,12 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let centre = a.mesh.volume_centroid().context("object without volume")?;
             let rig = default_rig(&centre)?;
             let mut rng = ngdf::geometry::random::stream_rng(seed, ngdf::geometry::random::Stream::Main);
-            let mut cloud = Vec::new();
-            for cam in &rig {
-                let mut img = render_depth(cam, &parry, &Pose::identity(), 3.0);
-                img.add_noise(noise, &mut rng)?;
-                cloud.extend(back_project(cam, &img));
-            }
+            let cloud = fused_cloud(&rig, &parry, &Pose::identity(), 3.0, Some((noise, &mut rng)))?;
             let n = points.min(cloud.len());
             let sampled = farthest_point_sample(&cloud, n, 0)?;
             println!(

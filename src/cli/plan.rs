@@ -18,7 +18,7 @@ pub struct Args {
     object: PathBuf,
     /// The method: the NGDF, its ablations and variants, O1 and OMG (known grasps), B1-B4
     /// (the toolkit's grasp detector on the cloud).
-    #[arg(long, value_enum, default_value = "ngdf")]
+    #[arg(long, value_parser = super::library_enum::<Method>(super::METHODS), default_value = "ngdf")]
     method: Method,
     /// Model checkpoint folder (the NGDF methods).
     #[arg(long)]

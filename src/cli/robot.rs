@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use ngdf::geometry::pose::to_pos_quat_wxyz;
-use ngdf::robot::{HOME_Q, Panda, urdf_export};
+use ngdf::robot::{HOME_Q, Panda};
+use ngdf::sim::urdf_export;
 
 /// Arguments of `ngdf robot`.
 #[derive(Debug, clap::Args)]
@@ -27,7 +28,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(path) = args.export_urdf {
         let urdf = urdf_export::urdf_from_scene(
-            &Panda::scene()?,
+            &ngdf::sim::mjcf::panda_scene()?,
             "panda",
             &urdf_export::PandaLimits,
             &[("finger_joint2", "finger_joint1")],

@@ -8,5 +8,5 @@ pub mod stats;
 
 pub use levelset::{LevelSetOptions, LevelSetPath, NearestGraspField, PoseField, optimise_poses};
 pub use reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
-pub use report::{LevelSetReport, QueryResult, evaluate_level_set};
+pub use report::{LevelSetReport, QueryResult, evaluate_level_set, field_slice};
 pub use stats::{Rate, clopper_pearson_interval, wilson_interval};

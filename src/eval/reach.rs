@@ -15,19 +15,18 @@ use crate::model::checkpoint::EncoderSpec;
 use crate::model::field::FieldModel;
 use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
-use crate::perception::camera::back_project;
-use crate::perception::{farthest_point_sample, planning_rig, render_depth};
+use crate::perception::{farthest_point_sample, fused_cloud, planning_rig};
 use crate::plan::goal::FieldInFrame;
 use crate::plan::goalset::{GoalRule, GoalSetOptions, goal_set, nearest_goal, plan_with_goal};
 use crate::plan::{ObjectSdf, Optimizer, Plan, PlannerConfig, PlanningScene, Sphere, plan_with_field};
 use crate::robot::Panda;
 use crate::robot::panda::PLANNING_START_Q;
+use crate::sim::arm::collision_spheres;
 use crate::sim::execute::{Execution, ExecutionOptions, ExecutionScene};
-use crate::sim::panda::collision_spheres;
 use crate::{Error, Result};
 
 /// The methods of Table II this toolkit runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// CHOMP-Adam with the NGDF as goal cost.
@@ -383,13 +382,8 @@ impl<'a> ReachWorld<'a> {
     /// `seed`).
     pub fn cloud(&self, pose: &Pose, seed: u64) -> Result<Vec<Point3<f64>>> {
         let mesh = self.asset.mesh.to_parry()?;
-        let mut points = Vec::new();
-        for camera in planning_rig(&Point3::from(self.options.centre_m))? {
-            points.extend(back_project(&camera, &render_depth(&camera, &mesh, pose, 6.0)));
-        }
-        if points.is_empty() {
-            return Err(Error::invalid("planning cloud", "the cameras see nothing of the object"));
-        }
+        let rig = planning_rig(&Point3::from(self.options.centre_m))?;
+        let points = fused_cloud(&rig, &mesh, pose, 6.0, None)?;
         let n = self.options.cloud_points.min(points.len());
         let start = (seed as usize) % points.len();
         farthest_point_sample(&points, n, start)

@@ -84,6 +84,34 @@ impl LevelSetReport {
         }
     }
 
+    /// Each query's final pose and measurements as CSV (a header row, then one row per query):
+    /// `px,py,pz,qw,qx,qy,qz` (object frame), `predicted_distance`, `train_set_error` (m),
+    /// `success`, `collides`, `clean_success`.
+    pub fn queries_csv(&self) -> String {
+        let mut csv = String::from(
+            "px,py,pz,qw,qx,qy,qz,predicted_distance,train_set_error,success,collides,clean_success\n",
+        );
+        for q in &self.queries {
+            let p = q.final_pose;
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                p[0],
+                p[1],
+                p[2],
+                p[3],
+                p[4],
+                p[5],
+                p[6],
+                q.predicted_distance,
+                q.train_set_error,
+                q.success,
+                q.collides,
+                q.clean_success()
+            ));
+        }
+        csv
+    }
+
     /// The report as a markdown table of one row (the paper's Table I columns and ours).
     pub fn markdown(&self) -> String {
         format!(
@@ -159,6 +187,33 @@ pub fn evaluate_level_set(
     }
     let report = LevelSetReport::from_results(set.manifest.object.clone(), results, *opts, optimise_s);
     Ok((report, paths, *object_pose))
+}
+
+/// The field's mean distance over a horizontal square slice: `(2 half + 1)^2` positions `step_m`
+/// apart centred on `centre`, each at orientation `rotation` (world frame, as the field sees
+/// it). Returns the positions and the distances.
+pub fn field_slice(
+    field: &crate::model::field::Field<'_>,
+    centre: &nalgebra::Point3<f64>,
+    rotation: nalgebra::UnitQuaternion<f64>,
+    half: usize,
+    step_m: f64,
+) -> Result<(Vec<nalgebra::Point3<f64>>, Vec<f64>)> {
+    let h = half as f64 * step_m;
+    let mut pts = Vec::with_capacity((2 * half + 1).pow(2));
+    for i in 0..=2 * half {
+        for j in 0..=2 * half {
+            pts.push(nalgebra::Point3::new(
+                centre.x - h + step_m * i as f64,
+                centre.y - h + step_m * j as f64,
+                centre.z,
+            ));
+        }
+    }
+    let poses: Vec<Pose> = pts.iter().map(|p| Pose::from_parts(p.coords.into(), rotation)).collect();
+    let n = crate::geometry::grasp::N_CONTROL_POINTS as f64;
+    let d = field.distances(&poses)?.iter().map(|d| d.iter().sum::<f64>() / n).collect();
+    Ok((pts, d))
 }
 
 #[cfg(test)]

@@ -81,7 +81,7 @@ pub fn grasp_fit(asset: &ObjectAsset, candidates: &[Candidate]) -> Result<GraspF
 }
 
 /// The frame convention of a grasp file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GraspFrame {
     /// This toolkit's: the Panda `hand` frame, fingers along y.
@@ -126,7 +126,7 @@ pub fn read_grasp_file(
             .with_has_header(csv_has_header(path)?)
             .try_into_reader_with_file_path(Some(path.to_path_buf()))
             .and_then(|r| r.finish())
-            .map_err(|e| Error::invalid(what.clone(), e.to_string()))?,
+            .map_err(Error::table(what.clone()))?,
         _ => return Err(Error::invalid(what, "must end in .csv or .parquet")),
     };
     if df.width() != 16 {
@@ -138,13 +138,13 @@ pub fn read_grasp_file(
     if df.height() == 0 {
         return Err(Error::invalid(what, "holds no grasps"));
     }
+    // Any numeric column type, as f64 (a text cell is a null after the cast: refused below).
     let mut cols = Vec::with_capacity(16);
     for c in df.columns() {
         let cast = c
             .cast(&DataType::Float64)
             .map_err(|e| Error::invalid(what.clone(), format!("column {:?}: {e}", c.name())))?;
-        let v: Vec<Option<f64>> =
-            cast.f64().map_err(|e| Error::invalid(what.clone(), e.to_string()))?.iter().collect();
+        let v: Vec<Option<f64>> = cast.f64().map_err(Error::table(what.clone()))?.iter().collect();
         cols.push(v);
     }
     let mut out = Vec::with_capacity(df.height());

@@ -34,9 +34,10 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::Pose;
 use crate::geometry::pose::{from_pos_quat_wxyz, to_pos_quat_wxyz};
 use crate::objects::asset::ObjectAsset;
-use crate::robot::panda::{FINGER_MAX_OPENING_M, Panda, add_sections};
+use crate::robot::panda::FINGER_MAX_OPENING_M;
 use crate::sim::Scene;
-use crate::sim::panda::body_pose;
+use crate::sim::arm::body_pose;
+use crate::sim::mjcf::add_sections;
 use crate::sim::scene::ObjKind;
 use crate::{Error, Result};
 
@@ -426,7 +427,7 @@ impl ShakeScene {
         params.validate()?;
         // The object starts far from the hand; every trial places it.
         let (asset_xml, body_xml) = asset.to_mjcf(&Pose::translation(0.0, 0.0, -1.0))?;
-        let xml = add_sections(&Panda::hand_scene_xml_with(&body_xml)?, &asset_xml)?;
+        let xml = add_sections(&crate::sim::mjcf::hand_scene_xml_with(&body_xml)?, &asset_xml)?;
         let name = &asset.manifest.name;
         let mut scene = Scene::from_xml_str(&xml, &format!("shaking scene of object {name}"))?;
         if scene.gravity() != [0.0; 3] {

@@ -46,7 +46,7 @@ impl GraspRecord {
 }
 
 /// Which positives a later stage learns from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Positives {
     /// Successes whose contact normals are opposed (cosine <= -0.98): the paper's filter.

@@ -56,3 +56,39 @@ pub fn log_slice(
         .with_radii([0.003f32]);
     rec.log(path, &pts).map_err(|e| log_err(path, e))
 }
+
+/// What a level-set recording shows: the object where the evaluation saw it, the cloud, each
+/// query's path, and (when given) the final poses with their closest training grasps and a
+/// slice of the field.
+pub struct LevelSetScene<'a> {
+    /// The object's mesh (object frame).
+    pub mesh: &'a crate::objects::TriMesh,
+    /// Where the object sat (world frame).
+    pub object_pose: Pose,
+    /// The cloud the field saw (world frame).
+    pub cloud: &'a [Point3<f64>],
+    /// The optimised paths (world frame).
+    pub paths: &'a [LevelSetPath],
+    /// The final poses' closest training grasps (world frame), one per path.
+    pub closest: Option<&'a [Pose]>,
+    /// A slice of the field: positions and mean distances (m).
+    pub slice: Option<(&'a [Point3<f64>], &'a [f64])>,
+}
+
+/// Logs a level-set run under `root` (`{root}/object`, `{root}/cloud`, `{root}/levelset`,
+/// `{root}/field_slice`): the one block the CLI, the demo and Table I record.
+pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    let object = format!("{root}/object");
+    super::object::log_object(rec, &object, scene.mesh, &[])?;
+    rec.log(object.as_str(), &super::transform(&scene.object_pose)).map_err(|e| log_err(&object, e))?;
+    super::object::log_cloud(rec, &format!("{root}/cloud"), scene.cloud)?;
+    log_paths(rec, &format!("{root}/levelset"), scene.paths)?;
+    if let Some(closest) = scene.closest {
+        let finals: Vec<Pose> = scene.paths.iter().map(|p| p.end).collect();
+        log_finals(rec, &format!("{root}/levelset"), &finals, closest)?;
+    }
+    if let Some((points, distances)) = scene.slice {
+        log_slice(rec, &format!("{root}/field_slice"), points, distances, 0.1)?;
+    }
+    Ok(())
+}

@@ -18,6 +18,7 @@ pub mod occupancy;
 pub mod pretrained;
 pub mod run;
 pub mod train;
+pub mod train_log;
 pub mod vn;
 
 use candle_core::Device;

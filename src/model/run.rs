@@ -126,10 +126,7 @@ impl TrainingRun {
 impl PreparedRun {
     /// Optimiser steps in one epoch.
     pub fn steps_per_epoch(&self) -> usize {
-        self.config
-            .epoch_samples
-            .unwrap_or(self.objects.iter().map(|o| o.train.len()).sum())
-            .div_ceil(self.config.batch)
+        super::train::steps_per_epoch(&self.config, &self.objects) as usize
     }
 
     /// Trains to the configured epochs, checkpointing into `out` after each;

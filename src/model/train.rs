@@ -16,7 +16,6 @@ use std::path::{Path, PathBuf};
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
-use polars::prelude::{Column, DataFrame, NamedFrom, Series};
 use rand::Rng;
 use rand::seq::SliceRandom;
 
@@ -26,6 +25,8 @@ use super::encoder::ShapeEncoder;
 use super::fused::FusedNgdf;
 use super::init::seeded_init;
 use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
+pub use super::train_log::{LogRow, read_log};
+use super::train_log::{LogWindow, log_frame};
 use super::vn::DTYPE;
 use crate::dataset::TrainingSet;
 use crate::geometry::Pose;
@@ -150,61 +151,6 @@ fn sample_rows(objects: &[TrainObject], d: &Draw, val: bool, input: &mut Vec<f32
         }
     }
     label.extend(control_point_distances(&qc, &gc).map(|x| x as f32));
-}
-
-/// One row of the training log.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LogRow {
-    /// Optimiser step.
-    pub step: u64,
-    /// Epoch (1-based).
-    pub epoch: usize,
-    /// Mean training L1 loss since the last row (m).
-    pub loss: f64,
-    /// Validation L1 (m), at the end of each epoch.
-    pub val_loss: Option<f64>,
-    /// Learning rate.
-    pub lr: f64,
-    /// Training samples per second since the last row.
-    pub samples_per_s: f64,
-}
-
-fn log_frame(rows: &[LogRow]) -> Result<DataFrame> {
-    let n = rows.len();
-    let cols = vec![
-        Column::new("step".into(), rows.iter().map(|r| r.step).collect::<Vec<u64>>()),
-        Column::new("epoch".into(), rows.iter().map(|r| r.epoch as u64).collect::<Vec<u64>>()),
-        Column::new("loss".into(), rows.iter().map(|r| r.loss).collect::<Vec<f64>>()),
-        Series::new("val_loss".into(), rows.iter().map(|r| r.val_loss).collect::<Vec<Option<f64>>>()).into(),
-        Column::new("lr".into(), rows.iter().map(|r| r.lr).collect::<Vec<f64>>()),
-        Column::new("samples_per_s".into(), rows.iter().map(|r| r.samples_per_s).collect::<Vec<f64>>()),
-    ];
-    DataFrame::new(n, cols).map_err(|e| Error::invalid("training log", e.to_string()))
-}
-
-/// Reads a log written by [`Trainer::train`].
-pub fn read_log(path: &Path) -> Result<Vec<LogRow>> {
-    let df = crate::io::read_parquet(path)?;
-    let what = path.display().to_string();
-    let bad = |e: polars::error::PolarsError| Error::invalid(what.clone(), e.to_string());
-    let u = |c: &str| -> Result<Vec<u64>> {
-        Ok(df.column(c).map_err(bad)?.u64().map_err(bad)?.iter().map(|v| v.unwrap_or(0)).collect())
-    };
-    let f = |c: &str| -> Result<Vec<Option<f64>>> {
-        Ok(df.column(c).map_err(bad)?.f64().map_err(bad)?.iter().collect())
-    };
-    let (step, epoch, loss, val, lr, sps) =
-        (u("step")?, u("epoch")?, f("loss")?, f("val_loss")?, f("lr")?, f("samples_per_s")?);
-    Ok((0..df.height())
-        .map(|i| LogRow {
-            step: step[i],
-            epoch: epoch[i] as usize,
-            loss: loss[i].unwrap_or(f64::NAN),
-            val_loss: val[i],
-            lr: lr[i].unwrap_or(f64::NAN),
-            samples_per_s: sps[i].unwrap_or(f64::NAN),
-        })
-        .collect())
 }
 
 /// What a training run reports.
@@ -495,106 +441,28 @@ impl Trainer {
         };
         let run_start = log.len();
         let mut val_losses = Vec::new();
+        // The first epoch's mean loss (of this run): the divergence check's reference.
         let mut reference: Option<f64> = None;
-        let per_epoch = config
-            .epoch_samples
-            .unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum())
-            .div_ceil(config.batch) as u64;
-        let total_steps = per_epoch * config.epochs as u64;
+        let total_steps = steps_per_epoch(&config, objects) * config.epochs as u64;
         while self.checkpoint.epoch < config.epochs {
             let epoch = self.checkpoint.epoch + 1;
-            // Each epoch draws from its own stream: a run resumed at an epoch boundary repeats
-            // what the uninterrupted run would have done.
-            let mut rng = crate::geometry::random::stream_rng(
-                config.seed,
-                crate::geometry::random::Stream::EpochOrder(epoch as u64),
-            );
-            let mut order: Vec<(usize, usize)> = objects
-                .iter()
-                .enumerate()
-                .flat_map(|(o, obj)| (0..obj.train.len()).map(move |i| (o, i)))
-                .collect();
-            match config.epoch_samples {
-                Some(n) => order = (0..n).map(|_| order[rng.random_range(0..order.len())]).collect(),
-                None => order.shuffle(&mut rng),
-            }
-            let (mut window_loss, mut window_n, mut window_start) = (0.0, 0usize, std::time::Instant::now());
+            let (order, mut rng) = epoch_order(&config, objects, epoch);
+            let mut window = LogWindow::new();
             let mut epoch_loss = (0.0, 0usize);
             for chunk in order.chunks(config.batch) {
-                let (mut input, mut label) =
-                    (Vec::with_capacity(chunk.len() * 775), Vec::with_capacity(chunk.len() * 5));
-                for &(o, i) in chunk {
-                    let d = Draw {
-                        object: o,
-                        sample: i,
-                        view: rng.random_range(0..self.usable_views(&objects[o])),
-                        rotation: rng.random_bool(config.augment_prob).then(|| uniform_rotation(&mut rng)),
-                        negate_quaternion: rng.random_bool(0.5),
-                    };
-                    sample_rows(objects, &d, false, &mut input, &mut label);
-                }
-                let step = self.engine.steps() + 1;
-                self.engine.set_lr(config.rate(step, total_steps));
-                if let Some(bad) = input.iter().chain(label.iter()).position(|v| !v.is_finite()) {
-                    return Err(Error::invalid(
-                        format!("training batch at step {step} (epoch {epoch})"),
-                        format!(
-                            "holds a non-finite value (sample {} of the batch); training stopped, the last good checkpoint (epoch {}) is intact",
-                            bad / (input.len() / chunk.len()).max(1),
-                            self.checkpoint.epoch
-                        ),
-                    ));
-                }
-                let value = self.forward_loss(input, label, chunk.len())?;
-                let diverged = reference.is_some_and(|r| value > config.divergence_factor * r);
-                if !value.is_finite() || diverged {
-                    return Err(Error::Diverged {
-                        detail: format!(
-                            "at step {step} (epoch {epoch}) the loss is {value} ({}); training stopped, the last good checkpoint (epoch {}) is intact; try a lower learning rate",
-                            if diverged { "above the limit" } else { "not finite" },
-                            self.checkpoint.epoch
-                        ),
-                    });
-                }
-                self.backward_step()?;
-                window_loss += value * chunk.len() as f64;
-                window_n += chunk.len();
+                let (input, label) = self.draw_batch(objects, chunk, &mut rng);
+                let value = self.train_step(input, label, chunk.len(), epoch, total_steps, reference)?;
+                window.add(value, chunk.len());
                 epoch_loss = (epoch_loss.0 + value * chunk.len() as f64, epoch_loss.1 + chunk.len());
                 on_step(self.engine.steps(), value);
-                if window_n >= 2000 {
-                    log.push(LogRow {
-                        step: self.engine.steps(),
-                        epoch,
-                        loss: window_loss / window_n as f64,
-                        val_loss: None,
-                        lr: self.engine.lr(),
-                        samples_per_s: window_n as f64 / window_start.elapsed().as_secs_f64(),
-                    });
-                    (window_loss, window_n, window_start) = (0.0, 0, std::time::Instant::now());
-                }
+                log.extend(window.take_full(self.engine.steps(), epoch, self.engine.lr()));
             }
-            if reference.is_none() {
-                reference = Some(epoch_loss.0 / epoch_loss.1.max(1) as f64);
-            }
+            let epoch_mean = epoch_loss.0 / epoch_loss.1.max(1) as f64;
+            reference.get_or_insert(epoch_mean);
             let val = self.validate(objects)?;
-            log.push(LogRow {
-                step: self.engine.steps(),
-                epoch,
-                loss: if window_n > 0 {
-                    window_loss / window_n as f64
-                } else {
-                    epoch_loss.0 / epoch_loss.1.max(1) as f64
-                },
-                val_loss: Some(val),
-                lr: self.engine.lr(),
-                samples_per_s: window_n.max(1) as f64 / window_start.elapsed().as_secs_f64(),
-            });
+            log.push(window.epoch_row(self.engine.steps(), epoch, self.engine.lr(), epoch_mean, val));
             val_losses.push(val);
-            self.checkpoint.epoch = epoch;
-            self.checkpoint.step = self.engine.steps();
-            let tensors = self.tensors()?;
-            self.checkpoint.save(&out_dir, &tensors)?;
-            write_parquet(&log_path, &mut log_frame(&log)?)?;
+            self.end_epoch(epoch, &out_dir, &log)?;
             on_epoch(epoch, val);
         }
         Ok(TrainReport {
@@ -605,4 +473,104 @@ impl Trainer {
             seconds: start.elapsed().as_secs_f64(),
         })
     }
+
+    /// A batch's network inputs and labels: for each sample of `chunk` a view, the rotation
+    /// augmentation and the quaternion's sign, drawn from `rng` in that order.
+    fn draw_batch(
+        &self,
+        objects: &[TrainObject],
+        chunk: &[(usize, usize)],
+        rng: &mut impl Rng,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let config = &self.checkpoint.train;
+        let (mut input, mut label) =
+            (Vec::with_capacity(chunk.len() * 775), Vec::with_capacity(chunk.len() * 5));
+        for &(o, i) in chunk {
+            let d = Draw {
+                object: o,
+                sample: i,
+                view: rng.random_range(0..self.usable_views(&objects[o])),
+                rotation: rng.random_bool(config.augment_prob).then(|| uniform_rotation(rng)),
+                negate_quaternion: rng.random_bool(0.5),
+            };
+            sample_rows(objects, &d, false, &mut input, &mut label);
+        }
+        (input, label)
+    }
+
+    /// One optimiser step on a batch of `rows` samples: the rate of this step, the batch
+    /// checked finite, forward, the loss checked against divergence (`reference`: the first
+    /// epoch's mean), backward and update. Returns the batch's loss.
+    fn train_step(
+        &mut self,
+        input: Vec<f32>,
+        label: Vec<f32>,
+        rows: usize,
+        epoch: usize,
+        total_steps: u64,
+        reference: Option<f64>,
+    ) -> Result<f64> {
+        let config = self.checkpoint.train;
+        let step = self.engine.steps() + 1;
+        self.engine.set_lr(config.rate(step, total_steps));
+        if let Some(bad) = input.iter().chain(label.iter()).position(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("training batch at step {step} (epoch {epoch})"),
+                format!(
+                    "holds a non-finite value (sample {} of the batch); training stopped, the last good checkpoint (epoch {}) is intact",
+                    bad / (input.len() / rows).max(1),
+                    self.checkpoint.epoch
+                ),
+            ));
+        }
+        let value = self.forward_loss(input, label, rows)?;
+        let diverged = reference.is_some_and(|r| value > config.divergence_factor * r);
+        if !value.is_finite() || diverged {
+            return Err(Error::Diverged {
+                detail: format!(
+                    "at step {step} (epoch {epoch}) the loss is {value} ({}); training stopped, the last good checkpoint (epoch {}) is intact; try a lower learning rate",
+                    if diverged { "above the limit" } else { "not finite" },
+                    self.checkpoint.epoch
+                ),
+            });
+        }
+        self.backward_step()?;
+        Ok(value)
+    }
+
+    /// Ends epoch `epoch`: the checkpoint (tensors, then its JSON) and the log written.
+    fn end_epoch(&mut self, epoch: usize, out_dir: &Path, log: &[LogRow]) -> Result<()> {
+        self.checkpoint.epoch = epoch;
+        self.checkpoint.step = self.engine.steps();
+        let tensors = self.tensors()?;
+        self.checkpoint.save(out_dir, &tensors)?;
+        write_parquet(out_dir.join("train_log.parquet"), &mut log_frame(log)?)
+    }
+}
+
+/// Optimiser steps in one epoch of `config` over `objects`.
+pub fn steps_per_epoch(config: &TrainConfig, objects: &[TrainObject]) -> u64 {
+    config.epoch_samples.unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum()).div_ceil(config.batch)
+        as u64
+}
+
+/// Epoch `epoch`'s sample order (object, sample), and the generator its batches draw on from.
+/// Each epoch draws from its own stream: a run resumed at an epoch boundary repeats what the
+/// uninterrupted run would have done.
+fn epoch_order(
+    config: &TrainConfig,
+    objects: &[TrainObject],
+    epoch: usize,
+) -> (Vec<(usize, usize)>, rand_chacha::ChaCha8Rng) {
+    let mut rng = crate::geometry::random::stream_rng(
+        config.seed,
+        crate::geometry::random::Stream::EpochOrder(epoch as u64),
+    );
+    let mut order: Vec<(usize, usize)> =
+        objects.iter().enumerate().flat_map(|(o, obj)| (0..obj.train.len()).map(move |i| (o, i))).collect();
+    match config.epoch_samples {
+        Some(n) => order = (0..n).map(|_| order[rng.random_range(0..order.len())]).collect(),
+        None => order.shuffle(&mut rng),
+    }
+    (order, rng)
 }

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use super::shape_sdf::{Revolved, torus_xz};
 
 /// The families the toolkit makes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Family {
     /// A solid bottle: body, shoulder, neck.

@@ -173,3 +173,27 @@ pub fn back_project(camera: &Camera, image: &DepthImage) -> Vec<Point3<f64>> {
         })
         .collect()
 }
+
+/// The fused cloud of `mesh` placed at `object_pose` as every camera of `rig` sees it (depth up
+/// to `max_depth_m`); with `noise = Some((sigma_m, rng))` each image gets Gaussian depth noise
+/// before it is back-projected. An error if no camera sees the object.
+pub fn fused_cloud(
+    rig: &[Camera],
+    mesh: &parry3d::shape::TriMesh,
+    object_pose: &Pose,
+    max_depth_m: f64,
+    mut noise: Option<(f64, &mut dyn rand::RngCore)>,
+) -> Result<Vec<Point3<f64>>> {
+    let mut cloud = Vec::new();
+    for camera in rig {
+        let mut image = render_depth(camera, mesh, object_pose, max_depth_m);
+        if let Some((sigma_m, rng)) = noise.as_mut() {
+            image.add_noise(*sigma_m, *rng)?;
+        }
+        cloud.extend(back_project(camera, &image));
+    }
+    if cloud.is_empty() {
+        return Err(Error::invalid("camera rig", "sees nothing of the object"));
+    }
+    Ok(cloud)
+}

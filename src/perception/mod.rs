@@ -3,5 +3,5 @@
 pub mod camera;
 pub mod cloud;
 
-pub use camera::{Camera, DepthImage, Intrinsics, default_rig, planning_rig, render_depth};
+pub use camera::{Camera, DepthImage, Intrinsics, default_rig, fused_cloud, planning_rig, render_depth};
 pub use cloud::farthest_point_sample;

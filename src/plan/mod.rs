@@ -1,6 +1,6 @@
 //! Reach-and-grasp planning (the paper's Table II): CHOMP with Adam over 30 waypoints of the
 //! arm, the NGDF as the goal cost, as PLANNER.md reads the original code. Pure maths: no files,
-//! no MuJoCo. The robot's collision spheres come in as data (`sim::panda::collision_spheres`
+//! no MuJoCo. The robot's collision spheres come in as data (`sim::arm::collision_spheres`
 //! reads them off mjcf/panda.xml), the object as a signed distance grid at a pose.
 //!
 //! - [`trajectory`]: the waypoints between a fixed start and end anchor, the smoothstep start.

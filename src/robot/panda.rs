@@ -1,8 +1,7 @@
 //! Names, limits and configurations of the Franka Panda, and its models as shipped.
 
+use crate::Result;
 use crate::kinematics::SerialChain;
-use crate::sim::Scene;
-use crate::{Error, Result};
 
 /// The arm's joints, base to wrist.
 pub const ARM_JOINTS: [&str; 7] = ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6", "joint7"];
@@ -65,46 +64,4 @@ impl Panda {
     pub fn hand_chain() -> Result<SerialChain> {
         SerialChain::from_urdf_str(PANDA_URDF, "link0", "hand", "urdf/panda.urdf")
     }
-
-    /// The arm alone as a MuJoCo scene (no floor, gravity on).
-    pub fn scene() -> Result<Scene> {
-        Scene::from_xml_str(PANDA_MJCF, "mjcf/panda.xml")
-    }
-
-    /// MJCF text of the arm with `worldbody_xml` (bodies, geoms, lights) added to its world
-    /// body, for scenes with objects; load it with [`Scene::from_xml_str`].
-    pub fn scene_xml_with(worldbody_xml: &str) -> Result<String> {
-        insert_into_worldbody(PANDA_MJCF, worldbody_xml, "mjcf/panda.xml")
-    }
-
-    /// MJCF text of the floating hand with `worldbody_xml` added to its world body.
-    pub fn hand_scene_xml_with(worldbody_xml: &str) -> Result<String> {
-        insert_into_worldbody(HAND_MJCF, worldbody_xml, "mjcf/hand.xml")
-    }
-}
-
-/// Adds top-level MJCF sections (an `<asset>`, a `<contact>`, ...) to a model's text, before its
-/// closing `</mujoco>`; MJCF merges repeated sections.
-pub fn add_sections(mjcf: &str, sections_xml: &str) -> Result<String> {
-    let Some(at) = mjcf.rfind("</mujoco>") else {
-        return Err(Error::invalid("MJCF text", "has no </mujoco>"));
-    };
-    Ok(format!(
-        "{}{sections_xml}
-{}",
-        &mjcf[..at],
-        &mjcf[at..]
-    ))
-}
-
-fn insert_into_worldbody(mjcf: &str, worldbody_xml: &str, origin: &str) -> Result<String> {
-    insert_before_last(mjcf, "</worldbody>", worldbody_xml, origin)
-}
-
-/// `xml` inserted before the last `closing` tag of `mjcf` (named `origin` in errors).
-fn insert_before_last(mjcf: &str, closing: &str, xml: &str, origin: &str) -> Result<String> {
-    let Some(at) = mjcf.rfind(closing) else {
-        return Err(Error::invalid(format!("MJCF {origin}"), format!("has no {closing}")));
-    };
-    Ok(format!("{}{xml}\n{}", &mjcf[..at], &mjcf[at..]))
 }

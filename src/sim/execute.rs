@@ -7,14 +7,15 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::panda::{PandaHandles, body_pose};
+use super::arm::{PandaHandles, body_pose};
 use super::scene::{ObjKind, Scene};
 use crate::geometry::Pose;
 use crate::kinematics::{IkOptions, SerialChain, solve_ik};
 use crate::objects::asset::ObjectAsset;
 use crate::plan::Config;
 use crate::robot::Panda;
-use crate::robot::panda::{BODIES, FINGER_MAX_OPENING_M, add_sections};
+use crate::robot::panda::{BODIES, FINGER_MAX_OPENING_M};
+use crate::sim::mjcf::add_sections;
 use crate::{Error, Result};
 
 /// Timing and amounts of an execution; the defaults are the original's, except where noted.
@@ -151,7 +152,7 @@ impl ExecutionScene {
     pub fn new(asset: &ObjectAsset, object_pose: &Pose, opts: &ExecutionOptions) -> Result<Self> {
         opts.check()?;
         let (asset_xml, body_xml) = asset.to_mjcf(object_pose)?;
-        let xml = add_sections(&Panda::scene_xml_with(&body_xml)?, &asset_xml)?;
+        let xml = add_sections(&crate::sim::mjcf::panda_scene_xml_with(&body_xml)?, &asset_xml)?;
         let name = &asset.manifest.name;
         let mut scene = Scene::from_xml_str(&xml, &format!("planning scene of object {name}"))?;
         scene.set_gravity([0.0; 3])?;

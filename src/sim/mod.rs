@@ -1,13 +1,18 @@
-//! MuJoCo: the library at run time, scenes loaded from MJCF, and the built-in self-test.
+//! MuJoCo: the library at run time, scenes loaded from MJCF ([`scene`]), the toolkit's models as
+//! scenes and their MJCF edited ([`mjcf`]), the Panda inside a scene ([`arm`]), executing a
+//! planned trajectory ([`execute`]), the URDF written from the MJCF ([`urdf_export`]), and the
+//! built-in self-test.
 //!
 //! Every entry point that touches MuJoCo goes through [`runtime::ensure`] first, which checks
 //! the loaded library's version and routes MuJoCo's messages to `tracing` (MuJoCo would
 //! otherwise write them to `MUJOCO_LOG.TXT` in the working directory).
 
+pub mod arm;
 pub mod execute;
-pub mod panda;
+pub mod mjcf;
 pub mod runtime;
 pub mod scene;
 pub mod selftest;
+pub mod urdf_export;
 
 pub use scene::Scene;

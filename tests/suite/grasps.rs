@@ -17,7 +17,7 @@ use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::robot::panda::HAND_MJCF;
 use ngdf::robot::panda::TCP_OFFSET_M;
 use ngdf::sim::Scene;
-use ngdf::sim::panda::body_pose;
+use ngdf::sim::arm::body_pose;
 use ngdf::sim::scene::ObjKind;
 
 fn primitive(name: &str, shape: &str, mesh: TriMesh) -> ObjectAsset {

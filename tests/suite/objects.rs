@@ -123,9 +123,8 @@ fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
     use ngdf::geometry::Pose;
     use ngdf::objects::decompose::{DecomposeOptions, decompose};
     use ngdf::objects::mjcf::{ObjectPhysics, object_mjcf};
-    use ngdf::robot::Panda;
-    use ngdf::robot::panda::add_sections;
     use ngdf::sim::Scene;
+    use ngdf::sim::mjcf::add_sections;
     use ngdf::sim::scene::ObjKind;
 
     // A solid bottle decomposes tightly too.
@@ -144,7 +143,7 @@ fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
         }
         let (asset, body) =
             object_mjcf("obj", &parts, &ObjectPhysics::default(), None, &Pose::identity()).unwrap();
-        let xml = add_sections(&Panda::hand_scene_xml_with(&body).unwrap(), &asset).unwrap();
+        let xml = add_sections(&ngdf::sim::mjcf::hand_scene_xml_with(&body).unwrap(), &asset).unwrap();
         let scene = Scene::from_xml_str(&xml, "hand with a decomposed object").unwrap();
         let obj = scene.id(ObjKind::Body, "obj").unwrap();
         // MuJoCo recomputes each part's volume from the written (7-decimal) vertices.

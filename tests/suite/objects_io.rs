@@ -7,9 +7,8 @@ use ngdf::objects::TriMesh;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::{ImportOptions, import_mesh, repair_mesh, to_obj, to_stl};
 use ngdf::objects::{DEFAULT_CELL_M, Family, make_mesh};
-use ngdf::robot::Panda;
-use ngdf::robot::panda::add_sections;
 use ngdf::sim::Scene;
+use ngdf::sim::mjcf::add_sections;
 
 fn tmp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("ngdf-{tag}-{}", std::process::id()));
@@ -175,7 +174,7 @@ fn asset_folder_round_trips_and_loads_into_mujoco() {
     std::fs::remove_dir_all(&dir).unwrap();
 
     let (assets, body) = back.to_mjcf(&Pose::translation(0.0, 0.0, 0.1)).unwrap();
-    let xml = add_sections(&Panda::hand_scene_xml_with(&body).unwrap(), &assets).unwrap();
+    let xml = add_sections(&ngdf::sim::mjcf::hand_scene_xml_with(&body).unwrap(), &assets).unwrap();
     let scene = Scene::from_xml_str(&xml, "hand and mug_3").unwrap();
     let summary = ngdf::sim::scene::step_summary(&scene, 10).unwrap();
     assert_eq!(summary.bodies, 1 + 1 + 3 + 1, "world, target, hand + fingers, mug");

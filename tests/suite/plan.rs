@@ -11,8 +11,8 @@ use ngdf::objects::sdf_grid::{SdfGrid, SdfGridOptions};
 use ngdf::plan::{ObjectSdf, PlannerConfig, PlanningScene, plan_with_field};
 use ngdf::robot::Panda;
 use ngdf::robot::panda::{FINGER_MAX_OPENING_M, PLANNING_START_Q};
+use ngdf::sim::arm::{PandaHandles, collision_spheres};
 use ngdf::sim::execute::{ExecutionOptions, ExecutionScene};
-use ngdf::sim::panda::{PandaHandles, collision_spheres};
 use ngdf::sim::scene::ObjKind;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -24,7 +24,7 @@ fn every_collision_sphere_rides_on_the_mujoco_geom_it_covers_at_any_configuratio
     let bodies: std::collections::BTreeSet<&str> = spheres.iter().map(|s| s.body.as_str()).collect();
     assert_eq!(bodies.len(), 10, "{bodies:?}: link1..link7, hand and both fingers");
     assert!(spheres.iter().all(|s| s.finger == s.body.ends_with("_finger")));
-    let scene = Panda::scene().unwrap();
+    let scene = ngdf::sim::mjcf::panda_scene().unwrap();
     let panda = PandaHandles::find(&scene).unwrap();
     let mut data = scene.make_data();
     let m = scene.model();

@@ -5,10 +5,11 @@ use nalgebra::{Point3, Vector3};
 use ngdf::geometry::Pose;
 use ngdf::kinematics::{FkWorkspace, IkOptions, SerialChain, solve_ik};
 use ngdf::robot::panda::{BODIES, HAND_MJCF, PANDA_URDF};
-use ngdf::robot::{HOME_Q, Panda, urdf_export};
+use ngdf::robot::{HOME_Q, Panda};
 use ngdf::sim::Scene;
-use ngdf::sim::panda::{PandaHandles, body_pose, site_pose};
+use ngdf::sim::arm::{PandaHandles, body_pose, site_pose};
 use ngdf::sim::scene::ObjKind;
+use ngdf::sim::urdf_export;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -44,7 +45,7 @@ fn hand_pose_at_zero_and_at_home() {
 #[test]
 fn urdf_fk_equals_mujoco_kinematics_for_every_link_on_1000_configurations() {
     let chain = Panda::chain().unwrap();
-    let scene = Panda::scene().unwrap();
+    let scene = ngdf::sim::mjcf::panda_scene().unwrap();
     let handles = PandaHandles::find(&scene).unwrap();
     let mut data = scene.make_data();
     let body_ids: Vec<(usize, usize)> = BODIES[..9]
@@ -77,7 +78,7 @@ fn urdf_fk_equals_mujoco_kinematics_for_every_link_on_1000_configurations() {
 #[test]
 fn jacobian_equals_finite_differences_and_mujoco_jac_site() {
     let chain = Panda::chain().unwrap();
-    let scene = Panda::scene().unwrap();
+    let scene = ngdf::sim::mjcf::panda_scene().unwrap();
     let handles = PandaHandles::find(&scene).unwrap();
     let nv = scene.model().ffi().nv as usize;
     let mut data = scene.make_data();
@@ -190,10 +191,11 @@ fn bad_configurations_and_models_are_refused_by_name() {
         .to_string();
     assert!(e.contains("gripper") && e.contains("link"), "{e}");
 
-    let scene = Panda::scene().unwrap();
+    let scene = ngdf::sim::mjcf::panda_scene().unwrap();
     let e = scene.id(ObjKind::Joint, "joint9").unwrap_err().to_string();
     assert!(e.contains("joint `joint9` not found in mjcf/panda.xml"), "{e}");
-    let bad = Panda::scene_xml_with("<body name='x'><geom type='box' size='0.1'/></body>").unwrap();
+    let bad =
+        ngdf::sim::mjcf::panda_scene_xml_with("<body name='x'><geom type='box' size='0.1'/></body>").unwrap();
     let e = Scene::from_xml_str(&bad, "panda with a bad box").unwrap_err().to_string();
     assert!(e.contains("panda with a bad box"), "{e}");
 }
@@ -201,7 +203,7 @@ fn bad_configurations_and_models_are_refused_by_name() {
 #[test]
 fn shipped_urdf_is_the_one_generated_from_the_mjcf() {
     let generated = urdf_export::urdf_from_scene(
-        &Panda::scene().unwrap(),
+        &ngdf::sim::mjcf::panda_scene().unwrap(),
         "panda",
         &urdf_export::PandaLimits,
         &[("finger_joint2", "finger_joint1")],
@@ -215,7 +217,7 @@ fn shipped_urdf_is_the_one_generated_from_the_mjcf() {
 
 #[test]
 fn floating_hand_has_the_arms_hand_geometry() {
-    let arm = Panda::scene().unwrap();
+    let arm = ngdf::sim::mjcf::panda_scene().unwrap();
     let hand = Scene::from_xml_str(HAND_MJCF, "mjcf/hand.xml").unwrap();
     for g in ["hand_body", "left_finger_body", "left_pad", "right_finger_body", "right_pad"] {
         let (ga, gh) = (arm.id(ObjKind::Geom, g).unwrap(), hand.id(ObjKind::Geom, g).unwrap());
@@ -237,7 +239,7 @@ fn floating_hand_has_the_arms_hand_geometry() {
 
 #[test]
 fn actuators_hold_home_within_a_millimetre_for_two_seconds_under_gravity() {
-    let scene = Panda::scene().unwrap();
+    let scene = ngdf::sim::mjcf::panda_scene().unwrap();
     assert!((scene.model().ffi().opt.gravity[2] + 9.81).abs() < 1e-9, "gravity is on");
     let handles = PandaHandles::find(&scene).unwrap();
     let mut data = scene.make_data();
@@ -264,7 +266,7 @@ fn closing_fingers_stop_on_a_5cm_box_and_hold_it() {
          <geom name='box_geom' type='box' size='0.02 0.025 0.02' mass='0.2' contype='2' conaffinity='1' friction='0.9 0.005 0.0001'/></body>",
         p[0], p[1], p[2], q[0], q[1], q[2], q[3]
     );
-    let mut xml = Panda::scene_xml_with(&box_xml).unwrap();
+    let mut xml = ngdf::sim::mjcf::panda_scene_xml_with(&box_xml).unwrap();
     xml = xml.replace(
         "</equality>",
         "  <weld name='box_hold' body1='box' solref='0.004 1' solimp='0.99 0.999 0.0001'/>\n  </equality>",

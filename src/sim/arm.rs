@@ -135,7 +135,7 @@ pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<c
     use mujoco_rs::prelude::MjtGeomBase as mjtGeom;
 
     use crate::robot::panda::{BODIES, HOME_Q};
-    let scene = crate::robot::Panda::scene()?;
+    let scene = crate::sim::mjcf::panda_scene()?;
     let panda = PandaHandles::find(&scene)?;
     let mut data = scene.make_data();
     panda.set_state(&mut data, &HOME_Q, FINGER_MAX_OPENING_M)?;
