@@ -1,22 +1,25 @@
 //! # ngdf: Neural Grasp Distance Fields in Rust
 //!
 //! Given a 6-D gripper pose and an object's point cloud, an NGDF predicts the distance from that
-//! pose to the nearest valid grasp. This crate holds the whole pipeline, one module per stage:
+//! pose to the nearest valid grasp. This crate holds the whole pipeline, one module per stage,
+//! listed here in the order data flows through them (each artifact a folder on disk: see [`io`]):
 //!
-//! - [`geometry`]: poses, random rotations, the control points and the grasp distance (pure).
+//! - [`geometry`]: poses, random rotations, the seed tree, control points, the grasp distance (pure).
 //! - [`kinematics`]: serial chains from URDF, FK, Jacobians, IK (pure).
-//! - [`objects`]: procedural bottles, bowls and mugs as watertight meshes.
-//! - [`dataset`]: training sets: labelled query poses, positives, evaluation queries, clouds.
-//! - [`eval`]: success rates with Wilson intervals, the level-set optimiser.
-//! - [`grasps`]: grasp candidates, MuJoCo shaking trials, the contact-normal filter.
-//! - [`pipeline`]: the stages composed with a content-keyed cache (for the demo and experiments).
-//! - [`perception`]: depth cameras by ray casting, point clouds.
-//! - [`plan`]: reach-and-grasp planning, CHOMP with Adam and the field as goal cost (pure).
-//! - [`robot`]: the Franka Panda's models (mjcf/panda.xml, mjcf/hand.xml, urdf/panda.urdf).
-//! - [`sim`]: MuJoCo, provisioned offline; loading scenes and stepping them.
-//! - [`model`]: the field itself, in candle (for now, the choice of device).
-//! - [`log`]: Rerun recordings.
-//! - [`io`]: atomic file writes.
+//! - [`robot`]: the Franka Panda as data: names, limits, its model texts and chains (pure).
+//! - [`sim`]: MuJoCo: scenes from MJCF, the Panda in a scene, executing a plan, the URDF export.
+//! - [`objects`]: procedural bottles, bowls and mugs and imported meshes -> object assets.
+//! - [`grasps`]: candidates, the MuJoCo shaking trial, the contact filter -> grasp tables.
+//! - [`perception`]: depth cameras by ray casting, fused and farthest-point sampled clouds.
+//! - [`dataset`]: labelled query poses, positives, evaluation queries, views -> training sets.
+//! - [`model`]: the shape encoder and the NGDF in candle, training runs -> checkpoints; the field.
+//! - [`eval`]: the level-set evaluation (Table I), reach-and-grasp trials (Table II), rates.
+//! - [`plan`]: CHOMP with Adam and the field as goal cost, the goal-set baselines (pure).
+//! - [`pipeline`]: the stages composed with a content-keyed cache (the demo, experiments).
+//! - [`log`]: Rerun recordings of every stage.
+//! - [`io`]: the artifact convention (files, then a manifest with their hashes), the Parquet
+//!   codec, atomic writes, folder locks.
+//! - [`error`]: the error type: every failure names its input and the fault.
 //!
 //! Conventions used everywhere: SI units (metres, radians, seconds, kilograms); quaternions are
 //! w-first `(w, x, y, z)`, as MuJoCo writes them.
