@@ -64,9 +64,111 @@ struct Fingerprint<'a> {
     candidates_sha256: String,
 }
 
+/// The tag of a relabelling's chunk files: a hash of everything that decides them (the
+/// object's mesh and convex parts, the origin, the trial's settings, the chunk size, every
+/// candidate's pose and source).
+fn chunk_tag(
+    asset: &ObjectAsset,
+    candidates: &[Candidate],
+    origin: &GraspOrigin,
+    shake: &ShakeParams,
+    chunk_size: usize,
+) -> Result<String> {
+    let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);
+    for c in candidates {
+        let (p, q) = crate::geometry::pose::to_pos_quat_wxyz(&c.pose);
+        for v in p.iter().chain(q.iter()) {
+            pose_bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        pose_bytes.push(c.source as u8);
+    }
+    let fingerprint = Fingerprint {
+        mesh_sha256: &asset.manifest.mesh_sha256,
+        parts_sha256: &asset.manifest.parts_sha256,
+        origin,
+        shake,
+        chunk_size,
+        candidates_sha256: sha256_hex(&pose_bytes),
+    };
+    let json = serde_json::to_vec(&fingerprint).map_err(Error::json("relabelling inputs"))?;
+    Ok(sha256_hex(&json)[..16].to_string())
+}
+
+/// A finished table already in `out_dir`: the same inputs give it back as it is; other inputs
+/// (or a table that no longer loads) are refused.
+fn finished_table(
+    out_dir: &Path,
+    asset: &ObjectAsset,
+    candidates: &[Candidate],
+    origin: &GraspOrigin,
+    shake: &ShakeParams,
+) -> Result<GraspTable> {
+    let table = GraspTable::load(out_dir).map_err(|e| {
+        Error::invalid(
+            format!("grasp table folder {}", out_dir.display()),
+            format!(
+                "holds a table that does not load ({e}); replace it (RunOptions::overwrite, `--replace`) or remove it"
+            ),
+        )
+    })?;
+    let m = &table.manifest;
+    let same = m.object_mesh_sha256 == asset.manifest.mesh_sha256
+        && m.object_parts_sha256 == asset.manifest.parts_sha256
+        && m.origin == *origin
+        && m.shake == *shake
+        && table.records.len() == candidates.len()
+        && table.records.iter().zip(candidates).all(|(r, c)| r.pose == c.pose && r.source == c.source);
+    if !same {
+        return Err(Error::invalid(
+            format!("grasp table folder {}", out_dir.display()),
+            format!(
+                "already holds a finished table of other inputs ({} grasps of {}, {:?}); \
+                 choose another folder or replace it (RunOptions::overwrite, `--replace`)",
+                table.records.len(),
+                m.object,
+                m.origin
+            ),
+        ));
+    }
+    Ok(table)
+}
+
+/// The trial and the contact filter on candidates `range` (ids are their indices), over the
+/// threads of `pool`, one MuJoCo data per thread.
+fn label_chunk(
+    scene: &ShakeScene,
+    collider: &HandCollider,
+    candidates: &[Candidate],
+    range: std::ops::Range<usize>,
+    pool: &rayon::ThreadPool,
+) -> Result<Vec<GraspRecord>> {
+    pool.install(|| {
+        range
+            .into_par_iter()
+            .map_init(
+                || scene.make_data(),
+                |data, k| {
+                    let c = &candidates[k];
+                    let outcome = scene.run(data, &c.pose)?;
+                    Ok(GraspRecord {
+                        id: k as u32,
+                        source: c.source,
+                        pose: c.pose,
+                        success: outcome.success,
+                        failed_stage: outcome.failed_stage,
+                        final_gap_m: outcome.final_gap_m,
+                        contact_cosine: finger_contacts(collider, &c.pose).map(|f| f.cosine()),
+                    })
+                },
+            )
+            .collect::<Result<Vec<_>>>()
+    })
+}
+
 /// Relabels `candidates` of `asset` by shaking, writing `out_dir/grasps.parquet` and its
-/// manifest. Finished chunks already in `out_dir/chunks` are reused; they are removed once the
-/// table is written. `on_chunk(done, total)` is called as chunks finish.
+/// manifest. Finished chunks already in `out_dir/chunks` (of these inputs: their names carry
+/// [`chunk_tag`]) are reused; once the table is written every chunk file is removed, those a run
+/// of other inputs left too. `on_chunk(done, total)` is called as chunks finish.
 pub fn relabel(
     asset: &ObjectAsset,
     candidates: &[Candidate],
@@ -89,65 +191,16 @@ pub fn relabel(
     let _lock = crate::io::FolderLock::acquire(out_dir)?;
     let scene = ShakeScene::new(asset, shake)?;
     let collider = HandCollider::new(asset)?;
-    let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);
-    for c in candidates {
-        let (p, q) = crate::geometry::pose::to_pos_quat_wxyz(&c.pose);
-        for v in p.iter().chain(q.iter()) {
-            pose_bytes.extend_from_slice(&v.to_le_bytes());
-        }
-        pose_bytes.push(c.source as u8);
-    }
-    let fingerprint = Fingerprint {
-        mesh_sha256: &asset.manifest.mesh_sha256,
-        parts_sha256: &asset.manifest.parts_sha256,
-        origin: &origin,
-        shake: &shake,
-        chunk_size: run.chunk_size,
-        candidates_sha256: sha256_hex(&pose_bytes),
-    };
-    let json =
-        serde_json::to_vec(&fingerprint).map_err(|e| Error::invalid("relabelling inputs", e.to_string()))?;
-    let tag = sha256_hex(&json)[..16].to_string();
-    // A finished table in the folder: the same inputs give it back as it is; other inputs (or
-    // a table that no longer loads) are refused unless asked to replace it.
-    let manifest_path = out_dir.join("manifest.json");
-    if manifest_path.is_file() && !run.overwrite {
-        let same = GraspTable::load(out_dir).map(|t| {
-            let same = t.manifest.object_mesh_sha256 == asset.manifest.mesh_sha256
-                && t.manifest.object_parts_sha256 == asset.manifest.parts_sha256
-                && t.manifest.origin == origin
-                && t.manifest.shake == shake
-                && t.records.len() == candidates.len()
-                && t.records.iter().zip(candidates).all(|(r, c)| r.pose == c.pose && r.source == c.source);
-            (same, t)
-        });
-        return match same {
-            Ok((true, table)) => Ok(RelabelOutcome::Complete(Box::new(table))),
-            Ok((false, t)) => Err(Error::invalid(
-                format!("grasp table folder {}", out_dir.display()),
-                format!(
-                    "already holds a finished table of other inputs ({} grasps of {}, {:?}); \
-                     choose another folder or replace it (RunOptions::overwrite, `--replace`)",
-                    t.records.len(),
-                    t.manifest.object,
-                    t.manifest.origin
-                ),
-            )),
-            Err(e) => Err(Error::invalid(
-                format!("grasp table folder {}", out_dir.display()),
-                format!(
-                    "holds a table that does not load ({e}); replace it (RunOptions::overwrite, `--replace`) or remove it"
-                ),
-            )),
-        };
+    let tag = chunk_tag(asset, candidates, &origin, &shake, run.chunk_size)?;
+    if out_dir.join("manifest.json").is_file() && !run.overwrite {
+        let table = finished_table(out_dir, asset, candidates, &origin, &shake)?;
+        return Ok(RelabelOutcome::Complete(Box::new(table)));
     }
     let chunk_dir = out_dir.join("chunks");
     std::fs::create_dir_all(&chunk_dir).map_err(|e| Error::io(&chunk_dir, e))?;
     let chunk_path = |i: usize| -> PathBuf { chunk_dir.join(format!("{tag}_{i:05}.parquet")) };
     let total = candidates.len().div_ceil(run.chunk_size);
-    let object = asset.manifest.name.clone();
-    let seed = origin.seed();
-
+    let (object, seed) = (asset.manifest.name.clone(), origin.seed());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(run.threads.unwrap_or(0))
         .build()
@@ -163,40 +216,17 @@ pub fn relabel(
         if run.stop_after_chunks.is_some_and(|n| computed >= n) {
             return Ok(RelabelOutcome::Stopped { chunks_done: done, chunks_total: total });
         }
-        let lo = i * run.chunk_size;
-        let hi = (lo + run.chunk_size).min(candidates.len());
-        let records: Vec<GraspRecord> = pool.install(|| {
-            (lo..hi)
-                .into_par_iter()
-                .map_init(
-                    || scene.make_data(),
-                    |data, k| {
-                        let c = &candidates[k];
-                        let outcome = scene.run(data, &c.pose)?;
-                        Ok(GraspRecord {
-                            id: k as u32,
-                            source: c.source,
-                            pose: c.pose,
-                            success: outcome.success,
-                            failed_stage: outcome.failed_stage,
-                            final_gap_m: outcome.final_gap_m,
-                            contact_cosine: finger_contacts(&collider, &c.pose).map(|f| f.cosine()),
-                        })
-                    },
-                )
-                .collect::<Result<Vec<_>>>()
-        })?;
+        let range = i * run.chunk_size..((i + 1) * run.chunk_size).min(candidates.len());
+        let records = label_chunk(&scene, &collider, candidates, range, &pool)?;
         write_parquet(&path, &mut to_frame(&records, &object, seed)?)?;
         computed += 1;
         done += 1;
         on_chunk(done, total);
     }
-
     let mut records = Vec::with_capacity(candidates.len());
     for i in 0..total {
         let path = chunk_path(i);
-        let part = from_frame(&read_parquet(&path)?, &path.display().to_string())?;
-        records.extend(part);
+        records.extend(from_frame(&read_parquet(&path)?, &path.display().to_string())?);
     }
     if records.len() != candidates.len() || records.iter().enumerate().any(|(k, r)| r.id as usize != k) {
         return Err(Error::invalid(
@@ -206,8 +236,14 @@ pub fn relabel(
     }
     let mut table = GraspTable::new(asset, origin, shake, scene.physical_parameters(), records);
     table.save(out_dir)?;
-    for i in 0..total {
-        let _ = std::fs::remove_file(chunk_path(i));
+    // The folder holds a finished table now: no chunk in it is of use (this run's, or those a
+    // run of other inputs left behind).
+    if let Ok(entries) = std::fs::read_dir(&chunk_dir) {
+        for entry in entries.flatten() {
+            if entry.file_name().to_str().is_some_and(|n| n.ends_with(".parquet")) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
     }
     let _ = std::fs::remove_dir(&chunk_dir);
     Ok(RelabelOutcome::Complete(Box::new(table)))

@@ -325,6 +325,12 @@ fn relabelling_is_identical_for_1_and_2_threads_and_after_a_resumed_kill() {
     // Killed after 2 of 5 chunks, then restarted: the same table, with no chunk left behind.
     let stopped = relabel_into(&root.join("resumed"), 2, Some(2));
     assert_eq!(stopped, RelabelOutcome::Stopped { chunks_done: 2, chunks_total: 5 });
+    // A chunk a killed run of other inputs left there is not reused, and goes with the rest.
+    std::fs::copy(
+        std::fs::read_dir(root.join("resumed/chunks")).unwrap().next().unwrap().unwrap().path(),
+        root.join("resumed/chunks/0123456789abcdef_00000.parquet"),
+    )
+    .unwrap();
     let RelabelOutcome::Complete(resumed) = relabel_into(&root.join("resumed"), 2, None) else { panic!() };
     assert_eq!(bytes("one"), bytes("resumed"));
     assert!(!root.join("resumed/chunks").exists());
