@@ -20,7 +20,7 @@ use ngdf::eval::Rate;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
-use polars::prelude::{Column, DataFrame, SerWriter};
+use polars::prelude::SerWriter;
 use serde::{Deserialize, Serialize};
 
 /// The experiment's parameters.
@@ -91,22 +91,17 @@ fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
     }
 }
 
-fn main() -> anyhow::Result<()> {
-    ngdf::model::flush_subnormals();
-    let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
-    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    let t1_text = std::fs::read_to_string(&config.table1)
-        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1: table1_setup::Config =
-        toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
-    let start = std::time::Instant::now();
-    std::fs::create_dir_all(&config.out)?;
-    let rec = ngdf::log::Recording::create(config.out.join("table2.rrd"), "ngdf-table2")?;
+/// Every trial of every method on each of Table I's objects; one NGDF and one O1 plan (the first
+/// object's first orientation) recorded into `rec`.
+fn run_trials(
+    config: &Config,
+    t1: &table1_setup::Config,
+    rec: &ngdf::log::Recording,
+) -> anyhow::Result<Vec<ReachTrial>> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let mut trials: Vec<ReachTrial> = Vec::new();
     for (fi, &family) in t1.families.iter().enumerate() {
-        let a = table1_setup::artifacts(&t1, family, config.positives)?;
+        let a = table1_setup::artifacts(t1, family, config.positives)?;
         let model = FieldModel::load(&a.model_dir)?;
         let view = FieldView::of(&model, Some(&a.set))?;
         let known = a.table.positives(Positives::All);
@@ -117,7 +112,6 @@ fn main() -> anyhow::Result<()> {
             for k in 0..config.reach.orientations {
                 let (trial, plan) = world.trial(method, k, Some(&view), &known)?;
                 held += trial.clean_success() as usize;
-                // One trial of the NGDF and one of O1, on the first object's first orientation.
                 if fi == 0
                     && k == 0
                     && matches!(method, Method::Ngdf | Method::O1)
@@ -150,14 +144,13 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
-    rec.finish()?;
-    let secs = start.elapsed().as_secs_f64();
+    Ok(trials)
+}
 
-    let objects: Vec<String> = {
-        let mut o: Vec<String> = trials.iter().map(|t| t.object.clone()).collect();
-        o.dedup();
-        o
-    };
+/// Each method's row over all objects, then one per object.
+fn rows(config: &Config, trials: &[ReachTrial]) -> Vec<Summary> {
+    let mut objects: Vec<String> = trials.iter().map(|t| t.object.clone()).collect();
+    objects.dedup();
     let mut rows = Vec::new();
     for &method in &config.methods {
         let all: Vec<&ReachTrial> = trials.iter().filter(|t| t.method == method).collect();
@@ -167,10 +160,15 @@ fn main() -> anyhow::Result<()> {
             rows.push(summarise(method, o, &of));
         }
     }
+    rows
+}
+
+/// The table as markdown, with what each column means and where it was measured.
+fn markdown(config: &Config, rows: &[Summary], secs: f64) -> String {
     let mut md = String::from(
         "| method | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | final pose holds in the labelling trial | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    for r in &rows {
+    for r in rows {
         let paper = match (r.object.as_str(), r.method.paper_success()) {
             ("all", Some(p)) => format!("{p:.2}"),
             _ => String::new(),
@@ -205,56 +203,28 @@ fn main() -> anyhow::Result<()> {
         config.reach.rotation_seed,
         ngdf::io::cpu_model()
     ));
+    md
+}
+
+fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
+    let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
+    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
+    let t1_text = std::fs::read_to_string(&config.table1)
+        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
+    let t1: table1_setup::Config =
+        toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
+    let start = std::time::Instant::now();
+    std::fs::create_dir_all(&config.out)?;
+    let rec = ngdf::log::Recording::create(config.out.join("table2.rrd"), "ngdf-table2")?;
+    let trials = run_trials(&config, &t1, &rec)?;
+    rec.finish()?;
+    let secs = start.elapsed().as_secs_f64();
+    let md = markdown(&config, &rows(&config, &trials), secs);
     ngdf::io::write_atomic(config.out.join("table2.md"), md.as_bytes())?;
     ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
-
-    let col_f = |name: &str, f: &dyn Fn(&ReachTrial) -> f64| {
-        Column::new(name.into(), trials.iter().map(f).collect::<Vec<f64>>())
-    };
-    let col_b = |name: &str, f: &dyn Fn(&ReachTrial) -> bool| {
-        Column::new(name.into(), trials.iter().map(f).collect::<Vec<bool>>())
-    };
-    let exec = |t: &ReachTrial| {
-        t.execution.clone().unwrap_or(ngdf::sim::execute::Execution {
-            success: false,
-            held: false,
-            final_fingers_m: [f64::NAN; 2],
-            object_rise_m: f64::NAN,
-            pushed_before_close_m: f64::NAN,
-            contact_during_reach: false,
-            tracking_error_m: f64::NAN,
-            lift_orientation_dropped_at: None,
-            lift_ik_failed: None,
-        })
-    };
-    let mut df = DataFrame::new(
-        trials.len(),
-        vec![
-            Column::new("object".into(), trials.iter().map(|t| t.object.clone()).collect::<Vec<_>>()),
-            Column::new(
-                "method".into(),
-                trials.iter().map(|t| format!("{:?}", t.method)).collect::<Vec<_>>(),
-            ),
-            Column::new(
-                "orientation".into(),
-                trials.iter().map(|t| t.orientation as u64).collect::<Vec<_>>(),
-            ),
-            col_b("success", &|t| t.success),
-            col_b("clean_success", &|t| t.clean_success()),
-            col_b("held", &|t| t.held),
-            col_b("hand_overlaps", &|t| t.hand_overlaps),
-            col_b("final_pose_holds", &|t| t.final_pose_holds),
-            col_b("plan_penetrates", &|t| t.plan_penetrates),
-            col_b("contact_during_reach", &|t| exec(t).contact_during_reach),
-            col_b("ik_failed", &|t| t.ik_failed),
-            col_b("no_goal", &|t| t.no_goal),
-            col_f("final_goal_cost", &|t| t.final_goal_cost),
-            col_f("plan_s", &|t| t.plan_s),
-            Column::new("iterations".into(), trials.iter().map(|t| t.iterations as u64).collect::<Vec<_>>()),
-            col_f("pushed_before_close_m", &|t| exec(t).pushed_before_close_m),
-            col_f("object_rise_m", &|t| exec(t).object_rise_m),
-        ],
-    )?;
+    let mut df = ngdf::eval::reach::trials_frame(&trials)?;
     ngdf::io::write_parquet(config.out.join("trials.parquet"), &mut df)?;
     let mut csv = Vec::new();
     polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;

@@ -595,3 +595,39 @@ impl<'a> ReachWorld<'a> {
         }
     }
 }
+
+/// Trials as a table, one row per trial: `object`, `method` (its name in the code), `orientation`,
+/// the outcomes (`success`, `clean_success`, `held`, `hand_overlaps`, `final_pose_holds`,
+/// `plan_penetrates`, `contact_during_reach`, `ik_failed`, `no_goal`), `final_goal_cost`,
+/// `plan_s`, `iterations`, and the execution's `pushed_before_close_m` and `object_rise_m` (NaN
+/// for a trial that was not executed).
+pub fn trials_frame(trials: &[ReachTrial]) -> Result<polars::prelude::DataFrame> {
+    use polars::prelude::Column;
+    let col_f = |name: &str, f: &dyn Fn(&ReachTrial) -> f64| {
+        Column::new(name.into(), trials.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_b = |name: &str, f: &dyn Fn(&ReachTrial) -> bool| {
+        Column::new(name.into(), trials.iter().map(f).collect::<Vec<bool>>())
+    };
+    let exec = |t: &ReachTrial, f: &dyn Fn(&Execution) -> f64| t.execution.as_ref().map_or(f64::NAN, f);
+    let columns = vec![
+        Column::new("object".into(), trials.iter().map(|t| t.object.clone()).collect::<Vec<_>>()),
+        Column::new("method".into(), trials.iter().map(|t| format!("{:?}", t.method)).collect::<Vec<_>>()),
+        Column::new("orientation".into(), trials.iter().map(|t| t.orientation as u64).collect::<Vec<_>>()),
+        col_b("success", &|t| t.success),
+        col_b("clean_success", &|t| t.clean_success()),
+        col_b("held", &|t| t.held),
+        col_b("hand_overlaps", &|t| t.hand_overlaps),
+        col_b("final_pose_holds", &|t| t.final_pose_holds),
+        col_b("plan_penetrates", &|t| t.plan_penetrates),
+        col_b("contact_during_reach", &|t| t.execution.as_ref().is_some_and(|e| e.contact_during_reach)),
+        col_b("ik_failed", &|t| t.ik_failed),
+        col_b("no_goal", &|t| t.no_goal),
+        col_f("final_goal_cost", &|t| t.final_goal_cost),
+        col_f("plan_s", &|t| t.plan_s),
+        Column::new("iterations".into(), trials.iter().map(|t| t.iterations as u64).collect::<Vec<_>>()),
+        col_f("pushed_before_close_m", &|t| exec(t, &|e| e.pushed_before_close_m)),
+        col_f("object_rise_m", &|t| exec(t, &|e| e.object_rise_m)),
+    ];
+    crate::io::table::frame(trials.len(), columns, "reach trials")
+}
