@@ -210,24 +210,16 @@ fn read_stl(bytes: &[u8], what: &str) -> Result<TriMesh> {
     Ok(TriMesh { vertices, triangles })
 }
 
+/// The repair pipeline, step by step: check the input, merge vertices, drop degenerate
+/// triangles, duplicate and reversed faces, slivers, tiny pieces and (where that closes the
+/// surface) fins, compact, orient outwards, check the size, recentre.
 fn repair(
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
     opts: &ImportOptions,
     what: &str,
 ) -> Result<(TriMesh, ImportReport)> {
-    if triangles.is_empty() {
-        return Err(Error::invalid(what, "has no triangles"));
-    }
-    if let Some(p) = vertices.iter().find(|p| !p.coords.iter().all(|c| c.is_finite())) {
-        return Err(Error::invalid(what, format!("has a vertex with a non-finite coordinate: {p}")));
-    }
-    if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= vertices.len())) {
-        return Err(Error::invalid(
-            what,
-            format!("triangle {t:?} indexes past its {} vertices", vertices.len()),
-        ));
-    }
+    check_input(&vertices, &triangles, what)?;
     let mut report = ImportReport {
         vertices_in: vertices.len(),
         triangles_in: triangles.len(),
@@ -244,31 +236,9 @@ fn repair(
         watertight: false,
         warnings: Vec::new(),
     };
-    // Merge vertices that fall into the same tolerance cell (first one wins).
-    let mut keys: HashMap<[i64; 3], u32> = HashMap::with_capacity(vertices.len());
-    let mut remap = Vec::with_capacity(vertices.len());
-    let mut merged: Vec<Point3<f64>> = Vec::with_capacity(vertices.len());
-    for v in &vertices {
-        let p = v * opts.scale;
-        let key = [0, 1, 2].map(|k| (p[k] / opts.merge_tolerance_m).round() as i64);
-        let id = *keys.entry(key).or_insert_with(|| {
-            merged.push(p);
-            (merged.len() - 1) as u32
-        });
-        remap.push(id);
-    }
+    let (merged, remap) = merge_vertices(&vertices, opts);
     report.merged_vertices = vertices.len() - merged.len();
-    let mut tris: Vec<[u32; 3]> = Vec::with_capacity(triangles.len());
-    for t in &triangles {
-        let t = t.map(|i| remap[i as usize]);
-        // Three distinct corners on one line go to the sliver repair, which closes the
-        // T-junction they leave; a repeated corner has no neighbour to mend.
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            report.degenerate_triangles += 1;
-        } else {
-            tris.push(t);
-        }
-    }
+    let tris = drop_degenerate(&triangles, &remap, &mut report);
     if tris.is_empty() {
         return Err(Error::invalid(what, "every triangle is degenerate"));
     }
@@ -277,60 +247,15 @@ fn repair(
     if tris.is_empty() {
         return Err(Error::invalid(what, "no triangle is left once duplicates and slivers are removed"));
     }
-    // Connected pieces (through shared vertices); drop the tiny ones.
-    let pieces = pieces_of(merged.len(), &tris);
-    let area = |t: &[u32; 3]| {
-        let [a, b, c] = t.map(|i| merged[i as usize]);
-        0.5 * (b - a).cross(&(c - a)).norm()
-    };
-    let mut piece_area: HashMap<usize, (f64, usize)> = HashMap::new();
-    for (t, p) in tris.iter().zip(&pieces) {
-        let e = piece_area.entry(*p).or_default();
-        e.0 += area(t);
-        e.1 += 1;
-    }
-    let total: f64 = piece_area.values().map(|v| v.0).sum();
-    let keep: Vec<bool> =
-        pieces.iter().map(|p| piece_area[p].0 >= opts.min_piece_area_fraction * total).collect();
-    for (a, n) in piece_area.values() {
-        if *a < opts.min_piece_area_fraction * total {
-            report.dropped_pieces += 1;
-            report.dropped_triangles += n;
-        }
-    }
-    let tris: Vec<[u32; 3]> = tris.into_iter().zip(keep).filter(|(_, k)| *k).map(|(t, _)| t).collect();
-    // Strip fins only where that closes the surface: an open surface keeps its faults, so the
-    // report (and an asset's refusal) names what is really wrong with it.
-    let mut tris = tris;
-    let with = |triangles: Vec<[u32; 3]>| TriMesh { vertices: merged.clone(), triangles };
-    if with(tris.clone()).topology().non_manifold_edges > 0 {
-        let (stripped, removed) = strip_fins(&tris);
-        if removed > 0 && with(stripped.clone()).topology().is_watertight() {
-            report.fin_triangles = removed;
-            tris = stripped;
-        }
-    }
-    // Compact the vertices that are still used.
-    let mut used = vec![u32::MAX; merged.len()];
-    let mut out_vertices = Vec::new();
-    let mut out_tris = Vec::with_capacity(tris.len());
-    for t in &tris {
-        out_tris.push(t.map(|i| {
-            if used[i as usize] == u32::MAX {
-                used[i as usize] = out_vertices.len() as u32;
-                out_vertices.push(merged[i as usize]);
-            }
-            used[i as usize]
-        }));
-    }
-    let mut mesh = TriMesh { vertices: out_vertices, triangles: out_tris };
+    let tris = drop_small_pieces(&merged, tris, opts.min_piece_area_fraction, &mut report);
+    let tris = strip_fins_if_closing(&merged, tris, &mut report);
+    let mut mesh = compact(&merged, &tris);
     let topo = mesh.topology();
     report.watertight = topo.is_watertight();
     if !report.watertight {
         report.warnings.push(format!("not watertight: {topo:?}"));
     }
-    let volume = mesh.signed_volume();
-    if report.watertight && volume < 0.0 {
+    if report.watertight && mesh.signed_volume() < 0.0 {
         mesh.flip();
         report.flipped = true;
     }
@@ -356,6 +281,122 @@ fn repair(
         report.recentred_by_m = [shift.x, shift.y, shift.z];
     }
     Ok((mesh, report))
+}
+
+/// Refuses an empty mesh, a non-finite vertex, an index past the vertices.
+fn check_input(vertices: &[Point3<f64>], triangles: &[[u32; 3]], what: &str) -> Result<()> {
+    if triangles.is_empty() {
+        return Err(Error::invalid(what, "has no triangles"));
+    }
+    if let Some(p) = vertices.iter().find(|p| !p.coords.iter().all(|c| c.is_finite())) {
+        return Err(Error::invalid(what, format!("has a vertex with a non-finite coordinate: {p}")));
+    }
+    if let Some(t) = triangles.iter().find(|t| t.iter().any(|&i| i as usize >= vertices.len())) {
+        return Err(Error::invalid(
+            what,
+            format!("triangle {t:?} indexes past its {} vertices", vertices.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// The vertices scaled and merged where they fall into the same tolerance cell (the first one
+/// wins), and each input vertex's index among them.
+fn merge_vertices(vertices: &[Point3<f64>], opts: &ImportOptions) -> (Vec<Point3<f64>>, Vec<u32>) {
+    let mut keys: HashMap<[i64; 3], u32> = HashMap::with_capacity(vertices.len());
+    let mut remap = Vec::with_capacity(vertices.len());
+    let mut merged: Vec<Point3<f64>> = Vec::with_capacity(vertices.len());
+    for v in vertices {
+        let p = v * opts.scale;
+        let key = [0, 1, 2].map(|k| (p[k] / opts.merge_tolerance_m).round() as i64);
+        let id = *keys.entry(key).or_insert_with(|| {
+            merged.push(p);
+            (merged.len() - 1) as u32
+        });
+        remap.push(id);
+    }
+    (merged, remap)
+}
+
+/// The triangles on the merged vertices, less those with a repeated corner. Three distinct
+/// corners on one line stay for the sliver repair, which closes the T-junction they leave; a
+/// repeated corner has no neighbour to mend.
+fn drop_degenerate(triangles: &[[u32; 3]], remap: &[u32], report: &mut ImportReport) -> Vec<[u32; 3]> {
+    let mut tris = Vec::with_capacity(triangles.len());
+    for t in triangles {
+        let t = t.map(|i| remap[i as usize]);
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            report.degenerate_triangles += 1;
+        } else {
+            tris.push(t);
+        }
+    }
+    tris
+}
+
+/// Drops the connected pieces (through shared vertices) whose area is below `min_fraction` of
+/// the whole.
+fn drop_small_pieces(
+    vertices: &[Point3<f64>],
+    tris: Vec<[u32; 3]>,
+    min_fraction: f64,
+    report: &mut ImportReport,
+) -> Vec<[u32; 3]> {
+    let pieces = pieces_of(vertices.len(), &tris);
+    let area = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        0.5 * (b - a).cross(&(c - a)).norm()
+    };
+    let mut piece_area: HashMap<usize, (f64, usize)> = HashMap::new();
+    for (t, p) in tris.iter().zip(&pieces) {
+        let e = piece_area.entry(*p).or_default();
+        e.0 += area(t);
+        e.1 += 1;
+    }
+    let total: f64 = piece_area.values().map(|v| v.0).sum();
+    let keep: Vec<bool> = pieces.iter().map(|p| piece_area[p].0 >= min_fraction * total).collect();
+    for (a, n) in piece_area.values() {
+        if *a < min_fraction * total {
+            report.dropped_pieces += 1;
+            report.dropped_triangles += n;
+        }
+    }
+    tris.into_iter().zip(keep).filter(|(_, k)| *k).map(|(t, _)| t).collect()
+}
+
+/// Strips fins only where that closes the surface: an open surface keeps its faults, so the
+/// report (and an asset's refusal) names what is really wrong with it.
+fn strip_fins_if_closing(
+    vertices: &[Point3<f64>],
+    tris: Vec<[u32; 3]>,
+    report: &mut ImportReport,
+) -> Vec<[u32; 3]> {
+    let with = |triangles: Vec<[u32; 3]>| TriMesh { vertices: vertices.to_vec(), triangles };
+    if with(tris.clone()).topology().non_manifold_edges > 0 {
+        let (stripped, removed) = strip_fins(&tris);
+        if removed > 0 && with(stripped.clone()).topology().is_watertight() {
+            report.fin_triangles = removed;
+            return stripped;
+        }
+    }
+    tris
+}
+
+/// The mesh of `tris` on only the vertices they use, in order of first use.
+fn compact(vertices: &[Point3<f64>], tris: &[[u32; 3]]) -> TriMesh {
+    let mut used = vec![u32::MAX; vertices.len()];
+    let mut out_vertices = Vec::new();
+    let mut out_tris = Vec::with_capacity(tris.len());
+    for t in tris {
+        out_tris.push(t.map(|i| {
+            if used[i as usize] == u32::MAX {
+                used[i as usize] = out_vertices.len() as u32;
+                out_vertices.push(vertices[i as usize]);
+            }
+            used[i as usize]
+        }));
+    }
+    TriMesh { vertices: out_vertices, triangles: out_tris }
 }
 
 /// Removes repeated faces: of the faces on one set of three corners, each one facing the other
