@@ -35,57 +35,61 @@ enum Command {
         seed: u64,
     },
     /// Train an NGDF on one or many objects' training sets.
-    Train {
-        /// Training-set folders (from `ngdf dataset build`), one per object.
-        #[arg(long, required = true, num_args = 1..)]
-        data: Vec<PathBuf>,
-        /// Output folder: the checkpoint (model-HASH.safetensors, model.json) and train_log.parquet.
-        #[arg(long)]
-        out: PathBuf,
-        /// Pretrained encoder folder; without it the latent is constant (one object only).
-        #[arg(long)]
-        encoder: Option<PathBuf>,
-        /// Epochs.
-        #[arg(long, default_value_t = 20)]
-        epochs: usize,
-        /// Samples per epoch (default: every training sample once).
-        #[arg(long)]
-        epoch_samples: Option<usize>,
-        /// Batch size.
-        #[arg(long, default_value_t = 256)]
-        batch: usize,
-        /// Adam's learning rate.
-        #[arg(long, default_value_t = 1e-4)]
-        lr: f64,
-        /// Decay the rate by half a cosine to this share of --lr at the last step (default: constant).
-        #[arg(long)]
-        cosine_to: Option<f64>,
-        /// Ramp the rate up linearly over this many first steps.
-        #[arg(long, default_value_t = 0)]
-        warmup_steps: u64,
-        /// Hidden layers and their width.
-        #[arg(long, default_value_t = 8)]
-        layers: usize,
-        /// Width of the hidden layers.
-        #[arg(long, default_value_t = 512)]
-        hidden: usize,
-        /// Seed.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// The train step's implementation: `fused` (hand-fused, CPU) or `reference` (candle's
-        /// autograd). They agree to f32 rounding; the checkpoint records which ran.
-        #[arg(long, default_value = "fused", value_parser = ["fused", "reference"])]
-        engine: String,
-        /// Continue the run whose checkpoint is in --out.
-        #[arg(long)]
-        resume: bool,
-        /// Start over even if --out holds a checkpoint (without, such a folder is refused).
-        #[arg(long, conflicts_with = "resume")]
-        replace: bool,
-        /// Also write the training curves as a Rerun recording.
-        #[arg(long)]
-        rrd: Option<PathBuf>,
-    },
+    Train(TrainArgs),
+}
+
+/// Arguments of `ngdf model train`.
+#[derive(Debug, clap::Args)]
+struct TrainArgs {
+    /// Training-set folders (from `ngdf dataset build`), one per object.
+    #[arg(long, required = true, num_args = 1..)]
+    data: Vec<PathBuf>,
+    /// Output folder: the checkpoint (model-HASH.safetensors, model.json) and train_log.parquet.
+    #[arg(long)]
+    out: PathBuf,
+    /// Pretrained encoder folder; without it the latent is constant (one object only).
+    #[arg(long)]
+    encoder: Option<PathBuf>,
+    /// Epochs.
+    #[arg(long, default_value_t = 20)]
+    epochs: usize,
+    /// Samples per epoch (default: every training sample once).
+    #[arg(long)]
+    epoch_samples: Option<usize>,
+    /// Batch size.
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = 1e-4)]
+    lr: f64,
+    /// Decay the rate by half a cosine to this share of --lr at the last step (default: constant).
+    #[arg(long)]
+    cosine_to: Option<f64>,
+    /// Ramp the rate up linearly over this many first steps.
+    #[arg(long, default_value_t = 0)]
+    warmup_steps: u64,
+    /// Hidden layers and their width.
+    #[arg(long, default_value_t = 8)]
+    layers: usize,
+    /// Width of the hidden layers.
+    #[arg(long, default_value_t = 512)]
+    hidden: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The train step's implementation: `fused` (hand-fused, CPU) or `reference` (candle's
+    /// autograd). They agree to f32 rounding; the checkpoint records which ran.
+    #[arg(long, default_value = "fused", value_parser = ["fused", "reference"])]
+    engine: String,
+    /// Continue the run whose checkpoint is in --out.
+    #[arg(long)]
+    resume: bool,
+    /// Start over even if --out holds a checkpoint (without, such a folder is refused).
+    #[arg(long, conflicts_with = "resume")]
+    replace: bool,
+    /// Also write the training curves as a Rerun recording.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -108,112 +112,112 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Train {
-            data,
-            out,
-            encoder,
-            epochs,
-            epoch_samples,
-            batch,
-            lr,
-            cosine_to,
-            warmup_steps,
-            layers,
-            hidden,
-            seed,
-            engine,
-            resume,
-            replace,
-            rrd,
-        } => {
-            if !resume && !replace && out.join("model.json").is_file() {
-                anyhow::bail!(
-                    "{} holds a checkpoint already: --resume continues it, --replace starts over",
-                    out.display()
-                );
-            }
-            for (i, d) in data.iter().enumerate() {
-                if data[..i].iter().any(|e| e.canonicalize().ok() == d.canonicalize().ok() || e == d) {
-                    anyhow::bail!("training set {} is given twice in --data", d.display());
-                }
-            }
-            let sets = data
-                .iter()
-                .map(|dir| TrainingSet::load(dir).with_context(|| format!("loading {}", dir.display())))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            let config = TrainConfig {
-                epochs,
-                epoch_samples,
-                batch,
-                adam: AdamParams { lr, ..AdamParams::default() },
-                schedule: match cosine_to {
-                    Some(final_fraction) => LrSchedule::Cosine { final_fraction },
-                    None => LrSchedule::Constant,
-                },
-                warmup_steps,
-                seed,
-                engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
-                ..TrainConfig::default()
-            };
-            let run = TrainingRun { encoder, layers, hidden, config };
-            let inputs: Vec<(&std::path::Path, &TrainingSet)> =
-                data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
-            let prepared = run.prepare(&inputs, &out, if resume { Start::Resume } else { Start::New })?;
-            let per_epoch = prepared.steps_per_epoch();
-            let done = prepared.trainer.epoch();
-            let pb = super::progress_bar(
-                ((epochs.saturating_sub(done)) * per_epoch) as u64,
-                format!("training from epoch {done}"),
-                "steps",
-            );
-            let start_step = (done * per_epoch) as u64;
-            let rec = rrd.as_ref().map(|p| ngdf::log::Recording::create(p, "ngdf-train")).transpose()?;
-            // Both callbacks note into these; errors of the recording surface after training.
-            let last_step = std::cell::Cell::new(0u64);
-            let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
-            let report = prepared.train(
-                &out,
-                &mut |step, loss| {
-                    pb.set_position(step.saturating_sub(start_step));
-                    pb.set_message(format!("L1 {loss:.4}"));
-                    last_step.set(step);
-                    if let Some(r) = &rec
-                        && step % 10 == 0
-                        && let Err(e) = ngdf::log::training::log_scalar(r.stream(), "train/loss", step, loss)
-                    {
-                        log_error.borrow_mut().get_or_insert(e);
-                    }
-                },
-                &mut |epoch, val| {
-                    pb.suspend(|| println!("epoch {epoch}: validation L1 {val:.5} m"));
-                    if let Some(r) = &rec
-                        && let Err(e) = ngdf::log::training::log_scalar(
-                            r.stream(),
-                            "train/val_loss",
-                            last_step.get(),
-                            val,
-                        )
-                    {
-                        log_error.borrow_mut().get_or_insert(e);
-                    }
-                },
-            )?;
-            pb.finish_and_clear();
-            if let Some(e) = log_error.into_inner() {
-                return Err(e.into());
-            }
-            if let Some(r) = rec {
-                println!("wrote {}", r.finish()?.display());
-            }
-            println!(
-                "trained {} epochs ({} steps) in {:.0} s; validation L1 {:.5} m; wrote {}",
-                report.epochs,
-                report.steps,
-                report.seconds,
-                report.val_losses.last().copied().unwrap_or(f64::NAN),
-                out.join("model.json").display()
-            );
-            Ok(())
+        Command::Train(args) => train(args),
+    }
+}
+
+/// `ngdf model train`: the run prepared by the library, a progress bar and the report.
+fn train(args: TrainArgs) -> anyhow::Result<()> {
+    let TrainArgs {
+        data,
+        out,
+        encoder,
+        epochs,
+        epoch_samples,
+        batch,
+        lr,
+        cosine_to,
+        warmup_steps,
+        layers,
+        hidden,
+        seed,
+        engine,
+        resume,
+        replace,
+        rrd,
+    } = args;
+    if !resume && !replace && out.join("model.json").is_file() {
+        anyhow::bail!(
+            "{} holds a checkpoint already: --resume continues it, --replace starts over",
+            out.display()
+        );
+    }
+    for (i, d) in data.iter().enumerate() {
+        if data[..i].iter().any(|e| e.canonicalize().ok() == d.canonicalize().ok() || e == d) {
+            anyhow::bail!("training set {} is given twice in --data", d.display());
         }
     }
+    let sets = data
+        .iter()
+        .map(|dir| TrainingSet::load(dir).with_context(|| format!("loading {}", dir.display())))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let config = TrainConfig {
+        epochs,
+        epoch_samples,
+        batch,
+        adam: AdamParams { lr, ..AdamParams::default() },
+        schedule: match cosine_to {
+            Some(final_fraction) => LrSchedule::Cosine { final_fraction },
+            None => LrSchedule::Constant,
+        },
+        warmup_steps,
+        seed,
+        engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
+        ..TrainConfig::default()
+    };
+    let run = TrainingRun { encoder, layers, hidden, config };
+    let inputs: Vec<(&std::path::Path, &TrainingSet)> =
+        data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
+    let prepared = run.prepare(&inputs, &out, if resume { Start::Resume } else { Start::New })?;
+    let per_epoch = prepared.steps_per_epoch();
+    let done = prepared.trainer.epoch();
+    let pb = super::progress_bar(
+        ((epochs.saturating_sub(done)) * per_epoch) as u64,
+        format!("training from epoch {done}"),
+        "steps",
+    );
+    let start_step = (done * per_epoch) as u64;
+    let rec = rrd.as_ref().map(|p| ngdf::log::Recording::create(p, "ngdf-train")).transpose()?;
+    // Both callbacks note into these; errors of the recording surface after training.
+    let last_step = std::cell::Cell::new(0u64);
+    let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
+    let report = prepared.train(
+        &out,
+        &mut |step, loss| {
+            pb.set_position(step.saturating_sub(start_step));
+            pb.set_message(format!("L1 {loss:.4}"));
+            last_step.set(step);
+            if let Some(r) = &rec
+                && step % 10 == 0
+                && let Err(e) = ngdf::log::training::log_scalar(r.stream(), "train/loss", step, loss)
+            {
+                log_error.borrow_mut().get_or_insert(e);
+            }
+        },
+        &mut |epoch, val| {
+            pb.suspend(|| println!("epoch {epoch}: validation L1 {val:.5} m"));
+            if let Some(r) = &rec
+                && let Err(e) =
+                    ngdf::log::training::log_scalar(r.stream(), "train/val_loss", last_step.get(), val)
+            {
+                log_error.borrow_mut().get_or_insert(e);
+            }
+        },
+    )?;
+    pb.finish_and_clear();
+    if let Some(e) = log_error.into_inner() {
+        return Err(e.into());
+    }
+    if let Some(r) = rec {
+        println!("wrote {}", r.finish()?.display());
+    }
+    println!(
+        "trained {} epochs ({} steps) in {:.0} s; validation L1 {:.5} m; wrote {}",
+        report.epochs,
+        report.steps,
+        report.seconds,
+        report.val_losses.last().copied().unwrap_or(f64::NAN),
+        out.join("model.json").display()
+    );
+    Ok(())
 }
