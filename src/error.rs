@@ -91,6 +91,13 @@ pub enum Error {
         detail: String,
     },
 
+    /// A training run whose network does not beat the constant predictor: collapsed.
+    #[error("training is not learning: {detail}")]
+    NotLearning {
+        /// The losses, the epoch, what was kept and what to try.
+        detail: String,
+    },
+
     /// An argument is outside what the function accepts.
     #[error("invalid {name}: {reason}")]
     InvalidInput {

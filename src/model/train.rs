@@ -213,6 +213,38 @@ impl Engine {
     }
 }
 
+/// A run stops (and is not evaluated) when, after an epoch, its predictions over the validation
+/// poses spread less than this share of the labels' spread: the network has collapsed to an
+/// output that ignores the pose (the filtered mug of Table I once did, in its first epoch). An
+/// undertrained network is not caught: its predictions are wrong, but they vary.
+pub const COLLAPSE_SPREAD: f64 = 0.05;
+
+/// The guard looks only at epochs of at least this many steps: a freshly initialised network's
+/// predictions spread little too (weight-normalised layers start small), and a run of a few
+/// steps (the suite's) has not had the time to leave that.
+pub const COLLAPSE_GUARD_MIN_STEPS: u64 = 250;
+
+/// An epoch's validation: the L1 loss, the constant predictor's on the same samples, and the
+/// spreads of the labels and of the predictions (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Validation {
+    /// Mean L1 (m).
+    pub loss: f64,
+    /// The best constant predictor's mean L1 (each control point's median label, m).
+    pub constant_loss: f64,
+    /// Standard deviation of the labels over the samples, mean over control points (m).
+    pub label_spread: f64,
+    /// The same of the network's predictions (m).
+    pub prediction_spread: f64,
+}
+
+impl Validation {
+    /// Whether the network's output ignores the pose (see [`COLLAPSE_SPREAD`]).
+    pub fn collapsed(&self) -> bool {
+        self.prediction_spread < COLLAPSE_SPREAD * self.label_spread
+    }
+}
+
 /// A network, its variables and its optimiser.
 pub struct Trainer {
     /// The network.
@@ -379,6 +411,14 @@ impl Trainer {
     /// Mean validation L1 over the first `config.val_samples` validation samples of every object
     /// (each in view `i mod views`, view 0 for a constant latent; not augmented).
     pub fn validate(&self, objects: &[TrainObject]) -> Result<f64> {
+        Ok(self.validate_against_constant(objects)?.loss)
+    }
+
+    /// The validation L1 of [`Trainer::validate`], with what tells a collapsed network: the
+    /// spread (standard deviation over the samples, averaged over the control points) of its
+    /// predictions and of the labels, and the L1 of the best constant predictor (each control
+    /// point's median label).
+    pub fn validate_against_constant(&self, objects: &[TrainObject]) -> Result<Validation> {
         let per_object = (self.checkpoint.train.val_samples / objects.len().max(1)).max(1);
         let draws: Vec<Draw> = objects
             .iter()
@@ -398,13 +438,21 @@ impl Trainer {
             return Err(Error::invalid("validation", "the training sets hold no validation samples"));
         }
         let mut total = 0.0;
+        let mut labels: Vec<f32> = Vec::with_capacity(draws.len() * N_CONTROL_POINTS);
+        let mut predictions: Vec<f32> = Vec::with_capacity(draws.len() * N_CONTROL_POINTS);
         for chunk in draws.chunks(1024) {
             let (mut input, mut label) = (Vec::new(), Vec::new());
             for d in chunk {
                 sample_rows(objects, d, true, &mut input, &mut label);
             }
+            labels.extend_from_slice(&label);
             let (x, y) = self.batch_tensors(input, label, chunk.len())?;
             let pred = self.net.forward(&x).map_err(candle_err("validation forward"))?;
+            predictions.extend(
+                pred.flatten_all()
+                    .and_then(|p| p.to_vec1::<f32>())
+                    .map_err(candle_err("validation output"))?,
+            );
             let l1 = (pred - y)
                 .and_then(|d| d.abs())
                 .and_then(|d| d.sum_all())
@@ -412,7 +460,24 @@ impl Trainer {
                 .map_err(candle_err("validation loss"))?;
             total += l1 as f64;
         }
-        Ok(total / (draws.len() * N_CONTROL_POINTS) as f64)
+        let n = (draws.len() * N_CONTROL_POINTS) as f64;
+        let column = |v: &[f32], k: usize| -> Vec<f64> {
+            v.iter().skip(k).step_by(N_CONTROL_POINTS).map(|&x| x as f64).collect()
+        };
+        let spread = |c: &[f64]| {
+            let mean = c.iter().sum::<f64>() / c.len() as f64;
+            (c.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / c.len() as f64).sqrt()
+        };
+        let (mut constant, mut label_spread, mut prediction_spread) = (0.0, 0.0, 0.0);
+        for k in 0..N_CONTROL_POINTS {
+            let mut c = column(&labels, k);
+            label_spread += spread(&c) / N_CONTROL_POINTS as f64;
+            prediction_spread += spread(&column(&predictions, k)) / N_CONTROL_POINTS as f64;
+            c.sort_by(f64::total_cmp);
+            let median = c[c.len() / 2];
+            constant += c.iter().map(|v| (v - median).abs()).sum::<f64>();
+        }
+        Ok(Validation { loss: total / n, constant_loss: constant / n, label_spread, prediction_spread })
     }
 
     /// Trains until `config.epochs` epochs are complete, writing a checkpoint into `out_dir`
@@ -459,7 +524,17 @@ impl Trainer {
             }
             let epoch_mean = epoch_loss.0 / epoch_loss.1.max(1) as f64;
             reference.get_or_insert(epoch_mean);
-            let val = self.validate(objects)?;
+            let v = self.validate_against_constant(objects)?;
+            if steps_per_epoch(&config, objects) >= COLLAPSE_GUARD_MIN_STEPS && v.collapsed() {
+                // Not saved: the last checkpoint (if any) stays the last good one.
+                return Err(Error::NotLearning {
+                    detail: format!(
+                        "after epoch {epoch} the network's predictions spread {:.2e} m over the validation poses against the labels' {:.4} m: it answers one value whatever the pose (a collapsed network; its L1 {:.5} m, a constant's {:.5} m); nothing was written for this epoch; try a learning-rate warm-up (warmup_steps, --warmup-steps) or a lower rate",
+                        v.prediction_spread, v.label_spread, v.loss, v.constant_loss
+                    ),
+                });
+            }
+            let val = v.loss;
             log.push(window.epoch_row(self.engine.steps(), epoch, self.engine.lr(), epoch_mean, val));
             val_losses.push(val);
             self.end_epoch(epoch, &out_dir, &log)?;
@@ -573,4 +648,91 @@ fn epoch_order(
         None => order.shuffle(&mut rng),
     }
     (order, rng)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::adam::AdamParams;
+    use crate::model::checkpoint::LrSchedule;
+
+    /// One object at the origin, a constant latent of 2 channels, grasps around it and queries
+    /// in a ball about it, labelled by their nearest grasp.
+    fn object() -> TrainObject {
+        let mut rng = crate::geometry::random::stream_rng(5, crate::geometry::random::Stream::Main);
+        let centre = nalgebra::Point3::origin();
+        let grasps: Vec<Pose> =
+            (0..8).map(|_| crate::geometry::random::uniform_pose_in_ball(&mut rng, &centre, 0.1)).collect();
+        let set = crate::dataset::GraspSet::new(&grasps).unwrap();
+        let mut samples = |n: usize| -> Vec<(Pose, u32)> {
+            (0..n)
+                .map(|_| {
+                    let q = crate::geometry::random::uniform_pose_in_ball(&mut rng, &centre, 0.3);
+                    (q, set.nearest(&q, crate::dataset::Search::Tree).0 as u32)
+                })
+                .collect()
+        };
+        let (train, val) = (samples(4000), samples(300));
+        TrainObject {
+            data: DataRef {
+                path: "synthetic".into(),
+                object: "synthetic".into(),
+                manifest_sha256: "0".into(),
+            },
+            views: vec![PreparedView {
+                object_pose: Pose::identity(),
+                mean: Vector3::zeros(),
+                latent: vec![[0.0; 3]; 2],
+            }],
+            grasps: (0..set.len()).map(|i| *set.pose(i)).collect(),
+            train,
+            val,
+        }
+    }
+
+    fn config(lr: f64) -> TrainConfig {
+        TrainConfig {
+            epochs: 1,
+            epoch_samples: Some(4 * COLLAPSE_GUARD_MIN_STEPS as usize),
+            batch: 4,
+            adam: AdamParams { lr, ..AdamParams::default() },
+            augment_prob: 0.0,
+            val_samples: 300,
+            schedule: LrSchedule::Constant,
+            engine: TrainEngine::Reference,
+            ..TrainConfig::default()
+        }
+    }
+
+    fn trainer(lr: f64) -> Trainer {
+        let arch = NgdfConfig { layers: 2, hidden: 32, latent_dim: 6 };
+        Trainer::new(arch, EncoderSpec::Constant { channels: 2 }, vec![], config(lr)).unwrap()
+    }
+
+    #[test]
+    fn a_network_that_answers_one_value_is_stopped_after_its_epoch_and_nothing_is_written() {
+        let objects = vec![object()];
+        let dir = std::env::temp_dir().join(format!("ngdf-collapse-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // The output layer's scale at zero: the output is its bias, whatever the pose; at this
+        // rate it stays so through the epoch.
+        let mut t = trainer(1e-9);
+        for (name, var) in super::super::named_vars(&t.varmap) {
+            if name == "out.weight_g" {
+                var.set(&var.as_tensor().zeros_like().unwrap()).unwrap();
+            }
+        }
+        let e = t.train(&objects, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap_err();
+        assert!(matches!(e, Error::NotLearning { .. }), "{e}");
+        let text = e.to_string();
+        assert!(text.contains("epoch 1") && text.contains("one value"), "{text}");
+        assert!(!dir.join("model.json").exists(), "a collapsed epoch must not become the checkpoint");
+        // The same network trained at a learning rate learns the pose within the epoch.
+        let mut t = trainer(3e-3);
+        let v0 = t.validate_against_constant(&objects).unwrap();
+        t.train(&objects, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap();
+        let v = t.validate_against_constant(&objects).unwrap();
+        assert!(!v.collapsed() && v.loss < v.constant_loss, "{v0:?} -> {v:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
