@@ -1,7 +1,8 @@
-//! The paper's Table I: for a bottle, a bowl and a mug, an NGDF trained on filtered and on
-//! unfiltered positives, evaluated on the level set: train-set error and grasp success (with n
-//! and a 95% Wilson interval), the final predicted distance and the collision rate, beside the
-//! paper's numbers.
+//! The paper's Table I: for bottles, bowls and mugs (several objects of each family and several
+//! training seeds), an NGDF trained on filtered and on unfiltered positives, evaluated on the
+//! level set: clean and raw grasp success pooled per family (with n and a 95% Wilson interval),
+//! the filter's effect with its interval, train-set error, the final predicted distance and the
+//! collision rate, beside the paper's numbers; then every run.
 //!
 //! `cargo run --release --bin table1 -- experiments/table1.toml` (every parameter and seed is in
 //! the config). Artifacts are cached under the config's `cache` folder by content, so a second
@@ -15,7 +16,7 @@ ngdf::use_mimalloc!();
 mod table1_setup;
 
 use anyhow::Context;
-use ngdf::eval::{LevelSetOptions, evaluate_level_set};
+use ngdf::eval::{LevelSetOptions, Rate, difference_interval, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::Family;
@@ -35,24 +36,171 @@ fn paper(family: Family, filtered: bool) -> f64 {
     }
 }
 
+/// One model's level-set evaluation.
 #[derive(Debug, Clone, Serialize)]
 struct Row {
+    family: String,
     object: String,
+    train_seed: u64,
     positives: String,
-    n: usize,
     /// Clean success: the trial held and the open hand did not start inside the object.
-    clean_success: f64,
-    clean_success_lo: f64,
-    clean_success_hi: f64,
+    clean: Rate,
     /// The trial alone, collisions at the start included.
-    success: f64,
-    success_lo: f64,
-    success_hi: f64,
+    raw: Rate,
+    collision: Rate,
     paper_success: f64,
     train_set_error_m: f64,
     predicted_distance_m: f64,
-    collision_rate: f64,
     optimise_s: f64,
+}
+
+/// A family's runs with one choice of positives pooled: every query of every object and
+/// training seed.
+struct Summary {
+    family: Family,
+    positives: &'static str,
+    runs: usize,
+    clean: Rate,
+    raw: Rate,
+    collision: Rate,
+    /// The lowest and highest clean success of one run.
+    clean_range: (f64, f64),
+    train_set_error_m: f64,
+    predicted_distance_m: f64,
+}
+
+fn summarise(rows: &[Row], family: Family, positives: &'static str) -> Option<Summary> {
+    let of: Vec<&Row> =
+        rows.iter().filter(|r| r.family == family.name() && r.positives == positives).collect();
+    if of.is_empty() {
+        return None;
+    }
+    let pool = |f: &dyn Fn(&Row) -> Rate| {
+        Rate::new(of.iter().map(|r| f(r).successes).sum(), of.iter().map(|r| f(r).n).sum())
+    };
+    let mean = |f: &dyn Fn(&Row) -> f64| of.iter().map(|r| f(r)).sum::<f64>() / of.len() as f64;
+    let clean_rates = of.iter().map(|r| r.clean.rate);
+    Some(Summary {
+        family,
+        positives,
+        runs: of.len(),
+        clean: pool(&|r| r.clean),
+        raw: pool(&|r| r.raw),
+        collision: pool(&|r| r.collision),
+        clean_range: (clean_rates.clone().fold(1.0, f64::min), clean_rates.fold(0.0, f64::max)),
+        train_set_error_m: mean(&|r| r.train_set_error_m),
+        predicted_distance_m: mean(&|r| r.predicted_distance_m),
+    })
+}
+
+fn cell(r: &Rate) -> String {
+    format!("{:.2} [{:.2}, {:.2}]", r.rate, r.lo, r.hi)
+}
+
+/// The markdown: per family the pooled rates (the headline), the filter's effect, then every run.
+fn markdown(config: &Config, rows: &[Row], secs: f64) -> String {
+    let mut md = String::from(
+        "| family | positives | runs | n | clean success (95% CI) | one run's clean success, min-max | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate (95% CI) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut effects = String::new();
+    for &family in &config.families {
+        let f = summarise(rows, family, "filtered");
+        let u = summarise(rows, family, "unfiltered");
+        for s in [&f, &u].into_iter().flatten() {
+            md.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {:.2}-{:.2} | {} | {:.2} | {:.4} | {:.2e} | {} |\n",
+                s.family,
+                s.positives,
+                s.runs,
+                s.clean.n,
+                cell(&s.clean),
+                s.clean_range.0,
+                s.clean_range.1,
+                cell(&s.raw),
+                paper(s.family, s.positives == "filtered"),
+                s.train_set_error_m,
+                s.predicted_distance_m,
+                cell(&s.collision)
+            ));
+        }
+        if let (Some(f), Some(u)) = (&f, &u) {
+            let (d, lo, hi) = difference_interval(&f.clean, &u.clean);
+            effects.push_str(&format!(
+                "| {} | {:+.2} [{:+.2}, {:+.2}] | {:+.2} |\n",
+                family,
+                d,
+                lo,
+                hi,
+                paper(family, true) - paper(family, false)
+            ));
+        }
+    }
+    if !effects.is_empty() {
+        md.push_str(
+            "\nThe filter's effect on clean success, filtered minus unfiltered (95% CI, Newcombe's hybrid score interval):\n\n| family | filtered - unfiltered | paper |\n|---|---|---|\n",
+        );
+        md.push_str(&effects);
+    }
+    md.push_str(
+        "\nEvery run:\n\n| object | training seed | positives | n | clean success (95% CI) | raw trial success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.4} | {:.2e} | {:.2} |\n",
+            r.object,
+            r.train_seed,
+            r.positives,
+            r.clean.n,
+            cell(&r.clean),
+            cell(&r.raw),
+            r.train_set_error_m,
+            r.predicted_distance_m,
+            r.collision.rate
+        ));
+    }
+    md.push_str(&format!(
+        "\nClean success counts a final pose whose open hand overlaps the object as a failure; the raw\n\
+         column is the shaking trial alone. A family's row pools the queries of its {} object(s) and {} training\n\
+         seed(s) (intervals: 95% Wilson on the pooled queries, which treats queries of one model as\n\
+         independent; the min-max column shows the spread between models). The paper's column is its grasp\n\
+         success. Candidates and training sets: seed {}; {secs:.0} s wall on this machine ({}).\n",
+        config.object_seeds.len(),
+        config.train_seeds().len(),
+        config.seed,
+        ngdf::io::cpu_model()
+    ));
+    md
+}
+
+/// The runs as a table, one row per model.
+fn frame(rows: &[Row]) -> anyhow::Result<DataFrame> {
+    let col_f = |name: &str, f: &dyn Fn(&Row) -> f64| {
+        Column::new(name.into(), rows.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_s = |name: &str, f: &dyn Fn(&Row) -> String| {
+        Column::new(name.into(), rows.iter().map(f).collect::<Vec<String>>())
+    };
+    Ok(DataFrame::new(
+        rows.len(),
+        vec![
+            col_s("family", &|r| r.family.clone()),
+            col_s("object", &|r| r.object.clone()),
+            Column::new("train_seed".into(), rows.iter().map(|r| r.train_seed).collect::<Vec<_>>()),
+            col_s("positives", &|r| r.positives.clone()),
+            Column::new("n".into(), rows.iter().map(|r| r.clean.n as u64).collect::<Vec<_>>()),
+            col_f("clean_success", &|r| r.clean.rate),
+            col_f("clean_success_lo", &|r| r.clean.lo),
+            col_f("clean_success_hi", &|r| r.clean.hi),
+            col_f("success", &|r| r.raw.rate),
+            col_f("success_lo", &|r| r.raw.lo),
+            col_f("success_hi", &|r| r.raw.hi),
+            col_f("paper_success", &|r| r.paper_success),
+            col_f("train_set_error_m", &|r| r.train_set_error_m),
+            col_f("predicted_distance_m", &|r| r.predicted_distance_m),
+            col_f("collision_rate", &|r| r.collision.rate),
+            col_f("optimise_s", &|r| r.optimise_s),
+        ],
+    )?)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -60,104 +208,64 @@ fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
+    if config.object_seeds.is_empty() {
+        anyhow::bail!("config {path}: object_seeds lists no object");
+    }
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
     let rec = ngdf::log::Recording::create(config.out.join("table1.rrd"), "ngdf-table1")?;
     for &family in &config.families {
-        for positives in [Positives::Filtered, Positives::All] {
-            let Artifacts { asset, set, model_dir, .. } = artifacts(&config, family, positives)?;
-            let model = FieldModel::load(&model_dir)?;
-            let opts = LevelSetOptions { steps: config.levelset_steps, ..LevelSetOptions::default() };
-            let (report, paths, object_pose) =
-                evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
-            let filtered = positives == Positives::Filtered;
-            let label = if filtered { "filtered" } else { "unfiltered" };
-            let entity = format!("{}/{label}", asset.manifest.name);
-            let scene = ngdf::log::levelset::LevelSetScene {
-                mesh: &asset.mesh,
-                object_pose,
-                cloud: &set.views[0].1,
-                paths: &paths,
-                closest: None,
-                slice: None,
-            };
-            ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
-            println!(
-                "{} {label}: clean {}, raw {}",
-                asset.manifest.name, report.clean_success, report.success
-            );
-            rows.push(Row {
-                object: asset.manifest.name.clone(),
-                positives: label.into(),
-                n: report.success.n,
-                clean_success: report.clean_success.rate,
-                clean_success_lo: report.clean_success.lo,
-                clean_success_hi: report.clean_success.hi,
-                success: report.success.rate,
-                success_lo: report.success.lo,
-                success_hi: report.success.hi,
-                paper_success: paper(family, filtered),
-                train_set_error_m: report.mean_train_set_error,
-                predicted_distance_m: report.mean_predicted_distance,
-                collision_rate: report.collision.rate,
-                optimise_s: report.optimise_s,
-            });
+        for &object_seed in &config.object_seeds {
+            for train_seed in config.train_seeds() {
+                for positives in [Positives::Filtered, Positives::All] {
+                    let began = std::time::Instant::now();
+                    let Artifacts { asset, set, model_dir, .. } =
+                        artifacts(&config, family, object_seed, train_seed, positives)?;
+                    let model = FieldModel::load(&model_dir)?;
+                    let opts = LevelSetOptions { steps: config.levelset_steps, ..LevelSetOptions::default() };
+                    let (report, paths, object_pose) =
+                        evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
+                    let filtered = positives == Positives::Filtered;
+                    let label = if filtered { "filtered" } else { "unfiltered" };
+                    let entity = format!("{}/seed_{train_seed}/{label}", asset.manifest.name);
+                    let scene = ngdf::log::levelset::LevelSetScene {
+                        mesh: &asset.mesh,
+                        object_pose,
+                        cloud: &set.views[0].1,
+                        paths: &paths,
+                        closest: None,
+                        slice: None,
+                    };
+                    ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
+                    println!(
+                        "{} seed {train_seed} {label}: clean {}, raw {} ({:.0} s)",
+                        asset.manifest.name,
+                        report.clean_success,
+                        report.success,
+                        began.elapsed().as_secs_f64()
+                    );
+                    rows.push(Row {
+                        family: family.name().into(),
+                        object: asset.manifest.name.clone(),
+                        train_seed,
+                        positives: label.into(),
+                        clean: report.clean_success,
+                        raw: report.success,
+                        collision: report.collision,
+                        paper_success: paper(family, filtered),
+                        train_set_error_m: report.mean_train_set_error,
+                        predicted_distance_m: report.mean_predicted_distance,
+                        optimise_s: report.optimise_s,
+                    });
+                }
+            }
         }
     }
     rec.finish()?;
-    let secs = start.elapsed().as_secs_f64();
-    let mut md = String::from(
-        "| object | positives | n | clean success (95% CI) | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for r in &rows {
-        md.push_str(&format!(
-            "| {} | {} | {} | {:.2} [{:.2}, {:.2}] | {:.2} [{:.2}, {:.2}] | {:.2} | {:.4} | {:.2e} | {:.2} |\n",
-            r.object,
-            r.positives,
-            r.n,
-            r.clean_success,
-            r.clean_success_lo,
-            r.clean_success_hi,
-            r.success,
-            r.success_lo,
-            r.success_hi,
-            r.paper_success,
-            r.train_set_error_m,
-            r.predicted_distance_m,
-            r.collision_rate
-        ));
-    }
-    md.push_str(&format!(
-        "\nClean success counts a final pose whose open hand overlaps the object as a failure; the raw\n\
-         column is the shaking trial alone. Intervals: 95% Wilson. The paper's column is its grasp success.\n\
-         seed {}; {secs:.0} s wall on this machine ({})\n",
-        config.seed,
-        ngdf::io::cpu_model()
-    ));
+    let md = markdown(&config, &rows, start.elapsed().as_secs_f64());
     ngdf::io::write_atomic(config.out.join("table1.md"), md.as_bytes())?;
     ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
-    let col_f = |name: &str, f: &dyn Fn(&Row) -> f64| {
-        Column::new(name.into(), rows.iter().map(f).collect::<Vec<f64>>())
-    };
-    let mut df = DataFrame::new(
-        rows.len(),
-        vec![
-            Column::new("object".into(), rows.iter().map(|r| r.object.clone()).collect::<Vec<_>>()),
-            Column::new("positives".into(), rows.iter().map(|r| r.positives.clone()).collect::<Vec<_>>()),
-            Column::new("n".into(), rows.iter().map(|r| r.n as u64).collect::<Vec<_>>()),
-            col_f("clean_success", &|r| r.clean_success),
-            col_f("clean_success_lo", &|r| r.clean_success_lo),
-            col_f("clean_success_hi", &|r| r.clean_success_hi),
-            col_f("success", &|r| r.success),
-            col_f("success_lo", &|r| r.success_lo),
-            col_f("success_hi", &|r| r.success_hi),
-            col_f("paper_success", &|r| r.paper_success),
-            col_f("train_set_error_m", &|r| r.train_set_error_m),
-            col_f("predicted_distance_m", &|r| r.predicted_distance_m),
-            col_f("collision_rate", &|r| r.collision_rate),
-            col_f("optimise_s", &|r| r.optimise_s),
-        ],
-    )?;
+    let mut df = frame(&rows)?;
     ngdf::io::write_parquet(config.out.join("results.parquet"), &mut df)?;
     let mut csv = Vec::new();
     polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;

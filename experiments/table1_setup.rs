@@ -24,10 +24,14 @@ pub struct Config {
     pub out: PathBuf,
     /// Artifact cache folder.
     pub cache: PathBuf,
-    /// Families, one object each.
+    /// Families.
     pub families: Vec<Family>,
-    /// The objects' seed.
-    pub object_seed: u64,
+    /// The objects of each family: these seeds of it.
+    pub object_seeds: Vec<u64>,
+    /// The training seeds (network initialisation and sample order) of each model; the
+    /// candidates and training sets keep `seed`. Absent: `[seed]`.
+    #[serde(default)]
+    pub train_seeds: Vec<u64>,
     /// Grasp candidates per object.
     pub candidates: usize,
     /// Training queries per object.
@@ -66,9 +70,23 @@ pub struct Artifacts {
     pub model_dir: PathBuf,
 }
 
-/// The object of `family` and its model trained on `positives`, built or read from the cache.
-pub fn artifacts(config: &Config, family: Family, positives: Positives) -> anyhow::Result<Artifacts> {
-    let (asset, _) = pipeline::object(&config.cache, family, config.object_seed)?;
+impl Config {
+    /// The training seeds (`[seed]` when the config gives none).
+    pub fn train_seeds(&self) -> Vec<u64> {
+        if self.train_seeds.is_empty() { vec![self.seed] } else { self.train_seeds.clone() }
+    }
+}
+
+/// Object `object_seed` of `family` and its model trained on `positives` with `train_seed`,
+/// built or read from the cache.
+pub fn artifacts(
+    config: &Config,
+    family: Family,
+    object_seed: u64,
+    train_seed: u64,
+    positives: Positives,
+) -> anyhow::Result<Artifacts> {
+    let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
     let options = CandidateOptions { count: config.candidates, ..CandidateOptions::default() };
     let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
     let spec = TrainingSetSpec {
@@ -93,7 +111,7 @@ pub fn artifacts(config: &Config, family: Family, positives: Positives) -> anyho
             LrSchedule::Constant
         },
         warmup_steps: config.warmup_steps,
-        seed: config.seed,
+        seed: train_seed,
         ..TrainConfig::default()
     };
     let model_dir =

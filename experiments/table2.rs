@@ -101,7 +101,9 @@ fn run_trials(
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let mut trials: Vec<ReachTrial> = Vec::new();
     for (fi, &family) in t1.families.iter().enumerate() {
-        let a = table1_setup::artifacts(t1, family, config.positives)?;
+        // Table I's first object of the family and its first training seed.
+        let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
+        let a = table1_setup::artifacts(t1, family, object_seed, t1.train_seeds()[0], config.positives)?;
         let model = FieldModel::load(&a.model_dir)?;
         let view = FieldView::of(&model, Some(&a.set))?;
         let known = a.table.positives(Positives::All);

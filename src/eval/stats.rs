@@ -94,6 +94,16 @@ impl Rate {
     }
 }
 
+/// The difference `a - b` of two independent rates and its 95% interval by Newcombe's hybrid
+/// score method (his method 10: from the two Wilson intervals), which, unlike the Wald
+/// interval, stays inside [-1, 1] and keeps its coverage near 0 and 1.
+pub fn difference_interval(a: &Rate, b: &Rate) -> (f64, f64, f64) {
+    let d = a.rate - b.rate;
+    let lo = d - ((a.rate - a.lo).powi(2) + (b.hi - b.rate).powi(2)).sqrt();
+    let hi = d + ((a.hi - a.rate).powi(2) + (b.rate - b.lo).powi(2)).sqrt();
+    (d, lo, hi)
+}
+
 impl std::fmt::Display for Rate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{:.2} [{:.2}, {:.2}] (n={})", self.rate, self.lo, self.hi, self.n)
@@ -120,6 +130,17 @@ mod tests {
         let r = Rate::new(44, 50);
         assert_eq!(r.to_string(), "0.88 [0.76, 0.94] (n=50)");
         assert_eq!(Rate::new(0, 0).n, 0);
+    }
+
+    #[test]
+    fn the_difference_interval_matches_newcombes_worked_example() {
+        // Newcombe (1998), Statistics in Medicine 17:873, table II example (a): 56/70 - 48/80,
+        // method 10: 0.2000 (0.0524, 0.3339).
+        let (d, lo, hi) = difference_interval(&Rate::new(56, 70), &Rate::new(48, 80));
+        assert!(
+            (d - 0.2).abs() < 1e-12 && (lo - 0.0524).abs() < 1e-4 && (hi - 0.3339).abs() < 1e-4,
+            "{lo} {hi}"
+        );
     }
 
     #[test]
