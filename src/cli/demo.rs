@@ -30,11 +30,11 @@ pub struct Args {
     /// Query poses of the training set.
     #[arg(long, default_value_t = 500_000)]
     queries: usize,
-    /// Training samples (drawn over 4 epochs).
-    #[arg(long, default_value_t = 2_000_000)]
+    /// Training samples (drawn over 4 epochs): 12M train in about 4 minutes on 2 cores.
+    #[arg(long, default_value_t = 12_000_000)]
     samples: usize,
     /// Level-set queries.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 50)]
     eval_queries: usize,
     /// Level-set steps.
     #[arg(long, default_value_t = 3000)]
