@@ -37,6 +37,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("wrote {}", path.display());
         return Ok(());
     }
+    let max = ngdf::robot::panda::FINGER_MAX_OPENING_M;
+    if !(0.0..=max).contains(&args.opening) {
+        anyhow::bail!("--opening {}: a finger opens 0..{max} m", args.opening);
+    }
     let q = args.q.unwrap_or_else(|| HOME_Q.to_vec());
     let chain = Panda::chain()?;
     let frames = chain.fk(&q).context("forward kinematics")?;

@@ -127,7 +127,8 @@ impl Default for TrainingSetSpec {
 pub struct ShardEntry {
     /// File name in the folder.
     pub file: String,
-    /// Rows.
+    /// Rows (checked on load; for `views.parquet` the points asked for, for `views.json` the
+    /// views).
     pub rows: usize,
     /// SHA-256 of the file.
     pub sha256: String,
@@ -190,6 +191,15 @@ impl TrainingSetSpec {
             return Err(Error::invalid(
                 "validation fraction",
                 format!("{} is not in [0, 1)", self.val_fraction),
+            ));
+        }
+        if self.views.views == 0 || self.views.points == 0 {
+            return Err(Error::invalid(
+                "training views",
+                format!(
+                    "{} views of {} points: a set needs at least one view of at least one point (training and evaluation see the object through them)",
+                    self.views.views, self.views.points
+                ),
             ));
         }
         Ok(())
@@ -541,6 +551,19 @@ impl Artifact for TrainingSet {
                 continue;
             }
             let df = crate::io::read_parquet(&path)?;
+            // A view keeps fewer points than asked when its camera sees fewer: the views' row
+            // count in the manifest is the one asked for.
+            if entry.file != "views.parquet" && df.height() != entry.rows {
+                return Err(Error::invalid(
+                    format!("training set {}", dir.display()),
+                    format!(
+                        "{}: the manifest says {} rows, the file holds {}",
+                        entry.file,
+                        entry.rows,
+                        df.height()
+                    ),
+                ));
+            }
             if entry.file.starts_with("queries_") {
                 let poses = table::read_poses(&df, &what)?;
                 let nearest = table::u32s(&df, "nearest", &what)?;

@@ -107,10 +107,12 @@ pub struct DepthImage {
 impl DepthImage {
     /// Adds zero-mean Gaussian noise of `sigma_m` to every valid pixel.
     pub fn add_noise<R: Rng + ?Sized>(&mut self, sigma_m: f64, rng: &mut R) -> Result<()> {
-        if !(sigma_m >= 0.0 && sigma_m.is_finite()) {
+        if !(0.0..=MAX_DEPTH_NOISE_M).contains(&sigma_m) {
             return Err(Error::invalid(
                 "depth noise",
-                format!("a standard deviation of {sigma_m} m is not a non-negative number of metres"),
+                format!(
+                    "a standard deviation of {sigma_m} m is not in 0..{MAX_DEPTH_NOISE_M} m (a depth camera's noise is millimetres)"
+                ),
             ));
         }
         let normal = Normal::new(0.0, sigma_m as f32)
@@ -158,6 +160,10 @@ pub fn render_depth(
         .collect();
     DepthImage { width: k.width, height: k.height, depth }
 }
+
+/// The largest depth noise accepted (m): a standard deviation beyond it is a unit error, not a
+/// camera (real ones are a few millimetres at a metre).
+pub const MAX_DEPTH_NOISE_M: f64 = 0.1;
 
 /// The world points of every valid pixel.
 pub fn back_project(camera: &Camera, image: &DepthImage) -> Vec<Point3<f64>> {

@@ -287,6 +287,25 @@ pub fn step_summary(scene: &Scene, steps: usize) -> Result<StepSummary> {
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
+    // MuJoCo resets a state it cannot integrate (a huge or non-finite position, velocity or
+    // acceleration) with only a warning, and goes on from the reset: the run is not the model's.
+    use mujoco_rs::prelude::MjtWarning;
+    for (warning, what) in [
+        (MjtWarning::mjWARN_BADQPOS, "position"),
+        (MjtWarning::mjWARN_BADQVEL, "velocity"),
+        (MjtWarning::mjWARN_BADQACC, "acceleration"),
+    ] {
+        let n = data.warning()[warning as usize].number;
+        if n > 0 {
+            return Err(Error::invalid(
+                format!("simulation of {}", scene.origin()),
+                format!(
+                    "MuJoCo reset the state {n} time(s) over a huge or non-finite {what} (dof {}): the result is not the model's",
+                    data.warning()[warning as usize].lastinfo
+                ),
+            ));
+        }
+    }
     Ok(StepSummary {
         steps,
         sim_time_s: data.time(),

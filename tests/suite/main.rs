@@ -14,5 +14,6 @@ mod objects;
 mod objects_io;
 mod perception;
 mod plan;
+mod probe;
 mod robot;
 mod sim;

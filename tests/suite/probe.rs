@@ -1,0 +1,337 @@
+//! The reliability probe's defects (../shared/reference/RELIABILITY-PROBE.md) as a table: each
+//! case the command a careless or unlucky user typed, and what the toolkit must do now (refuse
+//! it with an error naming the input and the fault, or do it right). The probe's verdict for
+//! each (SILENT: nonsense accepted and run; LOST: finished work replaced) is beside it; a case
+//! that regresses fails with the command and what came back. One fixture (a mug, its grasps, a
+//! training set and a model; a bottle and its set for the wrong-object case) serves every case.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+struct Fixture {
+    dir: PathBuf,
+}
+
+impl Fixture {
+    fn path(&self, name: &str) -> String {
+        self.dir.join(name).display().to_string()
+    }
+}
+
+fn ngdf(args: &[String]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_ngdf")).args(args).output().expect("run ngdf");
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    (out.status.success(), text)
+}
+
+fn must(args: &[&str]) {
+    let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    let (ok, text) = ngdf(&args);
+    assert!(ok, "fixture step {args:?} failed: {text}");
+}
+
+fn fixture(dir: &Path) -> Fixture {
+    let f = Fixture { dir: dir.to_path_buf() };
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    for (family, name) in [("mug", "mug"), ("bottle", "bottle")] {
+        must(&["object", "make", "--family", family, "--seed", "0", "--out", &f.path(name)]);
+        must(&[
+            "grasps",
+            "relabel",
+            &f.path(name),
+            "--count",
+            "40",
+            "--out",
+            &f.path(&format!("{name}_grasps")),
+        ]);
+        must(&[
+            "dataset",
+            "build",
+            "--object",
+            &f.path(name),
+            "--grasps",
+            &f.path(&format!("{name}_grasps")),
+            "--out",
+            &f.path(&format!("{name}_set")),
+            "--queries",
+            "2000",
+            "--shard-rows",
+            "1000",
+            "--eval-queries",
+            "5",
+            "--views",
+            "2",
+            "--positives",
+            "all",
+        ]);
+    }
+    must(&[
+        "model",
+        "train",
+        "--data",
+        &f.path("mug_set"),
+        "--out",
+        &f.path("mug_model"),
+        "--epochs",
+        "1",
+        "--epoch-samples",
+        "512",
+        "--layers",
+        "2",
+        "--hidden",
+        "32",
+    ]);
+    let mjcf = |ts: &str, z: &str| {
+        format!(
+            "<mujoco><option timestep=\"{ts}\"/><worldbody><body pos=\"0 0 {z}\"><freejoint/><geom size=\"0.05\"/></body></worldbody></mujoco>"
+        )
+    };
+    std::fs::write(dir.join("zerots.xml"), mjcf("0", "1")).unwrap();
+    std::fs::write(dir.join("negts.xml"), mjcf("-0.01", "1")).unwrap();
+    std::fs::write(dir.join("hugepos.xml"), mjcf("0.002", "1e300")).unwrap();
+    // Three grasps, no header: the hand 0.3 m above the mug, turned about z.
+    let row = |a: f64| {
+        let (c, s) = (a.cos(), a.sin());
+        format!("{c},{},0,0,{s},{c},0,0,0,0,1,0.3,0,0,0,1\n", -s)
+    };
+    std::fs::write(dir.join("noheader.csv"), [row(0.0), row(0.5), row(1.0)].concat()).unwrap();
+    f
+}
+
+/// What a case must come to.
+enum Expect {
+    /// Refused (non-zero exit), the message holding every fragment.
+    Refused(&'static [&'static str]),
+    /// Done (exit 0), the output holding every fragment.
+    Done(&'static [&'static str]),
+}
+
+#[test]
+fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
+    let dir = std::env::temp_dir().join(format!("ngdf-probe-{}", std::process::id()));
+    let f = fixture(&dir);
+    let p = |name: &str| f.path(name);
+    let train = |extra: &[&str], out: &str| -> Vec<String> {
+        let mut a: Vec<String> =
+            ["model", "train", "--data", &p("mug_set"), "--out", &p(out), "--epochs", "1"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        let defaults = ["--epoch-samples", "512", "--layers", "2", "--hidden", "32"];
+        for pair in defaults.chunks(2) {
+            if !extra.contains(&pair[0]) && !extra.iter().any(|e| e.starts_with(&format!("{}=", pair[0]))) {
+                a.extend(pair.iter().map(|s| s.to_string()));
+            }
+        }
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let eval = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "eval",
+            "levelset",
+            "--model",
+            &p("mug_model"),
+            "--data",
+            &p("mug_set"),
+            "--object",
+            &p("mug"),
+            "--queries",
+            "3",
+            "--out",
+            &p("eval_out"),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let args = |a: &[&str]| -> Vec<String> { a.iter().map(|s| s.to_string()).collect() };
+    // A copy of the set whose manifest claims another row count for a shard.
+    let rows_set = dir.join("rows_set");
+    std::fs::create_dir_all(&rows_set).unwrap();
+    for e in std::fs::read_dir(dir.join("mug_set")).unwrap().flatten() {
+        std::fs::copy(e.path(), rows_set.join(e.file_name())).unwrap();
+    }
+    let manifest = std::fs::read_to_string(rows_set.join("manifest.json")).unwrap();
+    std::fs::write(
+        rows_set.join("manifest.json"),
+        manifest.replacen("\"rows\": 1000", "\"rows\": 999999", 1),
+    )
+    .unwrap();
+
+    let cases: Vec<(&str, &str, Vec<String>, Expect)> = vec![
+        ("S_zerots", "SILENT", args(&["step", &p("zerots.xml")]), Expect::Refused(&["timestep"])),
+        ("S_negts", "SILENT", args(&["step", &p("negts.xml")]), Expect::Refused(&["timestep"])),
+        (
+            "S_hugepos",
+            "SILENT",
+            args(&["step", &p("hugepos.xml")]),
+            Expect::Refused(&["reset the state", "position"]),
+        ),
+        ("R_openNeg", "SILENT", args(&["robot", "--opening=-0.01"]), Expect::Refused(&["--opening", "0.04"])),
+        ("R_openBig", "SILENT", args(&["robot", "--opening", "5"]), Expect::Refused(&["--opening"])),
+        ("R_openNaN", "SILENT", args(&["robot", "--opening", "NaN"]), Expect::Refused(&["--opening"])),
+        (
+            "GI_g_noheader",
+            "SILENT",
+            args(&[
+                "grasps",
+                "import",
+                &p("noheader.csv"),
+                "--object",
+                &p("mug"),
+                "--frame",
+                "ngdf",
+                "--force",
+                "--out",
+                &p("gi"),
+            ]),
+            Expect::Done(&["3 "]),
+        ),
+        (
+            "GR_rerun_other_count",
+            "LOST",
+            args(&["grasps", "relabel", &p("mug"), "--count", "30", "--out", &p("mug_grasps")]),
+            Expect::Refused(&["mug_grasps", "other inputs"]),
+        ),
+        (
+            "D_views0",
+            "SILENT",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("mug"),
+                "--grasps",
+                &p("mug_grasps"),
+                "--out",
+                &p("ds_v0"),
+                "--queries",
+                "2000",
+                "--eval-queries",
+                "5",
+                "--views",
+                "0",
+            ]),
+            Expect::Refused(&["views"]),
+        ),
+        ("T_lr0", "SILENT", train(&["--lr", "0"], "t_lr0"), Expect::Refused(&["lr", "0"])),
+        ("T_lrneg", "SILENT", train(&["--lr=-0.001"], "t_lrneg"), Expect::Refused(&["lr", "-0.001"])),
+        (
+            "T_epsamples0",
+            "SILENT",
+            train(&["--epoch-samples", "0"], "t_es0"),
+            Expect::Refused(&["epoch_samples"]),
+        ),
+        (
+            "T_overwrite_no_resume",
+            "LOST",
+            train(&[], "mug_model"),
+            Expect::Refused(&["holds a checkpoint", "--resume"]),
+        ),
+        (
+            "T_resume_otherarch",
+            "SILENT",
+            train(&["--hidden", "64", "--resume"], "mug_model"),
+            Expect::Refused(&["mug_model", "hidden"]),
+        ),
+        (
+            "T_manifest_rows",
+            "SILENT",
+            args(&[
+                "model",
+                "train",
+                "--data",
+                &rows_set.display().to_string(),
+                "--out",
+                &p("t_rows"),
+                "--epochs",
+                "1",
+                "--epoch-samples",
+                "512",
+                "--layers",
+                "2",
+                "--hidden",
+                "32",
+            ]),
+            Expect::Refused(&["queries_000.parquet", "999999", "rows"]),
+        ),
+        ("E_steps0", "SILENT", eval(&["--steps", "0"]), Expect::Refused(&["steps"])),
+        (
+            "E_lrhuge",
+            "SILENT",
+            eval(&["--steps", "50", "--lr", "1e30"]),
+            Expect::Refused(&["learning rate", "1000000000000000000000000000000"]),
+        ),
+        (
+            "E_model_other_object",
+            "SILENT",
+            args(&[
+                "eval",
+                "levelset",
+                "--model",
+                &p("mug_model"),
+                "--data",
+                &p("bottle_set"),
+                "--object",
+                &p("bottle"),
+                "--queries",
+                "3",
+                "--out",
+                &p("eval_other"),
+            ]),
+            Expect::Refused(&["mug_0", "bottle_0"]),
+        ),
+        (
+            "OR_points0",
+            "SILENT",
+            args(&["object", "render", &p("mug"), "--points", "0"]),
+            Expect::Refused(&["--points 0"]),
+        ),
+        (
+            "OR_noiseNeg",
+            "SILENT",
+            args(&["object", "render", &p("mug"), "--points", "200", "--noise=-1"]),
+            Expect::Refused(&["noise", "-1"]),
+        ),
+        (
+            "OR_noiseHuge",
+            "SILENT",
+            args(&["object", "render", &p("mug"), "--points", "200", "--noise", "1000"]),
+            Expect::Refused(&["noise", "1000"]),
+        ),
+    ];
+    let mut failures = Vec::new();
+    let mut verdicts = String::from("| case | probe's verdict | now |\n|---|---|---|\n");
+    for (id, before, args, expect) in &cases {
+        let (ok, text) = ngdf(args);
+        let first = text.lines().find(|l| l.starts_with("error")).unwrap_or("").to_string();
+        let (pass, now) = match expect {
+            Expect::Refused(frags) => {
+                (!ok && frags.iter().all(|f| text.contains(f)), format!("refused: {first}"))
+            }
+            Expect::Done(frags) => (ok && frags.iter().all(|f| text.contains(f)), "done".to_string()),
+        };
+        assert!(!text.contains("panicked"), "{id} panicked: {text}");
+        verdicts
+            .push_str(&format!("| {id} | {before} | {} |\n", if pass { now } else { "REGRESSED".into() }));
+        if !pass {
+            failures.push(format!(
+                "{id}: ngdf {}\n  exit ok: {ok}\n  {}",
+                args.join(" "),
+                text.replace('\n', "\n  ")
+            ));
+        }
+    }
+    println!("{verdicts}");
+    assert!(failures.is_empty(), "{} of {} cases:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    // The headerless file's three rows are three grasps (the probe saw its first eaten as a
+    // header); the grasps the refused rerun would have replaced are untouched.
+    use ngdf::io::Artifact;
+    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("gi")).unwrap().records.len(), 3);
+    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("mug_grasps")).unwrap().records.len(), 40);
+    let _ = std::fs::remove_dir_all(&dir);
+}
