@@ -327,6 +327,11 @@ impl<'a> Files<'a> {
         Ok(Files { out, finished, vouched, progress, entries: Vec::new(), total, on_file })
     }
 
+    /// Whether a build told to stop after `stop_after` files has them.
+    fn stopped(&self, stop_after: Option<usize>) -> bool {
+        stop_after == Some(self.entries.len())
+    }
+
     fn altered(&self, name: &str) -> Error {
         Error::invalid(
             format!("training set {}", self.out.display()),
@@ -400,6 +405,21 @@ impl TrainingSet {
         out: impl AsRef<Path>,
         on_file: &mut dyn FnMut(usize, usize),
     ) -> Result<TrainingSetManifest> {
+        let built = Self::build_until(asset, table, spec, out, on_file, None)?;
+        Ok(built.expect("a build without a stop runs to the end"))
+    }
+
+    /// [`TrainingSet::build`], stopped once `stop_after` files are in place, as a kill then
+    /// would stop it (for the tests that kill a build at every file); `None` when stopped.
+    #[doc(hidden)]
+    pub fn build_until(
+        asset: &ObjectAsset,
+        table: &GraspTable,
+        spec: &TrainingSetSpec,
+        out: impl AsRef<Path>,
+        on_file: &mut dyn FnMut(usize, usize),
+        stop_after: Option<usize>,
+    ) -> Result<Option<TrainingSetManifest>> {
         let out = out.as_ref();
         spec.check()?;
         spec.check_size(out)?;
@@ -433,6 +453,9 @@ impl TrainingSet {
                 let (poses, labels, val) = source.shard(spec, s);
                 parquet_bytes(&mut pose_frame(&poses, &labels, &val)?, "training-set shard")
             })?;
+            if files.stopped(stop_after) {
+                return Ok(None);
+            }
         }
         files.file("positives.parquet", set.len(), &mut || {
             let poses: Vec<Pose> = (0..set.len()).map(|i| *set.pose(i)).collect();
@@ -440,10 +463,16 @@ impl TrainingSet {
             let val: Vec<bool> = (0..set.len()).map(|i| val_grasp[i / 2]).collect();
             parquet_bytes(&mut pose_frame(&poses, &labels, &val)?, "positives table")
         })?;
+        if files.stopped(stop_after) {
+            return Ok(None);
+        }
         files.file("eval_queries.parquet", spec.eval_queries, &mut || {
             let (poses, labels) = source.eval_queries(spec);
             parquet_bytes(&mut pose_frame(&poses, &labels, &vec![true; poses.len()])?, "evaluation queries")
         })?;
+        if files.stopped(stop_after) {
+            return Ok(None);
+        }
         // Both view files come from one render, made at most once.
         let mut rendered: Option<(Vec<u8>, Vec<u8>)> = None;
         let mut render = |json: bool| -> Result<Vec<u8>> {
@@ -457,9 +486,15 @@ impl TrainingSet {
         };
         let view_points = spec.views.views * spec.views.points;
         files.file("views.parquet", view_points, &mut || render(false))?;
+        if files.stopped(stop_after) {
+            return Ok(None);
+        }
         files.file("views.json", spec.views.views, &mut || render(true))?;
+        if files.stopped(stop_after) {
+            return Ok(None);
+        }
         if let Some(finished) = files.finished.take() {
-            return Ok(finished);
+            return Ok(Some(finished));
         }
         let manifest = TrainingSetManifest {
             spec: *spec,
@@ -474,7 +509,7 @@ impl TrainingSet {
         artifact::write_manifest(out, &manifest)?;
         // The manifest vouches for the files now.
         let _ = std::fs::remove_file(out.join("progress.json"));
-        Ok(manifest)
+        Ok(Some(manifest))
     }
 }
 

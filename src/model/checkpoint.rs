@@ -37,6 +37,20 @@ pub fn load_tensors(path: impl AsRef<Path>, device: &Device) -> Result<HashMap<S
     candle_core::safetensors::load(path, device).map_err(candle_err(format!("reading {}", path.display())))
 }
 
+/// The steps of [`NgdfCheckpoint::save`], in order: a kill lands after one of them (or inside
+/// the next one's write, which leaves only a temporary file).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SaveStep {
+    /// The tensors written whole, under their staging name.
+    TensorsStaged,
+    /// The tensors renamed to `model-HASH.safetensors`.
+    TensorsNamed,
+    /// The new description written whole, under its temporary name.
+    DescriptionStaged,
+    /// The description renamed to `model.json`: the new checkpoint is the folder's.
+    DescriptionNamed,
+}
+
 /// Which encoder made the latents.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -303,17 +317,49 @@ impl NgdfCheckpoint {
     /// (each atomically), then removes the tensors' files it superseded. Until the JSON is renamed
     /// into place the previous checkpoint stays whole; after, the new one is.
     pub fn save(&mut self, dir: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
+        self.save_until(dir, tensors, None).map(|_| ())
+    }
+
+    /// [`NgdfCheckpoint::save`], stopped after step `stop` as a kill there would stop it (for
+    /// the tests that kill a save at every step); `Ok(true)` when it ran to the end.
+    #[doc(hidden)]
+    pub fn save_until(
+        &mut self,
+        dir: impl AsRef<Path>,
+        tensors: &HashMap<String, Tensor>,
+        stop: Option<SaveStep>,
+    ) -> Result<bool> {
         let dir = dir.as_ref();
         let staged = dir.join(format!("model.safetensors.new{}", std::process::id()));
         save_tensors(&staged, tensors)?;
+        if stop == Some(SaveStep::TensorsStaged) {
+            return Ok(false);
+        }
         let sha = file_sha256(&staged)?;
         let name = format!("model-{}.safetensors", &sha[..16]);
         std::fs::rename(&staged, dir.join(&name)).map_err(|e| Error::io(dir.join(&name), e))?;
-        self.tensors_sha256 = sha;
-        self.tensors_file = name;
-        artifact::write_manifest(dir, self)?;
-        // Superseded tensors (a previous epoch's, or a legacy model.safetensors): the JSON no
-        // longer names them.
+        if stop == Some(SaveStep::TensorsNamed) {
+            return Ok(false);
+        }
+        let mut next = self.clone();
+        next.tensors_sha256 = sha;
+        next.tensors_file = name;
+        let json = serde_json::to_vec_pretty(&next).map_err(Error::json("checkpoint description"))?;
+        let description = dir.join(<Self as Manifest>::FILE);
+        let tmp = dir.join(format!("{}.tmp{}", <Self as Manifest>::FILE, std::process::id()));
+        std::fs::write(&tmp, &json)
+            .and_then(|()| std::fs::File::open(&tmp)?.sync_all())
+            .map_err(|e| Error::io(&tmp, e))?;
+        if stop == Some(SaveStep::DescriptionStaged) {
+            return Ok(false);
+        }
+        std::fs::rename(&tmp, &description).map_err(|e| Error::io(&description, e))?;
+        *self = next;
+        if stop == Some(SaveStep::DescriptionNamed) {
+            return Ok(false);
+        }
+        // Superseded tensors (a previous epoch's, a legacy model.safetensors, those of a save
+        // killed before its JSON): the JSON no longer names them.
         let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
         for entry in entries.flatten() {
             let file = entry.file_name().to_string_lossy().into_owned();
@@ -321,7 +367,7 @@ impl NgdfCheckpoint {
                 let _ = std::fs::remove_file(entry.path());
             }
         }
-        Ok(())
+        Ok(true)
     }
 
     /// The path of the tensors' file of the checkpoint in `dir`.
@@ -372,6 +418,63 @@ impl Artifact for NgdfCheckpoint {
 #[cfg(test)]
 mod tests {
     use super::LrSchedule;
+
+    #[test]
+    fn a_save_killed_at_any_step_leaves_the_old_or_the_new_checkpoint_loadable() {
+        use super::*;
+        let device = Device::Cpu;
+        let version = |v: f32| -> HashMap<String, Tensor> {
+            [("l0.weight".to_string(), Tensor::new(&[v, v + 1.0, v + 2.0], &device).unwrap())].into()
+        };
+        let arch = NgdfConfig { layers: 2, hidden: 8, latent_dim: 6 };
+        let value = |t: &HashMap<String, Tensor>| t["l0.weight"].to_vec1::<f32>().unwrap()[0];
+        let root = std::env::temp_dir().join(format!("ngdf-ckpt-kill-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let steps = [
+            SaveStep::TensorsStaged,
+            SaveStep::TensorsNamed,
+            SaveStep::DescriptionStaged,
+            SaveStep::DescriptionNamed,
+        ];
+        for (k, &stop) in steps.iter().enumerate() {
+            let dir = root.join(format!("stop_{k}"));
+            let mut old = NgdfCheckpoint::new(
+                arch,
+                EncoderSpec::Constant { channels: 2 },
+                vec![],
+                TrainConfig::default(),
+            );
+            old.epoch = 1;
+            old.save(&dir, &version(1.0)).unwrap();
+            let mut new = old.clone();
+            new.epoch = 2;
+            assert!(!new.save_until(&dir, &version(10.0), Some(stop)).unwrap());
+            // Killed inside the next step's write: a torn temporary beside the files.
+            std::fs::write(dir.join(format!("model.json.tmp{}", 99_999)), b"{\"architecture\": {").unwrap();
+            let (loaded, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap();
+            let renamed = stop == SaveStep::DescriptionNamed;
+            assert_eq!(loaded.epoch, if renamed { 2 } else { 1 }, "stopped after {stop:?}");
+            assert_eq!(value(&tensors), if renamed { 10.0 } else { 1.0 }, "stopped after {stop:?}");
+            // The next run holds the folder (its temporaries swept) and saves whole: the new
+            // state, and no file of the killed save left.
+            let _lock = crate::io::FolderLock::acquire(&dir).unwrap();
+            let mut again = loaded.clone();
+            again.epoch = 3;
+            again.save(&dir, &version(20.0)).unwrap();
+            let (loaded, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap();
+            assert_eq!((loaded.epoch, value(&tensors)), (3, 20.0));
+            let mut files: Vec<String> = std::fs::read_dir(&dir)
+                .unwrap()
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect();
+            files.sort();
+            let mut expected = vec![".lock".to_string(), "model.json".into(), loaded.tensors_file.clone()];
+            expected.sort();
+            assert_eq!(files, expected, "after {stop:?}");
+        }
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     #[test]
     fn the_cosine_schedule_runs_from_the_rate_down_to_its_final_share() {

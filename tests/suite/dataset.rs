@@ -119,6 +119,25 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     assert_eq!(pos.height(), 2 * filtered);
     assert!(pos.column("d0").unwrap().f32().unwrap().iter().all(|d| d == Some(0.0)));
 
+    // A build killed after any of its files (an injected stop, then a torn temporary of the
+    // next file's write) resumes to the same set.
+    for k in 1..full.files.len() {
+        let killed = root.join(format!("killed_{k}"));
+        let stopped =
+            TrainingSet::build_until(&asset, &table, &spec, &killed, &mut |_, _| {}, Some(k)).unwrap();
+        assert!(stopped.is_none() && !killed.join("manifest.json").exists(), "stopped after {k} files");
+        std::fs::write(killed.join(format!("{}.tmp{}", full.files[k].file, 99_999)), b"torn").unwrap();
+        let resumed = TrainingSet::build(&asset, &table, &spec, &killed, &mut |_, _| {}).unwrap();
+        assert_eq!(resumed, full, "killed after {k} files");
+        let stray: Vec<_> = std::fs::read_dir(&killed)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".tmp") || n == "progress.json")
+            .collect();
+        assert!(stray.is_empty(), "killed after {k} files: {stray:?} left");
+    }
+
     // Every file that decides a result is vouched for: an edited view pose is refused by name.
     let views_json = std::fs::read(root.join("full/views.json")).unwrap();
     std::fs::write(
