@@ -19,7 +19,12 @@ impl Fixture {
 }
 
 fn ngdf(args: &[String]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_ngdf")).args(args).output().expect("run ngdf");
+    // With backtraces on, as the probe ran: an error must still be one message, not a trace.
+    let out = Command::new(env!("CARGO_BIN_EXE_ngdf"))
+        .args(args)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("run ngdf");
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     (out.status.success(), text)
 }
@@ -162,7 +167,157 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     )
     .unwrap();
 
+    // A copy of the model whose description claims another width than its tensors.
+    let arch_model = dir.join("arch_model");
+    std::fs::create_dir_all(&arch_model).unwrap();
+    for e in std::fs::read_dir(dir.join("mug_model")).unwrap().flatten() {
+        if e.path().is_file() {
+            std::fs::copy(e.path(), arch_model.join(e.file_name())).unwrap();
+        }
+    }
+    let description = std::fs::read_to_string(arch_model.join("model.json")).unwrap();
+    std::fs::write(
+        arch_model.join("model.json"),
+        description.replacen("\"hidden\": 32", "\"hidden\": 16", 1),
+    )
+    .unwrap();
+    let big = "1000000000000";
     let cases: Vec<(&str, &str, Vec<String>, Expect)> = vec![
+        (
+            "GR_count1e12",
+            "HANG",
+            args(&["grasps", "relabel", &p("mug"), "--count", big, "--out", &p("gr_big")]),
+            Expect::Refused(&["count", "memory"]),
+        ),
+        (
+            "D_eval1e12",
+            "HANG",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("mug"),
+                "--grasps",
+                &p("mug_grasps"),
+                "--out",
+                &p("ds_ev"),
+                "--queries",
+                "2000",
+                "--shard-rows",
+                "1000",
+                "--eval-queries",
+                big,
+                "--views",
+                "2",
+            ]),
+            Expect::Refused(&["eval queries", "memory"]),
+        ),
+        (
+            "D_q1e12",
+            "HANG",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("mug"),
+                "--grasps",
+                &p("mug_grasps"),
+                "--out",
+                &p("ds_q"),
+                "--queries",
+                big,
+                "--eval-queries",
+                "5",
+                "--views",
+                "2",
+            ]),
+            Expect::Refused(&["queries", "would write about"]),
+        ),
+        (
+            "T_hidden1e9",
+            "HANG",
+            train(&["--hidden", "1000000000"], "t_h"),
+            Expect::Refused(&["network of", "memory"]),
+        ),
+        (
+            "T_epsamples1e12",
+            "HANG",
+            train(&["--epoch-samples", big], "t_es"),
+            Expect::Refused(&["epoch_samples", "memory"]),
+        ),
+        (
+            "T_same_data_twice",
+            "UNCLEAR",
+            args(&[
+                "model",
+                "train",
+                "--data",
+                &p("mug_set"),
+                &p("mug_set"),
+                "--out",
+                &p("t_dd"),
+                "--epochs",
+                "1",
+            ]),
+            Expect::Refused(&["mug_set", "twice"]),
+        ),
+        (
+            "E_q0",
+            "UNCLEAR",
+            args(&[
+                "eval",
+                "levelset",
+                "--model",
+                &p("mug_model"),
+                "--data",
+                &p("mug_set"),
+                "--object",
+                &p("mug"),
+                "--queries",
+                "0",
+                "--out",
+                &p("eval_q0"),
+            ]),
+            Expect::Refused(&["evaluation queries", "0 were asked for"]),
+        ),
+        (
+            "RO_eval_fileout",
+            "UNCLEAR",
+            args(&[
+                "eval",
+                "levelset",
+                "--model",
+                &p("mug_model"),
+                "--data",
+                &p("mug_set"),
+                "--object",
+                &p("mug"),
+                "--queries",
+                "3",
+                "--out",
+                &p("zerots.xml"),
+            ]),
+            Expect::Refused(&["zerots.xml", "is a file"]),
+        ),
+        (
+            "E_arch_mismatch",
+            "BT",
+            args(&[
+                "eval",
+                "levelset",
+                "--model",
+                &arch_model.display().to_string(),
+                "--data",
+                &p("mug_set"),
+                "--object",
+                &p("mug"),
+                "--queries",
+                "3",
+                "--out",
+                &p("eval_arch"),
+            ]),
+            Expect::Refused(&["shape"]),
+        ),
         ("S_zerots", "SILENT", args(&["step", &p("zerots.xml")]), Expect::Refused(&["timestep"])),
         ("S_negts", "SILENT", args(&["step", &p("negts.xml")]), Expect::Refused(&["timestep"])),
         (
@@ -308,6 +463,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     let mut verdicts = String::from("| case | probe's verdict | now |\n|---|---|---|\n");
     for (id, before, args, expect) in &cases {
         let (ok, text) = ngdf(args);
+        assert!(!text.contains("stack backtrace"), "{id} printed a backtrace: {text}");
         let first = text.lines().find(|l| l.starts_with("error")).unwrap_or("").to_string();
         let (pass, now) = match expect {
             Expect::Refused(frags) => {
