@@ -139,6 +139,23 @@ pub fn read_grasp_file(
         return Err(Error::invalid(what, "holds no grasps"));
     }
     // Any numeric column type, as f64 (a text cell is a null after the cast: refused below).
+    if let Some(c) = df.columns().iter().find(|c| !(c.dtype().is_primitive_numeric() || c.dtype().is_null()))
+    {
+        let table = df.columns().iter().any(|c| c.name().as_str() == "positive_filtered");
+        return Err(Error::invalid(
+            what,
+            format!(
+                "column {:?} holds {}, not numbers: a grasp file is 16 numbers per row, a 4x4 transform row by row{}",
+                c.name().as_str(),
+                c.dtype(),
+                if table {
+                    " (this is a grasp table, a folder's grasps.parquet: load it as a table, or export its poses)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
     let mut cols = Vec::with_capacity(16);
     for c in df.columns() {
         let cast = c

@@ -182,7 +182,42 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     )
     .unwrap();
     let big = "1000000000000";
+    // A copy of the mug with one convex part (the geometry MuJoCo simulates) swapped for another.
+    let swapped = dir.join("mug_swapped");
+    std::fs::create_dir_all(&swapped).unwrap();
+    for e in std::fs::read_dir(dir.join("mug")).unwrap().flatten() {
+        std::fs::copy(e.path(), swapped.join(e.file_name())).unwrap();
+    }
+    std::fs::copy(swapped.join("part_001.obj"), swapped.join("part_000.obj")).unwrap();
     let cases: Vec<(&str, &str, Vec<String>, Expect)> = vec![
+        (
+            "GR_part_swapped",
+            "SILENT",
+            args(&[
+                "grasps",
+                "relabel",
+                &swapped.display().to_string(),
+                "--count",
+                "20",
+                "--out",
+                &p("gr_ps"),
+            ]),
+            Expect::Refused(&["part_000.obj", "parts_sha256"]),
+        ),
+        (
+            "GI_table_parquet",
+            "UNCLEAR",
+            args(&[
+                "grasps",
+                "import",
+                &p("mug_grasps/grasps.parquet"),
+                "--object",
+                &p("mug"),
+                "--out",
+                &p("gi_table"),
+            ]),
+            Expect::Refused(&["grasps.parquet", "column \"object\"", "grasp table"]),
+        ),
         (
             "GR_count1e12",
             "HANG",
