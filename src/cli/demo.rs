@@ -104,7 +104,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
         schedule: LrSchedule::Cosine { final_fraction: 0.01 },
         // A network that collapses at the first steps' full rate never recovers (Table I's mug).
-        warmup_steps: 200,
+        // (A tenth of a run shorter than 2000 steps: a warm-up never ends in a run shorter than it.)
+        warmup_steps: 200.min((a.samples / 256 / 10) as u64),
         seed: a.seed,
         ..TrainConfig::default()
     };

@@ -209,6 +209,20 @@ impl TrainingSetSpec {
     /// poses, labels and columns (about 300 bytes a row); on the disk of `out`, about 60 bytes
     /// a query.
     fn check_size(&self, out: &Path) -> Result<()> {
+        if self.views.views > MAX_VIEWS {
+            return Err(Error::invalid(
+                "training views",
+                format!(
+                    "{} views: at most {MAX_VIEWS} (each is a depth image ray-cast in turn, about 0.1 s apiece)",
+                    self.views.views
+                ),
+            ));
+        }
+        // The views' points as rendered and written (about 40 bytes each).
+        crate::io::check_memory(
+            &format!("training views {} x {} points", self.views.views, self.views.points),
+            self.views.views as f64 * self.views.points as f64 * 40.0,
+        )?;
         crate::io::check_memory(
             &format!("training set shard rows {} / eval queries {}", self.shard_rows, self.eval_queries),
             self.shard_rows.max(self.eval_queries) as f64 * 300.0,
@@ -220,6 +234,9 @@ impl TrainingSetSpec {
         )
     }
 }
+
+/// The most training views a set may ask for.
+pub const MAX_VIEWS: usize = 10_000;
 
 /// Which positives validate: `val_fraction` of them, chosen by the seed's split stream.
 pub fn split_validation(positives: usize, spec: &TrainingSetSpec) -> Vec<bool> {

@@ -509,6 +509,15 @@ impl Trainer {
         // The first epoch's mean loss (of this run): the divergence check's reference.
         let mut reference: Option<f64> = None;
         let total_steps = steps_per_epoch(&config, objects) * config.epochs as u64;
+        if config.warmup_steps > total_steps {
+            return Err(Error::invalid(
+                "training setting warmup_steps",
+                format!(
+                    "{} is longer than the run's {total_steps} steps: the rate would never reach lr",
+                    config.warmup_steps
+                ),
+            ));
+        }
         while self.checkpoint.epoch < config.epochs {
             let epoch = self.checkpoint.epoch + 1;
             let (order, mut rng) = epoch_order(&config, objects, epoch);
