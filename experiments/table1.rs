@@ -228,14 +228,12 @@ fn main() -> anyhow::Result<()> {
                     let filtered = positives == Positives::Filtered;
                     let label = if filtered { "filtered" } else { "unfiltered" };
                     let entity = format!("{}/seed_{train_seed}/{label}", asset.manifest.name);
-                    let scene = ngdf::log::levelset::LevelSetScene {
-                        mesh: &asset.mesh,
+                    let scene = ngdf::log::levelset::LevelSetScene::new(
+                        &asset.mesh,
                         object_pose,
-                        cloud: &set.views[0].1,
-                        paths: &paths,
-                        closest: None,
-                        slice: None,
-                    };
+                        &set.views[0].1,
+                        &paths,
+                    );
                     ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
                     println!(
                         "{} seed {train_seed} {label}: clean {}, raw {} ({:.0} s)",

@@ -125,14 +125,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     let rrd = dir("demo.rrd");
     let rec = ngdf::log::Recording::create(&rrd, "ngdf-demo")?;
-    let scene = ngdf::log::levelset::LevelSetScene {
-        mesh: &asset.mesh,
-        object_pose,
-        cloud: &set.views[0].1,
-        paths: &paths,
-        closest: None,
-        slice: None,
-    };
+    let scene = ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, &paths);
     ngdf::log::levelset::log_run(rec.stream(), "world", &scene)?;
     rec.finish()?;
 

@@ -93,12 +93,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let (pts, d) = ngdf::eval::field_slice(&model.for_cloud(cloud)?, &mean, rot, 20, 0.01)?;
         let rec = ngdf::log::Recording::create(&path, "ngdf-levelset")?;
         let scene = LevelSetScene {
-            mesh: &asset.mesh,
-            object_pose,
-            cloud,
-            paths: &paths,
             closest: Some(&closest),
             slice: Some((&pts, &d)),
+            ..LevelSetScene::new(&asset.mesh, object_pose, cloud, &paths)
         };
         ngdf::log::levelset::log_run(rec.stream(), "world", &scene)?;
         println!("wrote {} (open with `rerun {}`)", rec.finish()?.display(), path.display());

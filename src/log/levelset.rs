@@ -75,6 +75,18 @@ pub struct LevelSetScene<'a> {
     pub slice: Option<(&'a [Point3<f64>], &'a [f64])>,
 }
 
+impl<'a> LevelSetScene<'a> {
+    /// The object, the cloud and the paths, without finals' grasps or a slice.
+    pub fn new(
+        mesh: &'a crate::objects::TriMesh,
+        object_pose: Pose,
+        cloud: &'a [Point3<f64>],
+        paths: &'a [LevelSetPath],
+    ) -> Self {
+        LevelSetScene { mesh, object_pose, cloud, paths, closest: None, slice: None }
+    }
+}
+
 /// Logs a level-set run under `root` (`{root}/object`, `{root}/cloud`, `{root}/levelset`,
 /// `{root}/field_slice`): the one block the CLI, the demo and Table I record.
 pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'_>) -> Result<()> {

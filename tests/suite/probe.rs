@@ -132,27 +132,31 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         a.extend(extra.iter().map(|s| s.to_string()));
         a
     };
-    let eval = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = [
-            "eval",
-            "levelset",
-            "--model",
-            &p("mug_model"),
-            "--data",
-            &p("mug_set"),
-            "--object",
-            &p("mug"),
-            "--queries",
-            "3",
-            "--out",
-            &p("eval_out"),
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
-    };
+    // `eval levelset` of a model on a set and an object, `queries` queries into `out`.
+    let eval_of =
+        |model: &str, data: &str, object: &str, queries: &str, out: &str, extra: &[&str]| -> Vec<String> {
+            let mut a: Vec<String> = [
+                "eval",
+                "levelset",
+                "--model",
+                model,
+                "--data",
+                data,
+                "--object",
+                object,
+                "--queries",
+                queries,
+                "--out",
+                out,
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            a.extend(extra.iter().map(|s| s.to_string()));
+            a
+        };
+    let eval =
+        |extra: &[&str]| eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", &p("eval_out"), extra);
     let args = |a: &[&str]| -> Vec<String> { a.iter().map(|s| s.to_string()).collect() };
     // A copy of the set whose manifest claims another row count for a shard.
     let rows_set = dir.join("rows_set");
@@ -326,58 +330,19 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         (
             "E_q0",
             "UNCLEAR",
-            args(&[
-                "eval",
-                "levelset",
-                "--model",
-                &p("mug_model"),
-                "--data",
-                &p("mug_set"),
-                "--object",
-                &p("mug"),
-                "--queries",
-                "0",
-                "--out",
-                &p("eval_q0"),
-            ]),
+            eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "0", &p("eval_q0"), &[]),
             Expect::Refused(&["evaluation queries", "0 were asked for"]),
         ),
         (
             "RO_eval_fileout",
             "UNCLEAR",
-            args(&[
-                "eval",
-                "levelset",
-                "--model",
-                &p("mug_model"),
-                "--data",
-                &p("mug_set"),
-                "--object",
-                &p("mug"),
-                "--queries",
-                "3",
-                "--out",
-                &p("zerots.xml"),
-            ]),
+            eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", &p("zerots.xml"), &[]),
             Expect::Refused(&["zerots.xml", "is a file"]),
         ),
         (
             "E_arch_mismatch",
             "BT",
-            args(&[
-                "eval",
-                "levelset",
-                "--model",
-                &arch_model.display().to_string(),
-                "--data",
-                &p("mug_set"),
-                "--object",
-                &p("mug"),
-                "--queries",
-                "3",
-                "--out",
-                &p("eval_arch"),
-            ]),
+            eval_of(&arch_model.display().to_string(), &p("mug_set"), &p("mug"), "3", &p("eval_arch"), &[]),
             Expect::Refused(&["shape"]),
         ),
         ("S_zerots", "SILENT", args(&["step", &p("zerots.xml")]), Expect::Refused(&["timestep"])),
@@ -486,20 +451,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         (
             "E_model_other_object",
             "SILENT",
-            args(&[
-                "eval",
-                "levelset",
-                "--model",
-                &p("mug_model"),
-                "--data",
-                &p("bottle_set"),
-                "--object",
-                &p("bottle"),
-                "--queries",
-                "3",
-                "--out",
-                &p("eval_other"),
-            ]),
+            eval_of(&p("mug_model"), &p("bottle_set"), &p("bottle"), "3", &p("eval_other"), &[]),
             Expect::Refused(&["mug_0", "bottle_0"]),
         ),
         (
