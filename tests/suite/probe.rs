@@ -473,9 +473,20 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             Expect::Refused(&["noise", "1000"]),
         ),
     ];
+    run_table(&cases);
+    // The headerless file's three rows are three grasps (the probe saw its first eaten as a
+    // header); the grasps the refused rerun would have replaced are untouched.
+    use ngdf::io::Artifact;
+    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("gi")).unwrap().records.len(), 3);
+    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("mug_grasps")).unwrap().records.len(), 40);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs every case; prints the verdict table; fails naming each case that regressed.
+fn run_table(cases: &[(&str, &str, Vec<String>, Expect)]) {
     let mut failures = Vec::new();
     let mut verdicts = String::from("| case | probe's verdict | now |\n|---|---|---|\n");
-    for (id, before, args, expect) in &cases {
+    for (id, before, args, expect) in cases {
         let (ok, text) = ngdf(args);
         assert!(!text.contains("stack backtrace"), "{id} printed a backtrace: {text}");
         let first = text.lines().find(|l| l.starts_with("error")).unwrap_or("").to_string();
@@ -498,10 +509,158 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     }
     println!("{verdicts}");
     assert!(failures.is_empty(), "{} of {} cases:\n{}", failures.len(), cases.len(), failures.join("\n"));
-    // The headerless file's three rows are three grasps (the probe saw its first eaten as a
-    // header); the grasps the refused rerun would have replaced are untouched.
-    use ngdf::io::Artifact;
-    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("gi")).unwrap().records.len(), 3);
-    assert_eq!(ngdf::grasps::GraspTable::load(dir.join("mug_grasps")).unwrap().records.len(), 40);
+}
+
+/// A closed box of side `a` (m), offset by `at`, as OBJ faces from index `base` + 1.
+fn box_obj(a: f64, at: [f64; 3], base: usize) -> String {
+    let mut s = String::new();
+    for i in 0..8 {
+        let v = [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64];
+        s.push_str(&format!("v {} {} {}\n", at[0] + a * v[0], at[1] + a * v[1], at[2] + a * v[2]));
+    }
+    // Outward triangles of the unit cube's six faces (corner i = x + 2y + 4z).
+    for t in [
+        [0, 2, 3],
+        [0, 3, 1],
+        [4, 5, 7],
+        [4, 7, 6],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 6, 7],
+        [2, 7, 3],
+        [0, 4, 6],
+        [0, 6, 2],
+        [1, 3, 7],
+        [1, 7, 5],
+    ] {
+        s.push_str(&format!("f {} {} {}\n", base + t[0] + 1, base + t[1] + 1, base + t[2] + 1));
+    }
+    s
+}
+
+#[test]
+fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_valid_one_imported() {
+    let dir = std::env::temp_dir().join(format!("ngdf-probe-mesh-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("adir.obj")).unwrap();
+    let write = |name: &str, bytes: &[u8]| std::fs::write(dir.join(name), bytes).unwrap();
+    let cube = box_obj(0.05, [0.0; 3], 0);
+    write("box.obj", cube.as_bytes());
+    write("box.txt", cube.as_bytes());
+    write("ünïcödé 目录.obj", cube.as_bytes());
+    write("empty.obj", b"");
+    write("empty.stl", b"");
+    write(
+        "garbage.stl",
+        &(0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect::<Vec<_>>(),
+    );
+    let mut big = vec![0u8; 80];
+    big.extend_from_slice(&u32::MAX.to_le_bytes());
+    write("stl_bigcount.stl", &big);
+    write(
+        "ascii_bad.stl",
+        b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 zero\nendloop\nendfacet\nendsolid x\n",
+    );
+    write("garbage.obj", &[0xff, 0xfe, 0x00, 0x41]);
+    write("nan.obj", b"v 0 0 NaN\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    write("huge.obj", b"v 0 1e300 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    write("huge30.obj", box_obj(1e30, [0.0; 3], 0).as_bytes());
+    write("tri.obj", b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 1 2 3\n");
+    write("badidx.obj", b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 1 2 9\n");
+    write("idx0.obj", b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 0 1 2\n");
+    write("twovert.obj", b"v 0 0 0\nv 0.05 0 0\nf 1 2\n");
+    let open: String =
+        cube.lines().filter(|l| l != &"f 1 3 4" && l != &"f 1 4 2").map(|l| format!("{l}\n")).collect();
+    write("openbox.obj", open.as_bytes());
+    let inverted: String = cube
+        .lines()
+        .map(|l| match l.strip_prefix("f ") {
+            Some(f) => {
+                let v: Vec<&str> = f.split(' ').collect();
+                format!("f {} {} {}\n", v[0], v[2], v[1])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    write("inverted.obj", inverted.as_bytes());
+    write("box200m.obj", box_obj(200.0, [0.0; 3], 0).as_bytes());
+    write("box0p1mm.obj", box_obj(1e-4, [0.0; 3], 0).as_bytes());
+    write(
+        "twoboxes.obj",
+        [box_obj(0.05, [0.0; 3], 0), box_obj(0.05, [0.2, 0.0, 0.0], 8)].concat().as_bytes(),
+    );
+    write(
+        "negidx.obj",
+        b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nf -4 -2 -3\nf -4 -3 -1\nf -4 -1 -2\nf -3 -2 -1\n",
+    );
+    let p = |name: &str| dir.join(name).display().to_string();
+    let import = |file: &str, extra: &[&str], out: &str| -> Vec<String> {
+        let mut a: Vec<String> = vec!["object".into(), "import".into(), p(file)];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(["--out".to_string(), p(out)]);
+        a
+    };
+    let refused = |file: &str, frags: &'static [&'static str]| {
+        (import(file, &[], &format!("out_{file}")), Expect::Refused(frags))
+    };
+    let cases: Vec<(&str, &str, Vec<String>, Expect)> = [
+        ("M00_box_ok", "REF", (import("box.obj", &[], "box"), Expect::Done(&["box:"]))),
+        ("M_empty_obj", "CLEAR", refused("empty.obj", &["empty.obj", "no triangles"])),
+        ("M_empty_stl", "CLEAR", refused("empty.stl", &["empty.stl", "not a readable STL file"])),
+        ("M_garbage_stl", "CLEAR", refused("garbage.stl", &["garbage.stl", "not a readable STL file"])),
+        (
+            "M_stl_bigcount",
+            "CLEAR",
+            refused("stl_bigcount.stl", &["stl_bigcount.stl", "not a readable STL file"]),
+        ),
+        ("M_ascii_bad_stl", "CLEAR", refused("ascii_bad.stl", &["ascii_bad.stl", "STL"])),
+        ("M_garbage_obj", "CLEAR", refused("garbage.obj", &["garbage.obj", "UTF-8"])),
+        ("M_nan_obj", "CLEAR", refused("nan.obj", &["nan.obj", "non-finite"])),
+        ("M_huge_obj", "CLEAR", refused("huge.obj", &["huge.obj", "non-finite"])),
+        ("M_huge30", "CLEAR", refused("huge30.obj", &["huge30.obj", "m across"])),
+        ("M_tri_obj", "CLEAR", refused("tri.obj", &["tri.obj", "not watertight"])),
+        ("M_badidx_obj", "CLEAR", refused("badidx.obj", &["badidx.obj", "index"])),
+        ("M_idx0", "CLEAR", refused("idx0.obj", &["idx0.obj", "index"])),
+        ("M_twovertface", "CLEAR", refused("twovert.obj", &["twovert.obj", "no triangles"])),
+        ("M_openbox_obj", "CLEAR", refused("openbox.obj", &["openbox.obj", "not watertight"])),
+        (
+            "M_inverted_obj",
+            "OK",
+            (import("inverted.obj", &[], "inverted"), Expect::Done(&["\"flipped\":true"])),
+        ),
+        ("M_box200m", "CLEAR", refused("box200m.obj", &["box200m.obj", "200.0000 m across"])),
+        ("M_box0p1mm", "CLEAR", refused("box0p1mm.obj", &["box0p1mm.obj", "0.0001 m across"])),
+        ("M_negidx_tetra", "OK", (import("negidx.obj", &[], "neg"), Expect::Done(&["negidx: 4 triangles"]))),
+        ("M_twoboxes", "OK", (import("twoboxes.obj", &[], "two"), Expect::Done(&["twoboxes: 24 triangles"]))),
+        ("M_dir", "CLEAR", refused("adir.obj", &["adir.obj", "directory"])),
+        ("M_missing", "CLEAR", refused("nope.obj", &["nope.obj", "No such file"])),
+        ("M_unicode", "OK", (import("ünïcödé 目录.obj", &[], "ü 目录"), Expect::Done(&["wrote"]))),
+        ("M_txt", "CLEAR", refused("box.txt", &["box.txt", ".obj or .stl"])),
+        (
+            "M_scale0",
+            "CLEAR",
+            (import("box.obj", &["--scale", "0"], "s0"), Expect::Refused(&["box.obj", "scale 0"])),
+        ),
+        (
+            "M_scaleNaN",
+            "CLEAR",
+            (import("box.obj", &["--scale", "NaN"], "snan"), Expect::Refused(&["scale NaN"])),
+        ),
+        (
+            "M_scaleInf",
+            "CLEAR",
+            (import("box.obj", &["--scale", "inf"], "sinf"), Expect::Refused(&["scale inf"])),
+        ),
+        ("M_scaleNeg", "CLEAR", (import("box.obj", &["--scale", "-1"], "sneg"), Expect::Refused(&["-1"]))),
+        (
+            "M_scaleNeg2",
+            "CLEAR",
+            (import("box.obj", &["--scale=-1"], "sneg2"), Expect::Refused(&["scale -1"])),
+        ),
+    ]
+    .into_iter()
+    .map(|(id, before, (args, expect))| (id, before, args, expect))
+    .collect();
+    run_table(&cases);
     let _ = std::fs::remove_dir_all(&dir);
 }
