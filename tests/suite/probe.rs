@@ -664,3 +664,75 @@ fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_vali
     run_table(&cases);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_bad_scene_configuration_and_path_the_probe_tried_for_step_info_and_robot_is_refused_by_name() {
+    let dir = std::env::temp_dir().join(format!("ngdf-probe-sim-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("adir")).unwrap();
+    let write = |name: &str, text: &str| std::fs::write(dir.join(name), text).unwrap();
+    let body = "<worldbody><body pos=\"0 0 1\"><freejoint/><geom size=\"0.05\"/></body></worldbody>";
+    write("ok.xml", &format!("<mujoco>{body}</mujoco>"));
+    write("malformed.xml", "<mujoco>\n<worldbody>\n</mujoco>\n");
+    write("unknownattr.xml", &format!("<mujoco><option bogus=\"1\"/>{body}</mujoco>"));
+    write("missinginclude.xml", "<mujoco>\n<include file=\"does_not_exist.xml\"/>\n</mujoco>\n");
+    write("empty.xml", "");
+    write("garbage.obj", "\u{1}\u{2}not xml at all");
+    write(
+        "nanpos.xml",
+        "<mujoco><worldbody><body pos=\"0 0 NaN\"><freejoint/><geom size=\"0.05\"/></body></worldbody></mujoco>",
+    );
+    let p = |name: &str| dir.join(name).display().to_string();
+    let args = |a: &[&str]| -> Vec<String> { a.iter().map(|s| s.to_string()).collect() };
+    let step = |file: &str, frags: &'static [&'static str]| {
+        (args(&["step", &p(file), "--steps", "200"]), Expect::Refused(frags))
+    };
+    let robot = |q: &str, frags: &'static [&'static str]| {
+        (args(&["robot", &format!("--q={q}")]), Expect::Refused(frags))
+    };
+    let cases: Vec<(&str, &str, Vec<String>, Expect)> = [
+        ("S_ok", "REF", (args(&["step", &p("ok.xml"), "--steps", "200"]), Expect::Done(&["200 steps"]))),
+        ("S_malformed", "CLEAR", step("malformed.xml", &["malformed.xml", "could not load MJCF"])),
+        ("S_unknownattr", "CLEAR", step("unknownattr.xml", &["unknownattr.xml", "bogus"])),
+        (
+            "S_missinginclude",
+            "CLEAR",
+            step("missinginclude.xml", &["missinginclude.xml", "does_not_exist.xml"]),
+        ),
+        ("S_empty", "CLEAR", step("empty.xml", &["empty.xml", "empty"])),
+        ("S_garbage", "CLEAR", step("garbage.obj", &["garbage.obj", "could not load MJCF"])),
+        ("S_dir", "CLEAR", (args(&["step", &p("adir")]), Expect::Refused(&["adir", "not a file"]))),
+        ("S_nanpos", "CLEAR", step("nanpos.xml", &["nanpos.xml"])),
+        ("S_steps0", "OK", (args(&["step", &p("ok.xml"), "--steps", "0"]), Expect::Done(&["0 steps"]))),
+        ("I_steps0", "CLEAR", (args(&["info", "--steps", "0"]), Expect::Refused(&["self-test", "0 steps"]))),
+        ("R_ok", "REF", (args(&["robot"]), Expect::Done(&["tcp"]))),
+        ("R_q6", "CLEAR", robot("0,0,0,0,0,0", &["6 values", "7 joints"])),
+        ("R_q8", "CLEAR", robot("0,0,0,-1.5,0,1.5,0.7,0", &["8 values", "7 joints"])),
+        ("R_qNaN", "CLEAR", robot("0,NaN,0,-1.5,0,1.5,0.7", &["joint2", "not finite"])),
+        ("R_qInf", "CLEAR", robot("0,inf,0,-1.5,0,1.5,0.7", &["joint2", "not finite"])),
+        ("R_qOOL", "CLEAR", robot("0,0,0,5,0,1.5,0.7", &["joint4", "limits"])),
+        ("R_qletters", "CLEAR", robot("a,b,c,d,e,f,g", &["'a'", "--q"])),
+        ("R_qempty", "CLEAR", robot("", &["--q"])),
+        ("R_qspaces", "CLEAR", robot("0, 0, 0, -1.5, 0, 1.5, 0.7", &["' 0'", "--q"])),
+        (
+            "R_openNaN_rrd",
+            "CLEAR",
+            (args(&["robot", "--opening", "NaN", "--rrd", &p("r.rrd")]), Expect::Refused(&["--opening"])),
+        ),
+        (
+            "R_rrd_isdir",
+            "CLEAR",
+            (args(&["robot", "--rrd", &p("adir")]), Expect::Refused(&["adir", "directory"])),
+        ),
+        (
+            "R_urdf_isdir",
+            "CLEAR",
+            (args(&["robot", "--export-urdf", &p("adir")]), Expect::Refused(&["adir", "directory"])),
+        ),
+    ]
+    .into_iter()
+    .map(|(id, before, (args, expect))| (id, before, args, expect))
+    .collect();
+    run_table(&cases);
+    let _ = std::fs::remove_dir_all(&dir);
+}
