@@ -736,3 +736,90 @@ fn every_bad_scene_configuration_and_path_the_probe_tried_for_step_info_and_robo
     run_table(&cases);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_bad_grasp_file_the_probe_tried_is_refused_with_its_row_column_or_fault() {
+    let dir = std::env::temp_dir().join(format!("ngdf-probe-gi-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |name: &str| dir.join(name).display().to_string();
+    must(&["object", "make", "--family", "mug", "--seed", "0", "--out", &p("mug")]);
+    let header = (0..16).map(|k| format!("m{}{}", k / 4, k % 4)).collect::<Vec<_>>().join(",") + "\n";
+    let row = |m: [f64; 16]| m.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",") + "\n";
+    let ok = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.3, 0.0, 0.0, 0.0, 1.0];
+    let with = |k: usize, v: f64| {
+        let mut m = ok;
+        m[k] = v;
+        m
+    };
+    let rows = |extra: &str| format!("{header}{}{}{extra}", row(ok), row(ok));
+    let write = |name: &str, bytes: &[u8]| std::fs::write(dir.join(name), bytes).unwrap();
+    write("g_ok.csv", rows("").as_bytes());
+    write("g_15.csv", "1,0,0,0,0,1,0,0,0,0,1,0.3,0,0,0\n".as_bytes());
+    write("g_17.csv", "1,0,0,0,0,1,0,0,0,0,1,0.3,0,0,0,1,7\n".as_bytes());
+    write("g_semicolon.csv", rows("").replace(',', ";").as_bytes());
+    let scaled = [2.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.3, 0.0, 0.0, 0.0, 1.0];
+    write("g_scaled.csv", format!("{header}{}", row(scaled)).as_bytes());
+    write("g_reflect.csv", format!("{header}{}", row(with(10, -1.0))).as_bytes());
+    write("g_bottomrow.csv", format!("{header}{}", row(with(14, 1.0))).as_bytes());
+    write("g_nan.csv", rows(&row(with(3, f64::NAN))).as_bytes());
+    write("g_string.csv", rows("abc,0,0,0,0,1,0,0,0,0,1,0.3,0,0,0,1\n").as_bytes());
+    write("g_overflow.csv", format!("{header}1e400,0,0,0,0,1,0,0,0,0,1,0.3,0,0,0,1\n").as_bytes());
+    write("g_ragged.csv", rows("1,0,0,0,0,1,0,0,0,0,1,0.3,0,0,0\n").as_bytes());
+    write("g_headeronly.csv", header.as_bytes());
+    write("g_empty.csv", b"");
+    write("g_bom.csv", format!("\u{feff}{}", rows("")).as_bytes());
+    write("trunc.parquet", b"PAR1\x00\x01\x02");
+    write("g_csv_as.parquet", rows("").as_bytes());
+    let import = |file: &str, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> =
+            ["grasps", "import", &p(file), "--object", &p("mug"), "--frame", "ngdf", "--force"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(["--out".to_string(), p(&format!("out_{file}_{}", extra.join("_")))]);
+        a
+    };
+    let refused = |file: &str, frags: &'static [&'static str]| (import(file, &[]), Expect::Refused(frags));
+    let mut noobject = import("g_ok.csv", &[]);
+    noobject[4] = p("nonexist");
+    let cases: Vec<(&str, &str, Vec<String>, Expect)> = [
+        ("G_ok", "REF", (import("g_ok.csv", &[]), Expect::Done(&["2 "]))),
+        ("GI_g_15", "CLEAR", refused("g_15.csv", &["g_15.csv", "15 columns", "16"])),
+        ("GI_g_17", "CLEAR", refused("g_17.csv", &["g_17.csv", "17 columns"])),
+        ("GI_semicolon", "CLEAR", refused("g_semicolon.csv", &["g_semicolon.csv", "1 columns"])),
+        ("GI_g_scaled", "CLEAR", refused("g_scaled.csv", &["g_scaled.csv", "row 1", "not a rotation"])),
+        ("GI_g_reflect", "CLEAR", refused("g_reflect.csv", &["g_reflect.csv", "row 1", "not a rotation"])),
+        ("GI_g_bottomrow", "CLEAR", refused("g_bottomrow.csv", &["g_bottomrow.csv", "last row"])),
+        ("GI_g_nan", "CLEAR", refused("g_nan.csv", &["g_nan.csv", "row 3 column 4", "not a finite number"])),
+        ("GI_g_string", "CLEAR", refused("g_string.csv", &["g_string.csv", "column"])),
+        (
+            "GI_overflow",
+            "CLEAR",
+            refused("g_overflow.csv", &["g_overflow.csv", "row 1 column 1", "not a finite number"]),
+        ),
+        ("GI_g_ragged", "CLEAR", refused("g_ragged.csv", &["g_ragged.csv", "row 3"])),
+        ("GI_g_headeronly", "CLEAR", refused("g_headeronly.csv", &["g_headeronly.csv", "no grasps"])),
+        ("GI_g_empty", "CLEAR", refused("g_empty.csv", &["g_empty.csv"])),
+        ("GI_bom", "OK", (import("g_bom.csv", &[]), Expect::Done(&["2 "]))),
+        ("GI_trunc_parquet", "CLEAR", refused("trunc.parquet", &["trunc.parquet", "Parquet"])),
+        ("GI_csv_as_parquet", "CLEAR", refused("g_csv_as.parquet", &["g_csv_as.parquet", "Parquet"])),
+        ("GI_noobject", "CLEAR", (noobject, Expect::Refused(&["nonexist", "manifest.json"]))),
+        (
+            "GI_threads0",
+            "CLEAR",
+            (import("g_ok.csv", &["--threads", "0"]), Expect::Refused(&["threads", "at least 1"])),
+        ),
+        (
+            "GI_chunk0",
+            "CLEAR",
+            (import("g_ok.csv", &["--chunk", "0"]), Expect::Refused(&["chunk", "at least 1"])),
+        ),
+    ]
+    .into_iter()
+    .map(|(id, before, (args, expect))| (id, before, args, expect))
+    .collect();
+    run_table(&cases);
+    let _ = std::fs::remove_dir_all(&dir);
+}
