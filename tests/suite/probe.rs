@@ -823,3 +823,99 @@ fn every_bad_grasp_file_the_probe_tried_is_refused_with_its_row_column_or_fault(
     run_table(&cases);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A copy of asset folder `from` as `to`, with `edit` applied to its files (name, bytes).
+fn asset_copy(from: &Path, to: &Path, edit: &dyn Fn(&str, Vec<u8>) -> Option<Vec<u8>>) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(bytes) = edit(&name, std::fs::read(e.path()).unwrap()) {
+            std::fs::write(to.join(&name), bytes).unwrap();
+        }
+    }
+}
+
+#[test]
+fn every_bad_relabelling_the_probe_tried_is_refused_by_name_and_the_good_ones_run() {
+    let dir = std::env::temp_dir().join(format!("ngdf-probe-gr-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |name: &str| dir.join(name).display().to_string();
+    must(&["object", "make", "--family", "mug", "--seed", "0", "--out", &p("mug")]);
+    let mug = dir.join("mug");
+    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
+    let manifest_edit = |from: &'static str, to: &'static str| {
+        move |name: &str, b: Vec<u8>| {
+            Some(if name == "manifest.json" { text(b).replacen(from, to, 1).into_bytes() } else { b })
+        }
+    };
+    asset_copy(&mug, &dir.join("mesh_edited"), &|name, b| {
+        Some(if name == "mesh.obj" { text(b).replacen("v ", "v 0.001", 1).into_bytes() } else { b })
+    });
+    asset_copy(&mug, &dir.join("part_missing"), &|name, b| (name != "part_010.obj").then_some(b));
+    asset_copy(&mug, &dir.join("part_garbage"), &|name, b| {
+        Some(if name == "part_010.obj" { vec![0x76, 0x20, 0xff, 0xfe] } else { b })
+    });
+    asset_copy(&mug, &dir.join("mass_negative"), &manifest_edit("\"mass_kg\": 0.5", "\"mass_kg\": -0.5"));
+    asset_copy(&mug, &dir.join("friction_nan"), &manifest_edit("\"friction\": 0.9", "\"friction\": NaN"));
+    asset_copy(&mug, &dir.join("friction_negative"), &manifest_edit("\"friction\": 0.9", "\"friction\": -3"));
+    let relabel = |asset: &str, extra: &[&str], out: &str| -> Vec<String> {
+        let mut a: Vec<String> = vec!["grasps".into(), "relabel".into(), p(asset)];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(["--out".to_string(), p(out)]);
+        a
+    };
+    let refused = |asset: &str, frags: &'static [&'static str]| {
+        (relabel(asset, &["--count", "20"], &format!("out_{asset}")), Expect::Refused(frags))
+    };
+    let cases: Vec<(&str, &str, Vec<String>, Expect)> = [
+        (
+            "GR_count0",
+            "CLEAR",
+            (relabel("mug", &["--count", "0"], "gr0"), Expect::Refused(&["count", "at least 1"])),
+        ),
+        ("GR_count5", "OK", (relabel("mug", &["--count", "5"], "gr5"), Expect::Done(&["5 "]))),
+        (
+            "GR_seedmax",
+            "OK",
+            (
+                relabel("mug", &["--count", "5", "--seed", "18446744073709551615"], "grseed"),
+                Expect::Done(&["5 "]),
+            ),
+        ),
+        (
+            "GR_seedover",
+            "CLEAR",
+            (
+                relabel("mug", &["--count", "5", "--seed", "18446744073709551616"], "grseed2"),
+                Expect::Refused(&["--seed", "too large"]),
+            ),
+        ),
+        (
+            "GR_countneg",
+            "CLEAR",
+            (relabel("mug", &["--count=-5"], "grneg"), Expect::Refused(&["--count", "-5"])),
+        ),
+        (
+            "GR_threads0",
+            "CLEAR",
+            (relabel("mug", &["--count", "5", "--threads", "0"], "grt0"), Expect::Refused(&["threads"])),
+        ),
+        (
+            "GR_chunk1",
+            "OK",
+            (relabel("mug", &["--count", "5", "--chunk", "1"], "grc1"), Expect::Done(&["5 "])),
+        ),
+        ("GR_mesh_edited", "CLEAR", refused("mesh_edited", &["mesh_edited", "mesh.obj", "mesh_sha256"])),
+        ("GR_part_missing", "CLEAR", refused("part_missing", &["part_010.obj"])),
+        ("GR_part_garbage", "CLEAR", refused("part_garbage", &["part_010.obj"])),
+        ("GR_mass_negative", "CLEAR", refused("mass_negative", &["mass", "-0.5"])),
+        ("GR_friction_NaN_json", "CLEAR", refused("friction_nan", &["friction_nan", "manifest.json"])),
+        ("GR_friction_neg", "CLEAR", refused("friction_negative", &["friction", "-3"])),
+    ]
+    .into_iter()
+    .map(|(id, before, (args, expect))| (id, before, args, expect))
+    .collect();
+    run_table(&cases);
+    let _ = std::fs::remove_dir_all(&dir);
+}
