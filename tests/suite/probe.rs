@@ -824,8 +824,11 @@ fn every_bad_grasp_file_the_probe_tried_is_refused_with_its_row_column_or_fault(
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A copy of asset folder `from` as `to`, with `edit` applied to its files (name, bytes).
-fn asset_copy(from: &Path, to: &Path, edit: &dyn Fn(&str, Vec<u8>) -> Option<Vec<u8>>) {
+/// An edit of a file by its name and bytes: the new bytes, or `None` to leave it out.
+type FileEdit<'a> = &'a dyn Fn(&str, Vec<u8>) -> Option<Vec<u8>>;
+
+/// A copy of asset folder `from` as `to`, with `edit` applied to its files.
+fn asset_copy(from: &Path, to: &Path, edit: FileEdit<'_>) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
