@@ -193,7 +193,199 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         std::fs::copy(e.path(), swapped.join(e.file_name())).unwrap();
     }
     std::fs::copy(swapped.join("part_001.obj"), swapped.join("part_000.obj")).unwrap();
-    let cases: Vec<(&str, &str, Vec<String>, Expect)> = vec![
+    // Models with their tensors truncated, without their description, with another depth.
+    let model_variant = |name: &str, edit: FileEdit<'_>| {
+        let to = dir.join(name);
+        std::fs::create_dir_all(&to).unwrap();
+        for e in std::fs::read_dir(dir.join("mug_model")).unwrap().flatten() {
+            let file = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_file()
+                && let Some(bytes) = edit(&file, std::fs::read(e.path()).unwrap())
+            {
+                std::fs::write(to.join(&file), bytes).unwrap();
+            }
+        }
+    };
+    model_variant("mt_trunc", &|f, b| {
+        Some(if f.ends_with(".safetensors") { b[..b.len() / 2].to_vec() } else { b })
+    });
+    model_variant("mt_nojson", &|f, b| (f != "model.json").then_some(b));
+    model_variant("mt_layers", &|f, b| {
+        Some(if f == "model.json" {
+            String::from_utf8(b).unwrap().replacen("\"layers\": 2", "\"layers\": 3", 1).into_bytes()
+        } else {
+            b
+        })
+    });
+    let build = |out: &str, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> =
+            ["dataset", "build", "--object", &p("mug"), "--grasps", &p("mug_grasps"), "--out", &p(out)]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        let defaults = ["--queries", "2000", "--eval-queries", "5", "--views", "2"];
+        for pair in defaults.chunks(2) {
+            if !extra.iter().any(|e| e == &pair[0]) {
+                a.extend(pair.iter().map(|s| s.to_string()));
+            }
+        }
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let mut cases: Vec<(&str, &str, Vec<String>, Expect)> = vec![
+        (
+            "D_queries0",
+            "CLEAR",
+            build("d_q0", &["--queries", "0"]),
+            Expect::Refused(&["queries", "at least 1"]),
+        ),
+        (
+            "D_shard0",
+            "CLEAR",
+            build("d_s0", &["--shard-rows", "0"]),
+            Expect::Refused(&["shard rows", "at least 1"]),
+        ),
+        (
+            "D_nearNaN",
+            "CLEAR",
+            build("d_nn", &["--near-fraction", "NaN"]),
+            Expect::Refused(&["near fraction", "NaN"]),
+        ),
+        (
+            "D_near2",
+            "CLEAR",
+            build("d_n2", &["--near-fraction", "2"]),
+            Expect::Refused(&["near fraction", "2"]),
+        ),
+        (
+            "D_nearneg",
+            "CLEAR",
+            build("d_nneg", &["--near-fraction=-0.5"]),
+            Expect::Refused(&["near fraction", "-0.5"]),
+        ),
+        ("D_near1", "OK", build("d_n1", &["--near-fraction", "1"]), Expect::Done(&["d_n1"])),
+        ("D_seedmax", "OK", build("d_sm", &["--seed", "18446744073709551615"]), Expect::Done(&["d_sm"])),
+        (
+            "D_missing_grasps",
+            "CLEAR",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("mug"),
+                "--grasps",
+                &p("nonexist"),
+                "--out",
+                &p("d_mg"),
+            ]),
+            Expect::Refused(&["nonexist", "manifest.json"]),
+        ),
+        (
+            "D_grasps_is_object",
+            "CLEAR",
+            args(&["dataset", "build", "--object", &p("mug"), "--grasps", &p("mug"), "--out", &p("d_go")]),
+            Expect::Refused(&["mug", "manifest.json"]),
+        ),
+        (
+            "D_wrong_object",
+            "CLEAR",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("bottle"),
+                "--grasps",
+                &p("mug_grasps"),
+                "--out",
+                &p("d_wo"),
+            ]),
+            Expect::Refused(&["grasp table", "another mesh", "bottle_0"]),
+        ),
+        ("T_lrNaN", "CLEAR", train(&["--lr", "NaN"], "t_lrnan"), Expect::Refused(&["lr", "NaN"])),
+        ("T_lrInf", "CLEAR", train(&["--lr", "inf"], "t_lrinf"), Expect::Refused(&["lr", "inf"])),
+        ("T_lrHuge", "CLEAR", train(&["--lr", "1e30"], "t_lrhuge"), Expect::Refused(&["lr"])),
+        ("T_batch0", "CLEAR", train(&["--batch", "0"], "t_b0"), Expect::Refused(&["batch", "0"])),
+        (
+            "T_epochs0",
+            "CLEAR",
+            args(&["model", "train", "--data", &p("mug_set"), "--out", &p("t_e0"), "--epochs", "0"]),
+            Expect::Refused(&["epochs", "0"]),
+        ),
+        ("T_layers0", "CLEAR", train(&["--layers", "0"], "t_l0"), Expect::Refused(&["zero size"])),
+        ("T_hidden0", "CLEAR", train(&["--hidden", "0"], "t_h0"), Expect::Refused(&["zero size"])),
+        ("T_cosineNaN", "CLEAR", train(&["--cosine-to", "NaN"], "t_cn"), Expect::Refused(&["cosine", "NaN"])),
+        ("T_cosine5", "CLEAR", train(&["--cosine-to", "5"], "t_c5"), Expect::Refused(&["cosine", "5"])),
+        (
+            "T_missingdata",
+            "CLEAR",
+            args(&["model", "train", "--data", &p("nonexist"), "--out", &p("t_md")]),
+            Expect::Refused(&["nonexist"]),
+        ),
+        (
+            "T_data_is_grasps",
+            "CLEAR",
+            args(&["model", "train", "--data", &p("mug_grasps"), "--out", &p("t_dg")]),
+            Expect::Refused(&["mug_grasps"]),
+        ),
+        (
+            "T_two_objects_noenc",
+            "CLEAR",
+            args(&["model", "train", "--data", &p("mug_set"), &p("bottle_set"), "--out", &p("t_2o")]),
+            Expect::Refused(&["2 training sets", "encoder"]),
+        ),
+        ("T_resume_nothing", "CLEAR", train(&["--resume"], "t_rn"), Expect::Refused(&["t_rn", "model.json"])),
+        (
+            "T_encoder_isdata",
+            "CLEAR",
+            train(&["--encoder", &p("mug_set")], "t_ed"),
+            Expect::Refused(&["mug_set", "encoder.json"]),
+        ),
+        (
+            "PE_steps0",
+            "CLEAR",
+            args(&["model", "pretrain-encoder", "--out", &p("enc0"), "--steps", "0", "--shapes", "1"]),
+            Expect::Refused(&["pretraining", "at least 1"]),
+        ),
+        (
+            "PE_shapes0",
+            "CLEAR",
+            args(&["model", "pretrain-encoder", "--out", &p("encs0"), "--steps", "2", "--shapes", "0"]),
+            Expect::Refused(&["pretraining", "at least 1"]),
+        ),
+        ("E_ok", "REF", eval(&["--steps", "50"]), Expect::Done(&["mug_0"])),
+        (
+            "E_ckpt_trunc",
+            "CLEAR",
+            eval_of(&p("mt_trunc"), &p("mug_set"), &p("mug"), "3", &p("e_tr"), &[]),
+            Expect::Refused(&["mt_trunc", "tensors_sha256"]),
+        ),
+        (
+            "E_no_modeljson",
+            "CLEAR",
+            eval_of(&p("mt_nojson"), &p("mug_set"), &p("mug"), "3", &p("e_nj"), &[]),
+            Expect::Refused(&["mt_nojson", "model.json"]),
+        ),
+        (
+            "E_model_is_data",
+            "CLEAR",
+            eval_of(&p("mug_set"), &p("mug_set"), &p("mug"), "2", &p("e_md"), &[]),
+            Expect::Refused(&["mug_set", "model.json"]),
+        ),
+        (
+            "E_arch_layers",
+            "BT",
+            eval_of(&p("mt_layers"), &p("mug_set"), &p("mug"), "3", &p("e_al"), &[]),
+            Expect::Refused(&["l2"]),
+        ),
+        (
+            "E_q1e12",
+            "OK",
+            eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), big, &p("e_qbig"), &["--steps", "20"]),
+            // The set's 5 held-out queries, and the table says so.
+            Expect::Done(&["(n=5)"]),
+        ),
+    ];
+    cases.extend(vec![
         (
             "GR_part_swapped",
             "SILENT",
@@ -472,7 +664,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             args(&["object", "render", &p("mug"), "--points", "200", "--noise", "1000"]),
             Expect::Refused(&["noise", "1000"]),
         ),
-    ];
+    ]);
     run_table(&cases);
     // The headerless file's three rows are three grasps (the probe saw its first eaten as a
     // header); the grasps the refused rerun would have replaced are untouched.
