@@ -73,21 +73,6 @@ pub fn file_sha256(path: impl AsRef<Path>) -> Result<String> {
     Ok(sha256_hex(&bytes))
 }
 
-/// Checks that the file at `path` hashes to `expected`, the SHA-256 that the manifest field
-/// `field` records; an error naming `what` otherwise (a file edited or half-written after its
-/// manifest). Returns the hash.
-pub fn verify_file_sha256(path: impl AsRef<Path>, expected: &str, what: &str, field: &str) -> Result<String> {
-    let path = path.as_ref();
-    let actual = file_sha256(path)?;
-    if actual != expected {
-        return Err(Error::invalid(
-            format!("{what} {}", path.display()),
-            format!("does not match its manifest's {field} (edited or half-written)"),
-        ));
-    }
-    Ok(actual)
-}
-
 /// SHA-256 of bytes, as lower-case hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};

@@ -159,64 +159,34 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         |extra: &[&str]| eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", &p("eval_out"), extra);
     let args = |a: &[&str]| -> Vec<String> { a.iter().map(|s| s.to_string()).collect() };
     // A copy of the set whose manifest claims another row count for a shard.
+    copy_folder(
+        &dir.join("mug_set"),
+        &dir.join("rows_set"),
+        &replace_in("manifest.json", "\"rows\": 1000", "\"rows\": 999999"),
+    );
     let rows_set = dir.join("rows_set");
-    std::fs::create_dir_all(&rows_set).unwrap();
-    for e in std::fs::read_dir(dir.join("mug_set")).unwrap().flatten() {
-        std::fs::copy(e.path(), rows_set.join(e.file_name())).unwrap();
-    }
-    let manifest = std::fs::read_to_string(rows_set.join("manifest.json")).unwrap();
-    std::fs::write(
-        rows_set.join("manifest.json"),
-        manifest.replacen("\"rows\": 1000", "\"rows\": 999999", 1),
-    )
-    .unwrap();
-
     // A copy of the model whose description claims another width than its tensors.
+    copy_folder(
+        &dir.join("mug_model"),
+        &dir.join("arch_model"),
+        &replace_in("model.json", "\"hidden\": 32", "\"hidden\": 16"),
+    );
     let arch_model = dir.join("arch_model");
-    std::fs::create_dir_all(&arch_model).unwrap();
-    for e in std::fs::read_dir(dir.join("mug_model")).unwrap().flatten() {
-        if e.path().is_file() {
-            std::fs::copy(e.path(), arch_model.join(e.file_name())).unwrap();
-        }
-    }
-    let description = std::fs::read_to_string(arch_model.join("model.json")).unwrap();
-    std::fs::write(
-        arch_model.join("model.json"),
-        description.replacen("\"hidden\": 32", "\"hidden\": 16", 1),
-    )
-    .unwrap();
     let big = "1000000000000";
     // A copy of the mug with one convex part (the geometry MuJoCo simulates) swapped for another.
+    let other_part = std::fs::read(dir.join("mug/part_001.obj")).unwrap();
+    copy_folder(&dir.join("mug"), &dir.join("mug_swapped"), &|name, b| {
+        Some(if name == "part_000.obj" { other_part.clone() } else { b })
+    });
     let swapped = dir.join("mug_swapped");
-    std::fs::create_dir_all(&swapped).unwrap();
-    for e in std::fs::read_dir(dir.join("mug")).unwrap().flatten() {
-        std::fs::copy(e.path(), swapped.join(e.file_name())).unwrap();
-    }
-    std::fs::copy(swapped.join("part_001.obj"), swapped.join("part_000.obj")).unwrap();
     // Models with their tensors truncated, without their description, with another depth.
-    let model_variant = |name: &str, edit: FileEdit<'_>| {
-        let to = dir.join(name);
-        std::fs::create_dir_all(&to).unwrap();
-        for e in std::fs::read_dir(dir.join("mug_model")).unwrap().flatten() {
-            let file = e.file_name().to_string_lossy().into_owned();
-            if e.path().is_file()
-                && let Some(bytes) = edit(&file, std::fs::read(e.path()).unwrap())
-            {
-                std::fs::write(to.join(&file), bytes).unwrap();
-            }
-        }
-    };
+    let model_variant =
+        |name: &str, edit: FileEdit<'_>| copy_folder(&dir.join("mug_model"), &dir.join(name), edit);
     model_variant("mt_trunc", &|f, b| {
         Some(if f.ends_with(".safetensors") { b[..b.len() / 2].to_vec() } else { b })
     });
     model_variant("mt_nojson", &|f, b| (f != "model.json").then_some(b));
-    model_variant("mt_layers", &|f, b| {
-        Some(if f == "model.json" {
-            String::from_utf8(b).unwrap().replacen("\"layers\": 2", "\"layers\": 3", 1).into_bytes()
-        } else {
-            b
-        })
-    });
+    model_variant("mt_layers", &replace_in("model.json", "\"layers\": 2", "\"layers\": 3"));
     let build = |out: &str, extra: &[&str]| -> Vec<String> {
         let mut a: Vec<String> =
             ["dataset", "build", "--object", &p("mug"), "--grasps", &p("mug_grasps"), "--out", &p(out)]
@@ -1019,14 +989,27 @@ fn every_bad_grasp_file_the_probe_tried_is_refused_with_its_row_column_or_fault(
 /// An edit of a file by its name and bytes: the new bytes, or `None` to leave it out.
 type FileEdit<'a> = &'a dyn Fn(&str, Vec<u8>) -> Option<Vec<u8>>;
 
-/// A copy of asset folder `from` as `to`, with `edit` applied to its files.
-fn asset_copy(from: &Path, to: &Path, edit: FileEdit<'_>) {
+/// A copy of the files of folder `from` as `to`, with `edit` applied to each.
+fn copy_folder(from: &Path, to: &Path, edit: FileEdit<'_>) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap().flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if let Some(bytes) = edit(&name, std::fs::read(e.path()).unwrap()) {
+        if e.path().is_file()
+            && let Some(bytes) = edit(&name, std::fs::read(e.path()).unwrap())
+        {
             std::fs::write(to.join(&name), bytes).unwrap();
         }
+    }
+}
+
+/// An edit that replaces the first `from` in file `file` by `to` and keeps every other file.
+fn replace_in(
+    file: &'static str,
+    from: &'static str,
+    to: &'static str,
+) -> impl Fn(&str, Vec<u8>) -> Option<Vec<u8>> {
+    move |name, b| {
+        Some(if name == file { String::from_utf8(b).unwrap().replacen(from, to, 1).into_bytes() } else { b })
     }
 }
 
@@ -1038,22 +1021,26 @@ fn every_bad_relabelling_the_probe_tried_is_refused_by_name_and_the_good_ones_ru
     let p = |name: &str| dir.join(name).display().to_string();
     must(&["object", "make", "--family", "mug", "--seed", "0", "--out", &p("mug")]);
     let mug = dir.join("mug");
-    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
-    let manifest_edit = |from: &'static str, to: &'static str| {
-        move |name: &str, b: Vec<u8>| {
-            Some(if name == "manifest.json" { text(b).replacen(from, to, 1).into_bytes() } else { b })
-        }
-    };
-    asset_copy(&mug, &dir.join("mesh_edited"), &|name, b| {
-        Some(if name == "mesh.obj" { text(b).replacen("v ", "v 0.001", 1).into_bytes() } else { b })
-    });
-    asset_copy(&mug, &dir.join("part_missing"), &|name, b| (name != "part_010.obj").then_some(b));
-    asset_copy(&mug, &dir.join("part_garbage"), &|name, b| {
+    copy_folder(&mug, &dir.join("mesh_edited"), &replace_in("mesh.obj", "v ", "v 0.001"));
+    copy_folder(&mug, &dir.join("part_missing"), &|name, b| (name != "part_010.obj").then_some(b));
+    copy_folder(&mug, &dir.join("part_garbage"), &|name, b| {
         Some(if name == "part_010.obj" { vec![0x76, 0x20, 0xff, 0xfe] } else { b })
     });
-    asset_copy(&mug, &dir.join("mass_negative"), &manifest_edit("\"mass_kg\": 0.5", "\"mass_kg\": -0.5"));
-    asset_copy(&mug, &dir.join("friction_nan"), &manifest_edit("\"friction\": 0.9", "\"friction\": NaN"));
-    asset_copy(&mug, &dir.join("friction_negative"), &manifest_edit("\"friction\": 0.9", "\"friction\": -3"));
+    copy_folder(
+        &mug,
+        &dir.join("mass_negative"),
+        &replace_in("manifest.json", "\"mass_kg\": 0.5", "\"mass_kg\": -0.5"),
+    );
+    copy_folder(
+        &mug,
+        &dir.join("friction_nan"),
+        &replace_in("manifest.json", "\"friction\": 0.9", "\"friction\": NaN"),
+    );
+    copy_folder(
+        &mug,
+        &dir.join("friction_negative"),
+        &replace_in("manifest.json", "\"friction\": 0.9", "\"friction\": -3"),
+    );
     let relabel = |asset: &str, extra: &[&str], out: &str| -> Vec<String> {
         let mut a: Vec<String> = vec!["grasps".into(), "relabel".into(), p(asset)];
         a.extend(extra.iter().map(|s| s.to_string()));
