@@ -114,20 +114,8 @@ impl TrainingRun {
             Start::Resume => true,
             Start::ResumeOrNew => artifact::is_present::<NgdfCheckpoint>(out),
         };
-        if resume {
-            let old = <NgdfCheckpoint as crate::io::Artifact>::load(out)?.architecture;
-            if (old.layers, old.hidden) != (arch.layers, arch.hidden) {
-                return Err(Error::invalid(
-                    format!("checkpoint {}", out.display()),
-                    format!(
-                        "is a network of {} layers x {} hidden, not the {} x {} asked for: a resumed run keeps its network (give its layers and hidden, or start a new run)",
-                        old.layers, old.hidden, arch.layers, arch.hidden
-                    ),
-                ));
-            }
-        }
         let trainer = if resume {
-            Trainer::resume(out, &refs, &config)?
+            Trainer::resume(out, &arch, &refs, &config)?
         } else {
             Trainer::new(arch, spec, refs, config)?
         };

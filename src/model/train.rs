@@ -323,10 +323,26 @@ impl Trainer {
     }
 
     /// Resumes from a checkpoint folder: weights, Adam's moments, epoch and step. An error if
-    /// the folder was made with other settings or data than `config` and `data`.
-    pub fn resume(dir: impl AsRef<Path>, data: &[DataRef], config: &TrainConfig) -> Result<Self> {
+    /// the folder was made with another network than `arch`'s layers and width, or with other
+    /// settings or data than `config` and `data`.
+    pub fn resume(
+        dir: impl AsRef<Path>,
+        arch: &NgdfConfig,
+        data: &[DataRef],
+        config: &TrainConfig,
+    ) -> Result<Self> {
         let device = super::default_device()?;
         let (ckpt, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
+        let old = ckpt.architecture;
+        if (old.layers, old.hidden) != (arch.layers, arch.hidden) {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.as_ref().display()),
+                format!(
+                    "is a network of {} layers x {} hidden, not the {} x {} asked for: a resumed run keeps its network (give its layers and hidden, or start a new run)",
+                    old.layers, old.hidden, arch.layers, arch.hidden
+                ),
+            ));
+        }
         if ckpt.data != data || ckpt.train.seed != config.seed || ckpt.train.batch != config.batch {
             return Err(Error::invalid(
                 format!("checkpoint {}", dir.as_ref().display()),

@@ -188,7 +188,13 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let mut first = trainer(&objs, 1);
     first.train(&objs, root.join("resumed"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
     let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
-    let mut resumed = Trainer::resume(root.join("resumed"), &data, &config(2)).unwrap();
+    let mut resumed = Trainer::resume(
+        root.join("resumed"),
+        &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        &data,
+        &config(2),
+    )
+    .unwrap();
     assert_eq!(resumed.epoch(), 1);
     resumed.train(&objs, root.join("resumed"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
     // Each checkpoint's tensors replaced the last epoch's: one file is left, the one its JSON names.
@@ -331,7 +337,9 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
         v.latent[0][1] = f32::NAN;
     }
     let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
-    let mut resumed = Trainer::resume(&dir, &data, &config(2)).unwrap();
+    let mut resumed =
+        Trainer::resume(&dir, &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 }, &data, &config(2))
+            .unwrap();
     let err = resumed.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("non-finite") && err.contains("epoch 1"), "{err}");
     assert_eq!(tensors(&dir), before);
