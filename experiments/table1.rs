@@ -213,7 +213,13 @@ fn main() -> anyhow::Result<()> {
     }
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
-    let rec = ngdf::log::Recording::create(config.out.join("table1.rrd"), "ngdf-table1")?;
+    let rec = ngdf::log::Recording::create(
+        config.out.join("table1.rrd"),
+        "ngdf-table1",
+        "Table I: level-set evaluation",
+        &[("config", path.clone()), ("command", "table1".into())],
+    )?;
+    let mut roots = Vec::new();
     for &family in &config.families {
         for &object_seed in &config.object_seeds {
             for train_seed in config.train_seeds() {
@@ -227,14 +233,23 @@ fn main() -> anyhow::Result<()> {
                         evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
                     let filtered = positives == Positives::Filtered;
                     let label = if filtered { "filtered" } else { "unfiltered" };
-                    let entity = format!("{}/seed_{train_seed}/{label}", asset.manifest.name);
-                    let scene = ngdf::log::levelset::LevelSetScene::new(
-                        &asset.mesh,
-                        object_pose,
-                        &set.views[0].1,
-                        &paths,
+                    let entity = format!(
+                        "{}/{}/seed_{train_seed}/{label}",
+                        ngdf::log::paths::WORLD,
+                        asset.manifest.name
                     );
+                    let scene = ngdf::log::levelset::LevelSetScene {
+                        results: Some(&report.queries),
+                        summary: Some(report.markdown()),
+                        ..ngdf::log::levelset::LevelSetScene::new(
+                            &asset.mesh,
+                            object_pose,
+                            &set.views[0].1,
+                            &paths,
+                        )
+                    };
                     ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
+                    roots.push(entity);
                     println!(
                         "{} seed {train_seed} {label}: clean {}, raw {} ({:.0} s)",
                         asset.manifest.name,
@@ -259,7 +274,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    rec.finish()?;
+    rec.finish(ngdf::log::levelset::blueprint(&roots))?;
     let md = markdown(&config, &rows, start.elapsed().as_secs_f64());
     ngdf::io::write_atomic(config.out.join("table1.md"), md.as_bytes())?;
     ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;

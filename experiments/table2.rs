@@ -97,9 +97,10 @@ fn run_trials(
     config: &Config,
     t1: &table1_setup::Config,
     rec: &ngdf::log::Recording,
-) -> anyhow::Result<Vec<ReachTrial>> {
+) -> anyhow::Result<(Vec<ReachTrial>, Vec<String>)> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let mut trials: Vec<ReachTrial> = Vec::new();
+    let mut roots = Vec::new();
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
@@ -123,17 +124,18 @@ fn run_trials(
                     let cloud = world.cloud(&pose, k as u64)?;
                     let goal =
                         plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
-                    let prefix = format!("{}/{method:?}", a.asset.manifest.name);
-                    ngdf::log::plan::log_plan(
-                        rec.stream(),
-                        &prefix,
-                        &robot,
-                        &a.asset.mesh,
-                        &pose,
-                        &cloud,
+                    let root = format!("{}/{}/{method:?}", ngdf::log::paths::WORLD, a.asset.manifest.name);
+                    let scene = ngdf::log::plan::PlanScene {
+                        robot: &robot,
+                        object: &a.asset.mesh,
+                        object_pose: pose,
+                        cloud: &cloud,
                         plan,
-                        goal.as_ref(),
-                    )?;
+                        goal_grasp: goal,
+                        trial: Some(&trial),
+                    };
+                    ngdf::log::plan::log_plan(rec.stream(), &root, &scene)?;
+                    roots.push(root);
                 }
                 trials.push(trial);
             }
@@ -146,7 +148,7 @@ fn run_trials(
             );
         }
     }
-    Ok(trials)
+    Ok((trials, roots))
 }
 
 /// Each method's row over all objects, then one per object.
@@ -219,9 +221,14 @@ fn main() -> anyhow::Result<()> {
         toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
-    let rec = ngdf::log::Recording::create(config.out.join("table2.rrd"), "ngdf-table2")?;
-    let trials = run_trials(&config, &t1, &rec)?;
-    rec.finish()?;
+    let rec = ngdf::log::Recording::create(
+        config.out.join("table2.rrd"),
+        "ngdf-table2",
+        "Table II: reach and grasp",
+        &[("config", path.clone()), ("command", "table2".into())],
+    )?;
+    let (trials, roots) = run_trials(&config, &t1, &rec)?;
+    rec.finish(ngdf::log::plan::blueprint(&roots))?;
     let secs = start.elapsed().as_secs_f64();
     let md = markdown(&config, &rows(&config, &trials), secs);
     ngdf::io::write_atomic(config.out.join("table2.md"), md.as_bytes())?;

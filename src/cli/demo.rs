@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use indicatif::ProgressBar;
-use ngdf::dataset::{TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::grasps::CandidateOptions;
 use ngdf::model::adam::AdamParams;
@@ -124,12 +124,32 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     done(&pb, format!("level set: {} queries x {} steps in {:.0} s", ls.success.n, a.steps, ls.optimise_s));
 
     let rrd = dir("demo.rrd");
-    let rec = ngdf::log::Recording::create(&rrd, "ngdf-demo")?;
-    let scene = ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, &paths);
-    ngdf::log::levelset::log_run(rec.stream(), "world", &scene)?;
-    rec.finish()?;
-
     let table_md = ls.markdown();
+    let rec = ngdf::log::Recording::create(
+        &rrd,
+        "ngdf-demo",
+        &format!("demo: level set on {}", asset.manifest.name),
+        &[
+            ("object", asset.manifest.name.clone()),
+            ("seed", a.seed.to_string()),
+            ("samples", a.samples.to_string()),
+            ("command", "demo".into()),
+        ],
+    )?;
+    let gs = GraspSet::new(&set.train_positives())?;
+    let closest: Vec<_> = paths
+        .iter()
+        .map(|p| object_pose * gs.pose(gs.nearest(&(object_pose.inverse() * p.end), Search::Tree).0))
+        .collect();
+    let scene = ngdf::log::levelset::LevelSetScene {
+        results: Some(&ls.queries),
+        closest: Some(&closest),
+        summary: Some(table_md.clone()),
+        ..ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, &paths)
+    };
+    ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
+    rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
+
     ngdf::io::write_atomic(dir("levelset.md"), table_md.as_bytes())?;
     println!("\n{table_md}");
     println!("table: {} (and levelset.json)", dir("levelset.md").display());

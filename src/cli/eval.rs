@@ -52,6 +52,7 @@ enum Command {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let Command::Levelset { model, data, object, queries, steps, lr, out, rrd } = args.command;
+    let model_path = model.display().to_string();
     let model = FieldModel::load(&model)?;
     let set = TrainingSet::load(&data)?;
     let asset = ObjectAsset::load(&object)?;
@@ -91,14 +92,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Point3::from(cloud.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / cloud.len() as f64);
         let rot = paths.first().map(|p| p.end.rotation).unwrap_or_default();
         let (pts, d) = ngdf::eval::field_slice(&model.for_cloud(cloud)?, &mean, rot, 20, 0.01)?;
-        let rec = ngdf::log::Recording::create(&path, "ngdf-levelset")?;
+        let rec = ngdf::log::Recording::create(
+            &path,
+            "ngdf-levelset",
+            &format!("level set on {}", asset.manifest.name),
+            &[
+                ("object", asset.manifest.name.clone()),
+                ("model", model_path.clone()),
+                ("command", "eval levelset".into()),
+            ],
+        )?;
         let scene = LevelSetScene {
+            results: Some(&report.queries),
             closest: Some(&closest),
             slice: Some((&pts, &d)),
+            summary: Some(report.markdown()),
             ..LevelSetScene::new(&asset.mesh, object_pose, cloud, &paths)
         };
-        ngdf::log::levelset::log_run(rec.stream(), "world", &scene)?;
-        println!("wrote {} (open with `rerun {}`)", rec.finish()?.display(), path.display());
+        ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
+        let written = rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
+        println!("wrote {} (open with `rerun {}`)", written.display(), path.display());
     }
     Ok(())
 }

@@ -187,10 +187,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         common.out.join("grasps.parquet").display()
     );
     if let Some(path) = common.rrd {
-        let rec = ngdf::log::Recording::create(&path, "ngdf-grasps")?;
-        ngdf::log::object::log_object(rec.stream(), "object", &object.mesh, &[])?;
-        ngdf::log::grasps::log_grasps(rec.stream(), "grasps", &table.records, &table.manifest.summary)?;
-        println!("wrote {}", rec.finish()?.display());
+        let name = &object.manifest.name;
+        let rec = ngdf::log::Recording::create(
+            &path,
+            "ngdf-grasps",
+            &format!("grasps of {name}"),
+            &[
+                ("object", name.clone()),
+                ("candidates", table.records.len().to_string()),
+                ("command", "grasps relabel".into()),
+            ],
+        )?;
+        let world = ngdf::log::paths::WORLD;
+        let identity = ngdf::geometry::Pose::identity();
+        ngdf::log::object::log_object(rec.stream(), world, &identity, &object.mesh, &[])?;
+        ngdf::log::grasps::log_grasps(rec.stream(), world, &table.records, &table.manifest.summary)?;
+        println!("wrote {}", rec.finish(ngdf::log::grasps::blueprint())?.display());
     }
     Ok(())
 }

@@ -177,7 +177,24 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         "steps",
     );
     let start_step = (done * per_epoch) as u64;
-    let rec = rrd.as_ref().map(|p| ngdf::log::Recording::create(p, "ngdf-train")).transpose()?;
+    let rec = rrd
+        .as_ref()
+        .map(|p| {
+            let objects = sets.iter().map(|s| s.manifest.object.clone()).collect::<Vec<_>>().join(", ");
+            let rec = ngdf::log::Recording::create(
+                p,
+                "ngdf-train",
+                &format!("training on {objects}"),
+                &[
+                    ("objects", objects.clone()),
+                    ("out", out.display().to_string()),
+                    ("command", "model train".into()),
+                ],
+            )?;
+            ngdf::log::training::log_series_styles(rec.stream())?;
+            Ok::<_, ngdf::Error>(rec)
+        })
+        .transpose()?;
     // Both callbacks note into these; errors of the recording surface after training.
     let last_step = std::cell::Cell::new(0u64);
     let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
@@ -189,7 +206,12 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
             last_step.set(step);
             if let Some(r) = &rec
                 && step % 10 == 0
-                && let Err(e) = ngdf::log::training::log_scalar(r.stream(), "train/loss", step, loss)
+                && let Err(e) = ngdf::log::training::log_scalar(
+                    r.stream(),
+                    &ngdf::log::training::training_loss(),
+                    step,
+                    loss,
+                )
             {
                 log_error.borrow_mut().get_or_insert(e);
             }
@@ -197,8 +219,12 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         &mut |epoch, val| {
             pb.suspend(|| println!("epoch {epoch}: validation L1 {val:.5} m"));
             if let Some(r) = &rec
-                && let Err(e) =
-                    ngdf::log::training::log_scalar(r.stream(), "train/val_loss", last_step.get(), val)
+                && let Err(e) = ngdf::log::training::log_scalar(
+                    r.stream(),
+                    &ngdf::log::training::validation_loss(),
+                    last_step.get(),
+                    val,
+                )
             {
                 log_error.borrow_mut().get_or_insert(e);
             }
@@ -209,7 +235,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         return Err(e.into());
     }
     if let Some(r) = rec {
-        println!("wrote {}", r.finish()?.display());
+        println!("wrote {}", r.finish(ngdf::log::training::blueprint())?.display());
     }
     println!(
         "trained {} epochs ({} steps) in {:.0} s; validation L1 {:.5} m; wrote {}",

@@ -9,7 +9,7 @@ use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::import::ImportOptions;
 use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::objects::{DEFAULT_CELL_M, Family};
-use ngdf::perception::{default_rig, farthest_point_sample, fused_cloud};
+use ngdf::perception::{default_rig, farthest_point_sample, fuse, render_rig};
 
 /// Arguments of `ngdf object`.
 #[derive(Debug, clap::Args)]
@@ -117,7 +117,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let centre = a.mesh.volume_centroid().context("object without volume")?;
             let rig = default_rig(&centre)?;
             let mut rng = ngdf::geometry::random::stream_rng(seed, ngdf::geometry::random::Stream::Main);
-            let cloud = fused_cloud(&rig, &parry, &Pose::identity(), 3.0, Some((noise, &mut rng)))?;
+            let images = render_rig(&rig, &parry, &Pose::identity(), 3.0, Some((noise, &mut rng)))?;
+            let cloud = fuse(&rig, &images)?;
             let n = points.min(cloud.len());
             let sampled = farthest_point_sample(&cloud, n, 0)?;
             println!(
@@ -128,11 +129,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 sampled.len()
             );
             if let Some(path) = rrd {
-                let rec = ngdf::log::Recording::create(&path, "ngdf-object")?;
-                ngdf::log::object::log_object(rec.stream(), "object", &a.mesh, &a.parts)?;
-                ngdf::log::object::log_cameras(rec.stream(), "cameras", &rig)?;
-                ngdf::log::object::log_cloud(rec.stream(), "cloud", &sampled)?;
-                println!("wrote {}", rec.finish()?.display());
+                let rec = ngdf::log::Recording::create(
+                    &path,
+                    "ngdf-object",
+                    &format!("render {}", a.manifest.name),
+                    &[
+                        ("object", a.manifest.name.clone()),
+                        ("seed", seed.to_string()),
+                        ("command", "object render".into()),
+                    ],
+                )?;
+                let world = ngdf::log::paths::WORLD;
+                ngdf::log::object::log_object(rec.stream(), world, &Pose::identity(), &a.mesh, &a.parts)?;
+                ngdf::log::object::log_cameras(rec.stream(), world, &rig, Some(&images))?;
+                ngdf::log::object::log_cloud(rec.stream(), world, &sampled)?;
+                println!("wrote {}", rec.finish(ngdf::log::object::blueprint(rig.len()))?.display());
             }
             Ok(())
         }
@@ -152,9 +163,15 @@ fn finish(asset: &ObjectAsset, out: &PathBuf, rrd: Option<PathBuf>) -> anyhow::R
         manifest.display()
     );
     if let Some(path) = rrd {
-        let rec = ngdf::log::Recording::create(&path, "ngdf-object")?;
-        ngdf::log::object::log_object(rec.stream(), "object", &asset.mesh, &asset.parts)?;
-        println!("wrote {}", rec.finish()?.display());
+        let rec = ngdf::log::Recording::create(
+            &path,
+            "ngdf-object",
+            &m.name,
+            &[("object", m.name.clone()), ("command", "object make/import".into())],
+        )?;
+        let world = ngdf::log::paths::WORLD;
+        ngdf::log::object::log_object(rec.stream(), world, &Pose::identity(), &asset.mesh, &asset.parts)?;
+        println!("wrote {}", rec.finish(ngdf::log::object::blueprint(0))?.display());
     }
     Ok(())
 }

@@ -117,7 +117,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("wrote {}", path.display());
     }
     if let (Some(path), Some(plan)) = (&args.rrd, &plan) {
-        let rec = ngdf::log::Recording::create(path, "ngdf-plan")?;
+        let rec = ngdf::log::Recording::create(
+            path,
+            "ngdf-plan",
+            &format!("{} by {:?}, orientation {}", asset.manifest.name, trial.method, args.orientation),
+            &[
+                ("object", asset.manifest.name.clone()),
+                ("method", format!("{:?}", trial.method)),
+                ("orientation", args.orientation.to_string()),
+                ("command", "plan".into()),
+            ],
+        )?;
         let pose = world.object_pose(args.orientation)?;
         let cloud = world.cloud(&pose, args.orientation as u64)?;
         let goal = match (&plan.init, plan.final_goal) {
@@ -127,17 +137,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             _ => None,
         };
         let robot = ngdf::log::robot::RobotDrawing::panda()?;
-        ngdf::log::plan::log_plan(
-            rec.stream(),
-            "world",
-            &robot,
-            &asset.mesh,
-            &pose,
-            &cloud,
+        let scene = ngdf::log::plan::PlanScene {
+            robot: &robot,
+            object: &asset.mesh,
+            object_pose: pose,
+            cloud: &cloud,
             plan,
-            goal.as_ref(),
-        )?;
-        println!("wrote {} (open with `rerun {}`)", rec.finish()?.display(), path.display());
+            goal_grasp: goal,
+            trial: Some(&trial),
+        };
+        let world = ngdf::log::paths::WORLD;
+        ngdf::log::plan::log_plan(rec.stream(), world, &scene)?;
+        let blueprint = ngdf::log::plan::blueprint(&[world.to_string()]);
+        println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
     }
     Ok(())
 }

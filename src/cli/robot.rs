@@ -54,10 +54,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{name:>5}: position {} m, quaternion (w, x, y, z) {}", show(&p), show(&quat));
     }
     if let Some(path) = args.rrd {
-        let rec = ngdf::log::Recording::create(&path, "ngdf-robot")?;
+        let shown: Vec<String> = q.iter().map(|v| format!("{v:.4}")).collect();
+        let rec = ngdf::log::Recording::create(
+            &path,
+            "ngdf-robot",
+            "Panda",
+            &[("q", shown.join(",")), ("opening_m", args.opening.to_string()), ("command", "robot".into())],
+        )?;
         let drawing = ngdf::log::robot::RobotDrawing::panda()?;
-        drawing.log(rec.stream(), "robot", &q, args.opening)?;
-        let path = rec.finish()?;
+        drawing.log(rec.stream(), ngdf::log::paths::WORLD, &q, args.opening)?;
+        let path = rec.finish(ngdf::log::robot::blueprint())?;
         println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(())

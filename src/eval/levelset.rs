@@ -95,8 +95,19 @@ pub struct LevelSetPath {
     pub end: Pose,
     /// The predicted mean distance at the end (m).
     pub final_distance: f64,
-    /// (step, pose) every `record_every` steps.
-    pub path: Vec<(usize, Pose)>,
+    /// The pose and its predicted distance every `record_every` steps, from step 0.
+    pub path: Vec<PathPoint>,
+}
+
+/// A recorded point of a level-set path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    /// Optimiser steps taken.
+    pub step: usize,
+    /// The pose after them.
+    pub pose: Pose,
+    /// Its predicted mean distance (m).
+    pub distance_m: f64,
 }
 
 /// Optimises every query down `field` together.
@@ -120,7 +131,9 @@ pub fn optimise_poses(
     let mut x: Vec<[f64; 7]> = queries.iter().map(pose::to_raw).collect();
     let mut m = vec![[0.0; 7]; x.len()];
     let mut v = vec![[0.0; 7]; x.len()];
-    let mut paths: Vec<Vec<(usize, Pose)>> = queries.iter().map(|q| vec![(0, *q)]).collect();
+    // A recorded pose's distance is the next step's evaluation of it (the final's, the last).
+    let mut paths: Vec<Vec<PathPoint>> =
+        queries.iter().map(|q| vec![PathPoint { step: 0, pose: *q, distance_m: f64::NAN }]).collect();
     let (b1, b2) = opts.betas;
     let mut last = vec![0.0; x.len()];
     for step in 1..=opts.steps {
@@ -137,6 +150,11 @@ pub fn optimise_poses(
             }
         }
         let out = field.mean_distance_and_gradient(&x)?;
+        for (path, (d, _)) in paths.iter_mut().zip(&out) {
+            if let Some(last) = path.last_mut().filter(|p| p.step == step - 1) {
+                last.distance_m = *d;
+            }
+        }
         let (c1, c2) = (1.0 - b1.powi(step as i32), 1.0 - b2.powi(step as i32));
         for (i, (d, g)) in out.iter().enumerate() {
             last[i] = *d;
@@ -148,7 +166,7 @@ pub fn optimise_poses(
         }
         if opts.record_every > 0 && step % opts.record_every == 0 {
             for (i, p) in x.iter().enumerate() {
-                paths[i].push((step, pose::from_raw(p)?));
+                paths[i].push(PathPoint { step, pose: pose::from_raw(p)?, distance_m: f64::NAN });
             }
         }
     }
@@ -159,11 +177,13 @@ pub fn optimise_poses(
     Ok(queries
         .iter()
         .enumerate()
-        .map(|(i, q)| LevelSetPath {
-            start: *q,
-            end: ends[i],
-            final_distance: finals.get(i).map_or(last[i], |f| f.0),
-            path: std::mem::take(&mut paths[i]),
+        .map(|(i, q)| {
+            let final_distance = finals.get(i).map_or(last[i], |f| f.0);
+            let mut path = std::mem::take(&mut paths[i]);
+            if let Some(last) = path.last_mut().filter(|p| p.step == opts.steps) {
+                last.distance_m = final_distance;
+            }
+            LevelSetPath { start: *q, end: ends[i], final_distance, path }
         })
         .collect())
 }

@@ -6,7 +6,7 @@ pub mod reach;
 pub mod report;
 pub mod stats;
 
-pub use levelset::{LevelSetOptions, LevelSetPath, NearestGraspField, PoseField, optimise_poses};
+pub use levelset::{LevelSetOptions, LevelSetPath, NearestGraspField, PathPoint, PoseField, optimise_poses};
 pub use reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
 pub use report::{LevelSetReport, QueryResult, evaluate_level_set, field_slice};
 pub use stats::{Rate, clopper_pearson_interval, difference_interval, wilson_interval};

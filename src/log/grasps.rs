@@ -1,9 +1,11 @@
 //! Grasps drawn as gripper markers (palm, finger bases, fingers, as line strips in the hand
-//! frame) coloured by outcome, and a text summary of the outcomes.
+//! frame), grouped and coloured by outcome ([`Outcome`]), each labelled with its id, source and
+//! what happened; the outcome counts and the legend as text.
 
 use nalgebra::Point3;
 
-use super::log_err;
+use super::palette::{self, Outcome};
+use super::{log_err, log_text, paths};
 use crate::Result;
 use crate::geometry::Pose;
 use crate::grasps::table::{GraspRecord, GraspSummary};
@@ -22,44 +24,62 @@ pub fn marker(pose: &Pose) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// Colour of an outcome: green a positive after the filter, amber a positive the filter drops,
-/// red a failure.
-pub fn outcome_rgb(r: &GraspRecord) -> [u8; 3] {
-    if r.positive_filtered() {
-        [40, 200, 70]
-    } else if r.success {
-        [240, 170, 30]
-    } else {
-        [220, 50, 50]
+/// The outcome of a relabelled candidate: held (and passing the filter), held but filtered out,
+/// or dropped. Candidates are sampled clear of the object, so none starts in collision.
+pub fn outcome(r: &GraspRecord) -> Outcome {
+    match (r.success, r.positive_filtered()) {
+        (true, true) => Outcome::Held,
+        (true, false) => Outcome::FilteredOut,
+        (false, _) => Outcome::Dropped,
     }
 }
 
-/// Logs `records` (object frame) under `{path}/positive_filtered`, `{path}/positive_unfiltered`
-/// and `{path}/failed`, so each group can be shown alone, and `summary` as a text document.
-pub fn log_grasps(
+/// Logs markers at `poses` (in `path`'s parent frame) at `path`, coloured `color`, labelled
+/// `labels` (shown on hover), static.
+pub fn log_markers(
     rec: &rerun::RecordingStream,
     path: &str,
+    poses: &[Pose],
+    color: rerun::Color,
+    labels: Vec<String>,
+) -> Result<()> {
+    let strips = rerun::LineStrips3D::new(poses.iter().map(marker))
+        .with_colors([color])
+        .with_radii([rerun::Radius::new_ui_points(1.5)])
+        .with_labels(labels)
+        .with_show_labels(false);
+    rec.log_static(path, &strips).map_err(|e| log_err(path, e))
+}
+
+/// Logs `records` (object frame, the object at the identity) under `{root}/grasps/<outcome>`,
+/// so each group can be shown alone, and `summary` with the legend under `text/`.
+pub fn log_grasps(
+    rec: &rerun::RecordingStream,
+    root: &str,
     records: &[GraspRecord],
     summary: &GraspSummary,
 ) -> Result<()> {
-    for (name, group) in [("positive_filtered", 0), ("positive_unfiltered", 1), ("failed", 2)] {
-        let group_of = |r: &GraspRecord| match (r.success, r.positive_filtered()) {
-            (true, true) => 0,
-            (true, false) => 1,
-            (false, _) => 2,
-        };
-        let chosen: Vec<&GraspRecord> = records.iter().filter(|r| group_of(r) == group).collect();
+    let mut counts = Vec::new();
+    for o in [Outcome::Held, Outcome::FilteredOut, Outcome::Dropped] {
+        let chosen: Vec<&GraspRecord> = records.iter().filter(|r| outcome(r) == o).collect();
+        counts.push((o, chosen.len()));
         if chosen.is_empty() {
             continue;
         }
-        let strips = rerun::LineStrips3D::new(chosen.iter().map(|r| marker(&r.pose)))
-            .with_colors(chosen.iter().map(|r| {
-                let c = outcome_rgb(r);
-                rerun::Color::from_rgb(c[0], c[1], c[2])
-            }))
-            .with_radii([0.0008f32]);
-        let p = format!("{path}/{name}");
-        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
+        let labels = chosen
+            .iter()
+            .map(|r| {
+                let what = match r.failed_stage {
+                    Some(stage) => format!("dropped at {}", stage.name()),
+                    None => o.name().replace('_', " "),
+                };
+                let cosine = r.contact_cosine.map_or(String::new(), |c| format!(", contact cosine {c:.3}"));
+                format!("grasp {} ({}): {what}{cosine}", r.id, r.source.name())
+            })
+            .collect();
+        let poses: Vec<Pose> = chosen.iter().map(|r| r.pose).collect();
+        let path = format!("{}/{}", paths::under(root, paths::GRASPS), o.name());
+        log_markers(rec, &path, &poses, o.color(), labels)?;
     }
     let mut text = format!(
         "# Grasp outcomes\n\n| | count |\n|---|---|\n| candidates | {} |\n| positives | {} |\n| positives after the filter | {} |\n",
@@ -71,6 +91,17 @@ pub fn log_grasps(
             "#".repeat((40 * n).div_ceil(summary.candidates.max(1)))
         ));
     }
-    let p = format!("{path}/summary");
-    rec.log(p.as_str(), &rerun::TextDocument::from_markdown(text)).map_err(|e| log_err(&p, e))
+    text.push_str("\n## Colours\n\n");
+    text.push_str(&palette::legend(&counts));
+    log_text(rec, &format!("{}/summary", paths::TEXT), text)
+}
+
+/// The grasp recording's layout: the object with its grasps beside the summary and legend.
+pub fn blueprint() -> rerun::blueprint::Blueprint {
+    let root = rerun::blueprint::Horizontal::new([
+        super::world_view("grasps by outcome", paths::WORLD, &[]).into(),
+        super::text_view("outcomes", &format!("/{}/summary", paths::TEXT)).into(),
+    ])
+    .with_column_shares([3.0, 1.0]);
+    super::blueprint(root, None)
 }

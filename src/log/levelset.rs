@@ -1,65 +1,21 @@
-//! A level-set run: each query's path of gripper poses over the iterations on an `iteration`
-//! timeline, the final poses with their closest training grasps, and a slice of the field.
+//! A level-set run: the object and the cloud, each query's path as a faint static trail, its
+//! pose over the iterations on an `iteration` timeline, the finals coloured by outcome beside
+//! their closest training grasps, the predicted distance per iteration as a series, a slice of
+//! the field, and the summary with the legend.
 
 use nalgebra::Point3;
 
-use super::grasps::marker;
-use super::log_err;
+use super::grasps::{log_markers, marker};
+use super::palette::{self, Outcome};
+use super::{log_err, log_text, paths};
 use crate::Result;
 use crate::eval::LevelSetPath;
+use crate::eval::report::QueryResult;
 use crate::geometry::Pose;
 
-/// Logs the paths under `{path}/queries/NN` (world frame).
-pub fn log_paths(rec: &rerun::RecordingStream, path: &str, paths: &[LevelSetPath]) -> Result<()> {
-    let steps: Vec<usize> = paths.first().map(|p| p.path.iter().map(|s| s.0).collect()).unwrap_or_default();
-    for (k, step) in steps.iter().enumerate() {
-        rec.set_time_sequence("iteration", *step as i64);
-        let strips =
-            rerun::LineStrips3D::new(paths.iter().filter_map(|p| p.path.get(k).map(|s| marker(&s.1))))
-                .with_colors([rerun::Color::from_rgb(90, 140, 255)])
-                .with_radii([0.0008f32]);
-        let p = format!("{path}/queries");
-        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
-    }
-    Ok(())
-}
-
-/// Logs final poses (green) and the closest training grasp of each (grey) under `path`.
-pub fn log_finals(rec: &rerun::RecordingStream, path: &str, finals: &[Pose], closest: &[Pose]) -> Result<()> {
-    for (name, poses, rgb) in
-        [("final", finals, [40, 200, 70]), ("closest_training_grasp", closest, [160, 160, 160])]
-    {
-        let strips = rerun::LineStrips3D::new(poses.iter().map(marker))
-            .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])])
-            .with_radii([0.001f32]);
-        let p = format!("{path}/{name}");
-        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
-    }
-    Ok(())
-}
-
-/// Logs a slice of the field: `points` coloured from blue (distance 0) to red (`max_m` and
-/// beyond), with the distances as the points' labels' source.
-pub fn log_slice(
-    rec: &rerun::RecordingStream,
-    path: &str,
-    points: &[Point3<f64>],
-    distances: &[f64],
-    max_m: f64,
-) -> Result<()> {
-    let colors = distances.iter().map(|d| {
-        let t = (d / max_m).clamp(0.0, 1.0);
-        rerun::Color::from_rgb((255.0 * t) as u8, (80.0 * (1.0 - t)) as u8, (255.0 * (1.0 - t)) as u8)
-    });
-    let pts = rerun::Points3D::new(points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]))
-        .with_colors(colors)
-        .with_radii([0.003f32]);
-    rec.log(path, &pts).map_err(|e| log_err(path, e))
-}
-
 /// What a level-set recording shows: the object where the evaluation saw it, the cloud, each
-/// query's path, and (when given) the final poses with their closest training grasps and a
-/// slice of the field.
+/// query's path and (when given) the outcomes, the finals' closest training grasps, a slice
+/// of the field and the summary table.
 pub struct LevelSetScene<'a> {
     /// The object's mesh (object frame).
     pub mesh: &'a crate::objects::TriMesh,
@@ -69,38 +25,270 @@ pub struct LevelSetScene<'a> {
     pub cloud: &'a [Point3<f64>],
     /// The optimised paths (world frame).
     pub paths: &'a [LevelSetPath],
+    /// Each path's measured result (the report's queries, in the paths' order).
+    pub results: Option<&'a [QueryResult]>,
     /// The final poses' closest training grasps (world frame), one per path.
     pub closest: Option<&'a [Pose]>,
     /// A slice of the field: positions and mean distances (m).
     pub slice: Option<(&'a [Point3<f64>], &'a [f64])>,
+    /// The run's summary (markdown), shown beside the scene with the legend.
+    pub summary: Option<String>,
 }
 
 impl<'a> LevelSetScene<'a> {
-    /// The object, the cloud and the paths, without finals' grasps or a slice.
+    /// The object, the cloud and the paths, without outcomes, grasps, slice or summary.
     pub fn new(
         mesh: &'a crate::objects::TriMesh,
         object_pose: Pose,
         cloud: &'a [Point3<f64>],
         paths: &'a [LevelSetPath],
     ) -> Self {
-        LevelSetScene { mesh, object_pose, cloud, paths, closest: None, slice: None }
+        LevelSetScene {
+            mesh,
+            object_pose,
+            cloud,
+            paths,
+            results: None,
+            closest: None,
+            slice: None,
+            summary: None,
+        }
+    }
+
+    /// Path `k`'s outcome, when the results are known.
+    fn outcome(&self, k: usize) -> Option<Outcome> {
+        self.results.and_then(|r| r.get(k)).map(|q| Outcome::of_trial(q.success, q.collides))
+    }
+
+    /// Path `k`'s colour: its outcome's, or the pending colour before the trials.
+    fn color(&self, k: usize) -> rerun::Color {
+        self.outcome(k).map_or(palette::color(palette::PENDING), Outcome::color)
     }
 }
 
-/// Logs a level-set run under `root` (`{root}/object`, `{root}/cloud`, `{root}/levelset`,
-/// `{root}/field_slice`): the one block the CLI, the demo and Table I record.
-pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'_>) -> Result<()> {
-    let object = format!("{root}/object");
-    super::object::log_object(rec, &object, scene.mesh, &[])?;
-    rec.log(object.as_str(), &super::transform(&scene.object_pose)).map_err(|e| log_err(&object, e))?;
-    super::object::log_cloud(rec, &format!("{root}/cloud"), scene.cloud)?;
-    log_paths(rec, &format!("{root}/levelset"), scene.paths)?;
-    if let Some(closest) = scene.closest {
-        let finals: Vec<Pose> = scene.paths.iter().map(|p| p.end).collect();
-        log_finals(rec, &format!("{root}/levelset"), &finals, closest)?;
+/// Where a run's series go: `plots` for the world's one run, `plots/<run>` for `world/<run>`.
+pub fn plot_root(root: &str) -> String {
+    match root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')) {
+        Some("") | None => paths::PLOTS.to_string(),
+        Some(run) => format!("{}/{run}", paths::PLOTS),
     }
+}
+
+/// Logs a level-set run under `root` (`{root}/object`, `{root}/cloud`, `{root}/levelset/...`,
+/// `{root}/field_slice`, the series under [`plot_root`], the summary under `text/`): the one
+/// block the CLI, the demo and Table I record.
+pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    super::object::log_object(rec, root, &scene.object_pose, scene.mesh, &[])?;
+    super::object::log_cloud(rec, root, scene.cloud)?;
+    let base = paths::under(root, paths::LEVELSET);
+    log_trails(rec, &base, scene)?;
+    log_current(rec, &base, scene)?;
+    log_finals(rec, &base, scene)?;
+    log_distances(rec, &plot_root(root), scene)?;
+    let mut text = scene.summary.clone().unwrap_or_default();
     if let Some((points, distances)) = scene.slice {
-        log_slice(rec, &format!("{root}/field_slice"), points, distances, 0.1)?;
+        text.push_str(&log_slice(rec, root, points, distances)?);
+    }
+    if scene.results.is_some() {
+        let counts: Vec<(Outcome, usize)> = [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped]
+            .into_iter()
+            .map(|o| (o, (0..scene.paths.len()).filter(|&k| scene.outcome(k) == Some(o)).count()))
+            .collect();
+        text.push_str("\n## Final poses\n\n");
+        text.push_str(&palette::legend(&counts));
+        text.push_str("\nFaint lines: each query's hand path. Grey markers: the closest training grasp of each final pose, joined to it.\n");
+    }
+    if !text.is_empty() {
+        log_text(rec, &format!("{}/summary", text_root(root)), text)?;
     }
     Ok(())
+}
+
+/// Each query's hand origin over its path, static and faint, in its outcome's colour.
+fn log_trails(rec: &rerun::RecordingStream, base: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    let strips = scene.paths.iter().map(|p| {
+        p.path
+            .iter()
+            .map(|s| {
+                let t = s.pose.translation.vector;
+                [t.x as f32, t.y as f32, t.z as f32]
+            })
+            .collect::<Vec<_>>()
+    });
+    let colors = (0..scene.paths.len()).map(|k| {
+        let [r, g, b, _] = scene.color(k).to_array();
+        rerun::Color::from_unmultiplied_rgba(r, g, b, 110)
+    });
+    let path = format!("{base}/trails");
+    let trails = rerun::LineStrips3D::new(strips)
+        .with_colors(colors)
+        .with_radii([rerun::Radius::new_ui_points(1.0)])
+        .with_labels((0..scene.paths.len()).map(|k| format!("query {k}")))
+        .with_show_labels(false);
+    rec.log_static(path.as_str(), &trails).map_err(|e| log_err(&path, e))
+}
+
+/// The gripper of every query at each recorded iteration, on the `iteration` timeline.
+fn log_current(rec: &rerun::RecordingStream, base: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    let steps: Vec<usize> =
+        scene.paths.first().map(|p| p.path.iter().map(|s| s.step).collect()).unwrap_or_default();
+    let path = format!("{base}/current");
+    let colors: Vec<rerun::Color> = (0..scene.paths.len()).map(|k| scene.color(k)).collect();
+    for (i, step) in steps.iter().enumerate() {
+        rec.set_time_sequence("iteration", *step as i64);
+        let strips = rerun::LineStrips3D::new(
+            scene.paths.iter().filter_map(|p| p.path.get(i).map(|s| marker(&s.pose))),
+        )
+        .with_colors(colors.clone())
+        .with_radii([rerun::Radius::new_ui_points(1.0)]);
+        rec.log(path.as_str(), &strips).map_err(|e| log_err(&path, e))?;
+    }
+    rec.reset_time();
+    Ok(())
+}
+
+/// The finals grouped by outcome (or all under `final` before the trials), labelled with the
+/// query, the outcome and the distances; each one's closest training grasp, joined to it.
+fn log_finals(rec: &rerun::RecordingStream, base: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    let label = |k: usize| {
+        let p = &scene.paths[k];
+        match scene.results.and_then(|r| r.get(k)) {
+            Some(q) => format!(
+                "query {k}: {}, predicted {:.1} mm, {:.1} mm from the closest training grasp",
+                Outcome::of_trial(q.success, q.collides).name().replace('_', " "),
+                1e3 * q.predicted_distance,
+                1e3 * q.train_set_error
+            ),
+            None => format!("query {k}: predicted {:.1} mm", 1e3 * p.final_distance),
+        }
+    };
+    let groups: Vec<(String, Vec<usize>, rerun::Color)> = if scene.results.is_some() {
+        [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped]
+            .into_iter()
+            .map(|o| {
+                (
+                    o.name().to_string(),
+                    (0..scene.paths.len()).filter(|&k| scene.outcome(k) == Some(o)).collect(),
+                    o.color(),
+                )
+            })
+            .collect()
+    } else {
+        vec![("final".into(), (0..scene.paths.len()).collect(), palette::color(palette::PENDING))]
+    };
+    for (name, members, color) in groups.into_iter().filter(|g| !g.1.is_empty()) {
+        let poses: Vec<Pose> = members.iter().map(|&k| scene.paths[k].end).collect();
+        log_markers(
+            rec,
+            &format!("{base}/finals/{name}"),
+            &poses,
+            color,
+            members.iter().map(|&k| label(k)).collect(),
+        )?;
+    }
+    if let Some(closest) = scene.closest {
+        let labels = (0..closest.len()).map(|k| format!("closest training grasp of query {k}")).collect();
+        log_markers(
+            rec,
+            &format!("{base}/closest_training_grasp"),
+            closest,
+            palette::color(palette::REFERENCE),
+            labels,
+        )?;
+        let links = scene.paths.iter().zip(closest).map(|(p, c)| {
+            let (a, b) = (p.end.translation.vector, c.translation.vector);
+            vec![[a.x as f32, a.y as f32, a.z as f32], [b.x as f32, b.y as f32, b.z as f32]]
+        });
+        let path = format!("{base}/closest_training_grasp/links");
+        let strips = rerun::LineStrips3D::new(links)
+            .with_colors([palette::color(palette::REFERENCE)])
+            .with_radii([rerun::Radius::new_ui_points(0.75)]);
+        rec.log_static(path.as_str(), &strips).map_err(|e| log_err(&path, e))?;
+    }
+    Ok(())
+}
+
+/// Each query's predicted distance (mm) per recorded iteration, one named series per query in
+/// its outcome's colour.
+fn log_distances(rec: &rerun::RecordingStream, plots: &str, scene: &LevelSetScene<'_>) -> Result<()> {
+    for (k, p) in scene.paths.iter().enumerate() {
+        let path = format!("{plots}/predicted_distance_mm/query_{k:02}");
+        let name = match scene.outcome(k) {
+            Some(o) => format!("query {k} ({})", o.name().replace('_', " ")),
+            None => format!("query {k}"),
+        };
+        let style =
+            rerun::SeriesLines::new().with_names([name]).with_colors([scene.color(k)]).with_widths([1.5]);
+        rec.log_static(path.as_str(), &style).map_err(|e| log_err(&path, e))?;
+        for s in &p.path {
+            rec.set_time_sequence("iteration", s.step as i64);
+            rec.log(path.as_str(), &rerun::Scalars::new([1e3 * s.distance_m]))
+                .map_err(|e| log_err(&path, e))?;
+        }
+    }
+    rec.reset_time();
+    Ok(())
+}
+
+/// Logs a slice of the field at `{root}/field_slice`: `points` coloured from blue (distance 0)
+/// to yellow (the 90th percentile of `distances` and beyond), each labelled with its distance.
+/// Returns its legend (markdown).
+pub fn log_slice(
+    rec: &rerun::RecordingStream,
+    root: &str,
+    points: &[Point3<f64>],
+    distances: &[f64],
+) -> Result<String> {
+    let path = format!("{root}/field_slice");
+    let path = path.as_str();
+    let mut sorted: Vec<f64> = distances.iter().copied().filter(|d| d.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let max_m = sorted.get(sorted.len() * 9 / 10).copied().unwrap_or(0.1).max(1e-3);
+    let [b0, b1, b2] = palette::BLUE;
+    let [y0, y1, y2] = palette::YELLOW;
+    let mix = |a: u8, b: u8, t: f64| (a as f64 + (b as f64 - a as f64) * t) as u8;
+    let colors = distances.iter().map(|d| {
+        let t = (d / max_m).clamp(0.0, 1.0);
+        rerun::Color::from_rgb(mix(b0, y0, t), mix(b1, y1, t), mix(b2, y2, t))
+    });
+    let pts = rerun::Points3D::new(points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]))
+        .with_colors(colors)
+        .with_radii([rerun::Radius::new_ui_points(1.5)])
+        .with_labels(distances.iter().map(|d| format!("{:.1} mm", 1e3 * d)))
+        .with_show_labels(false);
+    rec.log_static(path, &pts).map_err(|e| log_err(path, e))?;
+    Ok(format!(
+        "\nField slice (`field_slice`): the predicted distance over a horizontal plane, blue 0 mm to yellow {:.0} mm (its 90th percentile) and beyond.\n",
+        1e3 * max_m
+    ))
+}
+
+/// Where a run's text goes: `text` for the world's one run, `text/<run>` for `world/<run>`.
+pub fn text_root(root: &str) -> String {
+    plot_root(root).replacen(paths::PLOTS, paths::TEXT, 1)
+}
+
+/// The level-set layout of the runs logged under `roots`: for each, its scene beside its
+/// distance plot over its summary (a tab per run when there are several), on `iteration`.
+pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{ContainerLike, Horizontal, Tabs, TimeSeriesView, Vertical};
+    let run = |root: &String| -> ContainerLike {
+        let name = root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')).unwrap_or(root);
+        let name = if name.is_empty() { "level set".to_string() } else { name.to_string() };
+        let side = Vertical::new([
+            TimeSeriesView::new("predicted distance (mm)")
+                .with_origin(format!("/{}", plot_root(root)))
+                .into(),
+            super::text_view("summary", &format!("/{}/summary", text_root(root))).into(),
+        ]);
+        Horizontal::new([super::world_view(&name, root, &[]).into(), side.into()])
+            .with_column_shares([3.0, 2.0])
+            .with_name(name)
+            .into()
+    };
+    let root: ContainerLike = match roots {
+        [one] => run(one),
+        many => Tabs::new(many.iter().map(run)).into(),
+    };
+    super::blueprint(root, Some("iteration"))
 }

@@ -1,54 +1,84 @@
-//! A reach-and-grasp trial: the object, the cloud, the arm animated along the plan on a
-//! `waypoint` timeline, the hand's final pose, and the costs over the planner's iterations on
-//! an `iteration` timeline.
+//! A reach-and-grasp trial: the object, the cloud, the arm (its links nested as the kinematic
+//! tree) animated along the plan on a `waypoint` timeline with its joint angles, the hand's
+//! final pose coloured by the trial's outcome beside the goal's grasp, and the costs over the
+//! planner's iterations on an `iteration` timeline.
 
 use nalgebra::Point3;
 
-use super::grasps::marker;
-use super::log_err;
+use super::grasps::log_markers;
+use super::palette::{self, Outcome};
 use super::robot::RobotDrawing;
+use super::{log_err, log_text, paths};
 use crate::Result;
+use crate::eval::reach::ReachTrial;
 use crate::geometry::Pose;
 use crate::objects::mesh::TriMesh;
 use crate::plan::Plan;
 use crate::robot::panda::FINGER_MAX_OPENING_M;
 
-/// Logs one trial under `prefix`: `object` at `object_pose`, `cloud` (world; may be empty),
-/// `robot` along `plan` (the start at waypoint 0), the final hand pose (green), the goal's
-/// grasp pose when there is one (grey), and the cost curves under `{prefix}/costs`.
-#[allow(clippy::too_many_arguments)]
-pub fn log_plan(
-    rec: &rerun::RecordingStream,
-    prefix: &str,
-    robot: &RobotDrawing,
-    object: &TriMesh,
-    object_pose: &Pose,
-    cloud: &[Point3<f64>],
-    plan: &Plan,
-    goal_grasp: Option<&Pose>,
-) -> Result<()> {
-    let object_path = format!("{prefix}/object");
-    super::object::log_object(rec, &object_path, object, &[])?;
-    rec.log(object_path.as_str(), &super::transform(object_pose)).map_err(|e| log_err(&object_path, e))?;
-    if !cloud.is_empty() {
-        super::object::log_cloud(rec, &format!("{prefix}/cloud"), cloud)?;
+/// What a plan recording shows.
+pub struct PlanScene<'a> {
+    /// The Panda.
+    pub robot: &'a RobotDrawing,
+    /// The object's mesh (object frame).
+    pub object: &'a TriMesh,
+    /// Where the object sat (world frame).
+    pub object_pose: Pose,
+    /// The cloud the planner saw (world frame; may be empty).
+    pub cloud: &'a [Point3<f64>],
+    /// The plan.
+    pub plan: &'a Plan,
+    /// The goal's grasp pose, when the plan had one (world frame).
+    pub goal_grasp: Option<Pose>,
+    /// The executed trial, for the outcome's colour and the summary.
+    pub trial: Option<&'a ReachTrial>,
+}
+
+/// Logs one trial under `root` (the robot at `{root}/robot`, the final hand and the goal under
+/// `{root}/grasps`) and its series under [`super::levelset::plot_root`]`(root)`: the joint
+/// angles on `waypoint`, the costs on `iteration`.
+pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>) -> Result<()> {
+    let plan = scene.plan;
+    super::object::log_object(rec, root, &scene.object_pose, scene.object, &[])?;
+    if !scene.cloud.is_empty() {
+        super::object::log_cloud(rec, root, scene.cloud)?;
     }
+    let outcome = scene.trial.map(|t| Outcome::of_trial(t.success, t.hand_overlaps));
+    let grasps = paths::under(root, paths::GRASPS);
     let hand = crate::geometry::pose::from_raw(&plan.final_hand_pose)?;
-    let mut markers = vec![("final_hand", hand, [40, 200, 70])];
-    if let Some(g) = goal_grasp {
-        markers.push(("goal_grasp", *g, [160, 160, 160]));
+    let label = match scene.trial {
+        Some(t) => format!(
+            "final hand: {}, goal cost {:.1} mm",
+            outcome.map_or("", |o| o.name()).replace('_', " "),
+            1e3 * t.final_goal_cost
+        ),
+        None => format!("final hand: grasp distance {:.1} mm", 1e3 * plan.final_grasp_distance),
+    };
+    let color = outcome.map_or(palette::color(palette::PENDING), Outcome::color);
+    log_markers(rec, &format!("{grasps}/final_hand"), &[hand], color, vec![label])?;
+    if let Some(g) = scene.goal_grasp {
+        log_markers(
+            rec,
+            &format!("{grasps}/goal_grasp"),
+            &[g],
+            palette::color(palette::REFERENCE),
+            vec!["the goal's grasp".into()],
+        )?;
     }
-    for (name, pose, rgb) in markers {
-        let p = format!("{prefix}/{name}");
-        let strips = rerun::LineStrips3D::new([marker(&pose)])
-            .with_colors([rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])])
-            .with_radii([0.0015f32]);
-        rec.log(p.as_str(), &strips).map_err(|e| log_err(&p, e))?;
-    }
+    let plots = super::levelset::plot_root(root);
+    scene.robot.log_shapes(rec, root)?;
     let configs = std::iter::once(&plan.trajectory.start).chain(&plan.trajectory.waypoints);
     for (i, q) in configs.enumerate() {
         rec.set_time_sequence("waypoint", i as i64);
-        robot.log(rec, &format!("{prefix}/robot"), q, FINGER_MAX_OPENING_M)?;
+        scene.robot.log_configuration(rec, root, q, FINGER_MAX_OPENING_M, false)?;
+        scene.robot.log_joint_angles(rec, &plots, q)?;
+    }
+    rec.reset_time();
+    for (name, unit) in [("grasp", "m"), ("smoothness", ""), ("obstacle", ""), ("colliding_waypoints", "")] {
+        let p = format!("{plots}/costs/{name}");
+        let label = if unit.is_empty() { name.replace('_', " ") } else { format!("{name} ({unit})") };
+        rec.log_static(p.as_str(), &rerun::SeriesLines::new().with_names([label]))
+            .map_err(|e| log_err(&p, e))?;
     }
     for (t, h) in plan.history.iter().enumerate() {
         rec.set_time_sequence("iteration", t as i64 + 1);
@@ -58,9 +88,53 @@ pub fn log_plan(
             ("obstacle", h.obstacle.cost),
             ("colliding_waypoints", h.obstacle.colliding_waypoints as f64),
         ] {
-            let p = format!("{prefix}/costs/{name}");
+            let p = format!("{plots}/costs/{name}");
             rec.log(p.as_str(), &rerun::Scalars::new([value])).map_err(|e| log_err(&p, e))?;
         }
     }
+    rec.reset_time();
+    if let Some(t) = scene.trial {
+        let mut text = format!(
+            "# Reach and grasp: {} by {:?}, orientation {}\n\nclean success: {}, held: {}, hand overlaps the object: {}, plan penetrates: {}, {} iterations in {:.2} s\n\n",
+            t.object,
+            t.method,
+            t.orientation,
+            t.clean_success(),
+            t.held,
+            t.hand_overlaps,
+            t.plan_penetrates,
+            t.iterations,
+            t.plan_s
+        );
+        text.push_str(&palette::legend(&outcome.map(|o| vec![(o, 1)]).unwrap_or_default()));
+        log_text(rec, &format!("{}/summary", super::levelset::text_root(root)), text)?;
+    }
     Ok(())
+}
+
+/// The plan layout of the trials logged under `roots`: for each, its scene beside its joint
+/// angles, costs and summary (a tab per trial when there are several), on `waypoint`.
+pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{ContainerLike, Horizontal, Tabs, TimeSeriesView, Vertical};
+    let trial = |root: &String| -> ContainerLike {
+        let plots = super::levelset::plot_root(root);
+        let name = root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')).unwrap_or(root);
+        let name = if name.is_empty() { "reach and grasp".to_string() } else { name.to_string() };
+        let side = Vertical::new([
+            TimeSeriesView::new("joint angles (rad) per waypoint")
+                .with_origin(format!("/{plots}/joints"))
+                .into(),
+            TimeSeriesView::new("costs per planner iteration").with_origin(format!("/{plots}/costs")).into(),
+            super::text_view("trial", &format!("/{}/summary", super::levelset::text_root(root))).into(),
+        ]);
+        Horizontal::new([super::world_view(&name, root, &[]).into(), side.into()])
+            .with_column_shares([3.0, 2.0])
+            .with_name(name)
+            .into()
+    };
+    let root: ContainerLike = match roots {
+        [one] => trial(one),
+        many => Tabs::new(many.iter().map(trial)).into(),
+    };
+    super::blueprint(root, Some("waypoint"))
 }

@@ -1,4 +1,6 @@
-//! The robot in a recording: each link's collision primitives at its FK pose.
+//! The robot in a recording: its links nested as the kinematic tree (`robot/link0/link1/...`),
+//! each link's collision primitives static in its own frame, and its joint transforms static
+//! (one configuration) or on a timeline (a planned trajectory animates it).
 
 use std::collections::BTreeMap;
 
@@ -7,7 +9,7 @@ use crate::kinematics::SerialChain;
 use crate::robot::panda::{FINGER_MAX_OPENING_M, PANDA_URDF};
 use crate::{Error, Result};
 
-use super::{log_err, quaternion, transform};
+use super::{log_err, palette, paths, quaternion, transform};
 
 /// A collision primitive in its link's frame.
 #[derive(Debug, Clone)]
@@ -65,32 +67,70 @@ impl RobotDrawing {
         })
     }
 
-    /// World pose of every link that has shapes, for arm configuration `q` and finger opening
-    /// `opening_m` (each finger, 0..0.04).
-    pub fn link_poses(&self, q: &[f64], opening_m: f64) -> Result<Vec<(String, Pose)>> {
+    /// Every link's entity path below the robot's root, nested as the kinematic tree
+    /// (`link0/link1/.../hand/left_finger`), with its pose in the base frame, for arm
+    /// configuration `q` and finger opening `opening_m` (each finger, 0..0.04).
+    pub fn link_tree(&self, q: &[f64], opening_m: f64) -> Result<Vec<(String, Pose)>> {
         if !(0.0..=FINGER_MAX_OPENING_M).contains(&opening_m) {
             return Err(Error::invalid("finger opening", format!("{opening_m} m is outside 0..0.04 m")));
         }
-        let mut out: Vec<(String, Pose)> =
-            self.arm.frame_names().map(String::from).zip(self.arm.fk(q)?).collect();
+        let mut out = Vec::new();
+        let mut path = String::new();
+        for (name, pose) in self.arm.frame_names().zip(self.arm.fk(q)?) {
+            path = if path.is_empty() { name.to_string() } else { format!("{path}/{name}") };
+            out.push((path.clone(), pose));
+        }
+        let hand = path;
         let mut qf = q.to_vec();
         qf.push(opening_m);
         for chain in &self.fingers {
             let frames = chain.fk(&qf)?;
             let name = chain.frame_names().last().expect("tip").to_string();
-            out.push((name, *frames.last().expect("tip")));
+            out.push((format!("{hand}/{name}"), *frames.last().expect("tip")));
         }
-        out.retain(|(n, _)| self.shapes.get(n).is_some_and(|s| !s.is_empty()));
         Ok(out)
     }
 
-    /// Logs the robot under `prefix` (one entity per link, its shapes beneath it).
-    pub fn log(&self, rec: &rerun::RecordingStream, prefix: &str, q: &[f64], opening_m: f64) -> Result<()> {
-        let colour = rerun::Color::from_rgb(200, 200, 210);
-        for (link, pose) in self.link_poses(q, opening_m)? {
-            let path = format!("{prefix}/{link}");
-            rec.log(path.as_str(), &transform(&pose)).map_err(|e| log_err(&path, e))?;
-            let shapes = &self.shapes[&link];
+    /// The link's name: the last element of its tree path.
+    fn link_name(path: &str) -> &str {
+        path.rsplit('/').next().unwrap_or(path)
+    }
+
+    /// Logs each link's transform relative to its parent link under `root/robot`, on the
+    /// current time (a configuration of a trajectory), or static when `static_`.
+    pub fn log_configuration(
+        &self,
+        rec: &rerun::RecordingStream,
+        root: &str,
+        q: &[f64],
+        opening_m: f64,
+        static_: bool,
+    ) -> Result<()> {
+        let tree = self.link_tree(q, opening_m)?;
+        let base = paths::under(root, paths::ROBOT);
+        for (path, pose) in &tree {
+            let parent = path.rsplit_once('/').and_then(|(p, _)| tree.iter().find(|(n, _)| n == p));
+            let local = parent.map_or(*pose, |(_, parent_pose)| parent_pose.inverse() * pose);
+            let entity = format!("{base}/{path}");
+            let t = transform(&local);
+            let logged =
+                if static_ { rec.log_static(entity.as_str(), &t) } else { rec.log(entity.as_str(), &t) };
+            logged.map_err(|e| log_err(&entity, e))?;
+        }
+        Ok(())
+    }
+
+    /// Logs the robot under `root/robot`: each link's collision shapes (static, in the link's
+    /// frame, under `geometry`) at its place in the tree.
+    pub fn log_shapes(&self, rec: &rerun::RecordingStream, root: &str) -> Result<()> {
+        let colour = palette::color(palette::ROBOT);
+        let base = paths::under(root, paths::ROBOT);
+        let home = crate::robot::panda::HOME_Q;
+        for (link_path, _) in self.link_tree(&home, FINGER_MAX_OPENING_M)? {
+            let Some(shapes) = self.shapes.get(Self::link_name(&link_path)).filter(|s| !s.is_empty()) else {
+                continue;
+            };
+            let path = format!("{base}/{link_path}/geometry");
             let centre = |p: &Pose| {
                 let t = p.translation.vector;
                 [t.x as f32, t.y as f32, t.z as f32]
@@ -111,7 +151,7 @@ impl RobotDrawing {
                 .with_quaternions(boxes.iter().map(|(p, _)| quaternion(p)))
                 .with_colors([colour])
                 .with_fill_mode(rerun::FillMode::Solid);
-                rec.log(format!("{path}/boxes"), &a).map_err(|e| log_err(&path, e))?;
+                rec.log_static(format!("{path}/boxes"), &a).map_err(|e| log_err(&path, e))?;
             }
             if !spheres.is_empty() {
                 let a = rerun::Ellipsoids3D::from_centers_and_radii(
@@ -120,7 +160,7 @@ impl RobotDrawing {
                 )
                 .with_colors([colour])
                 .with_fill_mode(rerun::FillMode::Solid);
-                rec.log(format!("{path}/spheres"), &a).map_err(|e| log_err(&path, e))?;
+                rec.log_static(format!("{path}/spheres"), &a).map_err(|e| log_err(&path, e))?;
             }
             if !cylinders.is_empty() {
                 let a = rerun::Cylinders3D::from_lengths_and_radii(
@@ -131,9 +171,49 @@ impl RobotDrawing {
                 .with_quaternions(cylinders.iter().map(|(p, _, _)| quaternion(p)))
                 .with_colors([colour])
                 .with_fill_mode(rerun::FillMode::Solid);
-                rec.log(format!("{path}/cylinders"), &a).map_err(|e| log_err(&path, e))?;
+                rec.log_static(format!("{path}/cylinders"), &a).map_err(|e| log_err(&path, e))?;
             }
         }
         Ok(())
     }
+
+    /// Logs the arm's joint angles `q` (rad) as one series per joint under `plots/joints`, on
+    /// the current time.
+    pub fn log_joint_angles(&self, rec: &rerun::RecordingStream, plots: &str, q: &[f64]) -> Result<()> {
+        for (j, v) in self.arm.dof_joints().zip(q) {
+            let path = format!("{plots}/joints/{}", j.name);
+            rec.log(path.as_str(), &rerun::Scalars::new([*v])).map_err(|e| log_err(&path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Logs the robot in one configuration under `root/robot`, all static: its shapes, its link
+    /// transforms, its joint angles and the tool centre point's pose as text.
+    pub fn log(&self, rec: &rerun::RecordingStream, root: &str, q: &[f64], opening_m: f64) -> Result<()> {
+        self.log_shapes(rec, root)?;
+        self.log_configuration(rec, root, q, opening_m, true)?;
+        let mut text = String::from("# Panda configuration\n\n| joint | angle (rad) |\n|---|---|\n");
+        for (j, v) in self.arm.dof_joints().zip(q) {
+            text.push_str(&format!("| {} | {v:.4} |\n", j.name));
+        }
+        let tree = self.link_tree(q, opening_m)?;
+        if let Some((_, hand)) = tree.iter().find(|(p, _)| Self::link_name(p) == "hand") {
+            let t = hand.translation.vector;
+            text.push_str(&format!(
+                "\nhand (the field's gripper frame) at ({:.4}, {:.4}, {:.4}) m in link0's frame; fingers open {opening_m:.3} m each\n",
+                t.x, t.y, t.z
+            ));
+        }
+        super::log_text(rec, &format!("{}/robot", paths::TEXT), text)
+    }
+}
+
+/// The robot recording's layout: the arm beside its configuration.
+pub fn blueprint() -> rerun::blueprint::Blueprint {
+    let root = rerun::blueprint::Horizontal::new([
+        super::world_view("Panda", paths::WORLD, &[]).into(),
+        super::text_view("configuration", &format!("/{}/robot", paths::TEXT)).into(),
+    ])
+    .with_column_shares([3.0, 1.0]);
+    super::blueprint(root, None)
 }

@@ -50,13 +50,14 @@ pub struct Camera {
     pub pose: Pose,
 }
 
-/// A pose looking from `eye` at `target`, image "up" as close to `up` as it can be.
+/// A pose looking from `eye` at `target`, image "up" (-y of the camera frame) as close to `up`
+/// as it can be: x = z x up points right of the view, y = z x x down the image.
 pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up: &Vector3<f64>) -> Result<Pose> {
     let z = (target - eye)
         .try_normalize(1e-12)
         .ok_or_else(|| Error::invalid("camera", "eye and target coincide"))?;
     let x = z
-        .cross(&-up)
+        .cross(up)
         .try_normalize(1e-9)
         .ok_or_else(|| Error::invalid("camera", "looks along its up vector"))?;
     let y = z.cross(&x);
@@ -180,26 +181,44 @@ pub fn back_project(camera: &Camera, image: &DepthImage) -> Vec<Point3<f64>> {
         .collect()
 }
 
-/// The fused cloud of `mesh` placed at `object_pose` as every camera of `rig` sees it (depth up
-/// to `max_depth_m`); with `noise = Some((sigma_m, rng))` each image gets Gaussian depth noise
-/// before it is back-projected. An error if no camera sees the object.
-pub fn fused_cloud(
+/// The depth image of `mesh` placed at `object_pose` from every camera of `rig` (depth up to
+/// `max_depth_m`); with `noise = Some((sigma_m, rng))` each gets Gaussian depth noise.
+pub fn render_rig(
     rig: &[Camera],
     mesh: &parry3d::shape::TriMesh,
     object_pose: &Pose,
     max_depth_m: f64,
     mut noise: Option<(f64, &mut dyn rand::RngCore)>,
-) -> Result<Vec<Point3<f64>>> {
-    let mut cloud = Vec::new();
-    for camera in rig {
-        let mut image = render_depth(camera, mesh, object_pose, max_depth_m);
-        if let Some((sigma_m, rng)) = noise.as_mut() {
-            image.add_noise(*sigma_m, *rng)?;
-        }
-        cloud.extend(back_project(camera, &image));
-    }
+) -> Result<Vec<DepthImage>> {
+    rig.iter()
+        .map(|camera| {
+            let mut image = render_depth(camera, mesh, object_pose, max_depth_m);
+            if let Some((sigma_m, rng)) = noise.as_mut() {
+                image.add_noise(*sigma_m, *rng)?;
+            }
+            Ok(image)
+        })
+        .collect()
+}
+
+/// The cloud of every valid pixel of `images`, each back-projected through its camera of
+/// `rig`. An error if no camera sees the object.
+pub fn fuse(rig: &[Camera], images: &[DepthImage]) -> Result<Vec<Point3<f64>>> {
+    let cloud: Vec<Point3<f64>> = rig.iter().zip(images).flat_map(|(c, im)| back_project(c, im)).collect();
     if cloud.is_empty() {
         return Err(Error::invalid("camera rig", "sees nothing of the object"));
     }
     Ok(cloud)
+}
+
+/// The fused cloud of `mesh` placed at `object_pose` as every camera of `rig` sees it (depth up
+/// to `max_depth_m`; `noise` as [`render_rig`]'s). An error if no camera sees the object.
+pub fn fused_cloud(
+    rig: &[Camera],
+    mesh: &parry3d::shape::TriMesh,
+    object_pose: &Pose,
+    max_depth_m: f64,
+    noise: Option<(f64, &mut dyn rand::RngCore)>,
+) -> Result<Vec<Point3<f64>>> {
+    fuse(rig, &render_rig(rig, mesh, object_pose, max_depth_m, noise)?)
 }

@@ -1,5 +1,6 @@
 //! The `ngdf` binary: exit codes and error messages as a user sees them.
 
+use ngdf::log::palette::Outcome;
 use std::process::Command;
 
 fn ngdf(args: &[&str]) -> (bool, String, String) {
@@ -100,7 +101,26 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     ]);
     assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
     assert!(stdout.contains("| 24 |") && stdout.contains("24 trials run"), "{stdout}");
-    assert!(dir.join("g.rrd").is_file());
+    // Read back: each grasp group in its outcome's colour, as many markers as the table has.
+    let rec = super::recordings::decode(&dir.join("g.rrd"));
+    super::recordings::assert_conventions(&rec);
+    let table = <ngdf::grasps::table::GraspTable as ngdf::io::Artifact>::load(dir.join("grasps")).unwrap();
+    assert!(rec.entity("world/object/mesh").is_static);
+    for o in [Outcome::Held, Outcome::FilteredOut, Outcome::Dropped] {
+        let n = table.records.iter().filter(|r| ngdf::log::grasps::outcome(r) == o).count();
+        let path = format!("world/grasps/{}", o.name());
+        if n == 0 {
+            assert!(!rec.entities.contains_key(&path));
+            continue;
+        }
+        let e = rec.entity(&path);
+        assert!(
+            e.is_static && e.colors == vec![o.rgb()] && e.strips == n,
+            "{path}: {:?}, {} markers",
+            e.colors,
+            e.strips
+        );
+    }
     let (ok, stdout, stderr) = ngdf(&[
         "dataset",
         "build",
@@ -273,7 +293,10 @@ fn demo_runs_end_to_end_on_a_small_budget_and_reuses_its_stages() {
     assert!(stdout.contains("(n=2)"), "{stdout}");
     let table = std::fs::read_to_string(dir.join("levelset.md")).unwrap();
     assert!(table.contains("| mug_0 | 2 |"), "{table}");
-    assert!(dir.join("demo.rrd").is_file());
+    // The recording opens on the mug, its trails and the finals coloured as the report says.
+    let report: ngdf::eval::report::LevelSetReport =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("levelset.json")).unwrap()).unwrap();
+    super::recordings::assert_level_set_matches(&super::recordings::decode(&dir.join("demo.rrd")), &report);
     // Again: every stage's artifact is reused, and the table is the same.
     let (ok, _, stderr) = ngdf(&args);
     assert!(ok, "{stderr}");

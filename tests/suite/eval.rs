@@ -1,7 +1,7 @@
 //! Evaluation: the level-set optimiser on a field whose zero set is known.
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
-use ngdf::eval::{LevelSetOptions, NearestGraspField, optimise_poses};
+use ngdf::eval::{LevelSetOptions, NearestGraspField, PoseField, optimise_poses};
 use ngdf::geometry::Pose;
 use ngdf::geometry::grasp::grasp_distance;
 use ngdf::geometry::random::uniform_pose_in_ball;
@@ -45,6 +45,13 @@ fn level_set_optimiser_converges_to_the_grasps_of_an_analytic_field() {
         assert!(to_own < 0.004, "query {i} ended {to_own} m from its grasp (field {})", p.final_distance);
         assert!((p.final_distance - to_own).abs() < 1e-9 || p.final_distance <= to_own);
         assert_eq!(p.path.len(), 31);
+        // Each recorded pose carries the field's distance of it: the start's is the field at
+        // the query, the last's the final distance.
+        assert!(p.path.iter().all(|s| s.distance_m.is_finite()));
+        assert_eq!(p.path.last().unwrap().distance_m, p.final_distance);
+        let first =
+            field.mean_distance_and_gradient(&[ngdf::geometry::pose::to_raw(&queries[i])]).unwrap()[0].0;
+        assert!((p.path[0].distance_m - first).abs() < 1e-9 && first > p.final_distance);
         assert!((p.end.rotation.norm() - 1.0).abs() < 1e-12);
     }
 }

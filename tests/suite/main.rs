@@ -15,5 +15,6 @@ mod objects_io;
 mod perception;
 mod plan;
 mod probe;
+mod recordings;
 mod robot;
 mod sim;

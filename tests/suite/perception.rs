@@ -131,3 +131,41 @@ fn rendered_depth_equals_a_parry_cast_of_the_posed_mesh_in_the_world() {
     // A ray grazing an edge may hit in one frame and miss in the other (single precision).
     assert!(disagree * 100 <= compared, "{disagree} pixels hit in one frame only, of {compared}");
 }
+
+/// Projects a world point through `cam` to pixel coordinates (u right, v down the image).
+fn project(cam: &Camera, p: &Point3<f64>) -> (f64, f64) {
+    let c = cam.pose.inverse() * p;
+    let k = cam.intrinsics;
+    (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy)
+}
+
+#[test]
+fn a_point_above_the_target_projects_to_the_upper_half_of_every_rig_image() {
+    // OpenCV's camera frame (x right, y down the image): world up must come out as image up, or
+    // every depth image logged under a camera is upside down.
+    let target = Point3::new(0.1, -0.2, 0.05);
+    for cam in
+        default_rig(&target).unwrap().iter().chain(ngdf::perception::planning_rig(&target).unwrap().iter())
+    {
+        let k = cam.intrinsics;
+        let (_, v_above) = project(cam, &(target + Vector3::new(0.0, 0.0, 0.1)));
+        let (_, v_below) = project(cam, &(target - Vector3::new(0.0, 0.0, 0.1)));
+        assert!(v_above < k.cy && v_below > v_above, "above at row {v_above}, below at {v_below}");
+        // The world's +x seen from the camera's right-hand side keeps its handedness: the
+        // image's u grows along the camera's x = z x up.
+        let right = cam.pose.rotation * Vector3::x();
+        let (u_right, _) = project(cam, &(target + right * 0.05));
+        assert!(u_right > k.cx, "right of the target at column {u_right}");
+    }
+    // A tall box rendered through a rig camera: its hit rows lie in the upper half for the part
+    // above the target, i.e. the image's first valid row is the top of the box.
+    let cube = TriMesh::cuboid([0.02, 0.02, 0.15]);
+    let cam = default_rig(&Point3::origin()).unwrap()[0];
+    let img = render_depth(&cam, &cube.to_parry().unwrap(), &Pose::identity(), 3.0);
+    let rows: Vec<u32> =
+        img.depth.iter().enumerate().filter(|(_, d)| **d > 0.0).map(|(i, _)| i as u32 / img.width).collect();
+    let (top, bottom) = (*rows.first().unwrap(), *rows.last().unwrap());
+    let top_point = back_project(&cam, &img).first().copied().unwrap();
+    assert!(top < cam.intrinsics.height / 2 && bottom > cam.intrinsics.height / 2, "rows {top}..{bottom}");
+    assert!(top_point.z > 0.1, "the first row's point is the box top ({top_point})");
+}
