@@ -16,7 +16,7 @@ ngdf::use_mimalloc!();
 mod table1_setup;
 
 use anyhow::Context;
-use ngdf::eval::{LevelSetOptions, Rate, difference_interval, evaluate_level_set};
+use ngdf::eval::{Rate, difference_interval, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::Family;
@@ -208,9 +208,7 @@ fn main() -> anyhow::Result<()> {
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    if config.object_seeds.is_empty() {
-        anyhow::bail!("config {path}: object_seeds lists no object");
-    }
+    config.check().with_context(|| format!("config {path}"))?;
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
     let rec = ngdf::log::Recording::create(
@@ -228,7 +226,7 @@ fn main() -> anyhow::Result<()> {
                     let Artifacts { asset, set, model_dir, .. } =
                         artifacts(&config, family, object_seed, train_seed, positives)?;
                     let model = FieldModel::load(&model_dir)?;
-                    let opts = LevelSetOptions { steps: config.levelset_steps, ..LevelSetOptions::default() };
+                    let opts = config.levelset_options();
                     let (report, paths, object_pose) =
                         evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
                     let filtered = positives == Positives::Filtered;

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
+use ngdf::eval::LevelSetOptions;
 use ngdf::grasps::{CandidateOptions, GraspTable, Positives};
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
@@ -75,6 +76,94 @@ impl Config {
     pub fn train_seeds(&self) -> Vec<u64> {
         if self.train_seeds.is_empty() { vec![self.seed] } else { self.train_seeds.clone() }
     }
+
+    /// The candidate sampler's settings.
+    pub fn candidate_options(&self) -> CandidateOptions {
+        CandidateOptions { count: self.candidates, ..CandidateOptions::default() }
+    }
+
+    /// The training set of one choice of positives.
+    pub fn spec(&self, positives: Positives) -> TrainingSetSpec {
+        TrainingSetSpec {
+            queries: self.queries,
+            positives,
+            views: ViewOptions { views: self.views, ..ViewOptions::default() },
+            eval_queries: self.eval_queries,
+            seed: self.seed,
+            near_fraction: self.near_fraction,
+            ..TrainingSetSpec::default()
+        }
+    }
+
+    /// The network.
+    pub fn arch(&self) -> NgdfConfig {
+        NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 768 }
+    }
+
+    /// The training of one seed.
+    pub fn train_config(&self, train_seed: u64) -> TrainConfig {
+        TrainConfig {
+            epochs: self.epochs,
+            epoch_samples: Some(self.epoch_samples),
+            batch: self.batch,
+            adam: AdamParams { lr: self.lr, ..AdamParams::default() },
+            schedule: if self.lr_final_fraction < 1.0 {
+                LrSchedule::Cosine { final_fraction: self.lr_final_fraction }
+            } else {
+                LrSchedule::Constant
+            },
+            warmup_steps: self.warmup_steps,
+            seed: train_seed,
+            ..TrainConfig::default()
+        }
+    }
+
+    /// The level-set evaluation.
+    pub fn levelset_options(&self) -> LevelSetOptions {
+        LevelSetOptions { steps: self.levelset_steps, ..LevelSetOptions::default() }
+    }
+
+    /// Every field checked against its domain before any work: the error names the field, the
+    /// value and the allowed range (through the library's own checks of what it builds).
+    pub fn check(&self) -> ngdf::Result<()> {
+        let bad = |field: &str, why: String| Err(ngdf::Error::invalid(format!("field `{field}`"), why));
+        if self.families.is_empty() {
+            return bad("families", "lists no family".into());
+        }
+        if self.object_seeds.is_empty() {
+            return bad("object_seeds", "lists no object".into());
+        }
+        if self.eval_queries == 0 {
+            return bad("eval_queries", "0 is not at least 1: the level set would measure nothing".into());
+        }
+        if !(self.lr_final_fraction > 0.0 && self.lr_final_fraction <= 1.0) {
+            return bad(
+                "lr_final_fraction",
+                format!("{} is not in (0, 1] (1: a constant rate)", self.lr_final_fraction),
+            );
+        }
+        self.candidate_options().validate()?;
+        for positives in [Positives::Filtered, Positives::All] {
+            self.spec(positives).check()?;
+        }
+        self.arch().check()?;
+        for seed in self.train_seeds() {
+            self.train_config(seed).check()?;
+            if self.warmup_steps > 0 {
+                let steps = (self.epochs * self.epoch_samples.div_ceil(self.batch.max(1))) as u64;
+                if self.warmup_steps > steps {
+                    return bad(
+                        "warmup_steps",
+                        format!(
+                            "{} is longer than the run's {steps} steps: the rate would never reach lr",
+                            self.warmup_steps
+                        ),
+                    );
+                }
+            }
+        }
+        self.levelset_options().check()
+    }
 }
 
 /// Object `object_seed` of `family` and its model trained on `positives` with `train_seed`,
@@ -87,34 +176,12 @@ pub fn artifacts(
     positives: Positives,
 ) -> anyhow::Result<Artifacts> {
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
-    let options = CandidateOptions { count: config.candidates, ..CandidateOptions::default() };
+    let options = config.candidate_options();
     let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
-    let spec = TrainingSetSpec {
-        queries: config.queries,
-        positives,
-        views: ViewOptions { views: config.views, ..ViewOptions::default() },
-        eval_queries: config.eval_queries.max(1),
-        seed: config.seed,
-        near_fraction: config.near_fraction,
-        ..TrainingSetSpec::default()
-    };
+    let spec = config.spec(positives);
     let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |_, _| {})?;
-    let arch = NgdfConfig { layers: config.layers, hidden: config.hidden, latent_dim: 768 };
-    let train = TrainConfig {
-        epochs: config.epochs,
-        epoch_samples: Some(config.epoch_samples),
-        batch: config.batch,
-        adam: AdamParams { lr: config.lr, ..AdamParams::default() },
-        schedule: if config.lr_final_fraction < 1.0 {
-            LrSchedule::Cosine { final_fraction: config.lr_final_fraction }
-        } else {
-            LrSchedule::Constant
-        },
-        warmup_steps: config.warmup_steps,
-        seed: train_seed,
-        ..TrainConfig::default()
-    };
+    let train = config.train_config(train_seed);
     let model_dir =
-        pipeline::single_object_model(&config.cache, &set, &set_dir, arch, &train, &mut |_, _| {})?;
+        pipeline::single_object_model(&config.cache, &set, &set_dir, config.arch(), &train, &mut |_, _| {})?;
     Ok(Artifacts { asset, table, set, model_dir })
 }

@@ -219,6 +219,12 @@ fn main() -> anyhow::Result<()> {
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1: table1_setup::Config =
         toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
+    // Every field of both configs before any work.
+    t1.check().with_context(|| format!("Table I's config {}", config.table1.display()))?;
+    config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
+    if config.methods.is_empty() {
+        anyhow::bail!("config {path}: field `methods` lists no method");
+    }
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
     let rec = ngdf::log::Recording::create(

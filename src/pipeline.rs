@@ -85,7 +85,10 @@ pub fn dataset(
     spec: &TrainingSetSpec,
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<(TrainingSet, PathBuf)> {
-    let dir = folder(root, "datasets", &asset.manifest.name, &key(&(&table.manifest.table_sha256, spec))?);
+    // The camera convention is part of the key: a set rendered under another one holds other
+    // clouds for the same inputs, and must not be reused.
+    let inputs = (&table.manifest.table_sha256, spec, crate::perception::camera::CAMERA_CONVENTION);
+    let dir = folder(root, "datasets", &asset.manifest.name, &key(&inputs)?);
     if let Some(set) = TrainingSet::load_if_present(&dir)? {
         return Ok((set, dir));
     }

@@ -86,6 +86,28 @@ impl Default for LevelSetOptions {
     }
 }
 
+impl LevelSetOptions {
+    /// An error naming the first setting outside its domain, with the value and the range.
+    pub fn check(&self) -> Result<()> {
+        if !(self.lr > 0.0 && self.lr <= 1.0) {
+            return Err(Error::invalid(
+                "level-set learning rate",
+                format!("{} is not in (0, 1] (the pose is in metres and a unit quaternion)", self.lr),
+            ));
+        }
+        if self.steps == 0 {
+            return Err(Error::invalid("level-set steps", "0 is not at least 1: no step would be taken"));
+        }
+        if !(0.0..1.0).contains(&self.betas.0) || !(0.0..1.0).contains(&self.betas.1) {
+            return Err(Error::invalid(
+                "level-set Adam betas",
+                format!("{:?} are not in [0, 1)", self.betas),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One optimised query.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LevelSetPath {
@@ -116,18 +138,7 @@ pub fn optimise_poses(
     queries: &[Pose],
     opts: &LevelSetOptions,
 ) -> Result<Vec<LevelSetPath>> {
-    if !(opts.lr > 0.0 && opts.lr <= 1.0) {
-        return Err(Error::invalid(
-            "level-set learning rate",
-            format!("{} is not in (0, 1] (the pose is in metres and a unit quaternion)", opts.lr),
-        ));
-    }
-    if opts.steps == 0 {
-        return Err(Error::invalid("level-set steps", "0 is not at least 1: no step would be taken"));
-    }
-    if !(0.0..1.0).contains(&opts.betas.0) || !(0.0..1.0).contains(&opts.betas.1) {
-        return Err(Error::invalid("level-set Adam betas", format!("{:?} are not in [0, 1)", opts.betas)));
-    }
+    opts.check()?;
     let mut x: Vec<[f64; 7]> = queries.iter().map(pose::to_raw).collect();
     let mut m = vec![[0.0; 7]; x.len()];
     let mut v = vec![[0.0; 7]; x.len()];

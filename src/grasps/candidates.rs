@@ -104,7 +104,9 @@ impl Default for CandidateOptions {
 }
 
 impl CandidateOptions {
-    fn validate(&self) -> Result<()> {
+    /// An error naming the first setting outside its domain, with the value (the count's
+    /// memory is checked where the candidates are made).
+    pub fn validate(&self) -> Result<()> {
         let share_ok = |s: f64| (0.0..=1.0).contains(&s);
         if self.count == 0 {
             return Err(Error::invalid("candidate count", "must be at least 1"));

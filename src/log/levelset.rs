@@ -268,8 +268,10 @@ pub fn text_root(root: &str) -> String {
     plot_root(root).replacen(paths::PLOTS, paths::TEXT, 1)
 }
 
-/// The level-set layout of the runs logged under `roots`: for each, its scene beside its
-/// distance plot over its summary (a tab per run when there are several), on `iteration`.
+/// The level-set layout of the runs logged under `roots`: for each, a close-up of the finals on
+/// the object (the view frames what it shows, so the trails stay out of it), the whole scene
+/// with the trails, and the distance plot over the summary (a tab per run when there are
+/// several), on `iteration`.
 pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{ContainerLike, Horizontal, Tabs, TimeSeriesView, Vertical};
     let run = |root: &String| -> ContainerLike {
@@ -281,10 +283,19 @@ pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
                 .into(),
             super::text_view("summary", &format!("/{}/summary", text_root(root))).into(),
         ]);
-        Horizontal::new([super::world_view(&name, root, &[]).into(), side.into()])
-            .with_column_shares([3.0, 2.0])
-            .with_name(name)
-            .into()
+        let close_up: Vec<String> =
+            [paths::OBJECT, paths::CLOUD, "levelset/finals", "levelset/closest_training_grasp"]
+                .iter()
+                .map(|p| format!("/{root}/{p}/**"))
+                .collect();
+        Horizontal::new([
+            super::world_view(&format!("{name}: final poses"), root, &close_up).into(),
+            super::world_view(&format!("{name}: paths"), root, &[]).into(),
+            side.into(),
+        ])
+        .with_column_shares([2.0, 2.0, 2.0])
+        .with_name(name)
+        .into()
     };
     let root: ContainerLike = match roots {
         [one] => run(one),

@@ -30,6 +30,39 @@ impl Default for NgdfConfig {
     }
 }
 
+impl NgdfConfig {
+    /// Weights of the network (f32 each).
+    pub fn parameters(&self) -> f64 {
+        let (h, l) = (self.hidden as f64, self.layers as f64);
+        (POSE_DIM + self.latent_dim) as f64 * h
+            + (l - 1.0).max(0.0) * (h * h + 2.0 * h)
+            + h * (N_CONTROL_POINTS as f64 + 2.0)
+    }
+
+    /// An error for a zero size, or a network whose weights, gradients and two Adam moments
+    /// would not fit in memory (with the estimate).
+    pub fn check(&self) -> Result<()> {
+        if self.layers == 0 || self.hidden == 0 {
+            return Err(Error::invalid(
+                "NGDF config",
+                format!(
+                    "{} layers of {} units: a network needs at least one layer of one unit",
+                    self.layers, self.hidden
+                ),
+            ));
+        }
+        crate::io::check_memory(
+            &format!(
+                "an NGDF of {} layers of {} units ({:.3e} weights)",
+                self.layers,
+                self.hidden,
+                self.parameters()
+            ),
+            self.parameters() * 4.0 * 4.0,
+        )
+    }
+}
+
 /// A linear layer whose weight is `g * v / |v|` row by row (weight normalisation).
 #[derive(Debug, Clone)]
 pub struct WeightNormLinear {
@@ -92,9 +125,7 @@ pub struct NgdfNet {
 impl NgdfNet {
     /// Builds the layers from `vb` (`l0`, `l1`..`l{layers-1}`, `out`).
     pub fn new(config: NgdfConfig, vb: VarBuilder) -> Result<Self> {
-        if config.layers == 0 || config.hidden == 0 {
-            return Err(Error::invalid("NGDF config", format!("{config:?} has a zero size")));
-        }
+        config.check()?;
         let d_in = POSE_DIM + config.latent_dim;
         let first = candle_nn::linear(d_in, config.hidden, vb.pp("l0")).map_err(candle_err("layer l0"))?;
         let hidden = (1..config.layers)

@@ -50,6 +50,12 @@ pub struct Camera {
     pub pose: Pose,
 }
 
+/// The version of the camera convention (of [`look_at`]): 2 has the image's up along the world's
+/// up; 1 (until December 2026) rolled every camera 180 deg about its axis, so its images were
+/// upside down and its clouds came in the reverse pixel order. Cached training sets are keyed
+/// on it.
+pub const CAMERA_CONVENTION: u32 = 2;
+
 /// A pose looking from `eye` at `target`, image "up" (-y of the camera frame) as close to `up`
 /// as it can be: x = z x up points right of the view, y = z x x down the image.
 pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up: &Vector3<f64>) -> Result<Pose> {

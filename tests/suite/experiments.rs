@@ -46,3 +46,81 @@ fn walk(dir: &std::path::Path) -> usize {
     std::fs::read_dir(dir)
         .map_or(0, |rd| rd.flatten().map(|e| if e.path().is_dir() { 1 + walk(&e.path()) } else { 1 }).sum())
 }
+
+#[test]
+fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
+    let dir = std::env::temp_dir().join(format!("ngdf-table-configs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cache = dir.join("cache");
+    let good = format!(
+        "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"mug\"]\nobject_seeds = [0]\ncandidates = 120\n\
+         queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
+         eval_queries = 2\nlevelset_steps = 20\n",
+        out = dir.join("out").display(),
+        cache = cache.display()
+    );
+    // (field, its bad value, a fragment of the error).
+    let cases = [
+        ("families", "[]", "lists no family"),
+        ("object_seeds", "[]", "lists no object"),
+        ("candidates", "0", "candidate count"),
+        ("queries", "0", "at least 1"),
+        ("views", "0", "training views"),
+        ("near_fraction", "1.5", "near fraction"),
+        ("epochs", "0", "epochs"),
+        ("epoch_samples", "0", "epoch_samples"),
+        ("batch", "0", "batch"),
+        ("lr", "-0.001", "lr"),
+        ("lr_final_fraction", "0", "lr_final_fraction"),
+        ("layers", "0", "NGDF config"),
+        ("hidden", "1000000000", "memory"),
+        ("eval_queries", "0", "eval_queries"),
+        ("levelset_steps", "0", "level-set steps"),
+    ];
+    for (field, value, fragment) in cases {
+        let text: String = good
+            .lines()
+            .map(|l| {
+                if l.starts_with(&format!("{field} =")) {
+                    format!("{field} = {value}")
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let path = dir.join(format!("{field}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_table1")).arg(&path).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{field} = {value} was accepted");
+        assert!(
+            stderr.contains(fragment)
+                && stderr.contains(path.to_str().unwrap())
+                && !stderr.contains("panicked"),
+            "{field} = {value}: {stderr}"
+        );
+        assert!(!cache.exists(), "{field} = {value}: work started before the check");
+    }
+    // Table II: a bad reach option and an empty method list, before any trial.
+    let t1 = dir.join("t1.toml");
+    std::fs::write(&t1, &good).unwrap();
+    for (body, fragment) in [
+        ("methods = []\n", "lists no method"),
+        ("methods = [\"ngdf\"]\n[reach]\norientations = 0\n", "orientations"),
+    ] {
+        let path = dir.join("t2.toml");
+        let text = format!(
+            "table1 = \"{}\"\npositives = \"filtered\"\nout = \"{}\"\n{body}",
+            t1.display(),
+            dir.join("out2").display()
+        );
+        std::fs::write(&path, text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_table2")).arg(&path).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && stderr.contains(fragment), "{body}: {stderr}");
+        assert!(!cache.exists() && !dir.join("out2").exists(), "{body}: work started before the check");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

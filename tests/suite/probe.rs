@@ -281,8 +281,18 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             args(&["model", "train", "--data", &p("mug_set"), "--out", &p("t_e0"), "--epochs", "0"]),
             Expect::Refused(&["epochs", "0"]),
         ),
-        ("T_layers0", "CLEAR", train(&["--layers", "0"], "t_l0"), Expect::Refused(&["zero size"])),
-        ("T_hidden0", "CLEAR", train(&["--hidden", "0"], "t_h0"), Expect::Refused(&["zero size"])),
+        (
+            "T_layers0",
+            "CLEAR",
+            train(&["--layers", "0"], "t_l0"),
+            Expect::Refused(&["NGDF config", "0 layers"]),
+        ),
+        (
+            "T_hidden0",
+            "CLEAR",
+            train(&["--hidden", "0"], "t_h0"),
+            Expect::Refused(&["NGDF config", "0 units"]),
+        ),
         ("T_cosineNaN", "CLEAR", train(&["--cosine-to", "NaN"], "t_cn"), Expect::Refused(&["cosine", "NaN"])),
         ("T_cosine5", "CLEAR", train(&["--cosine-to", "5"], "t_c5"), Expect::Refused(&["cosine", "5"])),
         (

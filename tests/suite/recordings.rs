@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use ngdf::log::palette::Outcome;
-use rerun::external::arrow::array::{Array, UInt32Array};
+use rerun::external::arrow::array::{Array, FixedSizeListArray, Float32Array, UInt32Array};
 use rerun::log::{Chunk, LogMsg};
 
 /// One entity's chunks in a recording, as the decoder gives them back.
@@ -25,6 +25,9 @@ pub struct Entity {
     pub rows: usize,
     /// Line strips logged to it (markers, trails), over all rows.
     pub strips: usize,
+    /// Its transforms' translations and rotations (x, y, z, w), in the order logged.
+    pub translations: Vec<[f32; 3]>,
+    pub quaternions: Vec<[f32; 4]>,
 }
 
 /// A decoded recording: its data entities by path (without the leading `/`), and whether a
@@ -82,6 +85,16 @@ pub fn decode(path: &Path) -> Decoded {
                 && let Some(values) = chunk.raw_component_array(d.component)
             {
                 e.strips += values.len();
+            }
+            if name == "Transform3D:translation" || name == "Transform3D:quaternion" {
+                let values = chunk.raw_component_array(d.component).unwrap();
+                let list = values.as_any().downcast_ref::<FixedSizeListArray>().unwrap();
+                let flat = list.values().as_any().downcast_ref::<Float32Array>().unwrap().values().to_vec();
+                if name.ends_with("translation") {
+                    e.translations.extend(flat.chunks(3).map(|c| [c[0], c[1], c[2]]));
+                } else {
+                    e.quaternions.extend(flat.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]));
+                }
             }
             if !e.components.contains(&name) {
                 e.components.push(name);
@@ -146,24 +159,83 @@ pub fn assert_level_set_matches(rec: &Decoded, report: &ngdf::eval::report::Leve
 fn a_robot_recording_nests_the_links_as_the_kinematic_tree_and_is_static() {
     let dir = std::env::temp_dir().join(format!("ngdf-rec-robot-{}", std::process::id()));
     let rrd = dir.join("panda.rrd");
+    let q = [0.3, -0.4, 0.2, -1.9, 0.1, 1.7, 0.5];
+    let q_arg = q.map(|v| v.to_string()).join(",");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_ngdf"))
-        .args(["robot", "--rrd", rrd.to_str().unwrap()])
+        .args(["robot", "--q", &q_arg, "--rrd", rrd.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rec = decode(&rrd);
     assert_conventions(&rec);
+    // Composing the logged parent-relative transforms down the tree gives the hand's FK pose.
     let mut path = "world/robot".to_string();
+    let mut pose = ngdf::geometry::Pose::identity();
     for link in ["link0", "link1", "link2", "link3", "link4", "link5", "link6", "link7", "hand"] {
         path = format!("{path}/{link}");
         let e = rec.entity(&path);
-        assert!(e.is_static && e.components.iter().any(|c| c.contains("Transform3D")), "{path}");
+        assert!(e.is_static && e.translations.len() == 1 && e.quaternions.len() == 1, "{path}");
+        let (t, r) = (e.translations[0], e.quaternions[0]);
+        let local = ngdf::geometry::Pose::from_parts(
+            nalgebra::Translation3::new(t[0] as f64, t[1] as f64, t[2] as f64),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                r[3] as f64,
+                r[0] as f64,
+                r[1] as f64,
+                r[2] as f64,
+            )),
+        );
+        pose *= local;
     }
+    let hand = *ngdf::robot::panda::Panda::hand_chain().unwrap().fk(&q).unwrap().last().unwrap();
+    let (dt, dr) =
+        ((pose.translation.vector - hand.translation.vector).norm(), pose.rotation.angle_to(&hand.rotation));
+    assert!(dt < 1e-5 && dr < 1e-5, "the recorded tree puts the hand {dt} m and {dr} rad from FK");
     for finger in ["left_finger", "right_finger"] {
         let geometry = rec.entities.keys().any(|k| k.starts_with(&format!("{path}/{finger}/geometry/")));
         assert!(geometry, "no shapes under {path}/{finger}");
     }
     assert!(rec.entities.keys().any(|k| k.starts_with("world/robot/link0/geometry/")));
     assert!(rec.entities.values().all(|e| !e.is_temporal), "a robot snapshot logged on a timeline");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_trajectory_animates_the_robot_on_its_timeline_over_static_shapes() {
+    let dir = std::env::temp_dir().join(format!("ngdf-rec-traj-{}", std::process::id()));
+    let rrd = dir.join("traj.rrd");
+    let robot = ngdf::log::robot::RobotDrawing::panda().unwrap();
+    let rec =
+        ngdf::log::Recording::create(&rrd, "ngdf-test", "trajectory", &[("command", "test".into())]).unwrap();
+    let world = ngdf::log::paths::WORLD;
+    robot.log_shapes(rec.stream(), world).unwrap();
+    let home = ngdf::robot::panda::HOME_Q;
+    for k in 0..3 {
+        let mut q = home;
+        q[0] += 0.2 * k as f64;
+        rec.stream().set_time_sequence("waypoint", k);
+        robot.log_configuration(rec.stream(), world, &q, 0.04, false).unwrap();
+        robot.log_joint_angles(rec.stream(), ngdf::log::paths::PLOTS, &q).unwrap();
+    }
+    rec.finish(ngdf::log::plan::blueprint(&[world.to_string()])).unwrap();
+    let rec = decode(&rrd);
+    assert_conventions(&rec);
+    let link1 = rec.entity("world/robot/link0/link1");
+    assert!(
+        link1.is_temporal && !link1.is_static && link1.timelines.contains(&"waypoint".to_string()),
+        "{:?}",
+        link1.timelines
+    );
+    // Joint 1 turns link1 about z: three waypoints, three angles 0.2 rad apart.
+    let yaw = |r: [f32; 4]| 2.0 * (r[2] as f64).atan2(r[3] as f64);
+    let turns: Vec<f64> = link1.quaternions.iter().map(|r| yaw(*r)).collect();
+    assert_eq!(turns.len(), 3);
+    assert!(
+        (turns[1] - turns[0] - 0.2).abs() < 1e-5 && (turns[2] - turns[1] - 0.2).abs() < 1e-5,
+        "{turns:?}"
+    );
+    let shapes = rec.entities.iter().filter(|(k, _)| k.contains("/geometry/"));
+    assert!(shapes.clone().count() > 5 && shapes.clone().all(|(_, e)| e.is_static && !e.is_temporal));
+    assert_eq!(rec.entity("plots/joints/joint1").rows, 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }
