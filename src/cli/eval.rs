@@ -68,6 +68,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--out {} is a file, not a folder", out.display());
     }
     std::fs::create_dir_all(&out).with_context(|| format!("creating the output folder {}", out.display()))?;
+    if let Some(dir) = rrd.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| {
+            format!("creating the recording's folder {} before the evaluation", dir.display())
+        })?;
+    }
     let opts = LevelSetOptions { steps, lr, ..LevelSetOptions::default() };
     let (report, paths, object_pose) = evaluate_level_set(&model, &set, &asset, queries, 0, &opts)?;
     ngdf::io::write_json(out.join("report.json"), &report)?;

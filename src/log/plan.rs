@@ -106,6 +106,18 @@ pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>)
             t.iterations,
             t.plan_s
         );
+        text.push_str("| planner iteration | grasp cost | smoothness | obstacle | colliding waypoints |\n|---|---|---|---|---|\n");
+        let n = plan.history.len();
+        let mut shown: Vec<usize> = [1, 10, 100, n].into_iter().filter(|&i| i >= 1 && i <= n).collect();
+        shown.dedup();
+        for i in shown {
+            let h = &plan.history[i - 1];
+            text.push_str(&format!(
+                "| {i} | {:.4} | {:.4} | {:.4} | {} |\n",
+                h.grasp, h.smooth, h.obstacle.cost, h.obstacle.colliding_waypoints
+            ));
+        }
+        text.push('\n');
         text.push_str(&palette::legend(&outcome.map(|o| vec![(o, 1)]).unwrap_or_default()));
         log_text(rec, &format!("{}/summary", super::levelset::text_root(root)), text)?;
     }
@@ -120,11 +132,19 @@ pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
         let plots = super::levelset::plot_root(root);
         let name = root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')).unwrap_or(root);
         let name = if name.is_empty() { "reach and grasp".to_string() } else { name.to_string() };
-        let side = Vertical::new([
+        // A plot follows the time panel's timeline: the costs, on `iteration`, sit in a tab
+        // behind the joint angles (on `waypoint`, which the recording opens on); the summary
+        // tabulates them too.
+        let plots_tabs = Tabs::new([
             TimeSeriesView::new("joint angles (rad) per waypoint")
                 .with_origin(format!("/{plots}/joints"))
                 .into(),
-            TimeSeriesView::new("costs per planner iteration").with_origin(format!("/{plots}/costs")).into(),
+            TimeSeriesView::new("costs per planner iteration (timeline `iteration`)")
+                .with_origin(format!("/{plots}/costs"))
+                .into(),
+        ]);
+        let side = Vertical::new([
+            plots_tabs.into(),
             super::text_view("trial", &format!("/{}/summary", super::levelset::text_root(root))).into(),
         ]);
         Horizontal::new([super::world_view(&name, root, &[]).into(), side.into()])

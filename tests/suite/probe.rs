@@ -179,6 +179,15 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         Some(if name == "part_000.obj" { other_part.clone() } else { b })
     });
     let swapped = dir.join("mug_swapped");
+    // A finished training set with one shard copied over another (valid Parquet, wrong rows),
+    // and one with a shard truncated: what the probe's rebuild re-blessed and then trained on.
+    let first_shard = std::fs::read(dir.join("mug_set/queries_000.parquet")).unwrap();
+    copy_folder(&dir.join("mug_set"), &dir.join("set_swapped"), &|name, b| {
+        Some(if name == "queries_001.parquet" { first_shard.clone() } else { b })
+    });
+    copy_folder(&dir.join("mug_set"), &dir.join("set_truncated"), &|name, b| {
+        Some(if name == "queries_001.parquet" { b[..b.len() / 2].to_vec() } else { b })
+    });
     // Models with their tensors truncated, without their description, with another depth.
     let model_variant =
         |name: &str, edit: FileEdit<'_>| copy_folder(&dir.join("mug_model"), &dir.join(name), edit);
@@ -510,6 +519,86 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "UNCLEAR",
             eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", &p("zerots.xml"), &[]),
             Expect::Refused(&["zerots.xml", "is a file"]),
+        ),
+        (
+            "T_swapped_shard_after_rebuild",
+            "SILENT",
+            args(&["model", "train", "--data", &p("set_swapped"), "--out", &p("t_sw1"), "--epochs", "1"]),
+            Expect::Refused(&["queries_001.parquet"]),
+        ),
+        (
+            "D_rebuild_swapped_shard",
+            "LOST",
+            build("set_swapped", &["--shard-rows", "1000", "--positives", "all"]),
+            Expect::Refused(&["queries_001.parquet", "altered"]),
+        ),
+        (
+            "D_rebuild_tampered_shard",
+            "LOST",
+            build("set_truncated", &["--shard-rows", "1000", "--positives", "all"]),
+            Expect::Refused(&["queries_001.parquet", "altered"]),
+        ),
+        // The probe's read-only bind mount, without one: a folder under /proc cannot be made
+        // (even by root), so each writer must stop at its output, naming it, before any work.
+        (
+            "RO_object_make",
+            "CLEAR",
+            args(&["object", "make", "--family", "mug", "--out", "/proc/ngdf-ro/mug"]),
+            Expect::Refused(&["/proc/ngdf-ro/mug"]),
+        ),
+        (
+            "RO_relabel",
+            "CLEAR",
+            args(&["grasps", "relabel", &p("mug"), "--count", "20", "--out", "/proc/ngdf-ro/gr"]),
+            Expect::Refused(&["/proc/ngdf-ro/gr"]),
+        ),
+        (
+            "RO_dataset",
+            "CLEAR",
+            args(&[
+                "dataset",
+                "build",
+                "--object",
+                &p("mug"),
+                "--grasps",
+                &p("mug_grasps"),
+                "--out",
+                "/proc/ngdf-ro/ds",
+                "--queries",
+                "2000",
+            ]),
+            Expect::Refused(&["/proc/ngdf-ro/ds"]),
+        ),
+        (
+            "RO_train",
+            "CLEAR",
+            args(&["model", "train", "--data", &p("mug_set"), "--out", "/proc/ngdf-ro/m", "--epochs", "1"]),
+            Expect::Refused(&["/proc/ngdf-ro/m"]),
+        ),
+        (
+            "RO_eval",
+            "UNCLEAR",
+            eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", "/proc/ngdf-ro/e", &[]),
+            Expect::Refused(&["creating the output folder /proc/ngdf-ro/e"]),
+        ),
+        (
+            "RO_eval_rrd",
+            "CLEAR",
+            eval_of(
+                &p("mug_model"),
+                &p("mug_set"),
+                &p("mug"),
+                "3",
+                &p("eval_rrd"),
+                &["--rrd", "/proc/ngdf-ro/e.rrd"],
+            ),
+            Expect::Refused(&["/proc/ngdf-ro", "before the evaluation"]),
+        ),
+        (
+            "RO_robot_rrd",
+            "CLEAR",
+            args(&["robot", "--rrd", "/proc/ngdf-ro/r.rrd"]),
+            Expect::Refused(&["/proc/ngdf-ro"]),
         ),
         (
             "E_arch_mismatch",
