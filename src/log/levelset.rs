@@ -66,16 +66,9 @@ impl<'a> LevelSetScene<'a> {
     }
 }
 
-/// Where a run's series go: `plots` for the world's one run, `plots/<run>` for `world/<run>`.
-pub fn plot_root(root: &str) -> String {
-    match root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')) {
-        Some("") | None => paths::PLOTS.to_string(),
-        Some(run) => format!("{}/{run}", paths::PLOTS),
-    }
-}
-
 /// Logs a level-set run under `root` (`{root}/object`, `{root}/cloud`, `{root}/levelset/...`,
-/// `{root}/field_slice`, the series under [`plot_root`], the summary under `text/`): the one
+/// `{root}/field_slice`, the series under [`paths::plots_of`], the summary under
+/// [`paths::text_of`]): the one
 /// block the CLI, the demo and Table I record.
 pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'_>) -> Result<()> {
     super::object::log_object(rec, root, &scene.object_pose, scene.mesh, &[])?;
@@ -84,7 +77,7 @@ pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'
     log_trails(rec, &base, scene)?;
     log_current(rec, &base, scene)?;
     log_finals(rec, &base, scene)?;
-    log_distances(rec, &plot_root(root), scene)?;
+    log_distances(rec, &paths::plots_of(root), scene)?;
     let mut text = scene.summary.clone().unwrap_or_default();
     if let Some((points, distances)) = scene.slice {
         text.push_str(&log_slice(rec, root, points, distances)?);
@@ -99,7 +92,7 @@ pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'
         text.push_str("\nFaint lines: each query's hand path. Grey markers: the closest training grasp of each final pose, joined to it.\n");
     }
     if !text.is_empty() {
-        log_text(rec, &format!("{}/summary", text_root(root)), text)?;
+        log_text(rec, &format!("{}/summary", paths::text_of(root)), text)?;
     }
     Ok(())
 }
@@ -263,25 +256,18 @@ pub fn log_slice(
     ))
 }
 
-/// Where a run's text goes: `text` for the world's one run, `text/<run>` for `world/<run>`.
-pub fn text_root(root: &str) -> String {
-    plot_root(root).replacen(paths::PLOTS, paths::TEXT, 1)
-}
-
 /// The level-set layout of the runs logged under `roots`: for each, a close-up of the finals on
 /// the object (the view frames what it shows, so the trails stay out of it), the whole scene
 /// with the trails, and the distance plot over the summary (a tab per run when there are
 /// several), on `iteration`.
 pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{ContainerLike, Horizontal, Tabs, TimeSeriesView, Vertical};
-    let run = |root: &String| -> ContainerLike {
-        let name = root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')).unwrap_or(root);
-        let name = if name.is_empty() { "level set".to_string() } else { name.to_string() };
+    use rerun::blueprint::{Horizontal, TimeSeriesView, Vertical};
+    let root = super::per_run(roots, "level set", |root, name| {
         let side = Vertical::new([
             TimeSeriesView::new("predicted distance (mm)")
-                .with_origin(format!("/{}", plot_root(root)))
+                .with_origin(format!("/{}", paths::plots_of(root)))
                 .into(),
-            super::text_view("summary", &format!("/{}/summary", text_root(root))).into(),
+            super::text_view("summary", &format!("/{}/summary", paths::text_of(root))).into(),
         ]);
         let close_up: Vec<String> =
             [paths::OBJECT, paths::CLOUD, "levelset/finals", "levelset/closest_training_grasp"]
@@ -296,10 +282,6 @@ pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
         .with_column_shares([2.0, 2.0, 2.0])
         .with_name(name)
         .into()
-    };
-    let root: ContainerLike = match roots {
-        [one] => run(one),
-        many => Tabs::new(many.iter().map(run)).into(),
-    };
+    });
     super::blueprint(root, Some("iteration"))
 }

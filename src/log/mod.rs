@@ -49,6 +49,27 @@ pub mod paths {
     pub fn under(root: &str, name: &str) -> String {
         format!("{root}/{name}")
     }
+
+    /// The run a scene root names: `""` for [`WORLD`], `<run>` for `world/<run>`.
+    pub fn run_of(root: &str) -> &str {
+        root.strip_prefix(WORLD).map_or(root, |r| r.trim_start_matches('/'))
+    }
+
+    /// Where a run's series go: `plots` for the world's one run, `plots/<run>` for `world/<run>`.
+    pub fn plots_of(root: &str) -> String {
+        match run_of(root) {
+            "" => PLOTS.to_string(),
+            run => format!("{PLOTS}/{run}"),
+        }
+    }
+
+    /// Where a run's text goes: `text` for the world's one run, `text/<run>` for `world/<run>`.
+    pub fn text_of(root: &str) -> String {
+        match run_of(root) {
+            "" => TEXT.to_string(),
+            run => format!("{TEXT}/{run}"),
+        }
+    }
 }
 
 /// An `.rrd` recording being written.
@@ -129,6 +150,26 @@ pub fn blueprint(
         .with_selection_panel(
             SelectionPanel::new().with_state(rerun::blueprint::components::PanelState::Collapsed),
         )
+}
+
+/// The layout of the runs at `roots`: `layout` of each run's root and name (`single` for the
+/// world's one run), a tab per run when there are several.
+pub fn per_run(
+    roots: &[String],
+    single: &str,
+    layout: impl Fn(&str, String) -> rerun::blueprint::ContainerLike,
+) -> rerun::blueprint::ContainerLike {
+    let of = |root: &String| {
+        let name = match paths::run_of(root) {
+            "" => single.to_string(),
+            run => run.to_string(),
+        };
+        layout(root, name)
+    };
+    match roots {
+        [one] => of(one),
+        many => rerun::blueprint::Tabs::new(many.iter().map(of)).into(),
+    }
 }
 
 /// A 3D view named `name` of the scene at `root` (`world`, or `world/<run>` in a table's

@@ -35,7 +35,7 @@ pub struct PlanScene<'a> {
 }
 
 /// Logs one trial under `root` (the robot at `{root}/robot`, the final hand and the goal under
-/// `{root}/grasps`) and its series under [`super::levelset::plot_root`]`(root)`: the joint
+/// `{root}/grasps`) and its series under [`paths::plots_of`]`(root)`: the joint
 /// angles on `waypoint`, the costs on `iteration`.
 pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>) -> Result<()> {
     let plan = scene.plan;
@@ -65,7 +65,7 @@ pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>)
             vec!["the goal's grasp".into()],
         )?;
     }
-    let plots = super::levelset::plot_root(root);
+    let plots = paths::plots_of(root);
     scene.robot.log_shapes(rec, root)?;
     let configs = std::iter::once(&plan.trajectory.start).chain(&plan.trajectory.waypoints);
     for (i, q) in configs.enumerate() {
@@ -119,7 +119,7 @@ pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>)
         }
         text.push('\n');
         text.push_str(&palette::legend(&outcome.map(|o| vec![(o, 1)]).unwrap_or_default()));
-        log_text(rec, &format!("{}/summary", super::levelset::text_root(root)), text)?;
+        log_text(rec, &format!("{}/summary", paths::text_of(root)), text)?;
     }
     Ok(())
 }
@@ -127,11 +127,9 @@ pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>)
 /// The plan layout of the trials logged under `roots`: for each, its scene beside its joint
 /// angles, costs and summary (a tab per trial when there are several), on `waypoint`.
 pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::{ContainerLike, Horizontal, Tabs, TimeSeriesView, Vertical};
-    let trial = |root: &String| -> ContainerLike {
-        let plots = super::levelset::plot_root(root);
-        let name = root.strip_prefix(paths::WORLD).map(|r| r.trim_start_matches('/')).unwrap_or(root);
-        let name = if name.is_empty() { "reach and grasp".to_string() } else { name.to_string() };
+    use rerun::blueprint::{Horizontal, Tabs, TimeSeriesView, Vertical};
+    let root = super::per_run(roots, "reach and grasp", |root, name| {
+        let plots = paths::plots_of(root);
         // A plot follows the time panel's timeline: the costs, on `iteration`, sit in a tab
         // behind the joint angles (on `waypoint`, which the recording opens on); the summary
         // tabulates them too.
@@ -145,16 +143,12 @@ pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
         ]);
         let side = Vertical::new([
             plots_tabs.into(),
-            super::text_view("trial", &format!("/{}/summary", super::levelset::text_root(root))).into(),
+            super::text_view("trial", &format!("/{}/summary", paths::text_of(root))).into(),
         ]);
         Horizontal::new([super::world_view(&name, root, &[]).into(), side.into()])
             .with_column_shares([3.0, 2.0])
             .with_name(name)
             .into()
-    };
-    let root: ContainerLike = match roots {
-        [one] => trial(one),
-        many => Tabs::new(many.iter().map(trial)).into(),
-    };
+    });
     super::blueprint(root, Some("waypoint"))
 }

@@ -43,6 +43,28 @@ pub struct CoverReport {
 /// A mesh whose convex hull is at most this much larger is treated as convex.
 pub const CONVEX_RATIO: f64 = 1.01;
 
+/// The error of a parry routine that panicked on this mesh.
+fn decomposition_failed(what: &str, panic: Box<dyn std::any::Any + Send>) -> Error {
+    let why = panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "no message".into());
+    Error::invalid(
+        "convex decomposition",
+        format!("{what} failed on this mesh (parry3d: {why}); try another seed, cell size or mesh"),
+    )
+}
+
+/// parry's convex hull of `points`, its panic turned into an error naming `what`.
+fn hull_of(
+    points: &[parry3d::math::Vector],
+    what: &str,
+) -> Result<(Vec<parry3d::math::Vector>, Vec<[u32; 3]>)> {
+    std::panic::catch_unwind(|| parry3d::transformation::convex_hull(points))
+        .map_err(|e| decomposition_failed(what, e))
+}
+
 /// Splits a closed mesh into convex parts (each a closed, outward-facing hull), with a report of
 /// how well they cover it. A mesh within [`CONVEX_RATIO`] of its convex hull's volume is one part.
 pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh>, CoverReport)> {
@@ -53,7 +75,7 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
     let points: Vec<parry3d::math::Vector> = mesh.vertices.iter().map(super::mesh::parry_vector).collect();
     // A convex object is its own hull: one part, where V-HACD would cut it into dozens (each
     // a contact pair more for MuJoCo to test).
-    let (hull_verts, hull_tris) = parry3d::transformation::convex_hull(&points);
+    let (hull_verts, hull_tris) = hull_of(&points, "the mesh's convex hull")?;
     let mut hull = TriMesh {
         vertices: hull_verts.iter().map(|v| Point3::new(v.x as f64, v.y as f64, v.z as f64)).collect(),
         triangles: hull_tris,
@@ -77,8 +99,13 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
         max_convex_hulls: opts.max_parts,
         ..VHACDParameters::default()
     };
-    let vhacd = VHACD::decompose(&params, &points, &mesh.triangles, true);
-    let hulls = vhacd.compute_exact_convex_hulls(&points, &mesh.triangles);
+    // parry's hull routine panics on some degenerate pieces (an unwrap inside V-HACD's clipping
+    // search, seen on a procedural mug): that is this mesh's fault to report, not a crash.
+    let hulls = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        VHACD::decompose(&params, &points, &mesh.triangles, true)
+            .compute_exact_convex_hulls(&points, &mesh.triangles)
+    }))
+    .map_err(|e| decomposition_failed("V-HACD", e))?;
     let mut parts = Vec::with_capacity(hulls.len());
     for (verts, tris) in hulls {
         if tris.len() < 4 {
