@@ -60,6 +60,11 @@ impl<'a> LevelSetScene<'a> {
         self.results.and_then(|r| r.get(k)).map(|q| Outcome::of_trial(q.success, q.collides))
     }
 
+    /// The paths whose outcome is `o`.
+    fn with_outcome(&self, o: Outcome) -> Vec<usize> {
+        (0..self.paths.len()).filter(|&k| self.outcome(k) == Some(o)).collect()
+    }
+
     /// Path `k`'s colour: its outcome's, or the pending colour before the trials.
     fn color(&self, k: usize) -> rerun::Color {
         self.outcome(k).map_or(palette::color(palette::PENDING), Outcome::color)
@@ -83,10 +88,8 @@ pub fn log_run(rec: &rerun::RecordingStream, root: &str, scene: &LevelSetScene<'
         text.push_str(&log_slice(rec, root, points, distances)?);
     }
     if scene.results.is_some() {
-        let counts: Vec<(Outcome, usize)> = [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped]
-            .into_iter()
-            .map(|o| (o, (0..scene.paths.len()).filter(|&k| scene.outcome(k) == Some(o)).count()))
-            .collect();
+        let counts: Vec<(Outcome, usize)> =
+            Outcome::TRIAL.into_iter().map(|o| (o, scene.with_outcome(o).len())).collect();
         text.push_str("\n## Final poses\n\n");
         text.push_str(&palette::legend(&counts));
         text.push_str("\nFaint lines: each query's hand path. Grey markers: the closest training grasp of each final pose, joined to it.\n");
@@ -156,16 +159,7 @@ fn log_finals(rec: &rerun::RecordingStream, base: &str, scene: &LevelSetScene<'_
         }
     };
     let groups: Vec<(String, Vec<usize>, rerun::Color)> = if scene.results.is_some() {
-        [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped]
-            .into_iter()
-            .map(|o| {
-                (
-                    o.name().to_string(),
-                    (0..scene.paths.len()).filter(|&k| scene.outcome(k) == Some(o)).collect(),
-                    o.color(),
-                )
-            })
-            .collect()
+        Outcome::TRIAL.into_iter().map(|o| (o.name().to_string(), scene.with_outcome(o), o.color())).collect()
     } else {
         vec![("final".into(), (0..scene.paths.len()).collect(), palette::color(palette::PENDING))]
     };

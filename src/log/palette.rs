@@ -20,6 +20,9 @@ impl Outcome {
     pub const ALL: [Outcome; 4] =
         [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped, Outcome::FilteredOut];
 
+    /// The outcomes of a simulated trial ([`Outcome::of_trial`]), in the legend's order.
+    pub const TRIAL: [Outcome; 3] = [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped];
+
     /// The outcome of a simulated trial whose open hand may start in collision.
     pub fn of_trial(success: bool, starts_in_collision: bool) -> Self {
         match (success, starts_in_collision) {

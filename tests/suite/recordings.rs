@@ -138,7 +138,7 @@ pub fn assert_level_set_matches(rec: &Decoded, report: &ngdf::eval::report::Leve
         let series = rec.entity(&format!("plots/predicted_distance_mm/query_{k:02}"));
         assert!(series.is_temporal && series.timelines.contains(&"iteration".to_string()));
     }
-    for o in [Outcome::Held, Outcome::HeldInCollision, Outcome::Dropped] {
+    for o in Outcome::TRIAL {
         let path = format!("world/levelset/finals/{}", o.name());
         match expected.get(o.name()) {
             Some(&n) => {
