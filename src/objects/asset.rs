@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::decompose::{CoverReport, DecomposeOptions, decompose};
+use super::decompose::{CoverReport, DecomposeOptions, decompose_retrying};
 use super::family::ShapeParams;
 use super::import::{ImportOptions, ImportReport, SourceFrame, import_mesh, read_mesh_file, to_obj};
 use super::mesh::TriMesh;
@@ -112,8 +112,7 @@ impl ObjectAsset {
                 format!("mesh is not watertight: {topo:?}"),
             ));
         }
-        let opts = DecomposeOptions::default();
-        let (parts, cover) = decompose(&mesh, &opts)?;
+        let (parts, opts, cover) = decompose_retrying(&mesh, &DecomposeOptions::default())?;
         let (lo, hi) = mesh.bounds()?;
         let centroid = mesh
             .volume_centroid()

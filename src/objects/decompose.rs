@@ -137,6 +137,35 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
     Ok((parts, report))
 }
 
+/// Voxel resolutions [`decompose_retrying`] tries, in order, after the requested one fails.
+pub const RETRY_RESOLUTIONS: [u32; 4] = [120, 136, 112, 144];
+
+/// [`decompose`], retried at the resolutions of [`RETRY_RESOLUTIONS`] when parry's V-HACD fails
+/// on a voxelisation (its clipping-plane search unwraps a convex hull that a degenerate cut
+/// can make fail: procedural mug seed 2 at resolution 128). Returns the options that
+/// succeeded, to be recorded with the parts; the error of the first attempt if none did.
+pub fn decompose_retrying(
+    mesh: &TriMesh,
+    opts: &DecomposeOptions,
+) -> Result<(Vec<TriMesh>, DecomposeOptions, CoverReport)> {
+    let first = match decompose(mesh, opts) {
+        Ok((parts, report)) => return Ok((parts, *opts, report)),
+        Err(e) => e,
+    };
+    let mut failed = opts.resolution;
+    for resolution in RETRY_RESOLUTIONS.into_iter().filter(|&r| r != opts.resolution) {
+        // parry's panic message is printed by the default hook; say what follows it.
+        eprintln!("V-HACD failed at resolution {failed}; retrying at {resolution}");
+        failed = resolution;
+        let retry = DecomposeOptions { resolution, ..*opts };
+        match decompose(mesh, &retry) {
+            Ok((parts, report)) => return Ok((parts, retry, report)),
+            Err(_) => continue,
+        }
+    }
+    Err(first)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -119,6 +119,24 @@ fn the_same_seed_makes_the_same_mesh_and_seeds_differ() {
 }
 
 #[test]
+fn a_mesh_on_which_parrys_vhacd_fails_is_decomposed_at_another_resolution_and_says_which() {
+    use ngdf::objects::decompose::{DecomposeOptions, decompose, decompose_retrying};
+    // Procedural mug seed 2: V-HACD's clipping search fails at the default resolution.
+    let mesh = make_mesh(&Family::Mug.sample(2), DEFAULT_CELL_M).unwrap();
+    let default = DecomposeOptions::default();
+    let err = decompose(&mesh, &default).unwrap_err().to_string();
+    assert!(err.contains("V-HACD failed"), "{err}");
+    let (parts, used, report) = decompose_retrying(&mesh, &default).unwrap();
+    assert_ne!(used.resolution, default.resolution);
+    assert_eq!(DecomposeOptions { resolution: default.resolution, ..used }, default);
+    assert!(report.parts > 1 && (report.volume_ratio - 1.0).abs() < 0.10, "{report:?}");
+    assert!(parts.iter().all(|p| p.topology().is_watertight() && p.signed_volume() > 0.0));
+    // A mesh that decomposes at the first try keeps the requested options.
+    let mug0 = make_mesh(&Family::Mug.sample(0), DEFAULT_CELL_M).unwrap();
+    assert_eq!(decompose_retrying(&mug0, &default).unwrap().1, default);
+}
+
+#[test]
 fn mugs_and_bowls_decompose_into_parts_that_keep_the_cavity_in_mujoco() {
     use ngdf::geometry::Pose;
     use ngdf::objects::decompose::{DecomposeOptions, decompose};
