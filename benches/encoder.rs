@@ -1,5 +1,6 @@
-//! One step of the shape encoder's occupancy pretraining at its default size (4 clouds of 256
-//! points, k = 20, 512 occupancy queries each; encoder, decoder, BCE, backward, Adam), with the
+//! One step of the shape encoder's occupancy pretraining at the recipe's size
+//! (`PretrainConfig::default()`: 6 clouds of 256 points, k = 10, width 64, 1024 occupancy
+//! queries each, decoder 3 x 128; encoder, decoder, BCE, backward, Adam), with the
 //! fused VN ops (the first layer with its mean over neighbours, the activations: what
 //! pretraining runs) and with candle's tensor ops alone (`VnEncoder::with_reference_ops`, the
 //! reference). Prints a table.
@@ -23,8 +24,9 @@ use rand_chacha::ChaCha8Rng;
 
 fn main() {
     ngdf::model::flush_subnormals();
-    let (clouds, points, queries) = (4usize, 256usize, 512usize);
-    let config = VnEncoderConfig::default();
+    let recipe = ngdf::model::occupancy::PretrainConfig::default();
+    let (clouds, points, queries) = (recipe.batch, recipe.points, recipe.samples_per_step);
+    let config: VnEncoderConfig = recipe.encoder;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut edges = Vec::new();
     for _ in 0..clouds {
@@ -52,7 +54,13 @@ fn main() {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &Device::Cpu);
         let encoder = VnEncoder::new(config, vb.pp("encoder")).expect("encoder");
-        let decoder = OccupancyDecoder::new(config.latent, 256, vb.pp("decoder")).expect("decoder");
+        let decoder = OccupancyDecoder::new(
+            config.latent,
+            recipe.decoder_hidden,
+            recipe.decoder_blocks,
+            vb.pp("decoder"),
+        )
+        .expect("decoder");
         seeded_init(&varmap, "decoder.", 0).expect("init");
         seeded_init_kaiming(&varmap, "encoder.", 0).expect("init");
         let mut adam =
@@ -87,7 +95,7 @@ fn main() {
             ms.iter().sum::<f64>()
         );
     }
-    // The first layer alone (3 -> 128 channels and the mean over neighbours), forward and backward.
+    // The first layer alone (3 -> hidden channels and the mean over neighbours), forward and backward.
     println!("\n| first layer alone | forward ms | backward ms |");
     println!("|---|---|---|");
     let varmap = VarMap::new();

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the notebooks (notebooks/NAME.ipynb for each NAME given; default: pipeline and planning)
+# Runs the notebooks (notebooks/NAME.ipynb for each NAME given; default: all three)
 # headless: evcxr's Jupyter kernel (cargo install, ~7 min the first
 # time), Jupyter and nbconvert (PyPI, in ~/.cache/ngdf/jupyter-venv), the kernel registered with
 # the MuJoCo paths it needs (evcxr builds in a temporary folder, where .cargo/config.toml is not
@@ -30,7 +30,7 @@ PY
 mkdir -p runs/notebooks
 cd notebooks
 names=("$@")
-[[ ${#names[@]} -gt 0 ]] || names=(pipeline planning)
+[[ ${#names[@]} -gt 0 ]] || names=(pipeline planning shape_conditioning)
 for name in "${names[@]}"; do
   jupyter nbconvert --to notebook --execute --ExecutePreprocessor.timeout=3600 \
     --output "$root/runs/notebooks/$name.ipynb" "$name.ipynb"

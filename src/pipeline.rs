@@ -125,6 +125,30 @@ pub fn single_object_model(
     Ok(dir)
 }
 
+/// An NGDF over several objects' training sets, conditioned on the latents of `run`'s
+/// pretrained encoder (cached under `root/models/NAME_KEY`, the key over the sets' manifests,
+/// the encoder's tensors, the network and the training; an interrupted run resumes). With an
+/// encoder the run turns 70 % of its samples by a random rotation ([`TrainingRun::config`]).
+pub fn shape_model(
+    root: &Path,
+    name: &str,
+    sets: &[(&Path, &TrainingSet)],
+    run: &TrainingRun,
+    on_step: &mut dyn FnMut(u64, f64),
+) -> Result<PathBuf> {
+    let encoder = run
+        .encoder
+        .as_ref()
+        .ok_or_else(|| Error::invalid("shape-conditioned model", "the training run names no encoder"))?;
+    let report: crate::model::pretrained::PretrainReport = crate::io::artifact::read_manifest(encoder)?;
+    let hashes: Vec<&str> = sets.iter().map(|(_, s)| s.manifest_sha256.as_str()).collect();
+    let inputs = (&hashes, &report.sha256, run.layers, run.hidden, run.config());
+    let dir = folder(root, "models", name, &key(&inputs)?);
+    let prepared = run.prepare(sets, &dir, Start::ResumeOrNew)?;
+    prepared.train(&dir, on_step, &mut |_, _| {})?;
+    Ok(dir)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,8 +7,9 @@ use ngdf::dataset::TrainingSet;
 use ngdf::io::Artifact;
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{LrSchedule, TrainConfig, TrainEngine};
-use ngdf::model::occupancy::{PretrainConfig, pretrain_encoder};
+use ngdf::model::occupancy::{PretrainConfig, PretrainEvent, pretrain_encoder};
 use ngdf::model::run::{Start, TrainingRun};
+use ngdf::objects::Family;
 
 /// Arguments of `ngdf model`.
 #[derive(Debug, clap::Args)]
@@ -19,20 +20,50 @@ pub struct Args {
 
 #[derive(Debug, clap::Subcommand)]
 enum Command {
-    /// Pretrain the vector-neuron shape encoder on occupancy of bottles, bowls and mugs.
+    /// Pretrain the vector-neuron shape encoder on occupancy of bottles, bowls and mugs
+    /// (ENCODER.md's recipe unless a config says otherwise); a killed run resumes.
     PretrainEncoder {
         /// Output folder (encoder.safetensors, encoder.json).
         #[arg(long)]
         out: PathBuf,
-        /// Optimiser steps.
-        #[arg(long, default_value_t = 200)]
-        steps: usize,
-        /// Training shapes per family.
-        #[arg(long, default_value_t = 12)]
-        shapes: usize,
-        /// Seed.
-        #[arg(long, default_value_t = 0)]
+        /// Settings (TOML, every field of the pretraining config; default: the recipe).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Optimiser steps (overrides the config).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Training shapes per family (overrides the config).
+        #[arg(long)]
+        shapes: Option<usize>,
+        /// Seed (overrides the config).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Gate 0: fit three clouds (one per family) and measure the IoU on them.
+        #[arg(long)]
+        overfit: bool,
+    },
+    /// Record what a pretrained encoder's occupancy decoder reads from a family member's cloud,
+    /// beside the true mesh (the member's first pretraining orientation: a held-out shape gets
+    /// the cloud its IoU was measured on).
+    Reconstruct {
+        /// The pretrained encoder's folder (it must keep its decoder).
+        #[arg(long)]
+        encoder: PathBuf,
+        /// Families to reconstruct (one run each).
+        #[arg(long, num_args = 1.., value_parser = super::library_enum::<Family>(super::FAMILIES))]
+        family: Vec<Family>,
+        /// Which member (default: 60, the first held out by the default recipe).
+        #[arg(long, default_value_t = 60)]
         seed: u64,
+        /// The rig's four views fused ("four") or one camera's ("single").
+        #[arg(long, default_value = "four", value_parser = ["four", "single"])]
+        views: String,
+        /// Grid spacing of the decoded occupancy (m).
+        #[arg(long, default_value_t = 0.002)]
+        cell: f64,
+        /// The Rerun recording to write.
+        #[arg(long)]
+        rrd: PathBuf,
     },
     /// Train an NGDF on one or many objects' training sets.
     Train(TrainArgs),
@@ -94,22 +125,97 @@ struct TrainArgs {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
-        Command::PretrainEncoder { out, steps, shapes, seed } => {
-            let config = PretrainConfig { steps, train_shapes: shapes, seed, ..PretrainConfig::default() };
-            let pb = super::progress_bar(steps as u64, "pretraining the encoder", "steps");
-            let report = pretrain_encoder(&config, &out, &mut |step, loss| {
-                pb.set_position(step as u64);
-                pb.set_message(format!("BCE {loss:.3}"));
+        Command::PretrainEncoder { out, config, steps, shapes, seed, overfit } => {
+            let mut c = match &config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path)
+                        .with_context(|| format!("reading pretraining settings {}", path.display()))?;
+                    toml::from_str::<PretrainConfig>(&text)
+                        .with_context(|| format!("parsing pretraining settings {}", path.display()))?
+                }
+                None => PretrainConfig::default(),
+            };
+            c.steps = steps.unwrap_or(c.steps);
+            c.train_shapes = shapes.unwrap_or(c.train_shapes);
+            c.seed = seed.unwrap_or(c.seed);
+            c.overfit |= overfit;
+            let pb = super::progress_bar(c.steps as u64, "pretraining the encoder", "steps");
+            let report = pretrain_encoder(&c, &out, &mut |event| match event {
+                PretrainEvent::Data { train, test, seconds } => pb.println(format!(
+                    "{train} training clouds, {test} measured clouds ({}), built in {seconds:.0} s",
+                    if c.overfit { "the training shapes" } else { "held-out shapes" }
+                )),
+                PretrainEvent::Step { step, bce } => {
+                    pb.set_position(step as u64);
+                    pb.set_message(format!("BCE {bce:.3}"));
+                }
+                PretrainEvent::Eval { loss, rows } => {
+                    pb.println(format!(
+                        "step {}: training BCE {:.4} (base rate {:.4}), lr {:.1e}",
+                        loss.step, loss.bce, loss.base_rate_bce, loss.lr
+                    ));
+                    for r in rows {
+                        pb.println(format!(
+                            "  {:<6} {:<6} n={:<3} IoU@0.5 {:.3}  IoU@0.2 {:.3}  BCE {:.4} (base rate {:.4})  latent spread {:.3}",
+                            r.family, r.views, r.clouds, r.iou_050, r.iou_020, r.bce, r.base_rate_bce, r.latent_spread
+                        ));
+                    }
+                }
             })?;
             pb.finish_and_clear();
             println!(
-                "encoder: final BCE {:.4}; held-out IoU {} (mean {:.3}); {:.0} s; wrote {}",
+                "encoder: final BCE {:.4}; IoU (p > 0.5, four views) {} (mean {:.3}); {:.0} s of steps, {:.0} s of data; wrote {}",
                 report.final_loss,
                 report.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
                 report.mean_test_iou,
                 report.seconds,
+                report.data_seconds,
                 out.join("encoder.json").display()
             );
+            Ok(())
+        }
+        Command::Reconstruct { encoder, family, seed, views, cell, rrd } => {
+            let fused = views == "four";
+            let rec = ngdf::log::Recording::create(
+                &rrd,
+                "ngdf-reconstruct",
+                "encoder reconstructions",
+                &[
+                    ("encoder", encoder.display().to_string()),
+                    ("views", views.clone()),
+                    ("seed", seed.to_string()),
+                ],
+            )?;
+            let mut roots = Vec::new();
+            for f in &family {
+                let r = ngdf::model::occupancy::reconstruct_member(&encoder, *f, seed, fused, cell)?;
+                let surface = r.grid.surface(0.5);
+                let root = format!("{}/{f}_{seed}_{views}", ngdf::log::paths::WORLD);
+                let summary = format!(
+                    "**{f} {seed}**, {views} view(s): {} cloud points; IoU against the true shape on the {:?} grid of {cell} m: \
+                     {:.3} at p > 0.5, {:.3} at p > 0.2; {} surface nodes.",
+                    r.cloud.len(),
+                    r.grid.dims,
+                    r.iou_050,
+                    r.iou_020,
+                    surface.len()
+                );
+                let scene = ngdf::log::occupancy::ReconstructionScene {
+                    mesh: &r.mesh,
+                    object_pose: r.object_pose,
+                    cloud: &r.cloud,
+                    surface: &surface,
+                    summary,
+                };
+                ngdf::log::occupancy::log_reconstruction(rec.stream(), &root, &scene)?;
+                println!(
+                    "{f} {seed} ({views}): IoU {:.3} at p > 0.5, {:.3} at p > 0.2",
+                    r.iou_050, r.iou_020
+                );
+                roots.push(root);
+            }
+            let path = rec.finish(ngdf::log::occupancy::blueprint(&roots))?;
+            println!("wrote {}", path.display());
             Ok(())
         }
         Command::Train(args) => train(args),

@@ -37,6 +37,9 @@ pub enum Stream {
     OccupancyQueries,
     /// The goal set's IK seeds for grasp `k`: the seed XOR k.
     GoalSeeds(u64),
+    /// Encoder pretraining's batch at step `s` (stream 1 000 000 + s): a resumed run draws the
+    /// same batches as an uninterrupted one.
+    PretrainStep(u64),
 }
 
 /// The generator of `stream` under `seed` (see [`Stream`] for each derivation).
@@ -58,6 +61,7 @@ pub fn stream_rng(seed: u64, stream: Stream) -> ChaCha8Rng {
         Stream::EpochOrder(e) => with_stream(100 + e),
         Stream::OccupancyQueries => ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9),
         Stream::GoalSeeds(k) => ChaCha8Rng::seed_from_u64(seed ^ k),
+        Stream::PretrainStep(s) => with_stream(1_000_000 + s),
     }
 }
 
@@ -164,6 +168,7 @@ mod tests {
             Stream::EpochOrder(1),
             Stream::OccupancyQueries,
             Stream::GoalSeeds(3),
+            Stream::PretrainStep(1),
         ];
         let firsts: std::collections::BTreeSet<u64> = all.iter().map(|&s| draws(s)).collect();
         assert_eq!(firsts.len(), all.len(), "two named streams give the same draws");

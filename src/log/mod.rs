@@ -13,6 +13,7 @@
 pub mod grasps;
 pub mod levelset;
 pub mod object;
+pub mod occupancy;
 pub mod palette;
 pub mod plan;
 pub mod robot;

@@ -55,6 +55,36 @@ impl Adam {
 
     /// One step from the gradients of a backward pass.
     pub fn step(&mut self, grads: &GradStore) -> Result<()> {
+        self.step_scaled(grads, 1.0)
+    }
+
+    /// The Euclidean norm of the gradients of all its variables together.
+    pub fn gradient_norm(&self, grads: &GradStore) -> Result<f64> {
+        let mut sum = 0.0f64;
+        for (name, var) in &self.vars {
+            if let Some(g) = grads.get(var) {
+                let s = g.sqr().and_then(|s| s.sum_all()).and_then(|s| s.to_scalar::<f32>());
+                sum += s.map_err(candle_err(format!("gradient norm of {name}")))? as f64;
+            }
+        }
+        Ok(sum.sqrt())
+    }
+
+    /// [`Adam::step`] with the gradients scaled so that their joint norm is at most `max_norm`
+    /// (PyTorch's `clip_grad_norm_`); returns the norm before clipping. A non-finite norm is an
+    /// error (the step would poison every weight).
+    pub fn step_clipped(&mut self, grads: &GradStore, max_norm: f64) -> Result<f64> {
+        let norm = self.gradient_norm(grads)?;
+        if !norm.is_finite() {
+            return Err(Error::Diverged { detail: format!("the gradient's norm is {norm}") });
+        }
+        let scale = if max_norm > 0.0 && norm > max_norm { max_norm / (norm + 1e-6) } else { 1.0 };
+        self.step_scaled(grads, scale)?;
+        Ok(norm)
+    }
+
+    /// One step from gradients multiplied by `scale`.
+    fn step_scaled(&mut self, grads: &GradStore, scale: f64) -> Result<()> {
         self.step += 1;
         let p = self.params;
         let t = self.step as i32;
@@ -66,7 +96,8 @@ impl Adam {
             // strided tensors are many times slower than on contiguous ones.
             // Detached: a gradient remembers the ops that made it, and moments built from it would
             // keep every earlier step's graph alive (the memory grew to 24 GB in a minute).
-            let g = &g.detach().contiguous().map_err(&err)?;
+            let g = g.detach().contiguous().map_err(&err)?;
+            let g = &if scale == 1.0 { g } else { (g * scale).map_err(&err)? };
             let m = ((&self.m[i] * p.beta1).map_err(&err)? + (g * (1.0 - p.beta1)).map_err(&err)?)
                 .map_err(&err)?;
             let v = ((&self.v[i] * p.beta2).map_err(&err)?

@@ -68,6 +68,9 @@ pub enum EncoderSpec {
         path: String,
         /// SHA-256 of its tensors.
         sha256: String,
+        /// Points of every cloud it encoded (its pretraining clouds' count; each view's first
+        /// ones, farthest-point ordered): the field encodes the same count.
+        points: usize,
     },
 }
 

@@ -25,6 +25,8 @@ pub struct FieldModel {
     pub checkpoint: NgdfCheckpoint,
     net: NgdfNet,
     encoder: Box<dyn ShapeEncoder>,
+    /// The points a cloud is sampled to before encoding (a pretrained encoder's count).
+    encoder_points: Option<usize>,
     device: Device,
 }
 
@@ -55,11 +57,11 @@ impl FieldModel {
             tensors.into_iter().filter(|(name, _)| !name.starts_with("adam.")).collect();
         let vb = VarBuilder::from_tensors(weights, DTYPE, &device);
         let net = NgdfNet::new(checkpoint.architecture, vb)?;
-        let encoder: Box<dyn ShapeEncoder> = match &checkpoint.encoder {
+        let (encoder, encoder_points): (Box<dyn ShapeEncoder>, _) = match &checkpoint.encoder {
             EncoderSpec::Constant { channels } => {
-                Box::new(ConstantEncoder { channels: *channels, device: device.clone() })
+                (Box::new(ConstantEncoder { channels: *channels, device: device.clone() }), None)
             }
-            EncoderSpec::Vn { path, sha256, .. } => {
+            EncoderSpec::Vn { path, sha256, points, .. } => {
                 let PretrainedEncoder { report, encoder: enc } = PretrainedEncoder::load_on(path, &device)?;
                 if &report.sha256 != sha256 {
                     return Err(Error::invalid(
@@ -67,10 +69,20 @@ impl FieldModel {
                         "is not the one the model was trained with (its hash differs)",
                     ));
                 }
-                Box::new(enc)
+                if report.config.points != *points {
+                    return Err(Error::invalid(
+                        format!("encoder {path}"),
+                        format!(
+                            "encodes clouds of {} points, but the model {} was trained on latents of {points}-point clouds",
+                            report.config.points,
+                            dir.as_ref().display()
+                        ),
+                    ));
+                }
+                (Box::new(enc), Some(*points))
             }
         };
-        Ok(FieldModel { checkpoint, net, encoder, device })
+        Ok(FieldModel { checkpoint, net, encoder, encoder_points, device })
     }
 
     /// Checks that a training set is one the model was trained on (its manifest's hash among
@@ -92,7 +104,9 @@ impl FieldModel {
         Ok(())
     }
 
-    /// The field of a cloud (world frame), its latent computed once.
+    /// The field of a cloud (world frame), its latent computed once. With a pretrained
+    /// encoder the cloud is first farthest-point sampled (from its first point) to the count the
+    /// encoder was pretrained and the model trained on; a smaller cloud is refused.
     pub fn for_cloud(&self, cloud: &[Point3<f64>]) -> Result<Field<'_>> {
         if cloud.is_empty() {
             return Err(Error::invalid("point cloud", "is empty"));
@@ -100,6 +114,20 @@ impl FieldModel {
         if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
             return Err(Error::invalid("point cloud", format!("point {i} is not finite: {:?}", cloud[i])));
         }
+        let sampled;
+        let cloud = match self.encoder_points {
+            Some(n) if cloud.len() < n => {
+                return Err(Error::invalid(
+                    "point cloud",
+                    format!("has {} points, fewer than the {n} the model's encoder encodes", cloud.len()),
+                ));
+            }
+            Some(n) if cloud.len() > n => {
+                sampled = crate::perception::farthest_point_sample(cloud, n, 0)?;
+                &sampled[..]
+            }
+            _ => cloud,
+        };
         let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
         let centred: Vec<[f32; 3]> =
             cloud.iter().map(|p| (p.coords - mean).map(|v| v as f32).into()).collect();

@@ -1,50 +1,75 @@
 //! Pretraining the shape encoder on occupancy: from a partial cloud of an object, predict
-//! whether points of space are inside it. The toolkit's watertight family meshes make the
-//! labels exact. The decoder sees only rotation-invariant features of the latent and the point
-//! (the point's dot products with every latent vector, each latent vector's dot product with a
-//! learned mix of them, the point's squared norm), as the vector-neuron occupancy network does,
-//! so the predicted occupancy turns with the cloud.
+//! whether points of space are inside it. The procedural families' analytic signed distances
+//! make the labels exact. The decoder sees only rotation-invariant features of the latent and
+//! the point (the point's dot products with every latent vector, each latent vector's dot
+//! product with a learned mix of them, the point's squared norm), as the vector-neuron
+//! occupancy network does, so the predicted occupancy turns with the cloud.
+//!
+//! The recipe is ENCODER.md's (section 6), whose reasons are kept at each step: clouds as the
+//! rig sees them (each camera's view and the four fused, all farthest-point sampled to the same
+//! count, the count every later use encodes), queries that carry signal (a third uniform in the
+//! padded box, two thirds near the surface at two noise levels), the originals' zeroed residual
+//! branches, a warm-up, a cosine decay and gradient clipping; the IoU as the literature measures
+//! it (box-uniform points, p > 0.5 and p > 0.2) per family, for single views and fused views,
+//! next to the entropy of the base rate (what a shape-blind decoder reaches). A run writes its
+//! state at every evaluation and a killed one resumes where that left it.
 
 use std::path::Path;
 
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use nalgebra::{Point3, Vector3};
-use parry3d::query::PointQuery;
-use parry3d::shape::TriMeshFlags;
+use nalgebra::{Point3, Translation3, Vector3};
 use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use super::adam::{Adam, AdamParams};
+use super::checkpoint::{LrSchedule, load_tensors, save_tensors};
 use super::encoder::{POINT_SCALE, VnEncoder};
 use super::init::{seeded_init, seeded_init_kaiming};
 use super::named_vars;
-pub use super::pretrained::{PretrainConfig, PretrainReport, PretrainedEncoder};
+pub use super::pretrained::{IouRow, LossRow, PretrainConfig, PretrainReport, PretrainedEncoder};
 use super::vn::{DTYPE, VnLinear, edge_features};
-use crate::dataset::{ViewOptions, render_views};
+use crate::geometry::Pose;
+use crate::geometry::random::{Stream, stream_rng, uniform_rotation};
 use crate::model::candle_err;
-use crate::objects::{Family, TriMesh, make_mesh};
+use crate::objects::{Family, ShapeParams, TriMesh, make_mesh};
+use crate::perception::camera::{back_project, default_rig, fuse, render_rig};
+use crate::perception::farthest_point_sample;
 use crate::{Error, Result};
 
-/// The occupancy decoder.
+/// The occupancy decoder (NDF's `DecoderInner`, narrower): the invariant features, a linear
+/// layer, residual blocks of two linear layers (ReLU before each; the second starts at zero, so
+/// a block starts as its shortcut), a leaky ReLU (0.2) and a linear layer to one logit.
 #[derive(Debug, Clone)]
 pub struct OccupancyDecoder {
     z_in: VnLinear,
-    layers: Vec<candle_nn::Linear>,
+    fc_in: candle_nn::Linear,
+    blocks: Vec<[candle_nn::Linear; 2]>,
+    fc_out: candle_nn::Linear,
 }
 
 impl OccupancyDecoder {
-    /// For `channels` latent vectors, `hidden` wide.
-    pub fn new(channels: usize, hidden: usize, vb: VarBuilder) -> Result<Self> {
-        let dims = [2 * channels + 1, hidden, hidden, hidden, 1];
-        let layers = dims
-            .windows(2)
-            .enumerate()
-            .map(|(i, w)| {
-                candle_nn::linear(w[0], w[1], vb.pp(format!("fc_{i}"))).map_err(candle_err("decoder layer"))
-            })
-            .collect::<Result<_>>()?;
-        Ok(OccupancyDecoder { z_in: VnLinear::new(channels, channels, vb.pp("z_in"))?, layers })
+    /// For `channels` latent vectors: `blocks` residual blocks `hidden` wide.
+    pub fn new(channels: usize, hidden: usize, blocks: usize, vb: VarBuilder) -> Result<Self> {
+        let linear = |i: usize, o: usize, name: String| {
+            candle_nn::linear(i, o, vb.pp(&name)).map_err(candle_err(format!("decoder {name}")))
+        };
+        Ok(OccupancyDecoder {
+            z_in: VnLinear::new(channels, channels, vb.pp("z_in"))?,
+            fc_in: linear(2 * channels + 1, hidden, "fc_in".into())?,
+            blocks: (0..blocks)
+                .map(|b| {
+                    Ok([
+                        linear(hidden, hidden, format!("block_{b}.fc_0"))?,
+                        linear(hidden, hidden, format!("block_{b}.fc_1"))?,
+                    ])
+                })
+                .collect::<Result<_>>()?,
+            fc_out: linear(hidden, 1, "fc_out".into())?,
+        })
     }
 
     /// Logits `(b, t)` of points `(b, t, 3)` (the cloud's mean frame, m) given latents `(b, c, 3)`.
@@ -56,71 +81,15 @@ impl OccupancyDecoder {
         let z_dir = self.z_in.forward(&latent.unsqueeze(3)?)?.squeeze(3)?;
         let z_inv = (latent * z_dir)?.sum(2)?.unsqueeze(1)?.broadcast_as((b, t, c))?;
         let pp = p.sqr()?.sum_keepdim(2)?;
-        let mut h = Tensor::cat(&[&pp, &net_z, &z_inv.contiguous()?], 2)?.reshape((b * t, 2 * c + 1))?;
-        let last = self.layers.len() - 1;
-        for (i, l) in self.layers.iter().enumerate() {
-            h = l.forward(&h)?;
-            if i < last {
-                h = h.relu()?;
-            }
+        let features = Tensor::cat(&[&pp, &net_z, &z_inv.contiguous()?], 2)?.reshape((b * t, 2 * c + 1))?;
+        let mut h = self.fc_in.forward(&features)?;
+        for [fc_0, fc_1] in &self.blocks {
+            let net = fc_0.forward(&h.relu()?)?;
+            h = (h + fc_1.forward(&net.relu()?)?)?;
         }
-        h.reshape((b, t))
+        let h = h.maximum(&(&h * 0.2)?)?;
+        self.fc_out.forward(&h)?.reshape((b, t))
     }
-}
-
-/// One view of a shape with its occupancy samples, in the cloud's mean frame.
-#[derive(Debug, Clone)]
-struct OccupancyView {
-    edges: Vec<f32>,
-    points: Vec<[f32; 3]>,
-    inside: Vec<f32>,
-    cloud_len: usize,
-}
-
-fn make_views(mesh: &TriMesh, config: &PretrainConfig, seed: u64) -> Result<Vec<OccupancyView>> {
-    let oriented = mesh.to_parry_with(TriMeshFlags::ORIENTED)?;
-    let centroid = mesh.volume_centroid().ok_or_else(|| Error::invalid("shape", "has no volume"))?;
-    let radius = mesh.vertices.iter().map(|v| (v - centroid).norm()).fold(0.0, f64::max) * 1.1;
-    let opts = ViewOptions { views: config.views, points: config.points, noise_m: 0.001 };
-    let views = render_views(mesh, &opts, seed)?;
-    let mut rng =
-        crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::OccupancyQueries);
-    let noise = Normal::new(0.0, 0.005).expect("valid");
-    views
-        .iter()
-        .map(|v| {
-            let n = v.points.len();
-            let mean = v.points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
-            let cloud: Vec<[f32; 3]> = v
-                .points
-                .iter()
-                .map(|p| ((p.coords - mean) * POINT_SCALE as f64).map(|x| x as f32).into())
-                .collect();
-            let mut points = Vec::with_capacity(config.samples);
-            let mut inside = Vec::with_capacity(config.samples);
-            for i in 0..config.samples {
-                let local = if i % 2 == 0 {
-                    crate::geometry::random::uniform_in_ball(&mut rng, &centroid, radius)
-                } else {
-                    let t = mesh.triangles[rng.random_range(0..mesh.triangles.len())];
-                    let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
-                    let (mut r1, mut r2) = (rng.random::<f64>(), rng.random::<f64>());
-                    if r1 + r2 > 1.0 {
-                        (r1, r2) = (1.0 - r1, 1.0 - r2);
-                    }
-                    let s = a + (b - a) * r1 + (c - a) * r2;
-                    s + Vector3::from_fn(|_, _| noise.sample(&mut rng))
-                };
-                let world = v.object_pose * local;
-                let inside_now = oriented
-                    .contains_local_point(crate::objects::mesh::parry_vector(&Point3::from(local.coords)));
-                points.push((world.coords - mean).map(|x| x as f32).into());
-                inside.push(if inside_now { 1.0 } else { 0.0 });
-            }
-            let k = config.encoder.k.min(n);
-            Ok(OccupancyView { edges: edge_features(&cloud, k), points, inside, cloud_len: n })
-        })
-        .collect()
 }
 
 /// Mean binary cross-entropy of logits against 0/1 targets, stable for large |logits|.
@@ -130,32 +99,230 @@ pub fn bce_with_logits(logits: &Tensor, target: &Tensor) -> candle_core::Result<
     loss.mean_all()
 }
 
-/// The pretraining clouds: every view of the training shapes, and the held-out shapes' views
-/// by family.
-type PretrainViews = (Vec<OccupancyView>, Vec<(String, Vec<OccupancyView>)>);
+/// The entropy (nats) of a coin with heads probability `p`: the BCE of always answering `p`.
+pub fn base_rate_entropy(p: f64) -> f64 {
+    if p <= 0.0 || p >= 1.0 { 0.0 } else { -(p * p.ln() + (1.0 - p) * (1.0 - p).ln()) }
+}
 
-/// The views pretraining learns from and is tested on: `train_shapes` shapes of each family
-/// (seeds 0..), then `test_shapes` held out.
-fn pretraining_views(config: &PretrainConfig) -> Result<PretrainViews> {
-    let mut train_views = Vec::new();
-    let mut test_views: Vec<(String, Vec<OccupancyView>)> = Vec::new();
-    for family in [Family::Bottle, Family::Bowl, Family::Mug] {
-        for s in 0..config.train_shapes + config.test_shapes {
-            let seed = s as u64;
-            let mesh = make_mesh(&family.sample(seed), config.cell_m)?;
-            let views = make_views(
-                &mesh,
-                config,
-                crate::geometry::random::pretrain_shape_seed(config.seed, seed, family as u64),
-            )?;
-            if s < config.train_shapes {
-                train_views.extend(views);
-            } else {
-                test_views.push((family.to_string(), views));
+/// One cloud of a shape with its occupancy queries, both in the cloud's mean frame.
+#[derive(Debug, Clone)]
+struct OccCloud {
+    /// Index of the family in [`FAMILIES`].
+    family: usize,
+    /// The four views fused (else one camera's).
+    fused: bool,
+    /// Edge features `(3, 3, points * k)` of the cloud scaled by [`POINT_SCALE`].
+    edges: Vec<f32>,
+    /// Query points (m).
+    points: Vec<[f32; 3]>,
+    /// 1 inside, 0 outside.
+    inside: Vec<f32>,
+}
+
+/// The families, in the order of [`OccCloud::family`].
+const FAMILIES: [Family; 3] = [Family::Bottle, Family::Bowl, Family::Mug];
+
+/// Which queries a shape's clouds carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Queries {
+    /// Training: a third uniform in the padded box, a third within N(0, 3 mm) of the surface,
+    /// a third within N(0, 12 mm).
+    Training,
+    /// Evaluation: all uniform in the padded box.
+    BoxUniform,
+}
+
+/// The box padding of the queries: 15 % of each side.
+const BOX_PADDING: f64 = 0.15;
+
+/// Depth noise of the pretraining views (m), as the training sets' views have.
+const DEPTH_NOISE_M: f64 = 0.001;
+
+/// Triangles of a mesh drawn in proportion to their area.
+struct SurfaceSampler<'a> {
+    mesh: &'a TriMesh,
+    cumulative: Vec<f64>,
+}
+
+impl<'a> SurfaceSampler<'a> {
+    fn new(mesh: &'a TriMesh) -> Self {
+        let mut total = 0.0;
+        let cumulative = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
+                total += 0.5 * (b - a).cross(&(c - a)).norm();
+                total
+            })
+            .collect();
+        SurfaceSampler { mesh, cumulative }
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng) -> Point3<f64> {
+        let total = *self.cumulative.last().unwrap_or(&0.0);
+        let u = rng.random::<f64>() * total;
+        let i = self.cumulative.partition_point(|&c| c < u).min(self.mesh.triangles.len() - 1);
+        let [a, b, c] = self.mesh.triangles[i].map(|k| self.mesh.vertices[k as usize]);
+        let (mut r1, mut r2) = (rng.random::<f64>(), rng.random::<f64>());
+        if r1 + r2 > 1.0 {
+            (r1, r2) = (1.0 - r1, 1.0 - r2);
+        }
+        a + (b - a) * r1 + (c - a) * r2
+    }
+}
+
+/// A shape seen as pretraining sees it: the object's pose (object frame to world, its centroid
+/// at the rig's centre) and the clouds of that orientation (world frame, farthest-point sampled):
+/// each rig camera's in turn, then the four fused.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigViews {
+    /// The object's pose.
+    pub object_pose: Pose,
+    /// `(fused, cloud)`: the four single views (cameras 0-3), then their fusion.
+    pub clouds: Vec<(bool, Vec<Point3<f64>>)>,
+}
+
+/// `groups` orientations of `mesh` (each uniform on SO(3), drawn from `seed`), each seen by the
+/// four cameras of the default rig with 1 mm depth noise, every cloud farthest-point sampled
+/// (from a random start) to `points`: the clouds encoder pretraining learns from, and those a
+/// reconstruction shows. An error naming the shape when a view has fewer than `points` points.
+pub fn rig_views(
+    mesh: &TriMesh,
+    points: usize,
+    seed: u64,
+    groups: usize,
+    what: &str,
+) -> Result<Vec<RigViews>> {
+    let centroid = mesh.volume_centroid().ok_or_else(|| Error::invalid(what, "has no volume"))?;
+    let parry = mesh.to_parry()?;
+    let rig = default_rig(&Point3::origin())?;
+    let mut rng = stream_rng(seed, Stream::Main);
+    let mut seen = Vec::with_capacity(groups);
+    for _ in 0..groups {
+        let rot = uniform_rotation(&mut rng);
+        let object_pose = Pose::from_parts(Translation3::from(-(rot * centroid.coords)), rot);
+        let images = render_rig(&rig, &parry, &object_pose, 3.0, Some((DEPTH_NOISE_M, &mut rng)))?;
+        let mut clouds: Vec<(bool, Vec<Point3<f64>>)> =
+            rig.iter().zip(&images).map(|(c, im)| (false, back_project(c, im))).collect();
+        clouds.push((true, fuse(&rig, &images)?));
+        for (fused, cloud) in &mut clouds {
+            if cloud.len() < points {
+                return Err(Error::invalid(
+                    what,
+                    format!(
+                        "a {} cloud has {} points, fewer than the {points} to sample",
+                        if *fused { "fused" } else { "single-view" },
+                        cloud.len(),
+                    ),
+                ));
             }
+            let start = rng.random_range(0..cloud.len());
+            *cloud = farthest_point_sample(cloud, points, start)?;
+        }
+        seen.push(RigViews { object_pose, clouds });
+    }
+    Ok(seen)
+}
+
+/// The clouds of one shape: per orientation (`groups` of them, [`rig_views`]), the four rig
+/// cameras' views and their fusion, with `queries` occupancy queries of the orientation
+/// (`kind`), labelled by the signed distance. The clouds are drawn before the queries, so both
+/// kinds give the same clouds for a seed.
+fn shape_clouds(
+    params: &ShapeParams,
+    config: &PretrainConfig,
+    seed: u64,
+    groups: usize,
+    queries: usize,
+    kind: Queries,
+) -> Result<Vec<OccCloud>> {
+    let family = FAMILIES.iter().position(|f| *f == params.family()).expect("a known family");
+    let what = format!("pretraining shape {} (view seed {seed})", params.family());
+    let mesh = make_mesh(params, config.cell_m)?;
+    let sdf = params.sdf();
+    let (lo, hi) = mesh.bounds()?;
+    let pad = (hi - lo) * BOX_PADDING;
+    let (lo, hi) = (lo - pad, hi + pad);
+    // Every cloud first (a pose, its four images, their clouds), then every query.
+    let seen = rig_views(&mesh, config.points, seed, groups, &what)?;
+    let surface = SurfaceSampler::new(&mesh);
+    let mut qrng = stream_rng(seed, Stream::OccupancyQueries);
+    let near = [Normal::new(0.0, 0.003).expect("valid"), Normal::new(0.0, 0.012).expect("valid")];
+    let mut out = Vec::new();
+    for RigViews { object_pose: pose, clouds } in seen {
+        let mut local = Vec::with_capacity(queries);
+        for i in 0..queries {
+            let p = match (kind, i % 3) {
+                (Queries::Training, 1) | (Queries::Training, 2) => {
+                    let n = &near[i % 3 - 1];
+                    surface.sample(&mut qrng) + Vector3::from_fn(|_, _| n.sample(&mut qrng))
+                }
+                _ => Point3::from(Vector3::from_fn(|a, _| qrng.random_range(lo[a]..hi[a]))),
+            };
+            local.push(p);
+        }
+        let inside: Vec<f32> =
+            local.iter().map(|p| if sdf.distance([p.x, p.y, p.z]) < 0.0 { 1.0 } else { 0.0 }).collect();
+        let world: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
+        for (fused, cloud) in clouds {
+            let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
+            let scaled: Vec<[f32; 3]> = cloud
+                .iter()
+                .map(|p| ((p.coords - mean) * POINT_SCALE as f64).map(|x| x as f32).into())
+                .collect();
+            out.push(OccCloud {
+                family,
+                fused,
+                edges: edge_features(&scaled, config.encoder.k),
+                points: world.iter().map(|p| (p.coords - mean).map(|x| x as f32).into()).collect(),
+                inside: inside.clone(),
+            });
         }
     }
-    Ok((train_views, test_views))
+    Ok(out)
+}
+
+/// The training clouds and the clouds the IoU is measured on (held-out shapes, or in an
+/// overfit run the training clouds themselves with box-uniform points).
+fn pretraining_clouds(config: &PretrainConfig) -> Result<(Vec<OccCloud>, Vec<OccCloud>)> {
+    // (family, shape seed, held out)
+    let mut jobs: Vec<(Family, u64, bool)> = Vec::new();
+    for family in FAMILIES {
+        if config.overfit {
+            jobs.push((family, 0, false));
+            jobs.push((family, 0, true));
+        } else {
+            let total = config.train_shapes + config.test_shapes;
+            jobs.extend((0..total as u64).map(|s| (family, s, s >= config.train_shapes as u64)));
+        }
+    }
+    let clouds: Vec<Vec<OccCloud>> = jobs
+        .par_iter()
+        .map(|&(family, s, test)| {
+            let seed = crate::geometry::random::pretrain_shape_seed(config.seed, s, family as u64);
+            let params = family.sample(s);
+            if config.overfit {
+                // Shape 0's fused view of its first orientation, trained on and measured on.
+                let (queries, kind) = if test {
+                    (config.eval_points, Queries::BoxUniform)
+                } else {
+                    (config.queries, Queries::Training)
+                };
+                let all = shape_clouds(&params, config, seed, 1, queries, kind)?;
+                Ok(all.into_iter().filter(|c| c.fused).collect())
+            } else if test {
+                shape_clouds(&params, config, seed, 1, config.eval_points, Queries::BoxUniform)
+            } else {
+                shape_clouds(&params, config, seed, config.view_groups, config.queries, Queries::Training)
+            }
+        })
+        .collect::<Result<_>>()?;
+    let (mut train, mut test) = (Vec::new(), Vec::new());
+    for (&(_, _, held_out), c) in jobs.iter().zip(clouds) {
+        if held_out { test.extend(c) } else { train.extend(c) }
+    }
+    Ok((train, test))
 }
 
 /// An encoder and an occupancy decoder being fitted, and the device they live on.
@@ -164,133 +331,533 @@ struct Occupancy {
     encoder: VnEncoder,
     decoder: OccupancyDecoder,
     device: Device,
+    points: usize,
     k: usize,
 }
 
+/// Sets every variable whose name ends with `suffix` to zero.
+fn zero_vars(varmap: &VarMap, suffix: &str) -> Result<()> {
+    for (name, var) in named_vars(varmap).into_iter().filter(|(n, _)| n.ends_with(suffix)) {
+        var.set(&var.zeros_like().map_err(candle_err(&name))?).map_err(candle_err(&name))?;
+    }
+    Ok(())
+}
+
 impl Occupancy {
-    /// Fresh networks initialised from the seed.
-    fn new(config: &PretrainConfig) -> Result<Self> {
+    /// Fresh networks initialised from the seed: Kaiming bounds in the encoder, PyTorch's in the
+    /// decoder, every residual block's second layer zero (both originals), and the encoder's
+    /// last layer scaled so that the latent vectors of `first` have unit RMS length.
+    fn new(config: &PretrainConfig, first: &[&OccCloud]) -> Result<Self> {
         let device = super::default_device()?;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
         let encoder = VnEncoder::new(config.encoder, vb.pp("encoder"))?;
-        let decoder = OccupancyDecoder::new(config.encoder.latent, 256, vb.pp("decoder"))?;
+        let latent = config.encoder.latent;
+        let decoder =
+            OccupancyDecoder::new(latent, config.decoder_hidden, config.decoder_blocks, vb.pp("decoder"))?;
         seeded_init(&varmap, "decoder.", config.seed)?;
         seeded_init_kaiming(&varmap, "encoder.", config.seed)?;
-        Ok(Occupancy { varmap, encoder, decoder, device, k: config.encoder.k.min(config.points) })
-    }
-
-    /// Logits and labels of the samples `picks` of each view.
-    fn forward(&self, views: &[&OccupancyView], picks: &[Vec<usize>]) -> Result<(Tensor, Tensor)> {
-        let (device, k) = (&self.device, self.k);
-        let n = views[0].cloud_len;
-        if views.iter().any(|v| v.cloud_len != n) {
+        zero_vars(&varmap, ".fc_1.weight")?;
+        zero_vars(&varmap, ".fc_1.bias")?;
+        let nets = Occupancy { varmap, encoder, decoder, device, points: config.points, k: config.encoder.k };
+        let z = nets.latents(first)?;
+        let rms = z
+            .sqr()
+            .and_then(|s| s.mean_all())
+            .and_then(|s| s.to_scalar::<f32>())
+            .map_err(candle_err("latent"))?;
+        let rms = (3.0 * rms as f64).sqrt();
+        if !(rms.is_finite() && rms > 0.0) {
             return Err(Error::invalid(
-                "pretraining views",
-                "clouds differ in size; an object was seen too small",
+                "pretraining initialisation",
+                format!("the latent's RMS length is {rms}"),
             ));
         }
-        let edges: Vec<f32> = views.iter().flat_map(|v| v.edges.iter().copied()).collect();
-        let edges =
-            Tensor::from_vec(edges, (views.len(), 3, 3, n * k), device).map_err(candle_err("edges"))?;
+        for (name, var) in named_vars(&nets.varmap).into_iter().filter(|(n, _)| n == "encoder.fc_c.weight") {
+            var.set(&(var.as_tensor() / rms).map_err(candle_err(&name))?).map_err(candle_err(&name))?;
+        }
+        Ok(nets)
+    }
+
+    /// Latents `(clouds, c, 3)`.
+    fn latents(&self, clouds: &[&OccCloud]) -> Result<Tensor> {
+        let (n, k) = (self.points, self.k);
+        let edges: Vec<f32> = clouds.iter().flat_map(|c| c.edges.iter().copied()).collect();
+        let edges = Tensor::from_vec(edges, (clouds.len(), 3, 3, n * k), &self.device)
+            .map_err(candle_err("edges"))?;
+        self.encoder.forward_edges(&edges).map_err(candle_err("encoder"))
+    }
+
+    /// Logits and labels of the queries `picks` of each cloud, for their latents.
+    fn decode(
+        &self,
+        latent: &Tensor,
+        clouds: &[&OccCloud],
+        picks: &[Vec<usize>],
+    ) -> Result<(Tensor, Tensor)> {
         let t = picks[0].len();
         let pts: Vec<f32> =
-            views.iter().zip(picks).flat_map(|(v, p)| p.iter().flat_map(|&i| v.points[i])).collect();
+            clouds.iter().zip(picks).flat_map(|(c, p)| p.iter().flat_map(|&i| c.points[i])).collect();
         let lab: Vec<f32> =
-            views.iter().zip(picks).flat_map(|(v, p)| p.iter().map(|&i| v.inside[i])).collect();
-        let pts = Tensor::from_vec(pts, (views.len(), t, 3), device).map_err(candle_err("points"))?;
-        let lab = Tensor::from_vec(lab, (views.len(), t), device).map_err(candle_err("labels"))?;
-        let latent = self.encoder.forward_edges(&edges).map_err(candle_err("encoder"))?;
-        let logits = self.decoder.forward(&latent, &pts).map_err(candle_err("decoder"))?;
+            clouds.iter().zip(picks).flat_map(|(c, p)| p.iter().map(|&i| c.inside[i])).collect();
+        let pts = Tensor::from_vec(pts, (clouds.len(), t, 3), &self.device).map_err(candle_err("points"))?;
+        let lab = Tensor::from_vec(lab, (clouds.len(), t), &self.device).map_err(candle_err("labels"))?;
+        let logits = self.decoder.forward(latent, &pts).map_err(candle_err("decoder"))?;
         Ok((logits, lab))
     }
 
-    /// `config.steps` Adam steps on random batches of `train`; the mean loss of the last 20.
-    fn fit(
-        &self,
-        config: &PretrainConfig,
-        train: &[OccupancyView],
-        on_step: &mut dyn FnMut(usize, f64),
-    ) -> Result<f64> {
-        let mut adam =
-            Adam::new(named_vars(&self.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
-        let mut rng = crate::geometry::random::stream_rng(config.seed, crate::geometry::random::Stream::Main);
-        let mut recent = Vec::new();
-        for step in 1..=config.steps {
-            let views: Vec<&OccupancyView> =
-                (0..config.batch).map(|_| &train[rng.random_range(0..train.len())]).collect();
-            let picks: Vec<Vec<usize>> = views
-                .iter()
-                .map(|v| (0..config.samples_per_step).map(|_| rng.random_range(0..v.points.len())).collect())
-                .collect();
-            let (logits, lab) = self.forward(&views, &picks)?;
-            let loss = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
-            let value = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
-            if !value.is_finite() {
-                return Err(Error::Diverged {
-                    detail: format!("encoder pretraining at step {step}: the loss is {value}"),
+    /// The IoU rows of `clouds` at `step`: per family and kind of cloud.
+    fn evaluate(&self, clouds: &[OccCloud], step: usize) -> Result<Vec<IouRow>> {
+        let mut rows = Vec::new();
+        let logit_020 = (0.2f64 / 0.8).ln() as f32;
+        for (f, family) in FAMILIES.iter().enumerate() {
+            for fused in [false, true] {
+                let these: Vec<&OccCloud> =
+                    clouds.iter().filter(|c| c.family == f && c.fused == fused).collect();
+                if these.is_empty() {
+                    continue;
+                }
+                let (mut iou5, mut iou2, mut bce, mut positives, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
+                let mut grams: Vec<Vec<f64>> = Vec::new();
+                for c in &these {
+                    let latent = self.latents(&[c])?;
+                    let z: Vec<Vec<f32>> =
+                        latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
+                    grams.push(
+                        z.iter()
+                            .flat_map(|a| {
+                                z.iter().map(move |b| (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) as f64)
+                            })
+                            .collect(),
+                    );
+                    let (mut i5, mut u5, mut i2, mut u2) = (0usize, 0usize, 0usize, 0usize);
+                    for chunk in (0..c.points.len()).collect::<Vec<_>>().chunks(4096) {
+                        let (logits, lab) = self.decode(&latent, &[c], &[chunk.to_vec()])?;
+                        let loss = bce_with_logits(&logits, &lab).and_then(|l| l.to_scalar::<f32>());
+                        bce += loss.map_err(candle_err("evaluation loss"))? as f64 * chunk.len() as f64;
+                        let l: Vec<f32> =
+                            logits.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("logits"))?;
+                        for (&x, &i) in l.iter().zip(chunk) {
+                            let truth = c.inside[i] > 0.5;
+                            positives += f64::from(c.inside[i]);
+                            i5 += usize::from(x > 0.0 && truth);
+                            u5 += usize::from(x > 0.0 || truth);
+                            i2 += usize::from(x > logit_020 && truth);
+                            u2 += usize::from(x > logit_020 || truth);
+                        }
+                        count += chunk.len();
+                    }
+                    let ratio = |i: usize, u: usize| if u == 0 { 1.0 } else { i as f64 / u as f64 };
+                    iou5 += ratio(i5, u5);
+                    iou2 += ratio(i2, u2);
+                }
+                let n = these.len() as f64;
+                let mean: Vec<f64> =
+                    (0..grams[0].len()).map(|j| grams.iter().map(|g| g[j]).sum::<f64>() / n).collect();
+                let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let spread = grams
+                    .iter()
+                    .map(|g| norm(&g.iter().zip(&mean).map(|(a, b)| a - b).collect::<Vec<_>>()))
+                    .sum::<f64>()
+                    / n
+                    / norm(&mean).max(1e-12);
+                rows.push(IouRow {
+                    step,
+                    family: family.to_string(),
+                    views: if fused { "four" } else { "single" }.into(),
+                    clouds: these.len(),
+                    iou_050: iou5 / n,
+                    iou_020: iou2 / n,
+                    bce: bce / count as f64,
+                    base_rate_bce: base_rate_entropy(positives / count as f64),
+                    latent_spread: spread,
                 });
             }
-            let grads = loss.backward().map_err(candle_err("backward"))?;
-            adam.step(&grads)?;
-            recent.push(value);
-            on_step(step, value);
         }
-        let tail = &recent[recent.len().saturating_sub(20)..];
-        Ok(tail.iter().sum::<f64>() / tail.len() as f64)
+        Ok(rows)
+    }
+}
+
+/// A decoded occupancy: the probability at every node of a regular grid (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OccupancyGrid {
+    /// The first node (m).
+    pub lo: Point3<f64>,
+    /// Node spacing (m).
+    pub cell_m: f64,
+    /// Nodes along x, y, z.
+    pub dims: [usize; 3],
+    /// Probability of each node, x fastest, then y, then z.
+    pub p: Vec<f32>,
+}
+
+impl OccupancyGrid {
+    /// The position of node `(i, j, k)`.
+    pub fn node(&self, i: usize, j: usize, k: usize) -> Point3<f64> {
+        self.lo + Vector3::new(i as f64, j as f64, k as f64) * self.cell_m
     }
 
-    /// IoU of predicted (logit > 0) and true occupancy on the uniform samples of each family's
-    /// held-out views.
-    fn test_iou(&self, test: &[(String, Vec<OccupancyView>)]) -> Result<Vec<(String, f64)>> {
-        let mut test_iou: Vec<(String, f64)> = Vec::new();
-        for (family, views) in test {
-            let (mut inter, mut union) = (0usize, 0usize);
-            for v in views {
-                let idx: Vec<usize> = (0..v.points.len()).step_by(2).collect(); // the uniform samples
-                let (logits, lab) = self.forward(&[v], &[idx])?;
-                let l: Vec<f32> =
-                    logits.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("logits"))?;
-                let y: Vec<f32> =
-                    lab.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("labels"))?;
-                for (p, t) in l.iter().zip(&y) {
-                    let (pred, truth) = (*p > 0.0, *t > 0.5);
+    fn index(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.dims[0] * (j + self.dims[1] * k)
+    }
+
+    /// The decoded surface: every node above `threshold` with a 6-neighbour at or below it (or
+    /// on the grid's edge), with its probability.
+    pub fn surface(&self, threshold: f32) -> Vec<(Point3<f64>, f32)> {
+        let [nx, ny, nz] = self.dims;
+        let mut out = Vec::new();
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let p = self.p[self.index(i, j, k)];
+                    if p <= threshold {
+                        continue;
+                    }
+                    let edge = i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+                    let outside_next = edge
+                        || [
+                            self.index(i - 1, j, k),
+                            self.index(i + 1, j, k),
+                            self.index(i, j - 1, k),
+                            self.index(i, j + 1, k),
+                            self.index(i, j, k - 1),
+                            self.index(i, j, k + 1),
+                        ]
+                        .iter()
+                        .any(|&n| self.p[n] <= threshold);
+                    if outside_next {
+                        out.push((self.node(i, j, k), p));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// IoU of the nodes above `threshold` against `inside(node)`.
+    pub fn iou(&self, threshold: f32, inside: impl Fn(&Point3<f64>) -> bool) -> f64 {
+        let [nx, ny, nz] = self.dims;
+        let (mut inter, mut union) = (0usize, 0usize);
+        for k in 0..nz {
+            for j in 0..ny {
+                for i in 0..nx {
+                    let pred = self.p[self.index(i, j, k)] > threshold;
+                    let truth = inside(&self.node(i, j, k));
                     inter += usize::from(pred && truth);
                     union += usize::from(pred || truth);
                 }
             }
-            let iou = if union == 0 { 1.0 } else { inter as f64 / union as f64 };
-            match test_iou.iter_mut().find(|(f, _)| f == family) {
-                Some(e) => e.1 = 0.5 * (e.1 + iou),
-                None => test_iou.push((family.clone(), iou)),
-            }
         }
-        Ok(test_iou)
+        if union == 0 { 1.0 } else { inter as f64 / union as f64 }
     }
 }
 
+/// The occupancy `decoder` reads from `encoder`'s latent of `cloud` (world frame; farthest-point
+/// sampled from its first point to `points` when longer, as every use of the encoder), at the
+/// nodes of a `cell_m` grid over the box `lo..hi` (world frame).
+pub fn decode_grid(
+    encoder: &VnEncoder,
+    decoder: &OccupancyDecoder,
+    points: usize,
+    cloud: &[Point3<f64>],
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+    cell_m: f64,
+) -> Result<OccupancyGrid> {
+    use super::encoder::ShapeEncoder;
+    if !(cell_m.is_finite() && cell_m > 0.0) {
+        return Err(Error::invalid("reconstruction grid", format!("cell {cell_m} m is not positive")));
+    }
+    if cloud.len() < points {
+        return Err(Error::invalid(
+            "point cloud",
+            format!("has {} points, fewer than the {points} the encoder encodes", cloud.len()),
+        ));
+    }
+    let sampled = farthest_point_sample(cloud, points, 0)?;
+    let mean = sampled.iter().map(|p| p.coords).sum::<Vector3<f64>>() / sampled.len() as f64;
+    let centred: Vec<[f32; 3]> = sampled.iter().map(|p| (p.coords - mean).map(|x| x as f32).into()).collect();
+    let latent = encoder.encode(&[centred])?;
+    let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell_m).floor() as usize + 1).max(1));
+    let total = dims[0] * dims[1] * dims[2];
+    crate::io::check_memory(&format!("reconstruction grid of {dims:?} nodes"), total as f64 * 16.0)?;
+    let grid = OccupancyGrid { lo, cell_m, dims, p: Vec::new() };
+    let mut p = Vec::with_capacity(total);
+    let nodes: Vec<[f32; 3]> = (0..total)
+        .map(|n| {
+            let (i, j, k) = (n % dims[0], (n / dims[0]) % dims[1], n / (dims[0] * dims[1]));
+            (grid.node(i, j, k).coords - mean).map(|x| x as f32).into()
+        })
+        .collect();
+    let device = latent.device().clone();
+    for chunk in nodes.chunks(8192) {
+        let pts = Tensor::from_vec(chunk.as_flattened().to_vec(), (1, chunk.len(), 3), &device)
+            .map_err(candle_err("grid points"))?;
+        let logits = decoder.forward(&latent, &pts).map_err(candle_err("decoder"))?;
+        let probs = candle_nn::ops::sigmoid(&logits)
+            .and_then(|t| t.flatten_all())
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(candle_err("occupancy"))?;
+        p.extend(probs);
+    }
+    Ok(OccupancyGrid { p, ..grid })
+}
+
+/// A family member reconstructed by a pretrained encoder and its decoder.
+#[derive(Debug, Clone)]
+pub struct Reconstruction {
+    /// The member's mesh (object frame).
+    pub mesh: TriMesh,
+    /// Its pose (object frame to world).
+    pub object_pose: Pose,
+    /// The cloud the encoder saw (world frame).
+    pub cloud: Vec<Point3<f64>>,
+    /// The decoded occupancy over the object's box, padded by 15 %.
+    pub grid: OccupancyGrid,
+    /// IoU of the grid's nodes against the member's signed distance, at p > 0.5 and p > 0.2.
+    pub iou_050: f64,
+    /// At p > 0.2.
+    pub iou_020: f64,
+}
+
+/// Member `shape` of `family` as the encoder in `dir` was measured on it: its first
+/// pretraining orientation (the view seed of pretraining: a held-out shape gets exactly the
+/// clouds its IoU was measured on), the rig's four views fused (`fused`) or camera 0's alone;
+/// the occupancy decoded on a `cell_m` grid.
+pub fn reconstruct_member(
+    dir: &Path,
+    family: Family,
+    shape: u64,
+    fused: bool,
+    cell_m: f64,
+) -> Result<Reconstruction> {
+    let device = super::default_device()?;
+    let pretrained = PretrainedEncoder::load_on(dir, &device)?;
+    let decoder = PretrainedEncoder::load_decoder(dir, &device)?;
+    let config = pretrained.report.config;
+    let params = family.sample(shape);
+    let mesh = make_mesh(&params, config.cell_m)?;
+    let seed = crate::geometry::random::pretrain_shape_seed(config.seed, shape, family as u64);
+    let views = rig_views(&mesh, config.points, seed, 1, &format!("{family} {shape}"))?;
+    let RigViews { object_pose, clouds } = views.into_iter().next().expect("one orientation");
+    let cloud = clouds.into_iter().find(|(f, _)| *f == fused).expect("a fused and a single view").1;
+    let (lo, hi) = mesh.bounds()?;
+    let pad = (hi - lo) * BOX_PADDING;
+    let corners: Vec<Point3<f64>> = (0..8)
+        .map(|c| {
+            let pick = |a: usize| if c >> a & 1 == 0 { lo[a] - pad[a] } else { hi[a] + pad[a] };
+            object_pose * Point3::new(pick(0), pick(1), pick(2))
+        })
+        .collect();
+    let wlo = corners.iter().fold(Point3::from([f64::INFINITY; 3]), |m, p| m.inf(p));
+    let whi = corners.iter().fold(Point3::from([f64::NEG_INFINITY; 3]), |m, p| m.sup(p));
+    let grid = decode_grid(&pretrained.encoder, &decoder, config.points, &cloud, wlo, whi, cell_m)?;
+    let sdf = params.sdf();
+    let to_object = object_pose.inverse();
+    let inside = |p: &Point3<f64>| {
+        let q = to_object * p;
+        sdf.distance([q.x, q.y, q.z]) < 0.0
+    };
+    let (iou_050, iou_020) = (grid.iou(0.5, inside), grid.iou(0.2, inside));
+    Ok(Reconstruction { mesh, object_pose, cloud, grid, iou_050, iou_020 })
+}
+
+/// The state of a pretraining run at its last evaluation (`pretrain_state.json`, naming its
+/// tensors: the networks and Adam's moments, `pretrain_state_STEP.safetensors`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct PretrainState {
+    config: PretrainConfig,
+    step: usize,
+    tensors: String,
+    losses: Vec<LossRow>,
+    evals: Vec<IouRow>,
+    recent: Vec<f64>,
+    seconds: f64,
+}
+
+const STATE_JSON: &str = "pretrain_state.json";
+
+/// What [`pretrain_encoder`] reports as it goes.
+pub enum PretrainEvent<'a> {
+    /// The clouds are built: training and measured clouds, seconds.
+    Data { train: usize, test: usize, seconds: f64 },
+    /// A step's loss.
+    Step { step: usize, bce: f64 },
+    /// An evaluation.
+    Eval { loss: &'a LossRow, rows: &'a [IouRow] },
+}
+
 /// Pretrains a VN encoder with an occupancy decoder on bottles, bowls and mugs, and writes it
-/// into `dir` as a [`PretrainedEncoder`] (`encoder.safetensors`, then `encoder.json`).
-/// `on_step(step, loss)` reports.
+/// into `dir` as a [`PretrainedEncoder`] (`encoder.safetensors`, then `encoder.json`). A
+/// folder that holds a finished encoder of the same settings is returned as it is; one that
+/// holds a killed run's state of the same settings resumes from it; another run's is an error.
 pub fn pretrain_encoder(
     config: &PretrainConfig,
     dir: impl AsRef<Path>,
-    on_step: &mut dyn FnMut(usize, f64),
+    on_event: &mut dyn FnMut(PretrainEvent),
 ) -> Result<PretrainReport> {
-    let start = std::time::Instant::now();
     config.check()?;
-    let (train_views, test_views) = pretraining_views(config)?;
-    let nets = Occupancy::new(config)?;
-    let final_loss = nets.fit(config, &train_views, on_step)?;
-    let test_iou = nets.test_iou(&test_views)?;
+    let dir = dir.as_ref();
+    if crate::io::artifact::is_present::<PretrainReport>(dir) {
+        let done: PretrainReport = crate::io::artifact::read_manifest(dir)?;
+        if done.config == *config {
+            return Ok(done);
+        }
+        return Err(Error::invalid(
+            format!("encoder folder {}", dir.display()),
+            "holds an encoder pretrained with other settings (remove it or choose another folder)",
+        ));
+    }
+    let state: Option<PretrainState> = match std::fs::read(dir.join(STATE_JSON)) {
+        Ok(bytes) => {
+            let s: PretrainState = serde_json::from_slice(&bytes)
+                .map_err(|e| Error::invalid(format!("{}", dir.join(STATE_JSON).display()), e.to_string()))?;
+            if s.config != *config {
+                return Err(Error::invalid(
+                    format!("encoder folder {}", dir.display()),
+                    "holds a pretraining run of other settings (remove it or choose another folder)",
+                ));
+            }
+            Some(s)
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+        Err(e) => return Err(Error::io(dir.join(STATE_JSON), e)),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+
+    let data_start = std::time::Instant::now();
+    let (train, test) = pretraining_clouds(config)?;
+    let data_seconds = data_start.elapsed().as_secs_f64();
+    on_event(PretrainEvent::Data { train: train.len(), test: test.len(), seconds: data_seconds });
+    let by_family: Vec<Vec<&OccCloud>> =
+        (0..FAMILIES.len()).map(|f| train.iter().filter(|c| c.family == f).collect()).collect();
+    let first: Vec<&OccCloud> = by_family.iter().filter_map(|v| v.first().copied()).collect();
+    let nets = Occupancy::new(config, &first)?;
+    let mut adam =
+        Adam::new(named_vars(&nets.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
+    let mut state = match state {
+        Some(s) => {
+            let path = dir.join(&s.tensors);
+            let tensors = load_tensors(&path, &nets.device)?;
+            for (name, var) in named_vars(&nets.varmap) {
+                let value = tensors
+                    .get(&name)
+                    .ok_or_else(|| Error::invalid(format!("{}", path.display()), format!("has no {name}")))?;
+                var.set(value).map_err(candle_err(&name))?;
+            }
+            adam.load_state(&tensors)?;
+            s
+        }
+        None => PretrainState {
+            config: *config,
+            step: 0,
+            tensors: String::new(),
+            losses: Vec::new(),
+            evals: Vec::new(),
+            recent: Vec::new(),
+            seconds: 0.0,
+        },
+    };
+    let schedule = LrSchedule::Cosine { final_fraction: config.lr_final_fraction };
+    let (mut span_loss, mut span_pos, mut span_n) = (0.0, 0.0, 0usize);
+    let mut began = std::time::Instant::now();
+    for step in state.step + 1..=config.steps {
+        let ramp =
+            if config.warmup_steps > 0 { (step as f64 / config.warmup_steps as f64).min(1.0) } else { 1.0 };
+        let lr = ramp * schedule.rate(config.lr, step as u64, config.steps as u64);
+        adam.params.lr = lr;
+        let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
+        let clouds: Vec<&OccCloud> = (0..config.batch)
+            .map(|i| {
+                let pool = &by_family[i % by_family.len()];
+                pool[rng.random_range(0..pool.len())]
+            })
+            .collect();
+        let picks: Vec<Vec<usize>> = clouds
+            .iter()
+            .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
+            .collect();
+        let latent = nets.latents(&clouds)?;
+        let (logits, lab) = nets.decode(&latent, &clouds, &picks)?;
+        let loss = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
+        let value = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+        if !value.is_finite() {
+            return Err(Error::Diverged {
+                detail: format!("encoder pretraining at step {step}: the loss is {value}"),
+            });
+        }
+        let grads = loss.backward().map_err(candle_err("backward"))?;
+        adam.step_clipped(&grads, config.clip_norm)?;
+        span_loss += value;
+        span_pos += lab.mean_all().and_then(|m| m.to_scalar::<f32>()).map_err(candle_err("labels"))? as f64;
+        span_n += 1;
+        state.recent.push(value);
+        if state.recent.len() > 20 {
+            state.recent.remove(0);
+        }
+        on_event(PretrainEvent::Step { step, bce: value });
+        if step % config.eval_every == 0 || step == config.steps {
+            let row = LossRow {
+                step,
+                bce: span_loss / span_n as f64,
+                base_rate_bce: base_rate_entropy(span_pos / span_n as f64),
+                lr,
+            };
+            (span_loss, span_pos, span_n) = (0.0, 0.0, 0);
+            let rows = nets.evaluate(&test, step)?;
+            on_event(PretrainEvent::Eval { loss: &row, rows: &rows });
+            state.losses.push(row);
+            state.evals.extend(rows);
+            state.step = step;
+            state.seconds += began.elapsed().as_secs_f64();
+            began = std::time::Instant::now();
+            if step < config.steps {
+                // This step's tensors under their own name, then the JSON that names them, then
+                // the previous step's removed: a kill anywhere leaves a JSON and its tensors.
+                let mut tensors = adam.state()?;
+                for (name, var) in named_vars(&nets.varmap) {
+                    tensors.insert(name, var.as_tensor().clone());
+                }
+                let previous =
+                    std::mem::replace(&mut state.tensors, format!("pretrain_state_{step:07}.safetensors"));
+                save_tensors(dir.join(&state.tensors), &tensors)?;
+                let json = serde_json::to_vec_pretty(&state)
+                    .map_err(|e| Error::invalid("pretraining state", e.to_string()))?;
+                crate::io::write_atomic(dir.join(STATE_JSON), &json)?;
+                remove_if_present(&dir.join(previous))?;
+            }
+        }
+    }
+    let last = state.evals.iter().map(|r| r.step).max().unwrap_or(0);
+    let test_iou: Vec<(String, f64)> = state
+        .evals
+        .iter()
+        .filter(|r| r.step == last && r.views == "four")
+        .map(|r| (r.family.clone(), r.iou_050))
+        .collect();
     let mean_test_iou = test_iou.iter().map(|x| x.1).sum::<f64>() / test_iou.len().max(1) as f64;
     let report = PretrainReport {
         config: *config,
-        final_loss,
+        final_loss: state.recent.iter().sum::<f64>() / state.recent.len().max(1) as f64,
+        losses: state.losses,
+        evals: state.evals,
         test_iou,
         mean_test_iou,
-        seconds: start.elapsed().as_secs_f64(),
+        seconds: state.seconds,
+        data_seconds,
         sha256: String::new(),
+        decoder_sha256: String::new(),
     };
-    PretrainedEncoder::save(dir, &nets.varmap, report)
+    let report = PretrainedEncoder::save(dir, &nets.varmap, report)?;
+    remove_if_present(&dir.join(STATE_JSON))?;
+    remove_if_present(&dir.join(&state.tensors))?;
+    Ok(report)
+}
+
+/// Removes a file, if there is one (a folder name, as an empty `tensors`, is left alone).
+fn remove_if_present(path: &Path) -> Result<()> {
+    if !path.is_file() {
+        return Ok(());
+    }
+    std::fs::remove_file(path).map_err(|e| Error::io(path, e))
 }

@@ -3,8 +3,10 @@
 //! here, once. The encoder: a pretrained one when given, else a constant latent of
 //! [`CONSTANT_LATENT_CHANNELS`] (one object only: a constant cannot tell objects apart). The
 //! rotation augmentation: [`AUGMENT_WITH_ENCODER`] with a shape encoder, none with a constant
-//! latent (it cannot turn with the cloud). Each view's cloud: its first [`CLOUD_POINTS`] points
-//! (farthest-point ordered). A new run, or the continuation of the checkpoint in the folder.
+//! latent (it cannot turn with the cloud). Each view's cloud: its first points (farthest-point
+//! ordered), as many as the encoder was pretrained on ([`PretrainedEncoder::points`]), or
+//! [`CLOUD_POINTS`] for the constant latent (whose input is the pose in the cloud's mean frame).
+//! A new run, or the continuation of the checkpoint in the folder.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +25,7 @@ pub const CONSTANT_LATENT_CHANNELS: usize = 256;
 /// The share of samples turned by a random rotation when a shape encoder sees the cloud.
 pub const AUGMENT_WITH_ENCODER: f64 = 0.7;
 
-/// The points of each training view's cloud the encoder sees.
+/// The points of each training view's cloud whose mean frames a constant-latent model's poses.
 pub const CLOUD_POINTS: usize = 1500;
 
 /// How a run treats a checkpoint already in its folder.
@@ -74,16 +76,29 @@ impl TrainingRun {
             return Err(Error::invalid("training run", "has no training set"));
         }
         let device = super::default_device()?;
-        let (encoder, spec): (Box<dyn ShapeEncoder>, EncoderSpec) = match &self.encoder {
+        let (encoder, spec, points): (Box<dyn ShapeEncoder>, EncoderSpec, usize) = match &self.encoder {
             Some(dir) => {
                 let pretrained = PretrainedEncoder::load_on(dir, &device)?;
                 let config = pretrained.encoder.config();
+                let points = pretrained.points();
                 let spec = EncoderSpec::Vn {
                     config,
                     path: dir.display().to_string(),
                     sha256: pretrained.report.sha256,
+                    points,
                 };
-                (Box::new(pretrained.encoder), spec)
+                for (dir, set) in sets {
+                    if let Some(short) = set.views.iter().position(|(_, c)| c.len() < points) {
+                        return Err(Error::invalid(
+                            format!("training set {}", dir.display()),
+                            format!(
+                                "view {short} has {} points, fewer than the {points} the encoder was pretrained on",
+                                set.views[short].1.len()
+                            ),
+                        ));
+                    }
+                }
+                (Box::new(pretrained.encoder), spec, points)
             }
             None => {
                 if sets.len() > 1 {
@@ -99,12 +114,13 @@ impl TrainingRun {
                 (
                     Box::new(ConstantEncoder { channels, device: device.clone() }),
                     EncoderSpec::Constant { channels },
+                    CLOUD_POINTS,
                 )
             }
         };
         let objects = sets
             .iter()
-            .map(|(dir, set)| prepare_object(dir, set, encoder.as_ref(), CLOUD_POINTS))
+            .map(|(dir, set)| prepare_object(dir, set, encoder.as_ref(), points))
             .collect::<Result<Vec<_>>>()?;
         let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();
         let config = self.config();

@@ -64,7 +64,8 @@ pub struct TrainObject {
 }
 
 /// Encodes the views of a loaded training set (at most `points` points each, the cloud's first
-/// ones: they are farthest-point ordered) and splits its samples.
+/// ones: they are farthest-point ordered; [`super::run::TrainingRun`] refuses a set whose views
+/// are shorter than a pretrained encoder's count) and splits its samples.
 pub fn prepare_object(
     dir: &Path,
     set: &TrainingSet,

@@ -124,3 +124,17 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_encoder_experiments_config_is_the_recipe_the_library_defaults_to() {
+    use ngdf::model::occupancy::PretrainConfig;
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/encoder.toml")).unwrap();
+    let config: PretrainConfig = toml::from_str(&text).unwrap();
+    assert_eq!(config, PretrainConfig::default());
+    config.check().unwrap();
+    // A misspelt field is an error, not a silent default.
+    let e =
+        toml::from_str::<PretrainConfig>(&text.replace("eval_every", "eval_evry")).unwrap_err().to_string();
+    assert!(e.contains("eval_evry"), "{e}");
+}

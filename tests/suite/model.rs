@@ -376,7 +376,12 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
     let (a, b) = (&objs[0].views[0].latent, &objs[1].views[0].latent);
     let diff: f32 = a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| (x - y).abs()).sum();
     assert!(diff > 1e-3, "the two objects' latents coincide");
-    let spec = EncoderSpec::Vn { config: enc.config(), path: "in-memory".into(), sha256: "none".into() };
+    let spec = EncoderSpec::Vn {
+        config: enc.config(),
+        path: "in-memory".into(),
+        sha256: "none".into(),
+        points: 100,
+    };
     let mut t = Trainer::new(
         NgdfConfig { layers: 4, hidden: 64, latent_dim: 36 },
         spec,
@@ -429,5 +434,186 @@ fn training_and_level_set_settings_outside_their_domain_are_refused_by_name() {
             .unwrap_err()
             .to_string();
         assert!(e.contains(fragment), "{fragment}: {e}");
+    }
+}
+
+/// Pretraining at a size that runs in seconds: one training and one held-out shape per family,
+/// one orientation, 64-point clouds, four steps with an evaluation every two.
+fn tiny_pretraining() -> ngdf::model::occupancy::PretrainConfig {
+    ngdf::model::occupancy::PretrainConfig {
+        train_shapes: 1,
+        test_shapes: 1,
+        view_groups: 1,
+        points: 64,
+        queries: 300,
+        eval_points: 300,
+        samples_per_step: 64,
+        batch: 3,
+        steps: 4,
+        warmup_steps: 1,
+        eval_every: 2,
+        decoder_hidden: 16,
+        decoder_blocks: 1,
+        encoder: VnEncoderConfig { k: 8, hidden: 16, latent: 12, blocks: 2 },
+        ..Default::default()
+    }
+}
+
+#[test]
+fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_same_encoder() {
+    use ngdf::model::occupancy::{PretrainEvent, pretrain_encoder};
+    let root = std::env::temp_dir().join(format!("ngdf-pretrain-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let config = tiny_pretraining();
+    let whole = pretrain_encoder(&config, root.join("whole"), &mut |_| {}).unwrap();
+    // Two evaluations, each: three families x (single views, the fused view).
+    assert_eq!(whole.losses.len(), 2);
+    assert_eq!(whole.evals.len(), 12, "{:?}", whole.evals);
+    for r in &whole.evals {
+        assert_eq!(r.clouds, if r.views == "four" { 1 } else { 4 }, "{r:?}");
+        assert!((0.0..=1.0).contains(&r.iou_050) && (0.0..=1.0).contains(&r.iou_020), "{r:?}");
+        // Box-uniform points: some inside, most outside.
+        assert!(r.base_rate_bce > 0.05 && r.base_rate_bce <= std::f64::consts::LN_2, "{r:?}");
+        assert!(r.bce.is_finite() && r.latent_spread.is_finite(), "{r:?}");
+    }
+    for l in &whole.losses {
+        assert!(l.bce.is_finite() && l.base_rate_bce > 0.1, "{l:?}");
+    }
+    assert_eq!(whole.test_iou.len(), 3);
+    let names: Vec<String> = std::fs::read_dir(root.join("whole"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.starts_with("pretrain_state")), "state left behind: {names:?}");
+    // A finished folder of the same settings is the answer; another's is refused.
+    assert_eq!(pretrain_encoder(&config, root.join("whole"), &mut |_| panic!("recomputed")).unwrap(), whole);
+    let other = ngdf::model::occupancy::PretrainConfig { seed: 1, ..config };
+    let e = pretrain_encoder(&other, root.join("whole"), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("other settings"), "{e}");
+
+    // Killed after its first evaluation's state was written (step 3), then run again.
+    let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        pretrain_encoder(&config, root.join("killed"), &mut |event| {
+            if let PretrainEvent::Step { step: 3, .. } = event {
+                panic!("killed at step 3");
+            }
+        })
+    }));
+    assert!(killed.is_err());
+    assert!(root.join("killed/pretrain_state.json").is_file());
+    assert!(!root.join("killed/encoder.json").exists());
+    let mut steps = Vec::new();
+    let resumed = pretrain_encoder(&config, root.join("killed"), &mut |event| {
+        if let PretrainEvent::Step { step, .. } = event {
+            steps.push(step);
+        }
+    })
+    .unwrap();
+    assert_eq!(steps, vec![3, 4], "the resumed run starts after the saved evaluation");
+    assert_eq!(resumed.sha256, whole.sha256, "the resumed encoder differs from the uninterrupted one");
+    assert_eq!(resumed.evals, whole.evals);
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another() {
+    use ngdf::model::occupancy::{PretrainReport, pretrain_encoder};
+    use ngdf::model::run::{Start, TrainingRun};
+    let root = std::env::temp_dir().join(format!("ngdf-points-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let enc_dir = root.join("encoder");
+    let report = pretrain_encoder(&tiny_pretraining(), &enc_dir, &mut |_| {}).unwrap();
+    assert_eq!(report.config.points, 64);
+    let set_dir = tiny_set(&root);
+    let set = TrainingSet::load(&set_dir).unwrap();
+    let run = TrainingRun { encoder: Some(enc_dir.clone()), layers: 4, hidden: 64, config: config(1) };
+    let prepared = run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
+    prepared.train(&root.join("model"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    let model = FieldModel::load(root.join("model")).unwrap();
+    match &model.checkpoint.encoder {
+        EncoderSpec::Vn { points, .. } => assert_eq!(*points, 64),
+        other => panic!("{other:?}"),
+    }
+    // A cloud of more points is sampled down to 64 (its first point first); one of fewer is refused.
+    let big: Vec<Point3<f64>> =
+        cloud(200, 3).iter().map(|p| Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    model.for_cloud(&big).unwrap();
+    let e = model.for_cloud(&big[..30]).err().unwrap().to_string();
+    assert!(e.contains("30 points") && e.contains("64"), "{e}");
+    // An encoder whose manifest says another count is refused by the model trained at 64 ...
+    let mut changed: PretrainReport = ngdf::io::artifact::read_manifest(&enc_dir).unwrap();
+    changed.config.points = 128;
+    ngdf::io::artifact::write_manifest(&enc_dir, &changed).unwrap();
+    let e = FieldModel::load(root.join("model")).unwrap_err().to_string();
+    assert!(e.contains("128") && e.contains("64"), "{e}");
+    // ... and by a training run on 100-point views.
+    let e = run.prepare(&[(&set_dir, &set)], &root.join("model2"), Start::New).err().unwrap().to_string();
+    assert!(e.contains("100 points") && e.contains("128"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn the_pretrained_encoders_latents_tell_two_held_out_bottles_apart_better_than_two_views_of_one() {
+    use ngdf::model::occupancy::rig_views;
+    use ngdf::model::pretrained::PretrainedEncoder;
+    use ngdf::objects::{DEFAULT_CELL_M, Family, make_mesh};
+    // The committed encoder (experiments/results/encoder.md); bottles 60, 62 and 63 are among its
+    // held-out shapes (pretraining trains on seeds 0-59). 62 is 4 cm taller than 60, 63 is 6 cm
+    // shorter and 1 cm slimmer than 62; bottles of nearly one size (60 and 61: 3 mm in height,
+    // 7 mm in radius) are not told apart better than two views of one (ratio 1.07).
+    let enc =
+        PretrainedEncoder::load(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/results/encoder")).unwrap();
+    assert!(enc.report.config.train_shapes <= 60);
+    let n = enc.points();
+    // The same architecture untrained: how far apart latents are before pretraining.
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
+    let untrained = VnEncoder::new(enc.encoder.config(), vb.pp("encoder")).unwrap();
+    ngdf::model::init::seeded_init_kaiming(&varmap, "encoder.", 0).unwrap();
+    // Each of four orientations' fused rig view, as its invariant Gram matrix Z Z^T (the latent
+    // turns with the cloud; this does not).
+    let grams = |encoder: &VnEncoder, seed: u64| -> Vec<Vec<f64>> {
+        let mesh = make_mesh(&Family::Bottle.sample(seed), DEFAULT_CELL_M).unwrap();
+        rig_views(&mesh, n, 7, 4, "bottle")
+            .unwrap()
+            .iter()
+            .map(|v| {
+                let cloud = &v.clouds.iter().find(|(fused, _)| *fused).unwrap().1;
+                let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
+                let c: Vec<[f32; 3]> =
+                    cloud.iter().map(|p| (p.coords - mean).map(|x| x as f32).into()).collect();
+                let z = encoder.encode(&[c]).unwrap().squeeze(0).unwrap().to_vec2::<f32>().unwrap();
+                z.iter()
+                    .flat_map(|a| z.iter().map(move |b| (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) as f64))
+                    .collect()
+            })
+            .collect()
+    };
+    let dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // Mean latent distance between the two bottles' views over that within one bottle's views.
+    let ratio = |encoder: &VnEncoder, s: u64, t: u64| {
+        let (a, b) = (grams(encoder, s), grams(encoder, t));
+        let mut within = Vec::new();
+        for g in [&a, &b] {
+            for i in 0..g.len() {
+                for j in i + 1..g.len() {
+                    within.push(dist(&g[i], &g[j]));
+                }
+            }
+        }
+        let between: Vec<f64> = a.iter().flat_map(|x| b.iter().map(|y| dist(x, y))).collect();
+        mean(&between) / mean(&within)
+    };
+    for (s, t) in [(60, 62), (62, 63)] {
+        let (trained, before) = (ratio(&enc.encoder, s, t), ratio(&untrained, s, t));
+        eprintln!(
+            "bottles {s} and {t}: between / within latent distance {trained:.2} (untrained {before:.2})"
+        );
+        assert!(trained > 1.25, "bottles {s} and {t}: ratio {trained:.2}");
+        assert!(
+            trained > before + 0.1,
+            "bottles {s} and {t}: pretraining did not separate them ({trained:.2} against {before:.2})"
+        );
     }
 }

@@ -1,5 +1,5 @@
-//! The notebooks' code, compiled and run: the cells of notebooks/pipeline.ipynb and
-//! notebooks/planning.ipynb (extracted by build.rs) must keep working against the library.
+//! The notebooks' code, compiled and run: the cells of notebooks/pipeline.ipynb,
+//! notebooks/planning.ipynb and notebooks/shape_conditioning.ipynb (extracted by build.rs) must keep working against the library.
 
 #[test]
 fn pipeline_notebook_cells_compile_and_run() {
@@ -9,4 +9,9 @@ fn pipeline_notebook_cells_compile_and_run() {
 #[test]
 fn planning_notebook_cells_compile_and_run() {
     include!(concat!(env!("OUT_DIR"), "/notebook_planning.rs"));
+}
+
+#[test]
+fn shape_conditioning_notebook_cells_compile_and_run() {
+    include!(concat!(env!("OUT_DIR"), "/notebook_shape_conditioning.rs"));
 }

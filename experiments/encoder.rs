@@ -1,0 +1,158 @@
+//! Shape-encoder pretraining as ENCODER.md lays it out: gate 0 first (fit three clouds, one per
+//! family, for 1500 steps; a recipe that cannot overfit them has a bug, and the full run is not
+//! started), then the full run of the config, with the held-out IoU per family for single views
+//! and fused views at every evaluation, next to the entropy of the base rate. Writes
+//! experiments/results/encoder.md and copies the encoder (encoder.safetensors, its occupancy
+//! decoder decoder.safetensors, encoder.json)
+//! to experiments/results/encoder/, where the tests and the shape-conditioned fields read it.
+//!
+//! `cargo run --release --bin encoder -- experiments/encoder.toml` (runs in runs/encoder_gate0
+//! and runs/encoder; a killed run resumes from its last evaluation).
+
+ngdf::use_mimalloc!();
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use ngdf::model::occupancy::{PretrainConfig, PretrainEvent, PretrainReport, pretrain_encoder};
+
+/// Gate 0 passes when every family's training clouds reach this IoU (p > 0.5).
+const GATE0_IOU: f64 = 0.7;
+
+fn run(config: &PretrainConfig, dir: &Path, what: &str) -> anyhow::Result<PretrainReport> {
+    let began = std::time::Instant::now();
+    let report = pretrain_encoder(config, dir, &mut |event| match event {
+        PretrainEvent::Data { train, test, seconds } => {
+            eprintln!("{what}: {train} training clouds, {test} measured clouds, built in {seconds:.0} s")
+        }
+        PretrainEvent::Step { step, bce } => {
+            if step % 100 == 0 {
+                eprintln!("{what}: step {step}, BCE {bce:.4} ({:.0} s)", began.elapsed().as_secs_f64());
+            }
+        }
+        PretrainEvent::Eval { loss, rows } => {
+            eprintln!(
+                "{what}: step {}: training BCE {:.4} (base rate {:.4})",
+                loss.step, loss.bce, loss.base_rate_bce
+            );
+            for r in rows {
+                eprintln!(
+                    "  {} {}: IoU {:.3} / {:.3} (p > 0.5 / 0.2), BCE {:.4} (base {:.4}), spread {:.3}",
+                    r.family, r.views, r.iou_050, r.iou_020, r.bce, r.base_rate_bce, r.latent_spread
+                );
+            }
+        }
+    })
+    .with_context(|| format!("{what} in {}", dir.display()))?;
+    Ok(report)
+}
+
+/// The markdown of a run's evaluations.
+fn table(report: &PretrainReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| step | training BCE | its base rate | family | views | clouds | IoU p>0.5 | IoU p>0.2 | BCE | base rate | latent spread |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &report.evals {
+        let l = report.losses.iter().find(|l| l.step == r.step);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} |",
+            r.step,
+            l.map_or("".into(), |l| format!("{:.4}", l.bce)),
+            l.map_or("".into(), |l| format!("{:.4}", l.base_rate_bce)),
+            r.family,
+            r.views,
+            r.clouds,
+            r.iou_050,
+            r.iou_020,
+            r.bce,
+            r.base_rate_bce,
+            r.latent_spread
+        );
+    }
+    s
+}
+
+fn main() -> anyhow::Result<()> {
+    let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "experiments/encoder.toml".into()));
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let config: PretrainConfig =
+        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    config.check().with_context(|| format!("checking {}", path.display()))?;
+    let threads = rayon::current_num_threads();
+
+    let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..config };
+    let g = run(&gate, Path::new("runs/encoder_gate0"), "gate 0")?;
+    let last = g.evals.iter().map(|r| r.step).max().unwrap_or(0);
+    let failed: Vec<String> = g
+        .evals
+        .iter()
+        .filter(|r| r.step == last && r.iou_050 < GATE0_IOU)
+        .map(|r| format!("{} {:.3}", r.family, r.iou_050))
+        .collect();
+    let mut md = String::new();
+    let _ = writeln!(md, "# Shape-encoder pretraining\n");
+    let _ = writeln!(
+        md,
+        "`cargo run --release --bin encoder -- {}` on {} ({threads} threads). IoU: mean over clouds of the \
+         IoU of predicted and true occupancy on points uniform in the shape's bounding box padded by 15 %, at \
+         p > 0.5 and p > 0.2; BCE beside the entropy of always answering the points' base rate (a decoder \
+         that ignores the shape reaches it); latent spread: how much the clouds' invariant Gram matrices \
+         Z Z^T differ (0: one latent for every shape).\n",
+        path.display(),
+        ngdf::io::cpu_model()
+    );
+    let _ = writeln!(
+        md,
+        "## Gate 0: three clouds overfitted\n\nShape 0 of each family, its four views fused, {} steps \
+         ({:.0} s, {:.2} s a step); measured on the same clouds. Pass: IoU p>0.5 >= {GATE0_IOU} for every family.\n",
+        gate.steps,
+        g.seconds,
+        g.seconds / gate.steps as f64
+    );
+    md.push_str(&table(&g));
+    if !failed.is_empty() {
+        md.push_str(&format!("\n**Gate 0 failed** ({}): the full run was not started.\n", failed.join(", ")));
+        std::fs::write("experiments/results/encoder.md", &md)?;
+        anyhow::bail!("gate 0 failed: {}", failed.join(", "));
+    }
+    let full = run(&config, Path::new("runs/encoder"), "pretraining")?;
+    let _ = writeln!(
+        md,
+        "\n## The full run\n\n{} training shapes and {} held-out shapes per family, {} orientations each \
+         ({} views fused and single), {} points a cloud; {} steps of {} clouds x {} queries in {:.0} s \
+         ({:.2} s a step), the clouds built in {:.0} s. Held-out shapes, their first orientation.\n",
+        config.train_shapes,
+        config.test_shapes,
+        config.view_groups,
+        4,
+        config.points,
+        config.steps,
+        config.batch,
+        config.samples_per_step,
+        full.seconds,
+        full.seconds / config.steps as f64,
+        full.data_seconds
+    );
+    md.push_str(&table(&full));
+    let _ = writeln!(
+        md,
+        "\nFinal held-out IoU (p > 0.5, four views): {} (mean {:.3}). Goal (issue 17): >= 0.80 for bottles, \
+         >= 0.65 for bowls and mugs.",
+        full.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
+        full.mean_test_iou
+    );
+    let out = Path::new("experiments/results/encoder");
+    std::fs::create_dir_all(out)?;
+    for f in ["encoder.safetensors", "decoder.safetensors", "encoder.json"] {
+        std::fs::copy(Path::new("runs/encoder").join(f), out.join(f))
+            .with_context(|| format!("copying {f}"))?;
+    }
+    std::fs::write("experiments/results/encoder.md", &md)?;
+    println!("{md}");
+    Ok(())
+}

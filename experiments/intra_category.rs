@@ -1,0 +1,347 @@
+//! The paper's intra-category result and one step beyond it: an NGDF over several objects of a
+//! family, conditioned on the frozen pretrained encoder's latents (rotation augmentation and
+//! random training views), evaluated on objects it never saw (nor did the encoder: held-out
+//! seeds), by the level set (as Table I: clean and raw success over the held-out objects' views)
+//! and by reach-and-grasp planning (as Table II: the NGDF method, seeded orientations, the
+//! object's cloud from the planning rig); then one field over every family's training objects,
+//! evaluated on the same held-out objects. A field's level set on one of its own training
+//! objects is reported beside, to tell a field that did not learn from one that does not
+//! generalise.
+//!
+//! `cargo run --release --bin intra_category -- experiments/intra_category.toml`. Budgets,
+//! training sets and the level set come from Table I's config (its object seeds are replaced by
+//! this config's); artifacts are cached under its cache folder. Results: the config's `out`
+//! (results.csv, intra_category.md, and intra_category.rrd: each field's level-set paths on each
+//! held-out object, its first view).
+
+ngdf::use_mimalloc!();
+
+#[allow(dead_code)]
+mod table1_setup;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use ngdf::dataset::TrainingSet;
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
+use ngdf::eval::{Rate, evaluate_level_set};
+use ngdf::grasps::Positives;
+use ngdf::model::field::FieldModel;
+use ngdf::model::run::TrainingRun;
+use ngdf::objects::Family;
+use ngdf::objects::asset::ObjectAsset;
+use ngdf::pipeline;
+use serde::Deserialize;
+
+/// The experiment's parameters.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Config {
+    /// Table I's config: the candidates, training sets, network, training budget per sample and
+    /// level set.
+    table1: PathBuf,
+    /// The pretrained encoder's folder.
+    encoder: PathBuf,
+    /// Results folder.
+    out: PathBuf,
+    /// The families, each with its own field.
+    families: Vec<Family>,
+    /// The training objects of each family (these seeds).
+    train_objects: Vec<u64>,
+    /// The held-out objects of each family (seeds the encoder was not pretrained on either).
+    held_out: Vec<u64>,
+    /// Epochs and samples per epoch of each field (Table I's batch, rate and schedule).
+    epochs: usize,
+    epoch_samples: usize,
+    /// Which positives the fields learn.
+    positives: Positives,
+    /// Level set: the first this many views of each evaluated object's training set, Table
+    /// I's `eval_queries` queries in each.
+    eval_views: usize,
+    /// Also one field over every family's training objects.
+    all_families: bool,
+    /// Reach-and-grasp trials (the NGDF method).
+    reach: ReachOptions,
+}
+
+/// One field on one object.
+struct Row {
+    field: String,
+    object: String,
+    held_out: bool,
+    levelset_clean: Rate,
+    levelset_raw: Rate,
+    reach_clean: Option<Rate>,
+    reach_raw: Option<Rate>,
+}
+
+/// The object's asset and training set (Table I's spec), built or read from the cache.
+fn object_set(
+    t1: &table1_setup::Config,
+    family: Family,
+    seed: u64,
+    positives: Positives,
+) -> anyhow::Result<(ObjectAsset, TrainingSet, PathBuf)> {
+    let (asset, _) = pipeline::object(&t1.cache, family, seed)?;
+    let (table, _) = pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
+    let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &t1.spec(positives), &mut |_, _| {})?;
+    Ok((asset, set, dir))
+}
+
+/// Clean and raw success of the level set over the first `views` views of `set`; view 0's paths
+/// recorded under `root` when given.
+fn level_set(
+    model: &FieldModel,
+    t1: &table1_setup::Config,
+    asset: &ObjectAsset,
+    set: &TrainingSet,
+    views: usize,
+    record: Option<(&ngdf::log::Recording, &str)>,
+) -> anyhow::Result<(Rate, Rate)> {
+    let (mut clean, mut raw, mut n) = (0, 0, 0);
+    for view in 0..views.min(set.views.len()) {
+        let (report, paths, object_pose) =
+            evaluate_level_set(model, set, asset, t1.eval_queries, view, &t1.levelset_options())?;
+        if let (0, Some((rec, root))) = (view, record) {
+            let scene = ngdf::log::levelset::LevelSetScene {
+                results: Some(&report.queries),
+                summary: Some(report.markdown()),
+                ..ngdf::log::levelset::LevelSetScene::new(
+                    &asset.mesh,
+                    object_pose,
+                    &set.views[view].1,
+                    &paths,
+                )
+            };
+            ngdf::log::levelset::log_run(rec.stream(), root, &scene)?;
+        }
+        clean += report.clean_success.successes;
+        raw += report.success.successes;
+        n += report.success.n;
+    }
+    Ok((Rate::new(clean, n), Rate::new(raw, n)))
+}
+
+/// Clean and raw success of the NGDF method over the configured orientations.
+fn reach(model: &FieldModel, asset: &ObjectAsset, options: ReachOptions) -> anyhow::Result<(Rate, Rate)> {
+    let view = FieldView::of(model, None)?;
+    let world = ReachWorld::new(asset, options)?;
+    let (mut clean, mut raw) = (0, 0);
+    for k in 0..options.orientations {
+        let (trial, _) = world.trial(Method::Ngdf, k, Some(&view), &[])?;
+        clean += trial.clean_success() as usize;
+        raw += trial.success as usize;
+    }
+    Ok((Rate::new(clean, options.orientations), Rate::new(raw, options.orientations)))
+}
+
+fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
+    let path = std::env::args().nth(1).context("usage: intra_category CONFIG.toml")?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
+    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
+    let t1_text = std::fs::read_to_string(&config.table1)
+        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
+    let t1: table1_setup::Config =
+        toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
+    t1.check().with_context(|| format!("config {}", config.table1.display()))?;
+    config.reach.check().with_context(|| format!("config {path}: reach"))?;
+    if config.families.is_empty() || config.train_objects.is_empty() || config.held_out.is_empty() {
+        anyhow::bail!("config {path}: families, train_objects and held_out must each list at least one");
+    }
+    if let Some(s) = config.held_out.iter().find(|s| config.train_objects.contains(s)) {
+        anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
+    }
+    let encoder: ngdf::model::pretrained::PretrainReport = ngdf::io::artifact::read_manifest(&config.encoder)
+        .with_context(|| format!("the encoder {}", config.encoder.display()))?;
+    if let Some(s) = config.held_out.iter().find(|&&s| (s as usize) < encoder.config.train_shapes) {
+        anyhow::bail!(
+            "config {path}: held-out seed {s} is one of the encoder's {} pretraining shapes",
+            encoder.config.train_shapes
+        );
+    }
+    let train =
+        table1_setup::Config { epochs: config.epochs, epoch_samples: config.epoch_samples, ..t1.clone() }
+            .train_config(t1.train_seeds()[0]);
+    train.check()?;
+    let start = std::time::Instant::now();
+
+    // Every object's training set.
+    let mut train_sets: Vec<(Family, ObjectAsset, TrainingSet, PathBuf)> = Vec::new();
+    let mut held_sets: Vec<(Family, ObjectAsset, TrainingSet, PathBuf)> = Vec::new();
+    for &family in &config.families {
+        for (seeds, into) in [(&config.train_objects, &mut train_sets), (&config.held_out, &mut held_sets)] {
+            for &seed in seeds {
+                let began = std::time::Instant::now();
+                let (asset, set, dir) = object_set(&t1, family, seed, config.positives)?;
+                eprintln!(
+                    "{}: training set ready ({:.0} s)",
+                    asset.manifest.name,
+                    began.elapsed().as_secs_f64()
+                );
+                into.push((family, asset, set, dir));
+            }
+        }
+    }
+    // The fields: one per family, and one over all.
+    let mut fields: Vec<(String, Vec<Family>)> =
+        config.families.iter().map(|f| (format!("{f}s"), vec![*f])).collect();
+    if config.all_families && config.families.len() > 1 {
+        fields.push(("all families".into(), config.families.clone()));
+    }
+    let mut rows = Vec::new();
+    let rec = ngdf::log::Recording::create(
+        config.out.join("intra_category.rrd"),
+        "ngdf-intra-category",
+        "shape-conditioned fields on held-out objects: level sets",
+        &[("config", path.clone()), ("command", "intra_category".into())],
+    )?;
+    let mut roots = Vec::new();
+    for (name, families) in &fields {
+        let began = std::time::Instant::now();
+        let sets: Vec<(&Path, &TrainingSet)> = train_sets
+            .iter()
+            .filter(|(f, ..)| families.contains(f))
+            .map(|(_, _, set, dir)| (dir.as_path(), set))
+            .collect();
+        let slug = name.replace(' ', "_");
+        let run = TrainingRun {
+            encoder: Some(config.encoder.clone()),
+            layers: t1.layers,
+            hidden: t1.hidden,
+            config: train,
+        };
+        let model_dir =
+            pipeline::shape_model(&t1.cache, &format!("shape_{slug}"), &sets, &run, &mut |_, _| {})?;
+        eprintln!(
+            "field {name}: {} objects, trained or read in {:.0} s",
+            sets.len(),
+            began.elapsed().as_secs_f64()
+        );
+        let model = FieldModel::load(&model_dir)?;
+        // One of its training objects (the first of each family), then the held-out ones.
+        let own = train_sets.iter().filter(|(f, ..)| families.contains(f)).fold(
+            Vec::new(),
+            |mut v: Vec<&(Family, ObjectAsset, TrainingSet, PathBuf)>, o| {
+                if !v.iter().any(|w| w.0 == o.0) {
+                    v.push(o);
+                }
+                v
+            },
+        );
+        for (held_out, objects) in
+            [(false, own), (true, held_sets.iter().filter(|(f, ..)| families.contains(f)).collect())]
+        {
+            for (_, asset, set, _) in objects {
+                let began = std::time::Instant::now();
+                let root = format!("{}/{}_{}", ngdf::log::paths::WORLD, slug, asset.manifest.name);
+                let record = held_out.then_some((&rec, root.as_str()));
+                let (levelset_clean, levelset_raw) =
+                    level_set(&model, &t1, asset, set, config.eval_views, record)?;
+                if held_out {
+                    roots.push(root.clone());
+                }
+                let (reach_clean, reach_raw) = if held_out {
+                    let (c, r) = reach(&model, asset, config.reach)?;
+                    (Some(c), Some(r))
+                } else {
+                    (None, None)
+                };
+                eprintln!(
+                    "field {name} on {}{}: level set clean {levelset_clean}{} ({:.0} s)",
+                    asset.manifest.name,
+                    if held_out { " (held out)" } else { " (trained on)" },
+                    reach_clean.map_or(String::new(), |r| format!(", reach clean {r}")),
+                    began.elapsed().as_secs_f64()
+                );
+                rows.push(Row {
+                    field: name.clone(),
+                    object: asset.manifest.name.clone(),
+                    held_out,
+                    levelset_clean,
+                    levelset_raw,
+                    reach_clean,
+                    reach_raw,
+                });
+            }
+        }
+    }
+
+    rec.finish(ngdf::log::levelset::blueprint(&roots))?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Shape-conditioned fields: intra-category and all families\n");
+    let _ = writeln!(
+        md,
+        "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}) over the training \
+         objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
+         experiments/results/encoder.md), 70 % of samples turned by a random rotation, {} epochs of {} samples. \
+         Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
+         Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
+         Reach and grasp: the NGDF method, {} orientations (the paper's intra-category result: 0.63).\n",
+        t1.layers,
+        t1.hidden,
+        match config.positives {
+            Positives::Filtered => "filtered",
+            Positives::All => "all",
+        },
+        config.encoder.display(),
+        config.epochs,
+        config.epoch_samples,
+        config.train_objects,
+        config.held_out,
+        encoder.config.train_shapes.saturating_sub(1),
+        config.eval_views,
+        t1.eval_queries,
+        config.reach.orientations
+    );
+    let _ = writeln!(
+        md,
+        "| field | object | | level set: clean success (95% CI) | raw | reach and grasp: clean success (95% CI) | raw |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let mut csv = String::from(
+        "field,object,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw,reach_n,reach_clean,reach_clean_lo,reach_clean_hi,reach_raw\n",
+    );
+    for r in &rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} | {} | {} |",
+            r.field,
+            r.object,
+            if r.held_out { "held out" } else { "trained on" },
+            r.levelset_clean,
+            r.levelset_raw.rate,
+            r.reach_clean.map_or("".into(), |c| c.to_string()),
+            r.reach_raw.map_or("".into(), |c| format!("{:.2}", c.rate)),
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.field,
+            r.object,
+            r.held_out,
+            r.levelset_clean.n,
+            r.levelset_clean.rate,
+            r.levelset_clean.lo,
+            r.levelset_clean.hi,
+            r.levelset_raw.rate,
+            r.reach_clean.map_or(0, |c| c.n),
+            r.reach_clean.map_or(f64::NAN, |c| c.rate),
+            r.reach_clean.map_or(f64::NAN, |c| c.lo),
+            r.reach_clean.map_or(f64::NAN, |c| c.hi),
+            r.reach_raw.map_or(f64::NAN, |c| c.rate),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n{:.0} s wall on this machine ({}).",
+        start.elapsed().as_secs_f64(),
+        ngdf::io::cpu_model()
+    );
+    std::fs::create_dir_all(&config.out)?;
+    ngdf::io::write_atomic(config.out.join("results.csv"), csv.as_bytes())?;
+    ngdf::io::write_atomic(config.out.join("intra_category.md"), md.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
