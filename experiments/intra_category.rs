@@ -51,9 +51,13 @@ struct Config {
     train_objects: Vec<u64>,
     /// The held-out objects of each family (seeds the encoder was not pretrained on either).
     held_out: Vec<u64>,
-    /// Epochs and samples per epoch of each field (Table I's batch, rate and schedule).
+    /// Epochs and samples per epoch of each field (Table I's batch and schedule).
     epochs: usize,
     epoch_samples: usize,
+    /// The fields' peak learning rate and warm-up steps (Table I's 1e-3 after 500 steps made a
+    /// field over seven bottles collapse to one output in its first epoch).
+    lr: f64,
+    warmup_steps: u64,
     /// Which positives the fields learn.
     positives: Positives,
     /// Level set: the first this many views of each evaluated object's training set, Table
@@ -161,9 +165,14 @@ fn main() -> anyhow::Result<()> {
             encoder.config.train_shapes
         );
     }
-    let train =
-        table1_setup::Config { epochs: config.epochs, epoch_samples: config.epoch_samples, ..t1.clone() }
-            .train_config(t1.train_seeds()[0]);
+    let train = table1_setup::Config {
+        epochs: config.epochs,
+        epoch_samples: config.epoch_samples,
+        lr: config.lr,
+        warmup_steps: config.warmup_steps,
+        ..t1.clone()
+    }
+    .train_config(t1.train_seeds()[0]);
     train.check()?;
     let start = std::time::Instant::now();
 
@@ -275,7 +284,8 @@ fn main() -> anyhow::Result<()> {
         md,
         "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}) over the training \
          objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
-         experiments/results/encoder.md), 70 % of samples turned by a random rotation, {} epochs of {} samples. \
+         experiments/results/encoder.md), 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
+         (decayed by half a cosine as Table I's). \
          Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
          Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
          Reach and grasp: the NGDF method, {} orientations (the paper's intra-category result: 0.63).\n",
@@ -288,6 +298,8 @@ fn main() -> anyhow::Result<()> {
         config.encoder.display(),
         config.epochs,
         config.epoch_samples,
+        config.lr,
+        config.warmup_steps,
         config.train_objects,
         config.held_out,
         encoder.config.train_shapes.saturating_sub(1),

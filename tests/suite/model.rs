@@ -617,3 +617,34 @@ fn the_pretrained_encoders_latents_tell_two_held_out_bottles_apart_better_than_t
         );
     }
 }
+
+#[test]
+fn the_committed_encoder_reconstructs_a_held_out_bottle_and_the_recording_holds_it() {
+    use ngdf::model::occupancy::reconstruct_member;
+    use ngdf::objects::Family;
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/results/encoder"));
+    // Held-out bottle 60 from the rig's four views, decoded on a 5 mm grid.
+    let r = reconstruct_member(dir, Family::Bottle, 60, true, 0.005).unwrap();
+    eprintln!("bottle 60: grid IoU {:.3} (p > 0.5), {:.3} (p > 0.2)", r.iou_050, r.iou_020);
+    assert!(r.iou_050 > 0.5 && r.iou_020 > 0.5, "{} {}", r.iou_050, r.iou_020);
+    let surface = r.grid.surface(0.5);
+    assert!(!surface.is_empty() && surface.iter().all(|(_, p)| *p > 0.5));
+    // Every decoded surface node lies within a few cells of the true surface's box.
+    let (lo, hi) = r.mesh.bounds().unwrap();
+    let to_object = r.object_pose.inverse();
+    let near = surface
+        .iter()
+        .filter(|(p, _)| {
+            let q = to_object * p;
+            (0..3).all(|a| q[a] > lo[a] - 0.02 && q[a] < hi[a] + 0.02)
+        })
+        .count();
+    assert!(
+        near as f64 > 0.95 * surface.len() as f64,
+        "{near} of {} surface nodes near the bottle",
+        surface.len()
+    );
+    // A bad grid is refused by name.
+    let e = reconstruct_member(dir, Family::Bottle, 60, true, 0.0).unwrap_err().to_string();
+    assert!(e.contains("grid"), "{e}");
+}
