@@ -12,9 +12,8 @@ use serde::{Deserialize, Serialize};
 use super::hand::HandCollider;
 use crate::geometry::Pose;
 use crate::geometry::random::{uniform_in_ball, uniform_rotation};
-use crate::objects::TriMesh;
 use crate::objects::asset::ObjectAsset;
-use crate::objects::mesh::parry_vector;
+use crate::objects::mesh::{SurfaceSampler, parry_vector};
 use crate::robot::panda::TCP_OFFSET_M;
 use crate::{Error, Result};
 
@@ -140,44 +139,6 @@ impl CandidateOptions {
             }
         }
         Ok(())
-    }
-}
-
-/// Area-weighted triangle picker.
-struct SurfaceSampler<'a> {
-    mesh: &'a TriMesh,
-    cumulative: Vec<f64>,
-}
-
-impl<'a> SurfaceSampler<'a> {
-    fn new(mesh: &'a TriMesh) -> Result<Self> {
-        let mut total = 0.0;
-        let cumulative = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-                total += 0.5 * (b - a).cross(&(c - a)).norm();
-                total
-            })
-            .collect();
-        if total.is_nan() || total <= 0.0 {
-            return Err(Error::invalid("object mesh", "has no surface area to sample grasps on"));
-        }
-        Ok(SurfaceSampler { mesh, cumulative })
-    }
-
-    /// A uniform surface point and the index of its triangle.
-    fn sample(&self, rng: &mut ChaCha8Rng) -> (Point3<f64>, usize) {
-        let total = *self.cumulative.last().expect("non-empty");
-        let u = rng.random::<f64>() * total;
-        let i = self.cumulative.partition_point(|&c| c < u).min(self.cumulative.len() - 1);
-        let [a, b, c] = self.mesh.triangles[i].map(|k| self.mesh.vertices[k as usize]);
-        let (mut r1, mut r2) = (rng.random::<f64>(), rng.random::<f64>());
-        if r1 + r2 > 1.0 {
-            (r1, r2) = (1.0 - r1, 1.0 - r2);
-        }
-        (a + (b - a) * r1 + (c - a) * r2, i)
     }
 }
 

@@ -20,7 +20,6 @@ use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Point3, Translation3, Vector3};
 use rand::Rng;
-use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -35,6 +34,7 @@ use super::vn::{DTYPE, VnLinear, edge_features};
 use crate::geometry::Pose;
 use crate::geometry::random::{Stream, stream_rng, uniform_rotation};
 use crate::model::candle_err;
+use crate::objects::mesh::SurfaceSampler;
 use crate::objects::{Family, ShapeParams, TriMesh, make_mesh};
 use crate::perception::camera::{back_project, default_rig, fuse, render_rig};
 use crate::perception::farthest_point_sample;
@@ -138,40 +138,6 @@ const BOX_PADDING: f64 = 0.15;
 /// Depth noise of the pretraining views (m), as the training sets' views have.
 const DEPTH_NOISE_M: f64 = 0.001;
 
-/// Triangles of a mesh drawn in proportion to their area.
-struct SurfaceSampler<'a> {
-    mesh: &'a TriMesh,
-    cumulative: Vec<f64>,
-}
-
-impl<'a> SurfaceSampler<'a> {
-    fn new(mesh: &'a TriMesh) -> Self {
-        let mut total = 0.0;
-        let cumulative = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
-                total += 0.5 * (b - a).cross(&(c - a)).norm();
-                total
-            })
-            .collect();
-        SurfaceSampler { mesh, cumulative }
-    }
-
-    fn sample(&self, rng: &mut ChaCha8Rng) -> Point3<f64> {
-        let total = *self.cumulative.last().unwrap_or(&0.0);
-        let u = rng.random::<f64>() * total;
-        let i = self.cumulative.partition_point(|&c| c < u).min(self.mesh.triangles.len() - 1);
-        let [a, b, c] = self.mesh.triangles[i].map(|k| self.mesh.vertices[k as usize]);
-        let (mut r1, mut r2) = (rng.random::<f64>(), rng.random::<f64>());
-        if r1 + r2 > 1.0 {
-            (r1, r2) = (1.0 - r1, 1.0 - r2);
-        }
-        a + (b - a) * r1 + (c - a) * r2
-    }
-}
-
 /// A shape seen as pretraining sees it: the object's pose (object frame to world, its centroid
 /// at the rig's centre) and the clouds of that orientation (world frame, farthest-point sampled):
 /// each rig camera's in turn, then the four fused.
@@ -246,7 +212,7 @@ fn shape_clouds(
     let (lo, hi) = (lo - pad, hi + pad);
     // Every cloud first (a pose, its four images, their clouds), then every query.
     let seen = rig_views(&mesh, config.points, seed, groups, &what)?;
-    let surface = SurfaceSampler::new(&mesh);
+    let surface = SurfaceSampler::new(&mesh)?;
     let mut qrng = stream_rng(seed, Stream::OccupancyQueries);
     let near = [Normal::new(0.0, 0.003).expect("valid"), Normal::new(0.0, 0.012).expect("valid")];
     let mut out = Vec::new();
@@ -256,7 +222,7 @@ fn shape_clouds(
             let p = match (kind, i % 3) {
                 (Queries::Training, 1) | (Queries::Training, 2) => {
                     let n = &near[i % 3 - 1];
-                    surface.sample(&mut qrng) + Vector3::from_fn(|_, _| n.sample(&mut qrng))
+                    surface.sample(&mut qrng).0 + Vector3::from_fn(|_, _| n.sample(&mut qrng))
                 }
                 _ => Point3::from(Vector3::from_fn(|a, _| qrng.random_range(lo[a]..hi[a]))),
             };

@@ -7,6 +7,46 @@ use nalgebra::{Matrix3, Point3, Vector3};
 
 use crate::{Error, Result};
 
+/// Points drawn uniformly on a mesh's surface: a triangle in proportion to its area, then a
+/// uniform point in it (grasp candidates, encoder pretraining's near-surface queries).
+pub struct SurfaceSampler<'a> {
+    mesh: &'a TriMesh,
+    cumulative: Vec<f64>,
+}
+
+impl<'a> SurfaceSampler<'a> {
+    /// The sampler of `mesh`; an error if it has no area.
+    pub fn new(mesh: &'a TriMesh) -> Result<Self> {
+        let mut total = 0.0;
+        let cumulative = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
+                total += 0.5 * (b - a).cross(&(c - a)).norm();
+                total
+            })
+            .collect();
+        if total.is_nan() || total <= 0.0 {
+            return Err(Error::invalid("object mesh", "has no surface area to sample points on"));
+        }
+        Ok(SurfaceSampler { mesh, cumulative })
+    }
+
+    /// A uniform surface point and the index of its triangle (three draws from `rng`).
+    pub fn sample<R: rand::Rng + ?Sized>(&self, rng: &mut R) -> (Point3<f64>, usize) {
+        let total = *self.cumulative.last().expect("non-empty");
+        let u = rng.random::<f64>() * total;
+        let i = self.cumulative.partition_point(|&c| c < u).min(self.cumulative.len() - 1);
+        let [a, b, c] = self.mesh.triangles[i].map(|k| self.mesh.vertices[k as usize]);
+        let (mut r1, mut r2) = (rng.random::<f64>(), rng.random::<f64>());
+        if r1 + r2 > 1.0 {
+            (r1, r2) = (1.0 - r1, 1.0 - r2);
+        }
+        (a + (b - a) * r1 + (c - a) * r2, i)
+    }
+}
+
 /// A triangle mesh: vertices in metres and triangles as vertex indices, counter-clockwise seen
 /// from outside (so that `(b - a) x (c - a)` points out).
 #[derive(Debug, Clone, PartialEq)]
