@@ -18,3 +18,16 @@ echo "== cargo clippy"
 cargo clippy --release --locked --all-targets -- -D warnings
 echo "== cargo test"
 cargo test --release --locked
+
+# The cluster executors against the local one (issue 20): Ray from PyPI on a local head, with a
+# killed and a failed shard; Slurm from Debian's packages on a single node where this machine
+# lets us run its daemons (root, or slurm-wlm already installed).
+ngdf_bin="${CARGO_TARGET_DIR:-target}/release/ngdf"
+echo "== tools/cluster/ray_test.sh"
+tools/cluster/ray_test.sh "$ngdf_bin"
+if [[ $(id -u) -eq 0 ]] || command -v slurmctld >/dev/null; then
+  echo "== tools/cluster/slurm_test.sh"
+  tools/cluster/slurm_test.sh "$ngdf_bin"
+else
+  echo "== tools/cluster/slurm_test.sh: not run (not root and slurm-wlm not installed: Slurm's daemons cannot be started here)"
+fi

@@ -16,6 +16,8 @@
 //! - [`eval`]: the level-set evaluation (Table I), reach-and-grasp trials (Table II), rates.
 //! - [`plan`]: CHOMP with Adam and the field as goal cost, the goal-set baselines (pure).
 //! - [`pipeline`]: the stages composed with a content-keyed cache (the demo, experiments).
+//! - [`jobs`]: the data stages as shards of a plan for a cluster engine (local, Ray, Slurm), and
+//!   their merge.
 //! - [`log`]: Rerun recordings of every stage.
 //! - [`io`]: the artifact convention (files, then a manifest with their hashes), the Parquet
 //!   codec, atomic writes, folder locks.
@@ -30,6 +32,7 @@ pub mod eval;
 pub mod geometry;
 pub mod grasps;
 pub mod io;
+pub mod jobs;
 pub mod kinematics;
 pub mod log;
 pub mod model;

@@ -50,6 +50,25 @@ pub fn object(root: &Path, family: Family, seed: u64) -> Result<(ObjectAsset, Pa
     Ok((ObjectAsset::load(&dir)?, dir))
 }
 
+/// An imported mesh's asset (cached under `root/objects`, keyed by the file's bytes, the import
+/// settings and the physics), as `ngdf object import` makes it.
+pub fn imported_object(
+    root: &Path,
+    name: &str,
+    file: &Path,
+    options: &crate::objects::import::ImportOptions,
+    physics: &crate::objects::mjcf::ObjectPhysics,
+) -> Result<(ObjectAsset, PathBuf)> {
+    let file_sha256 = crate::io::file_sha256(file)?;
+    let dir = folder(root, "objects", name, &key(&(&file_sha256, options, physics, crate::VERSION))?);
+    if let Some(a) = ObjectAsset::load_if_present(&dir)? {
+        return Ok((a, dir));
+    }
+    let asset = ObjectAsset::from_file(name, file, *options, *physics)?;
+    asset.save(&dir)?;
+    Ok((ObjectAsset::load(&dir)?, dir))
+}
+
 /// The object's relabelled candidates (cached under `root/grasps`; a killed run resumes).
 pub fn grasps(
     root: &Path,

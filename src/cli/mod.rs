@@ -5,6 +5,7 @@ mod demo;
 mod eval;
 mod grasps;
 mod info;
+mod jobs;
 mod model;
 mod object;
 mod plan;
@@ -67,6 +68,8 @@ enum Command {
     Grasps(grasps::Args),
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
     Info(info::Args),
+    /// Past one machine: plan the data stages as shards, run them (local, Ray, Slurm), merge.
+    Jobs(jobs::Args),
     /// The field: pretrain the shape encoder, train an NGDF on one or many objects.
     Model(model::Args),
     /// Objects: make a family member, import a mesh, render what the cameras see.
@@ -99,6 +102,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::run(a),
         Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),
+        Command::Jobs(a) => jobs::run(a),
         Command::Model(a) => model::run(a),
         Command::Object(a) => object::run(a),
         Command::Plan(a) => plan::run(a),

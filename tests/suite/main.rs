@@ -8,6 +8,7 @@ mod dataset;
 mod eval;
 mod experiments;
 mod grasps;
+mod jobs;
 mod model;
 mod notebooks;
 mod objects;

@@ -1,0 +1,413 @@
+//! Past one machine: the data stages as independent shards that any executor can run.
+//!
+//! A job config (a list of objects and the stages they go through, or Table I's TOML) becomes a
+//! [`Plan`]: one [`Shard`] per object, each one idempotent invocation (`ngdf jobs shard PLAN
+//! --index K`) that makes or imports the object, relabels its candidates in MuJoCo and builds its
+//! training sets through the content-keyed stages of [`crate::pipeline`], in the plan's store. A
+//! shard writes its receipt (its artifacts' folders and manifest hashes) atomically and last; a
+//! shard with a receipt is done, and running it again does nothing. A killed shard resumes where
+//! its stages resume (the relabelling's chunks, the training set's files). [`merge`] checks every
+//! shard's receipt and artifacts and only then writes the combined artifact; a plan with an
+//! unfinished or failed shard is refused, the shard and its error named, and nothing is written.
+//!
+//! The executors are existing engines, not a scheduler of ours: [`run_local`] (shards in turn,
+//! rayon inside each), Ray (`tools/cluster/ray_run.py`, one task per shard) and Slurm
+//! ([`slurm::script`], an `sbatch --array` script). They share one convention: every shard's
+//! stderr goes to `logs/shard-K.stderr` in the plan folder, its error to `shards/shard-K.error`.
+//!
+//! Layout of a plan folder: `plan.json`, `store/` (the stages' artifacts, unless the config
+//! names another store, e.g. Table I's cache), `shards/shard-K.json` (receipts), `logs/`,
+//! `merged/` (the combined artifact, [`MergedRun`]).
+
+mod merge;
+mod shard;
+pub mod slurm;
+
+pub use merge::{MergedManifest, MergedRun, ShardFault, merge, shard_faults};
+pub use shard::{ArtifactRef, Receipt, ShardOutcome, run_local, run_shard};
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::{TrainingSetSpec, ViewOptions};
+use crate::grasps::{CandidateOptions, Positives};
+use crate::io::{file_sha256, sha256_hex};
+use crate::objects::Family;
+use crate::objects::import::ImportOptions;
+use crate::objects::mjcf::ObjectPhysics;
+use crate::{Error, Result};
+
+/// The plan file's name inside a plan folder.
+pub const PLAN_FILE: &str = "plan.json";
+/// The format of [`Plan`] as written.
+pub const PLAN_FORMAT: u32 = 1;
+
+/// What a cluster run makes: objects, their relabelled candidates and (optionally) their
+/// training sets. Written as TOML (`experiments/jobs_*.toml`, or read from Table I's TOML by
+/// [`JobConfig::from_table1_toml`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobConfig {
+    /// Seed of the candidates and the training sets (the objects keep their own seeds).
+    pub seed: u64,
+    /// The artifact store, relative to the working directory (absent: `store/` in the plan
+    /// folder). Naming Table I's cache fills it for the `table1` program.
+    #[serde(default)]
+    pub store: Option<PathBuf>,
+    /// The objects, in shard order.
+    pub objects: Vec<ObjectEntry>,
+    /// Grasp candidates per object.
+    pub candidates: usize,
+    /// The training sets to build for each object (absent: relabelling only).
+    #[serde(default)]
+    pub dataset: Option<DatasetEntry>,
+}
+
+/// Objects of a config: family members by seed, or one mesh file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum ObjectEntry {
+    /// Members `seeds` of `family`.
+    Family {
+        /// bottle, bowl or mug.
+        family: Family,
+        /// Their seeds.
+        seeds: Vec<u64>,
+    },
+    /// An OBJ or STL file, imported as `ngdf object import` does.
+    Mesh {
+        /// The file (relative to the working directory).
+        mesh: PathBuf,
+        /// Coordinates are multiplied by this (default 1).
+        #[serde(default = "one")]
+        scale: f64,
+        /// The object's mass in simulation (default: the protocol's 0.5 kg).
+        #[serde(default)]
+        mass_kg: Option<f64>,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The training sets of each object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetEntry {
+    /// Training queries per set.
+    pub queries: usize,
+    /// Training views per set.
+    pub views: usize,
+    /// Share of the queries drawn near positives.
+    #[serde(default)]
+    pub near_fraction: f64,
+    /// Held-out evaluation queries per set.
+    pub eval_queries: usize,
+    /// One set per choice of positives.
+    pub positives: Vec<Positives>,
+}
+
+/// Table I's TOML as far as its data stages go (its training and evaluation fields are the
+/// `table1` program's business and are not read here).
+#[derive(Debug, Deserialize)]
+struct Table1Data {
+    seed: u64,
+    cache: PathBuf,
+    families: Vec<Family>,
+    object_seeds: Vec<u64>,
+    candidates: usize,
+    queries: usize,
+    views: usize,
+    near_fraction: f64,
+    eval_queries: usize,
+}
+
+impl JobConfig {
+    /// Reads a job config from TOML text (`what` names it in errors).
+    pub fn from_toml(text: &str, what: &str) -> Result<Self> {
+        let config: JobConfig =
+            toml::from_str(text).map_err(|e| Error::invalid(format!("job config {what}"), e.to_string()))?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// The data stages of Table I's config: its objects, candidates and both training sets of
+    /// each, in its cache, with the settings the `table1` program builds them with (so a
+    /// cluster run fills the cache that program reads).
+    pub fn from_table1_toml(text: &str, what: &str) -> Result<Self> {
+        let t: Table1Data = toml::from_str(text)
+            .map_err(|e| Error::invalid(format!("Table I config {what}"), e.to_string()))?;
+        let config = JobConfig {
+            seed: t.seed,
+            store: Some(t.cache),
+            objects: t
+                .families
+                .iter()
+                .map(|&family| ObjectEntry::Family { family, seeds: t.object_seeds.clone() })
+                .collect(),
+            candidates: t.candidates,
+            dataset: Some(DatasetEntry {
+                queries: t.queries,
+                views: t.views,
+                near_fraction: t.near_fraction,
+                eval_queries: t.eval_queries,
+                positives: vec![Positives::Filtered, Positives::All],
+            }),
+        };
+        config.check()?;
+        Ok(config)
+    }
+
+    /// The candidate sampler's settings.
+    pub fn candidate_options(&self) -> CandidateOptions {
+        CandidateOptions { count: self.candidates, ..CandidateOptions::default() }
+    }
+
+    /// The training set of each choice of positives (the same construction as Table I's).
+    pub fn specs(&self) -> Vec<TrainingSetSpec> {
+        let Some(d) = &self.dataset else { return Vec::new() };
+        d.positives
+            .iter()
+            .map(|&positives| TrainingSetSpec {
+                queries: d.queries,
+                positives,
+                views: ViewOptions { views: d.views, ..ViewOptions::default() },
+                eval_queries: d.eval_queries,
+                seed: self.seed,
+                near_fraction: d.near_fraction,
+                ..TrainingSetSpec::default()
+            })
+            .collect()
+    }
+
+    /// Every field checked before any work, through the library's own checks.
+    pub fn check(&self) -> Result<()> {
+        if self.objects.is_empty() {
+            return Err(Error::invalid("job config field `objects`", "lists no object"));
+        }
+        for o in &self.objects {
+            match o {
+                ObjectEntry::Family { family, seeds } if seeds.is_empty() => {
+                    return Err(Error::invalid(
+                        "job config field `objects`",
+                        format!("the {family} entry lists no seed"),
+                    ));
+                }
+                ObjectEntry::Mesh { mesh, scale, .. } if !(*scale > 0.0 && scale.is_finite()) => {
+                    return Err(Error::invalid(
+                        format!("job config object {}", mesh.display()),
+                        format!("scale {scale} is not a positive number"),
+                    ));
+                }
+                ObjectEntry::Mesh { mesh, mass_kg: Some(m), .. } if !(*m > 0.0 && m.is_finite()) => {
+                    return Err(Error::invalid(
+                        format!("job config object {}", mesh.display()),
+                        format!("mass_kg {m} is not a positive number of kilograms"),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        self.candidate_options().validate()?;
+        if let Some(d) = &self.dataset
+            && d.positives.is_empty()
+        {
+            return Err(Error::invalid(
+                "job config field `dataset.positives`",
+                "lists no choice of positives",
+            ));
+        }
+        for spec in self.specs() {
+            spec.check()?;
+        }
+        Ok(())
+    }
+}
+
+/// The object of one shard, with what it was made from as planned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectInput {
+    /// A family member.
+    Family {
+        /// Its family.
+        family: Family,
+        /// Its seed.
+        seed: u64,
+    },
+    /// A mesh file and its SHA-256 when the plan was made: a shard refuses a file that changed.
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// Its hash at planning.
+        sha256: String,
+        /// Import settings.
+        options: ImportOptions,
+        /// Mass and friction.
+        physics: ObjectPhysics,
+    },
+}
+
+/// One shard: one object through every stage of the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Shard {
+    /// Its index in the plan (the array index of an executor).
+    pub index: usize,
+    /// The object's name (unique in the plan).
+    pub name: String,
+    /// The object.
+    pub object: ObjectInput,
+    /// A hash of everything that decides the shard's outputs: its receipt must carry it.
+    pub key: String,
+}
+
+/// A work plan: the config, where its artifacts go, and its shards.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// [`PLAN_FORMAT`].
+    pub format: u32,
+    /// The toolkit that made the plan (a shard refuses to run under another).
+    pub ngdf_version: String,
+    /// The config as read.
+    pub config: JobConfig,
+    /// The shards, in order.
+    pub shards: Vec<Shard>,
+}
+
+impl Plan {
+    /// The plan of `config`: one shard per object, mesh files hashed now.
+    pub fn new(config: &JobConfig) -> Result<Plan> {
+        config.check()?;
+        let mut shards = Vec::new();
+        for entry in &config.objects {
+            match entry {
+                ObjectEntry::Family { family, seeds } => {
+                    for &seed in seeds {
+                        shards.push((
+                            format!("{family}_{seed}"),
+                            ObjectInput::Family { family: *family, seed },
+                        ));
+                    }
+                }
+                ObjectEntry::Mesh { mesh, scale, mass_kg } => {
+                    let name = mesh
+                        .file_stem()
+                        .and_then(|s| s.to_str())
+                        .unwrap_or("object")
+                        .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+                    let physics = match mass_kg {
+                        Some(m) => ObjectPhysics { mass_kg: *m, ..ObjectPhysics::default() },
+                        None => ObjectPhysics::default(),
+                    };
+                    let object = ObjectInput::Mesh {
+                        path: mesh.clone(),
+                        sha256: file_sha256(mesh)?,
+                        options: ImportOptions { scale: *scale, ..ImportOptions::default() },
+                        physics,
+                    };
+                    shards.push((name, object));
+                }
+            }
+        }
+        let mut names: Vec<&str> = shards.iter().map(|(n, _)| n.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(Error::invalid(
+                "job config field `objects`",
+                format!("names object {} twice: every shard needs its own object", w[0]),
+            ));
+        }
+        let shards = shards
+            .into_iter()
+            .enumerate()
+            .map(|(index, (name, object))| {
+                let inputs = (&name, &object, config.seed, config.candidate_options(), config.specs());
+                let json =
+                    serde_json::to_vec(&inputs).map_err(|e| Error::invalid("shard inputs", e.to_string()))?;
+                Ok(Shard { index, name, object, key: sha256_hex(&json)[..16].to_string() })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Plan {
+            format: PLAN_FORMAT,
+            ngdf_version: crate::VERSION.to_string(),
+            config: config.clone(),
+            shards,
+        })
+    }
+
+    /// Writes the plan into `dir` (created): a folder that holds the same plan is left as it is;
+    /// one that holds another plan is refused unless `replace` (its store and receipts stay: the
+    /// receipts of shards whose key changed are not reused).
+    pub fn write(&self, dir: &Path, replace: bool) -> Result<PathBuf> {
+        let path = dir.join(PLAN_FILE);
+        if path.is_file() {
+            let old: Plan = crate::io::read_json(&path)?;
+            if old == *self {
+                for sub in ["shards", "logs"] {
+                    std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir.join(sub), e))?;
+                }
+                return Ok(path);
+            }
+            if !replace {
+                return Err(Error::invalid(
+                    format!("plan folder {}", dir.display()),
+                    "holds another plan (other config, objects or toolkit version): pass --replace, or another folder",
+                ));
+            }
+        }
+        // Executors write into these (Slurm opens its log files before a task starts).
+        for sub in ["shards", "logs"] {
+            std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir.join(sub), e))?;
+        }
+        crate::io::write_json(&path, self)?;
+        Ok(path)
+    }
+
+    /// Reads the plan in `dir`.
+    pub fn load(dir: &Path) -> Result<Plan> {
+        let plan: Plan = crate::io::read_json(dir.join(PLAN_FILE))?;
+        if plan.format != PLAN_FORMAT {
+            return Err(Error::invalid(
+                format!("plan {}", dir.join(PLAN_FILE).display()),
+                format!("format {} is not this toolkit's {PLAN_FORMAT}", plan.format),
+            ));
+        }
+        Ok(plan)
+    }
+
+    /// The artifact store of the plan in `dir`.
+    pub fn store(&self, dir: &Path) -> PathBuf {
+        self.config.store.clone().unwrap_or_else(|| dir.join("store"))
+    }
+
+    /// Shard `index`, or an error naming the plan's range.
+    pub fn shard(&self, index: usize) -> Result<&Shard> {
+        self.shards.get(index).ok_or_else(|| {
+            Error::invalid(
+                format!("shard {index}"),
+                format!(
+                    "the plan has {} shards (0 to {})",
+                    self.shards.len(),
+                    self.shards.len().saturating_sub(1)
+                ),
+            )
+        })
+    }
+}
+
+/// A shard's receipt file in plan folder `dir`.
+pub fn receipt_path(dir: &Path, index: usize) -> PathBuf {
+    dir.join("shards").join(format!("shard-{index}.json"))
+}
+
+/// The file where a shard that failed left its error.
+pub fn error_path(dir: &Path, index: usize) -> PathBuf {
+    dir.join("shards").join(format!("shard-{index}.error"))
+}
+
+/// The file where executors send a shard's stderr.
+pub fn stderr_path(dir: &Path, index: usize) -> PathBuf {
+    dir.join("logs").join(format!("shard-{index}.stderr"))
+}

@@ -1,0 +1,208 @@
+//! Running one shard, and the local executor.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{ObjectInput, Plan, Shard, error_path, receipt_path};
+use crate::dataset::TrainingSetManifest;
+use crate::grasps::table::GraspManifest;
+use crate::io::artifact::{manifest_sha256, read_manifest};
+use crate::io::{Manifest, file_sha256};
+use crate::objects::asset::AssetManifest;
+use crate::{Error, Result, pipeline};
+
+/// An artifact a shard made: its folder relative to the store, and its manifest's SHA-256.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ArtifactRef {
+    /// The folder, relative to the plan's store.
+    pub dir: PathBuf,
+    /// The SHA-256 of its manifest file.
+    pub manifest_sha256: String,
+}
+
+impl ArtifactRef {
+    fn of<M: Manifest>(store: &Path, dir: &Path) -> Result<ArtifactRef> {
+        let rel = dir.strip_prefix(store).map_err(|_| {
+            Error::invalid(
+                format!("artifact {}", dir.display()),
+                format!("is not inside the store {}", store.display()),
+            )
+        })?;
+        Ok(ArtifactRef { dir: rel.to_path_buf(), manifest_sha256: manifest_sha256::<M>(dir)? })
+    }
+
+    /// Verifies the artifact in `store`: its manifest is the one recorded and every file it
+    /// names matches its hash. Returns the manifest.
+    pub fn verify<M: Manifest>(&self, store: &Path) -> Result<M> {
+        let dir = store.join(&self.dir);
+        let manifest = read_manifest::<M>(&dir)?;
+        let actual = manifest_sha256::<M>(&dir)?;
+        if actual != self.manifest_sha256 {
+            return Err(Error::invalid(
+                format!("{} {}", M::KIND, dir.display()),
+                format!(
+                    "its manifest is not the one the receipt records ({actual} against {})",
+                    self.manifest_sha256
+                ),
+            ));
+        }
+        Ok(manifest)
+    }
+}
+
+/// What a finished shard made, written last (atomically) as `shards/shard-K.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Receipt {
+    /// The shard's index.
+    pub index: usize,
+    /// Its object's name.
+    pub name: String,
+    /// The shard's key in the plan it ran under.
+    pub key: String,
+    /// The object asset.
+    pub object: ArtifactRef,
+    /// The relabelled candidates.
+    pub grasps: ArtifactRef,
+    /// Trials run (candidates) and how many held.
+    pub trials: usize,
+    /// Candidates that held in the trial.
+    pub held: usize,
+    /// The training sets, one per choice of positives in the config's order.
+    pub datasets: Vec<ArtifactRef>,
+}
+
+/// How a call of [`run_shard`] ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShardOutcome {
+    /// The shard ran (or resumed) to its end now.
+    Ran(Receipt),
+    /// Its receipt was already there and its artifacts verify: nothing was done.
+    AlreadyDone(Receipt),
+}
+
+impl ShardOutcome {
+    /// The receipt.
+    pub fn receipt(&self) -> &Receipt {
+        match self {
+            ShardOutcome::Ran(r) | ShardOutcome::AlreadyDone(r) => r,
+        }
+    }
+}
+
+/// Runs shard `index` of the plan in `dir`: idempotent (a shard with a receipt whose artifacts
+/// verify does nothing), resumable (a killed shard continues from its stages' files), atomic (the
+/// receipt is written last). A failure leaves its error in `shards/shard-K.error` (removed when
+/// the shard later succeeds) and is returned. `on_stage` hears each stage's name as it starts.
+pub fn run_shard(
+    dir: &Path,
+    plan: &Plan,
+    index: usize,
+    on_stage: &mut dyn FnMut(&str),
+) -> Result<ShardOutcome> {
+    let shard = plan.shard(index)?;
+    let result = run_shard_inner(dir, plan, shard, on_stage);
+    let err_file = error_path(dir, index);
+    match &result {
+        Ok(_) => {
+            if err_file.is_file() {
+                std::fs::remove_file(&err_file).map_err(|e| Error::io(&err_file, e))?;
+            }
+        }
+        Err(e) => {
+            // The error is what the merge reports; failing to write it must not hide it.
+            let _ = crate::io::write_atomic(&err_file, format!("{e}\n").as_bytes());
+        }
+    }
+    result
+}
+
+fn run_shard_inner(
+    dir: &Path,
+    plan: &Plan,
+    shard: &Shard,
+    on_stage: &mut dyn FnMut(&str),
+) -> Result<ShardOutcome> {
+    if plan.ngdf_version != crate::VERSION {
+        return Err(Error::invalid(
+            format!("plan {}", dir.display()),
+            format!("was made by ngdf {}, this is {}: plan it again", plan.ngdf_version, crate::VERSION),
+        ));
+    }
+    let store = plan.store(dir);
+    let receipt_file = receipt_path(dir, shard.index);
+    if receipt_file.is_file() {
+        let receipt: Receipt = crate::io::read_json(&receipt_file)?;
+        if receipt.key == shard.key {
+            verify_receipt(&store, &receipt)?;
+            return Ok(ShardOutcome::AlreadyDone(receipt));
+        }
+        // A receipt of an older plan of this folder: its artifacts may still serve (the stages
+        // are content-keyed), the receipt does not.
+    }
+    on_stage("object");
+    let (asset, object_dir) = match &shard.object {
+        ObjectInput::Family { family, seed } => pipeline::object(&store, *family, *seed)?,
+        ObjectInput::Mesh { path, sha256, options, physics } => {
+            let actual = file_sha256(path)?;
+            if actual != *sha256 {
+                return Err(Error::invalid(
+                    format!("shard {} input {}", shard.index, path.display()),
+                    format!(
+                        "changed since the plan was made (sha256 {actual}, planned {sha256}): restore it or plan again"
+                    ),
+                ));
+            }
+            pipeline::imported_object(&store, &shard.name, path, options, physics)?
+        }
+    };
+    on_stage("grasps");
+    let options = plan.config.candidate_options();
+    let (table, grasps_dir) = pipeline::grasps(&store, &asset, &options, plan.config.seed, &mut |_, _| {})?;
+    let mut datasets = Vec::new();
+    for spec in plan.config.specs() {
+        on_stage("dataset");
+        let (_, set_dir) = pipeline::dataset(&store, &asset, &table, &spec, &mut |_, _| {})?;
+        datasets.push(ArtifactRef::of::<TrainingSetManifest>(&store, &set_dir)?);
+    }
+    let receipt = Receipt {
+        index: shard.index,
+        name: shard.name.clone(),
+        key: shard.key.clone(),
+        object: ArtifactRef::of::<AssetManifest>(&store, &object_dir)?,
+        grasps: ArtifactRef::of::<GraspManifest>(&store, &grasps_dir)?,
+        trials: table.records.len(),
+        held: table.records.iter().filter(|r| r.success).count(),
+        datasets,
+    };
+    crate::io::write_json(&receipt_file, &receipt)?;
+    Ok(ShardOutcome::Ran(receipt))
+}
+
+/// Every artifact a receipt names, verified in `store`.
+pub(super) fn verify_receipt(store: &Path, receipt: &Receipt) -> Result<()> {
+    receipt.object.verify::<AssetManifest>(store)?;
+    receipt.grasps.verify::<GraspManifest>(store)?;
+    for d in &receipt.datasets {
+        d.verify::<TrainingSetManifest>(store)?;
+    }
+    Ok(())
+}
+
+/// The local executor: every shard of the plan in `dir` in turn (those done are skipped by
+/// their receipts), rayon's threads inside each. A failed shard does not stop the others; the
+/// result lists each shard's outcome or error, in order. `on_shard` hears each as it ends.
+pub fn run_local(
+    dir: &Path,
+    plan: &Plan,
+    on_shard: &mut dyn FnMut(&Shard, &Result<ShardOutcome>),
+) -> Vec<Result<ShardOutcome>> {
+    plan.shards
+        .iter()
+        .map(|shard| {
+            let r = run_shard(dir, plan, shard.index, &mut |_| {});
+            on_shard(shard, &r);
+            r
+        })
+        .collect()
+}

@@ -1,0 +1,190 @@
+//! Shards of a plan (`ngdf::jobs`): idempotent and atomic shards, a merge that refuses what is
+//! unfinished and names it, the same bytes from any order of shards, the Slurm script, Table I's
+//! config as a plan. (The Ray executor against the local one, with faults: tools/cluster/ray_test.sh,
+//! run by scripts/test.sh.)
+
+use std::path::{Path, PathBuf};
+
+use ngdf::io::Artifact;
+use ngdf::jobs::slurm::{SlurmOptions, script};
+use ngdf::jobs::{JobConfig, MergedRun, Plan, ShardOutcome, merge, receipt_path, run_local, run_shard};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ngdf-jobs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Two family members and an imported mesh (a mug's mesh written as a file), a few candidates and
+/// a small training set each.
+fn config(mesh: &Path) -> JobConfig {
+    let text = format!(
+        r#"
+seed = 0
+candidates = 24
+[[objects]]
+family = "bottle"
+seeds = [5]
+[[objects]]
+family = "bowl"
+seeds = [5]
+[[objects]]
+mesh = "{}"
+mass_kg = 0.3
+[dataset]
+queries = 600
+views = 1
+near_fraction = 0.5
+eval_queries = 4
+positives = ["filtered", "all"]
+"#,
+        mesh.display()
+    );
+    JobConfig::from_toml(&text, "test config").unwrap()
+}
+
+fn mesh_file(root: &Path) -> PathBuf {
+    let (asset, dir) = ngdf::pipeline::object(&root.join("source"), ngdf::objects::Family::Mug, 5).unwrap();
+    let path = root.join("cup.obj");
+    std::fs::copy(dir.join("mesh.obj"), &path).unwrap();
+    assert!(!asset.mesh.vertices.is_empty());
+    path
+}
+
+#[test]
+fn shards_run_once_the_merge_refuses_an_unfinished_or_failed_shard_and_any_order_merges_to_the_same_bytes() {
+    let root = scratch("merge");
+    let mesh = mesh_file(&root);
+    let config = config(&mesh);
+    let plan = Plan::new(&config).unwrap();
+    assert_eq!(
+        plan.shards.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
+        ["bottle_5", "bowl_5", "cup"]
+    );
+
+    // In order, by the local executor.
+    let a = root.join("a");
+    plan.write(&a, false).unwrap();
+    let results = run_local(&a, &plan, &mut |_, _| {});
+    assert!(results.iter().all(|r| matches!(r, Ok(ShardOutcome::Ran(_)))), "{results:?}");
+    let receipt = results[2].as_ref().unwrap().receipt().clone();
+    assert_eq!(receipt.trials, 24);
+    assert_eq!(receipt.datasets.len(), 2, "one training set per choice of positives");
+    // Run again: nothing to do, the same receipt.
+    match run_shard(&a, &plan, 2, &mut |_| {}).unwrap() {
+        ShardOutcome::AlreadyDone(r) => assert_eq!(r, receipt),
+        other => panic!("a finished shard ran again: {other:?}"),
+    }
+    let (merged_a, out_a) = merge(&a, &plan).unwrap();
+    assert_eq!(merged_a.manifest.trials, 72);
+    assert_eq!(MergedRun::load(&out_a).unwrap(), merged_a);
+
+    // In another folder, in reverse order, with shard 0 unfinished and shard 2's input edited.
+    let b = root.join("b");
+    plan.write(&b, false).unwrap();
+    let original = std::fs::read(&mesh).unwrap();
+    std::fs::write(&mesh, [original.clone(), b"# edited\n".to_vec()].concat()).unwrap();
+    assert!(run_shard(&b, &plan, 2, &mut |_| {}).is_err());
+    run_shard(&b, &plan, 1, &mut |_| {}).unwrap();
+    let e = merge(&b, &plan).unwrap_err().to_string();
+    assert!(e.contains("2 of 3 shards are not finished"), "{e}");
+    assert!(e.contains("shard 0 (bottle_5): no receipt"), "{e}");
+    assert!(e.contains("shard 2 (cup): failed") && e.contains("changed since the plan"), "{e}");
+    assert!(!b.join("merged").join("merged.json").exists(), "a refused merge writes nothing");
+
+    // The input restored, the rest run: the same bytes as the first folder's.
+    std::fs::write(&mesh, &original).unwrap();
+    run_shard(&b, &plan, 2, &mut |_| {}).unwrap();
+    run_shard(&b, &plan, 0, &mut |_| {}).unwrap();
+    assert!(!ngdf::jobs::error_path(&b, 2).exists(), "a shard that succeeds clears its old error");
+    let (_, out_b) = merge(&b, &plan).unwrap();
+    for f in ["grasps.parquet", "merged.json"] {
+        assert_eq!(std::fs::read(out_a.join(f)).unwrap(), std::fs::read(out_b.join(f)).unwrap(), "{f}");
+    }
+
+    // A receipt whose artifact was changed afterwards is not merged.
+    let r: ngdf::jobs::Receipt = ngdf::io::read_json(receipt_path(&b, 1)).unwrap();
+    let table = plan.store(&b).join(&r.grasps.dir).join("grasps.parquet");
+    std::fs::write(&table, b"not a table").unwrap();
+    let e = merge(&b, &plan).unwrap_err().to_string();
+    assert!(
+        e.contains("shard 1 (bowl_5): its artifacts do not verify") && e.contains("grasps.parquet"),
+        "{e}"
+    );
+
+    // Another config in a planned folder is refused; the same one is accepted.
+    plan.write(&a, false).unwrap();
+    let mut other = config.clone();
+    other.candidates = 25;
+    let e = Plan::new(&other).unwrap().write(&a, false).unwrap_err().to_string();
+    assert!(e.contains("holds another plan"), "{e}");
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn a_config_with_a_fault_is_refused_naming_the_field() {
+    let bad = |text: &str, needle: &str| {
+        let e = JobConfig::from_toml(text, "t").unwrap_err().to_string();
+        assert!(e.contains(needle), "{needle}: {e}");
+    };
+    bad("seed = 0\ncandidates = 10\nobjects = []\n", "lists no object");
+    bad("seed = 0\ncandidates = 0\n[[objects]]\nfamily = \"mug\"\nseeds = [0]\n", "count");
+    bad("seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = []\n", "lists no seed");
+    bad("seed = 0\ncandidates = 10\nbatch = 3\n[[objects]]\nfamily = \"mug\"\nseeds = [0]\n", "batch");
+    let twice = "seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = [0, 0]\n";
+    let e = Plan::new(&JobConfig::from_toml(twice, "t").unwrap()).unwrap_err().to_string();
+    assert!(e.contains("names object mug_0 twice"), "{e}");
+    let missing = "seed = 0\ncandidates = 10\n[[objects]]\nmesh = \"/nonexistent/cup.obj\"\n";
+    let e = Plan::new(&JobConfig::from_toml(missing, "t").unwrap()).unwrap_err().to_string();
+    assert!(e.contains("/nonexistent/cup.obj"), "{e}");
+}
+
+#[test]
+fn table_ones_config_plans_its_objects_and_both_training_sets_into_its_cache() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/table1.toml");
+    let config =
+        JobConfig::from_table1_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml").unwrap();
+    let plan = Plan::new(&config).unwrap();
+    assert_eq!(plan.shards.len(), 9, "three objects of each of three families");
+    assert_eq!(config.store.as_deref(), Some(Path::new("runs/cache")));
+    let specs = config.specs();
+    assert_eq!(specs.len(), 2);
+    assert_eq!(specs[0].positives, ngdf::grasps::Positives::Filtered);
+    assert_eq!(specs[1].positives, ngdf::grasps::Positives::All);
+}
+
+#[test]
+fn the_slurm_script_runs_each_shard_of_the_array_with_its_logs_and_retries() {
+    let config = JobConfig::from_toml(
+        "seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = [0, 1, 2, 3]\n",
+        "t",
+    )
+    .unwrap();
+    let plan = Plan::new(&config).unwrap();
+    let options = SlurmOptions {
+        ngdf: "/opt/ngdf/bin/ngdf".into(),
+        cpus_per_task: 4,
+        max_parallel: Some(2),
+        partition: Some("cpu".into()),
+        attempts: 3,
+        ..SlurmOptions::default()
+    };
+    let s = script(Path::new("/shared/plans/it's here"), &plan, &options).unwrap();
+    for line in [
+        "#!/bin/bash\n",
+        "#SBATCH --array=0-3%2\n",
+        "#SBATCH --cpus-per-task=4\n",
+        "#SBATCH --partition=cpu\n",
+        "#SBATCH --error=/shared/plans/it's here/logs/shard-%a.stderr\n",
+        "#SBATCH --requeue\n",
+        "export RAYON_NUM_THREADS=\"${SLURM_CPUS_PER_TASK:-1}\"\n",
+        "for attempt in $(seq 1 3); do\n",
+        "    '/opt/ngdf/bin/ngdf' jobs shard '/shared/plans/it'\\''s here' --index \"$SLURM_ARRAY_TASK_ID\" && exit 0\n",
+    ] {
+        assert!(s.contains(line), "{line:?} missing from:\n{s}");
+    }
+    assert!(s.trim_end().ends_with("exit 1"), "a task that fails every attempt fails:\n{s}");
+    let zero = SlurmOptions { attempts: 0, ..SlurmOptions::default() };
+    assert!(script(Path::new("/p"), &plan, &zero).is_err());
+}
