@@ -17,8 +17,6 @@
 ngdf::use_mimalloc!();
 
 #[allow(dead_code)]
-mod table1_setup;
-
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -82,7 +80,7 @@ struct Row {
 
 /// The object's asset and training set (Table I's spec), built or read from the cache.
 fn object_set(
-    t1: &table1_setup::Config,
+    t1: &ngdf::pipeline::table1::Config,
     family: Family,
     seed: u64,
     positives: Positives,
@@ -97,7 +95,7 @@ fn object_set(
 /// recorded under `root` when given.
 fn level_set(
     model: &FieldModel,
-    t1: &table1_setup::Config,
+    t1: &ngdf::pipeline::table1::Config,
     asset: &ObjectAsset,
     set: &TrainingSet,
     views: usize,
@@ -147,7 +145,7 @@ fn main() -> anyhow::Result<()> {
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
     let t1_text = std::fs::read_to_string(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1: table1_setup::Config =
+    let t1: ngdf::pipeline::table1::Config =
         toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
     t1.check().with_context(|| format!("config {}", config.table1.display()))?;
     config.reach.check().with_context(|| format!("config {path}: reach"))?;
@@ -165,7 +163,7 @@ fn main() -> anyhow::Result<()> {
             encoder.config.train_shapes
         );
     }
-    let train = table1_setup::Config {
+    let train = ngdf::pipeline::table1::Config {
         epochs: config.epochs,
         epoch_samples: config.epoch_samples,
         lr: config.lr,

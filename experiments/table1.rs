@@ -13,16 +13,14 @@ ngdf::use_mimalloc!();
 
 // Shared with table2, which also reads the grasp tables.
 #[allow(dead_code)]
-mod table1_setup;
-
 use anyhow::Context;
 use ngdf::eval::{Rate, difference_interval, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::Family;
+use ngdf::pipeline::table1::{Artifacts, Config, artifacts};
 use polars::prelude::{Column, DataFrame, SerWriter};
 use serde::Serialize;
-use table1_setup::{Artifacts, Config, artifacts};
 
 /// The paper's Table I: (family, filtered?) -> grasp success.
 fn paper(family: Family, filtered: bool) -> f64 {

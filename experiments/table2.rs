@@ -11,8 +11,6 @@
 
 ngdf::use_mimalloc!();
 
-mod table1_setup;
-
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -95,7 +93,7 @@ fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
 /// object's first orientation) recorded into `rec`.
 fn run_trials(
     config: &Config,
-    t1: &table1_setup::Config,
+    t1: &ngdf::pipeline::table1::Config,
     rec: &ngdf::log::Recording,
 ) -> anyhow::Result<(Vec<ReachTrial>, Vec<String>)> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
@@ -104,7 +102,13 @@ fn run_trials(
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
-        let a = table1_setup::artifacts(t1, family, object_seed, t1.train_seeds()[0], config.positives)?;
+        let a = ngdf::pipeline::table1::artifacts(
+            t1,
+            family,
+            object_seed,
+            t1.train_seeds()[0],
+            config.positives,
+        )?;
         let model = FieldModel::load(&a.model_dir)?;
         let view = FieldView::of(&model, Some(&a.set))?;
         let known = a.table.positives(Positives::All);
@@ -217,7 +221,7 @@ fn main() -> anyhow::Result<()> {
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
     let t1_text = std::fs::read_to_string(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1: table1_setup::Config =
+    let t1: ngdf::pipeline::table1::Config =
         toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
     // Every field of both configs before any work.
     t1.check().with_context(|| format!("Table I's config {}", config.table1.display()))?;

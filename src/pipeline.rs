@@ -6,22 +6,132 @@
 //! rebuilt over. The demo and the experiment programs compose these; any stage can still be run
 //! alone from the CLI.
 
+pub mod table1;
+
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::dataset::{TrainingSet, TrainingSetSpec};
+use crate::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
+use crate::grasps::Positives;
 use crate::grasps::{
     CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeParams, relabel,
     sample_candidates,
 };
 use crate::io::{Artifact, sha256_hex};
-use crate::model::checkpoint::TrainConfig;
+use crate::model::adam::AdamParams;
+use crate::model::checkpoint::{LrSchedule, TrainConfig};
 use crate::model::ngdf::NgdfConfig;
 use crate::model::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::{DEFAULT_CELL_M, Family};
 use crate::{Error, Result};
+
+/// A training set's settings as the experiment and job configs write them; the rest of the
+/// [`TrainingSetSpec`] at its defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSettings {
+    /// Training queries.
+    pub queries: usize,
+    /// Training views.
+    pub views: usize,
+    /// Share of the queries drawn near positives (0: PROTOCOL.md's uniform ball).
+    #[serde(default)]
+    pub near_fraction: f64,
+    /// Held-out evaluation queries.
+    pub eval_queries: usize,
+}
+
+impl DatasetSettings {
+    /// The training set of one choice of positives, seeded by `seed`.
+    pub fn spec(&self, seed: u64, positives: Positives) -> TrainingSetSpec {
+        TrainingSetSpec {
+            queries: self.queries,
+            positives,
+            views: ViewOptions { views: self.views, ..ViewOptions::default() },
+            eval_queries: self.eval_queries,
+            seed,
+            near_fraction: self.near_fraction,
+            ..TrainingSetSpec::default()
+        }
+    }
+}
+
+/// A single-object field's network and training as the experiment and job configs write them;
+/// the rest of the [`TrainConfig`] at its defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainSettings {
+    /// Network size.
+    pub layers: usize,
+    /// Width of its hidden layers.
+    pub hidden: usize,
+    /// Epochs.
+    pub epochs: usize,
+    /// Samples per epoch.
+    pub epoch_samples: usize,
+    /// Batch.
+    pub batch: usize,
+    /// Learning rate, decayed by half a cosine to `lr * lr_final_fraction` (1: constant).
+    pub lr: f64,
+    /// See `lr`.
+    pub lr_final_fraction: f64,
+    /// Steps of linear learning-rate warm-up.
+    #[serde(default)]
+    pub warmup_steps: u64,
+}
+
+impl TrainSettings {
+    /// The network (constant latent).
+    pub fn arch(&self) -> NgdfConfig {
+        NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 3 * CONSTANT_LATENT_CHANNELS }
+    }
+
+    /// The training of one seed.
+    pub fn train_config(&self, train_seed: u64) -> TrainConfig {
+        TrainConfig {
+            epochs: self.epochs,
+            epoch_samples: Some(self.epoch_samples),
+            batch: self.batch,
+            adam: AdamParams { lr: self.lr, ..AdamParams::default() },
+            schedule: if self.lr_final_fraction < 1.0 {
+                LrSchedule::Cosine { final_fraction: self.lr_final_fraction }
+            } else {
+                LrSchedule::Constant
+            },
+            warmup_steps: self.warmup_steps,
+            seed: train_seed,
+            ..TrainConfig::default()
+        }
+    }
+
+    /// Every field checked for the training seeds `seeds` (the error names the field).
+    pub fn check(&self, seeds: &[u64]) -> Result<()> {
+        let bad = |field: &str, why: String| Err(Error::invalid(format!("field `{field}`"), why));
+        if !(self.lr_final_fraction > 0.0 && self.lr_final_fraction <= 1.0) {
+            return bad(
+                "lr_final_fraction",
+                format!("{} is not in (0, 1] (1: a constant rate)", self.lr_final_fraction),
+            );
+        }
+        self.arch().check()?;
+        for &seed in seeds {
+            self.train_config(seed).check()?;
+        }
+        let steps = (self.epochs * self.epoch_samples.div_ceil(self.batch.max(1))) as u64;
+        if self.warmup_steps > steps {
+            return bad(
+                "warmup_steps",
+                format!(
+                    "{} is longer than the run's {steps} steps: the rate would never reach lr",
+                    self.warmup_steps
+                ),
+            );
+        }
+        Ok(())
+    }
+}
 
 /// A short content key of a stage's inputs.
 pub fn key<T: Serialize>(inputs: &T) -> Result<String> {

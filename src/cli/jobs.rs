@@ -22,7 +22,7 @@ enum Command {
         /// The plan folder to write.
         #[arg(long)]
         out: PathBuf,
-        /// The config is Table I's (`experiments/table1*.toml`): plan its data stages into its cache.
+        /// The config is Table I's (`experiments/table1*.toml`): plan its stages up to its models into its cache.
         #[arg(long)]
         table1: bool,
         /// Replace another plan already in the folder.
@@ -89,7 +89,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let text = std::fs::read_to_string(&config).with_context(|| format!("{}", config.display()))?;
             let what = config.display().to_string();
             let config = if table1 {
-                JobConfig::from_table1_toml(&text, &what)?
+                JobConfig::from_table1(&ngdf::pipeline::table1::Config::from_toml(&text, &what)?)?
             } else {
                 JobConfig::from_toml(&text, &what)?
             };
@@ -116,12 +116,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ShardOutcome::AlreadyDone(_) => "already done, nothing to do",
             };
             println!(
-                "shard {index} ({}): {verb} in {:.1} s: {} trials ({} held), {} training sets",
+                "shard {index} ({}): {verb} in {:.1} s: {} trials ({} held), {} training sets, {} models",
                 r.name,
                 started.elapsed().as_secs_f64(),
                 r.trials,
                 r.held,
-                r.datasets.len()
+                r.datasets.len(),
+                r.models.len()
             );
             Ok(())
         }

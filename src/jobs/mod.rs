@@ -2,8 +2,9 @@
 //!
 //! A job config (a list of objects and the stages they go through, or Table I's TOML) becomes a
 //! [`Plan`]: one [`Shard`] per object, each one idempotent invocation (`ngdf jobs shard PLAN
-//! --index K`) that makes or imports the object, relabels its candidates in MuJoCo and builds its
-//! training sets through the content-keyed stages of [`crate::pipeline`], in the plan's store. A
+//! --index K`) that makes or imports the object, relabels its candidates in MuJoCo, builds its
+//! training sets and trains its single-object fields through the content-keyed stages of
+//! [`crate::pipeline`], in the plan's store. A
 //! shard writes its receipt (its artifacts' folders and manifest hashes) atomically and last; a
 //! shard with a receipt is done, and running it again does nothing. A killed shard resumes where
 //! its stages resume (the relabelling's chunks, the training set's files). [`merge`] checks every
@@ -24,18 +25,19 @@ mod shard;
 pub mod slurm;
 
 pub use merge::{MergedManifest, MergedRun, ShardFault, merge, shard_faults};
-pub use shard::{ArtifactRef, Receipt, ShardOutcome, run_local, run_shard};
+pub use shard::{ArtifactRef, ModelRef, Receipt, ShardOutcome, run_local, run_shard};
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::{TrainingSetSpec, ViewOptions};
+use crate::dataset::TrainingSetSpec;
 use crate::grasps::{CandidateOptions, Positives};
 use crate::io::{file_sha256, sha256_hex};
 use crate::objects::Family;
 use crate::objects::import::ImportOptions;
 use crate::objects::mjcf::ObjectPhysics;
+use crate::pipeline::{DatasetSettings, TrainSettings};
 use crate::{Error, Result};
 
 /// The plan file's name inside a plan folder.
@@ -44,8 +46,8 @@ pub const PLAN_FILE: &str = "plan.json";
 pub const PLAN_FORMAT: u32 = 1;
 
 /// What a cluster run makes: objects, their relabelled candidates and (optionally) their
-/// training sets. Written as TOML (`experiments/jobs_*.toml`, or read from Table I's TOML by
-/// [`JobConfig::from_table1_toml`]).
+/// training sets and single-object fields. Written as TOML (`experiments/jobs_example.toml`), or
+/// taken from Table I's config by [`JobConfig::from_table1`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JobConfig {
@@ -59,69 +61,81 @@ pub struct JobConfig {
     pub objects: Vec<ObjectEntry>,
     /// Grasp candidates per object.
     pub candidates: usize,
-    /// The training sets to build for each object (absent: relabelling only).
+    /// The training sets to build for each object, one per choice of `positives` (absent:
+    /// relabelling only).
     #[serde(default)]
-    pub dataset: Option<DatasetEntry>,
+    pub dataset: Option<DatasetSettings>,
+    /// Which positives the training sets learn from (default: the filtered ones).
+    #[serde(default = "filtered")]
+    pub positives: Vec<Positives>,
+    /// A single-object field to train on each training set, once per training seed (absent: no
+    /// training; needs `dataset`).
+    #[serde(default)]
+    pub train: Option<TrainSettings>,
+    /// The training seeds (absent: `[seed]`).
+    #[serde(default)]
+    pub train_seeds: Vec<u64>,
 }
 
-/// Objects of a config: family members by seed, or one mesh file.
+fn filtered() -> Vec<Positives> {
+    vec![Positives::Filtered]
+}
+
+/// Objects of a config: family members by seed (`family`, `seeds`), or one mesh file (`mesh`,
+/// with `scale` and `mass_kg`), imported as `ngdf object import` does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged, deny_unknown_fields)]
-pub enum ObjectEntry {
+#[serde(deny_unknown_fields)]
+pub struct ObjectEntry {
+    /// bottle, bowl or mug.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<Family>,
+    /// The members' seeds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seeds: Vec<u64>,
+    /// An OBJ or STL file (relative to the working directory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<PathBuf>,
+    /// The mesh's coordinates are multiplied by this (default 1).
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// The mesh object's mass in simulation (default: the protocol's 0.5 kg).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+}
+
+impl ObjectEntry {
     /// Members `seeds` of `family`.
-    Family {
-        /// bottle, bowl or mug.
-        family: Family,
-        /// Their seeds.
-        seeds: Vec<u64>,
-    },
-    /// An OBJ or STL file, imported as `ngdf object import` does.
-    Mesh {
-        /// The file (relative to the working directory).
-        mesh: PathBuf,
-        /// Coordinates are multiplied by this (default 1).
-        #[serde(default = "one")]
-        scale: f64,
-        /// The object's mass in simulation (default: the protocol's 0.5 kg).
-        #[serde(default)]
-        mass_kg: Option<f64>,
-    },
+    pub fn members(family: Family, seeds: Vec<u64>) -> Self {
+        ObjectEntry { family: Some(family), seeds, mesh: None, scale: 1.0, mass_kg: None }
+    }
+
+    fn check(&self, k: usize) -> Result<()> {
+        let bad = |why: String| Err(Error::invalid(format!("job config objects[{k}]"), why));
+        match (&self.family, &self.mesh) {
+            (Some(_), Some(_)) => bad("names both a family and a mesh: one entry each".into()),
+            (None, None) => bad("names neither a family (with seeds) nor a mesh".into()),
+            (Some(f), None) if self.seeds.is_empty() => bad(format!("the {f} entry lists no seed")),
+            (Some(f), None) if self.scale != 1.0 || self.mass_kg.is_some() => {
+                bad(format!("the {f} entry sets scale or mass_kg, which are a mesh's"))
+            }
+            (None, Some(m)) if !self.seeds.is_empty() => {
+                bad(format!("the mesh {} lists seeds, which are a family's", m.display()))
+            }
+            (None, Some(m)) if !(self.scale > 0.0 && self.scale.is_finite()) => {
+                bad(format!("the mesh {}: scale {} is not a positive number", m.display(), self.scale))
+            }
+            (None, Some(m)) if self.mass_kg.is_some_and(|x| !(x > 0.0 && x.is_finite())) => bad(format!(
+                "the mesh {}: mass_kg {} is not a positive number of kilograms",
+                m.display(),
+                self.mass_kg.unwrap_or_default()
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 fn one() -> f64 {
     1.0
-}
-
-/// The training sets of each object.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DatasetEntry {
-    /// Training queries per set.
-    pub queries: usize,
-    /// Training views per set.
-    pub views: usize,
-    /// Share of the queries drawn near positives.
-    #[serde(default)]
-    pub near_fraction: f64,
-    /// Held-out evaluation queries per set.
-    pub eval_queries: usize,
-    /// One set per choice of positives.
-    pub positives: Vec<Positives>,
-}
-
-/// Table I's TOML as far as its data stages go (its training and evaluation fields are the
-/// `table1` program's business and are not read here).
-#[derive(Debug, Deserialize)]
-struct Table1Data {
-    seed: u64,
-    cache: PathBuf,
-    families: Vec<Family>,
-    object_seeds: Vec<u64>,
-    candidates: usize,
-    queries: usize,
-    views: usize,
-    near_fraction: f64,
-    eval_queries: usize,
 }
 
 impl JobConfig {
@@ -133,31 +147,32 @@ impl JobConfig {
         Ok(config)
     }
 
-    /// The data stages of Table I's config: its objects, candidates and both training sets of
-    /// each, in its cache, with the settings the `table1` program builds them with (so a
-    /// cluster run fills the cache that program reads).
-    pub fn from_table1_toml(text: &str, what: &str) -> Result<Self> {
-        let t: Table1Data = toml::from_str(text)
-            .map_err(|e| Error::invalid(format!("Table I config {what}"), e.to_string()))?;
+    /// The stages of Table I's config up to its models: its objects, candidates, both training
+    /// sets of each and a model per training seed on each, in its cache, with the settings the
+    /// `table1` program builds them with (so a cluster run fills the cache that program reads;
+    /// its level sets stay the program's).
+    pub fn from_table1(t: &crate::pipeline::table1::Config) -> Result<Self> {
         let config = JobConfig {
             seed: t.seed,
-            store: Some(t.cache),
+            store: Some(t.cache.clone()),
             objects: t
                 .families
                 .iter()
-                .map(|&family| ObjectEntry::Family { family, seeds: t.object_seeds.clone() })
+                .map(|&family| ObjectEntry::members(family, t.object_seeds.clone()))
                 .collect(),
             candidates: t.candidates,
-            dataset: Some(DatasetEntry {
-                queries: t.queries,
-                views: t.views,
-                near_fraction: t.near_fraction,
-                eval_queries: t.eval_queries,
-                positives: vec![Positives::Filtered, Positives::All],
-            }),
+            dataset: Some(t.dataset_settings()),
+            positives: vec![Positives::Filtered, Positives::All],
+            train: Some(t.train_settings()),
+            train_seeds: t.train_seeds(),
         };
         config.check()?;
         Ok(config)
+    }
+
+    /// The training seeds (`[seed]` when the config gives none).
+    pub fn train_seeds(&self) -> Vec<u64> {
+        if self.train_seeds.is_empty() { vec![self.seed] } else { self.train_seeds.clone() }
     }
 
     /// The candidate sampler's settings.
@@ -165,21 +180,10 @@ impl JobConfig {
         CandidateOptions { count: self.candidates, ..CandidateOptions::default() }
     }
 
-    /// The training set of each choice of positives (the same construction as Table I's).
+    /// The training set of each choice of positives (none without `dataset`).
     pub fn specs(&self) -> Vec<TrainingSetSpec> {
         let Some(d) = &self.dataset else { return Vec::new() };
-        d.positives
-            .iter()
-            .map(|&positives| TrainingSetSpec {
-                queries: d.queries,
-                positives,
-                views: ViewOptions { views: d.views, ..ViewOptions::default() },
-                eval_queries: d.eval_queries,
-                seed: self.seed,
-                near_fraction: d.near_fraction,
-                ..TrainingSetSpec::default()
-            })
-            .collect()
+        self.positives.iter().map(|&p| d.spec(self.seed, p)).collect()
     }
 
     /// Every field checked before any work, through the library's own checks.
@@ -187,40 +191,21 @@ impl JobConfig {
         if self.objects.is_empty() {
             return Err(Error::invalid("job config field `objects`", "lists no object"));
         }
-        for o in &self.objects {
-            match o {
-                ObjectEntry::Family { family, seeds } if seeds.is_empty() => {
-                    return Err(Error::invalid(
-                        "job config field `objects`",
-                        format!("the {family} entry lists no seed"),
-                    ));
-                }
-                ObjectEntry::Mesh { mesh, scale, .. } if !(*scale > 0.0 && scale.is_finite()) => {
-                    return Err(Error::invalid(
-                        format!("job config object {}", mesh.display()),
-                        format!("scale {scale} is not a positive number"),
-                    ));
-                }
-                ObjectEntry::Mesh { mesh, mass_kg: Some(m), .. } if !(*m > 0.0 && m.is_finite()) => {
-                    return Err(Error::invalid(
-                        format!("job config object {}", mesh.display()),
-                        format!("mass_kg {m} is not a positive number of kilograms"),
-                    ));
-                }
-                _ => {}
-            }
+        for (k, o) in self.objects.iter().enumerate() {
+            o.check(k)?;
         }
         self.candidate_options().validate()?;
-        if let Some(d) = &self.dataset
-            && d.positives.is_empty()
-        {
-            return Err(Error::invalid(
-                "job config field `dataset.positives`",
-                "lists no choice of positives",
-            ));
+        if self.dataset.is_some() && self.positives.is_empty() {
+            return Err(Error::invalid("job config field `positives`", "lists no choice of positives"));
         }
         for spec in self.specs() {
             spec.check()?;
+        }
+        if let Some(t) = &self.train {
+            if self.dataset.is_none() {
+                return Err(Error::invalid("job config field `train`", "needs a `dataset` to train on"));
+            }
+            t.check(&self.train_seeds())?;
         }
         Ok(())
     }
@@ -282,33 +267,28 @@ impl Plan {
         config.check()?;
         let mut shards = Vec::new();
         for entry in &config.objects {
-            match entry {
-                ObjectEntry::Family { family, seeds } => {
-                    for &seed in seeds {
-                        shards.push((
-                            format!("{family}_{seed}"),
-                            ObjectInput::Family { family: *family, seed },
-                        ));
-                    }
+            if let Some(family) = entry.family {
+                for &seed in &entry.seeds {
+                    shards.push((format!("{family}_{seed}"), ObjectInput::Family { family, seed }));
                 }
-                ObjectEntry::Mesh { mesh, scale, mass_kg } => {
-                    let name = mesh
-                        .file_stem()
-                        .and_then(|s| s.to_str())
-                        .unwrap_or("object")
-                        .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
-                    let physics = match mass_kg {
-                        Some(m) => ObjectPhysics { mass_kg: *m, ..ObjectPhysics::default() },
-                        None => ObjectPhysics::default(),
-                    };
-                    let object = ObjectInput::Mesh {
-                        path: mesh.clone(),
-                        sha256: file_sha256(mesh)?,
-                        options: ImportOptions { scale: *scale, ..ImportOptions::default() },
-                        physics,
-                    };
-                    shards.push((name, object));
-                }
+            }
+            if let Some(mesh) = &entry.mesh {
+                let name = mesh
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .unwrap_or("object")
+                    .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+                let physics = match entry.mass_kg {
+                    Some(m) => ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() },
+                    None => ObjectPhysics::default(),
+                };
+                let object = ObjectInput::Mesh {
+                    path: mesh.clone(),
+                    sha256: file_sha256(mesh)?,
+                    options: ImportOptions { scale: entry.scale, ..ImportOptions::default() },
+                    physics,
+                };
+                shards.push((name, object));
             }
         }
         let mut names: Vec<&str> = shards.iter().map(|(n, _)| n.as_str()).collect();
@@ -323,7 +303,14 @@ impl Plan {
             .into_iter()
             .enumerate()
             .map(|(index, (name, object))| {
-                let inputs = (&name, &object, config.seed, config.candidate_options(), config.specs());
+                let models = config.train.map(|t| {
+                    (
+                        t.arch(),
+                        config.train_seeds().into_iter().map(|s| t.train_config(s)).collect::<Vec<_>>(),
+                    )
+                });
+                let inputs =
+                    (&name, &object, config.seed, config.candidate_options(), config.specs(), models);
                 let json =
                     serde_json::to_vec(&inputs).map_err(|e| Error::invalid("shard inputs", e.to_string()))?;
                 Ok(Shard { index, name, object, key: sha256_hex(&json)[..16].to_string() })

@@ -9,6 +9,7 @@ use crate::dataset::TrainingSetManifest;
 use crate::grasps::table::GraspManifest;
 use crate::io::artifact::{manifest_sha256, read_manifest};
 use crate::io::{Manifest, file_sha256};
+use crate::model::checkpoint::NgdfCheckpoint;
 use crate::objects::asset::AssetManifest;
 use crate::{Error, Result, pipeline};
 
@@ -70,6 +71,50 @@ pub struct Receipt {
     pub held: usize,
     /// The training sets, one per choice of positives in the config's order.
     pub datasets: Vec<ArtifactRef>,
+    /// The trained fields: for each training set in turn, one per training seed.
+    #[serde(default)]
+    pub models: Vec<ModelRef>,
+}
+
+/// A trained field a shard made: its folder relative to the store and the SHA-256 of its
+/// weights. (Its `model.json` names the training set's path, which differs from one store to
+/// another; the weights do not, and they are what a merge compares.)
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModelRef {
+    /// The folder, relative to the plan's store.
+    pub dir: PathBuf,
+    /// The SHA-256 of its tensors file (weights and Adam's moments).
+    pub tensors_sha256: String,
+}
+
+impl ModelRef {
+    fn of(store: &Path, dir: &Path) -> Result<ModelRef> {
+        let rel = dir.strip_prefix(store).map_err(|_| {
+            Error::invalid(
+                format!("model {}", dir.display()),
+                format!("is not inside the store {}", store.display()),
+            )
+        })?;
+        let checkpoint = read_manifest::<NgdfCheckpoint>(dir)?;
+        Ok(ModelRef { dir: rel.to_path_buf(), tensors_sha256: checkpoint.tensors_sha256 })
+    }
+
+    /// Verifies the checkpoint in `store`: its tensors match its `model.json` and are the ones
+    /// recorded.
+    pub fn verify(&self, store: &Path) -> Result<NgdfCheckpoint> {
+        let dir = store.join(&self.dir);
+        let checkpoint = read_manifest::<NgdfCheckpoint>(&dir)?;
+        if checkpoint.tensors_sha256 != self.tensors_sha256 {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.display()),
+                format!(
+                    "its weights are not the ones the receipt records ({} against {})",
+                    checkpoint.tensors_sha256, self.tensors_sha256
+                ),
+            ));
+        }
+        Ok(checkpoint)
+    }
 }
 
 /// How a call of [`run_shard`] ended.
@@ -160,10 +205,26 @@ fn run_shard_inner(
     let options = plan.config.candidate_options();
     let (table, grasps_dir) = pipeline::grasps(&store, &asset, &options, plan.config.seed, &mut |_, _| {})?;
     let mut datasets = Vec::new();
+    let mut models = Vec::new();
     for spec in plan.config.specs() {
         on_stage("dataset");
-        let (_, set_dir) = pipeline::dataset(&store, &asset, &table, &spec, &mut |_, _| {})?;
+        let (set, set_dir) = pipeline::dataset(&store, &asset, &table, &spec, &mut |_, _| {})?;
         datasets.push(ArtifactRef::of::<TrainingSetManifest>(&store, &set_dir)?);
+        if let Some(train) = &plan.config.train {
+            for seed in plan.config.train_seeds() {
+                on_stage("model");
+                let config = train.train_config(seed);
+                let dir = pipeline::single_object_model(
+                    &store,
+                    &set,
+                    &set_dir,
+                    train.arch(),
+                    &config,
+                    &mut |_, _| {},
+                )?;
+                models.push(ModelRef::of(&store, &dir)?);
+            }
+        }
     }
     let receipt = Receipt {
         index: shard.index,
@@ -174,6 +235,7 @@ fn run_shard_inner(
         trials: table.records.len(),
         held: table.records.iter().filter(|r| r.success).count(),
         datasets,
+        models,
     };
     crate::io::write_json(&receipt_file, &receipt)?;
     Ok(ShardOutcome::Ran(receipt))
@@ -185,6 +247,9 @@ pub(super) fn verify_receipt(store: &Path, receipt: &Receipt) -> Result<()> {
     receipt.grasps.verify::<GraspManifest>(store)?;
     for d in &receipt.datasets {
         d.verify::<TrainingSetManifest>(store)?;
+    }
+    for m in &receipt.models {
+        m.verify(store)?;
     }
     Ok(())
 }

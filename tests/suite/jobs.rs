@@ -23,6 +23,8 @@ fn config(mesh: &Path) -> JobConfig {
         r#"
 seed = 0
 candidates = 24
+positives = ["filtered", "all"]
+train_seeds = [0, 1]
 [[objects]]
 family = "bottle"
 seeds = [5]
@@ -37,7 +39,14 @@ queries = 600
 views = 1
 near_fraction = 0.5
 eval_queries = 4
-positives = ["filtered", "all"]
+[train]
+layers = 2
+hidden = 16
+epochs = 1
+epoch_samples = 600
+batch = 100
+lr = 1e-3
+lr_final_fraction = 1.0
 "#,
         mesh.display()
     );
@@ -71,6 +80,7 @@ fn shards_run_once_the_merge_refuses_an_unfinished_or_failed_shard_and_any_order
     let receipt = results[2].as_ref().unwrap().receipt().clone();
     assert_eq!(receipt.trials, 24);
     assert_eq!(receipt.datasets.len(), 2, "one training set per choice of positives");
+    assert_eq!(receipt.models.len(), 4, "one field per training set and training seed");
     // Run again: nothing to do, the same receipt.
     match run_shard(&a, &plan, 2, &mut |_| {}).unwrap() {
         ShardOutcome::AlreadyDone(r) => assert_eq!(r, receipt),
@@ -99,9 +109,12 @@ fn shards_run_once_the_merge_refuses_an_unfinished_or_failed_shard_and_any_order
     run_shard(&b, &plan, 0, &mut |_| {}).unwrap();
     assert!(!ngdf::jobs::error_path(&b, 2).exists(), "a shard that succeeds clears its old error");
     let (_, out_b) = merge(&b, &plan).unwrap();
-    for f in ["grasps.parquet", "merged.json"] {
-        assert_eq!(std::fs::read(out_a.join(f)).unwrap(), std::fs::read(out_b.join(f)).unwrap(), "{f}");
-    }
+    let read = |dir: &Path, f: &str| std::fs::read(dir.join(f)).unwrap();
+    assert!(read(&out_a, "grasps.parquet") == read(&out_b, "grasps.parquet"), "merged grasps differ");
+    assert_eq!(
+        std::fs::read_to_string(out_a.join("merged.json")).unwrap(),
+        std::fs::read_to_string(out_b.join("merged.json")).unwrap()
+    );
 
     // A receipt whose artifact was changed afterwards is not merged.
     let r: ngdf::jobs::Receipt = ngdf::io::read_json(receipt_path(&b, 1)).unwrap();
@@ -131,6 +144,16 @@ fn a_config_with_a_fault_is_refused_naming_the_field() {
     bad("seed = 0\ncandidates = 10\nobjects = []\n", "lists no object");
     bad("seed = 0\ncandidates = 0\n[[objects]]\nfamily = \"mug\"\nseeds = [0]\n", "count");
     bad("seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = []\n", "lists no seed");
+    bad("seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseed = [1]\n", "unknown field `seed`");
+    bad(
+        "seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = [1]\nmesh = \"a.obj\"\n",
+        "objects[0]",
+    );
+    bad("seed = 0\ncandidates = 10\n[[objects]]\nmesh = \"a.obj\"\nscale = -1.0\n", "scale -1");
+    bad(
+        "seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = [1]\n[train]\nlayers = 2\nhidden = 8\nepochs = 1\nepoch_samples = 10\nbatch = 5\nlr = 1e-3\nlr_final_fraction = 1.0\n",
+        "needs a `dataset`",
+    );
     bad("seed = 0\ncandidates = 10\nbatch = 3\n[[objects]]\nfamily = \"mug\"\nseeds = [0]\n", "batch");
     let twice = "seed = 0\ncandidates = 10\n[[objects]]\nfamily = \"mug\"\nseeds = [0, 0]\n";
     let e = Plan::new(&JobConfig::from_toml(twice, "t").unwrap()).unwrap_err().to_string();
@@ -141,10 +164,12 @@ fn a_config_with_a_fault_is_refused_naming_the_field() {
 }
 
 #[test]
-fn table_ones_config_plans_its_objects_and_both_training_sets_into_its_cache() {
+fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/table1.toml");
-    let config =
-        JobConfig::from_table1_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml").unwrap();
+    let t1 =
+        ngdf::pipeline::table1::Config::from_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml")
+            .unwrap();
+    let config = JobConfig::from_table1(&t1).unwrap();
     let plan = Plan::new(&config).unwrap();
     assert_eq!(plan.shards.len(), 9, "three objects of each of three families");
     assert_eq!(config.store.as_deref(), Some(Path::new("runs/cache")));
@@ -152,6 +177,17 @@ fn table_ones_config_plans_its_objects_and_both_training_sets_into_its_cache() {
     assert_eq!(specs.len(), 2);
     assert_eq!(specs[0].positives, ngdf::grasps::Positives::Filtered);
     assert_eq!(specs[1].positives, ngdf::grasps::Positives::All);
+    // The same settings the table1 program builds with, so that the shards fill its cache.
+    for (spec, p) in specs.iter().zip([ngdf::grasps::Positives::Filtered, ngdf::grasps::Positives::All]) {
+        assert_eq!(*spec, t1.spec(p));
+    }
+    assert_eq!(config.candidate_options(), t1.candidate_options());
+    let train = config.train.unwrap();
+    assert_eq!(train.arch(), t1.arch());
+    assert_eq!(config.train_seeds(), t1.train_seeds());
+    for s in t1.train_seeds() {
+        assert_eq!(train.train_config(s), t1.train_config(s));
+    }
 }
 
 #[test]

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Ray executor against the local one, with faults (run by scripts/test.sh):
-#  1. a plan of three objects (two family members and an imported mesh), relabelling and a
-#     training set each, run by the local executor and merged;
+#  1. a plan of three objects (two family members and an imported mesh), relabelling, a
+#     training set and a small field each, run by the local executor (every core) and merged;
 #  2. a local Ray head (2 CPUs); the same plan in another folder through tools/cluster/ray_run.py
 #     with no retries, shard 0 killed mid-way (SIGKILL once its first chunk is on disk) and
 #     shard 2 made to fail (its mesh edited after planning): the merge must refuse, naming both;
@@ -24,6 +24,7 @@ cp "$work/source/mesh.obj" "$work/cup.obj"
 cat > "$work/jobs.toml" <<TOML
 seed = 0
 candidates = 600
+positives = ["filtered"]
 [[objects]]
 family = "bottle"
 seeds = [3]
@@ -37,7 +38,15 @@ queries = 5000
 views = 2
 near_fraction = 0.5
 eval_queries = 10
-positives = ["filtered"]
+[train]
+layers = 4
+hidden = 128
+epochs = 2
+epoch_samples = 40000
+batch = 256
+lr = 1e-3
+lr_final_fraction = 0.1
+warmup_steps = 50
 TOML
 
 echo "== ray_test: local executor (every core)"

@@ -75,6 +75,7 @@ sinfo -h -o %T | grep -q idle || fail "the single-node Slurm did not come up"
 cat > "$work/jobs.toml" <<TOML
 seed = 0
 candidates = 300
+positives = ["filtered"]
 [[objects]]
 family = "bottle"
 seeds = [8]
@@ -86,7 +87,6 @@ queries = 5000
 views = 2
 near_fraction = 0.5
 eval_queries = 10
-positives = ["filtered"]
 TOML
 echo "== slurm_test: local executor"
 "$ngdf" jobs plan "$work/jobs.toml" --out "$work/local" >/dev/null

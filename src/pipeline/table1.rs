@@ -1,19 +1,21 @@
 //! Table I's configuration and the artifacts it builds for one object (asset, grasp table,
-//! training set, model), through the content-keyed cache of `ngdf::pipeline`: shared by the
-//! `table1` program and the `table2` program, which plans with Table I's models.
+//! training set, model), through the content-keyed cache of [`crate::pipeline`]: read by the
+//! `table1` program, the `table2` and `intra_category` programs (which start from Table I's
+//! settings), and `ngdf jobs plan --table1` (which runs its stages as shards on a cluster).
 
 use std::path::PathBuf;
 
-use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
-use ngdf::eval::LevelSetOptions;
-use ngdf::grasps::{CandidateOptions, GraspTable, Positives};
-use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
-use ngdf::model::ngdf::NgdfConfig;
-use ngdf::objects::Family;
-use ngdf::objects::asset::ObjectAsset;
-use ngdf::pipeline;
 use serde::{Deserialize, Serialize};
+
+use super::{DatasetSettings, TrainSettings};
+use crate::dataset::{TrainingSet, TrainingSetSpec};
+use crate::eval::LevelSetOptions;
+use crate::grasps::{CandidateOptions, GraspTable, Positives};
+use crate::model::checkpoint::TrainConfig;
+use crate::model::ngdf::NgdfConfig;
+use crate::objects::Family;
+use crate::objects::asset::ObjectAsset;
+use crate::pipeline;
 
 /// The experiment's parameters.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -72,6 +74,14 @@ pub struct Artifacts {
 }
 
 impl Config {
+    /// Reads and checks a Table I config from TOML text (`what` names it in errors).
+    pub fn from_toml(text: &str, what: &str) -> crate::Result<Self> {
+        let config: Config = toml::from_str(text)
+            .map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
+        config.check()?;
+        Ok(config)
+    }
+
     /// The training seeds (`[seed]` when the config gives none).
     pub fn train_seeds(&self) -> Vec<u64> {
         if self.train_seeds.is_empty() { vec![self.seed] } else { self.train_seeds.clone() }
@@ -82,40 +92,43 @@ impl Config {
         CandidateOptions { count: self.candidates, ..CandidateOptions::default() }
     }
 
+    /// The training-set settings.
+    pub fn dataset_settings(&self) -> DatasetSettings {
+        DatasetSettings {
+            queries: self.queries,
+            views: self.views,
+            near_fraction: self.near_fraction,
+            eval_queries: self.eval_queries,
+        }
+    }
+
+    /// The network and its training.
+    pub fn train_settings(&self) -> TrainSettings {
+        TrainSettings {
+            layers: self.layers,
+            hidden: self.hidden,
+            epochs: self.epochs,
+            epoch_samples: self.epoch_samples,
+            batch: self.batch,
+            lr: self.lr,
+            lr_final_fraction: self.lr_final_fraction,
+            warmup_steps: self.warmup_steps,
+        }
+    }
+
     /// The training set of one choice of positives.
     pub fn spec(&self, positives: Positives) -> TrainingSetSpec {
-        TrainingSetSpec {
-            queries: self.queries,
-            positives,
-            views: ViewOptions { views: self.views, ..ViewOptions::default() },
-            eval_queries: self.eval_queries,
-            seed: self.seed,
-            near_fraction: self.near_fraction,
-            ..TrainingSetSpec::default()
-        }
+        self.dataset_settings().spec(self.seed, positives)
     }
 
     /// The network.
     pub fn arch(&self) -> NgdfConfig {
-        NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 768 }
+        self.train_settings().arch()
     }
 
     /// The training of one seed.
     pub fn train_config(&self, train_seed: u64) -> TrainConfig {
-        TrainConfig {
-            epochs: self.epochs,
-            epoch_samples: Some(self.epoch_samples),
-            batch: self.batch,
-            adam: AdamParams { lr: self.lr, ..AdamParams::default() },
-            schedule: if self.lr_final_fraction < 1.0 {
-                LrSchedule::Cosine { final_fraction: self.lr_final_fraction }
-            } else {
-                LrSchedule::Constant
-            },
-            warmup_steps: self.warmup_steps,
-            seed: train_seed,
-            ..TrainConfig::default()
-        }
+        self.train_settings().train_config(train_seed)
     }
 
     /// The level-set evaluation.
@@ -125,8 +138,8 @@ impl Config {
 
     /// Every field checked against its domain before any work: the error names the field, the
     /// value and the allowed range (through the library's own checks of what it builds).
-    pub fn check(&self) -> ngdf::Result<()> {
-        let bad = |field: &str, why: String| Err(ngdf::Error::invalid(format!("field `{field}`"), why));
+    pub fn check(&self) -> crate::Result<()> {
+        let bad = |field: &str, why: String| Err(crate::Error::invalid(format!("field `{field}`"), why));
         if self.families.is_empty() {
             return bad("families", "lists no family".into());
         }
@@ -136,32 +149,11 @@ impl Config {
         if self.eval_queries == 0 {
             return bad("eval_queries", "0 is not at least 1: the level set would measure nothing".into());
         }
-        if !(self.lr_final_fraction > 0.0 && self.lr_final_fraction <= 1.0) {
-            return bad(
-                "lr_final_fraction",
-                format!("{} is not in (0, 1] (1: a constant rate)", self.lr_final_fraction),
-            );
-        }
         self.candidate_options().validate()?;
         for positives in [Positives::Filtered, Positives::All] {
             self.spec(positives).check()?;
         }
-        self.arch().check()?;
-        for seed in self.train_seeds() {
-            self.train_config(seed).check()?;
-            if self.warmup_steps > 0 {
-                let steps = (self.epochs * self.epoch_samples.div_ceil(self.batch.max(1))) as u64;
-                if self.warmup_steps > steps {
-                    return bad(
-                        "warmup_steps",
-                        format!(
-                            "{} is longer than the run's {steps} steps: the rate would never reach lr",
-                            self.warmup_steps
-                        ),
-                    );
-                }
-            }
-        }
+        self.train_settings().check(&self.train_seeds())?;
         self.levelset_options().check()
     }
 }
@@ -174,7 +166,7 @@ pub fn artifacts(
     object_seed: u64,
     train_seed: u64,
     positives: Positives,
-) -> anyhow::Result<Artifacts> {
+) -> crate::Result<Artifacts> {
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
     let options = config.candidate_options();
     let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
