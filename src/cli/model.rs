@@ -195,7 +195,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     "**{f} {seed}**, {views} view(s): {} cloud points; IoU against the true shape on the {:?} grid of {cell} m: \
                      {:.3} at p > 0.5, {:.3} at p > 0.2; {} surface nodes.",
                     r.cloud.len(),
-                    r.grid.dims,
+                    r.grid.lattice.dims,
                     r.iou_050,
                     r.iou_020,
                     surface.len()

@@ -5,6 +5,7 @@
 //! arrays are **w-first** `(w, x, y, z)`, as MuJoCo writes them.
 
 pub mod grasp;
+pub mod grid;
 pub mod pose;
 pub mod random;
 

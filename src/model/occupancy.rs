@@ -32,6 +32,7 @@ use super::named_vars;
 pub use super::pretrained::{IouRow, LossRow, PretrainConfig, PretrainReport, PretrainedEncoder};
 use super::vn::{DTYPE, VnLinear, edge_features};
 use crate::geometry::Pose;
+use crate::geometry::grid::Lattice;
 use crate::geometry::random::{Stream, stream_rng, uniform_rotation};
 use crate::model::candle_err;
 use crate::objects::mesh::SurfaceSampler;
@@ -447,30 +448,26 @@ impl Occupancy {
 /// A decoded occupancy: the probability at every node of a regular grid (world frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OccupancyGrid {
-    /// The first node (m).
-    pub lo: Point3<f64>,
-    /// Node spacing (m).
-    pub cell_m: f64,
-    /// Nodes along x, y, z.
-    pub dims: [usize; 3],
-    /// Probability of each node, x fastest, then y, then z.
+    /// Where the nodes are.
+    pub lattice: Lattice,
+    /// Probability of each node, in the lattice's order.
     pub p: Vec<f32>,
 }
 
 impl OccupancyGrid {
     /// The position of node `(i, j, k)`.
     pub fn node(&self, i: usize, j: usize, k: usize) -> Point3<f64> {
-        self.lo + Vector3::new(i as f64, j as f64, k as f64) * self.cell_m
+        self.lattice.node(i, j, k)
     }
 
     fn index(&self, i: usize, j: usize, k: usize) -> usize {
-        i + self.dims[0] * (j + self.dims[1] * k)
+        self.lattice.index(i, j, k)
     }
 
     /// The decoded surface: every node above `threshold` with a 6-neighbour at or below it (or
     /// on the grid's edge), with its probability.
     pub fn surface(&self, threshold: f32) -> Vec<(Point3<f64>, f32)> {
-        let [nx, ny, nz] = self.dims;
+        let [nx, ny, nz] = self.lattice.dims;
         let mut out = Vec::new();
         for k in 0..nz {
             for j in 0..ny {
@@ -502,7 +499,7 @@ impl OccupancyGrid {
 
     /// IoU of the nodes above `threshold` against `inside(node)`.
     pub fn iou(&self, threshold: f32, inside: impl Fn(&Point3<f64>) -> bool) -> f64 {
-        let [nx, ny, nz] = self.dims;
+        let [nx, ny, nz] = self.lattice.dims;
         let (mut inter, mut union) = (0usize, 0usize);
         for k in 0..nz {
             for j in 0..ny {
@@ -531,9 +528,7 @@ pub fn decode_grid(
     cell_m: f64,
 ) -> Result<OccupancyGrid> {
     use super::encoder::ShapeEncoder;
-    if !(cell_m.is_finite() && cell_m > 0.0) {
-        return Err(Error::invalid("reconstruction grid", format!("cell {cell_m} m is not positive")));
-    }
+    let lattice = Lattice::covering(&lo, &hi, cell_m, 0.0, "reconstruction grid")?;
     if cloud.len() < points {
         return Err(Error::invalid(
             "point cloud",
@@ -544,17 +539,14 @@ pub fn decode_grid(
     let mean = sampled.iter().map(|p| p.coords).sum::<Vector3<f64>>() / sampled.len() as f64;
     let centred: Vec<[f32; 3]> = sampled.iter().map(|p| (p.coords - mean).map(|x| x as f32).into()).collect();
     let latent = encoder.encode(&[centred])?;
-    let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell_m).floor() as usize + 1).max(1));
-    let total = dims[0] * dims[1] * dims[2];
-    crate::io::check_memory(&format!("reconstruction grid of {dims:?} nodes"), total as f64 * 16.0)?;
-    let grid = OccupancyGrid { lo, cell_m, dims, p: Vec::new() };
+    let total = lattice.len();
+    crate::io::check_memory(
+        &format!("reconstruction grid of {:?} nodes", lattice.dims),
+        total as f64 * 16.0,
+    )?;
     let mut p = Vec::with_capacity(total);
-    let nodes: Vec<[f32; 3]> = (0..total)
-        .map(|n| {
-            let (i, j, k) = (n % dims[0], (n / dims[0]) % dims[1], n / (dims[0] * dims[1]));
-            (grid.node(i, j, k).coords - mean).map(|x| x as f32).into()
-        })
-        .collect();
+    let nodes: Vec<[f32; 3]> =
+        (0..total).map(|n| (lattice.node_at(n).coords - mean).map(|x| x as f32).into()).collect();
     let device = latent.device().clone();
     for chunk in nodes.chunks(8192) {
         let pts = Tensor::from_vec(chunk.as_flattened().to_vec(), (1, chunk.len(), 3), &device)
@@ -566,7 +558,7 @@ pub fn decode_grid(
             .map_err(candle_err("occupancy"))?;
         p.extend(probs);
     }
-    Ok(OccupancyGrid { p, ..grid })
+    Ok(OccupancyGrid { lattice, p })
 }
 
 /// A family member reconstructed by a pretrained encoder and its decoder.

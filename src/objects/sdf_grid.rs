@@ -9,37 +9,15 @@ use parry3d::shape::TriMeshFlags;
 use rayon::prelude::*;
 
 use super::mesh::{TriMesh, parry_vector};
+use crate::geometry::grid::Lattice;
 use crate::{Error, Result};
-
-/// The grid covering `lo..hi` plus `padding` every `cell_m`: origin, samples per axis, total.
-fn layout(
-    lo: &Point3<f64>,
-    hi: &Point3<f64>,
-    cell_m: f64,
-    padding: f64,
-) -> Result<(Point3<f64>, [usize; 3], usize)> {
-    let origin = lo - Vector3::repeat(padding);
-    let dims = [0, 1, 2].map(|k| (((hi[k] - lo[k]) + 2.0 * padding) / cell_m).ceil() as usize + 1);
-    let total = dims[0] * dims[1] * dims[2];
-    if total > 64_000_000 {
-        return Err(Error::invalid(
-            "distance grid",
-            format!("{dims:?} samples is too many; use a coarser cell"),
-        ));
-    }
-    Ok((origin, dims, total))
-}
 
 /// A regular grid of signed distances.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SdfGrid {
-    /// Position of sample (0, 0, 0) (m).
-    pub origin: Point3<f64>,
-    /// Spacing of the samples (m).
-    pub cell_m: f64,
-    /// Samples along x, y, z.
-    pub dims: [usize; 3],
-    /// Signed distances, x fastest, then y, then z.
+    /// Where the samples are.
+    pub lattice: Lattice,
+    /// Signed distances, in the lattice's order (x fastest, then y, then z).
     pub values: Vec<f32>,
 }
 
@@ -66,23 +44,18 @@ impl SdfGrid {
         let longest = (hi - lo).max();
         let cell_m = opts.cell_m.unwrap_or(longest / 64.0);
         let padding = opts.padding_m.unwrap_or((0.5 * longest).max(0.05));
-        if !(cell_m > 0.0 && cell_m.is_finite() && padding >= 0.0 && padding.is_finite()) {
-            return Err(Error::invalid("SDF grid options", format!("cell {cell_m} m, padding {padding} m")));
-        }
-        let (origin, dims, total) = layout(&lo, &hi, cell_m, padding)?;
+        let lattice = Lattice::covering(&lo, &hi, cell_m, padding, "distance grid")?;
         let shape = mesh.to_parry_with(TriMeshFlags::ORIENTED)?;
-        let values: Vec<f32> = (0..total)
+        let values: Vec<f32> = (0..lattice.len())
             .into_par_iter()
             .map(|i| {
-                let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
-                let p = origin + Vector3::new(x as f64, y as f64, z as f64) * cell_m;
-                let q = parry_vector(&p);
+                let q = parry_vector(&lattice.node_at(i));
                 let proj = shape.project_local_point(q, false);
                 let d = (proj.point - q).length();
                 if proj.is_inside { -d } else { d }
             })
             .collect();
-        Ok(SdfGrid { origin, cell_m, dims, values })
+        Ok(SdfGrid { lattice, values })
     }
 
     /// An approximate distance field from a point cloud alone (the unknown-object case): the
@@ -108,13 +81,12 @@ impl SdfGrid {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }
-        let (origin, dims, total) = layout(&lo, &hi, cell_m, padding_m)?;
+        let lattice = Lattice::covering(&lo, &hi, cell_m, padding_m, "distance grid")?;
         let pts: Vec<[f32; 3]> = points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
-        let values: Vec<f32> = (0..total)
+        let values: Vec<f32> = (0..lattice.len())
             .into_par_iter()
             .map(|i| {
-                let (x, y, z) = (i % dims[0], (i / dims[0]) % dims[1], i / (dims[0] * dims[1]));
-                let q = origin + Vector3::new(x as f64, y as f64, z as f64) * cell_m;
+                let q = lattice.node_at(i);
                 let q = [q.x as f32, q.y as f32, q.z as f32];
                 let d2 = pts
                     .iter()
@@ -123,11 +95,11 @@ impl SdfGrid {
                 d2.sqrt() - radius_m as f32
             })
             .collect();
-        Ok(SdfGrid { origin, cell_m, dims, values })
+        Ok(SdfGrid { lattice, values })
     }
 
     fn at(&self, x: usize, y: usize, z: usize) -> f64 {
-        self.values[x + self.dims[0] * (y + self.dims[1] * z)] as f64
+        self.values[self.lattice.index(x, y, z)] as f64
     }
 
     /// The signed distance at `p` (m) and its gradient, by trilinear interpolation. Outside the
@@ -136,14 +108,15 @@ impl SdfGrid {
     pub fn distance_and_gradient(&self, p: &Point3<f64>) -> (f64, Vector3<f64>) {
         let mut u = [0.0f64; 3];
         let mut outside = Vector3::zeros();
+        let Lattice { origin, cell_m, dims } = self.lattice;
         for k in 0..3 {
-            let max = (self.dims[k] - 1) as f64;
-            let t = (p[k] - self.origin[k]) / self.cell_m;
+            let max = (dims[k] - 1) as f64;
+            let t = (p[k] - origin[k]) / cell_m;
             let c = t.clamp(0.0, max);
-            outside[k] = (t - c) * self.cell_m;
+            outside[k] = (t - c) * cell_m;
             u[k] = c;
         }
-        let i = [0, 1, 2].map(|k| (u[k].floor() as usize).min(self.dims[k].saturating_sub(2)));
+        let i = [0, 1, 2].map(|k| (u[k].floor() as usize).min(dims[k].saturating_sub(2)));
         let f = [0, 1, 2].map(|k| u[k] - i[k] as f64);
         let c = |dx: usize, dy: usize, dz: usize| self.at(i[0] + dx, i[1] + dy, i[2] + dz);
         let (fx, fy, fz) = (f[0], f[1], f[2]);
@@ -160,10 +133,10 @@ impl SdfGrid {
             let d10 = c(1, 1, 0) - c(0, 1, 0);
             let d01 = c(1, 0, 1) - c(0, 0, 1);
             let d11 = c(1, 1, 1) - c(0, 1, 1);
-            ((d00 * (1.0 - fy) + d10 * fy) * (1.0 - fz) + (d01 * (1.0 - fy) + d11 * fy) * fz) / self.cell_m
+            ((d00 * (1.0 - fy) + d10 * fy) * (1.0 - fz) + (d01 * (1.0 - fy) + d11 * fy) * fz) / cell_m
         };
-        let dy = ((c10 - c00) * (1.0 - fz) + (c11 - c01) * fz) / self.cell_m;
-        let dz = (c1 - c0) / self.cell_m;
+        let dy = ((c10 - c00) * (1.0 - fz) + (c11 - c01) * fz) / cell_m;
+        let dz = (c1 - c0) / cell_m;
         let out = outside.norm();
         if out > 0.0 { (value + out, outside / out) } else { (value, Vector3::new(dx, dy, dz)) }
     }

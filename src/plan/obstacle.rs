@@ -82,19 +82,18 @@ impl Default for ObstacleOptions {
 /// over the grid.
 pub fn surface_bound(grid: &SdfGrid) -> (Point3<f64>, f64) {
     let (mut lo, mut hi) = (Point3::from([f64::INFINITY; 3]), Point3::from([f64::NEG_INFINITY; 3]));
-    let [nx, ny, _] = grid.dims;
+    let cell_m = grid.lattice.cell_m;
     for (i, v) in grid.values.iter().enumerate() {
-        if (*v as f64) <= grid.cell_m {
-            let p = grid.origin
-                + Vector3::new((i % nx) as f64, ((i / nx) % ny) as f64, (i / (nx * ny)) as f64) * grid.cell_m;
+        if (*v as f64) <= cell_m {
+            let p = grid.lattice.node_at(i);
             lo = lo.inf(&p);
             hi = hi.sup(&p);
         }
     }
     if lo.x.is_finite() {
-        (nalgebra::center(&lo, &hi), 0.5 * (hi - lo).norm() + grid.cell_m)
+        (nalgebra::center(&lo, &hi), 0.5 * (hi - lo).norm() + cell_m)
     } else {
-        (grid.origin, f64::INFINITY)
+        (grid.lattice.origin, f64::INFINITY)
     }
 }
 
@@ -332,9 +331,11 @@ mod tests {
         // One sphere of radius 0 at 1 cm inside a flat-walled grid: its potential is that of
         // 5 cm inside, and its gradient five times the wall's.
         let grid = SdfGrid {
-            origin: Point3::new(-1.0, -1.0, -1.0),
-            cell_m: 0.5,
-            dims: [5, 5, 5],
+            lattice: crate::geometry::grid::Lattice {
+                origin: Point3::new(-1.0, -1.0, -1.0),
+                cell_m: 0.5,
+                dims: [5, 5, 5],
+            },
             values: (0..125).map(|i| ((i % 5) as f32 * 0.5 - 1.0) - 0.2).collect(),
         };
         let sdf = ObjectSdf::new(&grid, Pose::identity());
