@@ -188,6 +188,17 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     for s in t1.train_seeds() {
         assert_eq!(train.train_config(s), t1.train_config(s));
     }
+    // Every committed Table I config and the job example read and check.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    for name in ["table1.toml", "table1_quick.toml", "table1_protocol.toml"] {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let t =
+            ngdf::pipeline::table1::Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        Plan::new(&JobConfig::from_table1(&t).unwrap()).unwrap();
+    }
+    let example =
+        JobConfig::from_toml(&std::fs::read_to_string(dir.join("jobs_example.toml")).unwrap(), "example");
+    assert_eq!(Plan::new(&example.unwrap()).unwrap().shards.len(), 3);
 }
 
 #[test]
