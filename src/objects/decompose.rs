@@ -56,13 +56,36 @@ fn decomposition_failed(what: &str, panic: Box<dyn std::any::Any + Send>) -> Err
     )
 }
 
+thread_local! {
+    /// Set while this thread runs a parry routine whose panic becomes an error.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` catching its panic, without the panic hook printing it on this thread: parry's
+/// message goes into the error instead (other threads' panics print as before). The hook is
+/// wrapped once, around whatever hook the process had.
+fn catch_quietly<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    static WRAP: std::sync::Once = std::sync::Once::new();
+    WRAP.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    result
+}
+
 /// parry's convex hull of `points`, its panic turned into an error naming `what`.
 fn hull_of(
     points: &[parry3d::math::Vector],
     what: &str,
 ) -> Result<(Vec<parry3d::math::Vector>, Vec<[u32; 3]>)> {
-    std::panic::catch_unwind(|| parry3d::transformation::convex_hull(points))
-        .map_err(|e| decomposition_failed(what, e))
+    catch_quietly(|| parry3d::transformation::convex_hull(points)).map_err(|e| decomposition_failed(what, e))
 }
 
 /// Splits a closed mesh into convex parts (each a closed, outward-facing hull), with a report of
@@ -101,10 +124,10 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
     };
     // parry's hull routine panics on some degenerate pieces (an unwrap inside V-HACD's clipping
     // search, seen on a procedural mug): that is this mesh's fault to report, not a crash.
-    let hulls = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    let hulls = catch_quietly(|| {
         VHACD::decompose(&params, &points, &mesh.triangles, true)
             .compute_exact_convex_hulls(&points, &mesh.triangles)
-    }))
+    })
     .map_err(|e| decomposition_failed("V-HACD", e))?;
     let mut parts = Vec::with_capacity(hulls.len());
     for (verts, tris) in hulls {
@@ -154,8 +177,7 @@ pub fn decompose_retrying(
     };
     let mut failed = opts.resolution;
     for resolution in RETRY_RESOLUTIONS.into_iter().filter(|&r| r != opts.resolution) {
-        // parry's panic message is printed by the default hook; say what follows it.
-        eprintln!("V-HACD failed at resolution {failed}; retrying at {resolution}");
+        eprintln!("V-HACD failed at resolution {failed} ({first}); retrying at {resolution}");
         failed = resolution;
         let retry = DecomposeOptions { resolution, ..*opts };
         match decompose(mesh, &retry) {
