@@ -48,7 +48,7 @@ const METHODS: &[&str] = &[
     "ngdf-approach",
 ];
 
-/// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation and reach-and-grasp planning.
+/// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation, reach-and-grasp planning, and the data stages as cluster shards.
 #[derive(Debug, Parser)]
 #[command(name = "ngdf", version, about)]
 pub struct Cli {
