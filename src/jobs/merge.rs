@@ -33,11 +33,9 @@ pub fn shard_faults(dir: &Path, plan: &Plan) -> Vec<ShardFault> {
         let fault = |why: String| ShardFault { index: shard.index, name: shard.name.clone(), why };
         let err_file = error_path(dir, shard.index);
         let receipt_file = receipt_path(dir, shard.index);
-        let mut why = if err_file.is_file() {
-            Some(format!("failed: {}", std::fs::read_to_string(&err_file).unwrap_or_default().trim()))
-        } else if !receipt_file.is_file() {
-            Some("no receipt: killed mid-way or never run".to_string())
-        } else {
+        // A sound receipt is the shard's result, whatever an earlier (or concurrent) failed
+        // attempt left in its error file.
+        let receipt_fault = if receipt_file.is_file() {
             match crate::io::read_json::<Receipt>(&receipt_file) {
                 Err(e) => Some(format!("its receipt does not read: {e}")),
                 Ok(r) if r.key != shard.key => {
@@ -47,6 +45,14 @@ pub fn shard_faults(dir: &Path, plan: &Plan) -> Vec<ShardFault> {
                     verify_receipt(&store, &r).err().map(|e| format!("its artifacts do not verify: {e}"))
                 }
             }
+        } else {
+            Some("no receipt: killed mid-way or never run".to_string())
+        };
+        let mut why = match receipt_fault {
+            Some(_) if err_file.is_file() => {
+                Some(format!("failed: {}", std::fs::read_to_string(&err_file).unwrap_or_default().trim()))
+            }
+            other => other,
         };
         if let Some(w) = why.as_mut() {
             if let Ok(text) = std::fs::read_to_string(stderr_path(dir, shard.index)) {

@@ -116,6 +116,10 @@ fn shards_run_once_the_merge_refuses_an_unfinished_or_failed_shard_and_any_order
         std::fs::read_to_string(out_b.join("merged.json")).unwrap()
     );
 
+    // An error left by another attempt does not outweigh a sound receipt.
+    std::fs::write(ngdf::jobs::error_path(&b, 0), "a concurrent attempt failed").unwrap();
+    merge(&b, &plan).unwrap();
+
     // A receipt whose artifact was changed afterwards is not merged.
     let r: ngdf::jobs::Receipt = ngdf::io::read_json(receipt_path(&b, 1)).unwrap();
     let table = plan.store(&b).join(&r.grasps.dir).join("grasps.parquet");
