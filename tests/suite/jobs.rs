@@ -194,7 +194,13 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     }
     // Every committed Table I config and the job example read and check.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
-    for name in ["table1.toml", "table1_quick.toml", "table1_protocol.toml"] {
+    for name in [
+        "table1.toml",
+        "table1_quick.toml",
+        "table1_protocol.toml",
+        "table1_protocol_near.toml",
+        "table1_uniform.toml",
+    ] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let t =
             ngdf::pipeline::table1::Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
