@@ -50,7 +50,7 @@ const METHODS: &[&str] = &[
 
 /// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation, reach-and-grasp planning, and the data stages as cluster shards.
 #[derive(Debug, Parser)]
-#[command(name = "ngdf", version, about)]
+#[command(name = "ngdf", version)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
