@@ -27,45 +27,56 @@ pub struct ShardFault {
 
 /// Every shard of the plan in `dir` that is not finished and sound, in order (empty: all are).
 pub fn shard_faults(dir: &Path, plan: &Plan) -> Vec<ShardFault> {
+    sound_receipts(dir, plan).err().unwrap_or_default()
+}
+
+/// Every shard's receipt, in plan order, once each is read and its artifacts verified; or every
+/// shard that is not finished and sound.
+fn sound_receipts(dir: &Path, plan: &Plan) -> std::result::Result<Vec<Receipt>, Vec<ShardFault>> {
     let store = plan.store(dir);
+    let mut receipts = Vec::new();
     let mut faults = Vec::new();
     for shard in &plan.shards {
-        let fault = |why: String| ShardFault { index: shard.index, name: shard.name.clone(), why };
-        let err_file = error_path(dir, shard.index);
-        let receipt_file = receipt_path(dir, shard.index);
-        // A sound receipt is the shard's result, whatever an earlier (or concurrent) failed
-        // attempt left in its error file.
-        let receipt_fault = if receipt_file.is_file() {
-            match crate::io::read_json::<Receipt>(&receipt_file) {
-                Err(e) => Some(format!("its receipt does not read: {e}")),
-                Ok(r) if r.key != shard.key => {
-                    Some("its receipt is of another plan: run it again".to_string())
-                }
-                Ok(r) => {
-                    verify_receipt(&store, &r).err().map(|e| format!("its artifacts do not verify: {e}"))
-                }
-            }
-        } else {
-            Some("no receipt: killed mid-way or never run".to_string())
-        };
-        let mut why = match receipt_fault {
-            Some(_) if err_file.is_file() => {
-                Some(format!("failed: {}", std::fs::read_to_string(&err_file).unwrap_or_default().trim()))
-            }
-            other => other,
-        };
-        if let Some(w) = why.as_mut() {
-            if let Ok(text) = std::fs::read_to_string(stderr_path(dir, shard.index)) {
-                let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-                let tail = &lines[lines.len().saturating_sub(STDERR_TAIL_LINES)..];
-                if !tail.is_empty() {
-                    w.push_str(&format!("; its stderr ends:\n    {}", tail.join("\n    ")));
-                }
-            }
-            faults.push(fault(w.clone()));
+        match sound_receipt(dir, &store, shard) {
+            Ok(r) => receipts.push(r),
+            Err(why) => faults.push(ShardFault { index: shard.index, name: shard.name.clone(), why }),
         }
     }
-    faults
+    if faults.is_empty() { Ok(receipts) } else { Err(faults) }
+}
+
+/// A shard's receipt once read and its artifacts verified, or why it is not finished and sound
+/// (with the end of its stderr where an executor kept one).
+fn sound_receipt(dir: &Path, store: &Path, shard: &super::Shard) -> std::result::Result<Receipt, String> {
+    let err_file = error_path(dir, shard.index);
+    let receipt_file = receipt_path(dir, shard.index);
+    // A sound receipt is the shard's result, whatever an earlier (or concurrent) failed
+    // attempt left in its error file.
+    let receipt_fault = if receipt_file.is_file() {
+        match crate::io::read_json::<Receipt>(&receipt_file) {
+            Err(e) => format!("its receipt does not read: {e}"),
+            Ok(r) if r.key != shard.key => "its receipt is of another plan: run it again".to_string(),
+            Ok(r) => match verify_receipt(store, &r) {
+                Ok(()) => return Ok(r),
+                Err(e) => format!("its artifacts do not verify: {e}"),
+            },
+        }
+    } else {
+        "no receipt: killed mid-way or never run".to_string()
+    };
+    let mut why = if err_file.is_file() {
+        format!("failed: {}", std::fs::read_to_string(&err_file).unwrap_or_default().trim())
+    } else {
+        receipt_fault
+    };
+    if let Ok(text) = std::fs::read_to_string(stderr_path(dir, shard.index)) {
+        let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+        let tail = &lines[lines.len().saturating_sub(STDERR_TAIL_LINES)..];
+        if !tail.is_empty() {
+            why.push_str(&format!("; its stderr ends:\n    {}", tail.join("\n    ")));
+        }
+    }
+    Err(why)
 }
 
 /// The manifest of a merged run (`merged/merged.json`).
@@ -115,11 +126,10 @@ impl Artifact for MergedRun {
 /// The result depends only on the plan's config and the shards' artifacts (no paths outside
 /// the store, no times), so any executor's run of one config merges to the same bytes.
 pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)> {
-    let faults = shard_faults(dir, plan);
-    if !faults.is_empty() {
+    let receipts = sound_receipts(dir, plan).map_err(|faults| {
         let list: Vec<String> =
             faults.iter().map(|f| format!("shard {} ({}): {}", f.index, f.name, f.why)).collect();
-        return Err(Error::invalid(
+        Error::invalid(
             format!("merge of plan {}", dir.display()),
             format!(
                 "{} of {} shards are not finished, nothing was merged:\n  {}",
@@ -127,13 +137,11 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
                 plan.shards.len(),
                 list.join("\n  ")
             ),
-        ));
-    }
+        )
+    })?;
     let store = plan.store(dir);
-    let mut receipts = Vec::new();
     let mut frame: Option<polars::prelude::DataFrame> = None;
-    for shard in &plan.shards {
-        let receipt: Receipt = crate::io::read_json(receipt_path(dir, shard.index))?;
+    for (shard, receipt) in plan.shards.iter().zip(&receipts) {
         let table = GraspTable::load(store.join(&receipt.grasps.dir))?;
         let df = crate::grasps::table::to_frame(
             &table.records,
@@ -146,7 +154,6 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
                 f.vstack_mut(&df).map_err(Error::table(format!("merged grasps, shard {}", shard.index)))?;
             }
         }
-        receipts.push(receipt);
     }
     let mut frame = frame.ok_or_else(|| Error::invalid("merge", "the plan has no shard"))?;
     frame.align_chunks_par();
