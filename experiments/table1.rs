@@ -1,6 +1,6 @@
 //! The paper's Table I: for bottles, bowls and mugs (several objects of each family and several
-//! training seeds), an NGDF trained on filtered and on unfiltered positives, evaluated on the
-//! level set: clean and raw grasp success pooled per family (with n and a 95% Wilson interval),
+//! training seeds), an NGDF trained on filtered and on unfiltered positives (or on the one choice
+//! the config's `positives` names), evaluated on the level set: clean and raw grasp success pooled per family (with n and a 95% Wilson interval),
 //! the filter's effect with its interval, train-set error, the final predicted distance and the
 //! collision rate, beside the paper's numbers; then every run.
 //!
@@ -205,8 +205,7 @@ fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
-    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    config.check().with_context(|| format!("config {path}"))?;
+    let config = Config::from_toml(&text, &path)?;
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
     let rec = ngdf::log::Recording::create(
@@ -219,7 +218,7 @@ fn main() -> anyhow::Result<()> {
     for &family in &config.families {
         for &object_seed in &config.object_seeds {
             for train_seed in config.train_seeds() {
-                for positives in [Positives::Filtered, Positives::All] {
+                for &positives in &config.positives {
                     let began = std::time::Instant::now();
                     let Artifacts { asset, set, model_dir, .. } =
                         artifacts(&config, family, object_seed, train_seed, positives)?;

@@ -221,10 +221,8 @@ fn main() -> anyhow::Result<()> {
     let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
     let t1_text = std::fs::read_to_string(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1: ngdf::pipeline::table1::Config =
-        toml::from_str(&t1_text).with_context(|| format!("config {}", config.table1.display()))?;
+    let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     // Every field of both configs before any work.
-    t1.check().with_context(|| format!("Table I's config {}", config.table1.display()))?;
     config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
     if config.methods.is_empty() {
         anyhow::bail!("config {path}: field `methods` lists no method");

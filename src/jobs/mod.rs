@@ -162,7 +162,7 @@ impl JobConfig {
                 .collect(),
             candidates: t.candidates,
             dataset: Some(t.dataset_settings()),
-            positives: vec![Positives::Filtered, Positives::All],
+            positives: t.positives.clone(),
             train: Some(t.train_settings()),
             train_seeds: t.train_seeds(),
         };

@@ -35,6 +35,10 @@ pub struct Config {
     /// candidates and training sets keep `seed`. Absent: `[seed]`.
     #[serde(default)]
     pub train_seeds: Vec<u64>,
+    /// The positives each object's models learn from, each its own model (absent: filtered and
+    /// all, the paper's two rows).
+    #[serde(default = "both_positives")]
+    pub positives: Vec<Positives>,
     /// Grasp candidates per object.
     pub candidates: usize,
     /// Training queries per object.
@@ -61,6 +65,10 @@ pub struct Config {
     pub levelset_steps: usize,
 }
 
+fn both_positives() -> Vec<Positives> {
+    vec![Positives::Filtered, Positives::All]
+}
+
 /// What Table I builds for one object and one choice of positives.
 pub struct Artifacts {
     /// The object.
@@ -78,7 +86,7 @@ impl Config {
     pub fn from_toml(text: &str, what: &str) -> crate::Result<Self> {
         let config: Config = toml::from_str(text)
             .map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
-        config.check()?;
+        config.check().map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
         Ok(config)
     }
 
@@ -150,8 +158,14 @@ impl Config {
             return bad("eval_queries", "0 is not at least 1: the level set would measure nothing".into());
         }
         self.candidate_options().validate()?;
-        for positives in [Positives::Filtered, Positives::All] {
-            self.spec(positives).check()?;
+        if self.positives.is_empty() {
+            return bad("positives", "is empty: no model would be trained".into());
+        }
+        for (i, positives) in self.positives.iter().enumerate() {
+            if self.positives[..i].contains(positives) {
+                return bad("positives", format!("names {positives:?} twice"));
+            }
+            self.spec(*positives).check()?;
         }
         self.train_settings().check(&self.train_seeds())?;
         self.levelset_options().check()

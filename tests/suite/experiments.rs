@@ -39,6 +39,16 @@ fn a_tiny_table1_config_runs_end_to_end_and_reuses_its_cache() {
     let second = run();
     assert!(second.status.success());
     assert_eq!(count(), before);
+    // One choice of positives: its rows alone, from the same cache, and no filter's effect.
+    let filtered_only = dir.join("filtered.toml");
+    let text = std::fs::read_to_string(&path).unwrap() + "positives = [\"filtered\"]\n";
+    std::fs::write(&filtered_only, text).unwrap();
+    let third = Command::new(env!("CARGO_BIN_EXE_table1")).arg(&filtered_only).output().unwrap();
+    assert!(third.status.success(), "{}", String::from_utf8_lossy(&third.stderr));
+    let md = std::fs::read_to_string(dir.join("out/table1.md")).unwrap();
+    assert!(md.contains("| mug | filtered | 4 | 8 |") && !md.contains("unfiltered"), "{md}");
+    assert!(!md.contains("filtered minus unfiltered"), "{md}");
+    assert_eq!(count(), before);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -56,7 +66,7 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
     let good = format!(
         "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"mug\"]\nobject_seeds = [0]\ncandidates = 120\n\
          queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
-         eval_queries = 2\nlevelset_steps = 20\n",
+         eval_queries = 2\nlevelset_steps = 20\npositives = [\"filtered\", \"all\"]\n",
         out = dir.join("out").display(),
         cache = cache.display()
     );
@@ -77,6 +87,8 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
         ("hidden", "1000000000", "memory"),
         ("eval_queries", "0", "eval_queries"),
         ("levelset_steps", "0", "level-set steps"),
+        ("positives", "[]", "no model would be trained"),
+        ("positives", "[\"all\", \"filtered\", \"all\"]", "names All twice"),
     ];
     for (field, value, fragment) in cases {
         let text: String = good
