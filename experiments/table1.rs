@@ -1,8 +1,9 @@
 //! The paper's Table I: for bottles, bowls and mugs (several objects of each family and several
-//! training seeds), an NGDF trained on filtered and on unfiltered positives (or on the one choice
-//! the config's `positives` names), evaluated on the level set: clean and raw grasp success pooled per family (with n and a 95% Wilson interval),
-//! the filter's effect with its interval, train-set error, the final predicted distance and the
-//! collision rate, beside the paper's numbers; then every run.
+//! training seeds), an NGDF trained on filtered and on unfiltered positives (or on those the
+//! config's `positives` names), evaluated on the level set: clean and raw grasp success pooled per
+//! family (with n and a 95% Wilson interval), the filter's effect with its interval, train-set
+//! error, the final predicted distance and the collision rate, beside the paper's numbers; then
+//! every run.
 //!
 //! `cargo run --release --bin table1 -- experiments/table1.toml` (every parameter and seed is in
 //! the config). Artifacts are cached under the config's `cache` folder by content, so a second

@@ -200,6 +200,7 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
         "table1_protocol.toml",
         "table1_protocol_near.toml",
         "table1_uniform.toml",
+        "table1_budget_1x.toml",
         "table1_budget_2x.toml",
         "table1_budget_4x.toml",
         "table1_budget_8x.toml",
