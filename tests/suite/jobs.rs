@@ -204,6 +204,7 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
         "table1_budget_2x.toml",
         "table1_budget_4x.toml",
         "table1_budget_8x.toml",
+        "table1_budget_4x_objects.toml",
     ] {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let t =
