@@ -194,18 +194,14 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     }
     // Every committed Table I config and the job example read and check.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
-    for name in [
-        "table1.toml",
-        "table1_quick.toml",
-        "table1_protocol.toml",
-        "table1_protocol_near.toml",
-        "table1_uniform.toml",
-        "table1_budget_1x.toml",
-        "table1_budget_2x.toml",
-        "table1_budget_4x.toml",
-        "table1_budget_8x.toml",
-        "table1_budget_4x_objects.toml",
-    ] {
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("table1") && n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n == "table1.toml") && names.len() > 1, "{names:?}");
+    for name in &names {
         let text = std::fs::read_to_string(dir.join(name)).unwrap();
         let t =
             ngdf::pipeline::table1::Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
