@@ -37,12 +37,8 @@ struct Half<'a> {
 
 impl PoseField for Half<'_> {
     fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {
-        let mut x = Vec::with_capacity(poses.len());
-        self.field.network_inputs(poses, &mut x)?;
-        let mut d = vec![[0f32; 5]; poses.len()];
-        let mut g = vec![[0f32; 7]; poses.len()];
-        self.fast.evaluate_into(&x, &mut d, &mut g)?;
-        Ok(d.iter().zip(&g).map(|(d, g)| (d.iter().sum::<f32>() as f64 / 5.0, g.map(|v| v as f64))).collect())
+        let out = self.field.evaluate_raw_on(&self.fast, poses)?;
+        Ok(out.distances.iter().zip(out.gradients).map(|(d, g)| (d.iter().sum::<f64>() / 5.0, g)).collect())
     }
 }
 

@@ -326,7 +326,7 @@ fn main() {
         let mut inputs = Vec::new();
         field.network_inputs(&poses, &mut inputs).expect("inputs");
         let mut d = vec![[0f32; 5]; batch];
-        let mut g = vec![[0f32; 7]; batch];
+        let mut g = vec![0f32; inputs.len()];
         let fast = rate(seconds / 2.0, || {
             field.evaluator().evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")
         });

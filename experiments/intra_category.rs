@@ -215,6 +215,7 @@ fn main() -> anyhow::Result<()> {
             encoder: Some(config.encoder.clone()),
             layers: t1.layers,
             hidden: t1.hidden,
+            pose_input: t1.pose_input,
             config: train,
         };
         let model_dir =

@@ -162,9 +162,17 @@ fn markdown(config: &Config, rows: &[Row], secs: f64) -> String {
          column is the shaking trial alone. A family's row pools the queries of its {} object(s) and {} training\n\
          seed(s) (intervals: 95% Wilson on the pooled queries, which treats queries of one model as\n\
          independent; the min-max column shows the spread between models). The paper's column is its grasp\n\
-         success. Candidates and training sets: seed {}; {secs:.0} s wall on this machine ({}).\n",
+         success. Networks of {} x {}, the pose given as {}; {} samples per model. Candidates and training\n\
+         sets: seed {}; {secs:.0} s wall on this machine ({}).\n",
         config.object_seeds.len(),
         config.train_seeds().len(),
+        config.layers,
+        config.hidden,
+        match config.pose_input {
+            ngdf::model::ngdf::PoseInput::Quaternion => "position and quaternion (7 numbers)",
+            ngdf::model::ngdf::PoseInput::ControlPoints => "its five control points (15 numbers)",
+        },
+        config.epochs * config.epoch_samples,
         config.seed,
         ngdf::io::cpu_model()
     ));

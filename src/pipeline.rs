@@ -21,7 +21,7 @@ use crate::grasps::{
 use crate::io::{Artifact, sha256_hex};
 use crate::model::adam::AdamParams;
 use crate::model::checkpoint::{LrSchedule, TrainConfig};
-use crate::model::ngdf::NgdfConfig;
+use crate::model::ngdf::{NgdfConfig, PoseInput};
 use crate::model::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::{DEFAULT_CELL_M, Family};
@@ -80,12 +80,21 @@ pub struct TrainSettings {
     /// Steps of linear learning-rate warm-up.
     #[serde(default)]
     pub warmup_steps: u64,
+    /// How the network sees a pose (absent: the quaternion, which leaves the content keys of
+    /// configs written before the choice unchanged).
+    #[serde(default, skip_serializing_if = "PoseInput::is_quaternion")]
+    pub pose_input: PoseInput,
 }
 
 impl TrainSettings {
     /// The network (constant latent).
     pub fn arch(&self) -> NgdfConfig {
-        NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 3 * CONSTANT_LATENT_CHANNELS }
+        NgdfConfig {
+            layers: self.layers,
+            hidden: self.hidden,
+            latent_dim: 3 * CONSTANT_LATENT_CHANNELS,
+            input: self.pose_input,
+        }
     }
 
     /// The training of one seed.
@@ -246,7 +255,13 @@ pub fn single_object_model(
             ),
         ));
     }
-    let run = TrainingRun { encoder: None, layers: arch.layers, hidden: arch.hidden, config: *config };
+    let run = TrainingRun {
+        encoder: None,
+        layers: arch.layers,
+        hidden: arch.hidden,
+        pose_input: arch.input,
+        config: *config,
+    };
     let dir =
         folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, run.config()))?);
     let prepared = run.prepare(&[(set_dir, set)], &dir, Start::ResumeOrNew)?;

@@ -11,7 +11,7 @@ use ngdf::grasps::CandidateOptions;
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
 use ngdf::model::field::FieldModel;
-use ngdf::model::ngdf::NgdfConfig;
+use ngdf::model::ngdf::{NgdfConfig, PoseInput};
 use ngdf::objects::Family;
 use ngdf::pipeline;
 
@@ -39,6 +39,10 @@ pub struct Args {
     /// Level-set steps.
     #[arg(long, default_value_t = 3000)]
     steps: usize,
+    /// How the network sees a pose: `control-points` (the hand's five control points) or
+    /// `quaternion` (position and quaternion, the original's input).
+    #[arg(long, default_value = "control-points", value_parser = ["control-points", "quaternion"])]
+    pose_input: String,
 }
 
 /// Ends a stage's bar with a line that stays in the terminal (and in logs, where bars are hidden).
@@ -95,7 +99,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     })?;
     done(&pb, format!("training set: {} queries, {} grasps with flips", set.queries.len(), set.grasps.len()));
 
-    let pb = stage(4, "training a small NGDF (4 x 256, constant latent)");
+    let pb = stage(4, &format!("training a small NGDF (4 x 256, constant latent, pose as {})", a.pose_input));
     let epochs = 4;
     let config = TrainConfig {
         epochs,
@@ -110,7 +114,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ..TrainConfig::default()
     };
     pb.set_length((a.samples / 256) as u64);
-    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768 };
+    let input = if a.pose_input == "quaternion" { PoseInput::Quaternion } else { PoseInput::ControlPoints };
+    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768, input };
     let model_dir = pipeline::single_object_model(&cache, &set, &set_dir, arch, &config, &mut |step, _| {
         pb.set_position(step)
     })?;

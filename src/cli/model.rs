@@ -7,6 +7,7 @@ use ngdf::dataset::TrainingSet;
 use ngdf::io::Artifact;
 use ngdf::model::adam::AdamParams;
 use ngdf::model::checkpoint::{LrSchedule, TrainConfig, TrainEngine};
+use ngdf::model::ngdf::PoseInput;
 use ngdf::model::occupancy::{PretrainConfig, PretrainEvent, pretrain_encoder};
 use ngdf::model::run::{Start, TrainingRun};
 use ngdf::objects::Family;
@@ -105,6 +106,10 @@ struct TrainArgs {
     /// Width of the hidden layers.
     #[arg(long, default_value_t = 512)]
     hidden: usize,
+    /// How the network sees a pose: `quaternion` (position and quaternion, the original's) or
+    /// `control-points` (the hand's five control points).
+    #[arg(long, default_value = "quaternion", value_parser = ["quaternion", "control-points"])]
+    pose_input: String,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -236,6 +241,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         warmup_steps,
         layers,
         hidden,
+        pose_input,
         seed,
         engine,
         resume,
@@ -271,7 +277,9 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
         ..TrainConfig::default()
     };
-    let run = TrainingRun { encoder, layers, hidden, config };
+    let pose_input =
+        if pose_input == "control-points" { PoseInput::ControlPoints } else { PoseInput::Quaternion };
+    let run = TrainingRun { encoder, layers, hidden, pose_input, config };
     let inputs: Vec<(&std::path::Path, &TrainingSet)> =
         data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
     let prepared = run.prepare(&inputs, &out, if resume { Start::Resume } else { Start::New })?;

@@ -429,7 +429,7 @@ mod tests {
         let version = |v: f32| -> HashMap<String, Tensor> {
             [("l0.weight".to_string(), Tensor::new(&[v, v + 1.0, v + 2.0], &device).unwrap())].into()
         };
-        let arch = NgdfConfig { layers: 2, hidden: 8, latent_dim: 6 };
+        let arch = NgdfConfig { layers: 2, hidden: 8, latent_dim: 6, ..NgdfConfig::default() };
         let value = |t: &HashMap<String, Tensor>| t["l0.weight"].to_vec1::<f32>().unwrap()[0];
         let root = std::env::temp_dir().join(format!("ngdf-ckpt-kill-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);

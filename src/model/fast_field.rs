@@ -1,5 +1,5 @@
 //! The frozen field evaluated on the CPU without candle: distances and the gradient of each
-//! pose's mean distance with respect to its 7 numbers, for batches of 1 to a few hundred poses,
+//! pose's mean distance with respect to its network inputs (7 or 15 numbers, `PoseInput`), for batches of 1 to a few hundred poses,
 //! with no allocation per call once its buffers have grown to the batch.
 //!
 //! The weights are stored input-major (row `j` holds the weights leaving input `j`), the layout
@@ -13,7 +13,7 @@
 use std::sync::Mutex;
 
 use super::matmul::matmul;
-use super::ngdf::{POSE_DIM, softplus_f32 as softplus};
+use super::ngdf::softplus_f32 as softplus;
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::{Error, Result};
 
@@ -68,7 +68,7 @@ pub struct HalfPrecisionError {
     pub poses: usize,
     /// Largest difference of any control point's distance (m).
     pub max_distance_error_m: f64,
-    /// Largest `|g16 - g32| / |g32|` of the 7-number gradient over the poses.
+    /// Largest `|g16 - g32| / |g32|` of the input gradient over the poses.
     pub max_gradient_relative_error: f64,
     /// Its 99th percentile.
     pub p99_gradient_relative_error: f64,
@@ -79,7 +79,7 @@ pub struct HalfPrecisionError {
 /// The frozen network as this evaluator runs it.
 #[derive(Debug)]
 pub struct FastField {
-    /// The first layer's pose rows (7 x hidden), its bias with the latent folded in, then the
+    /// The first layer's pose rows (pose inputs x hidden), its bias with the latent folded in, then the
     /// weight-normalised layers with their effective weights, the output layer last.
     layers: Vec<Dense>,
     /// Whether single poses read the f16 copies of the weights after the first layer.
@@ -96,7 +96,10 @@ impl FastField {
         if layers.len() < 2 {
             return bad(format!("need at least 2 layers, got {}", layers.len()));
         }
-        let mut prev = POSE_DIM;
+        let mut prev = layers[0].d_in;
+        if prev == 0 {
+            return bad("the first layer has no inputs".to_string());
+        }
         for (i, LayerWeights { d_in, d_out, w, bias: b }) in layers.iter().enumerate() {
             if *d_in != prev || w.len() != d_in * d_out || b.len() != *d_out {
                 return bad(format!(
@@ -141,8 +144,21 @@ impl FastField {
         self
     }
 
-    /// The f16 weights' error against f32 on these poses (network inputs), one at a time.
-    pub fn half_precision_error(&self, inputs: &[[f32; POSE_DIM]]) -> Result<HalfPrecisionError> {
+    /// Network inputs per pose (the first layer's).
+    pub fn input_dim(&self) -> usize {
+        self.layers[0].d_in
+    }
+
+    /// The f16 weights' error against f32 on these poses (network inputs, rows of
+    /// [`FastField::input_dim`]), one at a time.
+    pub fn half_precision_error(&self, inputs: &[f32]) -> Result<HalfPrecisionError> {
+        let dim = self.input_dim();
+        if !inputs.len().is_multiple_of(dim) {
+            return Err(Error::invalid(
+                "field evaluation",
+                format!("{} inputs are not rows of {dim}", inputs.len()),
+            ));
+        }
         if !half_kernel_available() {
             return Err(Error::invalid(
                 "f16 weights",
@@ -161,11 +177,11 @@ impl FastField {
         });
         let layers = &copy.as_ref().unwrap_or(self).layers;
         let mut s = Scratch::default();
-        let mut errs = Vec::with_capacity(inputs.len());
+        let mut errs = Vec::with_capacity(inputs.len() / dim);
         let mut worst_d = 0f64;
-        let (mut d32, mut g32) = ([0f32; N_CONTROL_POINTS], [0f32; POSE_DIM]);
-        let (mut d16, mut g16) = (d32, g32);
-        for x in inputs {
+        let (mut d32, mut g32) = ([0f32; N_CONTROL_POINTS], vec![0f32; dim]);
+        let (mut d16, mut g16) = (d32, g32.clone());
+        for x in inputs.chunks_exact(dim) {
             one_pose(layers, false, x, &mut s, &mut d32, &mut g32);
             one_pose(layers, true, x, &mut s, &mut d16, &mut g16);
             for (a, b) in d16.iter().zip(&d32) {
@@ -179,7 +195,7 @@ impl FastField {
         let pick =
             |q: f64| errs.get(((errs.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0);
         Ok(HalfPrecisionError {
-            poses: inputs.len(),
+            poses: inputs.len() / dim,
             max_distance_error_m: worst_d,
             max_gradient_relative_error: pick(1.0),
             p99_gradient_relative_error: pick(0.99),
@@ -187,19 +203,23 @@ impl FastField {
         })
     }
 
-    /// Distances (`inputs.len()` rows of 5) and gradients of the mean distance (rows of 7) of
-    /// poses given as the network's 7 input numbers.
+    /// Distances (a row of 5 per pose) and gradients of the mean distance (rows of
+    /// [`FastField::input_dim`]) of poses given as the network's inputs (rows of the same).
     pub fn evaluate_into(
         &self,
-        inputs: &[[f32; POSE_DIM]],
+        inputs: &[f32],
         distances: &mut [[f32; N_CONTROL_POINTS]],
-        gradients: &mut [[f32; POSE_DIM]],
+        gradients: &mut [f32],
     ) -> Result<()> {
-        if distances.len() != inputs.len() || gradients.len() != inputs.len() {
+        let dim = self.input_dim();
+        if !inputs.len().is_multiple_of(dim)
+            || distances.len() * dim != inputs.len()
+            || gradients.len() != inputs.len()
+        {
             return Err(Error::invalid(
                 "field evaluation",
                 format!(
-                    "{} poses but room for {} distances and {} gradients",
+                    "{} inputs (rows of {dim}) but room for {} distances and {} gradient numbers",
                     inputs.len(),
                     distances.len(),
                     gradients.len()
@@ -208,8 +228,10 @@ impl FastField {
         }
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
-        if inputs.len() <= SPARSE_MAX_BATCH {
-            for ((x, d), g) in inputs.iter().zip(distances.iter_mut()).zip(gradients.iter_mut()) {
+        if distances.len() <= SPARSE_MAX_BATCH {
+            for ((x, d), g) in
+                inputs.chunks_exact(dim).zip(distances.iter_mut()).zip(gradients.chunks_exact_mut(dim))
+            {
                 one_pose(&self.layers, self.half, x, s, d, g);
             }
         } else {
@@ -221,12 +243,12 @@ impl FastField {
     /// The GEMM path: every layer as one product over the batch, on every thread.
     fn batched(
         &self,
-        inputs: &[[f32; POSE_DIM]],
+        inputs: &[f32],
         s: &mut Scratch,
         distances: &mut [[f32; N_CONTROL_POINTS]],
-        gradients: &mut [[f32; POSE_DIM]],
+        gradients: &mut [f32],
     ) {
-        let rows = inputs.len();
+        let rows = distances.len();
         // A few rows run faster on one thread: 8 x 512 x 512 at 139-147 GFLOP/s alone, 54-94
         // split in pieces (`cargo bench --bench train_step`, the product table).
         let threads = if rows < BATCH_FOR_THREADS { 1 } else { self.threads };
@@ -236,7 +258,7 @@ impl FastField {
             let (done, rest) = s.acts.split_at_mut(l);
             let out = &mut rest[0];
             out.resize(rows * layer.d_out, 0.0);
-            let input: &[f32] = if l == 0 { inputs.as_flattened() } else { &done[l - 1] };
+            let input: &[f32] = if l == 0 { inputs } else { &done[l - 1] };
             // out = input (rows x d_in) * w (d_in x d_out).
             matmul(
                 threads,
@@ -291,9 +313,7 @@ impl FastField {
             );
             std::mem::swap(&mut s.grad_a, &mut s.grad_b);
         }
-        for (g, src) in gradients.iter_mut().zip(s.grad_a.chunks_exact(POSE_DIM)) {
-            g.copy_from_slice(src);
-        }
+        gradients.copy_from_slice(&s.grad_a[..gradients.len()]);
     }
 }
 
@@ -417,10 +437,10 @@ fn half_kernel_available() -> bool {
 fn one_pose(
     layers: &[Dense],
     half: bool,
-    x: &[f32; POSE_DIM],
+    x: &[f32],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32; POSE_DIM],
+    g: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -445,10 +465,10 @@ fn one_pose(
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn one_pose_avx512(
     layers: &[Dense],
-    x: &[f32; POSE_DIM],
+    x: &[f32],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32; POSE_DIM],
+    g: &mut [f32],
 ) {
     one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
 }
@@ -457,10 +477,10 @@ unsafe fn one_pose_avx512(
 #[target_feature(enable = "avx2,fma")]
 unsafe fn one_pose_avx2(
     layers: &[Dense],
-    x: &[f32; POSE_DIM],
+    x: &[f32],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32; POSE_DIM],
+    g: &mut [f32],
 ) {
     one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
 }
@@ -469,10 +489,10 @@ unsafe fn one_pose_avx2(
 #[target_feature(enable = "avx2,fma,f16c")]
 unsafe fn one_pose_f16(
     layers: &[Dense],
-    x: &[f32; POSE_DIM],
+    x: &[f32],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32; POSE_DIM],
+    g: &mut [f32],
 ) {
     one_pose_generic::<F32Rows<true>, F16Rows>(layers, x, s, d, g)
 }
@@ -488,10 +508,10 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
 #[inline(always)]
 fn one_pose_generic<First: RowKernel, Rest: RowKernel>(
     layers: &[Dense],
-    x: &[f32; POSE_DIM],
+    x: &[f32],
     s: &mut Scratch,
     d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32; POSE_DIM],
+    g: &mut [f32],
 ) {
     let n = layers.len();
     s.acts.resize_with(n, Vec::new);
@@ -550,71 +570,77 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::*;
-    use crate::model::ngdf::{NgdfConfig, NgdfNet};
+    use crate::model::ngdf::{NgdfConfig, NgdfNet, PoseInput};
 
     #[test]
     fn the_evaluator_equals_the_candle_path_for_single_poses_and_batches() {
-        let config = NgdfConfig::default();
-        let varmap = VarMap::new();
-        let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
-        crate::model::init::seeded_init(&varmap, "", 11).unwrap();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        let latent: Vec<f32> = (0..config.latent_dim).map(|_| rng.random_range(-0.3f32..0.3)).collect();
-        let frozen = net.freeze(&latent).unwrap();
-        let fast = frozen.evaluator().unwrap();
-        let n = 1000;
-        let poses: Vec<[f32; POSE_DIM]> = (0..n)
-            .map(|_| std::array::from_fn(|k| rng.random_range(if k < 3 { -0.5f32..0.5 } else { -1.0..1.0 })))
-            .collect();
-        let x = Tensor::from_vec(poses.as_flattened().to_vec(), (n, POSE_DIM), &Device::Cpu).unwrap();
-        let (want_d, want_g) = frozen.forward_with_grad(&x).unwrap();
-        let (want_d, want_g): (Vec<Vec<f32>>, Vec<Vec<f32>>) =
-            (want_d.to_vec2().unwrap(), want_g.to_vec2().unwrap());
-        let scale_d = want_d.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
-        let scale_g = want_g.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
-        // Batches of 1 and 2 take the one-pose kernel, 3 and 50 the GEMMs.
-        for batch in [1, 2, 3, 50] {
-            let (mut worst_d, mut worst_g) = (0f32, 0f32);
-            for start in (0..n).step_by(batch) {
-                let end = (start + batch).min(n);
-                let mut d = vec![[0f32; N_CONTROL_POINTS]; end - start];
-                let mut g = vec![[0f32; POSE_DIM]; end - start];
-                fast.evaluate_into(&poses[start..end], &mut d, &mut g).unwrap();
-                for (i, r) in (start..end).enumerate() {
-                    for k in 0..N_CONTROL_POINTS {
-                        worst_d = worst_d.max((d[i][k] - want_d[r][k]).abs());
-                    }
-                    for k in 0..POSE_DIM {
-                        worst_g = worst_g.max((g[i][k] - want_g[r][k]).abs());
+        for input in [PoseInput::Quaternion, PoseInput::ControlPoints] {
+            let config = NgdfConfig { input, ..NgdfConfig::default() };
+            let dim = input.dim();
+            let varmap = VarMap::new();
+            let net =
+                NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+            crate::model::init::seeded_init(&varmap, "", 11).unwrap();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+            let latent: Vec<f32> = (0..config.latent_dim).map(|_| rng.random_range(-0.3f32..0.3)).collect();
+            let frozen = net.freeze(&latent).unwrap();
+            let fast = frozen.evaluator().unwrap();
+            assert_eq!(fast.input_dim(), dim);
+            let n = 1000;
+            let poses: Vec<f32> = (0..n * dim)
+                .map(|i| rng.random_range(if i % dim < 3 { -0.5f32..0.5 } else { -1.0..1.0 }))
+                .collect();
+            let x = Tensor::from_vec(poses.clone(), (n, dim), &Device::Cpu).unwrap();
+            let (want_d, want_g) = frozen.forward_with_grad(&x).unwrap();
+            let (want_d, want_g): (Vec<Vec<f32>>, Vec<Vec<f32>>) =
+                (want_d.to_vec2().unwrap(), want_g.to_vec2().unwrap());
+            let scale_d = want_d.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
+            let scale_g = want_g.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
+            // Batches of 1 and 2 take the one-pose kernel, 3 and 50 the GEMMs.
+            for batch in [1, 2, 3, 50] {
+                let (mut worst_d, mut worst_g) = (0f32, 0f32);
+                for start in (0..n).step_by(batch) {
+                    let end = (start + batch).min(n);
+                    let mut d = vec![[0f32; N_CONTROL_POINTS]; end - start];
+                    let mut g = vec![0f32; (end - start) * dim];
+                    fast.evaluate_into(&poses[start * dim..end * dim], &mut d, &mut g).unwrap();
+                    for (i, r) in (start..end).enumerate() {
+                        for k in 0..N_CONTROL_POINTS {
+                            worst_d = worst_d.max((d[i][k] - want_d[r][k]).abs());
+                        }
+                        for k in 0..dim {
+                            worst_g = worst_g.max((g[i * dim + k] - want_g[r][k]).abs());
+                        }
                     }
                 }
+                assert!(
+                    worst_d <= 1e-5 * scale_d,
+                    "{input:?}, batch {batch}: distances differ by {worst_d} (scale {scale_d})"
+                );
+                assert!(
+                    worst_g <= 1e-5 * scale_g,
+                    "{input:?}, batch {batch}: gradients differ by {worst_g} (scale {scale_g})"
+                );
             }
+            // f16 weights: the same function to within f16's rounding (a wrong kernel is off by
+            // the distances themselves); whether that is good enough is judged on trained weights.
+            let half = frozen.evaluator().unwrap().with_half_weights();
+            let err = half.half_precision_error(&poses[..200 * dim]).unwrap();
+            assert_eq!(err.poses, 200);
+            assert!(err.max_distance_error_m <= 1e-2 * scale_d as f64, "{err:?} (distance scale {scale_d})");
+            assert!(err.median_gradient_relative_error <= 2e-2, "{err:?}");
+            let mut d1 = [[0f32; N_CONTROL_POINTS]];
+            let mut g1 = vec![0f32; dim];
+            half.evaluate_into(&poses[..dim], &mut d1, &mut g1).unwrap();
             assert!(
-                worst_d <= 1e-5 * scale_d,
-                "batch {batch}: distances differ by {worst_d} (scale {scale_d})"
+                (d1[0][0] - want_d[0][0]).abs() <= 1e-2 * scale_d,
+                "f16 distance {} vs {}",
+                d1[0][0],
+                want_d[0][0]
             );
-            assert!(
-                worst_g <= 1e-5 * scale_g,
-                "batch {batch}: gradients differ by {worst_g} (scale {scale_g})"
-            );
+            let mut short = vec![[0f32; N_CONTROL_POINTS]; 1];
+            let mut g = vec![0f32; 2 * dim];
+            assert!(fast.evaluate_into(&poses[..2 * dim], &mut short, &mut g).is_err());
         }
-        // f16 weights: the same function to within f16's rounding (a wrong kernel is off by
-        // the distances themselves); whether that is good enough is judged on trained weights.
-        let half = frozen.evaluator().unwrap().with_half_weights();
-        let err = half.half_precision_error(&poses[..200]).unwrap();
-        assert!(err.max_distance_error_m <= 1e-2 * scale_d as f64, "{err:?} (distance scale {scale_d})");
-        assert!(err.median_gradient_relative_error <= 2e-2, "{err:?}");
-        let mut d1 = [[0f32; N_CONTROL_POINTS]];
-        let mut g1 = [[0f32; POSE_DIM]];
-        half.evaluate_into(&poses[..1], &mut d1, &mut g1).unwrap();
-        assert!(
-            (d1[0][0] - want_d[0][0]).abs() <= 1e-2 * scale_d,
-            "f16 distance {} vs {}",
-            d1[0][0],
-            want_d[0][0]
-        );
-        let mut short = vec![[0f32; N_CONTROL_POINTS]; 1];
-        let mut g = vec![[0f32; POSE_DIM]; 2];
-        assert!(fast.evaluate_into(&poses[..2], &mut short, &mut g).is_err());
     }
 }

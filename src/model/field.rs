@@ -1,6 +1,8 @@
 //! The trained field as the evaluation and the planner use it: load a checkpoint, give it a
 //! point cloud once (its latent is cached), then ask for distances and their gradient with
-//! respect to the 7 pose numbers (position, quaternion w x y z) for a batch of poses.
+//! respect to the 7 pose numbers (position, quaternion w x y z) for a batch of poses. The
+//! network may see the pose as those 7 numbers or as its control points (`PoseInput`); the
+//! gradient is always the 7 numbers'.
 
 use std::path::Path;
 
@@ -11,7 +13,7 @@ use nalgebra::{Point3, Vector3};
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use super::encoder::{ConstantEncoder, ShapeEncoder};
 use super::fast_field::FastField;
-use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM};
+use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM, PoseInput};
 use super::pretrained::PretrainedEncoder;
 use super::vn::DTYPE;
 use crate::geometry::Pose;
@@ -150,13 +152,17 @@ pub struct FieldOutput {
 }
 
 impl Field<'_> {
-    /// The (rows, 7) network input of raw poses: position relative to the cloud's mean,
-    /// quaternion as given.
+    /// The (rows, pose inputs) network input of raw poses ([`Field::network_inputs`]).
     fn input(&self, poses: &[[f64; POSE_DIM]]) -> Result<Tensor> {
-        let mut rows = Vec::with_capacity(poses.len());
+        let mut rows = Vec::with_capacity(poses.len() * self.pose_input().dim());
         self.network_inputs(poses, &mut rows)?;
-        Tensor::from_vec(rows.as_flattened().to_vec(), (poses.len(), POSE_DIM), &self.model.device)
+        Tensor::from_vec(rows, (poses.len(), self.pose_input().dim()), &self.model.device)
             .map_err(candle_err("field input"))
+    }
+
+    /// How the network sees a pose.
+    pub fn pose_input(&self) -> PoseInput {
+        self.model.checkpoint.architecture.input
     }
 
     /// Per-control-point distances of world-frame hand poses.
@@ -169,17 +175,38 @@ impl Field<'_> {
         Ok(rows.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect())
     }
 
-    /// The 7 network inputs of raw poses: position relative to the cloud's mean, quaternion as
-    /// given.
-    pub fn network_inputs(&self, poses: &[[f64; POSE_DIM]], out: &mut Vec<[f32; POSE_DIM]>) -> Result<()> {
+    /// The network inputs of raw poses, one row of [`PoseInput::dim`] numbers each: the pose
+    /// with its position relative to the cloud's mean, as 7 numbers (quaternion as given) or as
+    /// its control points.
+    pub fn network_inputs(&self, poses: &[[f64; POSE_DIM]], out: &mut Vec<f32>) -> Result<()> {
         out.clear();
+        let input = self.pose_input();
         for p in poses {
             if !p.iter().all(|v| v.is_finite()) {
                 return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
             }
-            out.push(std::array::from_fn(|k| if k < 3 { (p[k] - self.mean[k]) as f32 } else { p[k] as f32 }));
+            if input == PoseInput::ControlPoints && p[3..].iter().map(|v| v * v).sum::<f64>() < 1e-18 {
+                return Err(Error::invalid("query pose", format!("{p:?} has a zero quaternion")));
+            }
+            input.extend(&self.relative(p), out);
         }
         Ok(())
+    }
+
+    /// A raw pose with its position relative to the cloud's mean.
+    fn relative(&self, p: &[f64; POSE_DIM]) -> [f64; POSE_DIM] {
+        std::array::from_fn(|k| if k < 3 { p[k] - self.mean[k] } else { p[k] })
+    }
+
+    /// Gradients with respect to the network inputs (rows of [`PoseInput::dim`]) as gradients
+    /// with respect to the poses' 7 numbers.
+    fn pull_back(&self, poses: &[[f64; POSE_DIM]], g: &[f32]) -> Vec<[f64; POSE_DIM]> {
+        let input = self.pose_input();
+        poses
+            .iter()
+            .zip(g.chunks_exact(input.dim()))
+            .map(|(p, g)| input.pull_back(&self.relative(p), g))
+            .collect()
     }
 
     /// The evaluator itself, for callers that keep their own buffers (no allocation per call):
@@ -197,14 +224,20 @@ impl Field<'_> {
     /// Distances of raw 7-number poses (position in the world, quaternion w x y z, taken as
     /// given, normalised or not) and the gradient of each mean distance with respect to them.
     pub fn evaluate_raw(&self, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
-        let mut inputs = Vec::with_capacity(poses.len());
+        self.evaluate_raw_on(&self.fast, poses)
+    }
+
+    /// [`Field::evaluate_raw`] on another evaluator of this field's network (such as
+    /// [`Field::evaluator_with_half_weights`]).
+    pub fn evaluate_raw_on(&self, evaluator: &FastField, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
+        let mut inputs = Vec::with_capacity(poses.len() * self.pose_input().dim());
         self.network_inputs(poses, &mut inputs)?;
         let mut d = vec![[0f32; N_CONTROL_POINTS]; poses.len()];
-        let mut g = vec![[0f32; POSE_DIM]; poses.len()];
-        self.fast.evaluate_into(&inputs, &mut d, &mut g)?;
+        let mut g = vec![0f32; inputs.len()];
+        evaluator.evaluate_into(&inputs, &mut d, &mut g)?;
         Ok(FieldOutput {
             distances: d.iter().map(|r| r.map(|v| v as f64)).collect(),
-            gradients: g.iter().map(|r| r.map(|v| v as f64)).collect(),
+            gradients: self.pull_back(poses, &g),
         })
     }
 
@@ -216,11 +249,12 @@ impl Field<'_> {
         }
         let (out, grad) =
             self.net.forward_with_grad(&self.input(poses)?).map_err(candle_err("field forward"))?;
-        let g: Vec<Vec<f32>> = grad.to_vec2().map_err(candle_err("field gradient"))?;
+        let g: Vec<f32> =
+            grad.flatten_all().and_then(|t| t.to_vec1()).map_err(candle_err("field gradient"))?;
         let d: Vec<Vec<f32>> = out.to_vec2().map_err(candle_err("field output"))?;
         Ok(FieldOutput {
             distances: d.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect(),
-            gradients: g.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect(),
+            gradients: self.pull_back(poses, &g),
         })
     }
 

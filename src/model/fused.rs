@@ -28,7 +28,7 @@ use rayon::prelude::*;
 
 use super::adam::AdamParams;
 use super::matmul::matmul;
-use super::ngdf::{NgdfConfig, POSE_DIM, softplus_f32 as softplus};
+use super::ngdf::{NgdfConfig, softplus_f32 as softplus};
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::model::candle_err;
 use crate::{Error, Result};
@@ -211,7 +211,7 @@ impl FusedNgdf {
     /// `l0.bias`, `l{i}.weight_v`, `l{i}.weight_g`, `l{i}.bias`, `out.*`), Adam's moments zero.
     /// Reads the variables' current values; rebuild it after setting them from outside.
     pub fn new(config: NgdfConfig, varmap: &VarMap, params: AdamParams) -> Result<Self> {
-        let d_in = POSE_DIM + config.latent_dim;
+        let d_in = config.input_dim();
         let mut layers = Vec::with_capacity(config.layers + 1);
         let names: Vec<(String, usize, usize, bool)> =
             std::iter::once(("l0".to_string(), d_in, config.hidden, false))
@@ -279,11 +279,11 @@ impl FusedNgdf {
         self.params.lr
     }
 
-    /// Forward pass and L1 loss of a batch (`rows` inputs of 7 + latent numbers, `rows` x 5
+    /// Forward pass and L1 loss of a batch (`rows` inputs of pose + latent numbers, `rows` x 5
     /// labels); keeps what the backward pass needs. The mean absolute error, as the
     /// reference's `mean_all`.
     pub fn forward_loss(&mut self, input: &[f32], label: &[f32], rows: usize) -> Result<f64> {
-        let width = POSE_DIM + self.config.latent_dim;
+        let width = self.config.input_dim();
         if rows == 0 || input.len() != rows * width || label.len() != rows * N_CONTROL_POINTS {
             return Err(Error::invalid(
                 "fused train step",
@@ -785,7 +785,7 @@ mod tests {
     use super::*;
     use crate::model::adam::Adam;
     use crate::model::named_vars;
-    use crate::model::ngdf::NgdfNet;
+    use crate::model::ngdf::{NgdfNet, PoseInput};
 
     /// Tensors equal to `rel` of the larger one's largest magnitude.
     fn assert_close(what: &str, got: &Tensor, want: &Tensor, rel: f32) {
@@ -794,9 +794,9 @@ mod tests {
         assert!(d <= rel * m.max(1e-30), "{what}: differs by {d} (largest value {m})");
     }
 
-    fn network(seed: u64) -> (NgdfConfig, VarMap, NgdfNet) {
+    fn network(seed: u64, input: PoseInput) -> (NgdfConfig, VarMap, NgdfNet) {
         // Wide enough that the hidden layers' Adam runs split over threads (its parallel path).
-        let config = NgdfConfig { layers: 4, hidden: 160, latent_dim: 12 };
+        let config = NgdfConfig { layers: 4, hidden: 160, latent_dim: 12, input };
         let varmap = VarMap::new();
         let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
         crate::model::init::seeded_init(&varmap, "", seed).unwrap();
@@ -811,12 +811,13 @@ mod tests {
 
     #[test]
     fn the_fused_step_equals_autograd_and_adam_over_twenty_steps() {
-        let (config, ref_map, ref_net) = network(7);
-        let (_, fused_map, _) = network(7);
+        // Control-point inputs: a first layer of 15 + 12 (the other test has 7 + 12).
+        let (config, ref_map, ref_net) = network(7, PoseInput::ControlPoints);
+        let (_, fused_map, _) = network(7, PoseInput::ControlPoints);
         let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
         let mut adam = Adam::new(named_vars(&ref_map), params).unwrap();
         let mut fused = FusedNgdf::new(config, &fused_map, params).unwrap();
-        let width = POSE_DIM + config.latent_dim;
+        let width = config.input_dim();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for step in 1..=20 {
             // 130 rows take the row passes' parallel path, 7 and 24 the sequential one.
@@ -845,7 +846,10 @@ mod tests {
         }
         let (want_state, got_state) = (adam.state().unwrap(), fused.state().unwrap());
         for ((name, want), (_, got)) in named_vars(&ref_map).into_iter().zip(named_vars(&fused_map)) {
-            assert_close(&format!("{name} after 20 steps"), got.as_tensor(), want.as_tensor(), 1e-5);
+            // 2e-5: twenty Adam steps divide f32-rounded gradients by their own running size, so
+            // an element whose gradient is near zero carries the rounding into its step (a wrong
+            // gradient moves a weight by about the learning rate, 1e-3, 50 times more).
+            assert_close(&format!("{name} after 20 steps"), got.as_tensor(), want.as_tensor(), 2e-5);
             for k in ["m", "v"] {
                 let key = format!("adam.{k}.{name}");
                 assert_close(&key, &got_state[&key], &want_state[&key], 1e-5);
@@ -856,10 +860,10 @@ mod tests {
 
     #[test]
     fn a_restored_state_continues_as_the_engine_that_saved_it() {
-        let (config, map_a, _) = network(1);
-        let (_, map_b, _) = network(1);
+        let (config, map_a, _) = network(1, PoseInput::Quaternion);
+        let (_, map_b, _) = network(1, PoseInput::Quaternion);
         let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
-        let width = POSE_DIM + config.latent_dim;
+        let width = config.input_dim();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let batches: Vec<_> = (0..6).map(|_| batch(&mut rng, 16, width)).collect();
         let mut a = FusedNgdf::new(config, &map_a, params).unwrap();

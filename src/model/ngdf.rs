@@ -1,17 +1,129 @@
 //! The NGDF network: (query pose in the cloud's mean frame, shape latent) -> one distance per
 //! control point. 8 hidden layers of 512 with ReLU, weight normalisation on all but the first,
-//! softplus on the output (PROTOCOL.md).
+//! softplus on the output (PROTOCOL.md). The pose reaches the network as its 7 numbers
+//! (position, quaternion: the original's) or as its five control points ([`PoseInput`]).
 
 use candle_core::{Module, Tensor};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::geometry::grasp::{CONTROL_POINTS_M, N_CONTROL_POINTS};
 use crate::model::candle_err;
 use crate::{Error, Result};
 
-/// Numbers describing a pose to the network: position (m) and a unit quaternion (w, x, y, z).
+/// Numbers of a raw pose: position (m) and a unit quaternion (w, x, y, z).
 pub const POSE_DIM: usize = 7;
+
+/// The most numbers a pose reaches the network as ([`PoseInput::dim`]).
+pub const MAX_POSE_INPUT: usize = 3 * N_CONTROL_POINTS;
+
+/// How the network sees a pose (in the cloud's mean frame).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseInput {
+    /// Position and unit quaternion, 7 numbers (PROTOCOL.md: the original's input). `q` and
+    /// `-q` are one rotation but two inputs: training shows the network both.
+    #[default]
+    Quaternion,
+    /// The five control points `T p_k` ([`crate::geometry::grasp::CONTROL_POINTS_M`]), 15
+    /// numbers. The label is an L1 distance between these same coordinates and the nearest
+    /// grasp's, so over the input it is piecewise linear, the family of functions a ReLU network
+    /// represents; and one rotation is one input. A departure from the original: on the demo's
+    /// mug at the same budget it ends the level set nearer the training grasps
+    /// (experiments/results/pose_input.md).
+    ControlPoints,
+}
+
+impl PoseInput {
+    /// Whether this is the original's input (skipped when configs are written, so a config or
+    /// cache key that predates the choice is unchanged).
+    pub fn is_quaternion(&self) -> bool {
+        *self == PoseInput::Quaternion
+    }
+
+    /// Numbers the network takes for a pose.
+    pub fn dim(self) -> usize {
+        match self {
+            PoseInput::Quaternion => POSE_DIM,
+            PoseInput::ControlPoints => 3 * N_CONTROL_POINTS,
+        }
+    }
+
+    /// Appends the network inputs of a raw pose (position in the network's frame, quaternion
+    /// w x y z). Control points take the rotation of the normalised quaternion.
+    pub fn extend(self, raw: &[f64; POSE_DIM], out: &mut Vec<f32>) {
+        match self {
+            PoseInput::Quaternion => out.extend(raw.iter().map(|v| *v as f32)),
+            PoseInput::ControlPoints => {
+                let r = rotation_of(&raw[3..].try_into().expect("4 numbers"));
+                for c in CONTROL_POINTS_M {
+                    for a in 0..3 {
+                        let v = r[a][0] * c[0] + r[a][1] * c[1] + r[a][2] * c[2] + raw[a];
+                        out.push(v as f32);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The gradient with respect to the raw pose's 7 numbers of a function whose gradient
+    /// with respect to this pose's network inputs is `g` (`dim()` numbers): `J^T g`, `J` the
+    /// inputs' Jacobian at `raw`. For [`PoseInput::Quaternion`], `g` itself; for control points,
+    /// through the normalisation (so the quaternion's part is tangent to the unit sphere).
+    pub fn pull_back(self, raw: &[f64; POSE_DIM], g: &[f32]) -> [f64; POSE_DIM] {
+        match self {
+            PoseInput::Quaternion => std::array::from_fn(|k| g[k] as f64),
+            PoseInput::ControlPoints => {
+                let q: [f64; 4] = raw[3..].try_into().expect("4 numbers");
+                let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let n = q.map(|v| v / norm);
+                let dr = rotation_derivatives(&n);
+                let mut out = [0.0; POSE_DIM];
+                // d/dn_j of sum_k g_k . (R c_k + t).
+                let mut dn = [0.0; 4];
+                for (k, c) in CONTROL_POINTS_M.iter().enumerate() {
+                    for a in 0..3 {
+                        let gk = g[3 * k + a] as f64;
+                        out[a] += gk;
+                        for (j, d) in dr.iter().enumerate() {
+                            dn[j] += gk * (d[a][0] * c[0] + d[a][1] * c[1] + d[a][2] * c[2]);
+                        }
+                    }
+                }
+                // Through n = q / |q|: dq = (dn - n (n . dn)) / |q|.
+                let dot: f64 = n.iter().zip(&dn).map(|(a, b)| a * b).sum();
+                for j in 0..4 {
+                    out[3 + j] = (dn[j] - n[j] * dot) / norm;
+                }
+                out
+            }
+        }
+    }
+}
+
+/// The rotation matrix of the normalised quaternion (w, x, y, z).
+fn rotation_of(q: &[f64; 4]) -> [[f64; 3]; 3] {
+    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let [w, x, y, z] = q.map(|v| v / norm);
+    [
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ]
+}
+
+/// The derivatives of [`rotation_of`]'s polynomial form with respect to w, x, y and z, at a unit
+/// quaternion.
+fn rotation_derivatives(n: &[f64; 4]) -> [[[f64; 3]; 3]; 4] {
+    let [w, x, y, z] = *n;
+    let m = |r: [[f64; 3]; 3]| r.map(|row| row.map(|v| 2.0 * v));
+    [
+        m([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]),
+        m([[0.0, y, z], [y, -2.0 * x, -w], [z, w, -2.0 * x]]),
+        m([[-2.0 * y, x, w], [x, 0.0, z], [-w, z, -2.0 * y]]),
+        m([[-2.0 * z, -w, x], [w, -2.0 * z, y], [x, y, 0.0]]),
+    ]
+}
 
 /// Architecture of an [`NgdfNet`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -22,19 +134,27 @@ pub struct NgdfConfig {
     pub hidden: usize,
     /// Latent inputs (3 x the encoder's latent channels).
     pub latent_dim: usize,
+    /// How the pose is given (a checkpoint that predates the choice: the quaternion).
+    #[serde(default, skip_serializing_if = "PoseInput::is_quaternion")]
+    pub input: PoseInput,
 }
 
 impl Default for NgdfConfig {
     fn default() -> Self {
-        NgdfConfig { layers: 8, hidden: 512, latent_dim: 3 * 256 }
+        NgdfConfig { layers: 8, hidden: 512, latent_dim: 3 * 256, input: PoseInput::Quaternion }
     }
 }
 
 impl NgdfConfig {
+    /// Numbers of one input row: the pose's, then the latent.
+    pub fn input_dim(&self) -> usize {
+        self.input.dim() + self.latent_dim
+    }
+
     /// Weights of the network (f32 each).
     pub fn parameters(&self) -> f64 {
         let (h, l) = (self.hidden as f64, self.layers as f64);
-        (POSE_DIM + self.latent_dim) as f64 * h
+        self.input_dim() as f64 * h
             + (l - 1.0).max(0.0) * (h * h + 2.0 * h)
             + h * (N_CONTROL_POINTS as f64 + 2.0)
     }
@@ -126,7 +246,7 @@ impl NgdfNet {
     /// Builds the layers from `vb` (`l0`, `l1`..`l{layers-1}`, `out`).
     pub fn new(config: NgdfConfig, vb: VarBuilder) -> Result<Self> {
         config.check()?;
-        let d_in = POSE_DIM + config.latent_dim;
+        let d_in = config.input_dim();
         let first = candle_nn::linear(d_in, config.hidden, vb.pp("l0")).map_err(candle_err("layer l0"))?;
         let hidden = (1..config.layers)
             .map(|i| WeightNormLinear::new(config.hidden, config.hidden, vb.pp(format!("l{i}"))))
@@ -142,7 +262,7 @@ impl NgdfNet {
 }
 
 impl Module for NgdfNet {
-    /// `(batch, 7 + latent_dim)` -> `(batch, 5)` distances (m), non-negative.
+    /// `(batch, input_dim)` -> `(batch, 5)` distances (m), non-negative.
     fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut h = self.first.forward(x)?.relu()?;
         for layer in &self.hidden {
@@ -154,12 +274,12 @@ impl Module for NgdfNet {
 
 /// The network with its weights fixed and one shape latent folded into the first layer's bias:
 /// the form the level-set optimiser and the planner evaluate thousands of times per cloud. Its
-/// input is the 7 pose numbers alone, and [`FrozenNgdf::forward_with_grad`] gives the gradient
-/// of each row's mean distance with respect to them by one backward sweep through the layers
+/// input is the pose's numbers alone ([`PoseInput::dim`]), and [`FrozenNgdf::forward_with_grad`]
+/// gives the gradient of each row's mean distance with respect to them by one backward sweep through the layers
 /// (the weights' gradients, which autograd would also form, are never needed here).
 #[derive(Debug, Clone)]
 pub struct FrozenNgdf {
-    /// First layer's pose columns, transposed: (7, hidden).
+    /// First layer's pose columns, transposed: (pose inputs, hidden).
     first_pose_t: Tensor,
     /// First layer's bias plus its latent columns times the latent: (1, hidden).
     first_bias: Tensor,
@@ -182,12 +302,13 @@ impl NgdfNet {
             let w0 = self.first.weight();
             let device = w0.device();
             let lat = Tensor::from_slice(latent, (1, l), device)?;
-            let first_pose_t = w0.narrow(1, 0, POSE_DIM)?.t()?.contiguous()?.detach();
+            let p = self.config.input.dim();
+            let first_pose_t = w0.narrow(1, 0, p)?.t()?.contiguous()?.detach();
             let b0 = match self.first.bias() {
                 Some(b) => b.unsqueeze(0)?,
                 None => Tensor::zeros((1, self.config.hidden), w0.dtype(), device)?,
             };
-            let first_bias = lat.matmul(&w0.narrow(1, POSE_DIM, l)?.t()?)?.add(&b0)?.detach();
+            let first_bias = lat.matmul(&w0.narrow(1, p, l)?.t()?)?.add(&b0)?.detach();
             let mut layers = Vec::with_capacity(self.hidden.len() + 1);
             for layer in self.hidden.iter().chain(std::iter::once(&self.out)) {
                 layers.push(layer.effective_t()?);
@@ -205,7 +326,7 @@ impl FrozenNgdf {
         use super::fast_field::LayerWeights;
         let make = || -> candle_core::Result<Vec<LayerWeights>> {
             let mut layers = vec![LayerWeights {
-                d_in: POSE_DIM,
+                d_in: self.first_pose_t.dim(0)?,
                 d_out: self.first_pose_t.dim(1)?,
                 w: flat(&self.first_pose_t)?,
                 bias: flat(&self.first_bias)?,
@@ -218,7 +339,7 @@ impl FrozenNgdf {
         super::fast_field::FastField::new(make().map_err(candle_err("the evaluator's weights"))?)
     }
 
-    /// Per-control-point distances of a (rows, 7) batch of poses.
+    /// Per-control-point distances of a (rows, pose inputs) batch of poses.
     pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
         let mut h = x.matmul(&self.first_pose_t)?.broadcast_add(&self.first_bias)?.relu()?;
         let last = self.layers.len() - 1;
@@ -229,8 +350,8 @@ impl FrozenNgdf {
         Ok(h)
     }
 
-    /// Distances of a (rows, 7) batch and the gradient of each row's mean distance with respect
-    /// to its 7 inputs, (rows, 7).
+    /// Distances of a (rows, pose inputs) batch and the gradient of each row's mean distance
+    /// with respect to its inputs, of the same shape.
     pub fn forward_with_grad(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
         // Forward, keeping each hidden activation: ReLU's derivative is where it is positive.
         let mut acts = Vec::with_capacity(self.layers.len());
@@ -266,34 +387,85 @@ mod tests {
 
     #[test]
     fn the_frozen_network_and_its_gradient_equal_the_network_and_autograd() {
-        let config = NgdfConfig { layers: 3, hidden: 16, latent_dim: 6 };
-        let varmap = VarMap::new();
-        let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
-        crate::model::init::seeded_init(&varmap, "", 3).unwrap();
-        let latent = [0.3f32, -0.2, 0.5, 0.1, -0.4, 0.25];
-        let poses: Vec<f32> = (0..4 * POSE_DIM).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.05).collect();
-        let mut rows = Vec::new();
-        for p in poses.chunks(POSE_DIM) {
-            rows.extend_from_slice(p);
-            rows.extend_from_slice(&latent);
-        }
-        let full =
-            Var::from_tensor(&Tensor::from_vec(rows, (4, POSE_DIM + 6), &Device::Cpu).unwrap()).unwrap();
-        let want = net.forward(full.as_tensor()).unwrap();
-        let grads = want.mean(1).unwrap().sum_all().unwrap().backward().unwrap();
-        let want_grad = grads.get(&full).unwrap().narrow(1, 0, POSE_DIM).unwrap();
+        for input in [PoseInput::Quaternion, PoseInput::ControlPoints] {
+            let config = NgdfConfig { layers: 3, hidden: 16, latent_dim: 6, input };
+            let varmap = VarMap::new();
+            let net =
+                NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+            crate::model::init::seeded_init(&varmap, "", 3).unwrap();
+            let latent = [0.3f32, -0.2, 0.5, 0.1, -0.4, 0.25];
+            let p = input.dim();
+            let poses: Vec<f32> = (0..4 * p).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.05).collect();
+            let mut rows = Vec::new();
+            for x in poses.chunks(p) {
+                rows.extend_from_slice(x);
+                rows.extend_from_slice(&latent);
+            }
+            let full = Var::from_tensor(&Tensor::from_vec(rows, (4, p + 6), &Device::Cpu).unwrap()).unwrap();
+            let want = net.forward(full.as_tensor()).unwrap();
+            let grads = want.mean(1).unwrap().sum_all().unwrap().backward().unwrap();
+            let want_grad = grads.get(&full).unwrap().narrow(1, 0, p).unwrap();
 
-        let frozen = net.freeze(&latent).unwrap();
-        let x = Tensor::from_vec(poses, (4, POSE_DIM), &Device::Cpu).unwrap();
-        let (out, grad) = frozen.forward_with_grad(&x).unwrap();
-        let close = |a: &Tensor, b: &Tensor| {
-            let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-            let m = b.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-            assert!(d <= 1e-5 * m.max(1.0), "differ by {d} (scale {m})");
+            let frozen = net.freeze(&latent).unwrap();
+            let x = Tensor::from_vec(poses, (4, p), &Device::Cpu).unwrap();
+            let (out, grad) = frozen.forward_with_grad(&x).unwrap();
+            let close = |a: &Tensor, b: &Tensor| {
+                let d = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                let m = b.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                assert!(d <= 1e-5 * m.max(1.0), "{input:?}: differ by {d} (scale {m})");
+            };
+            close(&out, &want);
+            close(&frozen.forward(&x).unwrap(), &want);
+            close(&grad, &want_grad);
+            assert!(net.freeze(&latent[..5]).unwrap_err().to_string().contains("latent"));
+        }
+    }
+
+    #[test]
+    fn control_point_inputs_are_the_control_points_and_their_pull_back_is_the_chain_rule() {
+        use crate::geometry::grasp::control_points;
+        use crate::geometry::pose;
+        let raw = [0.1, -0.2, 0.3, 0.8, -0.3, 0.4, 0.2];
+        let unit = pose::to_raw(&pose::from_raw(&raw).unwrap());
+        let mut x = Vec::new();
+        PoseInput::ControlPoints.extend(&raw, &mut x);
+        let want = control_points(&pose::from_raw(&raw).unwrap());
+        for (k, p) in want.iter().enumerate() {
+            for a in 0..3 {
+                assert!(
+                    (x[3 * k + a] as f64 - p[a]).abs() < 1e-6,
+                    "point {k} axis {a}: {} vs {}",
+                    x[3 * k + a],
+                    p[a]
+                );
+            }
+        }
+        // q and -q: one rotation, one input; the unnormalised quaternion the same as its unit.
+        let mut neg = raw;
+        for v in &mut neg[3..] {
+            *v = -*v;
+        }
+        let (mut xn, mut xu) = (Vec::new(), Vec::new());
+        PoseInput::ControlPoints.extend(&neg, &mut xn);
+        PoseInput::ControlPoints.extend(&unit, &mut xu);
+        for ((a, b), c) in x.iter().zip(&xn).zip(&xu) {
+            assert!((a - b).abs() < 1e-6 && (a - c).abs() < 1e-6);
+        }
+        // J^T g against central differences of g . inputs(raw).
+        let g: Vec<f32> = (0..15).map(|i| ((i * 7 % 5) as f32 - 2.0) * 0.3).collect();
+        let f = |r: &[f64; 7]| {
+            let points = control_points(&pose::from_raw(r).unwrap());
+            (0..15).map(|i| points[i / 3][i % 3] * g[i] as f64).sum::<f64>()
         };
-        close(&out, &want);
-        close(&frozen.forward(&x).unwrap(), &want);
-        close(&grad, &want_grad);
-        assert!(net.freeze(&latent[..5]).unwrap_err().to_string().contains("latent"));
+        let got = PoseInput::ControlPoints.pull_back(&raw, &g);
+        for k in 0..7 {
+            let h = 1e-5;
+            let (mut up, mut down) = (raw, raw);
+            up[k] += h;
+            down[k] -= h;
+            let fd = (f(&up) - f(&down)) / (2.0 * h);
+            assert!((got[k] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "number {k}: {} vs {fd}", got[k]);
+        }
+        assert_eq!(PoseInput::Quaternion.pull_back(&raw, &g[..7]), std::array::from_fn(|k| g[k] as f64));
     }
 }

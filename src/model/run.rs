@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use super::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
 use super::encoder::{ConstantEncoder, ShapeEncoder};
-use super::ngdf::NgdfConfig;
+use super::ngdf::{NgdfConfig, PoseInput};
 use super::pretrained::PretrainedEncoder;
 use super::train::{TrainObject, TrainReport, Trainer, prepare_object};
 use crate::dataset::TrainingSet;
@@ -49,6 +49,8 @@ pub struct TrainingRun {
     pub layers: usize,
     /// Their width.
     pub hidden: usize,
+    /// How the NGDF sees a pose.
+    pub pose_input: PoseInput,
     /// The optimisation (its `augment_prob` is set by the encoder rule above).
     pub config: TrainConfig,
 }
@@ -124,7 +126,12 @@ impl TrainingRun {
             .collect::<Result<Vec<_>>>()?;
         let refs: Vec<_> = objects.iter().map(|o| o.data.clone()).collect();
         let config = self.config();
-        let arch = NgdfConfig { layers: self.layers, hidden: self.hidden, latent_dim: 3 * spec.channels() };
+        let arch = NgdfConfig {
+            layers: self.layers,
+            hidden: self.hidden,
+            latent_dim: 3 * spec.channels(),
+            input: self.pose_input,
+        };
         let resume = match start {
             Start::New => false,
             Start::Resume => true,

@@ -24,14 +24,13 @@ use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig, Train
 use super::encoder::ShapeEncoder;
 use super::fused::FusedNgdf;
 use super::init::seeded_init;
-use super::ngdf::{NgdfConfig, NgdfNet, POSE_DIM};
+use super::ngdf::{NgdfConfig, NgdfNet, PoseInput};
 pub use super::train_log::{LogRow, read_log};
 use super::train_log::{LogWindow, log_frame};
 use super::vn::DTYPE;
 use crate::dataset::TrainingSet;
 use crate::geometry::Pose;
 use crate::geometry::grasp::{N_CONTROL_POINTS, control_point_distances};
-use crate::geometry::pose::to_pos_quat_wxyz;
 use crate::geometry::random::uniform_rotation;
 use crate::io::write_parquet;
 use crate::model::candle_err;
@@ -108,10 +107,10 @@ pub fn prepare_object(
     })
 }
 
-/// The network input of a pose (in the cloud's mean frame) and a latent: 7 + 3 C numbers.
-pub fn input_row(pose: &Pose, latent: &[[f32; 3]], out: &mut Vec<f32>) {
-    let (p, q) = to_pos_quat_wxyz(pose);
-    out.extend(p.iter().chain(q.iter()).map(|v| *v as f32));
+/// The network input of a pose (in the cloud's mean frame) and a latent: the pose as `input`
+/// gives it ([`PoseInput::dim`] numbers), then 3 C numbers.
+pub fn input_row(input: PoseInput, pose: &Pose, latent: &[[f32; 3]], out: &mut Vec<f32>) {
+    input.extend(&crate::geometry::pose::to_raw(pose), out);
     out.extend(latent.iter().flatten());
 }
 
@@ -126,7 +125,14 @@ struct Draw {
 }
 
 /// Appends the input and label rows of a drawn sample.
-fn sample_rows(objects: &[TrainObject], d: &Draw, val: bool, input: &mut Vec<f32>, label: &mut Vec<f32>) {
+fn sample_rows(
+    objects: &[TrainObject],
+    d: &Draw,
+    val: bool,
+    pose_input: PoseInput,
+    input: &mut Vec<f32>,
+    label: &mut Vec<f32>,
+) {
     let o = &objects[d.object];
     let (q, g) = if val { o.val[d.sample] } else { o.train[d.sample] };
     let v = &o.views[d.view];
@@ -144,9 +150,10 @@ fn sample_rows(objects: &[TrainObject], d: &Draw, val: bool, input: &mut Vec<f32
         }
     }
     let start = input.len();
-    input_row(&qc, &latent, input);
-    if d.negate_quaternion {
-        // q and -q are one rotation: the network sees both.
+    input_row(pose_input, &qc, &latent, input);
+    if d.negate_quaternion && pose_input == PoseInput::Quaternion {
+        // q and -q are one rotation: the network sees both (control points are the same for
+        // both; the draw is made either way, so the stream of samples does not depend on it).
         for x in &mut input[start + 3..start + 7] {
             *x = -*x;
         }
@@ -268,7 +275,7 @@ impl Trainer {
         // Weights, gradients and Adam's two moments (f32), and a batch's activations forward and
         // back; the epoch's sample order (16 bytes a sample).
         let (h, l) = (arch.hidden as f64, arch.layers as f64);
-        let weights = (7.0 + arch.latent_dim as f64 + 5.0) * h + (l - 1.0).max(0.0) * h * h;
+        let weights = (arch.input_dim() as f64 + 5.0) * h + (l - 1.0).max(0.0) * h * h;
         let activations = config.batch as f64 * h * l * 3.0;
         crate::io::check_memory(
             &format!("network of {} layers of {}", arch.layers, arch.hidden),
@@ -344,6 +351,15 @@ impl Trainer {
                 ),
             ));
         }
+        if old.input != arch.input {
+            return Err(Error::invalid(
+                format!("checkpoint {}", dir.as_ref().display()),
+                format!(
+                    "is a network taking the pose as {:?}, not as {:?}: a resumed run keeps its network (give its pose input, or start a new run)",
+                    old.input, arch.input
+                ),
+            ));
+        }
         if ckpt.data != data || ckpt.train.seed != config.seed || ckpt.train.batch != config.batch {
             return Err(Error::invalid(
                 format!("checkpoint {}", dir.as_ref().display()),
@@ -388,7 +404,7 @@ impl Trainer {
     }
 
     fn batch_tensors(&self, input: Vec<f32>, label: Vec<f32>, rows: usize) -> Result<(Tensor, Tensor)> {
-        let width = POSE_DIM + self.net.config().latent_dim;
+        let width = self.net.config().input_dim();
         let x = Tensor::from_vec(input, (rows, width), &self.device).map_err(candle_err("batch input"))?;
         let y = Tensor::from_vec(label, (rows, N_CONTROL_POINTS), &self.device)
             .map_err(candle_err("batch label"))?;
@@ -460,7 +476,7 @@ impl Trainer {
         for chunk in draws.chunks(1024) {
             let (mut input, mut label) = (Vec::new(), Vec::new());
             for d in chunk {
-                sample_rows(objects, d, true, &mut input, &mut label);
+                sample_rows(objects, d, true, self.net.config().input, &mut input, &mut label);
             }
             labels.extend_from_slice(&label);
             let (x, y) = self.batch_tensors(input, label, chunk.len())?;
@@ -584,8 +600,10 @@ impl Trainer {
         rng: &mut impl Rng,
     ) -> (Vec<f32>, Vec<f32>) {
         let config = &self.checkpoint.train;
-        let (mut input, mut label) =
-            (Vec::with_capacity(chunk.len() * 775), Vec::with_capacity(chunk.len() * 5));
+        let (mut input, mut label) = (
+            Vec::with_capacity(chunk.len() * self.net.config().input_dim()),
+            Vec::with_capacity(chunk.len() * 5),
+        );
         for &(o, i) in chunk {
             let d = Draw {
                 object: o,
@@ -594,7 +612,7 @@ impl Trainer {
                 rotation: rng.random_bool(config.augment_prob).then(|| uniform_rotation(rng)),
                 negate_quaternion: rng.random_bool(0.5),
             };
-            sample_rows(objects, &d, false, &mut input, &mut label);
+            sample_rows(objects, &d, false, self.net.config().input, &mut input, &mut label);
         }
         (input, label)
     }
@@ -731,7 +749,7 @@ mod tests {
     }
 
     fn trainer(lr: f64) -> Trainer {
-        let arch = NgdfConfig { layers: 2, hidden: 32, latent_dim: 6 };
+        let arch = NgdfConfig { layers: 2, hidden: 32, latent_dim: 6, ..NgdfConfig::default() };
         Trainer::new(arch, EncoderSpec::Constant { channels: 2 }, vec![], config(lr)).unwrap()
     }
 

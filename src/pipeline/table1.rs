@@ -12,7 +12,7 @@ use crate::dataset::{TrainingSet, TrainingSetSpec};
 use crate::eval::LevelSetOptions;
 use crate::grasps::{CandidateOptions, GraspTable, Positives};
 use crate::model::checkpoint::TrainConfig;
-use crate::model::ngdf::NgdfConfig;
+use crate::model::ngdf::{NgdfConfig, PoseInput};
 use crate::objects::Family;
 use crate::objects::asset::ObjectAsset;
 use crate::pipeline;
@@ -60,6 +60,10 @@ pub struct Config {
     /// Network size.
     pub layers: usize,
     pub hidden: usize,
+    /// How the network sees a pose: `quaternion` (the original's 7 numbers; the default) or
+    /// `control_points` (its five control points).
+    #[serde(default, skip_serializing_if = "PoseInput::is_quaternion")]
+    pub pose_input: PoseInput,
     /// Level-set queries and steps.
     pub eval_queries: usize,
     pub levelset_steps: usize,
@@ -121,6 +125,7 @@ impl Config {
             lr: self.lr,
             lr_final_fraction: self.lr_final_fraction,
             warmup_steps: self.warmup_steps,
+            pose_input: self.pose_input,
         }
     }
 

@@ -77,14 +77,20 @@ fn vn_encoder_is_rotation_equivariant_and_point_order_invariant() {
 fn ngdf_network_overfits_a_tiny_batch() {
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
-    let net = NgdfNet::new(NgdfConfig { layers: 8, hidden: 64, latent_dim: 6 }, vb).unwrap();
+    let net = NgdfNet::new(NgdfConfig { layers: 8, hidden: 64, latent_dim: 6, ..NgdfConfig::default() }, vb)
+        .unwrap();
     seeded_init(&varmap, "", 3).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let (mut x, mut y) = (Vec::new(), Vec::new());
     for _ in 0..32 {
         let q = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3);
         let g = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.05);
-        ngdf::model::train::input_row(&q, &[[0.1, 0.2, 0.3], [0.0, -0.1, 0.2]], &mut x);
+        ngdf::model::train::input_row(
+            ngdf::model::ngdf::PoseInput::Quaternion,
+            &q,
+            &[[0.1, 0.2, 0.3], [0.0, -0.1, 0.2]],
+            &mut x,
+        );
         y.extend(ngdf::geometry::grasp::control_point_distances(&q, &g).map(|v| v as f32));
     }
     let x = Tensor::from_vec(x, (32, 13), &candle_core::Device::Cpu).unwrap();
@@ -166,7 +172,7 @@ fn config(epochs: usize) -> TrainConfig {
 
 fn trainer(objs: &[TrainObject], epochs: usize) -> Trainer {
     Trainer::new(
-        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         EncoderSpec::Constant { channels: 2 },
         objs.iter().map(|o| o.data.clone()).collect(),
         config(epochs),
@@ -190,7 +196,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
     let mut resumed = Trainer::resume(
         root.join("resumed"),
-        &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         &data,
         &config(2),
     )
@@ -244,7 +250,12 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let mut x = Vec::new();
     for p in &poses {
         let local = Pose::from_parts((p.translation.vector - mean).into(), p.rotation);
-        ngdf::model::train::input_row(&local, &[[0.0; 3], [0.0; 3]], &mut x);
+        ngdf::model::train::input_row(
+            ngdf::model::ngdf::PoseInput::Quaternion,
+            &local,
+            &[[0.0; 3], [0.0; 3]],
+            &mut x,
+        );
     }
     let direct =
         straight.net.forward(&Tensor::from_vec(x, (6, 13), &candle_core::Device::Cpu).unwrap()).unwrap();
@@ -307,13 +318,72 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
 }
 
 #[test]
+fn a_control_point_model_trains_resumes_only_as_itself_and_its_field_gradient_matches_finite_differences() {
+    use ngdf::model::ngdf::PoseInput;
+    let root = std::env::temp_dir().join(format!("ngdf-model-cp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let objs = objects(&tiny_set(&root));
+    let arch = NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, input: PoseInput::ControlPoints };
+    let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
+    let mut t = Trainer::new(arch, EncoderSpec::Constant { channels: 2 }, data.clone(), config(1)).unwrap();
+    let report = t.train(&objs, root.join("cp"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    assert!(report.val_losses[0].is_finite() && report.val_losses[0] > 0.0);
+    // A resumed run keeps its network's pose input.
+    let quaternion = NgdfConfig { input: PoseInput::Quaternion, ..arch };
+    let e = Trainer::resume(root.join("cp"), &quaternion, &data, &config(2)).err().unwrap().to_string();
+    assert!(e.contains("ControlPoints") && e.contains("Quaternion"), "{e}");
+    Trainer::resume(root.join("cp"), &arch, &data, &config(2)).unwrap();
+
+    let model = FieldModel::load(root.join("cp")).unwrap();
+    assert_eq!(model.checkpoint.architecture.input, PoseInput::ControlPoints);
+    let cloud = vec![Point3::new(0.01, 0.0, 0.0), Point3::new(-0.01, 0.02, 0.01)];
+    let field = model.for_cloud(&cloud).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let poses: Vec<[f64; 7]> = (0..6)
+        .map(|_| ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3)))
+        .collect();
+    let out = field.evaluate_raw(&poses).unwrap();
+    let reference = field.evaluate_raw_reference(&poses).unwrap();
+    // The network's input is the control points: q and -q are one pose to it.
+    let negated: Vec<[f64; 7]> =
+        poses.iter().map(|p| std::array::from_fn(|k| if k < 3 { p[k] } else { -p[k] })).collect();
+    let flipped = field.evaluate_raw(&negated).unwrap();
+    for (i, p) in poses.iter().enumerate() {
+        for k in 0..5 {
+            let (a, b) = (out.distances[i][k], reference.distances[i][k]);
+            assert!((a - b).abs() <= 1e-5 * b.abs().max(1e-3), "distance {a} vs the reference's {b}");
+            assert!((a - flipped.distances[i][k]).abs() <= 1e-6, "q and -q differ");
+        }
+        let scale = out.gradients[i].iter().map(|v| v.abs()).fold(1e-3, f64::max);
+        for k in 0..7 {
+            let (a, b) = (out.gradients[i][k], reference.gradients[i][k]);
+            assert!((a - b).abs() <= 1e-4 * scale, "gradient {a} vs the reference's {b}");
+        }
+        // The quaternion's gradient is tangent: the input does not see the quaternion's norm.
+        let radial: f64 = (0..4).map(|j| out.gradients[i][3 + j] * p[3 + j]).sum();
+        assert!(radial.abs() <= 1e-4 * scale, "radial component {radial}");
+        for k in 0..7 {
+            let h = 1e-3;
+            let (mut up, mut down) = (*p, *p);
+            up[k] += h;
+            down[k] -= h;
+            let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
+            let fd = (f(up) - f(down)) / (2.0 * h);
+            let g = out.gradients[i][k];
+            assert!((fd - g).abs() < 2e-3 + 0.05 * fd.abs(), "d/dx{k}: {g} vs finite difference {fd}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
 fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_last_checkpoint() {
     let root = std::env::temp_dir().join(format!("ngdf-model-nan-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let mut objs = objects(&tiny_set(&root));
     // A constant latent cannot turn with the augmentation's rotation: refused, naming the setting.
     let refused = Trainer::new(
-        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         EncoderSpec::Constant { channels: 2 },
         objs.iter().map(|o| o.data.clone()).collect(),
         TrainConfig { augment_prob: 0.7, ..config(1) },
@@ -337,9 +407,13 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
         v.latent[0][1] = f32::NAN;
     }
     let data: Vec<_> = objs.iter().map(|o| o.data.clone()).collect();
-    let mut resumed =
-        Trainer::resume(&dir, &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 }, &data, &config(2))
-            .unwrap();
+    let mut resumed = Trainer::resume(
+        &dir,
+        &NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
+        &data,
+        &config(2),
+    )
+    .unwrap();
     let err = resumed.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains("non-finite") && err.contains("epoch 1"), "{err}");
     assert_eq!(tensors(&dir), before);
@@ -349,7 +423,7 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
     // that the second epoch's first batch trips it), and the first epoch's checkpoint stays.
     let objs = objects(&root.join("set"));
     let mut t = Trainer::new(
-        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6 },
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         EncoderSpec::Constant { channels: 2 },
         data,
         TrainConfig { divergence_factor: 1e-3, ..config(2) },
@@ -383,7 +457,7 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
         points: 100,
     };
     let mut t = Trainer::new(
-        NgdfConfig { layers: 4, hidden: 64, latent_dim: 36 },
+        NgdfConfig { layers: 4, hidden: 64, latent_dim: 36, ..NgdfConfig::default() },
         spec,
         objs.iter().map(|o| o.data.clone()).collect(),
         config(1),
@@ -526,7 +600,13 @@ fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another(
     assert_eq!(report.config.points, 64);
     let set_dir = tiny_set(&root);
     let set = TrainingSet::load(&set_dir).unwrap();
-    let run = TrainingRun { encoder: Some(enc_dir.clone()), layers: 4, hidden: 64, config: config(1) };
+    let run = TrainingRun {
+        encoder: Some(enc_dir.clone()),
+        layers: 4,
+        hidden: 64,
+        pose_input: ngdf::model::ngdf::PoseInput::Quaternion,
+        config: config(1),
+    };
     let prepared = run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
     prepared.train(&root.join("model"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
     let model = FieldModel::load(root.join("model")).unwrap();
