@@ -26,6 +26,7 @@ use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
 use ngdf::eval::{Rate, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
+use ngdf::model::ngdf::PoseInput;
 use ngdf::model::run::TrainingRun;
 use ngdf::objects::Family;
 use ngdf::objects::asset::ObjectAsset;
@@ -63,6 +64,9 @@ struct Config {
     eval_views: usize,
     /// Also one field over every family's training objects.
     all_families: bool,
+    /// How the fields see a pose; absent: Table I's config's choice.
+    #[serde(default)]
+    pose_input: Option<PoseInput>,
     /// Reach-and-grasp trials (the NGDF method).
     reach: ReachOptions,
 }
@@ -147,6 +151,7 @@ fn main() -> anyhow::Result<()> {
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.reach.check().with_context(|| format!("config {path}: reach"))?;
+    let pose_input = config.pose_input.unwrap_or(t1.pose_input);
     if config.families.is_empty() || config.train_objects.is_empty() || config.held_out.is_empty() {
         anyhow::bail!("config {path}: families, train_objects and held_out must each list at least one");
     }
@@ -215,7 +220,7 @@ fn main() -> anyhow::Result<()> {
             encoder: Some(config.encoder.clone()),
             layers: t1.layers,
             hidden: t1.hidden,
-            pose_input: t1.pose_input,
+            pose_input,
             config: train,
         };
         let model_dir =
@@ -279,7 +284,7 @@ fn main() -> anyhow::Result<()> {
     let _ = writeln!(md, "# Shape-conditioned fields: intra-category and all families\n");
     let _ = writeln!(
         md,
-        "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}) over the training \
+        "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}, the pose given as {}) over the training \
          objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
          experiments/results/encoder.md), 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
          (decayed by half a cosine as Table I's). \
@@ -288,6 +293,7 @@ fn main() -> anyhow::Result<()> {
          Reach and grasp: the NGDF method, {} orientations (the paper's intra-category result: 0.63).\n",
         t1.layers,
         t1.hidden,
+        pose_input.describe(),
         match config.positives {
             Positives::Filtered => "filtered",
             Positives::All => "all",

@@ -168,10 +168,7 @@ fn markdown(config: &Config, rows: &[Row], secs: f64) -> String {
         config.train_seeds().len(),
         config.layers,
         config.hidden,
-        match config.pose_input {
-            ngdf::model::ngdf::PoseInput::Quaternion => "position and quaternion (7 numbers)",
-            ngdf::model::ngdf::PoseInput::ControlPoints => "its five control points (15 numbers)",
-        },
+        config.pose_input.describe(),
         config.epochs * config.epoch_samples,
         config.seed,
         ngdf::io::cpu_model()

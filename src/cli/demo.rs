@@ -41,8 +41,8 @@ pub struct Args {
     steps: usize,
     /// How the network sees a pose: `control-points` (the hand's five control points) or
     /// `quaternion` (position and quaternion, the original's input).
-    #[arg(long, default_value = "control-points", value_parser = ["control-points", "quaternion"])]
-    pose_input: String,
+    #[arg(long, default_value = "control-points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    pose_input: PoseInput,
 }
 
 /// Ends a stage's bar with a line that stays in the terminal (and in logs, where bars are hidden).
@@ -99,7 +99,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     })?;
     done(&pb, format!("training set: {} queries, {} grasps with flips", set.queries.len(), set.grasps.len()));
 
-    let pb = stage(4, &format!("training a small NGDF (4 x 256, constant latent, pose as {})", a.pose_input));
+    let pb = stage(
+        4,
+        &format!("training a small NGDF (4 x 256, constant latent, pose as {})", a.pose_input.describe()),
+    );
     let epochs = 4;
     let config = TrainConfig {
         epochs,
@@ -114,8 +117,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ..TrainConfig::default()
     };
     pb.set_length((a.samples / 256) as u64);
-    let input = if a.pose_input == "quaternion" { PoseInput::Quaternion } else { PoseInput::ControlPoints };
-    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768, input };
+    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768, input: a.pose_input };
     let model_dir = pipeline::single_object_model(&cache, &set, &set_dir, arch, &config, &mut |step, _| {
         pb.set_position(step)
     })?;

@@ -34,6 +34,7 @@ fn parse_library_enum<T: DeserializeOwned>(name: &str) -> Result<T, serde_json::
 const FAMILIES: &[&str] = &["bottle", "bowl", "mug"];
 const POSITIVES: &[&str] = &["filtered", "all"];
 const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
+const POSE_INPUTS: &[&str] = &["control-points", "quaternion"];
 const METHODS: &[&str] = &[
     "ngdf",
     "ngdf-no-adam",
@@ -117,6 +118,7 @@ mod tests {
     use ngdf::eval::reach::Method;
     use ngdf::grasps::import::GraspFrame;
     use ngdf::grasps::table::Positives;
+    use ngdf::model::ngdf::PoseInput;
     use ngdf::objects::Family;
 
     /// Every variant is listed, and every listed name parses to a distinct variant.
@@ -136,6 +138,7 @@ mod tests {
         check(FAMILIES, &Family::ALL);
         check(POSITIVES, &[Positives::Filtered, Positives::All]);
         check(GRASP_FRAMES, &[GraspFrame::Ngdf, GraspFrame::Acronym]);
+        check(POSE_INPUTS, &[PoseInput::ControlPoints, PoseInput::Quaternion]);
         check(METHODS, &Method::ALL);
     }
 }

@@ -106,10 +106,10 @@ struct TrainArgs {
     /// Width of the hidden layers.
     #[arg(long, default_value_t = 512)]
     hidden: usize,
-    /// How the network sees a pose: `quaternion` (position and quaternion, the original's) or
-    /// `control-points` (the hand's five control points).
-    #[arg(long, default_value = "quaternion", value_parser = ["quaternion", "control-points"])]
-    pose_input: String,
+    /// How the network sees a pose: `control-points` (the hand's five control points; Table I's
+    /// and the demo's) or `quaternion` (position and quaternion, the original's input).
+    #[arg(long, default_value = "control-points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    pose_input: PoseInput,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -277,8 +277,6 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
         ..TrainConfig::default()
     };
-    let pose_input =
-        if pose_input == "control-points" { PoseInput::ControlPoints } else { PoseInput::Quaternion };
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };
     let inputs: Vec<(&std::path::Path, &TrainingSet)> =
         data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();

@@ -41,6 +41,14 @@ impl PoseInput {
         *self == PoseInput::Quaternion
     }
 
+    /// What the network is given, in words (for tables and logs).
+    pub fn describe(self) -> &'static str {
+        match self {
+            PoseInput::Quaternion => "position and quaternion (7 numbers)",
+            PoseInput::ControlPoints => "its five control points (15 numbers)",
+        }
+    }
+
     /// Numbers the network takes for a pose.
     pub fn dim(self) -> usize {
         match self {
