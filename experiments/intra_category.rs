@@ -67,8 +67,16 @@ struct Config {
     /// How the fields see a pose; absent: Table I's config's choice.
     #[serde(default)]
     pose_input: Option<PoseInput>,
-    /// Reach-and-grasp trials (the NGDF method).
+    /// Reach-and-grasp trials, of each of these methods (those that plan on the field; absent:
+    /// the NGDF method alone).
+    #[serde(default = "ngdf_method")]
+    methods: Vec<Method>,
+    /// Reach-and-grasp trials.
     reach: ReachOptions,
+}
+
+fn ngdf_method() -> Vec<Method> {
+    vec![Method::Ngdf]
 }
 
 /// One field on one object.
@@ -78,8 +86,8 @@ struct Row {
     held_out: bool,
     levelset_clean: Rate,
     levelset_raw: Rate,
-    reach_clean: Option<Rate>,
-    reach_raw: Option<Rate>,
+    /// Clean and raw reach-and-grasp success of each method (held-out objects only).
+    reach: Vec<(Rate, Rate)>,
 }
 
 /// The object's asset and training set (Table I's spec), built or read from the cache.
@@ -130,12 +138,17 @@ fn level_set(
 }
 
 /// Clean and raw success of the NGDF method over the configured orientations.
-fn reach(model: &FieldModel, asset: &ObjectAsset, options: ReachOptions) -> anyhow::Result<(Rate, Rate)> {
+fn reach(
+    model: &FieldModel,
+    asset: &ObjectAsset,
+    method: Method,
+    options: ReachOptions,
+) -> anyhow::Result<(Rate, Rate)> {
     let view = FieldView::of(model, None)?;
     let world = ReachWorld::new(asset, options)?;
     let (mut clean, mut raw) = (0, 0);
     for k in 0..options.orientations {
-        let (trial, _) = world.trial(Method::Ngdf, k, Some(&view), &[])?;
+        let (trial, _) = world.trial(method, k, Some(&view), &[])?;
         clean += trial.clean_success() as usize;
         raw += trial.success as usize;
     }
@@ -154,6 +167,15 @@ fn main() -> anyhow::Result<()> {
     let pose_input = config.pose_input.unwrap_or(t1.pose_input);
     if config.families.is_empty() || config.train_objects.is_empty() || config.held_out.is_empty() {
         anyhow::bail!("config {path}: families, train_objects and held_out must each list at least one");
+    }
+    if config.methods.is_empty() {
+        anyhow::bail!("config {path}: methods lists none");
+    }
+    if let Some(m) = config.methods.iter().find(|m| m.uses_goal_set()) {
+        anyhow::bail!("config {path}: method {} does not plan on the field", m.label());
+    }
+    if let Some((i, m)) = config.methods.iter().enumerate().find(|(i, m)| config.methods[..*i].contains(m)) {
+        anyhow::bail!("config {path}: method {} is listed twice (at {i})", m.label());
     }
     if let Some(s) = config.held_out.iter().find(|s| config.train_objects.contains(s)) {
         anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
@@ -253,17 +275,25 @@ fn main() -> anyhow::Result<()> {
                 if held_out {
                     roots.push(root.clone());
                 }
-                let (reach_clean, reach_raw) = if held_out {
-                    let (c, r) = reach(&model, asset, config.reach)?;
-                    (Some(c), Some(r))
+                let reach_rates = if held_out {
+                    config
+                        .methods
+                        .iter()
+                        .map(|m| reach(&model, asset, *m, config.reach))
+                        .collect::<anyhow::Result<_>>()?
                 } else {
-                    (None, None)
+                    Vec::new()
                 };
                 eprintln!(
                     "field {name} on {}{}: level set clean {levelset_clean}{} ({:.0} s)",
                     asset.manifest.name,
                     if held_out { " (held out)" } else { " (trained on)" },
-                    reach_clean.map_or(String::new(), |r| format!(", reach clean {r}")),
+                    config
+                        .methods
+                        .iter()
+                        .zip(&reach_rates)
+                        .map(|(m, (c, _))| format!(", reach clean {c} ({})", m.label()))
+                        .collect::<String>(),
                     began.elapsed().as_secs_f64()
                 );
                 rows.push(Row {
@@ -272,8 +302,7 @@ fn main() -> anyhow::Result<()> {
                     held_out,
                     levelset_clean,
                     levelset_raw,
-                    reach_clean,
-                    reach_raw,
+                    reach: reach_rates,
                 });
             }
         }
@@ -290,7 +319,7 @@ fn main() -> anyhow::Result<()> {
          (decayed by half a cosine as Table I's). \
          Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
          Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
-         Reach and grasp: the NGDF method, {} orientations (the paper's intra-category result: 0.63).\n",
+         Reach and grasp: {} orientations of each method (the paper's intra-category result, its NGDF method: 0.63).\n",
         t1.layers,
         t1.hidden,
         pose_input.describe(),
@@ -310,29 +339,31 @@ fn main() -> anyhow::Result<()> {
         t1.eval_queries,
         config.reach.orientations
     );
-    let _ = writeln!(
-        md,
-        "| field | object | | level set: clean success (95% CI) | raw | reach and grasp: clean success (95% CI) | raw |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    let mut header = String::from("| field | object | | level set: clean success (95% CI) | raw |");
     let mut csv = String::from(
-        "field,object,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw,reach_n,reach_clean,reach_clean_lo,reach_clean_hi,reach_raw\n",
+        "field,object,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw",
     );
+    for m in &config.methods {
+        let _ = write!(header, " reach and grasp, {}: clean success (95% CI) | raw |", m.label());
+        let slug = serde_json::to_value(m)?.as_str().unwrap_or("method").to_string();
+        let _ = write!(csv, ",{slug}_n,{slug}_clean,{slug}_clean_lo,{slug}_clean_hi,{slug}_raw");
+    }
+    csv.push('\n');
+    let _ = writeln!(md, "{header}");
+    let _ = writeln!(md, "|---|---|---|---|---|{}", "---|---|".repeat(config.methods.len()));
     for r in &rows {
-        let _ = writeln!(
+        let _ = write!(
             md,
-            "| {} | {} | {} | {} | {:.2} | {} | {} |",
+            "| {} | {} | {} | {} | {:.2} |",
             r.field,
             r.object,
             if r.held_out { "held out" } else { "trained on" },
             r.levelset_clean,
             r.levelset_raw.rate,
-            r.reach_clean.map_or("".into(), |c| c.to_string()),
-            r.reach_raw.map_or("".into(), |c| format!("{:.2}", c.rate)),
         );
-        let _ = writeln!(
+        let _ = write!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{}",
             r.field,
             r.object,
             r.held_out,
@@ -341,12 +372,21 @@ fn main() -> anyhow::Result<()> {
             r.levelset_clean.lo,
             r.levelset_clean.hi,
             r.levelset_raw.rate,
-            r.reach_clean.map_or(0, |c| c.n),
-            r.reach_clean.map_or(f64::NAN, |c| c.rate),
-            r.reach_clean.map_or(f64::NAN, |c| c.lo),
-            r.reach_clean.map_or(f64::NAN, |c| c.hi),
-            r.reach_raw.map_or(f64::NAN, |c| c.rate),
         );
+        for k in 0..config.methods.len() {
+            match r.reach.get(k) {
+                Some((c, raw)) => {
+                    let _ = write!(md, " {c} | {:.2} |", raw.rate);
+                    let _ = write!(csv, ",{},{},{},{},{}", c.n, c.rate, c.lo, c.hi, raw.rate);
+                }
+                None => {
+                    md.push_str("  |  |");
+                    csv.push_str(",0,NaN,NaN,NaN,NaN");
+                }
+            }
+        }
+        md.push('\n');
+        csv.push('\n');
     }
     let _ = writeln!(
         md,

@@ -286,16 +286,43 @@ pub fn shape_model(
         .ok_or_else(|| Error::invalid("shape-conditioned model", "the training run names no encoder"))?;
     let report: crate::model::pretrained::PretrainReport = crate::io::artifact::read_manifest(encoder)?;
     let hashes: Vec<&str> = sets.iter().map(|(_, s)| s.manifest_sha256.as_str()).collect();
-    let inputs = (&hashes, &report.sha256, run.layers, run.hidden, run.config());
-    let dir = folder(root, "models", name, &key(&inputs)?);
+    let dir = folder(root, "models", name, &shape_model_key(&hashes, &report.sha256, run)?);
     let prepared = run.prepare(sets, &dir, Start::ResumeOrNew)?;
     prepared.train(&dir, on_step, &mut |_, _| {})?;
     Ok(dir)
 }
 
+/// The cache key of a shape-conditioned model: its training sets, encoder and run; the pose input
+/// only where it is not the quaternion (so a model cached before the choice keeps its key).
+fn shape_model_key(hashes: &[&str], encoder_sha256: &str, run: &TrainingRun) -> Result<String> {
+    let inputs = (hashes, encoder_sha256, run.layers, run.hidden, run.config());
+    if run.pose_input.is_quaternion() { key(&inputs) } else { key(&(inputs, run.pose_input)) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_shape_models_key_names_its_pose_input_and_keeps_the_quaternions_old_key() {
+        let run = |pose_input| TrainingRun {
+            encoder: Some("enc".into()),
+            layers: 2,
+            hidden: 8,
+            pose_input,
+            config: TrainConfig::default(),
+        };
+        let hashes = ["a", "b"];
+        let q = run(PoseInput::Quaternion);
+        // The key the models cached before the pose input was a choice were stored under.
+        let old = key(&(&hashes[..], "e", q.layers, q.hidden, q.config())).unwrap();
+        assert_eq!(shape_model_key(&hashes, "e", &q).unwrap(), old);
+        let keys: Vec<String> = [PoseInput::Quaternion, PoseInput::ControlPoints, PoseInput::LatentFrame]
+            .into_iter()
+            .map(|p| shape_model_key(&hashes, "e", &run(p)).unwrap())
+            .collect();
+        assert!(keys[0] != keys[1] && keys[1] != keys[2] && keys[0] != keys[2], "{keys:?}");
+    }
 
     #[test]
     fn the_object_stage_gives_the_same_asset_when_it_builds_and_when_it_reads() {

@@ -34,7 +34,7 @@ fn parse_library_enum<T: DeserializeOwned>(name: &str) -> Result<T, serde_json::
 const FAMILIES: &[&str] = &["bottle", "bowl", "mug"];
 const POSITIVES: &[&str] = &["filtered", "all"];
 const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
-const POSE_INPUTS: &[&str] = &["control-points", "quaternion"];
+const POSE_INPUTS: &[&str] = &["control-points", "quaternion", "latent-frame"];
 const METHODS: &[&str] = &[
     "ngdf",
     "ngdf-no-adam",
@@ -138,7 +138,7 @@ mod tests {
         check(FAMILIES, &Family::ALL);
         check(POSITIVES, &[Positives::Filtered, Positives::All]);
         check(GRASP_FRAMES, &[GraspFrame::Ngdf, GraspFrame::Acronym]);
-        check(POSE_INPUTS, &[PoseInput::ControlPoints, PoseInput::Quaternion]);
+        check(POSE_INPUTS, &[PoseInput::ControlPoints, PoseInput::Quaternion, PoseInput::LatentFrame]);
         check(METHODS, &Method::ALL);
     }
 }

@@ -574,9 +574,9 @@ mod tests {
 
     #[test]
     fn the_evaluator_equals_the_candle_path_for_single_poses_and_batches() {
-        for input in [PoseInput::Quaternion, PoseInput::ControlPoints] {
+        for input in [PoseInput::Quaternion, PoseInput::ControlPoints, PoseInput::LatentFrame] {
             let config = NgdfConfig { input, ..NgdfConfig::default() };
-            let dim = input.dim();
+            let dim = config.pose_columns();
             let varmap = VarMap::new();
             let net =
                 NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();

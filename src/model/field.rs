@@ -45,6 +45,8 @@ pub struct Field<'a> {
     net: FrozenNgdf,
     fast: FastField,
     mean: Vector3<f64>,
+    /// The cloud's latent (3 C numbers), which [`PoseInput::LatentFrame`] inputs read.
+    latent: Vec<f32>,
 }
 
 impl FieldModel {
@@ -138,7 +140,7 @@ impl FieldModel {
             latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
         let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
         let net = self.net.freeze(&flat)?;
-        Ok(Field { model: self, fast: net.evaluator()?, net, mean })
+        Ok(Field { model: self, fast: net.evaluator()?, net, mean, latent: flat })
     }
 }
 
@@ -154,15 +156,20 @@ pub struct FieldOutput {
 impl Field<'_> {
     /// The (rows, pose inputs) network input of raw poses ([`Field::network_inputs`]).
     fn input(&self, poses: &[[f64; POSE_DIM]]) -> Result<Tensor> {
-        let mut rows = Vec::with_capacity(poses.len() * self.pose_input().dim());
+        let mut rows = Vec::with_capacity(poses.len() * self.pose_columns());
         self.network_inputs(poses, &mut rows)?;
-        Tensor::from_vec(rows, (poses.len(), self.pose_input().dim()), &self.model.device)
+        Tensor::from_vec(rows, (poses.len(), self.pose_columns()), &self.model.device)
             .map_err(candle_err("field input"))
     }
 
     /// How the network sees a pose.
     pub fn pose_input(&self) -> PoseInput {
         self.model.checkpoint.architecture.input
+    }
+
+    /// Network inputs per pose ([`NgdfConfig::pose_columns`](super::ngdf::NgdfConfig::pose_columns)).
+    pub fn pose_columns(&self) -> usize {
+        self.model.checkpoint.architecture.pose_columns()
     }
 
     /// Per-control-point distances of world-frame hand poses.
@@ -175,9 +182,9 @@ impl Field<'_> {
         Ok(rows.iter().map(|r| std::array::from_fn(|k| r[k] as f64)).collect())
     }
 
-    /// The network inputs of raw poses, one row of [`PoseInput::dim`] numbers each: the pose
-    /// with its position relative to the cloud's mean, as 7 numbers (quaternion as given) or as
-    /// its control points.
+    /// The network inputs of raw poses, one row of [`Field::pose_columns`] numbers each: the
+    /// pose with its position relative to the cloud's mean, as 7 numbers (quaternion as given),
+    /// as its control points, or as their products with the latent's channels.
     pub fn network_inputs(&self, poses: &[[f64; POSE_DIM]], out: &mut Vec<f32>) -> Result<()> {
         out.clear();
         let input = self.pose_input();
@@ -185,10 +192,10 @@ impl Field<'_> {
             if !p.iter().all(|v| v.is_finite()) {
                 return Err(Error::invalid("query pose", format!("{p:?} is not finite")));
             }
-            if input == PoseInput::ControlPoints && p[3..].iter().map(|v| v * v).sum::<f64>() < 1e-18 {
+            if input != PoseInput::Quaternion && p[3..].iter().map(|v| v * v).sum::<f64>() < 1e-18 {
                 return Err(Error::invalid("query pose", format!("{p:?} has a zero quaternion")));
             }
-            input.extend(&self.relative(p), out);
+            input.extend(&self.relative(p), &self.latent, out);
         }
         Ok(())
     }
@@ -198,14 +205,14 @@ impl Field<'_> {
         std::array::from_fn(|k| if k < 3 { p[k] - self.mean[k] } else { p[k] })
     }
 
-    /// Gradients with respect to the network inputs (rows of [`PoseInput::dim`]) as gradients
+    /// Gradients with respect to the network inputs (rows of [`Field::pose_columns`]) as gradients
     /// with respect to the poses' 7 numbers.
     fn pull_back(&self, poses: &[[f64; POSE_DIM]], g: &[f32]) -> Vec<[f64; POSE_DIM]> {
         let input = self.pose_input();
         poses
             .iter()
-            .zip(g.chunks_exact(input.dim()))
-            .map(|(p, g)| input.pull_back(&self.relative(p), g))
+            .zip(g.chunks_exact(self.pose_columns()))
+            .map(|(p, g)| input.pull_back(&self.relative(p), &self.latent, g))
             .collect()
     }
 
@@ -230,7 +237,7 @@ impl Field<'_> {
     /// [`Field::evaluate_raw`] on another evaluator of this field's network (such as
     /// [`Field::evaluator_with_half_weights`]).
     pub fn evaluate_raw_on(&self, evaluator: &FastField, poses: &[[f64; POSE_DIM]]) -> Result<FieldOutput> {
-        let mut inputs = Vec::with_capacity(poses.len() * self.pose_input().dim());
+        let mut inputs = Vec::with_capacity(poses.len() * self.pose_columns());
         self.network_inputs(poses, &mut inputs)?;
         let mut d = vec![[0f32; N_CONTROL_POINTS]; poses.len()];
         let mut g = vec![0f32; inputs.len()];

@@ -14,9 +14,6 @@ use crate::{Error, Result};
 /// Numbers of a raw pose: position (m) and a unit quaternion (w, x, y, z).
 pub const POSE_DIM: usize = 7;
 
-/// The most numbers a pose reaches the network as ([`PoseInput::dim`]).
-pub const MAX_POSE_INPUT: usize = 3 * N_CONTROL_POINTS;
-
 /// How the network sees a pose (in the cloud's mean frame).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -32,6 +29,15 @@ pub enum PoseInput {
     /// mug at the same budget it ends the level set nearer the training grasps
     /// (experiments/results/pose_input.md).
     ControlPoints,
+    /// The control points seen from the shape latent: `<z_c, T p_k>` for every latent channel
+    /// `z_c` (a 3-vector of the equivariant encoder) and control point, 5 C numbers, and no other
+    /// input (the latent enters only through them). Turning the object and the hand together
+    /// turns every `z_c` and every point alike, so the field is invariant by construction and
+    /// need not learn each orientation from the latent; with at least three of the points not
+    /// coplanar with the cloud's mean the numbers determine the latent in the hand's frame. For
+    /// shape-conditioned fields (a departure from the original, whose field takes the pose and
+    /// the latent side by side); a constant latent carries nothing here.
+    LatentFrame,
 }
 
 impl PoseInput {
@@ -46,28 +52,40 @@ impl PoseInput {
         match self {
             PoseInput::Quaternion => "position and quaternion (7 numbers)",
             PoseInput::ControlPoints => "its five control points (15 numbers)",
+            PoseInput::LatentFrame => {
+                "its five control points' products with each latent channel (5 C numbers)"
+            }
         }
     }
 
-    /// Numbers the network takes for a pose.
-    pub fn dim(self) -> usize {
+    /// Numbers the network takes for a pose, with a latent of `latent_dim` numbers (3 C).
+    pub fn dim(self, latent_dim: usize) -> usize {
         match self {
             PoseInput::Quaternion => POSE_DIM,
             PoseInput::ControlPoints => 3 * N_CONTROL_POINTS,
+            PoseInput::LatentFrame => N_CONTROL_POINTS * (latent_dim / 3),
         }
     }
 
+    /// Whether the latent is also an input of its own (after the pose's numbers).
+    pub fn takes_latent(self) -> bool {
+        self != PoseInput::LatentFrame
+    }
+
     /// Appends the network inputs of a raw pose (position in the network's frame, quaternion
-    /// w x y z). Control points take the rotation of the normalised quaternion.
-    pub fn extend(self, raw: &[f64; POSE_DIM], out: &mut Vec<f32>) {
+    /// w x y z) with the shape latent (3 C numbers, channel by channel; read only by
+    /// [`PoseInput::LatentFrame`]). Control points take the rotation of the normalised quaternion.
+    pub fn extend(self, raw: &[f64; POSE_DIM], latent: &[f32], out: &mut Vec<f32>) {
         match self {
             PoseInput::Quaternion => out.extend(raw.iter().map(|v| *v as f32)),
             PoseInput::ControlPoints => {
-                let r = rotation_of(&raw[3..].try_into().expect("4 numbers"));
-                for c in CONTROL_POINTS_M {
-                    for a in 0..3 {
-                        let v = r[a][0] * c[0] + r[a][1] * c[1] + r[a][2] * c[2] + raw[a];
-                        out.push(v as f32);
+                out.extend(control_points_of(raw).iter().flatten().map(|v| *v as f32))
+            }
+            PoseInput::LatentFrame => {
+                let points = control_points_of(raw);
+                for z in latent.chunks_exact(3) {
+                    for p in &points {
+                        out.push((z[0] as f64 * p[0] + z[1] as f64 * p[1] + z[2] as f64 * p[2]) as f32);
                     }
                 }
             }
@@ -76,37 +94,60 @@ impl PoseInput {
 
     /// The gradient with respect to the raw pose's 7 numbers of a function whose gradient
     /// with respect to this pose's network inputs is `g` (`dim()` numbers): `J^T g`, `J` the
-    /// inputs' Jacobian at `raw`. For [`PoseInput::Quaternion`], `g` itself; for control points,
-    /// through the normalisation (so the quaternion's part is tangent to the unit sphere).
-    pub fn pull_back(self, raw: &[f64; POSE_DIM], g: &[f32]) -> [f64; POSE_DIM] {
+    /// inputs' Jacobian at `raw` (the latent held fixed). For [`PoseInput::Quaternion`], `g`
+    /// itself; for the others, through the control points and the normalisation (so the
+    /// quaternion's part is tangent to the unit sphere).
+    pub fn pull_back(self, raw: &[f64; POSE_DIM], latent: &[f32], g: &[f32]) -> [f64; POSE_DIM] {
         match self {
             PoseInput::Quaternion => std::array::from_fn(|k| g[k] as f64),
-            PoseInput::ControlPoints => {
-                let q: [f64; 4] = raw[3..].try_into().expect("4 numbers");
-                let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let n = q.map(|v| v / norm);
-                let dr = rotation_derivatives(&n);
-                let mut out = [0.0; POSE_DIM];
-                // d/dn_j of sum_k g_k . (R c_k + t).
-                let mut dn = [0.0; 4];
-                for (k, c) in CONTROL_POINTS_M.iter().enumerate() {
-                    for a in 0..3 {
-                        let gk = g[3 * k + a] as f64;
-                        out[a] += gk;
-                        for (j, d) in dr.iter().enumerate() {
-                            dn[j] += gk * (d[a][0] * c[0] + d[a][1] * c[1] + d[a][2] * c[2]);
+            PoseInput::ControlPoints => control_points_pull_back(raw, &std::array::from_fn(|i| g[i] as f64)),
+            PoseInput::LatentFrame => {
+                // d/dp_k of sum_c g_ck <z_c, p_k> = sum_c g_ck z_c.
+                let mut gp = [0.0; 3 * N_CONTROL_POINTS];
+                for (z, gc) in latent.chunks_exact(3).zip(g.chunks_exact(N_CONTROL_POINTS)) {
+                    for (k, gk) in gc.iter().enumerate() {
+                        for a in 0..3 {
+                            gp[3 * k + a] += *gk as f64 * z[a] as f64;
                         }
                     }
                 }
-                // Through n = q / |q|: dq = (dn - n (n . dn)) / |q|.
-                let dot: f64 = n.iter().zip(&dn).map(|(a, b)| a * b).sum();
-                for j in 0..4 {
-                    out[3 + j] = (dn[j] - n[j] * dot) / norm;
-                }
-                out
+                control_points_pull_back(raw, &gp)
             }
         }
     }
+}
+
+/// The control points of a raw pose (its quaternion normalised).
+fn control_points_of(raw: &[f64; POSE_DIM]) -> [[f64; 3]; N_CONTROL_POINTS] {
+    let r = rotation_of(&raw[3..].try_into().expect("4 numbers"));
+    CONTROL_POINTS_M
+        .map(|c| std::array::from_fn(|a| r[a][0] * c[0] + r[a][1] * c[1] + r[a][2] * c[2] + raw[a]))
+}
+
+/// `J^T g` for the control points' Jacobian `J` at `raw` and `g` by point and axis.
+fn control_points_pull_back(raw: &[f64; POSE_DIM], g: &[f64; 3 * N_CONTROL_POINTS]) -> [f64; POSE_DIM] {
+    let q: [f64; 4] = raw[3..].try_into().expect("4 numbers");
+    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let n = q.map(|v| v / norm);
+    let dr = rotation_derivatives(&n);
+    let mut out = [0.0; POSE_DIM];
+    // d/dn_j of sum_k g_k . (R c_k + t).
+    let mut dn = [0.0; 4];
+    for (k, c) in CONTROL_POINTS_M.iter().enumerate() {
+        for a in 0..3 {
+            let gk = g[3 * k + a];
+            out[a] += gk;
+            for (j, d) in dr.iter().enumerate() {
+                dn[j] += gk * (d[a][0] * c[0] + d[a][1] * c[1] + d[a][2] * c[2]);
+            }
+        }
+    }
+    // Through n = q / |q|: dq = (dn - n (n . dn)) / |q|.
+    let dot: f64 = n.iter().zip(&dn).map(|(a, b)| a * b).sum();
+    for j in 0..4 {
+        out[3 + j] = (dn[j] - n[j] * dot) / norm;
+    }
+    out
 }
 
 /// The rotation matrix of the normalised quaternion (w, x, y, z).
@@ -154,9 +195,20 @@ impl Default for NgdfConfig {
 }
 
 impl NgdfConfig {
-    /// Numbers of one input row: the pose's, then the latent.
+    /// Numbers of one input row: the pose's ([`NgdfConfig::pose_columns`]), then the latent's
+    /// ([`NgdfConfig::latent_columns`]).
     pub fn input_dim(&self) -> usize {
-        self.input.dim() + self.latent_dim
+        self.pose_columns() + self.latent_columns()
+    }
+
+    /// Numbers of a row that depend on the pose ([`PoseInput::dim`]).
+    pub fn pose_columns(&self) -> usize {
+        self.input.dim(self.latent_dim)
+    }
+
+    /// Numbers of a row that are the latent itself (none for [`PoseInput::LatentFrame`]).
+    pub fn latent_columns(&self) -> usize {
+        if self.input.takes_latent() { self.latent_dim } else { 0 }
     }
 
     /// Weights of the network (f32 each).
@@ -170,6 +222,17 @@ impl NgdfConfig {
     /// An error for a zero size, or a network whose weights, gradients and two Adam moments
     /// would not fit in memory (with the estimate).
     pub fn check(&self) -> Result<()> {
+        if self.input == PoseInput::LatentFrame
+            && (self.latent_dim == 0 || !self.latent_dim.is_multiple_of(3))
+        {
+            return Err(Error::invalid(
+                "NGDF config",
+                format!(
+                    "the latent frame input needs a latent of 3-vectors; latent_dim is {}",
+                    self.latent_dim
+                ),
+            ));
+        }
         if self.layers == 0 || self.hidden == 0 {
             return Err(Error::invalid(
                 "NGDF config",
@@ -280,8 +343,9 @@ impl Module for NgdfNet {
     }
 }
 
-/// The network with its weights fixed and one shape latent folded into the first layer's bias:
-/// the form the level-set optimiser and the planner evaluate thousands of times per cloud. Its
+/// The network with its weights fixed and one shape latent folded into the first layer's bias
+/// (with [`PoseInput::LatentFrame`] the latent is in the pose's inputs instead, and the bias is
+/// the layer's own): the form the level-set optimiser and the planner evaluate thousands of times per cloud. Its
 /// input is the pose's numbers alone ([`PoseInput::dim`]), and [`FrozenNgdf::forward_with_grad`]
 /// gives the gradient of each row's mean distance with respect to them by one backward sweep through the layers
 /// (the weights' gradients, which autograd would also form, are never needed here).
@@ -310,13 +374,17 @@ impl NgdfNet {
             let w0 = self.first.weight();
             let device = w0.device();
             let lat = Tensor::from_slice(latent, (1, l), device)?;
-            let p = self.config.input.dim();
+            let p = self.config.pose_columns();
             let first_pose_t = w0.narrow(1, 0, p)?.t()?.contiguous()?.detach();
             let b0 = match self.first.bias() {
                 Some(b) => b.unsqueeze(0)?,
                 None => Tensor::zeros((1, self.config.hidden), w0.dtype(), device)?,
             };
-            let first_bias = lat.matmul(&w0.narrow(1, p, l)?.t()?)?.add(&b0)?.detach();
+            let first_bias = if self.config.latent_columns() == 0 {
+                b0.detach()
+            } else {
+                lat.matmul(&w0.narrow(1, p, l)?.t()?)?.add(&b0)?.detach()
+            };
             let mut layers = Vec::with_capacity(self.hidden.len() + 1);
             for layer in self.hidden.iter().chain(std::iter::once(&self.out)) {
                 layers.push(layer.effective_t()?);
@@ -395,21 +463,21 @@ mod tests {
 
     #[test]
     fn the_frozen_network_and_its_gradient_equal_the_network_and_autograd() {
-        for input in [PoseInput::Quaternion, PoseInput::ControlPoints] {
+        for input in [PoseInput::Quaternion, PoseInput::ControlPoints, PoseInput::LatentFrame] {
             let config = NgdfConfig { layers: 3, hidden: 16, latent_dim: 6, input };
             let varmap = VarMap::new();
             let net =
                 NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
             crate::model::init::seeded_init(&varmap, "", 3).unwrap();
             let latent = [0.3f32, -0.2, 0.5, 0.1, -0.4, 0.25];
-            let p = input.dim();
+            let (p, l) = (config.pose_columns(), config.latent_columns());
             let poses: Vec<f32> = (0..4 * p).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.05).collect();
             let mut rows = Vec::new();
             for x in poses.chunks(p) {
                 rows.extend_from_slice(x);
-                rows.extend_from_slice(&latent);
+                rows.extend_from_slice(&latent[..l]);
             }
-            let full = Var::from_tensor(&Tensor::from_vec(rows, (4, p + 6), &Device::Cpu).unwrap()).unwrap();
+            let full = Var::from_tensor(&Tensor::from_vec(rows, (4, p + l), &Device::Cpu).unwrap()).unwrap();
             let want = net.forward(full.as_tensor()).unwrap();
             let grads = want.mean(1).unwrap().sum_all().unwrap().backward().unwrap();
             let want_grad = grads.get(&full).unwrap().narrow(1, 0, p).unwrap();
@@ -436,7 +504,7 @@ mod tests {
         let raw = [0.1, -0.2, 0.3, 0.8, -0.3, 0.4, 0.2];
         let unit = pose::to_raw(&pose::from_raw(&raw).unwrap());
         let mut x = Vec::new();
-        PoseInput::ControlPoints.extend(&raw, &mut x);
+        PoseInput::ControlPoints.extend(&raw, &[], &mut x);
         let want = control_points(&pose::from_raw(&raw).unwrap());
         for (k, p) in want.iter().enumerate() {
             for a in 0..3 {
@@ -454,8 +522,8 @@ mod tests {
             *v = -*v;
         }
         let (mut xn, mut xu) = (Vec::new(), Vec::new());
-        PoseInput::ControlPoints.extend(&neg, &mut xn);
-        PoseInput::ControlPoints.extend(&unit, &mut xu);
+        PoseInput::ControlPoints.extend(&neg, &[], &mut xn);
+        PoseInput::ControlPoints.extend(&unit, &[], &mut xu);
         for ((a, b), c) in x.iter().zip(&xn).zip(&xu) {
             assert!((a - b).abs() < 1e-6 && (a - c).abs() < 1e-6);
         }
@@ -465,7 +533,7 @@ mod tests {
             let points = control_points(&pose::from_raw(r).unwrap());
             (0..15).map(|i| points[i / 3][i % 3] * g[i] as f64).sum::<f64>()
         };
-        let got = PoseInput::ControlPoints.pull_back(&raw, &g);
+        let got = PoseInput::ControlPoints.pull_back(&raw, &[], &g);
         for k in 0..7 {
             let h = 1e-5;
             let (mut up, mut down) = (raw, raw);
@@ -474,6 +542,76 @@ mod tests {
             let fd = (f(&up) - f(&down)) / (2.0 * h);
             assert!((got[k] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "number {k}: {} vs {fd}", got[k]);
         }
-        assert_eq!(PoseInput::Quaternion.pull_back(&raw, &g[..7]), std::array::from_fn(|k| g[k] as f64));
+        assert_eq!(PoseInput::Quaternion.pull_back(&raw, &[], &g[..7]), std::array::from_fn(|k| g[k] as f64));
+    }
+
+    /// A rotation's matrix applied to each 3-vector of a latent.
+    fn turn_latent(m: &nalgebra::Matrix3<f64>, latent: &[f32]) -> Vec<f32> {
+        latent
+            .chunks_exact(3)
+            .flat_map(|z| {
+                let t = m * nalgebra::Vector3::new(z[0] as f64, z[1] as f64, z[2] as f64);
+                [t.x as f32, t.y as f32, t.z as f32]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn latent_frame_inputs_are_invariant_when_object_and_hand_turn_together_and_pull_back_by_the_chain_rule()
+    {
+        use crate::geometry::grasp::control_points;
+        use crate::geometry::pose;
+        let raw = [0.1, -0.2, 0.3, 0.8, -0.3, 0.4, 0.2];
+        let latent = [0.3f32, -0.2, 0.5, 0.1, -0.4, 0.25, -0.6, 0.05, 0.2];
+        let input = PoseInput::LatentFrame;
+        assert_eq!(input.dim(latent.len()), 15);
+        let mut x = Vec::new();
+        input.extend(&raw, &latent, &mut x);
+        let points = control_points(&pose::from_raw(&raw).unwrap());
+        for c in 0..3 {
+            for (k, p) in points.iter().enumerate() {
+                let want: f64 = (0..3).map(|a| latent[3 * c + a] as f64 * p[a]).sum();
+                assert!((x[5 * c + k] as f64 - want).abs() < 1e-6, "channel {c} point {k}");
+            }
+        }
+        // Turned together about the cloud's mean (the frame's origin): the same inputs.
+        let turn = nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::new(0.7, -1.9, 0.4));
+        let turned = pose::to_raw(
+            &(nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), turn)
+                * pose::from_raw(&raw).unwrap()),
+        );
+        let mut xt = Vec::new();
+        input.extend(&turned, &turn_latent(turn.to_rotation_matrix().matrix(), &latent), &mut xt);
+        for (a, b) in x.iter().zip(&xt) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        // The pose alone turned: other inputs (the field sees the hand move relative to the shape).
+        let mut xp = Vec::new();
+        input.extend(&turned, &latent, &mut xp);
+        assert!(x.iter().zip(&xp).any(|(a, b)| (a - b).abs() > 1e-2));
+        // J^T g against central differences of g . inputs(raw), the latent fixed.
+        let g: Vec<f32> = (0..15).map(|i| ((i * 7 % 5) as f32 - 2.0) * 0.3).collect();
+        let f = |r: &[f64; 7]| {
+            let points = control_points(&pose::from_raw(r).unwrap());
+            let mut s = 0.0;
+            for c in 0..3 {
+                for (k, p) in points.iter().enumerate() {
+                    s += g[5 * c + k] as f64 * (0..3).map(|a| latent[3 * c + a] as f64 * p[a]).sum::<f64>();
+                }
+            }
+            s
+        };
+        let got = input.pull_back(&raw, &latent, &g);
+        for k in 0..7 {
+            let h = 1e-5;
+            let (mut up, mut down) = (raw, raw);
+            up[k] += h;
+            down[k] -= h;
+            let fd = (f(&up) - f(&down)) / (2.0 * h);
+            assert!((got[k] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "number {k}: {} vs {fd}", got[k]);
+        }
+        // A latent that is not 3-vectors is refused by the config.
+        let bad = NgdfConfig { layers: 2, hidden: 8, latent_dim: 4, input };
+        assert!(bad.check().unwrap_err().to_string().contains("latent frame"));
     }
 }

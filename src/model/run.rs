@@ -103,6 +103,12 @@ impl TrainingRun {
                 (Box::new(pretrained.encoder), spec, points)
             }
             None => {
+                if self.pose_input == PoseInput::LatentFrame {
+                    return Err(Error::invalid(
+                        "training run",
+                        "sees the pose in the latent's frame but has no shape encoder: a constant latent has no frame (give a pretrained encoder)",
+                    ));
+                }
                 if sets.len() > 1 {
                     return Err(Error::invalid(
                         "training run",

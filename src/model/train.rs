@@ -108,10 +108,13 @@ pub fn prepare_object(
 }
 
 /// The network input of a pose (in the cloud's mean frame) and a latent: the pose as `input`
-/// gives it ([`PoseInput::dim`] numbers), then 3 C numbers.
+/// gives it ([`PoseInput::dim`] numbers), then the 3 C numbers of the latent where the input
+/// takes them ([`PoseInput::takes_latent`]).
 pub fn input_row(input: PoseInput, pose: &Pose, latent: &[[f32; 3]], out: &mut Vec<f32>) {
-    input.extend(&crate::geometry::pose::to_raw(pose), out);
-    out.extend(latent.iter().flatten());
+    input.extend(&crate::geometry::pose::to_raw(pose), latent.as_flattened(), out);
+    if input.takes_latent() {
+        out.extend(latent.iter().flatten());
+    }
 }
 
 /// One sample made concrete: the view it is seen in and the augmentation drawn for it.

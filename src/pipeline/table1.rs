@@ -162,6 +162,13 @@ impl Config {
         if self.eval_queries == 0 {
             return bad("eval_queries", "0 is not at least 1: the level set would measure nothing".into());
         }
+        if self.pose_input == PoseInput::LatentFrame {
+            return bad(
+                "pose_input",
+                "latent_frame needs a shape encoder; Table I's single-object models have a constant latent"
+                    .into(),
+            );
+        }
         self.candidate_options().validate()?;
         if self.positives.is_empty() {
             return bad("positives", "is empty: no model would be trained".into());

@@ -728,3 +728,79 @@ fn the_committed_encoder_reconstructs_a_held_out_bottle_and_the_recording_holds_
     let e = reconstruct_member(dir, Family::Bottle, 60, true, 0.0).unwrap_err().to_string();
     assert!(e.contains("grid"), "{e}");
 }
+
+#[test]
+fn a_latent_frame_field_is_invariant_when_object_and_hand_turn_together_and_its_gradient_matches_finite_differences()
+ {
+    use ngdf::model::ngdf::PoseInput;
+    use ngdf::model::occupancy::pretrain_encoder;
+    use ngdf::model::run::{Start, TrainingRun};
+    let root = std::env::temp_dir().join(format!("ngdf-latent-frame-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let enc_dir = root.join("encoder");
+    pretrain_encoder(&tiny_pretraining(), &enc_dir, &mut |_| {}).unwrap();
+    let set_dir = tiny_set(&root);
+    let set = TrainingSet::load(&set_dir).unwrap();
+    let run = |encoder: Option<std::path::PathBuf>| TrainingRun {
+        encoder,
+        layers: 4,
+        hidden: 64,
+        pose_input: PoseInput::LatentFrame,
+        config: config(1),
+    };
+    // A constant latent has no frame: refused, naming the fault.
+    let e =
+        run(None).prepare(&[(&set_dir, &set)], &root.join("constant"), Start::New).err().unwrap().to_string();
+    assert!(e.contains("no shape encoder"), "{e}");
+    let prepared =
+        run(Some(enc_dir.clone())).prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
+    prepared.train(&root.join("model"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    let model = FieldModel::load(root.join("model")).unwrap();
+    let arch = model.checkpoint.architecture;
+    assert_eq!(arch.input, PoseInput::LatentFrame);
+    assert_eq!(arch.input_dim(), 5 * arch.latent_dim / 3, "the latent enters only through the points");
+
+    // A cloud of the encoder's count (no sampling) and the same cloud turned about its mean.
+    let pts: Vec<Point3<f64>> =
+        cloud(64, 5).iter().map(|p| Point3::new(p[0] as f64 + 0.3, p[1] as f64, p[2] as f64 + 0.1)).collect();
+    let mean = pts.iter().map(|p| p.coords).sum::<Vector3<f64>>() / pts.len() as f64;
+    let turn =
+        Pose::from_parts(
+            nalgebra::Translation3::from(mean),
+            uniform_rotation(&mut ChaCha8Rng::seed_from_u64(9)),
+        ) * Pose::from_parts(nalgebra::Translation3::from(-mean), nalgebra::UnitQuaternion::identity());
+    let turned: Vec<Point3<f64>> = pts.iter().map(|p| turn * p).collect();
+    let (field, field_turned) = (model.for_cloud(&pts).unwrap(), model.for_cloud(&turned).unwrap());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let poses: Vec<Pose> = (0..6).map(|_| uniform_pose_in_ball(&mut rng, &Point3::from(mean), 0.3)).collect();
+    let raw: Vec<[f64; 7]> = poses.iter().map(ngdf::geometry::pose::to_raw).collect();
+    let raw_turned: Vec<[f64; 7]> = poses.iter().map(|p| ngdf::geometry::pose::to_raw(&(turn * p))).collect();
+    let out = field.evaluate_raw(&raw).unwrap();
+    let out_turned = field_turned.evaluate_raw(&raw_turned).unwrap();
+    let reference = field.evaluate_raw_reference(&raw).unwrap();
+    // The hand turned alone is another pose to the field.
+    let alone = field.evaluate_raw(&raw_turned).unwrap();
+    let mut moved = 0.0f64;
+    for (i, p) in raw.iter().enumerate() {
+        for k in 0..5 {
+            let (a, b, c) = (out.distances[i][k], out_turned.distances[i][k], reference.distances[i][k]);
+            assert!((a - b).abs() <= 1e-4 * a.abs().max(1e-2), "pose {i} point {k}: {a} vs turned {b}");
+            assert!((a - c).abs() <= 1e-5 * c.abs().max(1e-3), "distance {a} vs the reference's {c}");
+            moved = moved.max((a - alone.distances[i][k]).abs());
+        }
+        let scale = out.gradients[i].iter().map(|v| v.abs()).fold(1e-3, f64::max);
+        for k in 0..7 {
+            let (a, b) = (out.gradients[i][k], reference.gradients[i][k]);
+            assert!((a - b).abs() <= 1e-4 * scale, "gradient {a} vs the reference's {b}");
+            let h = 1e-3;
+            let (mut up, mut down) = (*p, *p);
+            up[k] += h;
+            down[k] -= h;
+            let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
+            let fd = (f(up) - f(down)) / (2.0 * h);
+            assert!((fd - a).abs() < 2e-3 + 0.05 * fd.abs(), "d/dx{k}: {a} vs finite difference {fd}");
+        }
+    }
+    assert!(moved > 1e-4, "turning the hand alone changed no distance ({moved})");
+    let _ = std::fs::remove_dir_all(&root);
+}
