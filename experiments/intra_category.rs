@@ -64,6 +64,10 @@ struct Config {
     eval_views: usize,
     /// Also one field over every family's training objects.
     all_families: bool,
+    /// Views of each training set fused from the reach-and-grasp rig's four cameras, after Table
+    /// I's single-camera views (`ViewOptions::fused_views`; absent: none, Table I's sets).
+    #[serde(default)]
+    fused_views: usize,
     /// How the fields see a pose; absent: Table I's config's choice.
     #[serde(default)]
     pose_input: Option<PoseInput>,
@@ -96,10 +100,13 @@ fn object_set(
     family: Family,
     seed: u64,
     positives: Positives,
+    fused_views: usize,
 ) -> anyhow::Result<(ObjectAsset, TrainingSet, PathBuf)> {
     let (asset, _) = pipeline::object(&t1.cache, family, seed)?;
     let (table, _) = pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
-    let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &t1.spec(positives), &mut |_, _| {})?;
+    let mut spec = t1.spec(positives);
+    spec.views.fused_views = fused_views;
+    let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &spec, &mut |_, _| {})?;
     Ok((asset, set, dir))
 }
 
@@ -206,7 +213,7 @@ fn main() -> anyhow::Result<()> {
         for (seeds, into) in [(&config.train_objects, &mut train_sets), (&config.held_out, &mut held_sets)] {
             for &seed in seeds {
                 let began = std::time::Instant::now();
-                let (asset, set, dir) = object_set(&t1, family, seed, config.positives)?;
+                let (asset, set, dir) = object_set(&t1, family, seed, config.positives, config.fused_views)?;
                 eprintln!(
                     "{}: training set ready ({:.0} s)",
                     asset.manifest.name,
@@ -315,7 +322,7 @@ fn main() -> anyhow::Result<()> {
         md,
         "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}, the pose given as {}) over the training \
          objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
-         experiments/results/encoder.md), 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
+         experiments/results/encoder.md), each set's {} single-camera views and {} fused from the reach-and-grasp rig's four cameras, 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
          (decayed by half a cosine as Table I's). \
          Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
          Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
@@ -328,6 +335,8 @@ fn main() -> anyhow::Result<()> {
             Positives::All => "all",
         },
         config.encoder.display(),
+        t1.views,
+        config.fused_views,
         config.epochs,
         config.epoch_samples,
         config.lr,

@@ -193,12 +193,13 @@ impl TrainingSetSpec {
                 format!("{} is not in [0, 1)", self.val_fraction),
             ));
         }
-        if self.views.views == 0 || self.views.points == 0 {
+        if self.views.total() == 0 || self.views.points == 0 {
             return Err(Error::invalid(
                 "training views",
                 format!(
                     "{} views of {} points: a set needs at least one view of at least one point (training and evaluation see the object through them)",
-                    self.views.views, self.views.points
+                    self.views.total(),
+                    self.views.points
                 ),
             ));
         }
@@ -209,19 +210,19 @@ impl TrainingSetSpec {
     /// poses, labels and columns (about 300 bytes a row); on the disk of `out`, about 60 bytes
     /// a query.
     fn check_size(&self, out: &Path) -> Result<()> {
-        if self.views.views > MAX_VIEWS {
+        if self.views.total() > MAX_VIEWS {
             return Err(Error::invalid(
                 "training views",
                 format!(
                     "{} views: at most {MAX_VIEWS} (each is a depth image ray-cast in turn, about 0.1 s apiece)",
-                    self.views.views
+                    self.views.total()
                 ),
             ));
         }
         // The views' points as rendered and written (about 40 bytes each).
         crate::io::check_memory(
-            &format!("training views {} x {} points", self.views.views, self.views.points),
-            self.views.views as f64 * self.views.points as f64 * 40.0,
+            &format!("training views {} x {} points", self.views.total(), self.views.points),
+            self.views.total() as f64 * self.views.points as f64 * 40.0,
         )?;
         crate::io::check_memory(
             &format!("training set shard rows {} / eval queries {}", self.shard_rows, self.eval_queries),
@@ -501,12 +502,12 @@ impl TrainingSet {
             let (parquet, poses) = rendered.as_ref().expect("rendered above");
             Ok(if json { poses.clone() } else { parquet.clone() })
         };
-        let view_points = spec.views.views * spec.views.points;
+        let view_points = spec.views.total() * spec.views.points;
         files.file("views.parquet", view_points, &mut || render(false))?;
         if files.stopped(stop_after) {
             return Ok(None);
         }
-        files.file("views.json", spec.views.views, &mut || render(true))?;
+        files.file("views.json", spec.views.total(), &mut || render(true))?;
         if files.stopped(stop_after) {
             return Ok(None);
         }

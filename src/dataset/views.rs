@@ -1,5 +1,6 @@
 //! Point clouds for training: the object turned to random orientations about its centroid and
-//! seen by one camera of the default rig each time, as partial, noisy, farthest-point-sampled
+//! seen by one camera of the default rig each time (and, where asked, by all four cameras of
+//! the reach-and-grasp rig fused, as a trial sees it), as partial, noisy, farthest-point-sampled
 //! clouds, stored with the object pose that produced them.
 
 use nalgebra::{Point3, Translation3};
@@ -9,7 +10,7 @@ use crate::geometry::Pose;
 use crate::geometry::random::uniform_rotation;
 use crate::objects::TriMesh;
 use crate::perception::camera::back_project;
-use crate::perception::{default_rig, farthest_point_sample, render_depth};
+use crate::perception::{default_rig, farthest_point_sample, fused_cloud, planning_rig, render_depth};
 use crate::{Error, Result};
 
 /// One training view.
@@ -17,7 +18,8 @@ use crate::{Error, Result};
 pub struct View {
     /// The object's pose in the world (object frame to world) when it was seen.
     pub object_pose: Pose,
-    /// Which camera of the default rig saw it.
+    /// Which camera of the default rig saw it; [`FUSED`] for a view fused from every camera
+    /// of the reach-and-grasp rig.
     pub camera: usize,
     /// The cloud, world frame (m).
     pub points: Vec<Point3<f64>>,
@@ -26,22 +28,42 @@ pub struct View {
 /// Settings of [`render_views`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ViewOptions {
-    /// Views to make.
+    /// Single-camera views to make.
     pub views: usize,
     /// Points kept per view.
     pub points: usize,
     /// Depth noise, standard deviation (m).
     pub noise_m: f64,
+    /// Views after those, each the four cameras of the reach-and-grasp rig
+    /// ([`crate::perception::planning_rig`]) fused: the cloud a trial gives a shape-conditioned
+    /// field. None by default (absent from older specs, whose keys it leaves unchanged).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub fused_views: usize,
 }
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// [`View::camera`] of a fused view.
+pub const FUSED: usize = usize::MAX;
 
 impl Default for ViewOptions {
     fn default() -> Self {
-        ViewOptions { views: 8, points: 1500, noise_m: 0.001 }
+        ViewOptions { views: 8, points: 1500, noise_m: 0.001, fused_views: 0 }
     }
 }
 
-/// `opts.views` views of `mesh` (object frame), the rig centred on the world origin, the
-/// object's centroid placed there in a random orientation each time. Deterministic for a seed.
+impl ViewOptions {
+    /// Views in all, single and fused.
+    pub fn total(&self) -> usize {
+        self.views + self.fused_views
+    }
+}
+
+/// `opts.views` single-camera views of `mesh` (object frame), then `opts.fused_views` fused ones,
+/// the rigs centred on the world origin, the object's centroid placed there in a random
+/// orientation each time. Deterministic for a seed; the single views do not depend on the fused.
 pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec<View>> {
     if opts.points == 0 {
         return Err(Error::invalid("points per view", "must be at least 1"));
@@ -50,20 +72,72 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
     let parry = mesh.to_parry()?;
     let rig = default_rig(&Point3::origin())?;
     let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
-    (0..opts.views)
-        .map(|_| {
+    let planning = if opts.fused_views > 0 { Some(planning_rig(&Point3::origin())?) } else { None };
+    (0..opts.total())
+        .map(|i| {
             let rot = uniform_rotation(&mut rng);
             let object_pose = Pose::from_parts(Translation3::from(-(rot * centroid.coords)), rot);
-            let camera = rng.random_range(0..rig.len());
-            let mut image = render_depth(&rig[camera], &parry, &object_pose, 3.0);
-            image.add_noise(opts.noise_m, &mut rng)?;
-            let cloud = back_project(&rig[camera], &image);
+            let (camera, cloud, seen_by) = match &planning {
+                Some(planning) if i >= opts.views => {
+                    let cloud =
+                        fused_cloud(planning, &parry, &object_pose, 3.0, Some((opts.noise_m, &mut rng)))?;
+                    (FUSED, cloud, "the fused cameras")
+                }
+                _ => {
+                    let camera = rng.random_range(0..rig.len());
+                    let mut image = render_depth(&rig[camera], &parry, &object_pose, 3.0);
+                    image.add_noise(opts.noise_m, &mut rng)?;
+                    (camera, back_project(&rig[camera], &image), "the camera")
+                }
+            };
             if cloud.is_empty() {
-                return Err(Error::invalid("training view", "the camera saw nothing of the object"));
+                return Err(Error::invalid("training view", format!("{seen_by} saw nothing of the object")));
             }
             let start = rng.random_range(0..cloud.len());
             let points = farthest_point_sample(&cloud, opts.points.min(cloud.len()), start)?;
             Ok(View { object_pose, camera, points })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fused_views_follow_the_single_ones_unchanged_and_see_the_object_from_every_side() {
+        let mesh = TriMesh::cuboid([0.03, 0.04, 0.05]);
+        let single = ViewOptions { views: 3, points: 400, noise_m: 0.0, fused_views: 0 };
+        let both = ViewOptions { fused_views: 2, ..single };
+        let a = render_views(&mesh, &single, 4).unwrap();
+        let b = render_views(&mesh, &both, 4).unwrap();
+        assert_eq!(b.len(), both.total());
+        assert_eq!(&b[..3], &a[..], "the single views do not depend on the fused ones");
+        let centroid = mesh.volume_centroid().unwrap();
+        // The offset of a cloud's mean from the object's centroid (both in the world frame): a
+        // single camera sees one side, so its mean leans towards it; four cameras round it see
+        // them all.
+        let lean = |v: &View| {
+            let mean =
+                v.points.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / v.points.len() as f64;
+            (mean - (v.object_pose * centroid).coords).norm()
+        };
+        let single_lean = a.iter().map(lean).sum::<f64>() / a.len() as f64;
+        for v in &b[3..] {
+            assert_eq!(v.camera, FUSED);
+            assert!(v.points.len() == 400, "{} points", v.points.len());
+            // On the surface of the box (noise 0): some coordinate at its half-extent.
+            for p in &v.points {
+                let local = v.object_pose.inverse() * p;
+                let on_face =
+                    [0.03, 0.04, 0.05].iter().enumerate().any(|(i, h)| (local[i].abs() - h).abs() < 1e-3);
+                assert!(on_face, "{local:?} is not on the box");
+            }
+            assert!(
+                lean(v) < 0.5 * single_lean,
+                "fused mean off by {} m, single views by {single_lean}",
+                lean(v)
+            );
+        }
+    }
 }

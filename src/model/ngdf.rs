@@ -534,15 +534,20 @@ mod tests {
             (0..15).map(|i| points[i / 3][i % 3] * g[i] as f64).sum::<f64>()
         };
         let got = PoseInput::ControlPoints.pull_back(&raw, &[], &g);
+        assert_is_the_gradient_of(&got, &raw, f);
+        assert_eq!(PoseInput::Quaternion.pull_back(&raw, &[], &g[..7]), std::array::from_fn(|k| g[k] as f64));
+    }
+
+    /// `got` against central differences of `f` at `raw`, number by number.
+    fn assert_is_the_gradient_of(got: &[f64; 7], raw: &[f64; 7], f: impl Fn(&[f64; 7]) -> f64) {
         for k in 0..7 {
             let h = 1e-5;
-            let (mut up, mut down) = (raw, raw);
+            let (mut up, mut down) = (*raw, *raw);
             up[k] += h;
             down[k] -= h;
             let fd = (f(&up) - f(&down)) / (2.0 * h);
             assert!((got[k] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "number {k}: {} vs {fd}", got[k]);
         }
-        assert_eq!(PoseInput::Quaternion.pull_back(&raw, &[], &g[..7]), std::array::from_fn(|k| g[k] as f64));
     }
 
     /// A rotation's matrix applied to each 3-vector of a latent.
@@ -602,14 +607,7 @@ mod tests {
             s
         };
         let got = input.pull_back(&raw, &latent, &g);
-        for k in 0..7 {
-            let h = 1e-5;
-            let (mut up, mut down) = (raw, raw);
-            up[k] += h;
-            down[k] -= h;
-            let fd = (f(&up) - f(&down)) / (2.0 * h);
-            assert!((got[k] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "number {k}: {} vs {fd}", got[k]);
-        }
+        assert_is_the_gradient_of(&got, &raw, f);
         // A latent that is not 3-vectors is refused by the config.
         let bad = NgdfConfig { layers: 2, hidden: 8, latent_dim: 4, input };
         assert!(bad.check().unwrap_err().to_string().contains("latent frame"));

@@ -98,7 +98,7 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
         queries: 5000,
         shard_rows: 2000,
         eval_queries: 100,
-        views: ViewOptions { views: 2, points: 200, noise_m: 0.001 },
+        views: ViewOptions { views: 2, points: 200, noise_m: 0.001, fused_views: 0 },
         seed: 9,
         ..TrainingSetSpec::default()
     };

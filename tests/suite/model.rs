@@ -143,7 +143,7 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
         queries: 1500,
         shard_rows: 1500,
         eval_queries: 10,
-        views: ViewOptions { views: 2, points: 100, noise_m: 0.0 },
+        views: ViewOptions { views: 2, points: 100, noise_m: 0.0, fused_views: 0 },
         ..TrainingSetSpec::default()
     };
     let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
@@ -317,6 +317,23 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// A field's gradient of the mean distance at a raw pose against central differences.
+fn assert_field_gradient_matches_finite_differences(
+    field: &ngdf::model::field::Field,
+    p: &[f64; 7],
+    g: &[f64; 7],
+) {
+    let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
+    for k in 0..7 {
+        let h = 1e-3;
+        let (mut up, mut down) = (*p, *p);
+        up[k] += h;
+        down[k] -= h;
+        let fd = (f(up) - f(down)) / (2.0 * h);
+        assert!((fd - g[k]).abs() < 2e-3 + 0.05 * fd.abs(), "d/dx{k}: {} vs finite difference {fd}", g[k]);
+    }
+}
+
 #[test]
 fn a_control_point_model_trains_resumes_only_as_itself_and_its_field_gradient_matches_finite_differences() {
     use ngdf::model::ngdf::PoseInput;
@@ -362,16 +379,7 @@ fn a_control_point_model_trains_resumes_only_as_itself_and_its_field_gradient_ma
         // The quaternion's gradient is tangent: the input does not see the quaternion's norm.
         let radial: f64 = (0..4).map(|j| out.gradients[i][3 + j] * p[3 + j]).sum();
         assert!(radial.abs() <= 1e-4 * scale, "radial component {radial}");
-        for k in 0..7 {
-            let h = 1e-3;
-            let (mut up, mut down) = (*p, *p);
-            up[k] += h;
-            down[k] -= h;
-            let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
-            let fd = (f(up) - f(down)) / (2.0 * h);
-            let g = out.gradients[i][k];
-            assert!((fd - g).abs() < 2e-3 + 0.05 * fd.abs(), "d/dx{k}: {g} vs finite difference {fd}");
-        }
+        assert_field_gradient_matches_finite_differences(&field, p, &out.gradients[i]);
     }
     let _ = std::fs::remove_dir_all(&root);
 }
@@ -792,14 +800,8 @@ fn a_latent_frame_field_is_invariant_when_object_and_hand_turn_together_and_its_
         for k in 0..7 {
             let (a, b) = (out.gradients[i][k], reference.gradients[i][k]);
             assert!((a - b).abs() <= 1e-4 * scale, "gradient {a} vs the reference's {b}");
-            let h = 1e-3;
-            let (mut up, mut down) = (*p, *p);
-            up[k] += h;
-            down[k] -= h;
-            let f = |v: [f64; 7]| field.evaluate_raw(&[v]).unwrap().distances[0].iter().sum::<f64>() / 5.0;
-            let fd = (f(up) - f(down)) / (2.0 * h);
-            assert!((fd - a).abs() < 2e-3 + 0.05 * fd.abs(), "d/dx{k}: {a} vs finite difference {fd}");
         }
+        assert_field_gradient_matches_finite_differences(&field, p, &out.gradients[i]);
     }
     assert!(moved > 1e-4, "turning the hand alone changed no distance ({moved})");
     let _ = std::fs::remove_dir_all(&root);
