@@ -145,21 +145,27 @@ fn level_set(
 }
 
 /// Clean and raw success of the NGDF method over the configured orientations.
+/// Clean and raw reach-and-grasp success of each method, the trial world built once.
 fn reach(
     model: &FieldModel,
     asset: &ObjectAsset,
-    method: Method,
+    methods: &[Method],
     options: ReachOptions,
-) -> anyhow::Result<(Rate, Rate)> {
+) -> anyhow::Result<Vec<(Rate, Rate)>> {
     let view = FieldView::of(model, None)?;
     let world = ReachWorld::new(asset, options)?;
-    let (mut clean, mut raw) = (0, 0);
-    for k in 0..options.orientations {
-        let (trial, _) = world.trial(method, k, Some(&view), &[])?;
-        clean += trial.clean_success() as usize;
-        raw += trial.success as usize;
-    }
-    Ok((Rate::new(clean, options.orientations), Rate::new(raw, options.orientations)))
+    methods
+        .iter()
+        .map(|&method| {
+            let (mut clean, mut raw) = (0, 0);
+            for k in 0..options.orientations {
+                let (trial, _) = world.trial(method, k, Some(&view), &[])?;
+                clean += trial.clean_success() as usize;
+                raw += trial.success as usize;
+            }
+            Ok((Rate::new(clean, options.orientations), Rate::new(raw, options.orientations)))
+        })
+        .collect()
 }
 
 fn main() -> anyhow::Result<()> {
@@ -282,15 +288,8 @@ fn main() -> anyhow::Result<()> {
                 if held_out {
                     roots.push(root.clone());
                 }
-                let reach_rates = if held_out {
-                    config
-                        .methods
-                        .iter()
-                        .map(|m| reach(&model, asset, *m, config.reach))
-                        .collect::<anyhow::Result<_>>()?
-                } else {
-                    Vec::new()
-                };
+                let reach_rates =
+                    if held_out { reach(&model, asset, &config.methods, config.reach)? } else { Vec::new() };
                 eprintln!(
                     "field {name} on {}{}: level set clean {levelset_clean}{} ({:.0} s)",
                     asset.manifest.name,
