@@ -58,6 +58,7 @@ fn main() {
             config.latent,
             recipe.decoder_hidden,
             recipe.decoder_blocks,
+            recipe.sdf_weight > 0.0,
             vb.pp("decoder"),
         )
         .expect("decoder");

@@ -7,7 +7,9 @@
 //! to experiments/results/encoder/, where the tests and the shape-conditioned fields read it.
 //!
 //! `cargo run --release --bin encoder -- experiments/encoder.toml` (runs in runs/encoder_gate0
-//! and runs/encoder; a killed run resumes from its last evaluation).
+//! and runs/encoder; a killed run resumes from its last evaluation). Another config writes under
+//! its own name: `experiments/encoder_sdf.toml` to runs/encoder_sdf, experiments/results/encoder_sdf.md
+//! and experiments/results/encoder_sdf/.
 
 ngdf::use_mimalloc!();
 
@@ -51,19 +53,26 @@ fn run(config: &PretrainConfig, dir: &Path, what: &str) -> anyhow::Result<Pretra
 /// The markdown of a run's evaluations.
 fn table(report: &PretrainReport) -> String {
     let mut s = String::new();
+    let sdf = report.config.sdf_weight > 0.0;
     let _ = writeln!(
         s,
-        "| step | training BCE | its base rate | family | views | clouds | IoU p>0.5 | IoU p>0.2 | BCE | base rate | latent spread |"
+        "| step | training BCE | its base rate |{} family | views | clouds | IoU p>0.5 | IoU p>0.2 | BCE | base rate | latent spread |",
+        if sdf { " training distance L1 |" } else { "" }
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|{}---|---|---|---|---|---|---|---|", if sdf { "---|" } else { "" });
     for r in &report.evals {
         let l = report.losses.iter().find(|l| l.step == r.step);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} |",
+            "| {} | {} | {} |{} {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3} |",
             r.step,
             l.map_or("".into(), |l| format!("{:.4}", l.bce)),
             l.map_or("".into(), |l| format!("{:.4}", l.base_rate_bce)),
+            match (sdf, l.and_then(|l| l.sdf_l1)) {
+                (false, _) => String::new(),
+                (true, Some(v)) => format!(" {v:.4} |"),
+                (true, None) => " |".into(),
+            },
             r.family,
             r.views,
             r.clouds,
@@ -83,10 +92,15 @@ fn main() -> anyhow::Result<()> {
     let config: PretrainConfig =
         toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     config.check().with_context(|| format!("checking {}", path.display()))?;
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .with_context(|| format!("config {} has no file name", path.display()))?;
+    let results = Path::new("experiments/results");
     let threads = rayon::current_num_threads();
 
     let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..config };
-    let g = run(&gate, Path::new("runs/encoder_gate0"), "gate 0")?;
+    let g = run(&gate, &Path::new("runs").join(format!("{name}_gate0")), "gate 0")?;
     let last = g.evals.iter().map(|r| r.step).max().unwrap_or(0);
     let failed: Vec<String> = g
         .evals
@@ -117,15 +131,16 @@ fn main() -> anyhow::Result<()> {
     md.push_str(&table(&g));
     if !failed.is_empty() {
         md.push_str(&format!("\n**Gate 0 failed** ({}): the full run was not started.\n", failed.join(", ")));
-        std::fs::write("experiments/results/encoder.md", &md)?;
+        std::fs::write(results.join(format!("{name}.md")), &md)?;
         anyhow::bail!("gate 0 failed: {}", failed.join(", "));
     }
-    let full = run(&config, Path::new("runs/encoder"), "pretraining")?;
+    let run_dir = Path::new("runs").join(name);
+    let full = run(&config, &run_dir, "pretraining")?;
     let _ = writeln!(
         md,
         "\n## The full run\n\n{} training shapes and {} held-out shapes per family, {} orientations each \
          ({} views fused and single), {} points a cloud; {} steps of {} clouds x {} queries in {:.0} s \
-         ({:.2} s a step), the clouds built in {:.0} s. Held-out shapes, their first orientation.\n",
+         ({:.2} s a step), the clouds built in {:.0} s.{} Held-out shapes, their first orientation.\n",
         config.train_shapes,
         config.test_shapes,
         config.view_groups,
@@ -136,7 +151,18 @@ fn main() -> anyhow::Result<()> {
         config.samples_per_step,
         full.seconds,
         full.seconds / config.steps as f64,
-        full.data_seconds
+        full.data_seconds,
+        if config.sdf_weight > 0.0 {
+            format!(
+                " The decoder has a second head, regressing the signed distance clamped to +-{:.0} mm \
+                 over {:.0} mm, its L1 loss weighted {} beside the BCE.",
+                ngdf::model::occupancy::SDF_CLAMP_M * 1e3,
+                ngdf::model::occupancy::SDF_CLAMP_M * 1e3,
+                config.sdf_weight
+            )
+        } else {
+            String::new()
+        }
     );
     md.push_str(&table(&full));
     let _ = writeln!(
@@ -146,13 +172,12 @@ fn main() -> anyhow::Result<()> {
         full.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
         full.mean_test_iou
     );
-    let out = Path::new("experiments/results/encoder");
-    std::fs::create_dir_all(out)?;
+    let out = results.join(name);
+    std::fs::create_dir_all(&out)?;
     for f in ["encoder.safetensors", "decoder.safetensors", "encoder.json"] {
-        std::fs::copy(Path::new("runs/encoder").join(f), out.join(f))
-            .with_context(|| format!("copying {f}"))?;
+        std::fs::copy(run_dir.join(f), out.join(f)).with_context(|| format!("copying {f}"))?;
     }
-    std::fs::write("experiments/results/encoder.md", &md)?;
+    std::fs::write(results.join(format!("{name}.md")), &md)?;
     println!("{md}");
     Ok(())
 }

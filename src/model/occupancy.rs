@@ -50,11 +50,21 @@ pub struct OccupancyDecoder {
     fc_in: candle_nn::Linear,
     blocks: Vec<[candle_nn::Linear; 2]>,
     fc_out: candle_nn::Linear,
+    /// The second head, regressing the clamped signed distance (ENCODER.md, section 6), when the
+    /// decoder has one.
+    fc_sdf: Option<candle_nn::Linear>,
 }
 
 impl OccupancyDecoder {
-    /// For `channels` latent vectors: `blocks` residual blocks `hidden` wide.
-    pub fn new(channels: usize, hidden: usize, blocks: usize, vb: VarBuilder) -> Result<Self> {
+    /// For `channels` latent vectors: `blocks` residual blocks `hidden` wide, and with
+    /// `sdf_head` a second output beside the occupancy logit (the clamped signed distance).
+    pub fn new(
+        channels: usize,
+        hidden: usize,
+        blocks: usize,
+        sdf_head: bool,
+        vb: VarBuilder,
+    ) -> Result<Self> {
         let linear = |i: usize, o: usize, name: String| {
             candle_nn::linear(i, o, vb.pp(&name)).map_err(candle_err(format!("decoder {name}")))
         };
@@ -70,11 +80,35 @@ impl OccupancyDecoder {
                 })
                 .collect::<Result<_>>()?,
             fc_out: linear(hidden, 1, "fc_out".into())?,
+            fc_sdf: if sdf_head { Some(linear(hidden, 1, "fc_sdf".into())?) } else { None },
         })
     }
 
     /// Logits `(b, t)` of points `(b, t, 3)` (the cloud's mean frame, m) given latents `(b, c, 3)`.
     pub fn forward(&self, latent: &Tensor, points: &Tensor) -> candle_core::Result<Tensor> {
+        let (b, t, _) = points.dims3()?;
+        self.fc_out.forward(&self.trunk(latent, points)?)?.reshape((b, t))
+    }
+
+    /// The logits, and with a second head the predicted signed distance `(b, t)` as a share of
+    /// [`SDF_CLAMP_M`] (inside negative).
+    pub fn forward_with_sdf(
+        &self,
+        latent: &Tensor,
+        points: &Tensor,
+    ) -> candle_core::Result<(Tensor, Option<Tensor>)> {
+        let (b, t, _) = points.dims3()?;
+        let h = self.trunk(latent, points)?;
+        let logits = self.fc_out.forward(&h)?.reshape((b, t))?;
+        let sdf = match &self.fc_sdf {
+            Some(fc) => Some(fc.forward(&h)?.reshape((b, t))?),
+            None => None,
+        };
+        Ok((logits, sdf))
+    }
+
+    /// The last hidden features `(b t, hidden)`, after the leaky ReLU.
+    fn trunk(&self, latent: &Tensor, points: &Tensor) -> candle_core::Result<Tensor> {
         let (b, t, _) = points.dims3()?;
         let c = latent.dim(1)?;
         let p = (points * POINT_SCALE as f64)?;
@@ -88,9 +122,17 @@ impl OccupancyDecoder {
             let net = fc_0.forward(&h.relu()?)?;
             h = (h + fc_1.forward(&net.relu()?)?)?;
         }
-        let h = h.maximum(&(&h * 0.2)?)?;
-        self.fc_out.forward(&h)?.reshape((b, t))
+        h.maximum(&(&h * 0.2)?)
     }
+}
+
+/// The signed distance the decoder's second head regresses is clamped to +-this (m) and
+/// divided by it, so its targets lie in [-1, 1] (ENCODER.md: 10 mm).
+pub const SDF_CLAMP_M: f64 = 0.01;
+
+/// Mean absolute difference of two tensors of one shape.
+fn l1(a: &Tensor, b: &Tensor) -> candle_core::Result<Tensor> {
+    (a - b)?.abs()?.mean_all()
 }
 
 /// Mean binary cross-entropy of logits against 0/1 targets, stable for large |logits|.
@@ -118,6 +160,8 @@ struct OccCloud {
     points: Vec<[f32; 3]>,
     /// 1 inside, 0 outside.
     inside: Vec<f32>,
+    /// The signed distance of each query clamped to +-[`SDF_CLAMP_M`] over it (inside negative).
+    sdf: Vec<f32>,
 }
 
 /// The families, in the order of [`OccCloud::family`].
@@ -229,8 +273,10 @@ fn shape_clouds(
             };
             local.push(p);
         }
-        let inside: Vec<f32> =
-            local.iter().map(|p| if sdf.distance([p.x, p.y, p.z]) < 0.0 { 1.0 } else { 0.0 }).collect();
+        let distance: Vec<f64> = local.iter().map(|p| sdf.distance([p.x, p.y, p.z])).collect();
+        let inside: Vec<f32> = distance.iter().map(|&d| if d < 0.0 { 1.0 } else { 0.0 }).collect();
+        let clamped: Vec<f32> =
+            distance.iter().map(|&d| (d.clamp(-SDF_CLAMP_M, SDF_CLAMP_M) / SDF_CLAMP_M) as f32).collect();
         let world: Vec<Point3<f64>> = local.iter().map(|p| pose * p).collect();
         for (fused, cloud) in clouds {
             let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
@@ -244,6 +290,7 @@ fn shape_clouds(
                 edges: edge_features(&scaled, config.encoder.k),
                 points: world.iter().map(|p| (p.coords - mean).map(|x| x as f32).into()).collect(),
                 inside: inside.clone(),
+                sdf: clamped.clone(),
             });
         }
     }
@@ -292,6 +339,14 @@ fn pretraining_clouds(config: &PretrainConfig) -> Result<(Vec<OccCloud>, Vec<Occ
     Ok((train, test))
 }
 
+/// What the decoder answers for a batch of queries, beside what it should.
+struct Decoded {
+    logits: Tensor,
+    labels: Tensor,
+    /// The second head's predicted clamped signed distances and the true ones.
+    sdf: Option<(Tensor, Tensor)>,
+}
+
 /// An encoder and an occupancy decoder being fitted, and the device they live on.
 struct Occupancy {
     varmap: VarMap,
@@ -320,8 +375,13 @@ impl Occupancy {
         let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
         let encoder = VnEncoder::new(config.encoder, vb.pp("encoder"))?;
         let latent = config.encoder.latent;
-        let decoder =
-            OccupancyDecoder::new(latent, config.decoder_hidden, config.decoder_blocks, vb.pp("decoder"))?;
+        let decoder = OccupancyDecoder::new(
+            latent,
+            config.decoder_hidden,
+            config.decoder_blocks,
+            config.sdf_weight > 0.0,
+            vb.pp("decoder"),
+        )?;
         seeded_init(&varmap, "decoder.", config.seed)?;
         seeded_init_kaiming(&varmap, "encoder.", config.seed)?;
         zero_vars(&varmap, ".fc_1.weight")?;
@@ -355,22 +415,26 @@ impl Occupancy {
         self.encoder.forward_edges(&edges).map_err(candle_err("encoder"))
     }
 
-    /// Logits and labels of the queries `picks` of each cloud, for their latents.
-    fn decode(
-        &self,
-        latent: &Tensor,
-        clouds: &[&OccCloud],
-        picks: &[Vec<usize>],
-    ) -> Result<(Tensor, Tensor)> {
-        let t = picks[0].len();
+    /// Logits and labels of the queries `picks` of each cloud, for their latents; with the
+    /// decoder's second head, its predicted and true clamped signed distances too.
+    fn decode(&self, latent: &Tensor, clouds: &[&OccCloud], picks: &[Vec<usize>]) -> Result<Decoded> {
+        let (b, t) = (clouds.len(), picks[0].len());
+        let tensor = |values: Vec<f32>, what: &str, shape: &[usize]| {
+            Tensor::from_vec(values, shape, &self.device).map_err(candle_err(what))
+        };
+        let pick = |of: &dyn Fn(&OccCloud, usize) -> f32| -> Vec<f32> {
+            clouds.iter().zip(picks).flat_map(|(c, p)| p.iter().map(move |&i| of(c, i))).collect()
+        };
         let pts: Vec<f32> =
             clouds.iter().zip(picks).flat_map(|(c, p)| p.iter().flat_map(|&i| c.points[i])).collect();
-        let lab: Vec<f32> =
-            clouds.iter().zip(picks).flat_map(|(c, p)| p.iter().map(|&i| c.inside[i])).collect();
-        let pts = Tensor::from_vec(pts, (clouds.len(), t, 3), &self.device).map_err(candle_err("points"))?;
-        let lab = Tensor::from_vec(lab, (clouds.len(), t), &self.device).map_err(candle_err("labels"))?;
-        let logits = self.decoder.forward(latent, &pts).map_err(candle_err("decoder"))?;
-        Ok((logits, lab))
+        let pts = tensor(pts, "points", &[b, t, 3])?;
+        let labels = tensor(pick(&|c, i| c.inside[i]), "labels", &[b, t])?;
+        let (logits, sdf) = self.decoder.forward_with_sdf(latent, &pts).map_err(candle_err("decoder"))?;
+        let sdf = match sdf {
+            Some(predicted) => Some((predicted, tensor(pick(&|c, i| c.sdf[i]), "distances", &[b, t])?)),
+            None => None,
+        };
+        Ok(Decoded { logits, labels, sdf })
     }
 
     /// The IoU rows of `clouds` at `step`: per family and kind of cloud.
@@ -399,7 +463,8 @@ impl Occupancy {
                     );
                     let (mut i5, mut u5, mut i2, mut u2) = (0usize, 0usize, 0usize, 0usize);
                     for chunk in (0..c.points.len()).collect::<Vec<_>>().chunks(4096) {
-                        let (logits, lab) = self.decode(&latent, &[c], &[chunk.to_vec()])?;
+                        let Decoded { logits, labels: lab, .. } =
+                            self.decode(&latent, &[c], &[chunk.to_vec()])?;
                         let loss = bce_with_logits(&logits, &lab).and_then(|l| l.to_scalar::<f32>());
                         bce += loss.map_err(candle_err("evaluation loss"))? as f64 * chunk.len() as f64;
                         let l: Vec<f32> =
@@ -717,7 +782,7 @@ pub fn pretrain_encoder(
         },
     };
     let schedule = LrSchedule::Cosine { final_fraction: config.lr_final_fraction };
-    let (mut span_loss, mut span_pos, mut span_n) = (0.0, 0.0, 0usize);
+    let (mut span_loss, mut span_sdf, mut span_pos, mut span_n) = (0.0, 0.0, 0.0, 0usize);
     let mut began = std::time::Instant::now();
     for step in state.step + 1..=config.steps {
         let ramp =
@@ -736,17 +801,28 @@ pub fn pretrain_encoder(
             .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
             .collect();
         let latent = nets.latents(&clouds)?;
-        let (logits, lab) = nets.decode(&latent, &clouds, &picks)?;
-        let loss = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
-        let value = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
-        if !value.is_finite() {
+        let Decoded { logits, labels: lab, sdf } = nets.decode(&latent, &clouds, &picks)?;
+        let bce = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
+        let (loss, sdf_l1) = match &sdf {
+            Some((predicted, truth)) => {
+                let l = l1(predicted, truth).map_err(candle_err("distance loss"))?;
+                let total = (&bce + (&l * config.sdf_weight).map_err(candle_err("distance loss"))?)
+                    .map_err(candle_err("loss"))?;
+                (total, Some(l.to_scalar::<f32>().map_err(candle_err("distance loss"))? as f64))
+            }
+            None => (bce.clone(), None),
+        };
+        let value = bce.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+        let total = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+        if !(value.is_finite() && total.is_finite()) {
             return Err(Error::Diverged {
-                detail: format!("encoder pretraining at step {step}: the loss is {value}"),
+                detail: format!("encoder pretraining at step {step}: the loss is {total} (BCE {value})"),
             });
         }
         let grads = loss.backward().map_err(candle_err("backward"))?;
         adam.step_clipped(&grads, config.clip_norm)?;
         span_loss += value;
+        span_sdf += sdf_l1.unwrap_or(0.0);
         span_pos += lab.mean_all().and_then(|m| m.to_scalar::<f32>()).map_err(candle_err("labels"))? as f64;
         span_n += 1;
         state.recent.push(value);
@@ -760,8 +836,9 @@ pub fn pretrain_encoder(
                 bce: span_loss / span_n as f64,
                 base_rate_bce: base_rate_entropy(span_pos / span_n as f64),
                 lr,
+                sdf_l1: (config.sdf_weight > 0.0).then(|| span_sdf / span_n as f64),
             };
-            (span_loss, span_pos, span_n) = (0.0, 0.0, 0);
+            (span_loss, span_sdf, span_pos, span_n) = (0.0, 0.0, 0.0, 0);
             let rows = nets.evaluate(&test, step)?;
             on_event(PretrainEvent::Eval { loss: &row, rows: &rows });
             state.losses.push(row);

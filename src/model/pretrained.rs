@@ -62,6 +62,11 @@ pub struct PretrainConfig {
     pub decoder_hidden: usize,
     /// Residual blocks of the decoder.
     pub decoder_blocks: usize,
+    /// Weight of the decoder's second head, an L1 loss on the signed distance clamped to +-10 mm
+    /// over 10 mm (ENCODER.md, section 6: dense gradients near thin walls), beside the BCE. 0 (or
+    /// absent): no second head.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sdf_weight: f64,
     /// Gate 0 (ENCODER.md): fit three clouds (one per family: shape 0's fused view) and measure
     /// the IoU on those same clouds. A recipe that cannot overfit them has a bug.
     pub overfit: bool,
@@ -71,6 +76,11 @@ pub struct PretrainConfig {
     pub encoder: VnEncoderConfig,
     /// The seed of every random choice.
     pub seed: u64,
+}
+
+/// For serde: a weight that is off.
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for PretrainConfig {
@@ -92,6 +102,7 @@ impl Default for PretrainConfig {
             eval_every: 1000,
             decoder_hidden: 128,
             decoder_blocks: 3,
+            sdf_weight: 0.0,
             overfit: false,
             cell_m: crate::objects::DEFAULT_CELL_M,
             encoder: VnEncoderConfig { k: 10, hidden: 64, latent: 256, blocks: 5 },
@@ -144,6 +155,12 @@ impl PretrainConfig {
         if !(self.clip_norm.is_finite() && self.clip_norm >= 0.0) {
             return bad("clip_norm", format!("{} is not a norm (0 turns clipping off)", self.clip_norm));
         }
+        if !(self.sdf_weight.is_finite() && self.sdf_weight >= 0.0) {
+            return bad(
+                "sdf_weight",
+                format!("{} is not a weight (0 turns the distance head off)", self.sdf_weight),
+            );
+        }
         if !(self.cell_m.is_finite() && self.cell_m > 0.0) {
             return bad("cell_m", format!("{} m is not a mesh cell", self.cell_m));
         }
@@ -188,6 +205,10 @@ pub struct LossRow {
     pub base_rate_bce: f64,
     /// The learning rate at its last step.
     pub lr: f64,
+    /// Mean L1 error of the decoder's second head (clamped signed distance over its clamp), when
+    /// it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sdf_l1: Option<f64>,
 }
 
 /// What pretraining measured: the manifest (`encoder.json`) of a pretrained encoder.
@@ -294,6 +315,7 @@ impl PretrainedEncoder {
             c.encoder.latent,
             c.decoder_hidden,
             c.decoder_blocks,
+            c.sdf_weight > 0.0,
             vb.pp("decoder"),
         )
     }

@@ -598,6 +598,48 @@ fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_
 }
 
 #[test]
+fn the_decoders_distance_head_learns_the_clamped_signed_distance_and_loads_back() {
+    use ngdf::model::occupancy::{PretrainConfig, PretrainedEncoder, pretrain_encoder};
+    let root = std::env::temp_dir().join(format!("ngdf-sdf-head-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let config = PretrainConfig {
+        sdf_weight: 0.5,
+        overfit: true,
+        steps: 400,
+        eval_every: 200,
+        warmup_steps: 10,
+        lr: 2e-3,
+        decoder_hidden: 64,
+        samples_per_step: 256,
+        ..tiny_pretraining()
+    };
+    let report = pretrain_encoder(&config, root.join("sdf"), &mut |_| {}).unwrap();
+    let l1: Vec<f64> = report.losses.iter().map(|l| l.sdf_l1.expect("a distance loss")).collect();
+    assert_eq!(l1.len(), 2);
+    // Targets lie in [-1, 1]; the head starts near 0 and fits its three clouds' distances.
+    assert!(l1.iter().all(|&v| v.is_finite() && v > 0.0 && v < 1.5), "{l1:?}");
+    assert!(l1[1] < 0.7 * l1[0], "the distance loss did not fall: {l1:?} {:?}", report.losses);
+    let decoder = PretrainedEncoder::load_decoder(root.join("sdf"), &candle_core::Device::Cpu).unwrap();
+    let z =
+        candle_core::Tensor::zeros((1, 12, 3), candle_core::DType::F32, &candle_core::Device::Cpu).unwrap();
+    let p =
+        candle_core::Tensor::zeros((1, 5, 3), candle_core::DType::F32, &candle_core::Device::Cpu).unwrap();
+    let (logits, sdf) = decoder.forward_with_sdf(&z, &p).unwrap();
+    assert_eq!(logits.dims(), &[1, 5]);
+    assert_eq!(sdf.expect("the loaded decoder has its distance head").dims(), &[1, 5]);
+    // Without the weight there is no head and no distance loss.
+    let plain = pretrain_encoder(&tiny_pretraining(), root.join("plain"), &mut |_| {}).unwrap();
+    assert!(plain.losses.iter().all(|l| l.sdf_l1.is_none()));
+    let decoder = PretrainedEncoder::load_decoder(root.join("plain"), &candle_core::Device::Cpu).unwrap();
+    assert!(decoder.forward_with_sdf(&z, &p).unwrap().1.is_none());
+    let e = pretrain_encoder(&PretrainConfig { sdf_weight: -1.0, ..config }, root.join("bad"), &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sdf_weight") && e.contains("-1"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
 fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another() {
     use ngdf::model::occupancy::{PretrainReport, pretrain_encoder};
     use ngdf::model::run::{Start, TrainingRun};
