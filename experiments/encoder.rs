@@ -152,7 +152,11 @@ fn main() -> anyhow::Result<()> {
         full.seconds,
         full.seconds / config.steps as f64,
         full.data_seconds,
-        if config.sdf_weight > 0.0 {
+        if let Some(share) = config.fused_share {
+            format!(" A step's cloud is a fused one with probability {share} (else a single view).")
+        } else {
+            String::new()
+        } + &if config.sdf_weight > 0.0 {
             format!(
                 " The decoder has a second head, regressing the signed distance clamped to +-{:.0} mm \
                  over {:.0} mm, its L1 loss weighted {} beside the BCE.",

@@ -754,6 +754,10 @@ pub fn pretrain_encoder(
     on_event(PretrainEvent::Data { train: train.len(), test: test.len(), seconds: data_seconds });
     let by_family: Vec<Vec<&OccCloud>> =
         (0..FAMILIES.len()).map(|f| train.iter().filter(|c| c.family == f).collect()).collect();
+    let of_kind = |want: bool| -> Vec<Vec<&OccCloud>> {
+        by_family.iter().map(|v| v.iter().copied().filter(|c| c.fused == want).collect()).collect()
+    };
+    let (fused, single) = (of_kind(true), of_kind(false));
     let first: Vec<&OccCloud> = by_family.iter().filter_map(|v| v.first().copied()).collect();
     let nets = Occupancy::new(config, &first)?;
     let mut adam =
@@ -792,7 +796,15 @@ pub fn pretrain_encoder(
         let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
         let clouds: Vec<&OccCloud> = (0..config.batch)
             .map(|i| {
-                let pool = &by_family[i % by_family.len()];
+                let f = i % by_family.len();
+                let pool = match config.fused_share {
+                    // A fused cloud with this probability (each pool uniform), where the
+                    // family has both kinds.
+                    Some(share) if !fused[f].is_empty() && !single[f].is_empty() => {
+                        if rng.random_bool(share) { &fused[f] } else { &single[f] }
+                    }
+                    _ => &by_family[f],
+                };
                 pool[rng.random_range(0..pool.len())]
             })
             .collect();

@@ -67,6 +67,10 @@ pub struct PretrainConfig {
     /// absent): no second head.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub sdf_weight: f64,
+    /// The probability that a step's cloud is a fused four-view one (absent: every cloud of the
+    /// family alike, so a fifth are fused). The trials and the planner encode fused clouds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fused_share: Option<f64>,
     /// Gate 0 (ENCODER.md): fit three clouds (one per family: shape 0's fused view) and measure
     /// the IoU on those same clouds. A recipe that cannot overfit them has a bug.
     pub overfit: bool,
@@ -103,6 +107,7 @@ impl Default for PretrainConfig {
             decoder_hidden: 128,
             decoder_blocks: 3,
             sdf_weight: 0.0,
+            fused_share: None,
             overfit: false,
             cell_m: crate::objects::DEFAULT_CELL_M,
             encoder: VnEncoderConfig { k: 10, hidden: 64, latent: 256, blocks: 5 },
@@ -160,6 +165,11 @@ impl PretrainConfig {
                 "sdf_weight",
                 format!("{} is not a weight (0 turns the distance head off)", self.sdf_weight),
             );
+        }
+        if let Some(share) = self.fused_share
+            && !(0.0..=1.0).contains(&share)
+        {
+            return bad("fused_share", format!("{share} is not a probability"));
         }
         if !(self.cell_m.is_finite() && self.cell_m > 0.0) {
             return bad("cell_m", format!("{} m is not a mesh cell", self.cell_m));

@@ -636,6 +636,9 @@ fn the_decoders_distance_head_learns_the_clamped_signed_distance_and_loads_back(
         .unwrap_err()
         .to_string();
     assert!(e.contains("sdf_weight") && e.contains("-1"), "{e}");
+    let bad = PretrainConfig { fused_share: Some(1.5), ..tiny_pretraining() };
+    let e = pretrain_encoder(&bad, root.join("bad"), &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("fused_share") && e.contains("1.5"), "{e}");
     let _ = std::fs::remove_dir_all(&root);
 }
 
