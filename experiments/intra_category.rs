@@ -321,7 +321,7 @@ fn main() -> anyhow::Result<()> {
         md,
         "`cargo run --release --bin intra_category -- {path}`. Each field: an NGDF ({} x {}, the pose given as {}) over the training \
          objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
-         experiments/results/encoder.md), each set's {} single-camera views and {} fused from the reach-and-grasp rig's four cameras, 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
+         `{}.md`), each set's {} single-camera views and {} fused from the reach-and-grasp rig's four cameras, 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
          (decayed by half a cosine as Table I's). \
          Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
          Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
@@ -333,6 +333,7 @@ fn main() -> anyhow::Result<()> {
             Positives::Filtered => "filtered",
             Positives::All => "all",
         },
+        config.encoder.display(),
         config.encoder.display(),
         t1.views,
         config.fused_views,
