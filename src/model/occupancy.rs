@@ -347,6 +347,40 @@ struct Decoded {
     sdf: Option<(Tensor, Tensor)>,
 }
 
+/// The training clouds of each family (index of [`FAMILIES`]): all of them, and by kind.
+struct Pools<'a> {
+    all: Vec<Vec<&'a OccCloud>>,
+    fused: Vec<Vec<&'a OccCloud>>,
+    single: Vec<Vec<&'a OccCloud>>,
+}
+
+impl<'a> Pools<'a> {
+    fn new(train: &'a [OccCloud]) -> Self {
+        let of = |keep: &dyn Fn(&OccCloud) -> bool| -> Vec<Vec<&'a OccCloud>> {
+            (0..FAMILIES.len()).map(|f| train.iter().filter(|c| c.family == f && keep(c)).collect()).collect()
+        };
+        Pools { all: of(&|_| true), fused: of(&|c| c.fused), single: of(&|c| !c.fused) }
+    }
+
+    /// A step's `batch` clouds, from each family in turn: with `fused_share`, a fused cloud with
+    /// that probability where the family has both kinds (each pool drawn uniformly); without,
+    /// any of the family's clouds alike.
+    fn draw(&self, batch: usize, fused_share: Option<f64>, rng: &mut impl Rng) -> Vec<&'a OccCloud> {
+        (0..batch)
+            .map(|i| {
+                let f = i % self.all.len();
+                let pool = match fused_share {
+                    Some(share) if !self.fused[f].is_empty() && !self.single[f].is_empty() => {
+                        if rng.random_bool(share) { &self.fused[f] } else { &self.single[f] }
+                    }
+                    _ => &self.all[f],
+                };
+                pool[rng.random_range(0..pool.len())]
+            })
+            .collect()
+    }
+}
+
 /// An encoder and an occupancy decoder being fitted, and the device they live on.
 struct Occupancy {
     varmap: VarMap,
@@ -752,13 +786,8 @@ pub fn pretrain_encoder(
     let (train, test) = pretraining_clouds(config)?;
     let data_seconds = data_start.elapsed().as_secs_f64();
     on_event(PretrainEvent::Data { train: train.len(), test: test.len(), seconds: data_seconds });
-    let by_family: Vec<Vec<&OccCloud>> =
-        (0..FAMILIES.len()).map(|f| train.iter().filter(|c| c.family == f).collect()).collect();
-    let of_kind = |want: bool| -> Vec<Vec<&OccCloud>> {
-        by_family.iter().map(|v| v.iter().copied().filter(|c| c.fused == want).collect()).collect()
-    };
-    let (fused, single) = (of_kind(true), of_kind(false));
-    let first: Vec<&OccCloud> = by_family.iter().filter_map(|v| v.first().copied()).collect();
+    let pools = Pools::new(&train);
+    let first: Vec<&OccCloud> = pools.all.iter().filter_map(|v| v.first().copied()).collect();
     let nets = Occupancy::new(config, &first)?;
     let mut adam =
         Adam::new(named_vars(&nets.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
@@ -794,20 +823,7 @@ pub fn pretrain_encoder(
         let lr = ramp * schedule.rate(config.lr, step as u64, config.steps as u64);
         adam.params.lr = lr;
         let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
-        let clouds: Vec<&OccCloud> = (0..config.batch)
-            .map(|i| {
-                let f = i % by_family.len();
-                let pool = match config.fused_share {
-                    // A fused cloud with this probability (each pool uniform), where the
-                    // family has both kinds.
-                    Some(share) if !fused[f].is_empty() && !single[f].is_empty() => {
-                        if rng.random_bool(share) { &fused[f] } else { &single[f] }
-                    }
-                    _ => &by_family[f],
-                };
-                pool[rng.random_range(0..pool.len())]
-            })
-            .collect();
+        let clouds = pools.draw(config.batch, config.fused_share, &mut rng);
         let picks: Vec<Vec<usize>> = clouds
             .iter()
             .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
@@ -907,4 +923,41 @@ fn remove_if_present(path: &Path) -> Result<()> {
         return Ok(());
     }
     std::fs::remove_file(path).map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud(family: usize, fused: bool) -> OccCloud {
+        OccCloud { family, fused, edges: Vec::new(), points: Vec::new(), inside: Vec::new(), sdf: Vec::new() }
+    }
+
+    #[test]
+    fn a_steps_clouds_take_the_families_in_turn_and_the_fused_share_asked_for() {
+        // Per family four single views and one fused, as a pretraining orientation gives.
+        let train: Vec<OccCloud> = (0..3).flat_map(|f| (0..5).map(move |i| cloud(f, i == 4))).collect();
+        let pools = Pools::new(&train);
+        let mut rng = stream_rng(3, Stream::Main);
+        let share = |fused_share: Option<f64>, rng: &mut rand_chacha::ChaCha8Rng| {
+            let mut fused = 0usize;
+            for _ in 0..1000 {
+                let drawn = pools.draw(6, fused_share, rng);
+                assert_eq!(drawn.iter().map(|c| c.family).collect::<Vec<_>>(), [0, 1, 2, 0, 1, 2]);
+                fused += drawn.iter().filter(|c| c.fused).count();
+            }
+            fused as f64 / 6000.0
+        };
+        assert_eq!(share(Some(1.0), &mut rng), 1.0);
+        assert_eq!(share(Some(0.0), &mut rng), 0.0);
+        let half = share(Some(0.5), &mut rng);
+        assert!((0.47..0.53).contains(&half), "{half}");
+        // Without a share every cloud alike: one in five fused.
+        let alike = share(None, &mut rng);
+        assert!((0.18..0.22).contains(&alike), "{alike}");
+        // A family with one kind only (an overfit run's fused clouds) draws from what it has.
+        let fused_only: Vec<OccCloud> = (0..3).map(|f| cloud(f, true)).collect();
+        let pools = Pools::new(&fused_only);
+        assert!(pools.draw(6, Some(0.0), &mut rng).iter().all(|c| c.fused));
+    }
 }
