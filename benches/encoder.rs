@@ -58,7 +58,7 @@ fn main() {
             config.latent,
             recipe.decoder_hidden,
             recipe.decoder_blocks,
-            recipe.sdf_weight > 0.0,
+            recipe.sdf_head(),
             vb.pp("decoder"),
         )
         .expect("decoder");

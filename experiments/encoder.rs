@@ -53,7 +53,7 @@ fn run(config: &PretrainConfig, dir: &Path, what: &str) -> anyhow::Result<Pretra
 /// The markdown of a run's evaluations.
 fn table(report: &PretrainReport) -> String {
     let mut s = String::new();
-    let sdf = report.config.sdf_weight > 0.0;
+    let sdf = report.config.sdf_head();
     let _ = writeln!(
         s,
         "| step | training BCE | its base rate |{} family | views | clouds | IoU p>0.5 | IoU p>0.2 | BCE | base rate | latent spread |",
@@ -156,7 +156,7 @@ fn main() -> anyhow::Result<()> {
             format!(" A step's cloud is a fused one with probability {share} (else a single view).")
         } else {
             String::new()
-        } + &if config.sdf_weight > 0.0 {
+        } + &if config.sdf_head() {
             format!(
                 " The decoder has a second head, regressing the signed distance clamped to +-{:.0} mm \
                  over {:.0} mm, its L1 loss weighted {} beside the BCE.",

@@ -413,7 +413,7 @@ impl Occupancy {
             latent,
             config.decoder_hidden,
             config.decoder_blocks,
-            config.sdf_weight > 0.0,
+            config.sdf_head(),
             vb.pp("decoder"),
         )?;
         seeded_init(&varmap, "decoder.", config.seed)?;
@@ -864,7 +864,7 @@ pub fn pretrain_encoder(
                 bce: span_loss / span_n as f64,
                 base_rate_bce: base_rate_entropy(span_pos / span_n as f64),
                 lr,
-                sdf_l1: (config.sdf_weight > 0.0).then(|| span_sdf / span_n as f64),
+                sdf_l1: config.sdf_head().then(|| span_sdf / span_n as f64),
             };
             (span_loss, span_sdf, span_pos, span_n) = (0.0, 0.0, 0.0, 0);
             let rows = nets.evaluate(&test, step)?;

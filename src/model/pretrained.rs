@@ -117,6 +117,11 @@ impl Default for PretrainConfig {
 }
 
 impl PretrainConfig {
+    /// Whether the occupancy decoder has its second head (a positive `sdf_weight`).
+    pub fn sdf_head(&self) -> bool {
+        self.sdf_weight > 0.0
+    }
+
     /// An error naming the first setting outside its domain.
     pub fn check(&self) -> Result<()> {
         let bad =
@@ -325,7 +330,7 @@ impl PretrainedEncoder {
             c.encoder.latent,
             c.decoder_hidden,
             c.decoder_blocks,
-            c.sdf_weight > 0.0,
+            c.sdf_head(),
             vb.pp("decoder"),
         )
     }
