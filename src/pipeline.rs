@@ -41,6 +41,10 @@ pub struct DatasetSettings {
     pub near_fraction: f64,
     /// Held-out evaluation queries.
     pub eval_queries: usize,
+    /// The margin (m) by which a positive's open hand must clear the object to be trained on
+    /// ([`TrainingSetSpec::clearance_m`]; 0 if absent: every positive).
+    #[serde(default, skip_serializing_if = "crate::dataset::training_set::is_zero")]
+    pub clearance_m: f64,
 }
 
 impl DatasetSettings {
@@ -53,6 +57,7 @@ impl DatasetSettings {
             eval_queries: self.eval_queries,
             seed,
             near_fraction: self.near_fraction,
+            clearance_m: self.clearance_m,
             ..TrainingSetSpec::default()
         }
     }

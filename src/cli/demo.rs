@@ -39,6 +39,11 @@ pub struct Args {
     /// Level-set steps.
     #[arg(long, default_value_t = 3000)]
     steps: usize,
+    /// Train only on positives whose open hand clears the object by this margin (mm) on every
+    /// side, so the zero set lies that far from colliding poses (0: every positive, the paper's
+    /// choice; 3 lifts the mug's clean success from 0.78 to 0.92, README).
+    #[arg(long, default_value_t = 3.0)]
+    clearance_mm: f64,
     /// How the network sees a pose: `control-points` (the hand's five control points) or
     /// `quaternion` (position and quaternion, the original's input).
     #[arg(long, default_value = "control-points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
@@ -91,6 +96,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         seed: a.seed,
         // Half the queries near the positives: a field trained for a minute needs them.
         near_fraction: 0.5,
+        clearance_m: a.clearance_mm * 1e-3,
         ..TrainingSetSpec::default()
     };
     let (set, set_dir) = pipeline::dataset(&cache, &asset, &table, &spec, &mut |done, total| {

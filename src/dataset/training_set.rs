@@ -69,6 +69,17 @@ pub struct TrainingSetSpec {
     /// How far from the positives those queries go.
     #[serde(default)]
     pub near: NearGrasps,
+    /// Keep only positives whose open hand stays clear of the object with every box grown by
+    /// this much on each side (m; [`crate::grasps::HandCollider::open_hand_within`]), so the
+    /// zero set the field learns lies at least this far from a colliding pose (0: every
+    /// positive, the paper's choice; absent from the cache key when 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearance_m: f64,
+}
+
+/// Whether a setting is 0: such settings stay out of their artifact's cache key.
+pub(crate) fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Queries near the positives: a positive (or flip) outside the validation split, moved by
@@ -118,6 +129,7 @@ impl Default for TrainingSetSpec {
             seed: 0,
             near_fraction: 0.0,
             near: NearGrasps::default(),
+            clearance_m: 0.0,
         }
     }
 }
@@ -185,6 +197,12 @@ impl TrainingSetSpec {
             return Err(Error::invalid(
                 "near-grasp spread",
                 format!("{:?} is not finite and non-negative", self.near),
+            ));
+        }
+        if !(0.0..=0.05).contains(&self.clearance_m) {
+            return Err(Error::invalid(
+                "positive clearance",
+                format!("{} m is not in [0, 0.05] (a margin around the open hand)", self.clearance_m),
             ));
         }
         if !(0.0..1.0).contains(&self.val_fraction) {
@@ -411,6 +429,34 @@ fn claim_folder(out: &Path, spec: &TrainingSetSpec, table: &GraspTable) -> Resul
     }
 }
 
+/// The table's positives of `spec.positives` kept by `spec.clearance_m`: an error naming the
+/// clearance when it leaves none.
+pub fn clear_positives(asset: &ObjectAsset, table: &GraspTable, spec: &TrainingSetSpec) -> Result<Vec<Pose>> {
+    let positives = table.positives(spec.positives);
+    if spec.clearance_m == 0.0 {
+        return Ok(positives);
+    }
+    let collider = crate::grasps::HandCollider::new(asset)?;
+    let n = positives.len();
+    let kept: Vec<Pose> =
+        positives.into_iter().filter(|g| !collider.open_hand_within(g, spec.clearance_m)).collect();
+    if kept.is_empty() {
+        return Err(Error::invalid(
+            "positive clearance",
+            format!(
+                "{} m leaves none of {} {n} positives of {}: every one has the open hand nearer the object",
+                spec.clearance_m,
+                match spec.positives {
+                    Positives::Filtered => "the filtered",
+                    Positives::All => "the",
+                },
+                asset.manifest.name
+            ),
+        ));
+    }
+    Ok(kept)
+}
+
 impl TrainingSet {
     /// Builds (or resumes) the training set of `asset` from its grasp `table` into `out`, and
     /// returns its manifest. `on_file(done, total)` reports progress. A folder that already
@@ -450,7 +496,7 @@ impl TrainingSet {
         let _lock = crate::io::FolderLock::acquire(out)?;
         claim_folder(out, spec, table)?;
 
-        let positives = table.positives(spec.positives);
+        let positives = clear_positives(asset, table, spec)?;
         let set = GraspSet::new(&positives)?;
         let centre =
             asset.mesh.volume_centroid().ok_or_else(|| Error::invalid("object mesh", "has no volume"))?;

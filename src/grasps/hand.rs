@@ -101,11 +101,19 @@ impl HandCollider {
     /// Whether the open hand at `grasp` (hand pose, object frame) overlaps any convex part of
     /// the object (crossing it or inside it: convex tests are solid).
     pub fn open_hand_collides(&self, grasp: &Pose) -> bool {
+        self.open_hand_within(grasp, 0.0)
+    }
+
+    /// Whether the open hand at `grasp`, every box grown by `margin_m` on each side, overlaps
+    /// the object: `true` when some shift of the hand by up to `margin_m` along each of its axes
+    /// would make it collide (0: [`Self::open_hand_collides`]).
+    pub fn open_hand_within(&self, grasp: &Pose, margin_m: f64) -> bool {
         let identity = parry3d::math::Pose::IDENTITY;
         OPEN_HAND.iter().any(|b| {
             let centre = grasp * Point3::from(b.centre_m);
             let box_pose = parry_pose(&Pose::from_parts(centre.coords.into(), grasp.rotation));
-            let half = parry3d::math::Vector::new(b.half_m[0] as f32, b.half_m[1] as f32, b.half_m[2] as f32);
+            let h = |i: usize| (b.half_m[i] + margin_m) as f32;
+            let half = parry3d::math::Vector::new(h(0), h(1), h(2));
             let cuboid = Cuboid::new(half);
             let box_aabb = cuboid.aabb(&box_pose);
             self.parts.iter().any(|(hull, aabb)| {

@@ -47,6 +47,10 @@ pub struct Config {
     pub views: usize,
     /// Share of the training queries drawn near positives (0: PROTOCOL.md's uniform ball).
     pub near_fraction: f64,
+    /// Train only on positives whose open hand clears the object by this margin (m) on every
+    /// side (0 if absent: every positive, as the paper).
+    #[serde(default, skip_serializing_if = "crate::dataset::training_set::is_zero")]
+    pub clearance_m: f64,
     /// Epochs, and samples per epoch.
     pub epochs: usize,
     pub epoch_samples: usize,
@@ -111,6 +115,7 @@ impl Config {
             views: self.views,
             near_fraction: self.near_fraction,
             eval_queries: self.eval_queries,
+            clearance_m: self.clearance_m,
         }
     }
 

@@ -227,3 +227,57 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     assert!(err.to_string().contains("near fraction"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
+    let asset = ObjectAsset::build(
+        "box",
+        ObjectSource::Primitive { shape: "box 6 cm".into() },
+        TriMesh::cuboid([0.03; 3]),
+        ObjectPhysics::default(),
+    )
+    .unwrap();
+    let table = table_for(&asset, &grasps(90, 5));
+    let collider = ngdf::grasps::HandCollider::new(&asset).unwrap();
+    let spec = TrainingSetSpec { positives: Positives::All, ..TrainingSetSpec::default() };
+    let all = ngdf::dataset::training_set::clear_positives(&asset, &table, &spec).unwrap();
+    assert_eq!(all, table.positives(Positives::All), "no clearance keeps every positive");
+    let margin = 0.01;
+    let kept = ngdf::dataset::training_set::clear_positives(
+        &asset,
+        &table,
+        &TrainingSetSpec { clearance_m: margin, ..spec },
+    )
+    .unwrap();
+    let expected: Vec<_> = all.iter().copied().filter(|g| !collider.open_hand_within(g, margin)).collect();
+    assert_eq!(kept, expected);
+    assert!(!kept.is_empty() && kept.len() < all.len(), "{} of {} kept", kept.len(), all.len());
+    // The set trains on those alone, and an absent clearance leaves older cache keys as they were.
+    let root = std::env::temp_dir().join(format!("ngdf-clearance-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let small = TrainingSetSpec {
+        queries: 500,
+        shard_rows: 500,
+        eval_queries: 10,
+        views: ViewOptions { views: 1, points: 100, noise_m: 0.0, fused_views: 0 },
+        clearance_m: margin,
+        ..spec
+    };
+    let built = TrainingSet::build(&asset, &table, &small, root.join("set"), &mut |_, _| {}).unwrap();
+    assert_eq!(built.positives, kept.len());
+    assert!(!serde_json::to_string(&spec).unwrap().contains("clearance"));
+    // A margin no positive clears is an error naming it: a table of the ones it dropped.
+    let dropped: Vec<_> = all.iter().copied().filter(|g| collider.open_hand_within(g, margin)).collect();
+    let err = ngdf::dataset::training_set::clear_positives(
+        &asset,
+        &table_for(&asset, &dropped),
+        &TrainingSetSpec { clearance_m: margin, ..spec },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("positive clearance") && err.contains("leaves none"), "{err}");
+    let bad = TrainingSetSpec { clearance_m: -0.001, ..small };
+    let err = TrainingSet::build(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
+    assert!(err.to_string().contains("positive clearance"), "{err}");
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -271,6 +271,22 @@ fn contact_cosine_is_minus_one_across_the_centre_and_follows_the_chord_off_it() 
 }
 
 #[test]
+fn the_hand_grown_by_a_margin_collides_once_the_margin_passes_its_clearance() {
+    let c = cylinder();
+    let collider = HandCollider::new(&c).unwrap();
+    // Fingers open to +-40 mm around a 25 mm radius: 15 mm either side (the palm is 20 mm off).
+    let g = centred_cylinder_grasp();
+    assert!(!collider.open_hand_collides(&g));
+    assert!(!collider.open_hand_within(&g, 0.0));
+    assert!(!collider.open_hand_within(&g, 0.014));
+    assert!(collider.open_hand_within(&g, 0.016));
+    // 10 mm to the side: 5 mm from the near finger.
+    let shifted = grasp_at(Point3::new(0.0, 0.01, 0.06), Vector3::x(), Vector3::y());
+    assert!(!collider.open_hand_within(&shifted, 0.004));
+    assert!(collider.open_hand_within(&shifted, 0.006));
+}
+
+#[test]
 fn candidates_are_deterministic_collision_free_and_antipodal() {
     let c = cylinder();
     let opts = CandidateOptions { count: 60, ..CandidateOptions::default() };
