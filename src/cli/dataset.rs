@@ -48,6 +48,10 @@ enum Command {
         /// Share of the queries drawn near training positives (0: the paper's uniform ball).
         #[arg(long, default_value_t = 0.0)]
         near_fraction: f64,
+        /// Train only on positives whose open hand clears the object by this margin (mm) on every
+        /// side (0: every positive, the paper's choice).
+        #[arg(long, default_value_t = 0.0)]
+        clearance_mm: f64,
     },
 }
 
@@ -63,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         views,
         seed,
         near_fraction,
+        clearance_mm,
     } = args.command;
     let asset = ObjectAsset::load(&object)?;
     let table = GraspTable::load(&grasps)?;
@@ -74,6 +79,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         views: ViewOptions { views, ..ViewOptions::default() },
         seed,
         near_fraction,
+        clearance_m: clearance_mm * 1e-3,
         ..TrainingSetSpec::default()
     };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
