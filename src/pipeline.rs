@@ -43,7 +43,7 @@ pub struct DatasetSettings {
     pub eval_queries: usize,
     /// The margin (m) by which a positive's open hand must clear the object to be trained on
     /// ([`TrainingSetSpec::clearance_m`]; 0 if absent: every positive).
-    #[serde(default, skip_serializing_if = "crate::dataset::training_set::is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub clearance_m: f64,
 }
 

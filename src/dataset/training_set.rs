@@ -73,13 +73,8 @@ pub struct TrainingSetSpec {
     /// this much on each side (m; [`crate::grasps::HandCollider::open_hand_within`]), so the
     /// zero set the field learns lies at least this far from a colliding pose (0: every
     /// positive, the paper's choice; absent from the cache key when 0).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub clearance_m: f64,
-}
-
-/// Whether a setting is 0: such settings stay out of their artifact's cache key.
-pub(crate) fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 /// Queries near the positives: a positive (or flip) outside the validation split, moved by

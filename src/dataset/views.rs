@@ -37,12 +37,8 @@ pub struct ViewOptions {
     /// Views after those, each the four cameras of the reach-and-grasp rig
     /// ([`crate::perception::planning_rig`]) fused: the cloud a trial gives a shape-conditioned
     /// field. None by default (absent from older specs, whose keys it leaves unchanged).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub fused_views: usize,
-}
-
-fn is_zero(n: &usize) -> bool {
-    *n == 0
 }
 
 /// [`View::camera`] of a fused view.

@@ -79,6 +79,12 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// For serde's `skip_serializing_if`: a setting at its zero, left out of its artifact's JSON so
+/// that configs and cache keys from before the setting existed stay as they were.
+pub(crate) fn is_zero<T: Default + PartialEq>(x: &T) -> bool {
+    *x == T::default()
+}
+
 /// Writes `value` as pretty JSON atomically.
 pub fn write_json<T: serde::Serialize>(path: impl AsRef<Path>, value: &T) -> Result<()> {
     let path = path.as_ref();

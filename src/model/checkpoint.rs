@@ -120,7 +120,7 @@ pub struct TrainConfig {
     pub schedule: LrSchedule,
     /// Steps over which the rate ramps up linearly from `lr / warmup_steps` (0: none). Left
     /// out of the JSON when 0, so configs from before it keep their cache keys.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub warmup_steps: u64,
     /// Which implementation runs the train step. The two agree to f32 rounding (tested), not
     /// bitwise, so the checkpoint records which one made it; a checkpoint from before this
@@ -191,10 +191,6 @@ impl TrainEngine {
     fn before_the_choice() -> Self {
         TrainEngine::Reference
     }
-}
-
-fn is_zero(n: &u64) -> bool {
-    *n == 0
 }
 
 impl TrainConfig {

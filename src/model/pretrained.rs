@@ -65,7 +65,7 @@ pub struct PretrainConfig {
     /// Weight of the decoder's second head, an L1 loss on the signed distance clamped to +-10 mm
     /// over 10 mm (ENCODER.md, section 6: dense gradients near thin walls), beside the BCE. 0 (or
     /// absent): no second head.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub sdf_weight: f64,
     /// The probability that a step's cloud is a fused four-view one (absent: every cloud of the
     /// family alike, so a fifth are fused). The trials and the planner encode fused clouds.
@@ -80,11 +80,6 @@ pub struct PretrainConfig {
     pub encoder: VnEncoderConfig,
     /// The seed of every random choice.
     pub seed: u64,
-}
-
-/// For serde: a weight that is off.
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
 }
 
 impl Default for PretrainConfig {

@@ -49,7 +49,7 @@ pub struct Config {
     pub near_fraction: f64,
     /// Train only on positives whose open hand clears the object by this margin (m) on every
     /// side (0 if absent: every positive, as the paper).
-    #[serde(default, skip_serializing_if = "crate::dataset::training_set::is_zero")]
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub clearance_m: f64,
     /// Epochs, and samples per epoch.
     pub epochs: usize,
