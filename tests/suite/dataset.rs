@@ -84,15 +84,20 @@ fn table_for(asset: &ObjectAsset, positives: &[ngdf::geometry::Pose]) -> GraspTa
     GraspTable::new(asset, origin, ShakeParams::default(), vec![], records)
 }
 
-#[test]
-fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
-    let asset = ObjectAsset::build(
+/// A 6 cm cube at the origin.
+fn cube() -> ObjectAsset {
+    ObjectAsset::build(
         "box",
         ObjectSource::Primitive { shape: "box 6 cm".into() },
         TriMesh::cuboid([0.03; 3]),
         ObjectPhysics::default(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
+    let asset = cube();
     let table = table_for(&asset, &grasps(60, 4));
     let spec = TrainingSetSpec {
         queries: 5000,
@@ -230,13 +235,7 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
 
 #[test]
 fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
-    let asset = ObjectAsset::build(
-        "box",
-        ObjectSource::Primitive { shape: "box 6 cm".into() },
-        TriMesh::cuboid([0.03; 3]),
-        ObjectPhysics::default(),
-    )
-    .unwrap();
+    let asset = cube();
     let table = table_for(&asset, &grasps(90, 5));
     let collider = ngdf::grasps::HandCollider::new(&asset).unwrap();
     let spec = TrainingSetSpec { positives: Positives::All, ..TrainingSetSpec::default() };
