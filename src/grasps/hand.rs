@@ -11,7 +11,7 @@ use parry3d::shape::{ConvexPolyhedron, Cuboid, TriMesh as ParryMesh};
 
 use crate::geometry::Pose;
 use crate::objects::asset::ObjectAsset;
-use crate::objects::mesh::parry_vector;
+use crate::objects::decompose::part_polyhedron;
 use crate::{Error, Result};
 
 /// One box of the open hand: its geom name, centre and half extents in the hand frame (m).
@@ -77,9 +77,12 @@ impl HandCollider {
             .iter()
             .enumerate()
             .map(|(i, part)| {
-                let points: Vec<_> = part.vertices.iter().map(parry_vector).collect();
-                let hull = ConvexPolyhedron::from_convex_hull(&points).ok_or_else(|| {
-                    Error::invalid(format!("convex part {i} of {}", asset.manifest.name), "is flat or empty")
+                let hull = part_polyhedron(part).ok_or_else(|| {
+                    Error::invalid(
+                        format!("convex part {i} of {}", asset.manifest.name),
+                        "is not a convex polyhedron to parry3d (flat, empty or with a T-junction in single \
+                         precision); rebuild the object",
+                    )
                 })?;
                 let aabb = hull.local_aabb();
                 Ok((hull, aabb))

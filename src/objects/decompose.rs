@@ -3,6 +3,7 @@
 //! simulated cavity, rim and handle are really there.
 
 use nalgebra::Point3;
+use parry3d::shape::ConvexPolyhedron;
 use parry3d::transformation::vhacd::{VHACD, VHACDParameters};
 
 use super::mesh::TriMesh;
@@ -88,6 +89,23 @@ fn hull_of(
     catch_quietly(|| parry3d::transformation::convex_hull(points)).map_err(|e| decomposition_failed(what, e))
 }
 
+/// A convex part as parry3d's convex polyhedron (what the hand's collider tests), from its
+/// vertices in single precision, sorted and deduplicated first so that the part built in memory
+/// and the part read back from its file (whose reader numbers vertices by first use) give the
+/// same polyhedron: parry's hull of near-coplanar points depends on their order. `None` when
+/// parry refuses it (flat, empty, or a T-junction).
+pub fn part_polyhedron(part: &TriMesh) -> Option<ConvexPolyhedron> {
+    let mut points: Vec<[f32; 3]> =
+        part.vertices.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
+    points.sort_by(|a, b| {
+        a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    points.dedup();
+    let points: Vec<parry3d::math::Vector> =
+        points.iter().map(|p| parry3d::math::Vector::new(p[0], p[1], p[2])).collect();
+    catch_quietly(|| ConvexPolyhedron::from_convex_hull(&points)).ok().flatten()
+}
+
 /// Splits a closed mesh into convex parts (each a closed, outward-facing hull), with a report of
 /// how well they cover it. A mesh within [`CONVEX_RATIO`] of its convex hull's volume is one part.
 pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh>, CoverReport)> {
@@ -145,6 +163,20 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
         if part.signed_volume() < 1e-9 {
             continue;
         }
+        // The hand's collider (grasps::hand) rebuilds every part as parry's convex polyhedron
+        // from its single-precision points; a long, thin hull can come back with a T-junction
+        // parry refuses (procedural bottle 11 at resolution 128: a wall slab 190 mm tall). Such a
+        // voxelisation is reported as failed here, for decompose_retrying to try the next.
+        if part_polyhedron(&part).is_none() {
+            return Err(Error::invalid(
+                "convex decomposition",
+                format!(
+                    "part {} ({:.3e} m^3) is not a convex polyhedron to parry3d in single precision",
+                    parts.len(),
+                    part.signed_volume()
+                ),
+            ));
+        }
         parts.push(part);
     }
     if parts.is_empty() {
@@ -165,7 +197,8 @@ pub const RETRY_RESOLUTIONS: [u32; 4] = [120, 136, 112, 144];
 
 /// [`decompose`], retried at the resolutions of [`RETRY_RESOLUTIONS`] when parry's V-HACD fails
 /// on a voxelisation (its clipping-plane search unwraps a convex hull that a degenerate cut
-/// can make fail: procedural mug seed 2 at resolution 128). Returns the options that
+/// can make fail: procedural mug seed 2 at resolution 128) or leaves a part parry cannot
+/// collide (procedural bottle 11 at 128). Returns the options that
 /// succeeded, to be recorded with the parts; the error of the first attempt if none did.
 pub fn decompose_retrying(
     mesh: &TriMesh,
@@ -177,7 +210,7 @@ pub fn decompose_retrying(
     };
     let mut failed = opts.resolution;
     for resolution in RETRY_RESOLUTIONS.into_iter().filter(|&r| r != opts.resolution) {
-        eprintln!("V-HACD failed at resolution {failed} ({first}); retrying at {resolution}");
+        eprintln!("convex decomposition failed at resolution {failed} ({first}); retrying at {resolution}");
         failed = resolution;
         let retry = DecomposeOptions { resolution, ..*opts };
         match decompose(mesh, &retry) {

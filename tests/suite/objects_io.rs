@@ -326,3 +326,20 @@ fn object_import_of_a_sliver_glued_mesh_succeeds_with_the_repairs_in_its_manifes
         "{frame:?}"
     );
 }
+
+#[test]
+fn every_convex_part_of_procedural_bottle_11_is_one_the_hand_collider_accepts() {
+    // At V-HACD's default resolution (128) this bottle's parts included a 190 mm wall slab whose
+    // single-precision hull parry3d refused as a convex polyhedron, so labelling its grasps
+    // stopped; the decomposition now reports that voxelisation as failed and retries another.
+    let asset = ObjectAsset::from_family("bottle_11", Family::Bottle.sample(11), 11, DEFAULT_CELL_M).unwrap();
+    let (opts, cover) = &asset.manifest.decomposition;
+    assert_ne!(opts.resolution, 128, "the first voxelisation was kept");
+    assert!((0.99..1.1).contains(&cover.volume_ratio), "{cover:?}");
+    ngdf::grasps::HandCollider::new(&asset).unwrap();
+    // ... and so does the asset read back from its files (single precision).
+    let dir = tmp_dir("bottle_11");
+    asset.save(dir.join("bottle_11")).unwrap();
+    ngdf::grasps::HandCollider::new(&ObjectAsset::load(dir.join("bottle_11")).unwrap()).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
