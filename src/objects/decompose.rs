@@ -95,14 +95,10 @@ fn hull_of(
 /// same polyhedron: parry's hull of near-coplanar points depends on their order. `None` when
 /// parry refuses it (flat, empty, or a T-junction).
 pub fn part_polyhedron(part: &TriMesh) -> Option<ConvexPolyhedron> {
-    let mut points: Vec<[f32; 3]> =
-        part.vertices.iter().map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
-    points.sort_by(|a, b| {
-        a.iter().zip(b).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(std::cmp::Ordering::Equal)
-    });
+    let mut points: Vec<parry3d::math::Vector> =
+        part.vertices.iter().map(super::mesh::parry_vector).collect();
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z)));
     points.dedup();
-    let points: Vec<parry3d::math::Vector> =
-        points.iter().map(|p| parry3d::math::Vector::new(p[0], p[1], p[2])).collect();
     catch_quietly(|| ConvexPolyhedron::from_convex_hull(&points)).ok().flatten()
 }
 
