@@ -47,6 +47,7 @@ const METHODS: &[&str] = &[
     "b4",
     "ngdf-guarded",
     "ngdf-approach",
+    "ngdf-cleared",
 ];
 
 /// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation, reach-and-grasp planning, and the data stages as cluster shards.

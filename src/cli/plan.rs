@@ -7,6 +7,7 @@ use ngdf::dataset::TrainingSet;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
+use ngdf::model::checkpoint::EncoderSpec;
 use ngdf::model::field::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
 
@@ -24,7 +25,7 @@ pub struct Args {
     #[arg(long)]
     model: Option<PathBuf>,
     /// The model's training set (a constant-latent model plans in its view 0; default: the
-    /// set the checkpoint names).
+    /// set the checkpoint names; a shape-conditioned model needs none).
     #[arg(long)]
     data: Option<PathBuf>,
     /// The object's grasp table (O1: its successes are the known grasps).
@@ -69,7 +70,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grasps = Vec::new();
         let dir = args.model.as_ref().context("the NGDF methods need --model")?;
         model = FieldModel::load(dir)?;
+        // A shape-conditioned model sees the trial's cloud and plans on any object; only a
+        // constant-latent one needs its training set (and so its own object).
+        let constant = matches!(model.checkpoint.encoder, EncoderSpec::Constant { .. });
         let data = match (&args.data, model.checkpoint.data.first()) {
+            _ if !constant => None,
             (Some(d), _) => Some(d.clone()),
             (None, Some(r)) => Some(PathBuf::from(&r.path)),
             (None, None) => None,

@@ -53,11 +53,17 @@ pub enum Method {
     /// The NGDF chooses the grasp (its plan's last hand pose), then the goal-set planner reaches
     /// it along its approach axis, as O1 reaches a known grasp (this toolkit's variant).
     NgdfApproach,
+    /// As [`Method::NgdfApproach`], the grasp first moved clear of the trial's cloud (the
+    /// shortest shift along its closing axis or back along its approach that leaves every point
+    /// the cameras saw outside the open hand: `grasps::hand::clear_of_cloud`), its goal then
+    /// refused only for a sphere inside the object (not within the goal sets' 1 cm clearance,
+    /// which the hand's boxes have replaced); this toolkit's variant.
+    NgdfCleared,
 }
 
 impl Method {
     /// Every method, in the table's order.
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::O1,
         Method::Omg,
         Method::B1,
@@ -69,6 +75,7 @@ impl Method {
         Method::NgdfNoIk,
         Method::NgdfGuarded,
         Method::NgdfApproach,
+        Method::NgdfCleared,
     ];
 
     /// Whether the method plans to a goal set (known grasps or a detector's), not a field.
@@ -90,6 +97,9 @@ impl Method {
             Method::B4 => "B4 (ngdf-rs detector, online learner)",
             Method::NgdfGuarded => "NGDF, fingers in the obstacle cost, obstacle weight 1 (ngdf-rs)",
             Method::NgdfApproach => "NGDF grasp, reached along its approach (ngdf-rs)",
+            Method::NgdfCleared => {
+                "NGDF grasp, moved clear of the cloud, reached along its approach (ngdf-rs)"
+            }
         }
     }
 
@@ -105,7 +115,7 @@ impl Method {
             Method::B2 => Some(0.39),
             Method::B3 => Some(0.38),
             Method::B4 => Some(0.31),
-            Method::NgdfGuarded | Method::NgdfApproach => None,
+            Method::NgdfGuarded | Method::NgdfApproach | Method::NgdfCleared => None,
         }
     }
 
@@ -152,6 +162,8 @@ pub struct ReachOptions {
     pub execution: ExecutionOptions,
     /// The grasp detector of the baselines B1-B4.
     pub detector: crate::grasps::detect::DetectOptions,
+    /// How [`Method::NgdfCleared`] moves the field's grasp clear of the cloud.
+    pub clear: crate::grasps::hand::ClearOptions,
 }
 
 impl ReachOptions {
@@ -159,6 +171,7 @@ impl ReachOptions {
     pub fn check(&self) -> Result<()> {
         self.planner.check()?;
         self.execution.check()?;
+        self.clear.check()?;
         let bad = |name: &str, why: String| Err(Error::invalid(format!("reach setting {name}"), why));
         if self.orientations == 0 {
             return bad("orientations", "0 is not at least 1".into());
@@ -228,6 +241,7 @@ impl Default for ReachOptions {
             goal_set_grasps: 200,
             execution: ExecutionOptions::default(),
             detector: crate::grasps::detect::DetectOptions::default(),
+            clear: crate::grasps::hand::ClearOptions::default(),
         }
     }
 }
@@ -378,12 +392,17 @@ impl<'a> ReachWorld<'a> {
         Ok(placed(self.asset, r, &Point3::from(self.options.centre_m)))
     }
 
+    /// Every point the four cameras see of the object at `pose` (world frame).
+    pub fn observed(&self, pose: &Pose) -> Result<Vec<Point3<f64>>> {
+        let mesh = self.asset.mesh.to_parry()?;
+        let rig = planning_rig(&Point3::from(self.options.centre_m))?;
+        fused_cloud(&rig, &mesh, pose, 6.0, None)
+    }
+
     /// The four-camera cloud of the object at `pose`, farthest-point sampled (start point from
     /// `seed`).
     pub fn cloud(&self, pose: &Pose, seed: u64) -> Result<Vec<Point3<f64>>> {
-        let mesh = self.asset.mesh.to_parry()?;
-        let rig = planning_rig(&Point3::from(self.options.centre_m))?;
-        let points = fused_cloud(&rig, &mesh, pose, 6.0, None)?;
+        let points = self.observed(pose)?;
         let n = self.options.cloud_points.min(points.len());
         let start = (seed as usize) % points.len();
         farthest_point_sample(&points, n, start)
@@ -553,20 +572,38 @@ impl<'a> ReachWorld<'a> {
                 let (plan, pose, plan_s) = self.plan_goal_set(m, grasps, k)?;
                 Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
             }
-            Method::NgdfApproach => {
+            Method::NgdfApproach | Method::NgdfCleared => {
                 let view = view
                     .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
                 let (first, pose) = self.plan_ngdf(view, Method::Ngdf, k)?;
                 let cfg = &self.options.planner;
                 let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
                 let scene = self.scene(&pose);
-                let grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
+                let mut grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
+                let mut clear_s = 0.0;
+                if method == Method::NgdfCleared {
+                    // The cameras' points, rendered outside the timed planning as the cloud is.
+                    let seen = self.observed(&pose)?;
+                    let began = std::time::Instant::now();
+                    if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, &seen, &self.options.clear)?
+                    {
+                        grasp = c.pose;
+                    }
+                    clear_s = began.elapsed().as_secs_f64();
+                }
+                // The cleared grasp's hand has been checked against the cloud by its own boxes,
+                // so its goal asks only that no sphere be inside the object, not the goal sets'
+                // 1 cm, which refuses a palm a few millimetres from a wide object.
+                let mut goal_cfg = *cfg;
+                if method == Method::NgdfCleared {
+                    goal_cfg.obstacle.clearance_m = 0.0;
+                }
                 let goal = crate::plan::goalset::goal_of(
                     &scene,
                     &soft,
                     &grasp,
                     first.trajectory.last(),
-                    cfg,
+                    &goal_cfg,
                     &self.options.goal_set,
                 );
                 let plan = match goal {
@@ -582,7 +619,7 @@ impl<'a> ReachWorld<'a> {
                     // No collision-free approach to the field's grasp: the field's own plan runs.
                     None => first.clone(),
                 };
-                let t = first.time_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
+                let t = first.time_s + clear_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
                 Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }
             _ => {

@@ -11,7 +11,7 @@ use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::hand::OPEN_HAND;
+use super::hand::open_hand_contains;
 use crate::geometry::Pose;
 use crate::robot::panda::{FINGER_MAX_OPENING_M, TCP_OFFSET_M};
 use crate::{Error, Result};
@@ -90,10 +90,9 @@ fn normals(cloud: &[Point3<f64>], tree: &KdTree<f64, u64, 3, 32, u32>, k: usize)
 fn hand_hits_cloud(pose: &Pose, cloud: &[Point3<f64>], tree: &KdTree<f64, u64, 3, 32, u32>) -> bool {
     // Every box lies within 0.2 m of the hand's origin.
     let origin = Point3::from(pose.translation.vector);
-    tree.within_unsorted::<SquaredEuclidean>(&key(&origin), 0.04).iter().any(|n| {
-        let local = pose.inverse_transform_point(&cloud[n.item as usize]);
-        OPEN_HAND.iter().any(|b| (0..3).all(|k| (local[k] - b.centre_m[k]).abs() <= b.half_m[k]))
-    })
+    tree.within_unsorted::<SquaredEuclidean>(&key(&origin), 0.04)
+        .iter()
+        .any(|n| open_hand_contains(&pose.inverse_transform_point(&cloud[n.item as usize]), 0.0))
 }
 
 /// Grasps of the object a cloud shows, best first (see the module's description). Refuses an

@@ -8,6 +8,7 @@ use nalgebra::{Point3, Vector3};
 use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::query::intersection_test;
 use parry3d::shape::{ConvexPolyhedron, Cuboid, TriMesh as ParryMesh};
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::Pose;
 use crate::objects::asset::ObjectAsset;
@@ -124,5 +125,187 @@ impl HandCollider {
                     && intersection_test(&identity, hull, &box_pose, &cuboid).map_or(true, |i| i.intersecting)
             })
         })
+    }
+}
+
+/// Whether `local` (a point in the hand frame) lies inside the open hand, every box grown by
+/// `margin_m` on each side.
+pub fn open_hand_contains(local: &Point3<f64>, margin_m: f64) -> bool {
+    OPEN_HAND.iter().any(|b| (0..3).all(|k| (local[k] - b.centre_m[k]).abs() <= b.half_m[k] + margin_m))
+}
+
+/// How [`clear_of_cloud`] moves a grasp off the points a camera saw.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClearOptions {
+    /// Every point must lie at least this far outside each of the open hand's boxes (m): the
+    /// cloud samples the surface, which lies between its points.
+    pub margin_m: f64,
+    /// The largest shift along the closing axis, either way (m).
+    pub max_side_m: f64,
+    /// The largest shift back along the approach axis (m).
+    pub max_back_m: f64,
+    /// The shifts tried are multiples of this (m).
+    pub step_m: f64,
+}
+
+impl Default for ClearOptions {
+    fn default() -> Self {
+        ClearOptions { margin_m: 0.0015, max_side_m: 0.01, max_back_m: 0.02, step_m: 0.0005 }
+    }
+}
+
+impl ClearOptions {
+    /// Checks the settings; the error names the one at fault.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in
+            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_back_m", self.max_back_m)]
+        {
+            if !(0.0..0.1).contains(&v) {
+                return Err(Error::invalid(
+                    format!("clearance setting {name}"),
+                    format!("{v} m is not in [0, 0.1)"),
+                ));
+            }
+        }
+        if !(1e-4..0.1).contains(&self.step_m) {
+            return Err(Error::invalid(
+                "clearance setting step_m",
+                format!("{} m is not in [1e-4, 0.1)", self.step_m),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A grasp moved clear of a cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cleared {
+    /// The moved grasp (the cloud's frame).
+    pub pose: Pose,
+    /// Its shift along the hand's closing axis `y` (m).
+    pub side_m: f64,
+    /// Its shift back along the approach axis, against `z` (m, >= 0).
+    pub back_m: f64,
+}
+
+/// The smallest shift of the open hand at `grasp` (hand pose, in the frame of `cloud`) along its
+/// closing axis and back along its approach that leaves every point of `cloud` at least
+/// `margin_m` outside its boxes: the grasp unchanged when it is already clear, `None` when no
+/// shift within the bounds clears it (an object wider than the open hand, a hand deep inside).
+/// Shifts are tried in order of their length (ties: the smaller back-off first), on a grid of
+/// `step_m`. Refuses a non-finite grasp or cloud point.
+pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) -> Result<Option<Cleared>> {
+    opts.check()?;
+    let t = grasp.translation.vector;
+    if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid("grasp to clear of the cloud", "is not finite"));
+    }
+    if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid("cloud to clear the grasp of", format!("point {i} is not finite")));
+    }
+    // Every box lies within 0.12 m of the hand's origin; shifts add at most 0.03 m.
+    let reach = 0.12 + opts.max_side_m + opts.max_back_m + opts.margin_m;
+    let near: Vec<Point3<f64>> =
+        cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect();
+    let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
+    let backs = (opts.max_back_m / opts.step_m + 1e-9).floor() as i64;
+    let mut shifts: Vec<(i64, i64)> =
+        (-sides..=sides).flat_map(|s| (0..=backs).map(move |b| (s, b))).collect();
+    shifts.sort_by_key(|&(s, b)| (s * s + b * b, b, s.abs(), s));
+    for (s, b) in shifts {
+        let (side, back) = (s as f64 * opts.step_m, b as f64 * opts.step_m);
+        let offset = Vector3::new(0.0, side, -back);
+        if near.iter().all(|l| !open_hand_contains(&(l - offset), opts.margin_m)) {
+            let pose = grasp * Pose::from_parts(offset.into(), nalgebra::UnitQuaternion::identity());
+            return Ok(Some(Cleared { pose, side_m: side, back_m: back }));
+        }
+    }
+    Ok(None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    /// Points on a vertical cylinder of radius `r` about the z axis, 1 mm apart, |z| <= 0.1.
+    fn cylinder(r: f64) -> Vec<Point3<f64>> {
+        let n = (std::f64::consts::TAU * r / 0.001) as usize;
+        (0..=200)
+            .flat_map(|k| {
+                (0..n).map(move |i| {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    Point3::new(r * a.cos(), r * a.sin(), -0.1 + 0.001 * k as f64)
+                })
+            })
+            .collect()
+    }
+
+    /// A side grasp of the cylinder: approach along +x, fingers closing along y, the pads'
+    /// centre `side` off the axis along y.
+    fn side_grasp(side: f64) -> Pose {
+        let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+            -Vector3::z(),
+            Vector3::y(),
+            Vector3::x(),
+        ]));
+        Pose::from_parts(
+            Translation3::new(-PAD_CENTRE_Z_M, side, 0.0),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
+    }
+
+    fn hits(pose: &Pose, cloud: &[Point3<f64>], margin: f64) -> bool {
+        cloud.iter().any(|p| open_hand_contains(&pose.inverse_transform_point(p), margin))
+    }
+
+    #[test]
+    fn a_finger_in_a_wide_cylinder_is_moved_to_clear_it_by_about_its_overlap() {
+        // Radius 36.8 mm: the open pads' inner faces are at +-40 mm, 3.2 mm a side.
+        let cloud = cylinder(0.0368);
+        let grasp = side_grasp(0.004);
+        assert!(hits(&grasp, &cloud, 0.0), "the test grasp must start with a pad in the cylinder");
+        let c = clear_of_cloud(&grasp, &cloud, &ClearOptions::default()).unwrap().expect("a shift clears it");
+        assert!(!hits(&c.pose, &cloud, 0.0015));
+        // The shortest shift on the 0.5 mm grid into the band that clears by the 1.5 mm margin
+        // (within 1.7 mm of the axis): 2.5 mm back towards it, none along the approach.
+        assert_eq!(c.back_m, 0.0);
+        assert!((c.side_m + 0.0025).abs() < 1e-12, "{}", c.side_m);
+        assert!((c.pose.translation.vector.y - 0.0015).abs() < 1e-12);
+        // Already clear: unchanged.
+        let again = clear_of_cloud(&c.pose, &cloud, &ClearOptions::default()).unwrap().unwrap();
+        assert_eq!((again.side_m, again.back_m), (0.0, 0.0));
+        assert_eq!(again.pose, c.pose);
+    }
+
+    #[test]
+    fn a_palm_in_the_cylinder_is_backed_off_and_a_cylinder_wider_than_the_hand_is_not_cleared() {
+        let cloud = cylinder(0.02);
+        // 30 mm too deep: the palm's face (58 mm up the approach) 4.85 mm into the cylinder.
+        let deep =
+            side_grasp(0.0) * Pose::from_parts(Translation3::new(0.0, 0.0, 0.03), UnitQuaternion::identity());
+        assert!(hits(&deep, &cloud, 0.0));
+        let c = clear_of_cloud(&deep, &cloud, &ClearOptions::default()).unwrap().unwrap();
+        // 4.85 mm + the 1.5 mm margin, on the 0.5 mm grid; a sideways shift does not help.
+        assert_eq!(c.side_m, 0.0);
+        assert!((c.back_m - 0.0065).abs() < 1e-12, "{}", c.back_m);
+        assert!(!hits(&c.pose, &cloud, 0.0015));
+        // 81 mm across against the pads' 80 mm: no sideways shift clears it, nor a back-off
+        // that leaves the pads about its widest part.
+        let wide = cylinder(0.0405);
+        let short = ClearOptions { max_back_m: 0.005, ..ClearOptions::default() };
+        assert_eq!(clear_of_cloud(&side_grasp(0.0), &wide, &short).unwrap(), None);
+    }
+
+    #[test]
+    fn bad_input_is_refused_with_its_name() {
+        let mut cloud = cylinder(0.03);
+        cloud[7].x = f64::NAN;
+        let e = clear_of_cloud(&side_grasp(0.0), &cloud, &ClearOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("point 7") && e.contains("not finite"), "{e}");
+        let bad = ClearOptions { step_m: 0.0, ..ClearOptions::default() };
+        let e = clear_of_cloud(&side_grasp(0.0), &cylinder(0.03), &bad).unwrap_err().to_string();
+        assert!(e.contains("step_m"), "{e}");
     }
 }

@@ -346,3 +346,33 @@ fn the_goal_set_rules_end_on_a_goal_of_the_set_that_lifts_the_cylinder() {
         assert!(trial.success && trial.held, "{method:?}: {trial:?}");
     }
 }
+
+#[test]
+fn a_grasp_with_a_pad_in_a_wide_cylinder_moved_clear_of_the_cameras_cloud_is_clear_of_its_parts_and_holds() {
+    // The wide bottles' radius, 37 mm: the open pads leave 3 mm a side.
+    let asset = ObjectAsset::build(
+        "wide_cylinder",
+        ObjectSource::Primitive { shape: "cylinder r 3.7 cm h 12 cm".into() },
+        TriMesh::cylinder(0.037, 0.12, 48),
+        Default::default(),
+    )
+    .unwrap();
+    let world = ReachWorld::new(&asset, ReachOptions { orientations: 1, ..Default::default() }).unwrap();
+    let object_pose = Pose::translation(0.5, 0.0, 0.44);
+    let (_, _, centred) = cylinder_and_grasp();
+    // 4 mm off the axis along the closing axis (world y): the right pad cuts 1 mm into the side.
+    let grasp = Pose::translation(0.0, 0.004, 0.0) * centred;
+    let collider = ngdf::grasps::HandCollider::new(&asset).unwrap();
+    let local = |p: &Pose| object_pose.inverse() * p;
+    assert!(collider.open_hand_collides(&local(&grasp)));
+    let seen = world.observed(&object_pose).unwrap();
+    assert!(seen.len() > 1000, "{} points", seen.len());
+    let opts = ngdf::grasps::hand::ClearOptions::default();
+    let cleared =
+        ngdf::grasps::hand::clear_of_cloud(&grasp, &seen, &opts).unwrap().expect("a shift clears it");
+    assert!(cleared.side_m < 0.0 && cleared.side_m > -0.006, "{cleared:?}");
+    assert!(!collider.open_hand_collides(&local(&cleared.pose)), "{cleared:?}");
+    let shake = ngdf::grasps::ShakeScene::new(&asset, Default::default()).unwrap();
+    let outcome = shake.run(&mut shake.make_data(), &local(&cleared.pose)).unwrap();
+    assert!(outcome.success, "{outcome:?}");
+}
