@@ -402,10 +402,14 @@ impl<'a> ReachWorld<'a> {
     /// The four-camera cloud of the object at `pose`, farthest-point sampled (start point from
     /// `seed`).
     pub fn cloud(&self, pose: &Pose, seed: u64) -> Result<Vec<Point3<f64>>> {
-        let points = self.observed(pose)?;
+        self.sampled(&self.observed(pose)?, seed)
+    }
+
+    /// `points` (what the cameras saw) farthest-point sampled to the encoder's cloud.
+    fn sampled(&self, points: &[Point3<f64>], seed: u64) -> Result<Vec<Point3<f64>>> {
         let n = self.options.cloud_points.min(points.len());
         let start = (seed as usize) % points.len();
-        farthest_point_sample(&points, n, start)
+        farthest_point_sample(points, n, start)
     }
 
     /// The planning scene with the object at `pose`.
@@ -419,15 +423,29 @@ impl<'a> ReachWorld<'a> {
 
     /// Plans trial `k` with an NGDF method; returns the plan and the object's pose.
     pub fn plan_ngdf(&self, view: &FieldView, method: Method, k: usize) -> Result<(Plan, Pose)> {
+        let pose = self.object_pose(k)?;
+        Ok((self.plan_ngdf_at(view, method, k, &pose, None)?, pose))
+    }
+
+    /// [`Self::plan_ngdf`] with the object at `pose` (trial `k`'s) and, if rendered already,
+    /// what the cameras saw of it.
+    fn plan_ngdf_at(
+        &self,
+        view: &FieldView,
+        method: Method,
+        k: usize,
+        pose: &Pose,
+        observed: Option<&[Point3<f64>]>,
+    ) -> Result<Plan> {
         if method.uses_goal_set() {
             return Err(Error::invalid(
                 "method",
                 format!("{} plans with a goal set, not a field", method.label()),
             ));
         }
-        let pose = self.object_pose(k)?;
+        let pose = *pose;
         let cfg = method.planner(&self.options.planner);
-        let plan = match view {
+        Ok(match view {
             FieldView::KnownPose { model, view: (view_pose, cloud) } => {
                 let field = model.for_cloud(cloud)?;
                 let seen = FieldInFrame { field: &field, frame: pose * view_pose.inverse() };
@@ -436,13 +454,15 @@ impl<'a> ReachWorld<'a> {
                 plan_with_field(&self.scene(&pose), &seen, &PLANNING_START_Q, &centre, &cfg)?
             }
             FieldView::Cloud(model) => {
-                let cloud = self.cloud(&pose, k as u64)?;
+                let cloud = match observed {
+                    Some(points) => self.sampled(points, k as u64)?,
+                    None => self.cloud(&pose, k as u64)?,
+                };
                 let field = model.for_cloud(&cloud)?;
                 let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
                 plan_with_field(&self.scene(&pose), &field, &PLANNING_START_Q, &Point3::from(mean), &cfg)?
             }
-        };
-        Ok((plan, pose))
+        })
     }
 
     /// Plans trial `k` with a goal-set method: O1 and OMG over `grasps` (object frame: the
@@ -575,27 +595,25 @@ impl<'a> ReachWorld<'a> {
             Method::NgdfApproach | Method::NgdfCleared => {
                 let view = view
                     .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
-                let (first, pose) = self.plan_ngdf(view, Method::Ngdf, k)?;
+                let pose = self.object_pose(k)?;
+                // What the cameras saw, rendered once: the encoder's cloud and the clearing's.
+                let seen = if method == Method::NgdfCleared { Some(self.observed(&pose)?) } else { None };
+                let first = self.plan_ngdf_at(view, Method::Ngdf, k, &pose, seen.as_deref())?;
                 let cfg = &self.options.planner;
                 let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
                 let scene = self.scene(&pose);
                 let mut grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
-                let mut clear_s = 0.0;
-                if method == Method::NgdfCleared {
-                    // The cameras' points, rendered outside the timed planning as the cloud is.
-                    let seen = self.observed(&pose)?;
+                let (mut clear_s, mut goal_cfg) = (0.0, *cfg);
+                if let Some(seen) = &seen {
+                    // The rendering is outside the timed planning, as the encoder's cloud is.
                     let began = std::time::Instant::now();
-                    if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, &seen, &self.options.clear)?
-                    {
+                    if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
                         grasp = c.pose;
                     }
                     clear_s = began.elapsed().as_secs_f64();
-                }
-                // The cleared grasp's hand has been checked against the cloud by its own boxes,
-                // so its goal asks only that no sphere be inside the object, not the goal sets'
-                // 1 cm, which refuses a palm a few millimetres from a wide object.
-                let mut goal_cfg = *cfg;
-                if method == Method::NgdfCleared {
+                    // The cleared hand has been checked against the cloud by its own boxes, so its
+                    // goal asks only that no sphere be inside the object, not the goal sets' 1 cm,
+                    // which refuses a palm a few millimetres from a wide object.
                     goal_cfg.obstacle.clearance_m = 0.0;
                 }
                 let goal = crate::plan::goalset::goal_of(

@@ -204,8 +204,11 @@ pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) 
     if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
         return Err(Error::invalid("cloud to clear the grasp of", format!("point {i} is not finite")));
     }
-    // Every box lies within 0.12 m of the hand's origin; shifts add at most 0.03 m.
-    let reach = 0.12 + opts.max_side_m + opts.max_back_m + opts.margin_m;
+    // A point any shifted, grown box can hold lies within this of the hand's origin.
+    let corner = |b: &HandBox| {
+        (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + opts.margin_m).powi(2)).sum::<f64>().sqrt()
+    };
+    let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + opts.max_side_m.hypot(opts.max_back_m);
     let near: Vec<Point3<f64>> =
         cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect();
     let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
