@@ -19,6 +19,8 @@ use crate::{Error, Result};
 /// Where an object came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
+// A manifest's field, made once an asset: the imported variant's size costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum ObjectSource {
     /// A member of a procedural family.
     Family {

@@ -30,11 +30,32 @@ pub struct ImportOptions {
     pub min_piece_area_fraction: f64,
     /// Move the mesh into the object frame.
     pub recentre: bool,
+    /// Boundary loops of at most this many edges are capped (0: no hole is filled).
+    #[serde(default = "default_max_hole_edges")]
+    pub max_hole_edges: usize,
+    /// ... and at most this share of the bounding box's diagonal around.
+    #[serde(default = "default_max_hole_perimeter")]
+    pub max_hole_perimeter_fraction: f64,
+}
+
+fn default_max_hole_edges() -> usize {
+    64
+}
+
+fn default_max_hole_perimeter() -> f64 {
+    0.2
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        ImportOptions { scale: 1.0, merge_tolerance_m: 1e-6, min_piece_area_fraction: 0.01, recentre: true }
+        ImportOptions {
+            scale: 1.0,
+            merge_tolerance_m: 1e-6,
+            min_piece_area_fraction: 0.01,
+            recentre: true,
+            max_hole_edges: default_max_hole_edges(),
+            max_hole_perimeter_fraction: default_max_hole_perimeter(),
+        }
     }
 }
 
@@ -62,6 +83,30 @@ pub struct ImportReport {
     /// Triangles of fins (hanging off a non-manifold edge by one edge) removed.
     #[serde(default)]
     pub fin_triangles: usize,
+    /// Non-manifold edges split: their triangles paired into sheets, each with its own copy of
+    /// the edge (no triangle moves, so the volume is unchanged).
+    #[serde(default)]
+    pub split_edges: usize,
+    /// Vertices added by that split (the edges' ends, and vertices where sheets touch).
+    #[serde(default)]
+    pub split_vertices: usize,
+    /// Small holes capped (a fan from the loop's centroid).
+    #[serde(default)]
+    pub filled_holes: usize,
+    /// Triangles the caps added.
+    #[serde(default)]
+    pub hole_triangles: usize,
+    /// Area of the caps (m^2).
+    #[serde(default)]
+    pub hole_area_m2: f64,
+    /// The volume the caps changed (m^3): the capped surface's volume minus the open surface's
+    /// (by the divergence theorem about the bounding box's centre: for a small hole, the cone
+    /// from that centre to the cap).
+    #[serde(default)]
+    pub hole_volume_change_m3: f64,
+    /// Boundary loops too long to fill, left open.
+    #[serde(default)]
+    pub open_loops: usize,
     /// Disconnected pieces dropped as tiny, and their triangles.
     pub dropped_pieces: usize,
     /// Triangles of the dropped pieces.
@@ -229,6 +274,13 @@ fn repair(
         reversed_duplicate_triangles: 0,
         sliver_triangles: 0,
         fin_triangles: 0,
+        split_edges: 0,
+        split_vertices: 0,
+        filled_holes: 0,
+        hole_triangles: 0,
+        hole_area_m2: 0.0,
+        hole_volume_change_m3: 0.0,
+        open_loops: 0,
         dropped_pieces: 0,
         dropped_triangles: 0,
         flipped: false,
@@ -236,7 +288,16 @@ fn repair(
         watertight: false,
         warnings: Vec::new(),
     };
-    let (merged, remap) = merge_vertices(&vertices, opts);
+    if opts.max_hole_edges > 100_000 || !(0.0..=1.0).contains(&opts.max_hole_perimeter_fraction) {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "hole filling of at most {} edges and {} of the diagonal: the limits are 100000 edges and 0..=1",
+                opts.max_hole_edges, opts.max_hole_perimeter_fraction
+            ),
+        ));
+    }
+    let (mut merged, remap) = merge_vertices(&vertices, opts);
     report.merged_vertices = vertices.len() - merged.len();
     let tris = drop_degenerate(&triangles, &remap, &mut report);
     if tris.is_empty() {
@@ -248,7 +309,8 @@ fn repair(
         return Err(Error::invalid(what, "no triangle is left once duplicates and slivers are removed"));
     }
     let tris = drop_small_pieces(&merged, tris, opts.min_piece_area_fraction, &mut report);
-    let tris = strip_fins_if_closing(&merged, tris, &mut report);
+    let mut tris = strip_fins_if_closing(&merged, tris, &mut report);
+    split_and_fill(&mut merged, &mut tris, opts, &mut report);
     let mut mesh = compact(&merged, &tris);
     let topo = mesh.topology();
     report.watertight = topo.is_watertight();
@@ -281,6 +343,51 @@ fn repair(
         report.recentred_by_m = [shift.x, shift.y, shift.z];
     }
     Ok((mesh, report))
+}
+
+/// Splits the non-manifold edges and vertices, then caps the small holes (see
+/// [`super::repair`]), counting both into the report.
+fn split_and_fill(
+    vertices: &mut Vec<Point3<f64>>,
+    tris: &mut Vec<[u32; 3]>,
+    opts: &ImportOptions,
+    report: &mut ImportReport,
+) {
+    let topology = |v: &[Point3<f64>], t: &[[u32; 3]]| {
+        TriMesh { vertices: v.to_vec(), triangles: t.to_vec() }.topology()
+    };
+    let before = topology(vertices, tris);
+    if before.non_manifold_edges > 0 {
+        let split = super::repair::split_non_manifold(vertices, tris);
+        report.split_edges = split.edges;
+        report.split_vertices = split.vertices;
+    }
+    if opts.max_hole_edges == 0 || topology(vertices, tris).boundary_edges == 0 {
+        return;
+    }
+    let used: Vec<Point3<f64>> = tris.iter().flatten().map(|&i| vertices[i as usize]).collect();
+    let (mut lo, mut hi) = (used[0], used[0]);
+    for p in &used {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let centre = nalgebra::center(&lo, &hi);
+    let volume = |v: &[Point3<f64>], t: &[[u32; 3]]| {
+        let shifted: Vec<Point3<f64>> = v.iter().map(|p| Point3::from(p - centre)).collect();
+        TriMesh { vertices: shifted, triangles: t.to_vec() }.signed_volume()
+    };
+    let open = volume(vertices, tris);
+    let holes = super::repair::fill_small_holes(
+        vertices,
+        tris,
+        opts.max_hole_edges,
+        opts.max_hole_perimeter_fraction * (hi - lo).norm(),
+    );
+    report.filled_holes = holes.filled;
+    report.hole_triangles = holes.triangles;
+    report.hole_area_m2 = holes.area_m2;
+    report.hole_volume_change_m3 = volume(vertices, tris) - open;
+    report.open_loops = holes.left_open;
 }
 
 /// Refuses an empty mesh, a non-finite vertex, an index past the vertices.

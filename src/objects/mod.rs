@@ -3,7 +3,7 @@
 //! on z); their convex parts for MuJoCo, their signed distance grids, and asset folders on disk.
 //!
 //! The stages: [`family`] -> [`mesher`] -> [`mesh::TriMesh`] (or [`import`]) ->
-//! [`decompose`] -> [`asset::ObjectAsset`] (saved, loaded, placed into MuJoCo by [`mjcf`]);
+//! ([`repair`] splits non-manifold edges and caps small holes) -> [`decompose`] -> [`asset::ObjectAsset`] (saved, loaded, placed into MuJoCo by [`mjcf`]);
 //! [`sdf_grid`] for the planner.
 
 pub mod asset;
@@ -13,6 +13,7 @@ pub mod import;
 pub mod mesh;
 pub mod mesher;
 pub mod mjcf;
+pub mod repair;
 pub mod sdf_grid;
 pub mod shape_sdf;
 

@@ -343,3 +343,30 @@ fn every_convex_part_of_procedural_bottle_11_is_one_the_hand_collider_accepts() 
     ngdf::grasps::HandCollider::new(&ObjectAsset::load(dir.join("bottle_11")).unwrap()).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A YCB mesh unpacked by scripts/setup-ycb.sh (scripts/test.sh runs it first).
+fn ycb(name: &str) -> std::path::PathBuf {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".ycb").join(format!("{name}.stl"));
+    assert!(path.is_file(), "{} is missing: run scripts/setup-ycb.sh", path.display());
+    path
+}
+
+#[test]
+fn ycb_meshes_with_a_non_manifold_edge_or_a_hole_import_watertight_and_say_what_was_repaired() {
+    // The paper's YCB bowl: two sheets touching at a vertex, and a tiny hole.
+    let bowl = ycb("024_bowl");
+    let (mesh, report) = import_mesh(&bowl, &ImportOptions::default()).unwrap();
+    assert!(report.watertight && mesh.topology().is_watertight(), "{report:?}");
+    assert!(report.split_vertices > 0 && report.filled_holes > 0, "{report:?}");
+    // The cap is tiny (a fraction of a square millimetre), and so is what it changed.
+    assert!(report.hole_area_m2 < 1e-6 && report.hole_volume_change_m3.abs() < 1e-9, "{report:?}");
+    assert!(mesh.signed_volume() > 3e-5, "{}", mesh.signed_volume());
+    // Without the repairs it is not watertight, and an asset refuses it.
+    let off = ImportOptions { max_hole_edges: 0, ..ImportOptions::default() };
+    let (_, unrepaired) = import_mesh(&bowl, &off).unwrap();
+    assert!(!unrepaired.watertight, "{unrepaired:?}");
+    // A cup whose two sheets share an edge: split, no hole, the volume of its triangles.
+    let (cup, report) = import_mesh(ycb("065-i_cups"), &ImportOptions::default()).unwrap();
+    assert!(report.watertight && report.split_edges == 1 && report.filled_holes == 0, "{report:?}");
+    assert!(cup.signed_volume() > 4e-5, "{}", cup.signed_volume());
+}
