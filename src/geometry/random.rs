@@ -40,6 +40,13 @@ pub enum Stream {
     /// Encoder pretraining's batch at step `s` (stream 1 000 000 + s): a resumed run draws the
     /// same batches as an uninterrupted one.
     PretrainStep(u64),
+    /// The real-system protocol's trial `k`: where and how its object is dropped on the table
+    /// (stream 2 000 000 + k), the same for every method and both sensing conditions.
+    TableDrop(u64),
+    /// ... its cameras' noise and calibration error (stream 3 000 000 + k).
+    Sensing(u64),
+    /// ... its segmentation's RANSAC (stream 4 000 000 + k).
+    Segmentation(u64),
 }
 
 /// The generator of `stream` under `seed` (see [`Stream`] for each derivation).
@@ -62,6 +69,9 @@ pub fn stream_rng(seed: u64, stream: Stream) -> ChaCha8Rng {
         Stream::OccupancyQueries => ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9),
         Stream::GoalSeeds(k) => ChaCha8Rng::seed_from_u64(seed ^ k),
         Stream::PretrainStep(s) => with_stream(1_000_000 + s),
+        Stream::TableDrop(k) => with_stream(2_000_000 + k),
+        Stream::Sensing(k) => with_stream(3_000_000 + k),
+        Stream::Segmentation(k) => with_stream(4_000_000 + k),
     }
 }
 

@@ -82,20 +82,53 @@ impl SdfGrid {
             hi = hi.sup(p);
         }
         let lattice = Lattice::covering(&lo, &hi, cell_m, padding_m, "distance grid")?;
-        let pts: Vec<[f32; 3]> = points.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+        // The nearest point of each node by kiddo's k-d tree ([`Self::from_points_exhaustive`]
+        // is the reference it is tested against).
+        let coords: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let tree: kiddo::immutable::float::kdtree::ImmutableKdTree<f64, u64, 3, 32> =
+            kiddo::immutable::float::kdtree::ImmutableKdTree::new_from_slice(&coords);
         let values: Vec<f32> = (0..lattice.len())
             .into_par_iter()
             .map(|i| {
                 let q = lattice.node_at(i);
-                let q = [q.x as f32, q.y as f32, q.z as f32];
-                let d2 = pts
-                    .iter()
-                    .map(|p| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
-                    .fold(f32::INFINITY, f32::min);
-                d2.sqrt() - radius_m as f32
+                let near = tree.nearest_one::<kiddo::float::distance::SquaredEuclidean>(&[q.x, q.y, q.z]);
+                (near.distance.sqrt() - radius_m) as f32
             })
             .collect();
         Ok(SdfGrid { lattice, values })
+    }
+
+    /// [`Self::from_points`] by an exhaustive search over the points for every node: the
+    /// reference of the k-d tree's path (O(nodes x points)).
+    pub fn from_points_exhaustive(
+        points: &[Point3<f64>],
+        cell_m: f64,
+        padding_m: f64,
+        radius_m: f64,
+    ) -> Result<Self> {
+        let mut grid = Self::from_points(points, cell_m, padding_m, radius_m)?;
+        let lattice = grid.lattice;
+        grid.values = (0..lattice.len())
+            .into_par_iter()
+            .map(|i| {
+                let q = lattice.node_at(i);
+                let d2 = points.iter().map(|p| (p - q).norm_squared()).fold(f64::INFINITY, f64::min);
+                (d2.sqrt() - radius_m) as f32
+            })
+            .collect();
+        Ok(grid)
+    }
+
+    /// Lowers every node's value to `f(node)` where that is smaller: the union of the grid's
+    /// obstacle with another given by its signed distance (a table's half-space below its plane).
+    pub fn union_with(&mut self, f: impl Fn(&Point3<f64>) -> f64 + Sync) {
+        let lattice = self.lattice;
+        self.values.par_iter_mut().enumerate().for_each(|(i, v)| {
+            let d = f(&lattice.node_at(i)) as f32;
+            if d < *v {
+                *v = d;
+            }
+        });
     }
 
     fn at(&self, x: usize, y: usize, z: usize) -> f64 {

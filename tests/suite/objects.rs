@@ -267,4 +267,18 @@ fn point_cloud_distance_grid_approximates_the_clearance() {
     }
     assert!(grid.distance(&points[7]) < 0.0, "on the cloud the clearance is negative");
     assert!(SdfGrid::from_points(&[], cell, 0.05, radius).is_err());
+    // The k-d tree's grid is the exhaustive search's, node for node (to f32).
+    let exhaustive = SdfGrid::from_points_exhaustive(&points, cell, 0.05, radius).unwrap();
+    assert_eq!(grid.lattice, exhaustive.lattice);
+    let worst = grid.values.iter().zip(&exhaustive.values).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-6, "the k-d tree's grid is {worst} m off the exhaustive one");
+    // A table's half-space joins the grid: below the plane z = -0.03 every node is inside it.
+    let mut with_table = grid.clone();
+    with_table.union_with(|p| p.z + 0.03);
+    let below = Point3::new(0.06, 0.06, -0.05);
+    assert!((with_table.distance(&below) - (-0.02)).abs() < 1e-4, "{}", with_table.distance(&below));
+    assert_eq!(
+        with_table.distance(&Point3::new(0.08, 0.0, 0.0)),
+        grid.distance(&Point3::new(0.08, 0.0, 0.0))
+    );
 }
