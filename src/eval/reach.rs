@@ -348,6 +348,26 @@ pub struct ReachTrial {
 }
 
 impl ReachTrial {
+    /// A trial whose method found no goal to plan to.
+    pub fn no_goal(object: String, method: Method, k: usize, plan_s: f64) -> Self {
+        ReachTrial {
+            object,
+            method,
+            orientation: k,
+            success: false,
+            held: false,
+            hand_overlaps: false,
+            final_pose_holds: false,
+            plan_penetrates: false,
+            final_goal_cost: f64::NAN,
+            iterations: 0,
+            plan_s,
+            ik_failed: false,
+            no_goal: true,
+            execution: None,
+        }
+    }
+
     /// The honest outcome: the paper's success, and the hand did not end inside the object.
     pub fn clean_success(&self) -> bool {
         self.success && !self.hand_overlaps
@@ -437,6 +457,25 @@ impl<'a> ReachWorld<'a> {
         pose: &Pose,
         observed: Option<&[Point3<f64>]>,
     ) -> Result<Plan> {
+        let cloud = match (view, observed) {
+            (FieldView::KnownPose { .. }, _) => Vec::new(),
+            (FieldView::Cloud(_), Some(points)) => self.sampled(points, k as u64)?,
+            (FieldView::Cloud(_), None) => self.cloud(pose, k as u64)?,
+        };
+        self.plan_field_in(view, method, &self.scene(pose), pose, &cloud)
+    }
+
+    /// Plans with an NGDF method in `scene` (its obstacle: the object's grid, or what the cameras
+    /// saw): a constant-latent model is given the object's `pose` (privileged), an encoder the
+    /// `cloud` (world frame, already sampled to the encoder's points).
+    pub fn plan_field_in(
+        &self,
+        view: &FieldView,
+        method: Method,
+        scene: &PlanningScene,
+        pose: &Pose,
+        cloud: &[Point3<f64>],
+    ) -> Result<Plan> {
         if method.uses_goal_set() {
             return Err(Error::invalid(
                 "method",
@@ -451,16 +490,15 @@ impl<'a> ReachWorld<'a> {
                 let seen = FieldInFrame { field: &field, frame: pose * view_pose.inverse() };
                 let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
                 let centre = pose * view_pose.inverse() * Point3::from(mean);
-                plan_with_field(&self.scene(&pose), &seen, &PLANNING_START_Q, &centre, &cfg)?
+                plan_with_field(scene, &seen, &PLANNING_START_Q, &centre, &cfg)?
             }
             FieldView::Cloud(model) => {
-                let cloud = match observed {
-                    Some(points) => self.sampled(points, k as u64)?,
-                    None => self.cloud(&pose, k as u64)?,
-                };
-                let field = model.for_cloud(&cloud)?;
+                if cloud.is_empty() {
+                    return Err(Error::invalid("cloud for the field", "is empty"));
+                }
+                let field = model.for_cloud(cloud)?;
                 let mean = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
-                plan_with_field(&self.scene(&pose), &field, &PLANNING_START_Q, &Point3::from(mean), &cfg)?
+                plan_with_field(scene, &field, &PLANNING_START_Q, &Point3::from(mean), &cfg)?
             }
         })
     }
@@ -476,6 +514,29 @@ impl<'a> ReachWorld<'a> {
         grasps: &[Pose],
         k: usize,
     ) -> Result<(Option<Plan>, Pose, f64)> {
+        let began = std::time::Instant::now();
+        let pose = self.object_pose(k)?;
+        let cloud = if matches!(method, Method::O1 | Method::Omg) {
+            Vec::new()
+        } else {
+            self.cloud(&pose, k as u64)?
+        };
+        let (plan, _) = self.plan_goal_set_in(method, grasps, k, &self.scene(&pose), &pose, &cloud)?;
+        Ok((plan, pose, began.elapsed().as_secs_f64()))
+    }
+
+    /// [`Self::plan_goal_set`] in `scene` with the object at `pose` (O1 and OMG place the known
+    /// grasps by it: privileged) and the detector on `cloud` (world frame, sampled). Returns the
+    /// plan and the time (s) from the goal set to the plan.
+    pub fn plan_goal_set_in(
+        &self,
+        method: Method,
+        grasps: &[Pose],
+        k: usize,
+        scene: &PlanningScene,
+        pose: &Pose,
+        cloud: &[Point3<f64>],
+    ) -> Result<(Option<Plan>, f64)> {
         if !method.uses_goal_set() {
             return Err(Error::invalid(
                 "method",
@@ -483,7 +544,6 @@ impl<'a> ReachWorld<'a> {
             ));
         }
         let began = std::time::Instant::now();
-        let pose = self.object_pose(k)?;
         let known = matches!(method, Method::O1 | Method::Omg);
         let (world, scores): (Vec<Pose>, Vec<f64>) = if known {
             let mut rng = crate::geometry::random::stream_rng(
@@ -497,14 +557,12 @@ impl<'a> ReachWorld<'a> {
             };
             (chosen.iter().map(|g| pose * g).collect(), vec![0.0; chosen.len()])
         } else {
-            let cloud = self.cloud(&pose, k as u64)?;
-            let detections = crate::grasps::detect::detect_grasps(&cloud, &self.options.detector)?;
+            let detections = crate::grasps::detect::detect_grasps(cloud, &self.options.detector)?;
             detections.iter().map(|d| (d.pose, d.score)).unzip()
         };
         let cfg = &self.options.planner;
         let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
-        let scene = self.scene(&pose);
-        let goals = goal_set(&scene, &soft, &world, &PLANNING_START_Q, cfg, &self.options.goal_set, known)?;
+        let goals = goal_set(scene, &soft, &world, &PLANNING_START_Q, cfg, &self.options.goal_set, known)?;
         let first = match method {
             // The intended rule (the release read its scores under a misspelt name and took the
             // first feasible grasp).
@@ -514,7 +572,7 @@ impl<'a> ReachWorld<'a> {
             _ => nearest_goal(&goals, &PLANNING_START_Q, self.options.goal_set.joint_distance_weight),
         };
         let Some(first) = first else {
-            return Ok((None, pose, began.elapsed().as_secs_f64()));
+            return Ok((None, began.elapsed().as_secs_f64()));
         };
         let rule = match method {
             Method::B3 => GoalRule::Nearest,
@@ -522,8 +580,8 @@ impl<'a> ReachWorld<'a> {
             _ => GoalRule::Fixed,
         };
         let plan =
-            plan_with_goal(&scene, &goals, first, rule, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
-        Ok((Some(plan), pose, began.elapsed().as_secs_f64()))
+            plan_with_goal(scene, &goals, first, rule, &PLANNING_START_Q, cfg, &self.options.goal_set)?;
+        Ok((Some(plan), began.elapsed().as_secs_f64()))
     }
 
     /// Executes `plan` with the object at `pose` and measures the trial.
@@ -535,30 +593,32 @@ impl<'a> ReachWorld<'a> {
         pose: &Pose,
         plan_s: f64,
     ) -> Result<ReachTrial> {
+        let Some(plan) = plan else {
+            return Ok(ReachTrial::no_goal(self.asset.manifest.name.clone(), method, k, plan_s));
+        };
+        let exec = ExecutionScene::new(self.asset, pose, &self.options.execution)?;
+        self.measure_in(&exec, method, k, Some(plan), pose, plan_s)
+    }
+
+    /// [`Self::measure`] with the plan executed in `exec` (the floating object's scene, or the
+    /// table's).
+    pub fn measure_in(
+        &self,
+        exec: &ExecutionScene,
+        method: Method,
+        k: usize,
+        plan: Option<&Plan>,
+        pose: &Pose,
+        plan_s: f64,
+    ) -> Result<ReachTrial> {
         let object = self.asset.manifest.name.clone();
         let Some(plan) = plan else {
-            return Ok(ReachTrial {
-                object,
-                method,
-                orientation: k,
-                success: false,
-                held: false,
-                hand_overlaps: false,
-                final_pose_holds: false,
-                plan_penetrates: false,
-                final_goal_cost: f64::NAN,
-                iterations: 0,
-                plan_s,
-                ik_failed: false,
-                no_goal: true,
-                execution: None,
-            });
+            return Ok(ReachTrial::no_goal(object, method, k, plan_s));
         };
         let hand = crate::geometry::pose::from_raw(&plan.final_hand_pose)?;
         let local = pose.inverse() * hand;
         let hand_overlaps = self.collider.open_hand_collides(&local);
         let final_pose_holds = self.shake.run(&mut self.shake.make_data(), &local)?.success && !hand_overlaps;
-        let exec = ExecutionScene::new(self.asset, pose, &self.options.execution)?;
         let run = exec.execute(&PLANNING_START_Q, &plan.trajectory.waypoints, &self.options.execution)?;
         Ok(ReachTrial {
             object,
@@ -576,6 +636,56 @@ impl<'a> ReachWorld<'a> {
             no_goal: false,
             execution: Some(run),
         })
+    }
+
+    /// The field's grasp (`first`'s last hand pose) reached along its approach in `scene`, moved
+    /// clear of `seen` first when given ([`Method::NgdfApproach`], [`Method::NgdfCleared`]):
+    /// the plan, and the planning time of both plans and the clearing (s).
+    pub fn reach_field_grasp(
+        &self,
+        scene: &PlanningScene,
+        first: &Plan,
+        seen: Option<&[Point3<f64>]>,
+    ) -> Result<(Plan, f64)> {
+        let cfg = &self.options.planner;
+        let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
+        let mut grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
+        let (mut clear_s, mut goal_cfg) = (0.0, *cfg);
+        if let Some(seen) = seen {
+            // The rendering is outside the timed planning, as the encoder's cloud is.
+            let began = std::time::Instant::now();
+            if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
+                grasp = c.pose;
+            }
+            clear_s = began.elapsed().as_secs_f64();
+            // The cleared hand has been checked against the cloud by its own boxes, so its
+            // goal asks only that no sphere be inside the object, not the goal sets' 1 cm,
+            // which refuses a palm a few millimetres from a wide object.
+            goal_cfg.obstacle.clearance_m = 0.0;
+        }
+        let goal = crate::plan::goalset::goal_of(
+            scene,
+            &soft,
+            &grasp,
+            first.trajectory.last(),
+            &goal_cfg,
+            &self.options.goal_set,
+        );
+        let plan = match goal {
+            Some(g) => plan_with_goal(
+                scene,
+                &[g],
+                0,
+                GoalRule::Fixed,
+                &PLANNING_START_Q,
+                cfg,
+                &self.options.goal_set,
+            )?,
+            // No collision-free approach to the field's grasp: the field's own plan runs.
+            None => first.clone(),
+        };
+        let t = first.time_s + clear_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
+        Ok((plan, t))
     }
 
     /// Plans, executes and measures trial `k` of `method` (`view` for the NGDF methods, `grasps`
@@ -599,45 +709,7 @@ impl<'a> ReachWorld<'a> {
                 // What the cameras saw, rendered once: the encoder's cloud and the clearing's.
                 let seen = if method == Method::NgdfCleared { Some(self.observed(&pose)?) } else { None };
                 let first = self.plan_ngdf_at(view, Method::Ngdf, k, &pose, seen.as_deref())?;
-                let cfg = &self.options.planner;
-                let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
-                let scene = self.scene(&pose);
-                let mut grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
-                let (mut clear_s, mut goal_cfg) = (0.0, *cfg);
-                if let Some(seen) = &seen {
-                    // The rendering is outside the timed planning, as the encoder's cloud is.
-                    let began = std::time::Instant::now();
-                    if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
-                        grasp = c.pose;
-                    }
-                    clear_s = began.elapsed().as_secs_f64();
-                    // The cleared hand has been checked against the cloud by its own boxes, so its
-                    // goal asks only that no sphere be inside the object, not the goal sets' 1 cm,
-                    // which refuses a palm a few millimetres from a wide object.
-                    goal_cfg.obstacle.clearance_m = 0.0;
-                }
-                let goal = crate::plan::goalset::goal_of(
-                    &scene,
-                    &soft,
-                    &grasp,
-                    first.trajectory.last(),
-                    &goal_cfg,
-                    &self.options.goal_set,
-                );
-                let plan = match goal {
-                    Some(g) => plan_with_goal(
-                        &scene,
-                        &[g],
-                        0,
-                        GoalRule::Fixed,
-                        &PLANNING_START_Q,
-                        cfg,
-                        &self.options.goal_set,
-                    )?,
-                    // No collision-free approach to the field's grasp: the field's own plan runs.
-                    None => first.clone(),
-                };
-                let t = first.time_s + clear_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
+                let (plan, t) = self.reach_field_grasp(&self.scene(&pose), &first, seen.as_deref())?;
                 Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }
             _ => {

@@ -150,12 +150,40 @@ impl ExecutionScene {
     /// The arm (mjcf/panda.xml) with `asset` floating at `object_pose`, gravity off, the hand's
     /// contact model that of the labelling trial, stepped at `opts.timestep_s`.
     pub fn new(asset: &ObjectAsset, object_pose: &Pose, opts: &ExecutionOptions) -> Result<Self> {
+        Self::build(asset, object_pose, None, opts)
+    }
+
+    /// The real-system protocol's scene: the arm, `table`, and `asset` resting on it at
+    /// `object_pose` (a settled pose), gravity on (the arm's bodies are gravity-compensated, as
+    /// the Panda's controller does).
+    pub fn on_table(
+        asset: &ObjectAsset,
+        object_pose: &Pose,
+        table: &crate::sim::table::TableSpec,
+        opts: &ExecutionOptions,
+    ) -> Result<Self> {
+        table.check()?;
+        Self::build(asset, object_pose, Some(table), opts)
+    }
+
+    fn build(
+        asset: &ObjectAsset,
+        object_pose: &Pose,
+        table: Option<&crate::sim::table::TableSpec>,
+        opts: &ExecutionOptions,
+    ) -> Result<Self> {
         opts.check()?;
         let (asset_xml, body_xml) = asset.to_mjcf(object_pose)?;
-        let xml = add_sections(&crate::sim::mjcf::panda_scene_xml_with(&body_xml)?, &asset_xml)?;
+        let world = match table {
+            Some(t) => format!("{}\n{body_xml}", t.mjcf_geom()),
+            None => body_xml,
+        };
+        let xml = add_sections(&crate::sim::mjcf::panda_scene_xml_with(&world)?, &asset_xml)?;
         let name = &asset.manifest.name;
         let mut scene = Scene::from_xml_str(&xml, &format!("planning scene of object {name}"))?;
-        scene.set_gravity([0.0; 3])?;
+        if table.is_none() {
+            scene.set_gravity([0.0; 3])?;
+        }
         // The hand's contact model of the trial that labelled the grasps.
         crate::grasps::ShakeParams::default().apply_hand_physics(&mut scene)?;
         scene.set_timestep(opts.timestep_s)?;

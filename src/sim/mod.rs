@@ -1,6 +1,7 @@
 //! MuJoCo: the library at run time, scenes loaded from MJCF ([`scene`]), the toolkit's models as
 //! scenes and their MJCF edited ([`mjcf`]), the Panda inside a scene ([`arm`]), executing a
-//! planned trajectory ([`execute`]), the URDF written from the MJCF ([`urdf_export`]), and the
+//! planned trajectory ([`execute`]), the real-system protocol's table and its settled objects
+//! ([`table`]), the URDF written from the MJCF ([`urdf_export`]), and the
 //! built-in self-test.
 //!
 //! Every entry point that touches MuJoCo goes through [`runtime::ensure`] first, which checks
@@ -13,6 +14,7 @@ pub mod mjcf;
 pub mod runtime;
 pub mod scene;
 pub mod selftest;
+pub mod table;
 pub mod urdf_export;
 
 pub use scene::Scene;
