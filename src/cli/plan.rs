@@ -43,6 +43,113 @@ pub struct Args {
     /// Also write a Rerun recording of the trial.
     #[arg(long)]
     rrd: Option<PathBuf>,
+    /// The scene: `float` (Table II's: the object floating at a seeded orientation, gravity
+    /// off, its pose known to the planner's obstacle) or `table` (the real-system protocol: the
+    /// object settled on a table, seen by four time-of-flight cameras, segmented; the planner
+    /// sees the segmented cloud only; `--orientation` is then the trial).
+    #[arg(long, value_enum, default_value_t = SceneKind::Float)]
+    scene: SceneKind,
+    /// With `--scene table`: the cameras' noise.
+    #[arg(long, value_enum, default_value_t = NoiseKind::Kinect)]
+    noise: NoiseKind,
+    /// With `--scene table`: the seed of the drop, the noise and the segmentation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Where `ngdf plan` puts the object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneKind {
+    /// Floating, gravity off (Table II).
+    Float,
+    /// On a table, seen by noisy cameras (the real-system protocol).
+    Table,
+}
+
+/// The cameras of `--scene table`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum NoiseKind {
+    /// The time-of-flight model of an Azure Kinect (`perception::noise`).
+    Kinect,
+    /// Perfect cameras.
+    None,
+}
+
+/// `ngdf plan --scene table`: one trial of the real-system protocol.
+fn run_table(
+    args: &Args,
+    asset: &ObjectAsset,
+    options: ReachOptions,
+    view: Option<&FieldView>,
+    grasps: &[ngdf::geometry::Pose],
+) -> anyhow::Result<()> {
+    use ngdf::eval::realworld::{RealWorldOptions, Sensing, TableWorld};
+    let world = TableWorld::new(asset, RealWorldOptions { reach: options, ..RealWorldOptions::default() })?;
+    let sensing = match args.noise {
+        NoiseKind::Kinect => Sensing::Noisy,
+        NoiseKind::None => Sensing::Clean,
+    };
+    let k = args.orientation;
+    let group = world.trial_group("object", &[(args.method, view)], grasps, sensing, args.seed, k)?;
+    let (trial, plan) = &group.trials[0];
+    println!(
+        "{} on {} on the table, trial {k} (seed {}, {} cameras): {} (paper's rule: {}); stable pose {:?}, segmented {} points (precision {:.3}, recall {:.3}), plan {:.3} s{}",
+        args.method.label(),
+        trial.object,
+        args.seed,
+        sensing.label(),
+        if trial.clean_success { "held" } else { "failed" },
+        trial.success,
+        trial.stable_pose,
+        trial.object_points,
+        trial.precision,
+        trial.recall,
+        trial.plan_s,
+        if trial.failure_stage.is_empty() {
+            String::new()
+        } else {
+            format!("; failed at {} {}", trial.failure_stage, trial.failure_reason)
+        }
+    );
+    if let Some(path) = &args.out {
+        ngdf::io::write_json(
+            path,
+            &serde_json::json!({ "trial": trial, "plan": plan, "options": world.options() }),
+        )?;
+        println!("wrote {}", path.display());
+    }
+    if let (Some(path), Some(plan), Some(stable), Some(sensed)) =
+        (&args.rrd, plan, &group.stable, &group.sensed)
+    {
+        let rec = ngdf::log::Recording::create(
+            path,
+            "ngdf-plan",
+            &format!("{} on the table by {:?}, trial {k}", asset.manifest.name, args.method),
+            &[("object", asset.manifest.name.clone()), ("command", "plan --scene table".into())],
+        )?;
+        let rig = ngdf::perception::planning_rig(&nalgebra::Point3::from(world.options().rig_target_m))?;
+        let goal = plan.final_goal.map(|_| world.reach.chain.tip_pose(plan.trajectory.last())).transpose()?;
+        let robot = ngdf::log::robot::RobotDrawing::panda()?;
+        let scene = ngdf::log::realworld::TableTrialScene {
+            plan: ngdf::log::plan::PlanScene {
+                robot: &robot,
+                object: &asset.mesh,
+                object_pose: stable.pose,
+                cloud: &sensed.cloud,
+                plan,
+                goal_grasp: goal,
+                trial: trial.reach.as_ref(),
+            },
+            table: &world.options().table,
+            rig: &rig,
+            sensed,
+        };
+        let root = ngdf::log::paths::WORLD;
+        ngdf::log::realworld::log_table_trial(rec.stream(), root, &scene)?;
+        let blueprint = ngdf::log::realworld::blueprint(root, rig.len());
+        println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
+    }
+    Ok(())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -55,16 +162,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => ReachOptions::default(),
     };
     let asset = ObjectAsset::load(&args.object)?;
-    let world = ReachWorld::new(&asset, options)?;
     let (model, set, grasps);
     let view = if args.method.uses_goal_set() {
-        let dir =
-            args.grasps.as_ref().context("the goal-set methods need --grasps (the object's grasp table)")?;
-        let table = GraspTable::load(dir)?;
-        if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
-            anyhow::bail!("grasp table {} is not of object {}", dir.display(), args.object.display());
-        }
-        grasps = table.positives(Positives::All);
+        // O1 and OMG plan to the object's known grasps; B1-B4 to the detector's, on the cloud.
+        grasps = if matches!(args.method, Method::O1 | Method::Omg) {
+            let dir = args.grasps.as_ref().context("O1 and OMG need --grasps (the object's grasp table)")?;
+            let table = GraspTable::load(dir)?;
+            if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
+                anyhow::bail!("grasp table {} is not of object {}", dir.display(), args.object.display());
+            }
+            table.positives(Positives::All)
+        } else {
+            Vec::new()
+        };
         None
     } else {
         grasps = Vec::new();
@@ -89,6 +199,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Some(FieldView::of(&model, set.as_ref())?)
     };
+    if args.scene == SceneKind::Table {
+        return run_table(&args, &asset, options, view.as_ref(), &grasps);
+    }
+    let world = ReachWorld::new(&asset, options)?;
     let (trial, plan) = world.trial(args.method, args.orientation, view.as_ref(), &grasps)?;
     println!(
         "{} on {}, orientation {}: {} (clean: {}, held: {}); {} iterations in {:.3} s, final goal cost {:.4}",

@@ -1,8 +1,10 @@
 //! Evaluation: rates with their intervals, the level-set optimiser that drives query poses
-//! onto the field's zero set (Table I), and reach-and-grasp trials (Table II).
+//! onto the field's zero set (Table I), reach-and-grasp trials (Table II), and the real-system
+//! protocol's trials on a table seen by noisy cameras ([`realworld`]).
 
 pub mod levelset;
 pub mod reach;
+pub mod realworld;
 pub mod report;
 pub mod stats;
 

@@ -113,6 +113,28 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
+/// The commit of the working tree a program runs in, with `-dirty` when it has uncommitted
+/// changes to tracked files (asked of `git`; "unknown" where there is no git or no repository),
+/// for the record of what made a results file.
+pub fn git_commit() -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(head) => {
+            let dirty =
+                git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty { format!("{head}-dirty") } else { head }
+        }
+        None => "unknown".into(),
+    }
+}
+
 /// Memory the system can give a new job (Linux: `MemAvailable` of /proc/meminfo), in bytes;
 /// `None` where it cannot be read.
 pub fn available_memory() -> Option<f64> {

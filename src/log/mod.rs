@@ -16,6 +16,7 @@ pub mod object;
 pub mod occupancy;
 pub mod palette;
 pub mod plan;
+pub mod realworld;
 pub mod robot;
 pub mod training;
 

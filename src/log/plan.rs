@@ -127,8 +127,13 @@ pub fn log_plan(rec: &rerun::RecordingStream, root: &str, scene: &PlanScene<'_>)
 /// The plan layout of the trials logged under `roots`: for each, its scene beside its joint
 /// angles, costs and summary (a tab per trial when there are several), on `waypoint`.
 pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
+    super::blueprint(layout(roots), Some("waypoint"))
+}
+
+/// [`blueprint`]'s layout, for recordings that put more beside it.
+pub fn layout(roots: &[String]) -> rerun::blueprint::ContainerLike {
     use rerun::blueprint::{Horizontal, Tabs, TimeSeriesView, Vertical};
-    let root = super::per_run(roots, "reach and grasp", |root, name| {
+    super::per_run(roots, "reach and grasp", |root, name| {
         let plots = paths::plots_of(root);
         // A plot follows the time panel's timeline: the costs, on `iteration`, sit in a tab
         // behind the joint angles (on `waypoint`, which the recording opens on); the summary
@@ -149,6 +154,5 @@ pub fn blueprint(roots: &[String]) -> rerun::blueprint::Blueprint {
             .with_column_shares([3.0, 2.0])
             .with_name(name)
             .into()
-    });
-    super::blueprint(root, Some("waypoint"))
+    })
 }

@@ -150,3 +150,65 @@ fn the_encoder_experiments_config_is_the_recipe_the_library_defaults_to() {
         toml::from_str::<PretrainConfig>(&text.replace("eval_every", "eval_evry")).unwrap_err().to_string();
     assert!(e.contains("eval_evry"), "{e}");
 }
+
+#[test]
+fn the_realworld_program_resumes_a_killed_run_without_losing_or_repeating_a_trial() {
+    let dir = std::env::temp_dir().join(format!("ngdf-realworld-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let t1 = dir.join("t1.toml");
+    std::fs::write(
+        &t1,
+        format!(
+            "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"bottle\"]\nobject_seeds = [0]\ncandidates = 40\n\
+             queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
+             eval_queries = 2\nlevelset_steps = 20\n",
+            out = dir.join("t1out").display(),
+            cache = dir.join("cache").display()
+        ),
+    )
+    .unwrap();
+    // The detector's baseline alone (no field to train), one procedural bottle, two trials under
+    // each sensing condition.
+    let config = dir.join("rw.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "table1 = \"{}\"\nencoder = \"experiments/results/encoder_fused\"\nout = \"{}\"\nresults = \"{}\"\nsplit = \"development\"\n\
+             trials = 2\nseed = 3\nsensing = [\"noisy\", \"clean\"]\nbaselines = [\"b1\"]\nfield_methods = []\nfields = []\n\
+             [[objects]]\nfamily = \"bottle\"\nseed = 0\n",
+            t1.display(),
+            dir.join("out").display(),
+            dir.join("results").display()
+        ),
+    )
+    .unwrap();
+    let run = || Command::new(env!("CARGO_BIN_EXE_realworld")).arg(&config).output().unwrap();
+    let first = run();
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4, "{csv}");
+    let md = std::fs::read_to_string(dir.join("results.md")).unwrap();
+    assert!(
+        md.contains("Split: **development**") && md.contains("at commit") && md.contains("noise-free"),
+        "{md}"
+    );
+    // A kill in the middle of writing the last trial: its line is cut short. The rerun runs that
+    // trial again and nothing else, and the table is the same.
+    let journal = dir.join("out/trials.jsonl");
+    let text = std::fs::read_to_string(&journal).unwrap();
+    let keep = text.trim_end().rfind('\n').unwrap() + 1;
+    std::fs::write(&journal, format!("{}{}", &text[..keep], &text[keep..keep + 20])).unwrap();
+    let second = run();
+    assert!(second.status.success(), "{}", String::from_utf8_lossy(&second.stderr));
+    let again = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    assert_eq!(again.lines().count(), 1 + 4, "{again}");
+    let rows = |s: &str| {
+        let mut v: Vec<String> =
+            s.lines().map(|l| l.split(',').take(11).collect::<Vec<_>>().join(",")).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(rows(&again), rows(&csv), "the resumed trial must come out as it did");
+    let _ = std::fs::remove_dir_all(&dir);
+}

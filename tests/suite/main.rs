@@ -16,6 +16,7 @@ mod objects_io;
 mod perception;
 mod plan;
 mod probe;
+mod realworld;
 mod recordings;
 mod robot;
 mod sim;

@@ -1,0 +1,540 @@
+//! The paper's real-system protocol in simulation (its "Real Robot Reaching and Grasping
+//! Evaluation"): objects never trained on, real meshes among them, each settled in a random
+//! stable pose on a table, seen by four time-of-flight cameras, segmented out of the scene cloud,
+//! and grasped by plans made from that cloud alone; the same trials through noise-free cameras
+//! beside them, so that the cost of sensing is a column.
+//!
+//! `cargo run --release --bin realworld -- experiments/realworld.toml`. The fields are
+//! shape-conditioned (the pretrained encoder's latent of the segmented cloud), trained on
+//! procedural objects only, with Table I's candidates, training sets and budget per sample, and
+//! cached with the intra-category program's fields under Table I's cache. A killed run resumes:
+//! every finished trial is a line of `out/trials.jsonl`, read back at the start. Results:
+//! the config's `results` stem (`.md` and `.csv`), `out/realworld.rrd` (the first trial).
+
+ngdf::use_mimalloc!();
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use ngdf::dataset::TrainingSet;
+use ngdf::eval::Rate;
+use ngdf::eval::reach::{FieldView, Method};
+use ngdf::eval::realworld::{RealWorldOptions, RealWorldTrial, Sensing, TableWorld};
+use ngdf::grasps::Positives;
+use ngdf::model::field::FieldModel;
+use ngdf::model::ngdf::PoseInput;
+use ngdf::model::run::TrainingRun;
+use ngdf::objects::Family;
+use ngdf::objects::asset::ObjectAsset;
+use ngdf::pipeline;
+use serde::{Deserialize, Serialize};
+
+/// The experiment's parameters.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Config {
+    /// Table I's config: candidates, training sets, network, budget per sample, cache.
+    table1: PathBuf,
+    /// The pretrained encoder's folder.
+    encoder: PathBuf,
+    /// Working folder (the trial journal, the recording).
+    out: PathBuf,
+    /// Results: `{results}.md` and `{results}.csv`.
+    results: PathBuf,
+    /// Which split of objects this is (`development` or `test`), recorded in the results.
+    split: String,
+    /// Trials per object, method and sensing condition.
+    trials: usize,
+    /// Seed of the drops, the noise and the segmentation.
+    seed: u64,
+    /// The sensing conditions.
+    sensing: Vec<Sensing>,
+    /// Methods on no field (O1, OMG: the mesh's labels, an oracle; B1-B4: the detector on the
+    /// cloud).
+    baselines: Vec<Method>,
+    /// Methods on each field.
+    field_methods: Vec<Method>,
+    /// The fields: each trained per category on procedural objects.
+    fields: Vec<FieldSpec>,
+    /// The objects of the protocol.
+    objects: Vec<ObjectSpec>,
+    /// The protocol's settings.
+    #[serde(default)]
+    protocol: RealWorldOptions,
+}
+
+/// A shape-conditioned field per category, trained on these procedural seeds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FieldSpec {
+    /// Its name in the table.
+    name: String,
+    /// Training objects of each category (procedural seeds).
+    train_objects: Vec<u64>,
+    /// Epochs and samples per epoch.
+    epochs: usize,
+    epoch_samples: usize,
+    /// Peak learning rate and warm-up steps.
+    lr: f64,
+    warmup_steps: u64,
+    /// Positives learned.
+    positives: Positives,
+    /// Fused four-camera views of each training set (after Table I's single views).
+    #[serde(default)]
+    fused_views: usize,
+    /// How the field sees a pose; absent: Table I's.
+    #[serde(default)]
+    pose_input: Option<PoseInput>,
+}
+
+/// An object: a procedural family member or a mesh file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectSpec {
+    /// A mesh file (OBJ or STL) ...
+    #[serde(default)]
+    mesh: Option<PathBuf>,
+    /// ... in metres times this.
+    #[serde(default = "one")]
+    scale: f64,
+    /// Its density (kg/m^3; absent: the protocol's 0.5 kg).
+    #[serde(default)]
+    density_kg_m3: Option<f64>,
+    /// Or a procedural family ...
+    #[serde(default)]
+    family: Option<Family>,
+    /// ... and seed.
+    #[serde(default)]
+    seed: Option<u64>,
+    /// The category whose field grasps it (a procedural object's is its family).
+    #[serde(default)]
+    category: Option<Family>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl ObjectSpec {
+    fn category(&self) -> anyhow::Result<Family> {
+        self.category.or(self.family).context("an object names neither a category nor a family")
+    }
+
+    fn asset(&self, cache: &Path) -> anyhow::Result<ObjectAsset> {
+        match (&self.mesh, self.family, self.seed) {
+            (Some(mesh), None, None) => {
+                let name: String = mesh
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .context("a mesh path has no file name")?
+                    .chars()
+                    .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
+                    .collect();
+                let options =
+                    ngdf::objects::import::ImportOptions { scale: self.scale, ..Default::default() };
+                let physics = match self.density_kg_m3 {
+                    Some(d) => {
+                        let (m, _) = ngdf::objects::import::import_mesh(mesh, &options)
+                            .with_context(|| format!("object {}", mesh.display()))?;
+                        ngdf::objects::mjcf::ObjectPhysics::from_density(d, m.signed_volume())?
+                    }
+                    None => Default::default(),
+                };
+                let (asset, _) =
+                    pipeline::imported_object(&cache.join("realworld"), &name, mesh, &options, &physics)
+                        .with_context(|| format!("object {}", mesh.display()))?;
+                Ok(asset)
+            }
+            (None, Some(family), Some(seed)) => Ok(pipeline::object(cache, family, seed)?.0),
+            _ => anyhow::bail!("an object is a `mesh` or a `family` with a `seed`, not both or neither"),
+        }
+    }
+}
+
+/// One row of a method on a field.
+#[derive(Clone, Copy)]
+struct Row<'a> {
+    method: Method,
+    field: Option<&'a str>,
+}
+
+impl Row<'_> {
+    fn label(&self) -> String {
+        let privileged = match self.method {
+            Method::O1 | Method::Omg => " [oracle: the mesh's relabelled grasps, placed by the true pose]",
+            _ => "",
+        };
+        match self.field {
+            Some(f) => format!("{} [{f} field]", self.method.label()),
+            None => format!("{}{privileged}", self.method.label()),
+        }
+    }
+
+    fn key(&self) -> String {
+        format!("{:?}:{}", self.method, self.field.unwrap_or(""))
+    }
+}
+
+/// A finished trial in the journal.
+#[derive(Serialize, Deserialize)]
+struct Entry {
+    row: String,
+    trial: RealWorldTrial,
+}
+
+/// The finished trials of the journal at `path`; a line cut by a kill (the last, without its
+/// newline) is not a finished trial, and is cut from the file so the next line starts clean.
+fn read_journal(path: &Path) -> anyhow::Result<Vec<Entry>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
+    let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    if complete.len() < text.len() {
+        let file = std::fs::OpenOptions::new().write(true).open(path)?;
+        file.set_len(complete.len() as u64)?;
+        file.sync_all()?;
+    }
+    complete
+        .lines()
+        .map(|l| {
+            serde_json::from_str(l)
+                .with_context(|| format!("{}: a journal line is not a trial", path.display()))
+        })
+        .collect()
+}
+
+/// A field's model per category, trained (or read from the cache).
+fn train_field(
+    t1: &pipeline::table1::Config,
+    config: &Config,
+    spec: &FieldSpec,
+    family: Family,
+) -> anyhow::Result<FieldModel> {
+    let mut sets: Vec<(PathBuf, TrainingSet)> = Vec::new();
+    for &seed in &spec.train_objects {
+        let (asset, _) = pipeline::object(&t1.cache, family, seed)?;
+        let (table, _) =
+            pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
+        let mut tspec = t1.spec(spec.positives);
+        tspec.views.fused_views = spec.fused_views;
+        let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
+        sets.push((dir, set));
+    }
+    let train = pipeline::table1::Config {
+        epochs: spec.epochs,
+        epoch_samples: spec.epoch_samples,
+        lr: spec.lr,
+        warmup_steps: spec.warmup_steps,
+        ..t1.clone()
+    }
+    .train_config(t1.train_seeds()[0]);
+    train.check()?;
+    let run = TrainingRun {
+        encoder: Some(config.encoder.clone()),
+        layers: t1.layers,
+        hidden: t1.hidden,
+        pose_input: spec.pose_input.unwrap_or(t1.pose_input),
+        config: train,
+    };
+    let refs: Vec<(&Path, &TrainingSet)> = sets.iter().map(|(d, s)| (d.as_path(), s)).collect();
+    // The intra-category program's name for a field over these objects, so the two share it.
+    let name = if spec.train_objects.len() == 1 {
+        format!("shape_{family}_{}", spec.train_objects[0])
+    } else {
+        format!("shape_{family}s")
+    };
+    let began = std::time::Instant::now();
+    // A plain line every half minute: step, loss, and the time left at this run's pace (a
+    // resumed run's first step is where it took up).
+    let total = (spec.epochs * spec.epoch_samples / t1.batch.max(1)) as u64;
+    let mut last = std::time::Instant::now();
+    let mut first: Option<u64> = None;
+    let mut on_step = |step: u64, loss: f64| {
+        let from = *first.get_or_insert(step);
+        if last.elapsed().as_secs() >= 30 {
+            last = std::time::Instant::now();
+            let s = began.elapsed().as_secs_f64();
+            let pace = s / step.saturating_sub(from).max(1) as f64;
+            let left = pace * total.saturating_sub(step) as f64;
+            eprintln!(
+                "field {} for {family}s: step {step}/{total}, loss {loss:.4}, {s:.0} s, about {left:.0} s left",
+                spec.name
+            );
+        }
+    };
+    let dir = pipeline::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
+    eprintln!("field {} for {family}s: ready in {:.0} s", spec.name, began.elapsed().as_secs_f64());
+    Ok(FieldModel::load(&dir)?)
+}
+
+/// Records the trial `group` (the last method that made a plan, its arm, the scene, the
+/// cameras' depth, the scene cloud, the table plane and the kept cluster) into `file`; false when
+/// no method made a plan (nothing recorded).
+fn record_trial(
+    file: &Path,
+    world: &TableWorld,
+    asset: &ObjectAsset,
+    group: &ngdf::eval::realworld::TrialGroup,
+    config_path: &str,
+) -> anyhow::Result<bool> {
+    let (Some(stable), Some(sensed)) = (&group.stable, &group.sensed) else { return Ok(false) };
+    let Some((trial, Some(plan))) = group.trials.iter().rev().find(|(_, p)| p.is_some()) else {
+        return Ok(false);
+    };
+    let robot = ngdf::log::robot::RobotDrawing::panda()?;
+    let rig = ngdf::perception::planning_rig(&nalgebra::Point3::from(world.options().rig_target_m))?;
+    let rec = ngdf::log::Recording::create(
+        file,
+        "ngdf-realworld",
+        "the real-system protocol: one trial",
+        &[("config", config_path.to_string()), ("command", "realworld".into())],
+    )?;
+    let root = format!("{}/{}", ngdf::log::paths::WORLD, asset.manifest.name);
+    let goal = plan.final_goal.map(|_| world.reach.chain.tip_pose(plan.trajectory.last())).transpose()?;
+    let scene = ngdf::log::realworld::TableTrialScene {
+        plan: ngdf::log::plan::PlanScene {
+            robot: &robot,
+            object: &asset.mesh,
+            object_pose: stable.pose,
+            cloud: &sensed.cloud,
+            plan,
+            goal_grasp: goal,
+            trial: trial.reach.as_ref(),
+        },
+        table: &world.options().table,
+        rig: &rig,
+        sensed,
+    };
+    ngdf::log::realworld::log_table_trial(rec.stream(), &root, &scene)?;
+    rec.finish(ngdf::log::realworld::blueprint(&root, rig.len()))?;
+    Ok(true)
+}
+
+fn rate_cell(r: &Rate) -> String {
+    format!("{:.2} [{:.2}, {:.2}] ({}/{})", r.rate, r.lo, r.hi, r.successes, r.n)
+}
+
+fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &str) -> String {
+    let mut md = String::from("# The real-system protocol in simulation\n\n");
+    md.push_str(&format!(
+        "Split: **{}**. Objects on a table in a stable pose (settled by MuJoCo), four time-of-flight cameras, the \
+         table removed by RANSAC, outliers and DBSCAN; the planner sees the segmented cloud only (the field's input \
+         and its collision grid). Clean success: lifted and held, the open hand never inside the object. Rates over \
+         {} trials an object, method and sensing; 95% Wilson intervals (pooled over objects: trials counted as \
+         independent).\n\n",
+        config.split, config.trials
+    ));
+    let mut categories: Vec<String> = done.iter().map(|e| e.trial.category.clone()).collect();
+    categories.sort();
+    categories.dedup();
+    md.push_str("| method | sensing | all | ");
+    md.push_str(&categories.join(" | "));
+    md.push_str(" |\n|---|---|---|");
+    md.push_str(&"---|".repeat(categories.len()));
+    md.push('\n');
+    let rate = |f: &dyn Fn(&Entry) -> bool| {
+        let of: Vec<&Entry> = done.iter().filter(|e| f(e)).collect();
+        Rate::new(of.iter().filter(|e| e.trial.clean_success).count(), of.len())
+    };
+    for row in rows {
+        let key = row.key();
+        for &s in &config.sensing {
+            let all = rate(&|e| e.row == key && e.trial.sensing == s);
+            md.push_str(&format!("| {} | {} | {} |", row.label(), s.label(), rate_cell(&all)));
+            for c in &categories {
+                let r = rate(&|e| e.row == key && e.trial.sensing == s && &e.trial.category == c);
+                md.push_str(&format!(" {} |", rate_cell(&r)));
+            }
+            md.push('\n');
+        }
+    }
+    md.push_str("\n## Per object (clean success), and where trials failed\n\n| object | category | method | sensing | clean | settle | segment | no goal | hand inside | not held | segmentation precision / recall |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut objects: Vec<(String, String)> =
+        done.iter().map(|e| (e.trial.object.clone(), e.trial.category.clone())).collect();
+    objects.dedup();
+    objects.sort();
+    objects.dedup();
+    for (o, c) in &objects {
+        for row in rows {
+            for &s in &config.sensing {
+                let of: Vec<&RealWorldTrial> = done
+                    .iter()
+                    .filter(|e| e.row == row.key() && &e.trial.object == o && e.trial.sensing == s)
+                    .map(|e| &e.trial)
+                    .collect();
+                if of.is_empty() {
+                    continue;
+                }
+                let stage = |st: &str| of.iter().filter(|t| t.failure_stage == st).count();
+                let (p, r) = (
+                    of.iter().map(|t| t.precision).sum::<f64>() / of.len() as f64,
+                    of.iter().map(|t| t.recall).sum::<f64>() / of.len() as f64,
+                );
+                md.push_str(&format!(
+                    "| {o} | {c} | {} | {} | {} | {} | {} | {} | {} | {} | {p:.3} / {r:.3} |\n",
+                    row.label(),
+                    s.label(),
+                    rate_cell(&Rate::new(of.iter().filter(|t| t.clean_success).count(), of.len())),
+                    stage("settle"),
+                    stage("segment"),
+                    stage("no_goal"),
+                    stage("hand_inside"),
+                    stage("not_held"),
+                ));
+            }
+        }
+    }
+    let mut plan: Vec<f64> = done.iter().map(|e| e.trial.plan_s).collect();
+    plan.sort_by(f64::total_cmp);
+    let mut sense: Vec<f64> = done.iter().map(|e| e.trial.sense_s).collect();
+    sense.sort_by(f64::total_cmp);
+    let median = |v: &[f64]| if v.is_empty() { f64::NAN } else { v[v.len() / 2] };
+    md.push_str(&format!(
+        "\nPlan time median {:.3} s; rendering, segmentation and collision grid median {:.3} s a trial.\n\n\
+         Made by `{command}` at commit {} on {}, {secs:.0} s wall (a resumed run counts its last part).\n",
+        median(&plan),
+        median(&sense),
+        ngdf::io::git_commit(),
+        ngdf::io::cpu_model()
+    ));
+    md
+}
+
+fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() != 2 || args[1] == "--help" || args[1] == "-h" {
+        println!(
+            "usage: realworld CONFIG.toml\n\nRuns the real-system protocol of the config (experiments/realworld.toml) and writes its results."
+        );
+        return Ok(());
+    }
+    let path = &args[1];
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
+    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
+    let t1_text = std::fs::read_to_string(&config.table1)
+        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
+    let t1 = pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
+    config.protocol.check().with_context(|| format!("config {path}: [protocol]"))?;
+    if !(1..=1000).contains(&config.trials) {
+        anyhow::bail!("config {path}: trials = {} is not in 1..=1000", config.trials);
+    }
+    if config.baselines.iter().any(|m| !m.uses_goal_set())
+        || config.field_methods.iter().any(|m| m.uses_goal_set())
+    {
+        anyhow::bail!("config {path}: `baselines` take goal-set methods, `field_methods` field methods");
+    }
+    let start = std::time::Instant::now();
+    std::fs::create_dir_all(&config.out)?;
+    let journal_path = config.out.join("trials.jsonl");
+    let mut done = read_journal(&journal_path)?;
+    let mut journal = std::fs::OpenOptions::new().create(true).append(true).open(&journal_path)?;
+    let mut rows: Vec<Row> = config.baselines.iter().map(|&method| Row { method, field: None }).collect();
+    for f in &config.fields {
+        rows.extend(config.field_methods.iter().map(|&method| Row { method, field: Some(f.name.as_str()) }));
+    }
+    let mut models: std::collections::HashMap<(String, Family), FieldModel> = Default::default();
+    let mut recorded = config.out.join("realworld.rrd").is_file();
+    for spec in &config.objects {
+        let category = spec.category()?;
+        let asset = spec.asset(&t1.cache)?;
+        let name = asset.manifest.name.clone();
+        let pending: Vec<(Sensing, usize)> = config
+            .sensing
+            .iter()
+            .flat_map(|&s| (0..config.trials).map(move |k| (s, k)))
+            .filter(|(s, k)| {
+                !rows.iter().all(|r| {
+                    done.iter().any(|e| {
+                        e.row == r.key()
+                            && e.trial.object == name
+                            && e.trial.sensing == *s
+                            && e.trial.trial == *k
+                    })
+                })
+            })
+            .collect();
+        if pending.is_empty() {
+            continue;
+        }
+        for f in &config.fields {
+            if let std::collections::hash_map::Entry::Vacant(slot) = models.entry((f.name.clone(), category))
+            {
+                slot.insert(train_field(&t1, &config, f, category)?);
+            }
+        }
+        let known = if config.baselines.iter().any(|m| matches!(m, Method::O1 | Method::Omg)) {
+            let (table, _) =
+                pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
+            table.positives(Positives::All)
+        } else {
+            Vec::new()
+        };
+        let views: Vec<(Row, Option<FieldView>)> = rows
+            .iter()
+            .map(|r| {
+                let view = r.field.map(|f| FieldView::Cloud(&models[&(f.to_string(), category)]));
+                (*r, view)
+            })
+            .collect();
+        let world = TableWorld::new(&asset, config.protocol)?;
+        let began = std::time::Instant::now();
+        for (s, k) in pending {
+            let methods: Vec<(Method, Option<&FieldView>)> =
+                views.iter().map(|(r, v)| (r.method, v.as_ref())).collect();
+            let group = world.trial_group(&category.to_string(), &methods, &known, s, config.seed, k)?;
+            if !recorded {
+                recorded = record_trial(&config.out.join("realworld.rrd"), &world, &asset, &group, path)?;
+            }
+            for ((row, _), (trial, _)) in views.iter().zip(group.trials) {
+                if done.iter().any(|e| {
+                    e.row == row.key() && e.trial.object == name && e.trial.sensing == s && e.trial.trial == k
+                }) {
+                    continue;
+                }
+                let entry = Entry { row: row.key(), trial };
+                journal.write_all(format!("{}\n", serde_json::to_string(&entry)?).as_bytes())?;
+                done.push(entry);
+            }
+            journal.sync_data()?;
+            eprintln!(
+                "{name} ({category}) {} trial {}/{}: {:.0} s",
+                s.label(),
+                k + 1,
+                config.trials,
+                began.elapsed().as_secs_f64()
+            );
+        }
+    }
+    let command = format!("cargo run --release --bin realworld -- {path}");
+    let md = markdown(&config, &rows, &done, start.elapsed().as_secs_f64(), &command);
+    let stem = config.results.display().to_string();
+    ngdf::io::write_atomic(format!("{stem}.md"), md.as_bytes())?;
+    let mut csv = String::from(
+        "object,category,method,field,sensing,trial,stable_pose,failed_drops,success,clean_success,failure_stage,plan_s,sense_s,precision,recall,object_points\n",
+    );
+    for e in &done {
+        let t = &e.trial;
+        let field = e.row.split_once(':').map_or("", |(_, f)| f);
+        csv.push_str(&format!(
+            "{},{},{:?},{field},{:?},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{}\n",
+            t.object,
+            t.category,
+            t.method,
+            t.sensing,
+            t.trial,
+            t.stable_pose,
+            t.failed_drops,
+            t.success,
+            t.clean_success,
+            t.failure_stage,
+            t.plan_s,
+            t.sense_s,
+            t.precision,
+            t.recall,
+            t.object_points
+        ));
+    }
+    ngdf::io::write_atomic(format!("{stem}.csv"), csv.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
