@@ -266,49 +266,6 @@ fn train_field(
     Ok(FieldModel::load(&dir)?)
 }
 
-/// Records the trial `group` (the last method that made a plan, its arm, the scene, the
-/// cameras' depth, the scene cloud, the table plane and the kept cluster) into `file`; false when
-/// no method made a plan (nothing recorded).
-fn record_trial(
-    file: &Path,
-    world: &TableWorld,
-    asset: &ObjectAsset,
-    group: &ngdf::eval::realworld::TrialGroup,
-    config_path: &str,
-) -> anyhow::Result<bool> {
-    let (Some(stable), Some(sensed)) = (&group.stable, &group.sensed) else { return Ok(false) };
-    let Some((trial, Some(plan))) = group.trials.iter().rev().find(|(_, p)| p.is_some()) else {
-        return Ok(false);
-    };
-    let robot = ngdf::log::robot::RobotDrawing::panda()?;
-    let rig = ngdf::perception::planning_rig(&nalgebra::Point3::from(world.options().rig_target_m))?;
-    let rec = ngdf::log::Recording::create(
-        file,
-        "ngdf-realworld",
-        "the real-system protocol: one trial",
-        &[("config", config_path.to_string()), ("command", "realworld".into())],
-    )?;
-    let root = format!("{}/{}", ngdf::log::paths::WORLD, asset.manifest.name);
-    let goal = plan.final_goal.map(|_| world.reach.chain.tip_pose(plan.trajectory.last())).transpose()?;
-    let scene = ngdf::log::realworld::TableTrialScene {
-        plan: ngdf::log::plan::PlanScene {
-            robot: &robot,
-            object: &asset.mesh,
-            object_pose: stable.pose,
-            cloud: &sensed.cloud,
-            plan,
-            goal_grasp: goal,
-            trial: trial.reach.as_ref(),
-        },
-        table: &world.options().table,
-        rig: &rig,
-        sensed,
-    };
-    ngdf::log::realworld::log_table_trial(rec.stream(), &root, &scene)?;
-    rec.finish(ngdf::log::realworld::blueprint(&root, rig.len()))?;
-    Ok(true)
-}
-
 fn rate_cell(r: &Rate) -> String {
     format!("{:.2} [{:.2}, {:.2}] ({}/{})", r.rate, r.lo, r.hi, r.successes, r.n)
 }
@@ -433,7 +390,8 @@ fn main() -> anyhow::Result<()> {
         rows.extend(config.field_methods.iter().map(|&method| Row { method, field: Some(f.name.as_str()) }));
     }
     let mut models: std::collections::HashMap<(String, Family), FieldModel> = Default::default();
-    let mut recorded = config.out.join("realworld.rrd").is_file();
+    let rrd = config.out.join("realworld.rrd");
+    let mut recorded = rrd.is_file();
     for spec in &config.objects {
         let category = spec.category()?;
         let asset = spec.asset(&t1.cache)?;
@@ -483,7 +441,10 @@ fn main() -> anyhow::Result<()> {
                 views.iter().map(|(r, v)| (r.method, v.as_ref())).collect();
             let group = world.trial_group(&category.to_string(), &methods, &known, s, config.seed, k)?;
             if !recorded {
-                recorded = record_trial(&config.out.join("realworld.rrd"), &world, &asset, &group, path)?;
+                let properties = [("config", path.clone()), ("command", "realworld".into())];
+                let name = format!("the real-system protocol: {name}, trial {k}");
+                recorded =
+                    ngdf::log::realworld::record_trial(&rrd, &world, &group, &name, &properties)?.is_some();
             }
             for ((row, _), (trial, _)) in views.iter().zip(group.trials) {
                 if done.iter().any(|e| {

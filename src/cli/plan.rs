@@ -118,36 +118,13 @@ fn run_table(
         )?;
         println!("wrote {}", path.display());
     }
-    if let (Some(path), Some(plan), Some(stable), Some(sensed)) =
-        (&args.rrd, plan, &group.stable, &group.sensed)
-    {
-        let rec = ngdf::log::Recording::create(
-            path,
-            "ngdf-plan",
-            &format!("{} on the table by {:?}, trial {k}", asset.manifest.name, args.method),
-            &[("object", asset.manifest.name.clone()), ("command", "plan --scene table".into())],
-        )?;
-        let rig = ngdf::perception::planning_rig(&nalgebra::Point3::from(world.options().rig_target_m))?;
-        let goal = plan.final_goal.map(|_| world.reach.chain.tip_pose(plan.trajectory.last())).transpose()?;
-        let robot = ngdf::log::robot::RobotDrawing::panda()?;
-        let scene = ngdf::log::realworld::TableTrialScene {
-            plan: ngdf::log::plan::PlanScene {
-                robot: &robot,
-                object: &asset.mesh,
-                object_pose: stable.pose,
-                cloud: &sensed.cloud,
-                plan,
-                goal_grasp: goal,
-                trial: trial.reach.as_ref(),
-            },
-            table: &world.options().table,
-            rig: &rig,
-            sensed,
-        };
-        let root = ngdf::log::paths::WORLD;
-        ngdf::log::realworld::log_table_trial(rec.stream(), root, &scene)?;
-        let blueprint = ngdf::log::realworld::blueprint(root, rig.len());
-        println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
+    if let Some(path) = &args.rrd {
+        let name = format!("{} on the table by {:?}, trial {k}", asset.manifest.name, args.method);
+        let properties = [("object", asset.manifest.name.clone()), ("command", "plan --scene table".into())];
+        match ngdf::log::realworld::record_trial(path, &world, &group, &name, &properties)? {
+            Some(file) => println!("wrote {} (open with `rerun {}`)", file.display(), path.display()),
+            None => println!("no plan was made, so no recording was written"),
+        }
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
 use super::plan::{PlanScene, log_plan};
 use super::{log_err, palette, paths};
 use crate::Result;
-use crate::eval::realworld::SensedScene;
+use crate::eval::realworld::{SensedScene, TableWorld, TrialGroup};
 use crate::perception::Camera;
 use crate::sim::table::TableSpec;
 
@@ -78,4 +78,41 @@ pub fn blueprint(root: &str, cameras: usize) -> rerun::blueprint::Blueprint {
         Vertical::new([plan, Horizontal::new(depth).into()]).with_row_shares([3.0, 1.0]),
         Some("waypoint"),
     )
+}
+
+/// Records one trial of `group` into the file `path` (named `name`, with `properties`): its last
+/// method that made a plan, drawn by [`log_table_trial`] under `world` with [`blueprint`]'s
+/// layout. `None` when no method made a plan (nothing is written).
+pub fn record_trial(
+    path: &std::path::Path,
+    world: &TableWorld,
+    group: &TrialGroup,
+    name: &str,
+    properties: &[(&'static str, String)],
+) -> Result<Option<std::path::PathBuf>> {
+    let (Some(stable), Some(sensed)) = (&group.stable, &group.sensed) else { return Ok(None) };
+    let Some((trial, Some(plan))) = group.trials.iter().rev().find(|(_, p)| p.is_some()) else {
+        return Ok(None);
+    };
+    let asset = world.reach.asset;
+    let robot = super::robot::RobotDrawing::panda()?;
+    let rig = crate::perception::planning_rig(&nalgebra::Point3::from(world.options().rig_target_m))?;
+    let goal = plan.final_goal.map(|_| world.reach.chain.tip_pose(plan.trajectory.last())).transpose()?;
+    let rec = super::Recording::create(path, "ngdf-realworld", name, properties)?;
+    let scene = TableTrialScene {
+        plan: PlanScene {
+            robot: &robot,
+            object: &asset.mesh,
+            object_pose: stable.pose,
+            cloud: &sensed.cloud,
+            plan,
+            goal_grasp: goal,
+            trial: trial.reach.as_ref(),
+        },
+        table: &world.options().table,
+        rig: &rig,
+        sensed,
+    };
+    log_table_trial(rec.stream(), paths::WORLD, &scene)?;
+    Ok(Some(rec.finish(blueprint(paths::WORLD, rig.len()))?))
 }

@@ -99,11 +99,36 @@ fn a_cylinder_on_the_table_is_segmented_from_noisy_cameras_and_grasped_from_its_
         assert!(grid.distance(&nalgebra::Point3::new(c.x + 0.15, c.y, 0.55)) > 0.1);
         assert!(grid.distance(&nalgebra::Point3::new(0.0, 0.0, 0.2)) > 0.15);
     }
-    // O1 with the known side grasps, planned in the cloud's scene, executed with gravity on.
-    let trials = world.trials("bottle", &[(Method::O1, None)], &grasps, Sensing::Noisy, 7, k).unwrap();
-    let t = &trials[0];
+    // O1 with the known grasps, planned in the cloud's scene, executed with gravity on.
+    let group = world.trial_group("bottle", &[(Method::O1, None)], &grasps, Sensing::Noisy, 7, k).unwrap();
+    let t = &group.trials[0].0;
     assert_eq!(t.stable_pose, "upright");
     assert!(t.clean_success, "{t:?}");
     let run = t.reach.as_ref().unwrap().execution.as_ref().unwrap();
     assert!(run.held && run.object_rise_m > 0.25, "{run:?}");
+    // Its recording: the table, each camera's depth, the scene cloud, the fitted plane, the kept
+    // cluster, the arm along its plan.
+    let path = std::env::temp_dir().join(format!("ngdf-table-trial-{}.rrd", std::process::id()));
+    let written =
+        ngdf::log::realworld::record_trial(&path, &world, &group, "test", &[("object", "cylinder".into())])
+            .unwrap();
+    assert_eq!(written.as_deref(), Some(path.as_path()));
+    let rec = crate::recordings::decode(&path);
+    crate::recordings::assert_conventions(&rec);
+    for e in [
+        "world/table",
+        "world/cameras/3/depth",
+        "world/scene_cloud",
+        "world/table_plane",
+        "world/cloud",
+        "world/object/mesh",
+    ] {
+        assert!(rec.entity(e).is_static, "{e}");
+    }
+    assert!(
+        rec.entities.keys().any(|k| k.starts_with("world/robot/link0")),
+        "{:?}",
+        rec.entities.keys().collect::<Vec<_>>()
+    );
+    let _ = std::fs::remove_file(&path);
 }
