@@ -110,6 +110,11 @@ struct ObjectSpec {
     /// The category whose field grasps it (a procedural object's is its family).
     #[serde(default)]
     category: Option<Family>,
+    /// The pose configurations it is placed in, one drawn per trial (the paper's Table of real
+    /// object pose configurations: only those that permit a grasp); absent: dropped from a
+    /// uniform random orientation, any pose.
+    #[serde(default)]
+    stable_poses: Vec<ngdf::sim::table::StableClass>,
 }
 
 fn one() -> f64 {
@@ -280,6 +285,21 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
          independent).\n\n",
         config.split, config.trials
     ));
+    md.push_str("Objects and the pose configurations each trial draws one of: ");
+    let objects: Vec<String> = config
+        .objects
+        .iter()
+        .map(|o| {
+            let name = o
+                .mesh
+                .as_ref()
+                .map_or_else(|| format!("{:?} {:?}", o.family, o.seed), |m| m.display().to_string());
+            let poses: Vec<&str> = o.stable_poses.iter().map(|c| c.label()).collect();
+            format!("{name} ({})", if poses.is_empty() { "any".to_string() } else { poses.join(", ") })
+        })
+        .collect();
+    md.push_str(&objects.join("; "));
+    md.push_str(".\n\n");
     let mut categories: Vec<String> = done.iter().map(|e| e.trial.category.clone()).collect();
     categories.sort();
     categories.dedup();
@@ -434,7 +454,7 @@ fn main() -> anyhow::Result<()> {
                 (*r, view)
             })
             .collect();
-        let world = TableWorld::new(&asset, config.protocol)?;
+        let world = TableWorld::new(&asset, config.protocol)?.with_classes(&spec.stable_poses);
         let began = std::time::Instant::now();
         for (s, k) in pending {
             let methods: Vec<(Method, Option<&FieldView>)> =

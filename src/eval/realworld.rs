@@ -25,7 +25,7 @@ use crate::perception::segment::{SegmentFailure, SegmentOptions, Segmentation, s
 use crate::perception::{DepthNoise, farthest_point_sample, planning_rig};
 use crate::plan::{ObjectSdf, Plan, PlanningScene};
 use crate::sim::execute::ExecutionScene;
-use crate::sim::table::{DropFailure, PlacementOptions, StablePose, TableScene, TableSpec};
+use crate::sim::table::{DropFailure, PlacementOptions, StableClass, StablePose, TableScene, TableSpec};
 use crate::{Error, Result};
 
 /// Settings of the protocol; the defaults are this toolkit's reading of the paper's system.
@@ -172,6 +172,7 @@ pub struct TableWorld<'a> {
     settle: TableScene,
     options: RealWorldOptions,
     mesh: parry3d::shape::TriMesh,
+    classes: Vec<StableClass>,
 }
 
 /// One trial's outcome.
@@ -220,7 +221,7 @@ impl<'a> TableWorld<'a> {
         options.check()?;
         let reach = ReachWorld::new(asset, options.reach)?;
         let settle = TableScene::new(asset, &options.table, &options.placement)?;
-        Ok(TableWorld { reach, settle, options, mesh: asset.mesh.to_parry()? })
+        Ok(TableWorld { reach, settle, options, mesh: asset.mesh.to_parry()?, classes: Vec::new() })
     }
 
     /// The settings.
@@ -228,14 +229,22 @@ impl<'a> TableWorld<'a> {
         &self.options
     }
 
-    /// Trial `k`'s stable pose (seeded by `seed` and `k`), or why none stood.
+    /// Trial `k`'s stable pose (seeded by `seed` and `k`), or why none stood: in one of the
+    /// world's pose classes ([`TableWorld::with_classes`]; none named: any).
     pub fn stable_pose(
         &self,
         seed: u64,
         k: usize,
     ) -> Result<std::result::Result<StablePose, (DropFailure, usize)>> {
         let mut rng = stream_rng(seed, Stream::TableDrop(k as u64));
-        self.settle.settle(self.reach.asset, &self.options.placement, &mut rng)
+        self.settle.settle(self.reach.asset, &self.options.placement, &self.classes, &mut rng)
+    }
+
+    /// The world with its object placed in one of `classes` in each trial (the paper's
+    /// protocol: each object in one of its graspable pose configurations, drawn per trial).
+    pub fn with_classes(mut self, classes: &[StableClass]) -> Self {
+        self.classes = classes.to_vec();
+        self
     }
 
     /// What the cameras see of the object at `pose` on the table, and the segmentation of it.

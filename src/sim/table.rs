@@ -196,6 +196,23 @@ impl StableClass {
         }
     }
 
+    /// An orientation of an object placed in this class, from two uniform draws in [0, 1): a
+    /// turn about the vertical and (lying on its side) a roll about its own axis first.
+    pub fn placement(self, yaw_u: f64, roll_u: f64) -> UnitQuaternion<f64> {
+        let tau = std::f64::consts::TAU;
+        let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_u * tau);
+        match self {
+            StableClass::Upright => yaw,
+            StableClass::UpsideDown => {
+                yaw * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+            }
+            StableClass::Sideways => {
+                yaw * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
+                    * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll_u * tau)
+            }
+        }
+    }
+
     /// Its name in tables.
     pub fn label(self) -> &'static str {
         match self {
@@ -214,6 +231,8 @@ pub enum DropFailure {
     RolledOff,
     /// It was still moving at the time limit.
     NeverSettled,
+    /// It came to rest in another class of pose than the one it was placed in.
+    OtherPose,
 }
 
 /// A settled object.
@@ -271,20 +290,32 @@ impl TableScene {
 
     /// Drops the object with its centroid over a seeded point of the region, turned by a seeded
     /// rotation, until it rests; draws again (up to `max_draws`) when it rolls off or never
-    /// settles. `Ok(Err(..))`: no draw stood (the last reason and the draws).
+    /// settles. With `classes` (the paper's protocol: each object in one of its graspable pose
+    /// configurations), each draw picks one of them, places the object in it at a seeded turn
+    /// about the vertical ([`StableClass::placement`]), and a drop that rests in another class is
+    /// drawn again too; empty `classes`: a uniform random orientation, any class. `Ok(Err(..))`:
+    /// no draw stood (the last reason and the draws).
     pub fn settle<R: Rng + ?Sized>(
         &self,
         asset: &ObjectAsset,
         opts: &PlacementOptions,
+        classes: &[StableClass],
         rng: &mut R,
     ) -> Result<std::result::Result<StablePose, (DropFailure, usize)>> {
         let mut last = None;
         for draw in 0..opts.max_draws {
-            let rotation = uniform_rotation(rng);
+            let wanted = (!classes.is_empty()).then(|| classes[rng.random_range(0..classes.len())]);
+            let rotation = match wanted {
+                Some(class) => class.placement(rng.random::<f64>(), rng.random::<f64>()),
+                None => uniform_rotation(rng),
+            };
             let x = rng.random_range(opts.region_min_m[0]..=opts.region_max_m[0]);
             let y = rng.random_range(opts.region_min_m[1]..=opts.region_max_m[1]);
             let start = self.drop_pose(asset, &rotation, x, y, opts.drop_gap_m);
             match self.let_go(&start, opts)? {
+                Ok((pose, _)) if wanted.is_some_and(|w| w != StableClass::of(&pose)) => {
+                    last = Some(DropFailure::OtherPose)
+                }
                 Ok((pose, settle_s)) => {
                     return Ok(Ok(StablePose {
                         pose,

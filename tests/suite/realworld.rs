@@ -47,7 +47,7 @@ fn a_dropped_cylinder_comes_to_rest_on_the_table_and_one_dropped_off_it_is_repor
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
     let mut classes = Vec::new();
     for _ in 0..4 {
-        let s = scene.settle(&asset, &opts, &mut rng).unwrap().unwrap();
+        let s = scene.settle(&asset, &opts, &[], &mut rng).unwrap().unwrap();
         // At rest on the top: its lowest vertex on the table (within a millimetre of contact).
         let low = asset.mesh.vertices.iter().map(|p| (s.pose * p).z).fold(f64::INFINITY, f64::min);
         assert!((low - table.top_z_m).abs() < 2e-3, "lowest point {low} m, top {}", table.top_z_m);
@@ -75,14 +75,12 @@ fn a_dropped_cylinder_comes_to_rest_on_the_table_and_one_dropped_off_it_is_repor
 fn a_cylinder_on_the_table_is_segmented_from_noisy_cameras_and_grasped_from_its_cloud() {
     let asset = cylinder();
     let grasps = top_grasps();
-    let world = TableWorld::new(&asset, RealWorldOptions::default()).unwrap();
-    // Trials until one stands upright (a standing cylinder takes these side grasps).
-    let (k, stable) = (0..20)
-        .find_map(|k| {
-            let s = world.stable_pose(7, k).unwrap().ok()?;
-            (s.class == StableClass::Upright).then_some((k, s))
-        })
-        .expect("a cylinder stands upright in one of 20 drops");
+    // Placed upright (the paper's protocol: each object in one of its graspable configurations).
+    let world =
+        TableWorld::new(&asset, RealWorldOptions::default()).unwrap().with_classes(&[StableClass::Upright]);
+    let k = 2;
+    let stable = world.stable_pose(7, k).unwrap().unwrap();
+    assert_eq!(stable.class, StableClass::Upright);
     for sensing in [Sensing::Clean, Sensing::Noisy] {
         let sensed = world.sense(&stable.pose, sensing, 7, k).unwrap();
         let seg = sensed.segmentation.as_ref().unwrap();
