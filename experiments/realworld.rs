@@ -280,9 +280,10 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
     md.push_str(&format!(
         "Split: **{}**. Objects on a table in a stable pose (settled by MuJoCo), four time-of-flight cameras, the \
          table removed by RANSAC, outliers and DBSCAN; the planner sees the segmented cloud only (the field's input \
-         and its collision grid). Clean success: lifted and held, the open hand never inside the object. Rates over \
-         {} trials an object, method and sensing; 95% Wilson intervals (pooled over objects: trials counted as \
-         independent).\n\n",
+         and its collision grid). Clean success: lifted and held, the open hand never inside the object. {} trials \
+         an object, method and sensing; a trial whose object never came to rest in its configuration is reported in \
+         the `settle` column and left out of the rates (no method ran). 95% Wilson intervals (pooled over objects: \
+         trials counted as independent).\n\n",
         config.split, config.trials
     ));
     md.push_str("Objects and the pose configurations each trial draws one of: ");
@@ -308,8 +309,10 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
     md.push_str(" |\n|---|---|---|");
     md.push_str(&"---|".repeat(categories.len()));
     md.push('\n');
+    // A trial whose object never came to rest in its configuration ran no method: it is
+    // counted in the per-object table's `settle` column, not in a method's rate.
     let rate = |f: &dyn Fn(&Entry) -> bool| {
-        let of: Vec<&Entry> = done.iter().filter(|e| f(e)).collect();
+        let of: Vec<&Entry> = done.iter().filter(|e| e.trial.failure_stage != "settle" && f(e)).collect();
         Rate::new(of.iter().filter(|e| e.trial.clean_success).count(), of.len())
     };
     for row in rows {
@@ -350,7 +353,10 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
                     "| {o} | {c} | {} | {} | {} | {} | {} | {} | {} | {} | {p:.3} / {r:.3} |\n",
                     row.label(),
                     s.label(),
-                    rate_cell(&Rate::new(of.iter().filter(|t| t.clean_success).count(), of.len())),
+                    rate_cell(&Rate::new(
+                        of.iter().filter(|t| t.clean_success).count(),
+                        of.iter().filter(|t| t.failure_stage != "settle").count()
+                    )),
                     stage("settle"),
                     stage("segment"),
                     stage("no_goal"),
