@@ -333,7 +333,9 @@ pub struct ReachTrial {
     pub final_pose_holds: bool,
     /// A sphere of the plan inside the object at some waypoint.
     pub plan_penetrates: bool,
-    /// The plan's goal cost at the end (m for the field; rad for a goal set).
+    /// The plan's goal cost at the end (m for the field; rad for a goal set); NaN with no plan
+    /// (JSON writes it as null, read back as NaN).
+    #[serde(deserialize_with = "nan_if_null")]
     pub final_goal_cost: f64,
     /// Plan iterations.
     pub iterations: usize,
@@ -345,6 +347,11 @@ pub struct ReachTrial {
     pub no_goal: bool,
     /// The execution.
     pub execution: Option<Execution>,
+}
+
+/// A number that JSON wrote as null (serde_json writes NaN so) read back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl ReachTrial {
@@ -757,4 +764,18 @@ pub fn trials_frame(trials: &[ReachTrial]) -> Result<polars::prelude::DataFrame>
         col_f("object_rise_m", &|t| exec(t, &|e| e.object_rise_m)),
     ];
     crate::io::table::frame(trials.len(), columns, "reach trials")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Method, ReachTrial};
+
+    #[test]
+    fn a_trial_without_a_goal_reads_back_from_json_with_its_nan_cost() {
+        let t = ReachTrial::no_goal("bottle_0".into(), Method::B1, 3, 0.5);
+        let json = serde_json::to_string(&t).unwrap();
+        assert!(json.contains("\"final_goal_cost\":null"), "{json}");
+        let back: ReachTrial = serde_json::from_str(&json).unwrap();
+        assert!(back.final_goal_cost.is_nan() && back.no_goal && back.orientation == 3);
+    }
 }
