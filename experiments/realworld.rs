@@ -373,7 +373,7 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
     let median = |v: &[f64]| if v.is_empty() { f64::NAN } else { v[v.len() / 2] };
     md.push_str(&format!(
         "\nPlan time median {:.3} s; rendering, segmentation and collision grid median {:.3} s a trial.\n\n\
-         Made by `{command}` at commit {} on {}, {secs:.0} s wall (a resumed run counts its last part).\n",
+         Made by `{command}` at commit {} on {}, {secs:.0} s wall for this invocation (trials already in the journal are read back, not rerun: a run that resumed, or only rewrote this file, counts its own part).\n",
         median(&plan),
         median(&sense),
         ngdf::io::git_commit(),
