@@ -353,22 +353,8 @@ impl<'a> TableWorld<'a> {
 
     /// Runs trial `k` of every `(method, view)` under `sensing`: settles, senses and segments
     /// once, then plans, executes on the table and scores each method. `grasps` are the mesh's
-    /// relabelled positives (object frame) for O1 and OMG.
-    pub fn trials(
-        &self,
-        category: &str,
-        methods: &[(Method, Option<&FieldView>)],
-        grasps: &[Pose],
-        sensing: Sensing,
-        seed: u64,
-        k: usize,
-    ) -> Result<Vec<RealWorldTrial>> {
-        let group = self.trial_group(category, methods, grasps, sensing, seed, k)?;
-        Ok(group.trials.into_iter().map(|(t, _)| t).collect())
-    }
-
-    /// [`Self::trials`] with what a recording needs: the stable pose, the sensed scene and each
-    /// method's plan.
+    /// relabelled positives (object frame) for O1 and OMG. Returns the stable pose, the sensed
+    /// scene and each method's outcome and plan (what a recording needs).
     pub fn trial_group(
         &self,
         category: &str,
