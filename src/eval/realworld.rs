@@ -157,6 +157,9 @@ pub struct SensedScene {
     /// The planner's collision grid (world frame): the cloud's clearance joined with the
     /// table's slab ([`Segmentation::table_distance`]; `None` on a failure).
     pub grid: Option<SdfGrid>,
+    /// The grid's surface bound ([`crate::plan::obstacle::surface_bound`]), found once for every
+    /// method's plan.
+    pub grid_bound: (Point3<f64>, f64),
     /// Of the segmented points, the share the object's own (ground truth).
     pub precision: f64,
     /// Of the object's points in the scene cloud, the share segmented.
@@ -171,7 +174,7 @@ pub struct TableWorld<'a> {
     pub reach: ReachWorld<'a>,
     settle: TableScene,
     options: RealWorldOptions,
-    mesh: parry3d::shape::TriMesh,
+    mesh: std::sync::Arc<parry3d::shape::TriMesh>,
     classes: Vec<StableClass>,
 }
 
@@ -221,7 +224,13 @@ impl<'a> TableWorld<'a> {
         options.check()?;
         let reach = ReachWorld::new(asset, options.reach)?;
         let settle = TableScene::new(asset, &options.table, &options.placement)?;
-        Ok(TableWorld { reach, settle, options, mesh: asset.mesh.to_parry()?, classes: Vec::new() })
+        Ok(TableWorld {
+            reach,
+            settle,
+            options,
+            mesh: std::sync::Arc::new(asset.mesh.to_parry()?),
+            classes: Vec::new(),
+        })
     }
 
     /// The settings.
@@ -255,7 +264,7 @@ impl<'a> TableWorld<'a> {
             SceneItem { name: "table".into(), shape: SceneShape::Cuboid(half), pose: table_pose },
             SceneItem {
                 name: self.reach.asset.manifest.name.clone(),
-                shape: SceneShape::Mesh(Box::new(self.mesh.clone())),
+                shape: SceneShape::Mesh(self.mesh.clone()),
                 pose: *pose,
             },
         ];
@@ -278,6 +287,7 @@ impl<'a> TableWorld<'a> {
         let segmentation = segment_object(&points, &self.options.segment, &mut rng)?;
         let truth = scene_cloud.iter().filter(|(_, l)| *l == 2).count();
         let (mut cloud, mut grid, mut precision, mut recall) = (Vec::new(), None, 0.0, 0.0);
+        let mut grid_bound = (Point3::origin(), 0.0);
         if let Ok(s) = &segmentation {
             let hits = s.object_indices.iter().filter(|&&i| scene_cloud[i].1 == 2).count();
             precision = hits as f64 / s.object.len().max(1) as f64;
@@ -291,6 +301,7 @@ impl<'a> TableWorld<'a> {
                 self.options.obstacle_radius_m,
             )?;
             g.union_with(|p| s.table_distance(p, self.options.table_thickness_m));
+            grid_bound = crate::plan::obstacle::surface_bound(&g);
             grid = Some(g);
         }
         Ok(SensedScene {
@@ -299,19 +310,23 @@ impl<'a> TableWorld<'a> {
             segmentation,
             cloud,
             grid,
+            grid_bound,
             precision,
             recall,
             sense_s: began.elapsed().as_secs_f64(),
         })
     }
 
-    /// The planning scene of a sensed trial: the arm and the cloud's grid (world frame).
-    pub fn planning_scene<'g>(&'g self, grid: &'g SdfGrid) -> PlanningScene<'g> {
-        PlanningScene {
+    /// The planning scene of a sensed trial: the arm and the cloud's grid (world frame); an error
+    /// for a trial whose segmentation failed.
+    pub fn planning_scene<'g>(&'g self, sensed: &'g SensedScene) -> Result<PlanningScene<'g>> {
+        let grid =
+            sensed.grid.as_ref().ok_or_else(|| Error::invalid("trial to plan", "has no segmented cloud"))?;
+        Ok(PlanningScene {
             chain: &self.reach.chain,
             spheres: &self.reach.spheres,
-            object: ObjectSdf::new(grid, Pose::identity()),
-        }
+            object: ObjectSdf::with_bound(grid, Pose::identity(), sensed.grid_bound),
+        })
     }
 
     /// Plans trial `k` of `method` from `sensed` (the object truly at `pose`, for the oracle and
@@ -325,9 +340,7 @@ impl<'a> TableWorld<'a> {
         pose: &Pose,
         sensed: &SensedScene,
     ) -> Result<(Option<Plan>, f64)> {
-        let grid =
-            sensed.grid.as_ref().ok_or_else(|| Error::invalid("trial to plan", "has no segmented cloud"))?;
-        let scene = self.planning_scene(grid);
+        let scene = self.planning_scene(sensed)?;
         let seen: Option<&[Point3<f64>]> = sensed.segmentation.as_ref().ok().map(|s| s.object.as_slice());
         if method.uses_goal_set() {
             return self.reach.plan_goal_set_in(method, grasps, k, &scene, pose, &sensed.cloud);

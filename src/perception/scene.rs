@@ -14,8 +14,9 @@ use crate::{Error, Result};
 
 /// A shape in a rendered scene.
 pub enum SceneShape {
-    /// A triangle mesh (an object), in its own frame.
-    Mesh(Box<parry3d::shape::TriMesh>),
+    /// A triangle mesh (an object), in its own frame; shared, so a scene rendered every trial
+    /// does not copy its mesh and tree.
+    Mesh(std::sync::Arc<parry3d::shape::TriMesh>),
     /// A box of these half extents (m), centred on its frame (a table).
     Cuboid([f64; 3]),
 }
@@ -248,7 +249,7 @@ mod tests {
             table(),
             SceneItem {
                 name: "cube".into(),
-                shape: SceneShape::Mesh(Box::new(cube)),
+                shape: SceneShape::Mesh(std::sync::Arc::new(cube)),
                 pose: Pose::translation(0.0, 0.0, 0.05),
             },
         ];
