@@ -88,9 +88,7 @@ fn table(report: &PretrainReport) -> String {
 
 fn main() -> anyhow::Result<()> {
     let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "experiments/encoder.toml".into()));
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let config: PretrainConfig =
-        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let config: PretrainConfig = ngdf::io::read_toml(&path)?;
     config.check().with_context(|| format!("checking {}", path.display()))?;
     let name = path
         .file_stem()

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use ngdf::dataset::TrainingSet;
-use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld, Sensing};
 use ngdf::eval::{Rate, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
@@ -159,7 +159,7 @@ fn reach(
         .map(|&method| {
             let (mut clean, mut raw) = (0, 0);
             for k in 0..options.orientations {
-                let (trial, _) = world.trial(method, k, Some(&view), &[])?;
+                let (trial, _) = world.trial(method, k, Some(&view), &[], Sensing::Clean)?;
                 clean += trial.clean_success() as usize;
                 raw += trial.success as usize;
             }
@@ -171,9 +171,9 @@ fn reach(
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: intra_category CONFIG.toml")?;
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
-    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    let t1_text = std::fs::read_to_string(&config.table1)
+    let text = ngdf::io::read_config_text(&path).with_context(|| format!("reading {path}"))?;
+    let config: Config = ngdf::io::parse_toml(&text, &path)?;
+    let t1_text = ngdf::io::read_config_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.reach.check().with_context(|| format!("config {path}: reach"))?;

@@ -13,21 +13,19 @@
 
 ngdf::use_mimalloc!();
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use ngdf::dataset::TrainingSet;
 use ngdf::eval::Rate;
-use ngdf::eval::reach::{FieldView, Method};
-use ngdf::eval::realworld::{RealWorldOptions, RealWorldTrial, Sensing, TableWorld};
+use ngdf::eval::reach::{FieldView, Method, Sensing};
+use ngdf::eval::realworld::{RealWorldOptions, RealWorldTrial, TableWorld};
+use ngdf::eval::split::Split;
 use ngdf::grasps::Positives;
 use ngdf::model::field::FieldModel;
-use ngdf::model::ngdf::PoseInput;
-use ngdf::model::run::TrainingRun;
 use ngdf::objects::Family;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::pipeline;
+use ngdf::pipeline::shape_field::{self, FieldSpec};
 use serde::{Deserialize, Serialize};
 
 /// The experiment's parameters.
@@ -42,12 +40,11 @@ struct Config {
     out: PathBuf,
     /// Results: `{results}.md` and `{results}.csv`.
     results: PathBuf,
-    /// Which split of objects this is (`development` or `test`), recorded in the results.
-    split: String,
+    /// The split (`ngdf::eval::split`): its trial seed draws the drops, the noise and the
+    /// segmentation; recorded in the results.
+    split: Split,
     /// Trials per object, method and sensing condition.
     trials: usize,
-    /// Seed of the drops, the noise and the segmentation.
-    seed: u64,
     /// The sensing conditions.
     sensing: Vec<Sensing>,
     /// Methods on no field (O1, OMG: the mesh's labels, an oracle; B1-B4: the detector on the
@@ -62,30 +59,6 @@ struct Config {
     /// The protocol's settings.
     #[serde(default)]
     protocol: RealWorldOptions,
-}
-
-/// A shape-conditioned field per category, trained on these procedural seeds.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FieldSpec {
-    /// Its name in the table.
-    name: String,
-    /// Training objects of each category (procedural seeds).
-    train_objects: Vec<u64>,
-    /// Epochs and samples per epoch.
-    epochs: usize,
-    epoch_samples: usize,
-    /// Peak learning rate and warm-up steps.
-    lr: f64,
-    warmup_steps: u64,
-    /// Positives learned.
-    positives: Positives,
-    /// Fused four-camera views of each training set (after Table I's single views).
-    #[serde(default)]
-    fused_views: usize,
-    /// How the field sees a pose; absent: Table I's.
-    #[serde(default)]
-    pose_input: Option<PoseInput>,
 }
 
 /// An object: a procedural family member or a mesh file.
@@ -188,25 +161,6 @@ struct Entry {
     trial: RealWorldTrial,
 }
 
-/// The finished trials of the journal at `path`; a line cut by a kill (the last, without its
-/// newline) is not a finished trial, and is cut from the file so the next line starts clean.
-fn read_journal(path: &Path) -> anyhow::Result<Vec<Entry>> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
-    let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
-    if complete.len() < text.len() {
-        let file = std::fs::OpenOptions::new().write(true).open(path)?;
-        file.set_len(complete.len() as u64)?;
-        file.sync_all()?;
-    }
-    complete
-        .lines()
-        .map(|l| {
-            serde_json::from_str(l)
-                .with_context(|| format!("{}: a journal line is not a trial", path.display()))
-        })
-        .collect()
-}
-
 /// A field's model per category, trained (or read from the cache).
 fn train_field(
     t1: &pipeline::table1::Config,
@@ -214,60 +168,7 @@ fn train_field(
     spec: &FieldSpec,
     family: Family,
 ) -> anyhow::Result<FieldModel> {
-    let mut sets: Vec<(PathBuf, TrainingSet)> = Vec::new();
-    for &seed in &spec.train_objects {
-        let (asset, _) = pipeline::object(&t1.cache, family, seed)?;
-        let (table, _) =
-            pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
-        let mut tspec = t1.spec(spec.positives);
-        tspec.views.fused_views = spec.fused_views;
-        let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
-        sets.push((dir, set));
-    }
-    let train = pipeline::table1::Config {
-        epochs: spec.epochs,
-        epoch_samples: spec.epoch_samples,
-        lr: spec.lr,
-        warmup_steps: spec.warmup_steps,
-        ..t1.clone()
-    }
-    .train_config(t1.train_seeds()[0]);
-    train.check()?;
-    let run = TrainingRun {
-        encoder: Some(config.encoder.clone()),
-        layers: t1.layers,
-        hidden: t1.hidden,
-        pose_input: spec.pose_input.unwrap_or(t1.pose_input),
-        config: train,
-    };
-    let refs: Vec<(&Path, &TrainingSet)> = sets.iter().map(|(d, s)| (d.as_path(), s)).collect();
-    // The intra-category program's name for a field over these objects, so the two share it.
-    let name = if spec.train_objects.len() == 1 {
-        format!("shape_{family}_{}", spec.train_objects[0])
-    } else {
-        format!("shape_{family}s")
-    };
-    let began = std::time::Instant::now();
-    // A plain line every half minute: step, loss, and the time left at this run's pace (a
-    // resumed run's first step is where it took up).
-    let total = (spec.epochs * spec.epoch_samples / t1.batch.max(1)) as u64;
-    let mut last = std::time::Instant::now();
-    let mut first: Option<u64> = None;
-    let mut on_step = |step: u64, loss: f64| {
-        let from = *first.get_or_insert(step);
-        if last.elapsed().as_secs() >= 30 {
-            last = std::time::Instant::now();
-            let s = began.elapsed().as_secs_f64();
-            let pace = s / step.saturating_sub(from).max(1) as f64;
-            let left = pace * total.saturating_sub(step) as f64;
-            eprintln!(
-                "field {} for {family}s: step {step}/{total}, loss {loss:.4}, {s:.0} s, about {left:.0} s left",
-                spec.name
-            );
-        }
-    };
-    let dir = pipeline::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
-    eprintln!("field {} for {family}s: ready in {:.0} s", spec.name, began.elapsed().as_secs_f64());
+    let dir = shape_field::category_field(t1, &config.encoder, spec, family, &mut |l| eprintln!("{l}"))?;
     Ok(FieldModel::load(&dir)?)
 }
 
@@ -284,7 +185,7 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
          an object, method and sensing; a trial whose object never came to rest in its configuration is reported in \
          the `settle` column and left out of the rates (no method ran). 95% Wilson intervals (pooled over objects: \
          trials counted as independent).\n\n",
-        config.split, config.trials
+        config.split.label(), config.trials
     ));
     md.push_str("Objects and the pose configurations each trial draws one of: ");
     let objects: Vec<String> = config
@@ -392,9 +293,9 @@ fn main() -> anyhow::Result<()> {
         return Ok(());
     }
     let path = &args[1];
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {path}"))?;
-    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    let t1_text = std::fs::read_to_string(&config.table1)
+    let text = ngdf::io::read_config_text(path).with_context(|| format!("reading {path}"))?;
+    let config: Config = ngdf::io::parse_toml(&text, path)?;
+    let t1_text = ngdf::io::read_config_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.protocol.check().with_context(|| format!("config {path}: [protocol]"))?;
@@ -409,8 +310,7 @@ fn main() -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
     let journal_path = config.out.join("trials.jsonl");
-    let mut done = read_journal(&journal_path)?;
-    let mut journal = std::fs::OpenOptions::new().create(true).append(true).open(&journal_path)?;
+    let (mut journal, mut done) = ngdf::io::journal::Journal::open::<Entry>(&journal_path)?;
     let mut rows: Vec<Row> = config.baselines.iter().map(|&method| Row { method, field: None }).collect();
     for f in &config.fields {
         rows.extend(config.field_methods.iter().map(|&method| Row { method, field: Some(f.name.as_str()) }));
@@ -465,7 +365,14 @@ fn main() -> anyhow::Result<()> {
         for (s, k) in pending {
             let methods: Vec<(Method, Option<&FieldView>)> =
                 views.iter().map(|(r, v)| (r.method, v.as_ref())).collect();
-            let group = world.trial_group(&category.to_string(), &methods, &known, s, config.seed, k)?;
+            let group = world.trial_group(
+                &category.to_string(),
+                &methods,
+                &known,
+                s,
+                config.split.trial_seed(),
+                k,
+            )?;
             if !recorded {
                 let properties = [("config", path.clone()), ("command", "realworld".into())];
                 let name = format!("the real-system protocol: {name}, trial {k}");
@@ -479,10 +386,9 @@ fn main() -> anyhow::Result<()> {
                     continue;
                 }
                 let entry = Entry { row: row.key(), trial };
-                journal.write_all(format!("{}\n", serde_json::to_string(&entry)?).as_bytes())?;
+                journal.append(&entry)?;
                 done.push(entry);
             }
-            journal.sync_data()?;
             eprintln!(
                 "{name} ({category}) {} trial {}/{}: {:.0} s",
                 s.label(),

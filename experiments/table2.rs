@@ -15,9 +15,12 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use ngdf::eval::Rate;
-use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld, Sensing};
+use ngdf::eval::split::Split;
 use ngdf::grasps::Positives;
+use ngdf::io::journal::Journal;
 use ngdf::model::field::FieldModel;
+use ngdf::pipeline::shape_field::{self, FieldSpec};
 use polars::prelude::SerWriter;
 use serde::{Deserialize, Serialize};
 
@@ -29,13 +32,90 @@ struct Config {
     table1: PathBuf,
     /// The models trained on these positives.
     positives: Positives,
-    /// Results folder.
+    /// Working folder: the trial journal (a killed run resumes), the tables, the recording.
     out: PathBuf,
-    /// The methods, in the table's order.
+    /// The split (`ngdf::eval::split`): its trial seed is the orientations' rotation seed.
+    split: Split,
+    /// The rows on Table I's models and the baselines: O1 and OMG (known grasps at the true
+    /// pose: privileged), B1-B4 (the detector on the cloud), the NGDF methods on Table I's
+    /// constant-latent models (the object's pose given: privileged), in the table's order.
     methods: Vec<Method>,
-    /// The trials.
+    /// The NGDF methods run on each of `fields`, the trial's cloud through the encoder.
+    #[serde(default)]
+    cloud_methods: Vec<Method>,
+    /// Shape-conditioned fields (the paper's models took the encoder's latent of the cloud).
+    #[serde(default)]
+    fields: Vec<FieldSpec>,
+    /// The pretrained encoder of `fields`.
+    #[serde(default)]
+    encoder: Option<PathBuf>,
+    /// The cameras of every row that reads the cloud (B1-B4, the fields' rows); the others see
+    /// none and run once.
+    #[serde(default = "noise_free")]
+    sensing: Vec<Sensing>,
+    /// The trials (their `rotation_seed` is the split's).
     #[serde(default)]
     reach: ReachOptions,
+}
+
+fn noise_free() -> Vec<Sensing> {
+    vec![Sensing::Clean]
+}
+
+/// A row of the table: a method, what it plans from, and the cameras.
+#[derive(Debug, Clone, PartialEq)]
+struct Row {
+    method: Method,
+    /// The shape-conditioned field's name (the cloud through the encoder); `None`: Table I's
+    /// model (pose given) or a goal-set method.
+    field: Option<String>,
+    sensing: Sensing,
+}
+
+impl Row {
+    /// Its key in the journal.
+    fn key(&self) -> String {
+        format!("{:?}|{}|{:?}", self.method, self.field.as_deref().unwrap_or("-"), self.sensing)
+    }
+
+    /// What the planner is given beyond the arm.
+    fn input(&self) -> String {
+        match (self.method, &self.field) {
+            (Method::O1 | Method::Omg, _) => "known grasps, object pose given (privileged)".into(),
+            (m, _) if m.uses_goal_set() => "detector on the cloud".into(),
+            (_, None) => "Table I's model, object pose given (privileged)".into(),
+            (_, Some(f)) => format!("{f} field, from the cloud"),
+        }
+    }
+
+    /// Whether it reads the cameras.
+    fn reads_cloud(method: Method, field: bool) -> bool {
+        matches!(method, Method::B1 | Method::B2 | Method::B3 | Method::B4) || field
+    }
+}
+
+/// Every row of `config`, in the table's order.
+fn table_rows(config: &Config) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for &method in &config.methods {
+        let conditions = if Row::reads_cloud(method, false) { config.sensing.clone() } else { noise_free() };
+        rows.extend(conditions.into_iter().map(|sensing| Row { method, field: None, sensing }));
+    }
+    for f in &config.fields {
+        for &method in &config.cloud_methods {
+            for &sensing in &config.sensing {
+                rows.push(Row { method, field: Some(f.name.clone()), sensing });
+            }
+        }
+    }
+    rows
+}
+
+/// A finished trial in the journal.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Entry {
+    row: String,
+    trial: ReachTrial,
 }
 
 fn rate_cell(r: &Rate) -> String {
@@ -52,7 +132,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// One row of the table: a method on one object or on all.
 struct Summary {
-    method: Method,
+    row: Row,
     object: String,
     success: Rate,
     clean: Rate,
@@ -67,13 +147,13 @@ struct Summary {
     plan_p95_s: f64,
 }
 
-fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
+fn summarise(row: &Row, object: &str, trials: &[&ReachTrial]) -> Summary {
     let n = trials.len();
     let count = |f: &dyn Fn(&ReachTrial) -> bool| trials.iter().filter(|t| f(t)).count();
     let mut times: Vec<f64> = trials.iter().map(|t| t.plan_s).collect();
     times.sort_by(f64::total_cmp);
     Summary {
-        method,
+        row: row.clone(),
         object: object.to_string(),
         success: Rate::exact(count(&|t| t.success), n),
         clean: Rate::exact(count(&|t| t.clean_success()), n),
@@ -89,16 +169,22 @@ fn summarise(method: Method, object: &str, trials: &[&ReachTrial]) -> Summary {
     }
 }
 
-/// Every trial of every method on each of Table I's objects; one NGDF and one O1 plan (the first
-/// object's first orientation) recorded into `rec`.
+/// Every trial of every row on each of Table I's objects, those in the journal read back, the
+/// others run and journalled; one plan of the first object's first orientation by O1 and by the
+/// first NGDF row recorded into `rec`.
 fn run_trials(
     config: &Config,
     t1: &ngdf::pipeline::table1::Config,
     rec: &ngdf::log::Recording,
-) -> anyhow::Result<(Vec<ReachTrial>, Vec<String>)> {
+) -> anyhow::Result<(Vec<Entry>, Vec<String>)> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
-    let mut trials: Vec<ReachTrial> = Vec::new();
+    let rows = table_rows(config);
+    let (mut journal, mut done) = Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;
     let mut roots = Vec::new();
+    let reach = ReachOptions { rotation_seed: config.split.trial_seed(), ..config.reach };
+    let total = rows.len() * t1.families.len() * reach.orientations;
+    // Seconds in the trials this invocation ran (not the models' training), for the estimate.
+    let (mut trial_s, mut ran) = (0.0, 0usize);
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
@@ -110,25 +196,51 @@ fn run_trials(
             config.positives,
         )?;
         let model = FieldModel::load(&a.model_dir)?;
-        let view = FieldView::of(&model, Some(&a.set))?;
+        let pose_given = FieldView::of(&model, Some(&a.set))?;
+        let mut fields = std::collections::HashMap::new();
+        if !config.cloud_methods.is_empty() {
+            for f in &config.fields {
+                let encoder = config.encoder.as_ref().context("`fields` need an `encoder`")?;
+                let dir = shape_field::category_field(t1, encoder, f, family, &mut |l| eprintln!("{l}"))?;
+                fields.insert(f.name.clone(), FieldModel::load(&dir)?);
+            }
+        }
+        let cloud_views: std::collections::HashMap<&String, FieldView> =
+            fields.iter().map(|(n, m)| (n, FieldView::Cloud(m))).collect();
         let known = a.table.positives(Positives::All);
-        let world = ReachWorld::new(&a.asset, config.reach)?;
-        for &method in &config.methods {
-            let began = std::time::Instant::now();
-            let mut held = 0;
-            for k in 0..config.reach.orientations {
-                let (trial, plan) = world.trial(method, k, Some(&view), &known)?;
-                held += trial.clean_success() as usize;
-                if fi == 0
+        let world = ReachWorld::new(&a.asset, reach)?;
+        let name = a.asset.manifest.name.clone();
+        let first_field = rows.iter().find(|r| !r.method.uses_goal_set()).cloned();
+        for row in &rows {
+            let view = match &row.field {
+                Some(f) => Some(&cloud_views[f]),
+                None if row.method.uses_goal_set() => None,
+                None => Some(&pose_given),
+            };
+            let row_began = std::time::Instant::now();
+            let mut clean = 0;
+            for k in 0..reach.orientations {
+                let recorded = fi == 0
                     && k == 0
-                    && matches!(method, Method::Ngdf | Method::O1)
-                    && let Some(plan) = &plan
+                    && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
+                let is_done =
+                    |e: &Entry| e.row == row.key() && e.trial.object == name && e.trial.orientation == k;
+                if let Some(e) = done.iter().find(|e| is_done(e))
+                    && !recorded
                 {
+                    clean += e.trial.clean_success() as usize;
+                    continue;
+                }
+                let trial_began = std::time::Instant::now();
+                let (trial, plan) = world.trial(row.method, k, view, &known, row.sensing)?;
+                trial_s += trial_began.elapsed().as_secs_f64();
+                clean += trial.clean_success() as usize;
+                if recorded && let Some(plan) = &plan {
                     let pose = world.object_pose(k)?;
-                    let cloud = world.cloud(&pose, k as u64)?;
+                    let cloud = world.cloud(&pose, row.sensing, k)?;
                     let goal =
                         plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
-                    let root = format!("{}/{}/{method:?}", ngdf::log::paths::WORLD, a.asset.manifest.name);
+                    let root = format!("{}/{name}/{:?}", ngdf::log::paths::WORLD, row.method);
                     let scene = ngdf::log::plan::PlanScene {
                         robot: &robot,
                         object: &a.asset.mesh,
@@ -141,49 +253,74 @@ fn run_trials(
                     ngdf::log::plan::log_plan(rec.stream(), &root, &scene)?;
                     roots.push(root);
                 }
-                trials.push(trial);
+                if !done.iter().any(is_done) {
+                    let entry = Entry { row: row.key(), trial };
+                    journal.append(&entry)?;
+                    done.push(entry);
+                    ran += 1;
+                }
             }
+            let finished = done.len().min(total);
+            let pace = trial_s / ran.max(1) as f64;
             println!(
-                "{} {}: clean {held}/{} in {:.0} s",
-                a.asset.manifest.name,
-                method.label(),
-                config.reach.orientations,
-                began.elapsed().as_secs_f64()
+                "{name} {} ({}, {}): clean {clean}/{} in {:.0} s; {finished}/{total} trials done, about {:.0} s left",
+                row.method.label(),
+                row.input(),
+                row.sensing.label(),
+                reach.orientations,
+                row_began.elapsed().as_secs_f64(),
+                pace * total.saturating_sub(finished) as f64
             );
         }
     }
-    Ok((trials, roots))
+    Ok((done, roots))
 }
 
-/// Each method's row over all objects, then one per object.
-fn rows(config: &Config, trials: &[ReachTrial]) -> Vec<Summary> {
-    let mut objects: Vec<String> = trials.iter().map(|t| t.object.clone()).collect();
+/// Each row over all objects, then one per object.
+fn rows(config: &Config, done: &[Entry]) -> Vec<Summary> {
+    let mut objects: Vec<String> = done.iter().map(|e| e.trial.object.clone()).collect();
+    objects.sort();
     objects.dedup();
-    let mut rows = Vec::new();
-    for &method in &config.methods {
-        let all: Vec<&ReachTrial> = trials.iter().filter(|t| t.method == method).collect();
-        rows.push(summarise(method, "all", &all));
+    let mut out = Vec::new();
+    for row in table_rows(config) {
+        let all: Vec<&ReachTrial> = done.iter().filter(|e| e.row == row.key()).map(|e| &e.trial).collect();
+        out.push(summarise(&row, "all", &all));
         for o in &objects {
             let of: Vec<&ReachTrial> = all.iter().copied().filter(|t| &t.object == o).collect();
-            rows.push(summarise(method, o, &of));
+            out.push(summarise(&row, o, &of));
         }
     }
-    rows
+    out
 }
 
 /// The table as markdown, with what each column means and where it was measured.
-fn markdown(config: &Config, rows: &[Summary], secs: f64) -> String {
-    let mut md = String::from(
-        "| method | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | final pose holds in the labelling trial | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> String {
+    let mut md = format!(
+        "Split: **{}** (rotation seed {}). The NGDF rows \"from the cloud\" give the field the encoder's latent of the trial's \
+         four-camera cloud and nothing else of the object; rows marked privileged are given what a robot would not know \
+         (the object's pose; O1 and OMG also its labelled grasps). Every planner's collision cost is the object's \
+         true distance grid at its true pose, as the original's was (privileged for all rows alike).\n\n",
+        config.split.label(),
+        config.split.trial_seed()
+    );
+    md.push_str(
+        "| method | input | cameras | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | final pose holds in the labelling trial | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let paper = match (r.object.as_str(), r.method.paper_success()) {
+        let paper = match (r.object.as_str(), r.row.method.paper_success()) {
             ("all", Some(p)) => format!("{p:.2}"),
             _ => String::new(),
         };
+        let cameras =
+            if Row::reads_cloud(r.row.method, r.row.field.is_some()) || r.row.method == Method::NgdfCleared {
+                r.row.sensing.label()
+            } else {
+                "none"
+            };
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
-            r.method.label(),
+            "| {} | {} | {cameras} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
+            r.row.method.label(),
+            r.row.input(),
             r.object,
             rate_cell(&r.success),
             rate_cell(&r.clean),
@@ -202,13 +339,15 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64) -> String {
         "\nThe paper's rule: both fingers still open more than 1 mm after the lift. Clean: that, and the open\n\
          hand did not end inside the object. Held and lifted: both pads on the object at the end and it rose\n\
          at least 0.25 m. Final pose holds: the last waypoint's hand pose, outside the object, holds in the\n\
-         floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's). The NGDF rows use Table I's\n\
-         {:?}-positive models, which have a constant latent: each sees the object in its training view's frame,\n\
-         with the object's pose given (as the original's obstacle grid had it), not through a cloud.\n\
-         {} orientations per object (rotation seed {}); {secs:.0} s wall on this machine ({}).\n",
+         floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's).\n\
+         Table I's models are its {:?}-positive ones, with a constant latent: each sees the object in its training view's frame,\n\
+         with the object's pose given. Cameras: noise-free (the paper's simulation) or noisy (the real-system protocol's\n\
+         time-of-flight model, `perception::noise`, then the jump-edge filter, outliers and DBSCAN); `none` for a row that reads no cloud.\n\
+         {} orientations per object; made by `{command}` at commit {} on {}, {secs:.0} s wall for this invocation (trials already in\n\
+         the journal are read back, not rerun).\n",
         config.positives,
         config.reach.orientations,
-        config.reach.rotation_seed,
+        ngdf::io::git_commit(),
         ngdf::io::cpu_model()
     ));
     md
@@ -217,31 +356,75 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64) -> String {
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {path}"))?;
-    let config: Config = toml::from_str(&text).with_context(|| format!("config {path}"))?;
-    let t1_text = std::fs::read_to_string(&config.table1)
+    let command = format!("cargo run --release --bin table2 -- {path}");
+    let text = ngdf::io::read_config_text(&path).with_context(|| format!("reading {path}"))?;
+    let config: Config = ngdf::io::parse_toml(&text, &path)?;
+    let t1_text = ngdf::io::read_config_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     // Every field of both configs before any work.
     config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
-    if config.methods.is_empty() {
-        anyhow::bail!("config {path}: field `methods` lists no method");
+    if config.methods.is_empty() && config.cloud_methods.is_empty() {
+        anyhow::bail!("config {path}: `methods` and `cloud_methods` list no method");
+    }
+    if config.cloud_methods.iter().any(|m| m.uses_goal_set()) {
+        anyhow::bail!(
+            "config {path}: `cloud_methods` take the NGDF methods (a goal-set method plans on no field)"
+        );
+    }
+    if !config.cloud_methods.is_empty() && (config.fields.is_empty() || config.encoder.is_none()) {
+        anyhow::bail!("config {path}: `cloud_methods` need `fields` and their `encoder`");
+    }
+    if config.sensing.is_empty() {
+        anyhow::bail!("config {path}: `sensing` lists no cameras");
+    }
+    if config.reach.rotation_seed != 0 && config.reach.rotation_seed != config.split.trial_seed() {
+        anyhow::bail!(
+            "config {path}: [reach] rotation_seed = {} is the split's to choose ({} for {})",
+            config.reach.rotation_seed,
+            config.split.trial_seed(),
+            config.split.label()
+        );
     }
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
+    // A journal is resumed only under the config that wrote it.
+    let stored = config.out.join("config.toml");
+    if config.out.join("trials.jsonl").is_file()
+        && std::fs::read_to_string(&stored).ok().as_deref() != Some(text.as_str())
+    {
+        anyhow::bail!(
+            "{}: its trials were made under another config than {path} (see {}): remove the folder or use another `out`",
+            config.out.join("trials.jsonl").display(),
+            stored.display()
+        );
+    }
+    ngdf::io::write_atomic(&stored, text.as_bytes())?;
     let rec = ngdf::log::Recording::create(
         config.out.join("table2.rrd"),
         "ngdf-table2",
         "Table II: reach and grasp",
         &[("config", path.clone()), ("command", "table2".into())],
     )?;
-    let (trials, roots) = run_trials(&config, &t1, &rec)?;
+    let (done, roots) = run_trials(&config, &t1, &rec)?;
     rec.finish(ngdf::log::plan::blueprint(&roots))?;
     let secs = start.elapsed().as_secs_f64();
-    let md = markdown(&config, &rows(&config, &trials), secs);
+    let md = markdown(&config, &rows(&config, &done), secs, &command);
     ngdf::io::write_atomic(config.out.join("table2.md"), md.as_bytes())?;
-    ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
+    let order = table_rows(&config);
+    let mut sorted: Vec<&Entry> = done.iter().collect();
+    sorted.sort_by_key(|e| order.iter().position(|r| r.key() == e.row));
+    let trials: Vec<ReachTrial> = sorted.iter().map(|e| e.trial.clone()).collect();
     let mut df = ngdf::eval::reach::trials_frame(&trials)?;
+    let of_row = |f: &dyn Fn(&Row) -> String| -> Vec<String> {
+        sorted.iter().map(|e| order.iter().find(|r| r.key() == e.row).map_or_else(String::new, f)).collect()
+    };
+    df.with_column(polars::prelude::Column::new("input".into(), of_row(&|r| r.input())))?;
+    df.with_column(polars::prelude::Column::new(
+        "cameras".into(),
+        of_row(&|r| r.sensing.label().to_string()),
+    ))?;
+    df.with_column(polars::prelude::Column::new("split".into(), vec![config.split.label(); trials.len()]))?;
     ngdf::io::write_parquet(config.out.join("trials.parquet"), &mut df)?;
     let mut csv = Vec::new();
     polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;

@@ -98,6 +98,15 @@ pub enum Error {
         detail: String,
     },
 
+    /// A config (TOML) could not be parsed, or a field has the wrong kind or name.
+    #[error("config {what}: {detail}")]
+    Config {
+        /// The file or text concerned.
+        what: String,
+        /// Line, column, the parser's message and the offending text (cut to 80 characters).
+        detail: String,
+    },
+
     /// An argument is outside what the function accepts.
     #[error("invalid {name}: {reason}")]
     InvalidInput {

@@ -6,6 +6,7 @@
 //! rebuilt over. The demo and the experiment programs compose these; any stage can still be run
 //! alone from the CLI.
 
+pub mod shape_field;
 pub mod table1;
 
 use std::path::{Path, PathBuf};

@@ -132,12 +132,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::PretrainEncoder { out, config, steps, shapes, seed, overfit } => {
             let mut c = match &config {
-                Some(path) => {
-                    let text = std::fs::read_to_string(path)
-                        .with_context(|| format!("reading pretraining settings {}", path.display()))?;
-                    toml::from_str::<PretrainConfig>(&text)
-                        .with_context(|| format!("parsing pretraining settings {}", path.display()))?
-                }
+                Some(path) => ngdf::io::read_toml::<PretrainConfig>(path)
+                    .with_context(|| format!("pretraining settings {}", path.display()))?,
                 None => PretrainConfig::default(),
             };
             c.steps = steps.unwrap_or(c.steps);

@@ -34,6 +34,9 @@ enum Command {
         /// Also write a Rerun recording of the mesh and its convex parts.
         #[arg(long)]
         rrd: Option<PathBuf>,
+        /// Replace another object in the output folder.
+        #[arg(long)]
+        replace: bool,
     },
     /// Import an OBJ or STL file and write its asset folder.
     Import {
@@ -54,6 +57,9 @@ enum Command {
         /// Also write a Rerun recording.
         #[arg(long)]
         rrd: Option<PathBuf>,
+        /// Replace another object in the output folder.
+        #[arg(long)]
+        replace: bool,
     },
     /// Render an asset with the four-camera rig into a fused, farthest-point-sampled cloud.
     Render {
@@ -76,13 +82,13 @@ enum Command {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
-        Command::Make { family, seed, out, rrd } => {
+        Command::Make { family, seed, out, rrd, replace } => {
             let name = format!("{family}_{seed}");
             let out = out.unwrap_or_else(|| PathBuf::from("runs/objects").join(&name));
             let asset = ObjectAsset::from_family(&name, family.sample(seed), seed, DEFAULT_CELL_M)?;
-            finish(&asset, &out, rrd)
+            finish(&asset, &out, rrd, replace)
         }
-        Command::Import { file, scale, out, mass_kg, density, rrd } => {
+        Command::Import { file, scale, out, mass_kg, density, rrd, replace } => {
             let name = file
                 .file_stem()
                 .and_then(|s| s.to_str())
@@ -90,8 +96,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
             let options = ImportOptions { scale, ..ImportOptions::default() };
             let physics = match (mass_kg, density) {
-                (Some(m), _) if !(m > 0.0 && m.is_finite()) => {
-                    anyhow::bail!("--mass-kg {m}: a mass must be a positive number of kilograms")
+                (Some(m), _)
+                    if !(ngdf::objects::mjcf::MASS_KG.0..=ngdf::objects::mjcf::MASS_KG.1).contains(&m) =>
+                {
+                    let (lo, hi) = ngdf::objects::mjcf::MASS_KG;
+                    anyhow::bail!("--mass-kg {m}: a mass must be in {lo}..={hi} kg")
                 }
                 (Some(m), _) => ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() },
                 (None, Some(d)) => {
@@ -106,7 +115,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source {
                 println!("import: {}", serde_json::to_string(report)?);
             }
-            finish(&asset, &out, rrd)
+            finish(&asset, &out, rrd, replace)
         }
         Command::Render { asset, points, noise, seed, rrd } => {
             if points == 0 {
@@ -150,8 +159,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-fn finish(asset: &ObjectAsset, out: &PathBuf, rrd: Option<PathBuf>) -> anyhow::Result<()> {
-    let manifest = asset.save(out)?;
+fn finish(asset: &ObjectAsset, out: &PathBuf, rrd: Option<PathBuf>, replace: bool) -> anyhow::Result<()> {
+    let manifest = asset.save_with(out, replace)?;
     let m = &asset.manifest;
     println!(
         "{}: {} triangles, volume {:.1} cm^3, {} convex parts covering {:.3}x its volume; wrote {}",

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use ngdf::dataset::TrainingSet;
-use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld};
+use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld, Sensing};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
 use ngdf::model::checkpoint::EncoderSpec;
@@ -49,9 +49,10 @@ pub struct Args {
     /// sees the segmented cloud only; `--orientation` is then the trial).
     #[arg(long, value_enum, default_value_t = SceneKind::Float)]
     scene: SceneKind,
-    /// With `--scene table`: the cameras' noise.
-    #[arg(long, value_enum, default_value_t = NoiseKind::Kinect)]
-    noise: NoiseKind,
+    /// The cameras' noise (for the methods that read the cloud); absent: `kinect` on the table
+    /// (the real-system protocol's), `none` floating (Table II's noise-free column).
+    #[arg(long, value_enum)]
+    noise: Option<NoiseKind>,
     /// With `--scene table`: the seed of the drop, the noise and the segmentation.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -66,13 +67,21 @@ pub enum SceneKind {
     Table,
 }
 
-/// The cameras of `--scene table`.
+/// The cameras of `--noise`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum NoiseKind {
     /// The time-of-flight model of an Azure Kinect (`perception::noise`).
     Kinect,
     /// Perfect cameras.
     None,
+}
+
+/// The trial's cameras for `--noise`.
+fn sensing(noise: NoiseKind) -> Sensing {
+    match noise {
+        NoiseKind::Kinect => Sensing::Noisy,
+        NoiseKind::None => Sensing::Clean,
+    }
 }
 
 /// `ngdf plan --scene table`: one trial of the real-system protocol.
@@ -83,12 +92,9 @@ fn run_table(
     view: Option<&FieldView>,
     grasps: &[ngdf::geometry::Pose],
 ) -> anyhow::Result<()> {
-    use ngdf::eval::realworld::{RealWorldOptions, Sensing, TableWorld};
+    use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
     let world = TableWorld::new(asset, RealWorldOptions { reach: options, ..RealWorldOptions::default() })?;
-    let sensing = match args.noise {
-        NoiseKind::Kinect => Sensing::Noisy,
-        NoiseKind::None => Sensing::Clean,
-    };
+    let sensing = sensing(args.noise.unwrap_or(NoiseKind::Kinect));
     let k = args.orientation;
     let group = world.trial_group("object", &[(args.method, view)], grasps, sensing, args.seed, k)?;
     let (trial, plan) = &group.trials[0];
@@ -132,12 +138,23 @@ fn run_table(
 pub fn run(args: Args) -> anyhow::Result<()> {
     let options: ReachOptions = match &args.config {
         Some(path) => {
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str(&text).with_context(|| format!("parsing reach settings {}", path.display()))?
+            ngdf::io::read_toml(path).with_context(|| format!("reach settings {}", path.display()))?
         }
         None => ReachOptions::default(),
     };
+    // Every input is checked before the world is set up (seconds of work).
+    options.check().context("reach settings")?;
+    if args.scene == SceneKind::Float && args.orientation >= options.orientations {
+        anyhow::bail!(
+            "--orientation {}: the trials have {} orientations (0..={})",
+            args.orientation,
+            options.orientations,
+            options.orientations - 1
+        );
+    }
+    for path in [&args.out, &args.rrd].into_iter().flatten() {
+        ngdf::io::check_writable(path)?;
+    }
     let asset = ObjectAsset::load(&args.object)?;
     let (model, set, grasps);
     let view = if args.method.uses_goal_set() {
@@ -180,7 +197,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return run_table(&args, &asset, options, view.as_ref(), &grasps);
     }
     let world = ReachWorld::new(&asset, options)?;
-    let (trial, plan) = world.trial(args.method, args.orientation, view.as_ref(), &grasps)?;
+    let noise = sensing(args.noise.unwrap_or(NoiseKind::None));
+    let (trial, plan) = world.trial(args.method, args.orientation, view.as_ref(), &grasps, noise)?;
     println!(
         "{} on {}, orientation {}: {} (clean: {}, held: {}); {} iterations in {:.3} s, final goal cost {:.4}",
         args.method.label(),
@@ -225,7 +243,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ],
         )?;
         let pose = world.object_pose(args.orientation)?;
-        let cloud = world.cloud(&pose, args.orientation as u64)?;
+        let cloud = world.cloud(&pose, noise, args.orientation)?;
         let goal = match (&plan.init, plan.final_goal) {
             (_, Some(_)) => {
                 Some(ngdf::kinematics::SerialChain::tip_pose(&world.chain, plan.trajectory.last())?)

@@ -182,6 +182,16 @@ impl TrainingSetSpec {
         if self.shard_rows == 0 || self.queries == 0 {
             return Err(Error::invalid("training set", "queries and shard rows must be at least 1"));
         }
+        if self.queries > MAX_QUERIES {
+            return Err(Error::invalid(
+                "training set queries",
+                format!(
+                    "{} is more than {MAX_QUERIES} (each query is about 60 bytes on disk: {:.0} GB for these)",
+                    self.queries,
+                    self.queries as f64 * 60.0 / 1e9
+                ),
+            ));
+        }
         if self.radius_m.is_nan() || self.radius_m <= 0.0 {
             return Err(Error::invalid("query radius", format!("{} m is not positive", self.radius_m)));
         }
@@ -238,8 +248,13 @@ impl TrainingSetSpec {
             self.views.total() as f64 * self.views.points as f64 * 40.0,
         )?;
         crate::io::check_memory(
-            &format!("training set shard rows {} / eval queries {}", self.shard_rows, self.eval_queries),
-            self.shard_rows.max(self.eval_queries) as f64 * 300.0,
+            &format!(
+                "training set shard rows {} / eval queries {}",
+                self.shard_rows.min(self.queries),
+                self.eval_queries
+            ),
+            // A shard holds at most every query.
+            self.shard_rows.min(self.queries).max(self.eval_queries) as f64 * 300.0,
         )?;
         crate::io::check_disk(
             out,
@@ -251,6 +266,9 @@ impl TrainingSetSpec {
 
 /// The most training views a set may ask for.
 pub const MAX_VIEWS: usize = 10_000;
+
+/// The most queries a training set may have (Table I's have 1M).
+pub const MAX_QUERIES: usize = 1_000_000_000;
 
 /// Which positives validate: `val_fraction` of them, chosen by the seed's split stream.
 pub fn split_validation(positives: usize, spec: &TrainingSetSpec) -> Vec<bool> {

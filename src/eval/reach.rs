@@ -1,6 +1,9 @@
 //! Reach-and-grasp trials (the paper's Table II, one trial): the object floating at one of 30
 //! seeded orientations, a plan by the NGDF or a baseline, its execution by the simulated arm,
 //! scored as the paper does and honestly (a hand that ends inside the object has failed).
+//! The cameras are perfect ([`Sensing::Clean`], the paper's simulation) or those of the
+//! real-system protocol ([`Sensing::Noisy`]: [`ReachOptions::noise`], the jump-edge filter and
+//! the object's DBSCAN cluster, as the table's scenes are processed).
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use rand::seq::IndexedRandom;
@@ -15,6 +18,9 @@ use crate::model::checkpoint::EncoderSpec;
 use crate::model::field::FieldModel;
 use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
+use crate::perception::noise::DepthNoise;
+use crate::perception::scene::{SceneItem, SceneShape, back_project_view, remove_jump_edges, render_scene};
+use crate::perception::segment::{SegmentOptions, isolate_object};
 use crate::perception::{farthest_point_sample, fused_cloud, planning_rig};
 use crate::plan::goal::FieldInFrame;
 use crate::plan::goalset::{GoalRule, GoalSetOptions, goal_set, nearest_goal, plan_with_goal};
@@ -164,6 +170,33 @@ pub struct ReachOptions {
     pub detector: crate::grasps::detect::DetectOptions,
     /// How [`Method::NgdfCleared`] moves the field's grasp clear of the cloud.
     pub clear: crate::grasps::hand::ClearOptions,
+    /// The cameras' noise under [`Sensing::Noisy`] (clean cameras have none).
+    pub noise: DepthNoise,
+    /// The jump-edge filter's threshold on each noisy depth image before fusion (m; 0: off): the
+    /// flying pixels a time-of-flight camera leaves at depth edges.
+    pub edge_filter_m: f64,
+    /// How a noisy cloud is cleaned (crop, voxels, outliers, DBSCAN; and on a table the plane).
+    pub segment: SegmentOptions,
+}
+
+/// Which cameras a trial's planner sees through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensing {
+    /// The time-of-flight noise model ([`ReachOptions::noise`]).
+    Noisy,
+    /// Perfect cameras (the same scene, for the cost of sensing).
+    Clean,
+}
+
+impl Sensing {
+    /// Its name in tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            Sensing::Noisy => "noisy",
+            Sensing::Clean => "noise-free",
+        }
+    }
 }
 
 impl ReachOptions {
@@ -172,7 +205,12 @@ impl ReachOptions {
         self.planner.check()?;
         self.execution.check()?;
         self.clear.check()?;
+        self.noise.check()?;
+        self.segment.check()?;
         let bad = |name: &str, why: String| Err(Error::invalid(format!("reach setting {name}"), why));
+        if !(0.0..=0.2).contains(&self.edge_filter_m) {
+            return bad("edge_filter_m", format!("{} m is not in 0..=0.2 m", self.edge_filter_m));
+        }
         if self.orientations == 0 {
             return bad("orientations", "0 is not at least 1".into());
         }
@@ -242,9 +280,15 @@ impl Default for ReachOptions {
             execution: ExecutionOptions::default(),
             detector: crate::grasps::detect::DetectOptions::default(),
             clear: crate::grasps::hand::ClearOptions::default(),
+            noise: DepthNoise::azure_kinect(),
+            edge_filter_m: 0.01,
+            segment: SegmentOptions::default(),
         }
     }
 }
+
+/// How far the cameras see (m).
+const MAX_DEPTH_M: f64 = 6.0;
 
 /// The `n` orientations of the trials, from `seed`.
 pub fn trial_rotations(n: usize, seed: u64) -> Vec<UnitQuaternion<f64>> {
@@ -274,6 +318,8 @@ pub struct ReachWorld<'a> {
     surface: (Point3<f64>, f64),
     collider: HandCollider,
     shake: crate::grasps::ShakeScene,
+    /// The object's mesh for the cameras' rays.
+    mesh: std::sync::Arc<parry3d::shape::TriMesh>,
     options: ReachOptions,
 }
 
@@ -401,6 +447,7 @@ impl<'a> ReachWorld<'a> {
             surface,
             collider: HandCollider::new(asset)?,
             shake,
+            mesh: std::sync::Arc::new(asset.mesh.to_parry()?),
             options,
         })
     }
@@ -419,17 +466,43 @@ impl<'a> ReachWorld<'a> {
         Ok(placed(self.asset, r, &Point3::from(self.options.centre_m)))
     }
 
-    /// Every point the four cameras see of the object at `pose` (world frame).
-    pub fn observed(&self, pose: &Pose) -> Result<Vec<Point3<f64>>> {
-        let mesh = self.asset.mesh.to_parry()?;
+    /// Every point the four cameras see of the object at `pose` (world frame) in trial `k`:
+    /// perfect cameras' points, or the noisy cameras' (their noise drawn from the rotation seed's
+    /// [`Stream::Sensing`](crate::geometry::random::Stream::Sensing)`(k)`) after the jump-edge
+    /// filter, outliers and all but the largest DBSCAN cluster are removed.
+    pub fn observed(&self, pose: &Pose, sensing: Sensing, k: usize) -> Result<Vec<Point3<f64>>> {
         let rig = planning_rig(&Point3::from(self.options.centre_m))?;
-        fused_cloud(&rig, &mesh, pose, 6.0, None)
+        if sensing == Sensing::Clean {
+            return fused_cloud(&rig, &self.mesh, pose, MAX_DEPTH_M, None);
+        }
+        let items = [SceneItem {
+            name: self.asset.manifest.name.clone(),
+            shape: SceneShape::Mesh(self.mesh.clone()),
+            pose: *pose,
+        }];
+        let mut rng = crate::geometry::random::stream_rng(
+            self.options.rotation_seed,
+            crate::geometry::random::Stream::Sensing(k as u64),
+        );
+        let mut points = Vec::new();
+        for camera in &rig {
+            let mut view = render_scene(camera, &items, MAX_DEPTH_M, &self.options.noise, &mut rng)?;
+            remove_jump_edges(&mut view.image, self.options.edge_filter_m);
+            points.extend(back_project_view(camera, &view).into_iter().map(|(p, _)| p));
+        }
+        match isolate_object(&points, &self.options.segment)? {
+            Ok(isolated) => Ok(isolated.object),
+            Err(why) => Err(Error::invalid(
+                format!("noisy cloud of {} in trial {k}", self.asset.manifest.name),
+                why.to_string(),
+            )),
+        }
     }
 
-    /// The four-camera cloud of the object at `pose`, farthest-point sampled (start point from
-    /// `seed`).
-    pub fn cloud(&self, pose: &Pose, seed: u64) -> Result<Vec<Point3<f64>>> {
-        self.sampled(&self.observed(pose)?, seed)
+    /// The four-camera cloud of the object at `pose` in trial `k`, farthest-point sampled (start
+    /// point from `k`).
+    pub fn cloud(&self, pose: &Pose, sensing: Sensing, k: usize) -> Result<Vec<Point3<f64>>> {
+        self.sampled(&self.observed(pose, sensing, k)?, k as u64)
     }
 
     /// `points` (what the cameras saw) farthest-point sampled to the encoder's cloud.
@@ -449,9 +522,15 @@ impl<'a> ReachWorld<'a> {
     }
 
     /// Plans trial `k` with an NGDF method; returns the plan and the object's pose.
-    pub fn plan_ngdf(&self, view: &FieldView, method: Method, k: usize) -> Result<(Plan, Pose)> {
+    pub fn plan_ngdf(
+        &self,
+        view: &FieldView,
+        method: Method,
+        k: usize,
+        sensing: Sensing,
+    ) -> Result<(Plan, Pose)> {
         let pose = self.object_pose(k)?;
-        Ok((self.plan_ngdf_at(view, method, k, &pose, None)?, pose))
+        Ok((self.plan_ngdf_at(view, method, k, &pose, sensing, None)?, pose))
     }
 
     /// [`Self::plan_ngdf`] with the object at `pose` (trial `k`'s) and, if rendered already,
@@ -462,12 +541,13 @@ impl<'a> ReachWorld<'a> {
         method: Method,
         k: usize,
         pose: &Pose,
+        sensing: Sensing,
         observed: Option<&[Point3<f64>]>,
     ) -> Result<Plan> {
         let cloud = match (view, observed) {
             (FieldView::KnownPose { .. }, _) => Vec::new(),
             (FieldView::Cloud(_), Some(points)) => self.sampled(points, k as u64)?,
-            (FieldView::Cloud(_), None) => self.cloud(pose, k as u64)?,
+            (FieldView::Cloud(_), None) => self.cloud(pose, sensing, k)?,
         };
         self.plan_field_in(view, method, &self.scene(pose), pose, &cloud)
     }
@@ -520,13 +600,14 @@ impl<'a> ReachWorld<'a> {
         method: Method,
         grasps: &[Pose],
         k: usize,
+        sensing: Sensing,
     ) -> Result<(Option<Plan>, Pose, f64)> {
         let began = std::time::Instant::now();
         let pose = self.object_pose(k)?;
         let cloud = if matches!(method, Method::O1 | Method::Omg) {
             Vec::new()
         } else {
-            self.cloud(&pose, k as u64)?
+            self.cloud(&pose, sensing, k)?
         };
         let (plan, _) = self.plan_goal_set_in(method, grasps, k, &self.scene(&pose), &pose, &cloud)?;
         Ok((plan, pose, began.elapsed().as_secs_f64()))
@@ -696,17 +777,19 @@ impl<'a> ReachWorld<'a> {
     }
 
     /// Plans, executes and measures trial `k` of `method` (`view` for the NGDF methods, `grasps`
-    /// for O1).
+    /// for O1) with the cameras of `sensing` (for the methods that read the cloud: B1-B4, an
+    /// encoder's field, the clearing).
     pub fn trial(
         &self,
         method: Method,
         k: usize,
         view: Option<&FieldView>,
         grasps: &[Pose],
+        sensing: Sensing,
     ) -> Result<(ReachTrial, Option<Plan>)> {
         match method {
             m if m.uses_goal_set() => {
-                let (plan, pose, plan_s) = self.plan_goal_set(m, grasps, k)?;
+                let (plan, pose, plan_s) = self.plan_goal_set(m, grasps, k, sensing)?;
                 Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
             }
             Method::NgdfApproach | Method::NgdfCleared => {
@@ -714,15 +797,19 @@ impl<'a> ReachWorld<'a> {
                     .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
                 let pose = self.object_pose(k)?;
                 // What the cameras saw, rendered once: the encoder's cloud and the clearing's.
-                let seen = if method == Method::NgdfCleared { Some(self.observed(&pose)?) } else { None };
-                let first = self.plan_ngdf_at(view, Method::Ngdf, k, &pose, seen.as_deref())?;
+                let seen = if method == Method::NgdfCleared {
+                    Some(self.observed(&pose, sensing, k)?)
+                } else {
+                    None
+                };
+                let first = self.plan_ngdf_at(view, Method::Ngdf, k, &pose, sensing, seen.as_deref())?;
                 let (plan, t) = self.reach_field_grasp(&self.scene(&pose), &first, seen.as_deref())?;
                 Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }
             _ => {
                 let view = view
                     .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
-                let (plan, pose) = self.plan_ngdf(view, method, k)?;
+                let (plan, pose) = self.plan_ngdf(view, method, k, sensing)?;
                 let t = plan.time_s;
                 Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }

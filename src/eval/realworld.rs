@@ -13,7 +13,7 @@
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
-use super::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld};
+use super::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld, Sensing};
 use crate::geometry::Pose;
 use crate::geometry::random::{Stream, stream_rng};
 use crate::objects::asset::ObjectAsset;
@@ -21,7 +21,7 @@ use crate::objects::sdf_grid::SdfGrid;
 use crate::perception::scene::{
     SceneItem, SceneShape, SceneView, back_project_view, remove_jump_edges, render_scene,
 };
-use crate::perception::segment::{SegmentFailure, SegmentOptions, Segmentation, segment_object};
+use crate::perception::segment::{SegmentFailure, Segmentation, segment_object};
 use crate::perception::{DepthNoise, farthest_point_sample, planning_rig};
 use crate::plan::{ObjectSdf, Plan, PlanningScene};
 use crate::sim::execute::ExecutionScene;
@@ -36,18 +36,11 @@ pub struct RealWorldOptions {
     pub table: TableSpec,
     /// Where and how objects are dropped on it.
     pub placement: PlacementOptions,
-    /// The cameras' noise (the noisy condition; the clean one has none).
-    pub noise: DepthNoise,
-    /// The segmentation.
-    pub segment: SegmentOptions,
     /// The point the four cameras look at (robot base frame, m); they stand 0.9 m from a point
     /// 3.5 cm below it, as the original's planning rig.
     pub rig_target_m: [f64; 3],
     /// Depth range of the cameras (m).
     pub max_depth_m: f64,
-    /// The jump-edge filter's threshold on each depth image before fusion (m; 0: off): the
-    /// flying pixels a ToF camera leaves at depth edges would otherwise join the object's cluster.
-    pub edge_filter_m: f64,
     /// The cloud's collision grid: cell (m) ...
     pub obstacle_cell_m: f64,
     /// ... margin around the cloud (m; at least the obstacle potential's reach) ...
@@ -67,11 +60,8 @@ impl Default for RealWorldOptions {
         RealWorldOptions {
             table: TableSpec::default(),
             placement: PlacementOptions::default(),
-            noise: DepthNoise::azure_kinect(),
-            segment: SegmentOptions::default(),
             rig_target_m: [0.525, 0.0, 0.485],
             max_depth_m: 3.0,
-            edge_filter_m: 0.01,
             obstacle_cell_m: 0.005,
             obstacle_padding_m: 0.2,
             obstacle_radius_m: 0.005,
@@ -86,8 +76,6 @@ impl RealWorldOptions {
     pub fn check(&self) -> Result<()> {
         self.table.check()?;
         self.placement.check(&self.table)?;
-        self.noise.check()?;
-        self.segment.check()?;
         self.reach.check()?;
         let bad = |name: &str, why: String| Err(Error::invalid(format!("real-world setting {name}"), why));
         if !self.rig_target_m.iter().all(|v| v.is_finite() && v.abs() <= 5.0) {
@@ -95,9 +83,6 @@ impl RealWorldOptions {
         }
         if !(0.5..=10.0).contains(&self.max_depth_m) {
             return bad("max_depth_m", format!("{} m is not in 0.5..=10 m", self.max_depth_m));
-        }
-        if !(0.0..=0.2).contains(&self.edge_filter_m) {
-            return bad("edge_filter_m", format!("{} m is not in 0..=0.2 m", self.edge_filter_m));
         }
         if !(0.001..=0.05).contains(&self.obstacle_cell_m) {
             return bad("obstacle_cell_m", format!("{} m is not in 0.001..=0.05 m", self.obstacle_cell_m));
@@ -120,26 +105,6 @@ impl RealWorldOptions {
             return bad("obstacle_radius_m", format!("{} m is not in 0..=0.05 m", self.obstacle_radius_m));
         }
         Ok(())
-    }
-}
-
-/// Which cameras a trial's planner sees through.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Sensing {
-    /// The time-of-flight noise model ([`RealWorldOptions::noise`]).
-    Noisy,
-    /// Perfect cameras (the same scene, for the cost of sensing).
-    Clean,
-}
-
-impl Sensing {
-    /// Its name in tables.
-    pub fn label(self) -> &'static str {
-        match self {
-            Sensing::Noisy => "noisy",
-            Sensing::Clean => "noise-free",
-        }
     }
 }
 
@@ -270,7 +235,7 @@ impl<'a> TableWorld<'a> {
         ];
         let rig = planning_rig(&Point3::from(self.options.rig_target_m))?;
         let noise = match sensing {
-            Sensing::Noisy => self.options.noise,
+            Sensing::Noisy => self.options.reach.noise,
             Sensing::Clean => DepthNoise::none(),
         };
         let mut rng = stream_rng(seed, Stream::Sensing(k as u64));
@@ -278,13 +243,13 @@ impl<'a> TableWorld<'a> {
         let mut scene_cloud = Vec::new();
         for camera in &rig {
             let mut view = render_scene(camera, &items, self.options.max_depth_m, &noise, &mut rng)?;
-            remove_jump_edges(&mut view.image, self.options.edge_filter_m);
+            remove_jump_edges(&mut view.image, self.options.reach.edge_filter_m);
             scene_cloud.extend(back_project_view(camera, &view));
             views.push(view);
         }
         let points: Vec<Point3<f64>> = scene_cloud.iter().map(|(p, _)| *p).collect();
         let mut rng = stream_rng(seed, Stream::Segmentation(k as u64));
-        let segmentation = segment_object(&points, &self.options.segment, &mut rng)?;
+        let segmentation = segment_object(&points, &self.options.reach.segment, &mut rng)?;
         let truth = scene_cloud.iter().filter(|(_, l)| *l == 2).count();
         let (mut cloud, mut grid, mut precision, mut recall) = (Vec::new(), None, 0.0, 0.0);
         let mut grid_bound = (Point3::origin(), 0.0);

@@ -102,6 +102,9 @@ impl Default for CandidateOptions {
     }
 }
 
+/// The most candidates one object's sampling may ask for.
+pub const MAX_CANDIDATES: usize = 1_000_000;
+
 impl CandidateOptions {
     /// An error naming the first setting outside its domain, with the value (the count's
     /// memory is checked where the candidates are made).
@@ -109,6 +112,15 @@ impl CandidateOptions {
         let share_ok = |s: f64| (0.0..=1.0).contains(&s);
         if self.count == 0 {
             return Err(Error::invalid("candidate count", "must be at least 1"));
+        }
+        if self.count > MAX_CANDIDATES {
+            return Err(Error::invalid(
+                "candidate count",
+                format!(
+                    "{} is more than {MAX_CANDIDATES}: each candidate is a shaking trial in MuJoCo (Table I relabels 2000 an object)",
+                    self.count
+                ),
+            ));
         }
         if !share_ok(self.perturbed_share)
             || !share_ok(self.random_share)

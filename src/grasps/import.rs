@@ -103,7 +103,7 @@ impl GraspFrame {
 /// A file of bare numbers has none, and its first line is its first grasp.
 fn csv_has_header(path: &Path) -> Result<bool> {
     use std::io::BufRead;
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file = crate::io::input::open_input(path, crate::io::input::InputKind::Grasps)?;
     let mut first = String::new();
     std::io::BufReader::new(file).read_line(&mut first).map_err(|e| Error::io(path, e))?;
     Ok(first.trim().split(',').any(|f| f.trim().parse::<f64>().is_err()))
@@ -118,6 +118,7 @@ pub fn read_grasp_file(
     source: &SourceFrame,
 ) -> Result<(Vec<Candidate>, GraspOrigin)> {
     let path = path.as_ref();
+    crate::io::input::check_input(path, crate::io::input::InputKind::Grasps)?;
     let what = format!("grasp file {}", path.display());
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let df = match ext.as_str() {

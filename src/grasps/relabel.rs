@@ -106,9 +106,7 @@ fn finished_table(
     let table = GraspTable::load(out_dir).map_err(|e| {
         Error::invalid(
             format!("grasp table folder {}", out_dir.display()),
-            format!(
-                "holds a table that does not load ({e}); replace it (RunOptions::overwrite, `--replace`) or remove it"
-            ),
+            format!("holds a table that does not load ({e}); replace it (`--replace`) or remove it"),
         )
     })?;
     let m = &table.manifest;
@@ -122,11 +120,11 @@ fn finished_table(
         return Err(Error::invalid(
             format!("grasp table folder {}", out_dir.display()),
             format!(
-                "already holds a finished table of other inputs ({} grasps of {}, {:?}); \
-                 choose another folder or replace it (RunOptions::overwrite, `--replace`)",
+                "already holds a finished table of other inputs ({} grasps of {}, {}); \
+                 choose another folder or replace it (`--replace`)",
                 table.records.len(),
                 m.object,
-                m.origin
+                m.origin.describe()
             ),
         ));
     }
@@ -185,8 +183,17 @@ pub fn relabel(
     if candidates.is_empty() {
         return Err(Error::invalid("grasps to relabel", "there are none"));
     }
-    if run.threads == Some(0) {
-        return Err(Error::invalid("relabelling threads", "must be at least 1"));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if let Some(t) = run.threads
+        && !(1..=4 * cores).contains(&t)
+    {
+        return Err(Error::invalid(
+            "relabelling threads",
+            format!(
+                "{t} is not at least 1 and at most {} (four per core of this machine's {cores})",
+                4 * cores
+            ),
+        ));
     }
     let _lock = crate::io::FolderLock::acquire(out_dir)?;
     let scene = ShakeScene::new(asset, shake)?;

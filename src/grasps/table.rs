@@ -82,6 +82,14 @@ pub enum GraspOrigin {
 }
 
 impl GraspOrigin {
+    /// A short description for messages.
+    pub fn describe(&self) -> String {
+        match self {
+            GraspOrigin::Sampled { seed, .. } => format!("sampled candidates, seed {seed}"),
+            GraspOrigin::Imported { path, .. } => format!("grasps imported from {path}"),
+        }
+    }
+
     /// The seed recorded with the table (0 for imported grasps, which involve no randomness).
     pub fn seed(&self) -> u64 {
         match self {

@@ -130,7 +130,7 @@ pub fn manifest_sha256<M: Manifest>(dir: &Path) -> Result<String> {
 }
 
 /// Refuses a file name that would leave the folder (a manifest edited to point elsewhere).
-fn check_name(dir: &Path, name: &str) -> Result<()> {
+pub(crate) fn check_name(dir: &Path, name: &str) -> Result<()> {
     if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
         return Err(Error::invalid(
             format!("artifact {}", dir.display()),

@@ -4,6 +4,8 @@
 //! memory, disk and CPU as the size checks and the records of measurements see them.
 
 pub mod artifact;
+pub mod input;
+pub mod journal;
 pub mod lock;
 pub mod table;
 
@@ -62,15 +64,20 @@ pub fn write_parquet(path: impl AsRef<Path>, df: &mut polars::prelude::DataFrame
 pub fn read_parquet(path: impl AsRef<Path>) -> Result<polars::prelude::DataFrame> {
     use polars::prelude::{ParquetReader, SerReader};
     let path = path.as_ref();
+    input::check_input(path, input::InputKind::Table)?;
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     ParquetReader::new(file).finish().map_err(Error::table(format!("Parquet file {}", path.display())))
 }
 
-/// SHA-256 of a file's bytes, as lower-case hex.
+/// SHA-256 of a file's bytes, as lower-case hex, streamed (a regular file within the largest
+/// input cap: [`input::InputKind::Table`]'s).
 pub fn file_sha256(path: impl AsRef<Path>) -> Result<String> {
+    use sha2::{Digest, Sha256};
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    Ok(sha256_hex(&bytes))
+    let mut reader = input::open_input(path, input::InputKind::Table)?;
+    let mut hasher = Sha256::new();
+    std::io::copy(&mut reader, &mut hasher).map_err(|e| Error::io(path, e))?;
+    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// SHA-256 of bytes, as lower-case hex.
@@ -93,10 +100,67 @@ pub fn write_json<T: serde::Serialize>(path: impl AsRef<Path>, value: &T) -> Res
     write_atomic(path, &json)
 }
 
+/// Reads a config (TOML, JSON, URDF) through the input gate ([`input::InputKind::Config`]).
+pub fn read_config_text(path: impl AsRef<Path>) -> Result<String> {
+    input::read_input_text(path.as_ref(), input::InputKind::Config)
+}
+
+/// Checks up front that a file can be written at `path` (its folder exists, or can be made, and
+/// takes a file; `path` is not a folder), so that a long job does not find out at its end.
+pub fn check_writable(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::invalid(format!("output {}", path.display()), "is a directory, not a file"));
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    let probe = parent.join(format!(".ngdf-write-check.tmp{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| {
+        Error::invalid(format!("output {}", path.display()), format!("its folder cannot be written: {e}"))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Parses TOML `text` into `T`; `what` (a path) names it. The error ([`Error::Config`]) gives the
+/// line, the column, the parser's message and the offending line cut to 80 characters, however
+/// long the value was.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<T> {
+    toml::from_str(text).map_err(|e| {
+        let detail = match e.span() {
+            Some(span) => {
+                let at = span.start.min(text.len());
+                let before = &text[..text.floor_char_boundary(at)];
+                let line = before.matches('\n').count() + 1;
+                let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+                let column = before[line_start..].chars().count() + 1;
+                let shown: String =
+                    text[line_start..].lines().next().unwrap_or("").chars().take(80).collect();
+                let cut = if text[line_start..].lines().next().is_some_and(|l| l.chars().count() > 80) {
+                    " ..."
+                } else {
+                    ""
+                };
+                format!("line {line}, column {column}: {} (`{shown}{cut}`)", e.message().trim())
+            }
+            None => e.message().trim().to_string(),
+        };
+        Error::Config { what: what.to_string(), detail }
+    })
+}
+
+/// Reads a TOML config through the input gate and parses it ([`parse_toml`]).
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
+    let path = path.as_ref();
+    parse_toml(&read_config_text(path)?, &path.display().to_string())
+}
+
 /// Reads a JSON file into `T`.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
     let path = path.as_ref();
-    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let text = input::read_input(path, input::InputKind::Config)?;
     serde_json::from_slice(&text).map_err(Error::json(format!("JSON file {}", path.display())))
 }
 
@@ -144,8 +208,16 @@ pub fn available_memory() -> Option<f64> {
     Some(kib * 1024.0)
 }
 
+/// A size for a message, in the unit that shows it (GiB, MiB or KiB).
 fn gib(bytes: f64) -> String {
-    format!("{:.1} GiB", bytes / (1u64 << 30) as f64)
+    let (g, m) = ((1u64 << 30) as f64, (1u64 << 20) as f64);
+    if bytes >= 0.1 * g {
+        format!("{:.1} GiB", bytes / g)
+    } else if bytes >= 0.1 * m {
+        format!("{:.1} MiB", bytes / m)
+    } else {
+        format!("{:.1} KiB", bytes / 1024.0)
+    }
 }
 
 /// Refuses up front a job whose memory, `bytes` by its own estimate, is more than the machine
@@ -184,5 +256,38 @@ pub fn check_disk(dir: &Path, what: &str, bytes: f64) -> Result<()> {
             ),
         )),
         _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_size_in_a_message_is_never_shown_as_zero() {
+        assert_eq!(super::gib(3.0 * (1u64 << 30) as f64), "3.0 GiB");
+        assert_eq!(super::gib(20.0 * (1u64 << 20) as f64), "20.0 MiB");
+        assert_eq!(super::gib(5000.0), "4.9 KiB");
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Small {
+        a: u32,
+    }
+
+    #[test]
+    fn a_toml_error_names_the_line_and_cuts_a_huge_value() {
+        let huge = format!("a = 1\nb = \"{}", "x".repeat(10_000_000));
+        let e = super::parse_toml::<Small>(&huge, "c.toml").unwrap_err().to_string();
+        assert!(
+            e.starts_with("config c.toml: line 2") && e.len() < 400,
+            "{} bytes: {}",
+            e.len(),
+            &e[..200.min(e.len())]
+        );
+        let e = super::parse_toml::<Small>("a = \"one\"\n", "c.toml").unwrap_err().to_string();
+        assert!(e.contains("line 1") && e.contains("a = \"one\""), "{e}");
+        let e = super::parse_toml::<Small>("a = 1\nz = 2\n", "c.toml").unwrap_err().to_string();
+        assert!(e.contains("z"), "{e}");
     }
 }

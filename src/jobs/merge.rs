@@ -65,11 +65,18 @@ fn sound_receipt(dir: &Path, store: &Path, shard: &super::Shard) -> std::result:
         "no receipt: killed mid-way or never run".to_string()
     };
     let mut why = if err_file.is_file() {
-        format!("failed: {}", std::fs::read_to_string(&err_file).unwrap_or_default().trim())
+        format!(
+            "failed: {}",
+            crate::io::input::read_input_text(&err_file, crate::io::input::InputKind::Text)
+                .unwrap_or_default()
+                .trim()
+        )
     } else {
         receipt_fault
     };
-    if let Ok(text) = std::fs::read_to_string(stderr_path(dir, shard.index)) {
+    if let Ok(text) =
+        crate::io::input::read_input_text(&stderr_path(dir, shard.index), crate::io::input::InputKind::Text)
+    {
         let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
         let tail = &lines[lines.len().saturating_sub(STDERR_TAIL_LINES)..];
         if !tail.is_empty() {

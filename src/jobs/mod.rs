@@ -141,8 +141,7 @@ fn one() -> f64 {
 impl JobConfig {
     /// Reads a job config from TOML text (`what` names it in errors).
     pub fn from_toml(text: &str, what: &str) -> Result<Self> {
-        let config: JobConfig =
-            toml::from_str(text).map_err(|e| Error::invalid(format!("job config {what}"), e.to_string()))?;
+        let config: JobConfig = crate::io::parse_toml(text, &format!("job config {what}"))?;
         config.check()?;
         Ok(config)
     }

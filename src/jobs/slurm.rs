@@ -39,6 +39,79 @@ impl Default for SlurmOptions {
     }
 }
 
+impl SlurmOptions {
+    /// Checks every value that goes into the script: the time and memory in Slurm's own formats,
+    /// a partition name of letters, digits and `_.-`, the binary's path without control
+    /// characters, and counts within sense; the error names the option, its value (cut) and the
+    /// form it must have. Nothing with a newline or shell syntax reaches an `#SBATCH` line.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name: &str, value: &str, why: &str| {
+            let shown: String = value.chars().take(40).collect();
+            Err(Error::invalid(format!("Slurm option --{name} {shown:?}"), why.to_string()))
+        };
+        if !is_slurm_time(&self.time) {
+            return bad(
+                "time",
+                &self.time,
+                "is not a Slurm time (MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS or UNLIMITED)",
+            );
+        }
+        if !is_slurm_mem(&self.mem) {
+            return bad(
+                "mem",
+                &self.mem,
+                "is not a Slurm memory size (a whole number, optionally K, M, G or T)",
+            );
+        }
+        if let Some(p) = &self.partition
+            && (!(1..=64).contains(&p.len())
+                || !p.chars().all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c)))
+        {
+            return bad("partition", p, "is not a partition name (1-64 letters, digits, `_`, `.` or `-`)");
+        }
+        if self.ngdf.is_empty() || self.ngdf.chars().any(char::is_control) {
+            return bad("ngdf", &self.ngdf, "must be a path without control characters (newlines)");
+        }
+        if !(1..=1024).contains(&self.cpus_per_task) {
+            return bad("cpus-per-task", &self.cpus_per_task.to_string(), "is not in 1..=1024");
+        }
+        if !(1..=100).contains(&self.attempts) {
+            return bad("attempts", &self.attempts.to_string(), "is not in 1..=100");
+        }
+        if let Some(m) = self.max_parallel
+            && !(1..=1_000_000).contains(&m)
+        {
+            return bad("max-parallel", &m.to_string(), "is not in 1..=1000000");
+        }
+        Ok(())
+    }
+}
+
+/// Whether `t` is one of Slurm's time formats.
+fn is_slurm_time(t: &str) -> bool {
+    if matches!(t.to_ascii_lowercase().as_str(), "unlimited" | "infinite") {
+        return true;
+    }
+    let number = |s: &str| (1..=6).contains(&s.len()) && s.bytes().all(|b| b.is_ascii_digit());
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, t),
+    };
+    if days.is_some_and(|d| !number(d)) {
+        return false;
+    }
+    let parts: Vec<&str> = rest.split(':').collect();
+    (1..=3).contains(&parts.len()) && parts.iter().all(|p| number(p))
+}
+
+/// Whether `m` is a Slurm memory size.
+fn is_slurm_mem(m: &str) -> bool {
+    let digits = m.trim_end_matches(|c: char| "KMGTkmgt".contains(c));
+    m.len() - digits.len() <= 1
+        && (1..=12).contains(&digits.len())
+        && digits.bytes().all(|b| b.is_ascii_digit())
+}
+
 /// Quotes `s` for a POSIX shell.
 fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
@@ -52,15 +125,16 @@ pub fn script(dir: &Path, plan: &Plan, options: &SlurmOptions) -> Result<String>
     if plan.shards.is_empty() {
         return Err(Error::invalid("Slurm script", "the plan has no shard"));
     }
-    if options.cpus_per_task == 0 || options.attempts == 0 || options.max_parallel == Some(0) {
-        return Err(Error::invalid(
-            "Slurm script options",
-            "cpus per task, attempts and the parallel limit must each be at least 1",
-        ));
-    }
+    options.check()?;
     let dir_s = dir
         .to_str()
         .ok_or_else(|| Error::invalid(format!("plan folder {}", dir.display()), "is not UTF-8"))?;
+    if dir_s.chars().any(char::is_control) {
+        return Err(Error::invalid(
+            format!("plan folder {dir_s:?}"),
+            "has a control character (a newline) in its path: it would break the script's #SBATCH lines",
+        ));
+    }
     let last = plan.shards.len() - 1;
     let array = match options.max_parallel {
         Some(m) => format!("0-{last}%{m}"),
@@ -97,4 +171,40 @@ pub fn script(dir: &Path, plan: &Plan, options: &SlurmOptions) -> Result<String>
     s.push_str("done\n");
     s.push_str("exit 1\n");
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_slurms_own_formats_reach_the_script() {
+        for t in ["30", "30:00", "02:00:00", "1-12", "1-12:30", "2-00:00:00", "UNLIMITED"] {
+            assert!(is_slurm_time(t), "{t}");
+        }
+        for t in ["", "soon; rm -rf /", "1:2:3:4", "$(reboot)", "02:00:00\n#SBATCH --x", "-1", "1-"] {
+            assert!(!is_slurm_time(t), "{t}");
+        }
+        for m in ["4G", "4000", "512M", "1t"] {
+            assert!(is_slurm_mem(m), "{m}");
+        }
+        for m in ["", "$(reboot)", "4GB", "G", "4 G", "4G\n"] {
+            assert!(!is_slurm_mem(m), "{m}");
+        }
+        let ok = SlurmOptions::default();
+        assert!(ok.check().is_ok());
+        let e = SlurmOptions { time: "soon; rm -rf /".into(), ..ok.clone() }.check().unwrap_err().to_string();
+        assert!(e.contains("--time") && e.contains("soon; rm -rf /") && e.contains("HH:MM:SS"), "{e}");
+        let e = SlurmOptions { mem: "$(reboot)".into(), ..ok.clone() }.check().unwrap_err().to_string();
+        assert!(e.contains("--mem") && e.contains("memory size"), "{e}");
+        let e = SlurmOptions { partition: Some("gpu\n#SBATCH".into()), ..ok.clone() }.check().unwrap_err();
+        assert!(e.to_string().contains("--partition"), "{e}");
+        let e = SlurmOptions { ngdf: "ngdf\nrm".into(), ..ok.clone() }.check().unwrap_err();
+        assert!(e.to_string().contains("control characters"), "{e}");
+        let e = SlurmOptions { cpus_per_task: 1_000_000_000, ..ok.clone() }.check().unwrap_err();
+        assert!(e.to_string().contains("1..=1024"), "{e}");
+        // A huge value is shown cut.
+        let e = SlurmOptions { time: "9".repeat(100_000), ..ok }.check().unwrap_err().to_string();
+        assert!(e.len() < 300, "{} bytes", e.len());
+    }
 }

@@ -57,7 +57,7 @@ impl SerialChain {
     /// Reads the chain from `base` to `tip` in a URDF file.
     pub fn from_urdf_file(path: impl AsRef<Path>, base: &str, tip: &str) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::input::read_input_text(path, crate::io::input::InputKind::Config)?;
         Self::from_urdf_str(&text, base, tip, &path.display().to_string())
     }
 

@@ -331,6 +331,12 @@ impl NgdfCheckpoint {
         let dir = dir.as_ref();
         let staged = dir.join(format!("model.safetensors.new{}", std::process::id()));
         save_tensors(&staged, tensors)?;
+        // The tensor writer creates its file 0600; every other artifact is 0644.
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&staged, std::fs::Permissions::from_mode(0o644))
+                .map_err(|e| Error::io(&staged, e))?;
+        }
         if stop == Some(SaveStep::TensorsStaged) {
             return Ok(false);
         }
@@ -462,6 +468,10 @@ mod tests {
             again.save(&dir, &version(20.0)).unwrap();
             let (loaded, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap();
             assert_eq!((loaded.epoch, value(&tensors)), (3, 20.0));
+            // The tensors' file has every other artifact's mode.
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(dir.join(&loaded.tensors_file)).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o644);
             let mut files: Vec<String> = std::fs::read_dir(&dir)
                 .unwrap()
                 .flatten()

@@ -765,7 +765,13 @@ pub fn pretrain_encoder(
             "holds an encoder pretrained with other settings (remove it or choose another folder)",
         ));
     }
-    let state: Option<PretrainState> = match std::fs::read(dir.join(STATE_JSON)) {
+    let state_path = dir.join(STATE_JSON);
+    let read = if std::fs::symlink_metadata(&state_path).is_ok() {
+        Ok(crate::io::input::read_input(&state_path, crate::io::input::InputKind::Config)?)
+    } else {
+        Err(std::io::Error::from(std::io::ErrorKind::NotFound))
+    };
+    let state: Option<PretrainState> = match read {
         Ok(bytes) => {
             let s: PretrainState = serde_json::from_slice(&bytes)
                 .map_err(|e| Error::invalid(format!("{}", dir.join(STATE_JSON).display()), e.to_string()))?;

@@ -107,6 +107,7 @@ pub struct ObjectAsset {
 impl ObjectAsset {
     /// Builds an asset from a closed mesh (decomposing it).
     pub fn build(name: &str, source: ObjectSource, mesh: TriMesh, physics: ObjectPhysics) -> Result<Self> {
+        physics.check()?;
         let topo = mesh.topology();
         if !topo.is_watertight() {
             return Err(Error::invalid(
@@ -155,7 +156,7 @@ impl ObjectAsset {
         options: ImportOptions,
         physics: ObjectPhysics,
     ) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::io::input::read_input(path, crate::io::input::InputKind::Mesh)?;
         let (mesh, report) = import_mesh(path, &options)?;
         if !report.watertight {
             return Err(Error::invalid(
@@ -177,7 +178,42 @@ impl ObjectAsset {
 
     /// Writes the asset into folder `dir` (created): mesh.obj, part_NNN.obj, then manifest.json.
     pub fn save(&self, dir: impl AsRef<Path>) -> Result<PathBuf> {
+        self.save_with(dir, false)
+    }
+
+    /// [`Self::save`], holding the folder's lock while it writes (a second writer is refused); a
+    /// folder that holds another object already is refused unless `replace` (its files are then
+    /// removed first, so none of the old parts stays beside the new ones). The same object again
+    /// is written over with the same bytes.
+    pub fn save_with(&self, dir: impl AsRef<Path>, replace: bool) -> Result<PathBuf> {
         let dir = dir.as_ref();
+        let _lock = crate::io::FolderLock::acquire(dir)?;
+        if std::fs::symlink_metadata(dir.join(AssetManifest::FILE)).is_ok() {
+            let old = artifact::read_manifest_unverified::<AssetManifest>(dir);
+            let same = old
+                .as_ref()
+                .is_ok_and(|m| serde_json::to_value(m).ok() == serde_json::to_value(&self.manifest).ok());
+            if !same {
+                if !replace {
+                    let held = match &old {
+                        Ok(m) => format!("object {}", m.name),
+                        Err(_) => "a manifest that does not load".into(),
+                    };
+                    return Err(Error::invalid(
+                        format!("asset folder {}", dir.display()),
+                        format!("holds {held} already: --replace overwrites it, or choose another folder"),
+                    ));
+                }
+                if let Ok(m) = &old {
+                    for f in m.files() {
+                        if artifact::check_name(dir, &f.file).is_ok() {
+                            let _ = std::fs::remove_file(dir.join(&f.file));
+                        }
+                    }
+                }
+                std::fs::remove_file(dir.join(AssetManifest::FILE)).map_err(|e| Error::io(dir, e))?;
+            }
+        }
         artifact::write_file(dir, "mesh.obj", to_obj(&self.mesh).as_bytes())?;
         for (i, p) in self.parts.iter().enumerate() {
             artifact::write_file(dir, &format!("part_{i:03}.obj"), to_obj(p).as_bytes())?;

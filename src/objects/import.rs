@@ -168,7 +168,7 @@ pub fn import_mesh(path: impl AsRef<Path>, opts: &ImportOptions) -> Result<(TriM
 pub fn read_mesh_file(path: impl AsRef<Path>) -> Result<TriMesh> {
     let path = path.as_ref();
     let what = format!("mesh file {}", path.display());
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::io::input::read_input(path, crate::io::input::InputKind::Mesh)?;
     parse_mesh_bytes(&bytes, path.extension().and_then(|e| e.to_str()).unwrap_or(""), &what)
 }
 
@@ -246,6 +246,7 @@ fn read_obj(bytes: &[u8], what: &str) -> Result<TriMesh> {
 }
 
 fn read_stl(bytes: &[u8], what: &str) -> Result<TriMesh> {
+    check_stl_length(bytes, what)?;
     let mesh = std::panic::catch_unwind(|| stl_io::read_stl(&mut Cursor::new(bytes)))
         .map_err(|_| Error::invalid(what, "the STL parser (stl_io) failed on it"))?
         .map_err(|e| Error::invalid(what, format!("not a readable STL file: {e}")))?;
@@ -253,6 +254,38 @@ fn read_stl(bytes: &[u8], what: &str) -> Result<TriMesh> {
         mesh.vertices.iter().map(|v| Point3::new(v.0[0] as f64, v.0[1] as f64, v.0[2] as f64)).collect();
     let triangles = mesh.faces.iter().map(|f| f.vertices.map(|i| i as u32)).collect();
     Ok(TriMesh { vertices, triangles })
+}
+
+/// A binary STL's header states its facet count: the file must be 84 + 50 n bytes long (a few
+/// bytes of padding after the last facet, less than one facet, are let pass; an ASCII STL,
+/// starting `solid` and holding `facet`, is parsed as text).
+fn check_stl_length(bytes: &[u8], what: &str) -> Result<()> {
+    let ascii = bytes.starts_with(b"solid") && bytes.windows(5).take(1024).any(|w| w == b"facet");
+    if ascii {
+        return Ok(());
+    }
+    if bytes.len() < 84 {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "not a readable STL file: {} bytes, shorter than a binary STL's 84-byte header",
+                bytes.len()
+            ),
+        ));
+    }
+    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+    let expected = 84 + 50 * n;
+    let len = bytes.len() as u64;
+    if !(len >= expected && len - expected < 50) {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "not a readable STL file: its binary header says {n} facets (84 + 50 x {n} = {expected} bytes), but the file has {} bytes",
+                bytes.len()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The repair pipeline, step by step: check the input, merge vertices, drop degenerate

@@ -27,9 +27,47 @@ impl ObjectPhysics {
                 format!("{density_kg_m3} kg/m^3 over {volume_m3} m^3 is not a positive mass"),
             ));
         }
-        Ok(ObjectPhysics { mass_kg, ..ObjectPhysics::default() })
+        if !(DENSITY_KG_M3.0..=DENSITY_KG_M3.1).contains(&density_kg_m3) {
+            return Err(Error::invalid(
+                "object density",
+                format!(
+                    "{density_kg_m3} kg/m^3 is not in {}..={} kg/m^3 (aerogel-light foam to the densest metals)",
+                    DENSITY_KG_M3.0, DENSITY_KG_M3.1
+                ),
+            ));
+        }
+        let physics = ObjectPhysics { mass_kg, ..ObjectPhysics::default() };
+        physics.check().map_err(|e| {
+            Error::invalid("object density", format!("{density_kg_m3} kg/m^3 over {volume_m3:.3e} m^3: {e}"))
+        })?;
+        Ok(physics)
+    }
+
+    /// Checks the values for sense: a mass a hand can be asked to grasp (1 g to 50 kg; MuJoCo
+    /// refuses the inertia of a vanishing one) and a friction coefficient of real materials.
+    pub fn check(&self) -> Result<()> {
+        if !(MASS_KG.0..=MASS_KG.1).contains(&self.mass_kg) {
+            return Err(Error::invalid(
+                "object mass",
+                format!("{} kg is not in {}..={} kg", self.mass_kg, MASS_KG.0, MASS_KG.1),
+            ));
+        }
+        if !(FRICTION.0..=FRICTION.1).contains(&self.friction) {
+            return Err(Error::invalid(
+                "object friction",
+                format!("{} is not in {}..={}", self.friction, FRICTION.0, FRICTION.1),
+            ));
+        }
+        Ok(())
     }
 }
+
+/// The masses an object may have (kg).
+pub const MASS_KG: (f64, f64) = (0.001, 50.0);
+/// The densities an object's material may have (kg/m^3).
+pub const DENSITY_KG_M3: (f64, f64) = (5.0, 25_000.0);
+/// The friction coefficients an object may have.
+pub const FRICTION: (f64, f64) = (0.01, 5.0);
 
 impl Default for ObjectPhysics {
     /// 0.5 kg and friction 0.9, as the original shaking trials (PROTOCOL.md).

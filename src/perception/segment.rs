@@ -228,6 +228,82 @@ pub fn segment_object<R: Rng + ?Sized>(
     opts: &SegmentOptions,
     rng: &mut R,
 ) -> Result<std::result::Result<Segmentation, SegmentFailure>> {
+    let Some(w) = workspace(cloud, opts)? else {
+        return Ok(Err(SegmentFailure::EmptyWorkspace));
+    };
+    let mut counts = w.counts;
+    let Some(plane) = fit_plane(&w.voxels, opts, rng) else {
+        return Ok(Err(SegmentFailure::NoTable));
+    };
+    let on_plane: Vec<&Point3<f64>> =
+        w.voxels.iter().filter(|p| plane.height(p).abs() <= opts.plane_threshold_m).collect();
+    counts.plane_inliers = on_plane.len();
+    let mut table_extent_m = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
+    for p in &on_plane {
+        for k in 0..2 {
+            table_extent_m[0][k] = table_extent_m[0][k].min(p[k]);
+            table_extent_m[1][k] = table_extent_m[1][k].max(p[k]);
+        }
+    }
+    let above: Vec<usize> =
+        (0..w.voxels.len()).filter(|&i| plane.height(&w.voxels[i]) > opts.above_plane_m).collect();
+    counts.above_plane = above.len();
+    let object_indices = match object_cluster(&w, &above, opts, &mut counts, true) {
+        Ok(i) => i,
+        Err(f) => return Ok(Err(f)),
+    };
+    let object = object_indices.iter().map(|&i| cloud[i]).collect();
+    Ok(Ok(Segmentation { object, object_indices, plane, table_extent_m, counts }))
+}
+
+/// The object's points out of the cloud of a scene with no table (an object held or floating
+/// in front of the cameras, as Table II's): the same crop, voxels, outlier removal and DBSCAN as
+/// [`segment_object`], the largest cluster kept (a smaller one beside it, a handle the noise cut
+/// off, is dropped). Returns the object's points, their indices in `cloud` and the counts (no
+/// plane: `plane_inliers` 0, `above_plane` every voxel).
+pub fn isolate_object(
+    cloud: &[Point3<f64>],
+    opts: &SegmentOptions,
+) -> Result<std::result::Result<Isolated, SegmentFailure>> {
+    let Some(w) = workspace(cloud, opts)? else {
+        return Ok(Err(SegmentFailure::EmptyWorkspace));
+    };
+    let mut counts = w.counts;
+    let all: Vec<usize> = (0..w.voxels.len()).collect();
+    counts.above_plane = all.len();
+    let object_indices = match object_cluster(&w, &all, opts, &mut counts, false) {
+        Ok(i) => i,
+        Err(f) => return Ok(Err(f)),
+    };
+    let object = object_indices.iter().map(|&i| cloud[i]).collect();
+    Ok(Ok(Isolated { object, object_indices, counts }))
+}
+
+/// The object [`isolate_object`] found in a scene without a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Isolated {
+    /// Its points (input points whose voxel its cluster holds).
+    pub object: Vec<Point3<f64>>,
+    /// Their indices in the input.
+    pub object_indices: Vec<usize>,
+    /// The counts of each step.
+    pub counts: SegmentCounts,
+}
+
+/// A cloud cropped to the workspace and voxelised.
+struct Workspace {
+    /// Indices of the input points inside the workspace.
+    inside: Vec<usize>,
+    /// The voxels' centroids.
+    voxels: Vec<Point3<f64>>,
+    /// Each inside point's voxel.
+    voxel_of: Vec<usize>,
+    counts: SegmentCounts,
+}
+
+/// `cloud` cropped to the workspace and voxelised; `None` when nothing is inside. An error for
+/// bad settings, a non-finite point or more than [`MAX_VOXELS`] voxels.
+fn workspace(cloud: &[Point3<f64>], opts: &SegmentOptions) -> Result<Option<Workspace>> {
     opts.check()?;
     if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|c| c.is_finite())) {
         return Err(Error::invalid("scene cloud to segment", format!("point {i} is not finite")));
@@ -238,7 +314,7 @@ pub fn segment_object<R: Rng + ?Sized>(
         (0..cloud.len()).filter(|&i| (0..3).all(|k| cloud[i][k] >= lo[k] && cloud[i][k] <= hi[k])).collect();
     counts.cropped = inside.len();
     if inside.is_empty() {
-        return Ok(Err(SegmentFailure::EmptyWorkspace));
+        return Ok(None);
     }
     let (voxels, voxel_of) = voxelise(cloud, &inside, opts.voxel_m);
     counts.voxels = voxels.len();
@@ -252,45 +328,39 @@ pub fn segment_object<R: Rng + ?Sized>(
             ),
         ));
     }
-    let Some(plane) = fit_plane(&voxels, opts, rng) else {
-        return Ok(Err(SegmentFailure::NoTable));
-    };
-    let on_plane: Vec<&Point3<f64>> =
-        voxels.iter().filter(|p| plane.height(p).abs() <= opts.plane_threshold_m).collect();
-    counts.plane_inliers = on_plane.len();
-    let mut table_extent_m = [[f64::INFINITY; 2], [f64::NEG_INFINITY; 2]];
-    for p in &on_plane {
-        for k in 0..2 {
-            table_extent_m[0][k] = table_extent_m[0][k].min(p[k]);
-            table_extent_m[1][k] = table_extent_m[1][k].max(p[k]);
-        }
-    }
-    let above: Vec<usize> =
-        (0..voxels.len()).filter(|&i| plane.height(&voxels[i]) > opts.above_plane_m).collect();
-    counts.above_plane = above.len();
-    let kept = remove_outliers(&voxels, &above, opts.outlier_neighbours, opts.outlier_std_ratio);
-    counts.outliers = above.len() - kept.len();
-    let clusters = dbscan(&voxels, &kept, opts.cluster_eps_m, opts.cluster_min_points);
+    Ok(Some(Workspace { inside, voxels, voxel_of, counts }))
+}
+
+/// The input points of the largest DBSCAN cluster of the voxels `candidates` after outlier
+/// removal; with `one_object`, a second cluster of an object's size is a failure.
+fn object_cluster(
+    w: &Workspace,
+    candidates: &[usize],
+    opts: &SegmentOptions,
+    counts: &mut SegmentCounts,
+    one_object: bool,
+) -> std::result::Result<Vec<usize>, SegmentFailure> {
+    let kept = remove_outliers(&w.voxels, candidates, opts.outlier_neighbours, opts.outlier_std_ratio);
+    counts.outliers = candidates.len() - kept.len();
+    let clusters = dbscan(&w.voxels, &kept, opts.cluster_eps_m, opts.cluster_min_points);
     counts.clusters = clusters.len();
     let largest = clusters.first().map_or(0, Vec::len);
     if largest < opts.min_object_voxels {
-        return Ok(Err(SegmentFailure::NoObject { largest }));
+        return Err(SegmentFailure::NoObject { largest });
     }
-    if let Some(second) = clusters.get(1)
+    if one_object
+        && let Some(second) = clusters.get(1)
         && second.len() >= opts.min_object_voxels
         && second.len() as f64 >= opts.second_cluster_fraction * largest as f64
     {
-        return Ok(Err(SegmentFailure::TwoObjects { sizes: [largest, second.len()] }));
+        return Err(SegmentFailure::TwoObjects { sizes: [largest, second.len()] });
     }
     counts.object_voxels = largest;
-    let mut in_object = vec![false; voxels.len()];
+    let mut in_object = vec![false; w.voxels.len()];
     for &v in &clusters[0] {
         in_object[v] = true;
     }
-    let object_indices: Vec<usize> =
-        inside.iter().zip(&voxel_of).filter(|(_, v)| in_object[**v]).map(|(i, _)| *i).collect();
-    let object = object_indices.iter().map(|&i| cloud[i]).collect();
-    Ok(Ok(Segmentation { object, object_indices, plane, table_extent_m, counts }))
+    Ok(w.inside.iter().zip(&w.voxel_of).filter(|(_, v)| in_object[**v]).map(|(i, _)| *i).collect())
 }
 
 /// The centroid of each occupied voxel of `cloud[inside]`, in order of first occupation, and
@@ -468,5 +538,23 @@ mod tests {
         assert!(e.unwrap_err().to_string().contains("not finite"));
         let bad = SegmentOptions { voxel_m: -1.0, ..SegmentOptions::default() };
         assert!(segment_object(&bare, &bad, &mut rng).unwrap_err().to_string().contains("voxel_m"));
+    }
+
+    #[test]
+    fn a_floating_cylinder_keeps_its_shell_and_loses_the_specks() {
+        // The scene without its table: the cylinder and the specks.
+        let cloud: Vec<Point3<f64>> = scene(true).into_iter().filter(|p| p.z > 0.401).collect();
+        let Isolated { object, object_indices: indices, counts } =
+            isolate_object(&cloud, &SegmentOptions::default()).unwrap().unwrap();
+        // Of two cylinders the larger (here equal: the first found) is kept whole, nothing else.
+        assert_eq!(indices.len(), object.len());
+        assert!(counts.clusters >= 2 && counts.plane_inliers == 0, "{counts:?}");
+        let first = object.iter().all(|p| ((p.x - 0.5).powi(2) + p.y.powi(2)).sqrt() < 0.032);
+        let second = object.iter().all(|p| ((p.x - 0.5).powi(2) + (p.y - 0.2).powi(2)).sqrt() < 0.032);
+        assert!(first ^ second, "one cylinder, not both");
+        assert!(object.len() > 120 * 50 * 95 / 100 && object.len() <= 120 * 50, "{}", object.len());
+        assert!(object.iter().all(|p| p.z < 0.6), "no speck");
+        let r = isolate_object(&[Point3::new(0.5, 0.0, 0.5)], &SegmentOptions::default()).unwrap();
+        assert!(matches!(r, Err(SegmentFailure::NoObject { .. })), "{r:?}");
     }
 }

@@ -92,8 +92,7 @@ pub struct Artifacts {
 impl Config {
     /// Reads and checks a Table I config from TOML text (`what` names it in errors).
     pub fn from_toml(text: &str, what: &str) -> crate::Result<Self> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
+        let config: Config = crate::io::parse_toml(text, &format!("Table I config {what}"))?;
         config.check().map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
         Ok(config)
     }

@@ -49,6 +49,11 @@ impl ObstacleSchedule {
     }
 }
 
+/// The most waypoints a plan may have.
+pub const MAX_WAYPOINTS: usize = 1000;
+/// The most iterations a plan may run.
+pub const MAX_ITERATIONS: usize = 100_000;
+
 /// Every setting of the planner; the defaults are the original's (PLANNER.md 10).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -125,11 +130,16 @@ impl PlannerConfig {
         };
         let positive = |v: f64| v > 0.0 && v.is_finite();
         let non_negative = |v: f64| v >= 0.0 && v.is_finite();
-        if self.waypoints < 2 {
-            return bad("waypoints", self.waypoints.to_string(), "at least 2");
+        // Upper bounds from sense: the original plans 30 waypoints in 500 iterations; a
+        // trajectory's memory and an iteration's time grow with the waypoints.
+        if !(2..=MAX_WAYPOINTS).contains(&self.waypoints) {
+            return bad("waypoints", self.waypoints.to_string(), &format!("in 2..={MAX_WAYPOINTS}"));
         }
-        if self.iterations == 0 {
-            return bad("iterations", "0".into(), "at least 1");
+        if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
+            return bad("iterations", self.iterations.to_string(), &format!("in 1..={MAX_ITERATIONS}"));
+        }
+        if self.limit_passes > 1000 {
+            return bad("limit_passes", self.limit_passes.to_string(), "in 0..=1000");
         }
         for (name, v) in [
             ("dt_s", self.dt_s),
@@ -170,8 +180,20 @@ impl PlannerConfig {
                 return bad(name, b.to_string(), "in [0, 1)");
             }
         }
-        if self.obstacle.top_k == 0 {
-            return bad("obstacle.top_k", "0".into(), "at least 1");
+        if !(1..=10_000_000).contains(&self.obstacle.top_k) {
+            return bad("obstacle.top_k", self.obstacle.top_k.to_string(), "in 1..=10000000");
+        }
+        // The schedule's last weight must stay a number a step can take.
+        let last = self.obstacle_weight.at(self.iterations);
+        if !(last.is_finite() && last <= 1e6) {
+            return bad(
+                "obstacle_weight",
+                format!("{:?}", self.obstacle_weight),
+                &format!(
+                    "a schedule whose weight stays under 1e6 (it reaches {last:e} at iteration {})",
+                    self.iterations
+                ),
+            );
         }
         Ok(())
     }
@@ -481,6 +503,20 @@ mod tests {
     use super::*;
     use crate::robot::Panda;
     use crate::robot::panda::PLANNING_START_Q;
+
+    #[test]
+    fn sizes_and_schedules_past_sense_are_refused_by_name_with_their_range() {
+        let c = PlannerConfig::default();
+        assert!(c.check().is_ok());
+        let e = PlannerConfig { waypoints: 1_000_000_000, ..c }.check().unwrap_err().to_string();
+        assert!(e.contains("waypoints") && e.contains("1000000000") && e.contains("2..=1000"), "{e}");
+        let e = PlannerConfig { iterations: 1_000_000_000_000, ..c }.check().unwrap_err().to_string();
+        assert!(e.contains("iterations") && e.contains("1..=100000"), "{e}");
+        // 0.001 x 1.01^100000 overflows: refused before any step.
+        let e = PlannerConfig { iterations: 100_000, ..c }.check().unwrap_err().to_string();
+        assert!(e.contains("obstacle_weight") && e.contains("under 1e6"), "{e}");
+        assert!(PlannerConfig { iterations: 1000, ..c }.check().is_ok());
+    }
 
     #[test]
     fn the_start_pose_and_the_initial_target_are_the_originals() {

@@ -234,7 +234,7 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     assert!(!ok && stderr.contains("epoch_samples") && stderr.contains("memory"), "{stderr}");
     let (ok, _, stderr) =
         ngdf(&["grasps", "relabel", &p("object"), "--count", "1000000000000", "--out", &p("g2")]);
-    assert!(!ok && stderr.contains("grasp candidate count") && stderr.contains("memory"), "{stderr}");
+    assert!(!ok && stderr.contains("candidate count") && stderr.contains("more than 1000000"), "{stderr}");
     let big = |flag: &str, n: &str, out: &str| {
         ngdf(&[
             "dataset",
@@ -250,7 +250,10 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
         ])
     };
     let (ok, _, stderr) = big("--queries", "1000000000000000", "big_q");
-    assert!(!ok && stderr.contains("queries 1000000000000000") && stderr.contains("free"), "{stderr}");
+    assert!(
+        !ok && stderr.contains("queries: 1000000000000000 is more than 1000000000") && stderr.contains("GB"),
+        "{stderr}"
+    );
     let (ok, _, stderr) = big("--eval-queries", "1000000000000", "big_e");
     assert!(!ok && stderr.contains("eval queries 1000000000000") && stderr.contains("memory"), "{stderr}");
     // A cloud of no points is refused.

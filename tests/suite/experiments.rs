@@ -119,12 +119,12 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
     let t1 = dir.join("t1.toml");
     std::fs::write(&t1, &good).unwrap();
     for (body, fragment) in [
-        ("methods = []\n", "lists no method"),
+        ("methods = []\n", "list no method"),
         ("methods = [\"ngdf\"]\n[reach]\norientations = 0\n", "orientations"),
     ] {
         let path = dir.join("t2.toml");
         let text = format!(
-            "table1 = \"{}\"\npositives = \"filtered\"\nout = \"{}\"\n{body}",
+            "table1 = \"{}\"\npositives = \"filtered\"\nout = \"{}\"\nsplit = \"development\"\n{body}",
             t1.display(),
             dir.join("out2").display()
         );
@@ -156,18 +156,7 @@ fn the_realworld_program_resumes_a_killed_run_without_losing_or_repeating_a_tria
     let dir = std::env::temp_dir().join(format!("ngdf-realworld-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let t1 = dir.join("t1.toml");
-    std::fs::write(
-        &t1,
-        format!(
-            "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"bottle\"]\nobject_seeds = [0]\ncandidates = 40\n\
-             queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
-             eval_queries = 2\nlevelset_steps = 20\n",
-            out = dir.join("t1out").display(),
-            cache = dir.join("cache").display()
-        ),
-    )
-    .unwrap();
+    let t1 = tiny_bottle_table1(&dir);
     // The detector's baseline alone (no field to train), one procedural bottle, two trials under
     // each sensing condition.
     let config = dir.join("rw.toml");
@@ -175,7 +164,7 @@ fn the_realworld_program_resumes_a_killed_run_without_losing_or_repeating_a_tria
         &config,
         format!(
             "table1 = \"{}\"\nencoder = \"experiments/results/encoder_fused\"\nout = \"{}\"\nresults = \"{}\"\nsplit = \"development\"\n\
-             trials = 2\nseed = 3\nsensing = [\"noisy\", \"clean\"]\nbaselines = [\"b1\"]\nfield_methods = []\nfields = []\n\
+             trials = 2\nsensing = [\"noisy\", \"clean\"]\nbaselines = [\"b1\"]\nfield_methods = []\nfields = []\n\
              [[objects]]\nfamily = \"bottle\"\nseed = 0\n",
             t1.display(),
             dir.join("out").display(),
@@ -211,4 +200,80 @@ fn the_realworld_program_resumes_a_killed_run_without_losing_or_repeating_a_tria
     };
     assert_eq!(rows(&again), rows(&csv), "the resumed trial must come out as it did");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_table2_program_resumes_a_killed_run_and_refuses_a_journal_of_another_config() {
+    let dir = std::env::temp_dir().join(format!("ngdf-table2-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let t1 = tiny_bottle_table1(&dir);
+    // The detector's baseline under both cameras (its noisy row reads the noisy floating cloud)
+    // and O1, which reads none and runs once: two orientations, 2 x 2 + 2 trials.
+    let text = format!(
+        "table1 = \"{}\"\npositives = \"filtered\"\nout = \"{}\"\nsplit = \"test\"\nmethods = [\"o1\", \"b1\"]\n\
+         sensing = [\"clean\", \"noisy\"]\n[reach]\norientations = 2\n",
+        t1.display(),
+        dir.join("out").display()
+    );
+    let config = dir.join("t2.toml");
+    std::fs::write(&config, &text).unwrap();
+    let run = || Command::new(env!("CARGO_BIN_EXE_table2")).arg(&config).output().unwrap();
+    let first = run();
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+    let csv = std::fs::read_to_string(dir.join("out/trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(",test")), "every trial names its split: {csv}");
+    assert_eq!(csv.matches(",noisy,").count(), 2, "B1's noisy row only: {csv}");
+    let md = std::fs::read_to_string(dir.join("out/table2.md")).unwrap();
+    assert!(md.contains("Split: **test** (rotation seed 100)") && md.contains("(privileged)"), "{md}");
+    // A kill in the middle of the last trial's line: the rerun runs that trial again, nothing
+    // else, and the trials come out the same.
+    let journal = dir.join("out/trials.jsonl");
+    let lines = std::fs::read_to_string(&journal).unwrap();
+    let keep = lines.trim_end().rfind('\n').unwrap() + 1;
+    std::fs::write(&journal, format!("{}{}", &lines[..keep], &lines[keep..keep + 20])).unwrap();
+    let second = run();
+    assert!(second.status.success(), "{}", String::from_utf8_lossy(&second.stderr));
+    let again = std::fs::read_to_string(dir.join("out/trials.csv")).unwrap();
+    // Every column but the plan time (it is measured again for the trial run again).
+    let rows = |s: &str| -> Vec<String> {
+        s.lines()
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|(i, _)| *i != 13)
+                    .map(|(_, c)| c)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            })
+            .collect()
+    };
+    assert_eq!(rows(&again), rows(&csv));
+    // The same folder under another config is refused, naming both.
+    std::fs::write(&config, text.replace("orientations = 2", "orientations = 3")).unwrap();
+    let third = run();
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert!(
+        !third.status.success() && err.contains("trials.jsonl") && err.contains("another config"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A tiny Table I config of one procedural bottle in `dir` (its cache and results there too).
+fn tiny_bottle_table1(dir: &std::path::Path) -> std::path::PathBuf {
+    let t1 = dir.join("t1.toml");
+    std::fs::write(
+        &t1,
+        format!(
+            "seed = 1\nout = \"{out}\"\ncache = \"{cache}\"\nfamilies = [\"bottle\"]\nobject_seeds = [0]\ncandidates = 40\n\
+             queries = 3000\nviews = 1\nnear_fraction = 0.5\nepochs = 1\nepoch_samples = 1000\nbatch = 64\nlr = 1e-3\nlr_final_fraction = 0.1\nlayers = 2\nhidden = 32\n\
+             eval_queries = 2\nlevelset_steps = 20\n",
+            out = dir.join("t1out").display(),
+            cache = dir.join("cache").display()
+        ),
+    )
+    .unwrap();
+    t1
 }

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use ngdf::eval::levelset::NearestGraspField;
-use ngdf::eval::reach::{Method, ReachOptions, ReachWorld};
+use ngdf::eval::reach::{Method, ReachOptions, ReachWorld, Sensing};
 use ngdf::geometry::Pose;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mesh::TriMesh;
@@ -282,7 +282,7 @@ fn bad_starts_broken_fields_out_of_reach_objects_and_bad_settings_are_errors_or_
     let e = world.object_pose(2).unwrap_err().to_string();
     assert!(e.contains("orientation") && e.contains("2"), "{e}");
     // O1 with no known grasps: no goal, reported as such.
-    let (trial, plan) = world.trial(Method::O1, 0, None, &[]).unwrap();
+    let (trial, plan) = world.trial(Method::O1, 0, None, &[], Sensing::Clean).unwrap();
     assert!(trial.no_goal && !trial.success && plan.is_none());
 }
 
@@ -336,7 +336,7 @@ fn the_goal_set_rules_end_on_a_goal_of_the_set_that_lifts_the_cylinder() {
     let grasps: Vec<Pose> =
         (0..8).map(|k| about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * local).collect();
     for method in [Method::O1, Method::Omg] {
-        let (trial, plan) = world.trial(method, 0, None, &grasps).unwrap();
+        let (trial, plan) = world.trial(method, 0, None, &grasps, Sensing::Clean).unwrap();
         let plan = plan.unwrap();
         assert!(
             plan.final_goal.is_some() && plan.final_grasp_distance < 1e-6,
@@ -365,8 +365,23 @@ fn a_grasp_with_a_pad_in_a_wide_cylinder_moved_clear_of_the_cameras_cloud_is_cle
     let collider = ngdf::grasps::HandCollider::new(&asset).unwrap();
     let local = |p: &Pose| object_pose.inverse() * p;
     assert!(collider.open_hand_collides(&local(&grasp)));
-    let seen = world.observed(&object_pose).unwrap();
+    let seen = world.observed(&object_pose, Sensing::Clean, 0).unwrap();
     assert!(seen.len() > 1000, "{} points", seen.len());
+    // The noisy cameras see the same side near the surface, not on it; the same trial sees the
+    // same points again, another trial other noise.
+    let radial = |p: &nalgebra::Point3<f64>| ((p.x - 0.5).powi(2) + p.y.powi(2)).sqrt() - 0.037;
+    let on_side = |c: &[nalgebra::Point3<f64>]| {
+        c.iter().filter(|p| p.z > 0.445 && p.z < 0.555).map(radial).map(f64::abs).collect::<Vec<f64>>()
+    };
+    let noisy = world.observed(&object_pose, Sensing::Noisy, 0).unwrap();
+    assert!(noisy.len() > 1000, "{} noisy points", noisy.len());
+    let (clean_err, noisy_err) = (on_side(&seen), on_side(&noisy));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(mean(&clean_err) < 5e-4, "clean points lie on the side: {}", mean(&clean_err));
+    assert!(mean(&noisy_err) > 1e-3 && mean(&noisy_err) < 8e-3, "noisy: {} m off the side", mean(&noisy_err));
+    assert!(noisy.iter().all(|p| radial(p) < 0.02), "the largest cluster is the cylinder, no flying pixel");
+    assert_eq!(noisy, world.observed(&object_pose, Sensing::Noisy, 0).unwrap());
+    assert_ne!(noisy, world.observed(&object_pose, Sensing::Noisy, 1).unwrap());
     let opts = ngdf::grasps::hand::ClearOptions::default();
     let cleared =
         ngdf::grasps::hand::clear_of_cloud(&grasp, &seen, &opts).unwrap().expect("a shift clears it");

@@ -407,7 +407,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "GR_count1e12",
             "HANG",
             args(&["grasps", "relabel", &p("mug"), "--count", big, "--out", &p("gr_big")]),
-            Expect::Refused(&["count", "memory"]),
+            Expect::Refused(&["count", "more than 1000000"]),
         ),
         (
             "D_eval1e12",
@@ -451,7 +451,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
                 "--views",
                 "2",
             ]),
-            Expect::Refused(&["queries", "would write about"]),
+            Expect::Refused(&["queries", "more than 1000000000", "GB"]),
         ),
         (
             "D_views1e6 (found since)",
@@ -854,6 +854,15 @@ fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_vali
         "negidx.obj",
         b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nv 0 0 0.05\nf -4 -2 -3\nf -4 -3 -1\nf -4 -1 -2\nf -3 -2 -1\n",
     );
+    // The second probe's classes: inputs that are not regular files, a binary STL whose header
+    // disagrees with its length (2 facets claimed, the cube's 12 held).
+    assert!(Command::new("mkfifo").arg(dir.join("pipe.stl")).status().unwrap().success());
+    std::os::unix::fs::symlink("/dev/zero", dir.join("zero.stl")).unwrap();
+    let cube_mesh = ngdf::objects::import::read_mesh_file(dir.join("box.obj")).unwrap();
+    let mut short = ngdf::objects::import::to_stl(&cube_mesh).unwrap();
+    assert_eq!(short.len(), 84 + 50 * 12);
+    short[80..84].copy_from_slice(&2u32.to_le_bytes());
+    write("header2.stl", &short);
     let p = |name: &str| dir.join(name).display().to_string();
     let import = |file: &str, extra: &[&str], out: &str| -> Vec<String> {
         let mut a: Vec<String> = vec!["object".into(), "import".into(), p(file)];
@@ -891,6 +900,22 @@ fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_vali
         ),
         ("M_box200m", "CLEAR", refused("box200m.obj", &["box200m.obj", "200.0000 m across"])),
         ("M_box0p1mm", "CLEAR", refused("box0p1mm.obj", &["box0p1mm.obj", "0.0001 m across"])),
+        ("M2_fifo", "RUNAWAY", refused("pipe.stl", &["pipe.stl", "a FIFO, not a regular file"])),
+        ("M2_dev_zero", "RUNAWAY", refused("zero.stl", &["zero.stl", "character device"])),
+        ("M2_stl_header", "UNCLEAR", refused("header2.stl", &["header2.stl", "says 2 facets", "684 bytes"])),
+        (
+            "M2_import_over_another",
+            "LOST",
+            (
+                import("twoboxes.obj", &[], "box"),
+                Expect::Refused(&["box", "holds object box already", "--replace"]),
+            ),
+        ),
+        (
+            "M2_import_replace",
+            "LOST",
+            (import("twoboxes.obj", &["--replace"], "box"), Expect::Done(&["twoboxes: 24 triangles"])),
+        ),
         ("M_negidx_tetra", "OK", (import("negidx.obj", &[], "neg"), Expect::Done(&["negidx: 4 triangles"]))),
         ("M_twoboxes", "OK", (import("twoboxes.obj", &[], "two"), Expect::Done(&["twoboxes: 24 triangles"]))),
         ("M_dir", "CLEAR", refused("adir.obj", &["adir.obj", "directory"])),
@@ -1181,6 +1206,14 @@ fn every_bad_relabelling_the_probe_tried_is_refused_by_name_and_the_good_ones_ru
             "GR_threads0",
             "CLEAR",
             (relabel("mug", &["--count", "5", "--threads", "0"], "grt0"), Expect::Refused(&["threads"])),
+        ),
+        (
+            "GR2_threads_huge",
+            "RUNAWAY",
+            (
+                relabel("mug", &["--count", "5", "--threads", "1000000000"], "grth"),
+                Expect::Refused(&["threads", "1000000000", "four per core"]),
+            ),
         ),
         (
             "GR_chunk1",

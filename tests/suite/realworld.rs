@@ -3,7 +3,8 @@
 
 use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use ngdf::eval::reach::Method;
-use ngdf::eval::realworld::{RealWorldOptions, Sensing, TableWorld};
+use ngdf::eval::reach::Sensing;
+use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
 use ngdf::geometry::Pose;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mesh::TriMesh;

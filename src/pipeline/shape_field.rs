@@ -1,0 +1,111 @@
+//! A shape-conditioned field of a category (the pretrained encoder's latent of the trial's
+//! cloud), trained on procedural objects with Table I's candidates, training sets and budget per
+//! sample: what the `table2`, `realworld` and `intra_category` programs plan with. Cached under
+//! Table I's cache by [`super::shape_model`]; an interrupted training resumes.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::table1;
+use crate::Result;
+use crate::dataset::TrainingSet;
+use crate::grasps::Positives;
+use crate::model::ngdf::PoseInput;
+use crate::model::run::TrainingRun;
+use crate::objects::Family;
+
+/// A shape-conditioned field per category, trained on these procedural seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FieldSpec {
+    /// Its name in the tables.
+    pub name: String,
+    /// Training objects of each category (procedural seeds).
+    pub train_objects: Vec<u64>,
+    /// Epochs and samples per epoch.
+    pub epochs: usize,
+    /// Samples per epoch.
+    pub epoch_samples: usize,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// Warm-up steps.
+    pub warmup_steps: u64,
+    /// Positives learned.
+    pub positives: Positives,
+    /// Fused four-camera views of each training set (after Table I's single views).
+    #[serde(default)]
+    pub fused_views: usize,
+    /// How the field sees a pose; absent: Table I's.
+    #[serde(default)]
+    pub pose_input: Option<PoseInput>,
+}
+
+/// The cache name of a field over `train_objects` of `family` (the intra-category program's
+/// name, so that the programs share it).
+pub fn field_name(family: Family, train_objects: &[u64]) -> String {
+    match train_objects {
+        [one] => format!("shape_{family}_{one}"),
+        _ => format!("shape_{family}s"),
+    }
+}
+
+/// The folder of `spec`'s field for `family`, trained on `encoder` (a pretrained encoder's
+/// folder) or read from the cache; `on_line` gets a progress line every half minute (step, loss,
+/// the time left at this run's pace) and one when it is ready.
+pub fn category_field(
+    t1: &table1::Config,
+    encoder: &Path,
+    spec: &FieldSpec,
+    family: Family,
+    on_line: &mut dyn FnMut(String),
+) -> Result<PathBuf> {
+    let mut sets: Vec<(PathBuf, TrainingSet)> = Vec::new();
+    for &seed in &spec.train_objects {
+        let (asset, _) = super::object(&t1.cache, family, seed)?;
+        let (table, _) = super::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
+        let mut tspec = t1.spec(spec.positives);
+        tspec.views.fused_views = spec.fused_views;
+        let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
+        sets.push((dir, set));
+    }
+    let train = table1::Config {
+        epochs: spec.epochs,
+        epoch_samples: spec.epoch_samples,
+        lr: spec.lr,
+        warmup_steps: spec.warmup_steps,
+        ..t1.clone()
+    }
+    .train_config(t1.train_seeds()[0]);
+    train.check()?;
+    let run = TrainingRun {
+        encoder: Some(encoder.to_path_buf()),
+        layers: t1.layers,
+        hidden: t1.hidden,
+        pose_input: spec.pose_input.unwrap_or(t1.pose_input),
+        config: train,
+    };
+    let refs: Vec<(&Path, &TrainingSet)> = sets.iter().map(|(d, s)| (d.as_path(), s)).collect();
+    let began = std::time::Instant::now();
+    let total = (spec.epochs * spec.epoch_samples / t1.batch.max(1)) as u64;
+    let mut last = std::time::Instant::now();
+    let mut first: Option<u64> = None;
+    let mut on_step = |step: u64, loss: f64| {
+        // A resumed run's first step is where it took up.
+        let from = *first.get_or_insert(step);
+        if last.elapsed().as_secs() >= 30 {
+            last = std::time::Instant::now();
+            let s = began.elapsed().as_secs_f64();
+            let pace = s / step.saturating_sub(from).max(1) as f64;
+            let left = pace * total.saturating_sub(step) as f64;
+            on_line(format!(
+                "field {} for {family}s: step {step}/{total}, loss {loss:.4}, {s:.0} s, about {left:.0} s left",
+                spec.name
+            ));
+        }
+    };
+    let name = field_name(family, &spec.train_objects);
+    let dir = super::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
+    on_line(format!("field {} for {family}s: ready in {:.0} s", spec.name, began.elapsed().as_secs_f64()));
+    Ok(dir)
+}
