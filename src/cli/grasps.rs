@@ -169,6 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "chunks",
     );
     let start = std::time::Instant::now();
+    // A finished table of these inputs is read back, not run again: say so, not "N trials run".
+    let finished_before = !common.replace && common.out.join("manifest.json").is_file();
     let mut reused: Option<usize> = None;
     let outcome = relabel(&object, &candidates, origin, shake, &common.out, &run, &mut |done, total| {
         reused.get_or_insert(done);
@@ -179,13 +181,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let RelabelOutcome::Complete(table) = outcome else { anyhow::bail!("relabelling stopped early") };
     let secs = start.elapsed().as_secs_f64();
     print_summary(&table.manifest.summary);
-    let ran = candidates.len().saturating_sub(reused.unwrap_or(0) * common.chunk);
-    println!(
-        "{ran} trials run in {secs:.1} s ({:.0} trials/s), {} reused from an earlier run; wrote {}",
-        ran as f64 / secs,
-        candidates.len() - ran,
-        common.out.join("grasps.parquet").display()
-    );
+    let ran = if finished_before && reused.is_none() {
+        0
+    } else {
+        candidates.len().saturating_sub(reused.unwrap_or(0) * common.chunk)
+    };
+    if ran == 0 {
+        println!(
+            "the table in {} was finished already with these inputs: {} trials read back, none run",
+            common.out.display(),
+            candidates.len()
+        );
+    } else {
+        println!(
+            "{ran} trials run in {secs:.1} s ({:.0} trials/s), {} reused from an earlier run; wrote {}",
+            ran as f64 / secs,
+            candidates.len() - ran,
+            common.out.join("grasps.parquet").display()
+        );
+    }
     if let Some(path) = common.rrd {
         let name = &object.manifest.name;
         let rec = ngdf::log::Recording::create(

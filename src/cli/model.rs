@@ -345,13 +345,20 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
     if let Some(r) = rec {
         println!("wrote {}", r.finish(ngdf::log::training::blueprint())?.display());
     }
-    println!(
-        "trained {} epochs ({} steps) in {:.0} s; validation L1 {:.5} m; wrote {}",
-        report.epochs,
-        report.steps,
-        report.seconds,
-        report.val_losses.last().copied().unwrap_or(f64::NAN),
-        out.join("model.json").display()
-    );
+    match report.val_losses.last() {
+        Some(val) => println!(
+            "trained {} epochs ({} steps) in {:.0} s; validation L1 {val:.5} m; wrote {}",
+            report.epochs,
+            report.steps,
+            report.seconds,
+            out.join("model.json").display()
+        ),
+        // A resumed checkpoint already at its last epoch: nothing ran, so no loss was measured.
+        None => println!(
+            "the checkpoint in {} is at its last epoch already ({} steps): nothing trained",
+            out.display(),
+            report.steps
+        ),
+    }
     Ok(())
 }
