@@ -99,9 +99,9 @@ pub enum Error {
     },
 
     /// A config (TOML) could not be parsed, or a field has the wrong kind or name.
-    #[error("config {what}: {detail}")]
+    #[error("{what}: {detail}")]
     Config {
-        /// The file or text concerned.
+        /// The config concerned ("config PATH", "Table I config PATH", ...).
         what: String,
         /// Line, column, the parser's message and the offending text (cut to 80 characters).
         detail: String,

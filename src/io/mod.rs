@@ -124,7 +124,7 @@ pub fn check_writable(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Parses TOML `text` into `T`; `what` (a path) names it. The error ([`Error::Config`]) gives the
+/// Parses TOML `text` into `T`; `what` names it ("config PATH"). The error ([`Error::Config`]) gives the
 /// line, the column, the parser's message and the offending line cut to 80 characters, however
 /// long the value was.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Result<T> {
@@ -143,18 +143,26 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Res
                 } else {
                     ""
                 };
-                format!("line {line}, column {column}: {} (`{shown}{cut}`)", e.message().trim())
+                format!("line {line}, column {column}: {} (`{shown}{cut}`)", cut_to(e.message().trim(), 200))
             }
-            None => e.message().trim().to_string(),
+            None => cut_to(e.message().trim(), 200),
         };
         Error::Config { what: what.to_string(), detail }
     })
 }
 
+/// `text` cut to `n` characters, marked where it was cut (a parser's message can quote a whole value).
+fn cut_to(text: &str, n: usize) -> String {
+    if text.chars().count() <= n {
+        return text.to_string();
+    }
+    format!("{} ...", text.chars().take(n).collect::<String>())
+}
+
 /// Reads a TOML config through the input gate and parses it ([`parse_toml`]).
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
     let path = path.as_ref();
-    parse_toml(&read_config_text(path)?, &path.display().to_string())
+    parse_toml(&read_config_text(path)?, &format!("config {}", path.display()))
 }
 
 /// Reads a JSON file into `T`.
@@ -278,13 +286,17 @@ mod tests {
     #[test]
     fn a_toml_error_names_the_line_and_cuts_a_huge_value() {
         let huge = format!("a = 1\nb = \"{}", "x".repeat(10_000_000));
-        let e = super::parse_toml::<Small>(&huge, "c.toml").unwrap_err().to_string();
+        let e = super::parse_toml::<Small>(&huge, "config c.toml").unwrap_err().to_string();
         assert!(
             e.starts_with("config c.toml: line 2") && e.len() < 400,
             "{} bytes: {}",
             e.len(),
             &e[..200.min(e.len())]
         );
+        // A value of the wrong type is quoted by the parser's own message: cut too.
+        let wrong = format!("a = \"{}\"\n", "y".repeat(3_000_000));
+        let e = super::parse_toml::<Small>(&wrong, "c.toml").unwrap_err().to_string();
+        assert!(e.contains("line 1") && e.len() < 600, "{} bytes", e.len());
         let e = super::parse_toml::<Small>("a = \"one\"\n", "c.toml").unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("a = \"one\""), "{e}");
         let e = super::parse_toml::<Small>("a = 1\nz = 2\n", "c.toml").unwrap_err().to_string();
