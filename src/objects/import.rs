@@ -186,6 +186,14 @@ pub fn repair_mesh(mesh: TriMesh, opts: &ImportOptions, what: &str) -> Result<(T
     if !(opts.scale > 0.0 && opts.scale.is_finite()) {
         return Err(Error::invalid(what, format!("scale {} must be positive", opts.scale)));
     }
+    // A scale past these turns a file's coordinates into overflow or underflow (1e300, 1e-300)
+    // and the repair would then blame the mesh; millimetres (0.001) to kilometres fit.
+    if !(1e-6..=1e6).contains(&opts.scale) {
+        return Err(Error::invalid(
+            what,
+            format!("scale {:?} is not in 1e-6..=1e6 (0.001 reads millimetres, 0.0254 inches)", opts.scale),
+        ));
+    }
     repair(mesh.vertices, mesh.triangles, opts, what)
 }
 

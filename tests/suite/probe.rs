@@ -937,6 +937,19 @@ fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_vali
             "CLEAR",
             (import("box.obj", &["--scale", "inf"], "sinf"), Expect::Refused(&["scale inf"])),
         ),
+        (
+            "M2_scale_overflow",
+            "UNCLEAR",
+            (import("box.obj", &["--scale", "1e300"], "s300"), Expect::Refused(&["box.obj", "scale 1e300"])),
+        ),
+        (
+            "M2_scale_underflow",
+            "UNCLEAR",
+            (
+                import("box.obj", &["--scale", "1e-300"], "sm300"),
+                Expect::Refused(&["box.obj", "scale 1e-300"]),
+            ),
+        ),
         ("M_scaleNeg", "CLEAR", (import("box.obj", &["--scale", "-1"], "sneg"), Expect::Refused(&["-1"]))),
         (
             "M_scaleNeg2",
