@@ -19,7 +19,7 @@ use crate::model::field::FieldModel;
 use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
 use crate::perception::noise::DepthNoise;
-use crate::perception::scene::{SceneItem, SceneShape, back_project_view, remove_jump_edges, render_scene};
+use crate::perception::scene::{SceneItem, SceneShape, render_rig_scene};
 use crate::perception::segment::{SegmentOptions, isolate_object};
 use crate::perception::{farthest_point_sample, fused_cloud, planning_rig};
 use crate::plan::goal::FieldInFrame;
@@ -457,6 +457,11 @@ impl<'a> ReachWorld<'a> {
         &self.options
     }
 
+    /// The object's mesh as the cameras' rays meet it (built once per world).
+    pub fn ray_mesh(&self) -> &std::sync::Arc<parry3d::shape::TriMesh> {
+        &self.mesh
+    }
+
     /// The object's pose in trial `k`.
     pub fn object_pose(&self, k: usize) -> Result<Pose> {
         let rotations = trial_rotations(self.options.orientations, self.options.rotation_seed);
@@ -484,12 +489,15 @@ impl<'a> ReachWorld<'a> {
             self.options.rotation_seed,
             crate::geometry::random::Stream::Sensing(k as u64),
         );
-        let mut points = Vec::new();
-        for camera in &rig {
-            let mut view = render_scene(camera, &items, MAX_DEPTH_M, &self.options.noise, &mut rng)?;
-            remove_jump_edges(&mut view.image, self.options.edge_filter_m);
-            points.extend(back_project_view(camera, &view).into_iter().map(|(p, _)| p));
-        }
+        let (_, seen) = render_rig_scene(
+            &rig,
+            &items,
+            MAX_DEPTH_M,
+            &self.options.noise,
+            self.options.edge_filter_m,
+            &mut rng,
+        )?;
+        let points: Vec<Point3<f64>> = seen.into_iter().map(|(p, _)| p).collect();
         match isolate_object(&points, &self.options.segment)? {
             Ok(isolated) => Ok(isolated.object),
             Err(why) => Err(Error::invalid(

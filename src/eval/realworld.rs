@@ -18,9 +18,7 @@ use crate::geometry::Pose;
 use crate::geometry::random::{Stream, stream_rng};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::SdfGrid;
-use crate::perception::scene::{
-    SceneItem, SceneShape, SceneView, back_project_view, remove_jump_edges, render_scene,
-};
+use crate::perception::scene::{SceneItem, SceneShape, SceneView, render_rig_scene};
 use crate::perception::segment::{SegmentFailure, Segmentation, segment_object};
 use crate::perception::{DepthNoise, farthest_point_sample, planning_rig};
 use crate::plan::{ObjectSdf, Plan, PlanningScene};
@@ -139,7 +137,6 @@ pub struct TableWorld<'a> {
     pub reach: ReachWorld<'a>,
     settle: TableScene,
     options: RealWorldOptions,
-    mesh: std::sync::Arc<parry3d::shape::TriMesh>,
     classes: Vec<StableClass>,
 }
 
@@ -189,13 +186,7 @@ impl<'a> TableWorld<'a> {
         options.check()?;
         let reach = ReachWorld::new(asset, options.reach)?;
         let settle = TableScene::new(asset, &options.table, &options.placement)?;
-        Ok(TableWorld {
-            reach,
-            settle,
-            options,
-            mesh: std::sync::Arc::new(asset.mesh.to_parry()?),
-            classes: Vec::new(),
-        })
+        Ok(TableWorld { reach, settle, options, classes: Vec::new() })
     }
 
     /// The settings.
@@ -229,7 +220,7 @@ impl<'a> TableWorld<'a> {
             SceneItem { name: "table".into(), shape: SceneShape::Cuboid(half), pose: table_pose },
             SceneItem {
                 name: self.reach.asset.manifest.name.clone(),
-                shape: SceneShape::Mesh(self.mesh.clone()),
+                shape: SceneShape::Mesh(self.reach.ray_mesh().clone()),
                 pose: *pose,
             },
         ];
@@ -239,14 +230,14 @@ impl<'a> TableWorld<'a> {
             Sensing::Clean => DepthNoise::none(),
         };
         let mut rng = stream_rng(seed, Stream::Sensing(k as u64));
-        let mut views = Vec::with_capacity(rig.len());
-        let mut scene_cloud = Vec::new();
-        for camera in &rig {
-            let mut view = render_scene(camera, &items, self.options.max_depth_m, &noise, &mut rng)?;
-            remove_jump_edges(&mut view.image, self.options.reach.edge_filter_m);
-            scene_cloud.extend(back_project_view(camera, &view));
-            views.push(view);
-        }
+        let (views, scene_cloud) = render_rig_scene(
+            &rig,
+            &items,
+            self.options.max_depth_m,
+            &noise,
+            self.options.reach.edge_filter_m,
+            &mut rng,
+        )?;
         let points: Vec<Point3<f64>> = scene_cloud.iter().map(|(p, _)| *p).collect();
         let mut rng = stream_rng(seed, Stream::Segmentation(k as u64));
         let segmentation = segment_object(&points, &self.options.reach.segment, &mut rng)?;

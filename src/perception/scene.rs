@@ -168,17 +168,24 @@ pub fn back_project_view(camera: &Camera, view: &SceneView) -> Vec<(Point3<f64>,
 /// A fused scene cloud (world frame), each point with its ground-truth label.
 pub type LabelledCloud = Vec<(Point3<f64>, u8)>;
 
-/// Every camera of `rig` rendering `items` (see [`render_scene`]), fused into one scene cloud in
-/// the world frame with its ground-truth labels; the views are returned too (for recordings).
+/// Every camera of `rig` rendering `items` (see [`render_scene`]), each depth image through the
+/// jump-edge filter at `edge_filter_m` ([`remove_jump_edges`]; 0: off), fused into one scene
+/// cloud in the world frame with its ground-truth labels; the filtered views are returned too
+/// (for recordings).
 pub fn render_rig_scene<R: rand::Rng + ?Sized>(
     rig: &[Camera],
     items: &[SceneItem],
     max_depth_m: f64,
     noise: &DepthNoise,
+    edge_filter_m: f64,
     rng: &mut R,
 ) -> Result<(Vec<SceneView>, LabelledCloud)> {
-    let views: Vec<SceneView> =
-        rig.iter().map(|c| render_scene(c, items, max_depth_m, noise, rng)).collect::<Result<_>>()?;
+    let mut views = Vec::with_capacity(rig.len());
+    for camera in rig {
+        let mut view = render_scene(camera, items, max_depth_m, noise, rng)?;
+        remove_jump_edges(&mut view.image, edge_filter_m);
+        views.push(view);
+    }
     let cloud = rig.iter().zip(&views).flat_map(|(c, v)| back_project_view(c, v)).collect();
     Ok((views, cloud))
 }
@@ -237,7 +244,7 @@ mod tests {
     fn a_noise_free_render_of_a_table_puts_every_point_on_its_top() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let (_, cloud) =
-            render_rig_scene(&[camera()], &[table()], 3.0, &DepthNoise::none(), &mut rng).unwrap();
+            render_rig_scene(&[camera()], &[table()], 3.0, &DepthNoise::none(), 0.0, &mut rng).unwrap();
         assert!(cloud.len() > 1000);
         assert!(cloud.iter().all(|(p, l)| *l == 1 && p.z.abs() < 1e-5), "{:?}", cloud[0]);
     }
@@ -254,7 +261,8 @@ mod tests {
             },
         ];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let (_, clean) = render_rig_scene(&[camera()], &items, 3.0, &DepthNoise::none(), &mut rng).unwrap();
+        let (_, clean) =
+            render_rig_scene(&[camera()], &items, 3.0, &DepthNoise::none(), 0.0, &mut rng).unwrap();
         let on_cube: Vec<_> = clean.iter().filter(|(_, l)| *l == 2).collect();
         assert!(!on_cube.is_empty());
         // The cube's points lie on its surface (its top at 0.1 m or a side at |x| or |y| 0.05).
@@ -267,14 +275,14 @@ mod tests {
         let noise =
             DepthNoise { flying_probability: 0.0, dropout_probability: 0.0, ..DepthNoise::azure_kinect() };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let (_, noisy) = render_rig_scene(&[camera()], &items, 3.0, &noise, &mut rng).unwrap();
+        let (_, noisy) = render_rig_scene(&[camera()], &items, 3.0, &noise, 0.0, &mut rng).unwrap();
         let table_z: Vec<f64> = noisy.iter().filter(|(_, l)| *l == 1).map(|(p, _)| p.z).collect();
         let rms = (table_z.iter().map(|z| z * z).sum::<f64>() / table_z.len() as f64).sqrt();
         // Axial ~1.4 mm at ~0.85 m along rays 45 deg down, plus the calibration's millimetres.
         assert!(rms > 2e-4 && rms < 0.01, "rms {rms}");
         // The same seed, the same cloud.
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let (_, again) = render_rig_scene(&[camera()], &items, 3.0, &noise, &mut rng).unwrap();
+        let (_, again) = render_rig_scene(&[camera()], &items, 3.0, &noise, 0.0, &mut rng).unwrap();
         assert_eq!(noisy, again);
     }
 }
