@@ -110,9 +110,23 @@ pub fn read_input(path: &Path, kind: InputKind) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// [`read_input`] of a file that may not exist yet (a state to resume, a journal): `None` only
+/// when nothing is at `path`; anything else there goes through the gate.
+pub fn read_input_if_present(path: &Path, kind: InputKind) -> Result<Option<Vec<u8>>> {
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        _ => read_input(path, kind).map(Some),
+    }
+}
+
 /// [`read_input`] as UTF-8 text.
 pub fn read_input_text(path: &Path, kind: InputKind) -> Result<String> {
-    String::from_utf8(read_input(path, kind)?).map_err(|e| {
+    utf8(path, read_input(path, kind)?)
+}
+
+/// `bytes` read from `path` as UTF-8 text.
+pub fn utf8(path: &Path, bytes: Vec<u8>) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
         Error::invalid(
             format!("input {}", path.display()),
             format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),

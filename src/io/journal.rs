@@ -21,12 +21,9 @@ impl Journal {
     /// Opens (or creates) the journal at `path` and reads its finished items back.
     pub fn open<T: DeserializeOwned>(path: &Path) -> Result<(Journal, Vec<T>)> {
         let io = |e: std::io::Error| Error::invalid(format!("journal {}", path.display()), e.to_string());
-        let items = match std::fs::metadata(path) {
-            Ok(m) if !m.is_file() => {
-                return Err(Error::invalid(format!("journal {}", path.display()), "is not a regular file"));
-            }
-            Ok(_) => {
-                let text = super::input::read_input_text(path, super::input::InputKind::Text)?;
+        let items = match super::input::read_input_if_present(path, super::input::InputKind::Text)? {
+            Some(bytes) => {
+                let text = super::input::utf8(path, bytes)?;
                 let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
                 if complete.len() < text.len() {
                     let file = std::fs::OpenOptions::new().write(true).open(path).map_err(io)?;
@@ -46,7 +43,7 @@ impl Journal {
                     })
                     .collect::<Result<Vec<T>>>()?
             }
-            Err(_) => Vec::new(),
+            None => Vec::new(),
         };
         let file = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
         Ok((Journal { file, path: path.to_path_buf() }, items))

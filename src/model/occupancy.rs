@@ -766,26 +766,21 @@ pub fn pretrain_encoder(
         ));
     }
     let state_path = dir.join(STATE_JSON);
-    let read = if std::fs::symlink_metadata(&state_path).is_ok() {
-        Ok(crate::io::input::read_input(&state_path, crate::io::input::InputKind::Config)?)
-    } else {
-        Err(std::io::Error::from(std::io::ErrorKind::NotFound))
-    };
-    let state: Option<PretrainState> = match read {
-        Ok(bytes) => {
-            let s: PretrainState = serde_json::from_slice(&bytes)
-                .map_err(|e| Error::invalid(format!("{}", dir.join(STATE_JSON).display()), e.to_string()))?;
-            if s.config != *config {
-                return Err(Error::invalid(
-                    format!("encoder folder {}", dir.display()),
-                    "holds a pretraining run of other settings (remove it or choose another folder)",
-                ));
+    let state: Option<PretrainState> =
+        match crate::io::input::read_input_if_present(&state_path, crate::io::input::InputKind::Config)? {
+            Some(bytes) => {
+                let s: PretrainState = serde_json::from_slice(&bytes)
+                    .map_err(|e| Error::invalid(format!("{}", state_path.display()), e.to_string()))?;
+                if s.config != *config {
+                    return Err(Error::invalid(
+                        format!("encoder folder {}", dir.display()),
+                        "holds a pretraining run of other settings (remove it or choose another folder)",
+                    ));
+                }
+                Some(s)
             }
-            Some(s)
-        }
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => return Err(Error::io(dir.join(STATE_JSON), e)),
-    };
+            None => None,
+        };
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
 
     let data_start = std::time::Instant::now();
