@@ -77,13 +77,17 @@ pub fn file_sha256(path: impl AsRef<Path>) -> Result<String> {
     let mut reader = input::open_input(path, input::InputKind::Table)?;
     let mut hasher = Sha256::new();
     std::io::copy(&mut reader, &mut hasher).map_err(|e| Error::io(path, e))?;
-    Ok(hasher.finalize().iter().map(|b| format!("{b:02x}")).collect())
+    Ok(lower_hex(&hasher.finalize()))
 }
 
 /// SHA-256 of bytes, as lower-case hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    lower_hex(&Sha256::digest(bytes))
+}
+
+fn lower_hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// For serde's `skip_serializing_if`: a setting at its zero, left out of its artifact's JSON so
@@ -136,14 +140,8 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, what: &str) -> Res
                 let line = before.matches('\n').count() + 1;
                 let line_start = before.rfind('\n').map_or(0, |i| i + 1);
                 let column = before[line_start..].chars().count() + 1;
-                let shown: String =
-                    text[line_start..].lines().next().unwrap_or("").chars().take(80).collect();
-                let cut = if text[line_start..].lines().next().is_some_and(|l| l.chars().count() > 80) {
-                    " ..."
-                } else {
-                    ""
-                };
-                format!("line {line}, column {column}: {} (`{shown}{cut}`)", cut_to(e.message().trim(), 200))
+                let shown = cut_to(text[line_start..].lines().next().unwrap_or(""), 80);
+                format!("line {line}, column {column}: {} (`{shown}`)", cut_to(e.message().trim(), 200))
             }
             None => cut_to(e.message().trim(), 200),
         };
