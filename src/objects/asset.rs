@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::decompose::{CoverReport, DecomposeOptions, decompose_retrying};
 use super::family::ShapeParams;
-use super::import::{ImportOptions, ImportReport, SourceFrame, import_mesh, read_mesh_file, to_obj};
+use super::import::{
+    ImportOptions, ImportReport, SourceFrame, parse_mesh_bytes, read_mesh_file, repair_mesh, to_obj,
+};
 use super::mesh::TriMesh;
 use super::mjcf::{MassProperties, ObjectPhysics, object_mjcf};
 use crate::geometry::Pose;
@@ -156,8 +158,11 @@ impl ObjectAsset {
         options: ImportOptions,
         physics: ObjectPhysics,
     ) -> Result<Self> {
+        // One read: the bytes hashed are the bytes parsed.
         let bytes = crate::io::input::read_input(path, crate::io::input::InputKind::Mesh)?;
-        let (mesh, report) = import_mesh(path, &options)?;
+        let what = format!("mesh file {}", path.display());
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        let (mesh, report) = repair_mesh(parse_mesh_bytes(&bytes, ext, &what)?, &options, &what)?;
         if !report.watertight {
             return Err(Error::invalid(
                 format!("mesh file {}", path.display()),
