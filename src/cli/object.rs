@@ -96,13 +96,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
             let options = ImportOptions { scale, ..ImportOptions::default() };
             let physics = match (mass_kg, density) {
-                (Some(m), _)
-                    if !(ngdf::objects::mjcf::MASS_KG.0..=ngdf::objects::mjcf::MASS_KG.1).contains(&m) =>
-                {
-                    let (lo, hi) = ngdf::objects::mjcf::MASS_KG;
-                    anyhow::bail!("--mass-kg {m}: a mass must be in {lo}..={hi} kg")
+                (Some(m), _) => {
+                    let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
+                    physics.check().with_context(|| format!("--mass-kg {m}"))?;
+                    physics
                 }
-                (Some(m), _) => ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() },
                 (None, Some(d)) => {
                     // The volume is the repaired mesh's: read it once more (cheap beside the
                     // decomposition) rather than guess it.
