@@ -180,8 +180,16 @@ fn run_trials(
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let rows = table_rows(config);
     let (mut journal, mut done) = Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;
+    // Where each finished trial (row key, object, orientation) is in `done`.
+    let mut index: std::collections::HashMap<(String, String, usize), usize> = done
+        .iter()
+        .enumerate()
+        .map(|(i, e)| ((e.row.clone(), e.trial.object.clone(), e.trial.orientation), i))
+        .collect();
     let mut roots = Vec::new();
     let reach = ReachOptions { rotation_seed: config.split.trial_seed(), ..config.reach };
+    // The first NGDF row's first trial is recorded beside O1's.
+    let first_field = rows.iter().find(|r| !r.method.uses_goal_set()).cloned();
     let total = rows.len() * t1.families.len() * reach.orientations;
     // Seconds in the trials this invocation ran (not the models' training), for the estimate.
     let (mut trial_s, mut ran) = (0.0, 0usize);
@@ -210,8 +218,8 @@ fn run_trials(
         let known = a.table.positives(Positives::All);
         let world = ReachWorld::new(&a.asset, reach)?;
         let name = a.asset.manifest.name.clone();
-        let first_field = rows.iter().find(|r| !r.method.uses_goal_set()).cloned();
         for row in &rows {
+            let key = row.key();
             let view = match &row.field {
                 Some(f) => Some(&cloud_views[f]),
                 None if row.method.uses_goal_set() => None,
@@ -223,12 +231,12 @@ fn run_trials(
                 let recorded = fi == 0
                     && k == 0
                     && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
-                let is_done =
-                    |e: &Entry| e.row == row.key() && e.trial.object == name && e.trial.orientation == k;
-                if let Some(e) = done.iter().find(|e| is_done(e))
+                let id = (key.clone(), name.clone(), k);
+                let previous = index.get(&id).copied();
+                if let Some(i) = previous
                     && !recorded
                 {
-                    clean += e.trial.clean_success() as usize;
+                    clean += done[i].trial.clean_success() as usize;
                     continue;
                 }
                 let trial_began = std::time::Instant::now();
@@ -253,9 +261,10 @@ fn run_trials(
                     ngdf::log::plan::log_plan(rec.stream(), &root, &scene)?;
                     roots.push(root);
                 }
-                if !done.iter().any(is_done) {
-                    let entry = Entry { row: row.key(), trial };
+                if previous.is_none() {
+                    let entry = Entry { row: key.clone(), trial };
                     journal.append(&entry)?;
+                    index.insert(id, done.len());
                     done.push(entry);
                     ran += 1;
                 }
