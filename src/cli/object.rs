@@ -98,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let physics = match (mass_kg, density) {
                 (Some(m), _) => {
                     let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
-                    physics.check().with_context(|| format!("--mass-kg {m}"))?;
+                    physics.check().with_context(|| format!("--mass-kg {m:?}"))?;
                     physics
                 }
                 (None, Some(d)) => {

@@ -49,13 +49,13 @@ impl ObjectPhysics {
         if !(MASS_KG.0..=MASS_KG.1).contains(&self.mass_kg) {
             return Err(Error::invalid(
                 "object mass",
-                format!("{} kg is not in {}..={} kg", self.mass_kg, MASS_KG.0, MASS_KG.1),
+                format!("{:?} kg is not in {}..={} kg", self.mass_kg, MASS_KG.0, MASS_KG.1),
             ));
         }
         if !(FRICTION.0..=FRICTION.1).contains(&self.friction) {
             return Err(Error::invalid(
                 "object friction",
-                format!("{} is not in {}..={}", self.friction, FRICTION.0, FRICTION.1),
+                format!("{:?} is not in {}..={}", self.friction, FRICTION.0, FRICTION.1),
             ));
         }
         Ok(())
