@@ -13,7 +13,8 @@ use std::time::Instant;
 mod common;
 
 use nalgebra::Point3;
-use ngdf::eval::{LevelSetOptions, PoseField, optimise_poses};
+use ngdf::eval::{LevelSetOptions, optimise_poses};
+use ngdf::geometry::PoseField;
 use ngdf::geometry::random::uniform_pose_in_ball;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

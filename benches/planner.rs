@@ -13,8 +13,8 @@ use std::time::Instant;
 mod common;
 
 use nalgebra::Point3;
-use ngdf::eval::PoseField;
 use ngdf::geometry::Pose;
+use ngdf::geometry::PoseField;
 use ngdf::kinematics::JointAxis;
 use ngdf::model::fast_field::FastField;
 use ngdf::model::field::Field;

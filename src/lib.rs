@@ -23,6 +23,12 @@
 //!   codec, atomic writes, folder locks.
 //! - [`error`]: the error type: every failure names its input and the fault.
 //!
+//! The modules form layers, and a module uses only its own layer's and the ones below
+//! ([`LAYERS`], bottom first; the suite's `layers` test fails on any arrow up or any circle):
+//! L0 `error`, `geometry`, `io`, `kinematics`, `robot` (pure foundations and the arm's types);
+//! L1 `sim`, `objects`, `perception`; L2 `grasps`, `dataset`; L3 `model`; L4 `plan`;
+//! L5 `eval`, `pipeline`, `jobs`; L6 `log`, `cli`.
+//!
 //! Conventions used everywhere: SI units (metres, radians, seconds, kilograms); quaternions are
 //! w-first `(w, x, y, z)`, as MuJoCo writes them.
 
@@ -44,6 +50,18 @@ pub mod robot;
 pub mod sim;
 
 pub use error::{Error, Result};
+
+/// The layers of the modules, bottom first: a module may use a module of its own layer or of
+/// one below, never one above, and no two modules may use each other.
+pub const LAYERS: [&[&str]; 7] = [
+    &["error", "geometry", "io", "kinematics", "robot"],
+    &["sim", "objects", "perception"],
+    &["grasps", "dataset"],
+    &["model"],
+    &["plan"],
+    &["eval", "pipeline", "jobs"],
+    &["log", "cli"],
+];
 
 /// Makes mimalloc the program's global allocator; the toolkit's binaries, tests and benches call
 /// it at their root. candle allocates a fresh buffer for every tensor op, and glibc's allocator

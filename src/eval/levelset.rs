@@ -4,68 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::grasp::{N_CONTROL_POINTS, grasp_distance};
-use crate::geometry::{Pose, pose};
+use crate::geometry::optim::Adam;
+use crate::geometry::{Pose, PoseField, pose};
 use crate::{Error, Result};
-
-/// Something that gives distances and their pose gradients for raw 7-number poses (position,
-/// quaternion w x y z, normalised by the caller): the trained field, or an analytic one.
-pub trait PoseField {
-    /// Per pose: the mean predicted distance and its gradient with respect to the 7 numbers.
-    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>>;
-}
-
-impl PoseField for crate::model::field::Field<'_> {
-    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
-        let out = self.evaluate_raw(poses)?;
-        Ok(out
-            .distances
-            .iter()
-            .zip(out.gradients)
-            .map(|(d, g)| (d.iter().sum::<f64>() / N_CONTROL_POINTS as f64, g))
-            .collect())
-    }
-}
-
-/// An analytic field with a known zero set: the mean control-point distance to the nearest of
-/// a few grasps (and their flips), its gradient by central differences. For testing optimisers.
-#[derive(Debug, Clone)]
-pub struct NearestGraspField {
-    /// The grasps whose poses are the zero set (world frame).
-    pub grasps: Vec<Pose>,
-}
-
-impl NearestGraspField {
-    fn value(&self, p: &[f64; 7]) -> Result<f64> {
-        let pose = pose::from_raw(p)?;
-        Ok(self
-            .grasps
-            .iter()
-            .flat_map(|g| [*g, crate::geometry::grasp::flip_about_approach(g)])
-            .map(|g| grasp_distance(&pose, &g))
-            .fold(f64::INFINITY, f64::min))
-    }
-}
-
-impl PoseField for NearestGraspField {
-    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
-        poses
-            .iter()
-            .map(|p| {
-                let v = self.value(p)?;
-                let mut g = [0.0; 7];
-                for i in 0..7 {
-                    let h = 1e-6;
-                    let (mut up, mut down) = (*p, *p);
-                    up[i] += h;
-                    down[i] -= h;
-                    g[i] = (self.value(&up)? - self.value(&down)?) / (2.0 * h);
-                }
-                Ok((v, g))
-            })
-            .collect()
-    }
-}
 
 /// Settings of [`optimise_poses`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -140,12 +81,10 @@ pub fn optimise_poses(
 ) -> Result<Vec<LevelSetPath>> {
     opts.check()?;
     let mut x: Vec<[f64; 7]> = queries.iter().map(pose::to_raw).collect();
-    let mut m = vec![[0.0; 7]; x.len()];
-    let mut v = vec![[0.0; 7]; x.len()];
+    let mut adam = Adam::<7>::new(x.len(), opts.betas, 1e-8);
     // A recorded pose's distance is the next step's evaluation of it (the final's, the last).
     let mut paths: Vec<Vec<PathPoint>> =
         queries.iter().map(|q| vec![PathPoint { step: 0, pose: *q, distance_m: f64::NAN }]).collect();
-    let (b1, b2) = opts.betas;
     let mut last = vec![0.0; x.len()];
     for step in 1..=opts.steps {
         for p in &mut x {
@@ -166,15 +105,11 @@ pub fn optimise_poses(
                 last.distance_m = *d;
             }
         }
-        let (c1, c2) = (1.0 - b1.powi(step as i32), 1.0 - b2.powi(step as i32));
-        for (i, (d, g)) in out.iter().enumerate() {
-            last[i] = *d;
-            for k in 0..7 {
-                m[i][k] = b1 * m[i][k] + (1.0 - b1) * g[k];
-                v[i][k] = b2 * v[i][k] + (1.0 - b2) * g[k] * g[k];
-                x[i][k] -= opts.lr * (m[i][k] / c1) / ((v[i][k] / c2).sqrt() + 1e-8);
-            }
+        let grads: Vec<[f64; 7]> = out.iter().map(|(_, g)| *g).collect();
+        for (last, (d, _)) in last.iter_mut().zip(&out) {
+            *last = *d;
         }
+        adam.step(&grads, step, opts.lr, &mut x);
         if opts.record_every > 0 && step % opts.record_every == 0 {
             for (i, p) in x.iter().enumerate() {
                 paths[i].push(PathPoint { step, pose: pose::from_raw(p)?, distance_m: f64::NAN });

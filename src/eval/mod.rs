@@ -9,7 +9,7 @@ pub mod report;
 pub mod split;
 pub mod stats;
 
-pub use levelset::{LevelSetOptions, LevelSetPath, NearestGraspField, PathPoint, PoseField, optimise_poses};
+pub use levelset::{LevelSetOptions, LevelSetPath, PathPoint, optimise_poses};
 pub use reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld, Sensing};
 pub use report::{LevelSetReport, QueryResult, evaluate_level_set, field_slice};
 pub use stats::{Rate, clopper_pearson_interval, difference_interval, wilson_interval};

@@ -37,6 +37,7 @@ use crate::objects::asset::ObjectAsset;
 use crate::robot::panda::FINGER_MAX_OPENING_M;
 use crate::sim::Scene;
 use crate::sim::arm::body_pose;
+use crate::sim::hand::HandPhysics;
 use crate::sim::mjcf::add_sections;
 use crate::sim::scene::ObjKind;
 use crate::{Error, Result};
@@ -166,11 +167,9 @@ fn first_finger_force_n() -> f64 {
     70.0
 }
 
-/// Radius (m) of the disc of the same area as a pad's face (17.5 x 18.5 mm, PROTOCOL.md).
-pub const PAD_PATCH_RADIUS_M: f64 = 0.0101;
-
 impl Default for ShakeParams {
     fn default() -> Self {
+        let hand = HandPhysics::default();
         ShakeParams {
             close_s: 0.13,
             linear_m: 0.15,
@@ -183,17 +182,16 @@ impl Default for ShakeParams {
             require_touch: false,
             profile: CommandProfile::Ramp,
             hand_lag_s: 0.1,
-            timestep_s: 0.002,
-            // (2/3) mu a with the pads' mu = 1.0.
-            pad_torsion_m: 2.0 / 3.0 * PAD_PATCH_RADIUS_M,
-            finger_force_n: 70.0,
+            timestep_s: hand.timestep_s,
+            pad_torsion_m: hand.pad_torsion_m,
+            finger_force_n: hand.finger_force_n,
             hand_max_accel_m_s2: 13.0,
             hand_max_angular_accel_rad_s2: 20.0,
             hand_max_speed_m_s: 1.7,
             hand_max_angular_speed_rad_s: 2.61,
             early_exit: true,
-            multiccd: false,
-            noslip_iterations: 0,
+            multiccd: hand.multiccd,
+            noslip_iterations: hand.noslip_iterations,
         }
     }
 }
@@ -402,22 +400,16 @@ impl std::fmt::Debug for ShakeScene {
 }
 
 impl ShakeParams {
-    /// Gives a scene holding the Panda hand (floating, or on the arm) this trial's contact
-    /// model: the timestep, multiccd, the no-slip passes, the pads' torsional friction and the
-    /// finger force. Grasps are then held the way their labels were made.
-    pub fn apply_hand_physics(&self, scene: &mut Scene) -> Result<()> {
-        scene.set_timestep(self.timestep_s)?;
-        scene.set_multiccd(self.multiccd);
-        scene.set_noslip_iterations(self.noslip_iterations);
-        for pad in ["left_pad", "right_pad"] {
-            let g = scene.id(ObjKind::Geom, pad)?;
-            let mut friction = scene.model().geom_friction()[g];
-            friction[1] = self.pad_torsion_m;
-            scene.set_geom_friction(g, friction)?;
+    /// The hand's contact model of this trial (the grasps are then held the way their labels
+    /// were made).
+    pub fn hand_physics(&self) -> HandPhysics {
+        HandPhysics {
+            timestep_s: self.timestep_s,
+            multiccd: self.multiccd,
+            noslip_iterations: self.noslip_iterations,
+            pad_torsion_m: self.pad_torsion_m,
+            finger_force_n: self.finger_force_n,
         }
-        // The drive pulls the tendon (the mean of both openings): twice each finger's force.
-        let drive = scene.id(ObjKind::Actuator, "fingers")?;
-        scene.set_actuator_forcerange(drive, [-2.0 * self.finger_force_n, 2.0 * self.finger_force_n])
     }
 }
 
@@ -433,7 +425,7 @@ impl ShakeScene {
         if scene.gravity() != [0.0; 3] {
             return Err(Error::invalid("shaking scene", "gravity must be off (mjcf/hand.xml)"));
         }
-        params.apply_hand_physics(&mut scene)?;
+        params.hand_physics().apply(&mut scene)?;
         let m = scene.model();
         let qpos_of =
             |joint: &str| -> Result<usize> { Ok(m.jnt_qposadr()[scene.id(ObjKind::Joint, joint)?] as usize) };

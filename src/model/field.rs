@@ -275,3 +275,15 @@ impl Field<'_> {
 fn raw(poses: &[Pose]) -> Vec<[f64; POSE_DIM]> {
     poses.iter().map(crate::geometry::pose::to_raw).collect()
 }
+
+impl crate::geometry::PoseField for Field<'_> {
+    fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> Result<Vec<(f64, [f64; 7])>> {
+        let out = self.evaluate_raw(poses)?;
+        Ok(out
+            .distances
+            .iter()
+            .zip(out.gradients)
+            .map(|(d, g)| (d.iter().sum::<f64>() / crate::geometry::grasp::N_CONTROL_POINTS as f64, g))
+            .collect())
+    }
+}

@@ -9,14 +9,13 @@ use serde::{Deserialize, Serialize};
 
 use super::goal::field_goal;
 use super::limits::{JointLimits, limit_pass};
-use super::obstacle::{
-    ObjectSdf, ObstacleEval, ObstacleOptions, ObstacleWorkspace, Sphere, obstacle_gradient,
-};
+use super::obstacle::{ObjectSdf, ObstacleEval, ObstacleOptions, ObstacleWorkspace, obstacle_gradient};
 use super::smooth::Smoothness;
-use super::trajectory::{Config, DOF, Trajectory};
-use crate::eval::levelset::PoseField;
-use crate::geometry::{Pose, pose};
+use super::trajectory::Trajectory;
+use crate::geometry::optim::Adam;
+use crate::geometry::{Pose, PoseField, pose};
 use crate::kinematics::{IkOptions, JointAxis, SerialChain, solve_ik};
+use crate::robot::{ARM_DOF, ArmConfig, Sphere};
 use crate::{Error, Result};
 
 /// How a step is taken from the preconditioned gradient `U = A^-1 G`.
@@ -223,7 +222,7 @@ pub enum InitialGuess {
     /// IK reached the standoff pose: the anchor is its solution.
     Ik {
         /// The solution (the anchor).
-        q: Config,
+        q: ArmConfig,
     },
     /// IK did not reach it: every waypoint at the start, as the original falls back.
     IkFailed {
@@ -237,7 +236,7 @@ pub enum InitialGuess {
         /// Its index in the goal set.
         index: usize,
         /// Its configuration (the anchor).
-        q: Config,
+        q: ArmConfig,
     },
 }
 
@@ -281,7 +280,7 @@ pub struct Plan {
 /// waypoint at the start when IK fails or is off.
 pub fn initial_trajectory(
     soft_chain: &SerialChain,
-    start: &Config,
+    start: &ArmConfig,
     centre: &Point3<f64>,
     cfg: &PlannerConfig,
 ) -> Result<(Trajectory, InitialGuess)> {
@@ -296,7 +295,7 @@ pub fn initial_trajectory(
     let opts = IkOptions { random_restarts: 0, ..IkOptions::default() };
     match solve_ik(soft_chain, &target, &[start.to_vec()], &opts) {
         Ok(sol) => {
-            let q: Config = std::array::from_fn(|j| sol.q[j]);
+            let q: ArmConfig = std::array::from_fn(|j| sol.q[j]);
             Ok((Trajectory::smoothstep(*start, q, cfg.waypoints)?, InitialGuess::Ik { q }))
         }
         Err(Error::IkUnreachable { detail }) => {
@@ -306,43 +305,16 @@ pub fn initial_trajectory(
     }
 }
 
-/// Adam's state over the waypoints.
-#[derive(Debug, Clone)]
-pub(super) struct Adam {
-    m: Vec<Config>,
-    v: Vec<Config>,
-}
-
-impl Adam {
-    fn new(n: usize) -> Self {
-        Adam { m: vec![[0.0; DOF]; n], v: vec![[0.0; DOF]; n] }
-    }
-
-    /// One step on `u` at iteration `t` (1-based), with step size `lr`.
-    fn step(&mut self, u: &[Config], t: usize, lr: f64, cfg: &PlannerConfig, xi: &mut [Config]) {
-        let (b1, b2) = cfg.betas;
-        let (c1, c2) = (1.0 - b1.powi(t as i32), 1.0 - b2.powi(t as i32));
-        for i in 0..u.len() {
-            for j in 0..DOF {
-                let g = u[i][j];
-                self.m[i][j] = b1 * self.m[i][j] + (1.0 - b1) * g;
-                self.v[i][j] = b2 * self.v[i][j] + (1.0 - b2) * g * g;
-                xi[i][j] -= lr * (self.m[i][j] / c1) / ((self.v[i][j] / c2).sqrt() + cfg.adam_eps);
-            }
-        }
-    }
-}
-
 /// Buffers of one plan: frames and joint axes of every configuration, gradients.
 pub(super) struct Workspace {
     pub(super) frames: Vec<Vec<Pose>>,
-    pub(super) axes: Vec<[JointAxis; DOF]>,
-    pub(super) g_obs: Vec<Config>,
-    pub(super) g_smooth: Vec<Config>,
-    pub(super) g: Vec<Config>,
-    pub(super) u: Vec<Config>,
+    pub(super) axes: Vec<[JointAxis; ARM_DOF]>,
+    pub(super) g_obs: Vec<ArmConfig>,
+    pub(super) g_smooth: Vec<ArmConfig>,
+    pub(super) g: Vec<ArmConfig>,
+    pub(super) u: Vec<ArmConfig>,
     pub(super) obstacle: ObstacleWorkspace,
-    pub(super) limit_scratch: (Vec<Config>, Vec<Config>),
+    pub(super) limit_scratch: (Vec<ArmConfig>, Vec<ArmConfig>),
 }
 
 impl Workspace {
@@ -353,11 +325,11 @@ impl Workspace {
         chain.fk_into(&t.anchor, &mut frames[n + 1]);
         Workspace {
             frames,
-            axes: vec![[JointAxis::default(); DOF]; n],
-            g_obs: vec![[0.0; DOF]; n],
-            g_smooth: vec![[0.0; DOF]; n],
-            g: vec![[0.0; DOF]; n],
-            u: vec![[0.0; DOF]; n],
+            axes: vec![[JointAxis::default(); ARM_DOF]; n],
+            g_obs: vec![[0.0; ARM_DOF]; n],
+            g_smooth: vec![[0.0; ARM_DOF]; n],
+            g: vec![[0.0; ARM_DOF]; n],
+            u: vec![[0.0; ARM_DOF]; n],
             obstacle: ObstacleWorkspace::default(),
             limit_scratch: (Vec::new(), Vec::new()),
         }
@@ -403,7 +375,7 @@ impl Workspace {
     ) {
         smooth.gradient_into(t, &mut self.g_smooth);
         for ((g, o), s) in self.g.iter_mut().zip(&self.g_obs).zip(&self.g_smooth) {
-            for j in 0..DOF {
+            for j in 0..ARM_DOF {
                 g[j] = (w_obs * o[j]).clamp(-cfg.obstacle_clip, cfg.obstacle_clip) + cfg.smooth_weight * s[j];
             }
         }
@@ -439,7 +411,7 @@ impl Workspace {
 pub fn plan_with_field(
     scene: &PlanningScene,
     field: &dyn PoseField,
-    start: &Config,
+    start: &ArmConfig,
     cloud_centre: &Point3<f64>,
     cfg: &PlannerConfig,
 ) -> Result<Plan> {
@@ -457,7 +429,7 @@ pub fn plan_with_field(
     let n = traj.waypoints.len();
     let hand = chain.n_frames() - 1;
     let mut ws = Workspace::new(chain, &traj);
-    let mut adam = Adam::new(n);
+    let mut adam = Adam::<ARM_DOF>::new(n, cfg.betas, cfg.adam_eps);
     let mut history = Vec::with_capacity(cfg.iterations);
     for t in 1..=cfg.iterations {
         ws.kinematics(chain, &traj);
@@ -472,10 +444,10 @@ pub fn plan_with_field(
         smooth.apply_a_inv(&ws.g, &mut ws.u);
         let lr = cfg.step_size(t);
         match cfg.optimizer {
-            Optimizer::ChompAdam => adam.step(&ws.u, t, lr, cfg, &mut traj.waypoints),
+            Optimizer::ChompAdam => adam.step(&ws.u, t, lr, &mut traj.waypoints),
             Optimizer::Chomp => {
                 for (q, u) in traj.waypoints.iter_mut().zip(&ws.u) {
-                    for j in 0..DOF {
+                    for j in 0..ARM_DOF {
                         q[j] -= lr * u[j];
                     }
                 }
@@ -544,7 +516,7 @@ mod tests {
         }
         assert!(reached.rotation.angle_to(&hand.rotation) < 1e-4);
         // The smoothstep start: xi_30 = q_s + 0.99695 (q_e - q_s).
-        for j in 0..DOF {
+        for j in 0..ARM_DOF {
             let want = PLANNING_START_Q[j] + 0.996_946_9 * (q[j] - PLANNING_START_Q[j]);
             assert!((t.last()[j] - want).abs() < 1e-6);
         }
@@ -558,10 +530,10 @@ mod tests {
     #[test]
     fn adam_moves_every_element_by_the_step_size_at_first_and_the_schedule_is_the_originals() {
         let cfg = PlannerConfig::default();
-        let mut adam = Adam::new(3);
+        let mut adam = Adam::<ARM_DOF>::new(3, cfg.betas, cfg.adam_eps);
         let u = vec![[1.0, -2.0, 1e-3, 0.0, 5.0, -1e-4, 3.0]; 3];
-        let mut xi = vec![[0.0; DOF]; 3];
-        adam.step(&u, 1, cfg.step_size(1), &cfg, &mut xi);
+        let mut xi = vec![[0.0; ARM_DOF]; 3];
+        adam.step(&u, 1, cfg.step_size(1), &mut xi);
         for row in &xi {
             for (x, g) in row.iter().zip(&u[0]) {
                 let want = if *g == 0.0 { 0.0 } else { -0.03 * 0.999 * g.signum() };
@@ -572,7 +544,7 @@ mod tests {
         }
         // Bias correction: a constant gradient keeps moving by the step size.
         let before = xi.clone();
-        adam.step(&u, 2, cfg.step_size(2), &cfg, &mut xi);
+        adam.step(&u, 2, cfg.step_size(2), &mut xi);
         assert!((before[0][0] - xi[0][0] - 0.03 * 0.999f64.powi(2)).abs() < 1e-9);
         let w = |k| cfg.obstacle_weight.at(k);
         assert_eq!(w(1), 0.1);

@@ -4,10 +4,9 @@
 
 use nalgebra::{Point3, Vector3};
 
-use super::trajectory::{Config, DOF};
-use crate::eval::levelset::PoseField;
-use crate::geometry::{Pose, pose};
+use crate::geometry::{Pose, PoseField, pose};
 use crate::kinematics::JointAxis;
+use crate::robot::{ARM_DOF, ArmConfig};
 use crate::{Error, Result};
 
 /// `F_g = |mean distance|` of the field at `hand` (world frame, the `hand` frame of the chain:
@@ -21,8 +20,8 @@ pub fn field_goal(
     field: &dyn PoseField,
     hand: &Pose,
     hand_frame: usize,
-    axes: &[JointAxis; DOF],
-) -> Result<(f64, Config)> {
+    axes: &[JointAxis; ARM_DOF],
+) -> Result<(f64, ArmConfig)> {
     let raw = pose::to_raw(hand);
     let out = field.mean_distance_and_gradient(&[raw])?;
     let (d, g) = out.first().copied().ok_or_else(|| Error::invalid("grasp field", "gave no output"))?;
@@ -86,7 +85,7 @@ impl PoseField for FieldInFrame<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::levelset::NearestGraspField;
+    use crate::geometry::NearestGraspField;
     use crate::robot::Panda;
 
     #[test]
@@ -98,9 +97,9 @@ mod tests {
             nalgebra::UnitQuaternion::from_euler_angles(2.8, 0.3, 0.6),
         );
         let field = NearestGraspField { grasps: vec![grasp] };
-        let value = |q: &Config| {
+        let value = |q: &ArmConfig| {
             let frames = chain.fk(q).unwrap();
-            let mut axes = [JointAxis::default(); DOF];
+            let mut axes = [JointAxis::default(); ARM_DOF];
             chain.joint_axes_into(&frames, &mut axes);
             field_goal(&field, &frames[hand], hand, &axes).unwrap()
         };
@@ -110,7 +109,7 @@ mod tests {
             [-0.6, 0.6, 0.2, -1.2, -0.8, 1.4, 1.9],
         ] {
             let (_, g) = value(&q);
-            for j in 0..DOF {
+            for j in 0..ARM_DOF {
                 let h = 1e-6;
                 let (mut up, mut down) = (q, q);
                 up[j] += h;

@@ -14,9 +14,10 @@ use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerConfig, PlanningS
 use super::limits::JointLimits;
 use super::obstacle::configuration_potential;
 use super::smooth::Smoothness;
-use super::trajectory::{Config, DOF, Trajectory};
+use super::trajectory::Trajectory;
 use crate::geometry::{Pose, pose};
 use crate::kinematics::{IkOptions, SerialChain, solve_ik};
+use crate::robot::{ARM_DOF, ArmConfig};
 use crate::{Error, Result};
 
 /// Rows of the standoff: the goal's last 5 waypoints.
@@ -24,7 +25,7 @@ pub const STANDOFF_ROWS: usize = 5;
 
 /// IK seeds of OMG-Planner after the start (`util_anchor_seeds[:12]` of `omg/util.py`, arm
 /// joints only).
-pub const ANCHOR_SEEDS: [Config; 12] = [
+pub const ANCHOR_SEEDS: [ArmConfig; 12] = [
     [2.5, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
     [2.8, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
     [2.0, 0.23, -2.89, -1.69, 0.056, 1.46, -1.27],
@@ -85,19 +86,19 @@ pub struct Goal {
     /// The grasp it reaches (index into the grasps given).
     pub grasp: usize,
     /// The approach: configurations 6.4, 4.8, 3.2, 1.6 and 0 cm back from the grasp.
-    pub approach: [Config; STANDOFF_ROWS],
+    pub approach: [ArmConfig; STANDOFF_ROWS],
     /// Its obstacle potential (the fingers' x0.1).
     pub potential: f64,
 }
 
 impl Goal {
     /// The configuration at the grasp.
-    pub fn q(&self) -> &Config {
+    pub fn q(&self) -> &ArmConfig {
         &self.approach[STANDOFF_ROWS - 1]
     }
 }
 
-fn joint_distance(a: &Config, b: &Config) -> f64 {
+fn joint_distance(a: &ArmConfig, b: &ArmConfig) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
 }
 
@@ -106,11 +107,11 @@ fn joint_distance(a: &Config, b: &Config) -> f64 {
 fn approach_from(
     chain: &SerialChain,
     grasp: &Pose,
-    seed: &Config,
+    seed: &ArmConfig,
     standoff_m: f64,
-) -> Option<[Config; STANDOFF_ROWS]> {
+) -> Option<[ArmConfig; STANDOFF_ROWS]> {
     let opts = IkOptions { random_restarts: 0, ..IkOptions::default() };
-    let mut rows = [[0.0; DOF]; STANDOFF_ROWS];
+    let mut rows = [[0.0; ARM_DOF]; STANDOFF_ROWS];
     let mut from = seed.to_vec();
     for (r, row) in rows.iter_mut().enumerate() {
         // Rows run from the farthest (-0.8 standoff) to the grasp.
@@ -132,13 +133,13 @@ pub fn goal_set(
     scene: &PlanningScene,
     soft_chain: &SerialChain,
     grasps: &[Pose],
-    start: &Config,
+    start: &ArmConfig,
     cfg: &PlannerConfig,
     opts: &GoalSetOptions,
     known: bool,
 ) -> Result<Vec<Goal>> {
     let limits = JointLimits::of(soft_chain)?;
-    let seeds: Vec<Config> =
+    let seeds: Vec<ArmConfig> =
         std::iter::once(*start).chain(ANCHOR_SEEDS.iter().copied().take(opts.anchor_seeds)).collect();
     let mut frames = vec![Pose::identity(); soft_chain.n_frames()];
     let mut kept: Vec<Goal> = Vec::new();
@@ -187,7 +188,7 @@ pub fn goal_of(
     scene: &PlanningScene,
     soft_chain: &SerialChain,
     grasp: &Pose,
-    seed: &Config,
+    seed: &ArmConfig,
     cfg: &PlannerConfig,
     opts: &GoalSetOptions,
 ) -> Option<Goal> {
@@ -200,7 +201,7 @@ pub fn goal_of(
 
 /// O1's choice: the goal with the smallest potential plus `weight` times its joint distance to
 /// the start.
-pub fn nearest_goal(goals: &[Goal], start: &Config, weight: f64) -> Option<usize> {
+pub fn nearest_goal(goals: &[Goal], start: &ArmConfig, weight: f64) -> Option<usize> {
     (0..goals.len()).min_by(|&a, &b| {
         let cost = |g: &Goal| g.potential + weight * joint_distance(start, g.q());
         cost(&goals[a]).total_cmp(&cost(&goals[b]))
@@ -229,19 +230,19 @@ fn projection(smooth: &Smoothness) -> Result<DMatrix<f64>> {
 /// One goal-set step (PLANNER.md 7.2): `xi -= eta U - eta M C U + M b` with `U = A^-1 G` and
 /// `b` the last rows' offset from the goal's approach; afterwards those rows equal it exactly.
 fn goal_set_step(
-    xi: &mut [Config],
-    u: &[Config],
+    xi: &mut [ArmConfig],
+    u: &[ArmConfig],
     m: &DMatrix<f64>,
-    approach: &[Config; STANDOFF_ROWS],
+    approach: &[ArmConfig; STANDOFF_ROWS],
     eta: f64,
 ) {
     let n = xi.len();
     let tail = n - STANDOFF_ROWS;
-    let cu: Vec<Config> = u[tail..].to_vec();
-    let b: Vec<Config> =
+    let cu: Vec<ArmConfig> = u[tail..].to_vec();
+    let b: Vec<ArmConfig> =
         (0..STANDOFF_ROWS).map(|r| std::array::from_fn(|j| xi[tail + r][j] - approach[r][j])).collect();
     for (i, q) in xi.iter_mut().enumerate() {
-        for j in 0..DOF {
+        for j in 0..ARM_DOF {
             let mut corr = 0.0;
             for k in 0..STANDOFF_ROWS {
                 corr += m[(i, k)] * (eta * cu[k][j] - b[k][j]);
@@ -340,7 +341,7 @@ impl MirrorDescent {
 /// potentials (every sphere) times 0.1, plus a small pull to near goals.
 fn path_costs(
     scene: &PlanningScene,
-    from: &Config,
+    from: &ArmConfig,
     steps: usize,
     goals: &[Goal],
     cfg: &PlannerConfig,
@@ -357,7 +358,7 @@ fn path_costs(
                 let mut points: Vec<nalgebra::Point3<f64>> = Vec::with_capacity(scene.spheres.len());
                 for k in 0..=steps {
                     let t = k as f64 / steps.max(1) as f64;
-                    let q: Config = std::array::from_fn(|j| from[j] + (g.q()[j] - from[j]) * t);
+                    let q: ArmConfig = std::array::from_fn(|j| from[j] + (g.q()[j] - from[j]) * t);
                     scene.chain.fk_into(&q, frames);
                     points.clear();
                     points.extend(
@@ -394,7 +395,7 @@ pub fn plan_with_goal(
     goals: &[Goal],
     first: usize,
     rule: GoalRule,
-    start: &Config,
+    start: &ArmConfig,
     cfg: &PlannerConfig,
     opts: &GoalSetOptions,
 ) -> Result<Plan> {
@@ -491,15 +492,16 @@ mod tests {
     fn after_a_goal_set_step_the_last_rows_are_the_goals_approach_exactly() {
         let smooth = Smoothness::new(30, 0.1).unwrap();
         let m = projection(&smooth).unwrap();
-        let mut xi: Vec<Config> =
+        let mut xi: Vec<ArmConfig> =
             (0..30).map(|i| std::array::from_fn(|j| 0.01 * (i * 7 + j) as f64)).collect();
-        let u: Vec<Config> = (0..30).map(|i| std::array::from_fn(|j| ((i + 2 * j) as f64).sin())).collect();
-        let approach: [Config; 5] =
+        let u: Vec<ArmConfig> =
+            (0..30).map(|i| std::array::from_fn(|j| ((i + 2 * j) as f64).sin())).collect();
+        let approach: [ArmConfig; 5] =
             std::array::from_fn(|r| std::array::from_fn(|j| 1.0 + 0.1 * r as f64 - 0.05 * j as f64));
         let before = xi.clone();
         goal_set_step(&mut xi, &u, &m, &approach, 0.03);
         for r in 0..5 {
-            for j in 0..DOF {
+            for j in 0..ARM_DOF {
                 assert!((xi[25 + r][j] - approach[r][j]).abs() < 1e-12, "row {} joint {j}", 25 + r);
             }
         }

@@ -3,24 +3,27 @@
 //! preconditioned by `A^-1`, scaled so its largest element is undone), not by a clamp.
 
 use super::smooth::Smoothness;
-use super::trajectory::{Config, DOF};
 use crate::kinematics::SerialChain;
+use crate::robot::{ARM_DOF, ArmConfig};
 use crate::{Error, Result};
 
 /// Lower and upper limits of the 7 arm joints (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
     /// Lower limits.
-    pub lower: Config,
+    pub lower: ArmConfig,
     /// Upper limits.
-    pub upper: Config,
+    pub upper: ArmConfig,
 }
 
 impl JointLimits {
     /// The limits of a 7-joint chain.
     pub fn of(chain: &SerialChain) -> Result<Self> {
-        if chain.dof() != DOF {
-            return Err(Error::invalid("planning chain", format!("has {} joints, not {DOF}", chain.dof())));
+        if chain.dof() != ARM_DOF {
+            return Err(Error::invalid(
+                "planning chain",
+                format!("has {} joints, not {ARM_DOF}", chain.dof()),
+            ));
         }
         Ok(JointLimits {
             lower: std::array::from_fn(|j| chain.dof_joint(j).lower),
@@ -29,7 +32,7 @@ impl JointLimits {
     }
 
     /// Per element: how far inside the limits it must move (0 where it is inside).
-    fn violation(&self, q: &Config) -> Config {
+    fn violation(&self, q: &ArmConfig) -> ArmConfig {
         std::array::from_fn(|j| {
             if q[j] < self.lower[j] {
                 self.lower[j] - q[j]
@@ -46,16 +49,16 @@ impl JointLimits {
 /// and fewer than `max_passes` were made, add the violation preconditioned by `A^-1`, scaled
 /// so that its largest element is undone exactly. Returns the passes made.
 pub fn limit_pass(
-    waypoints: &mut [Config],
+    waypoints: &mut [ArmConfig],
     limits: &JointLimits,
     smooth: &Smoothness,
     max_passes: usize,
     tol: f64,
-    scratch: &mut (Vec<Config>, Vec<Config>),
+    scratch: &mut (Vec<ArmConfig>, Vec<ArmConfig>),
 ) -> usize {
     let (v, vs) = scratch;
-    v.resize(waypoints.len(), [0.0; DOF]);
-    vs.resize(waypoints.len(), [0.0; DOF]);
+    v.resize(waypoints.len(), [0.0; ARM_DOF]);
+    vs.resize(waypoints.len(), [0.0; ARM_DOF]);
     for pass in 0..max_passes {
         for (vi, q) in v.iter_mut().zip(waypoints.iter()) {
             *vi = limits.violation(q);
@@ -75,7 +78,7 @@ pub fn limit_pass(
         smooth.apply_a_inv(v, vs);
         let scale = max / (vs[r][c].abs() + 1e-8);
         for (q, d) in waypoints.iter_mut().zip(vs.iter()) {
-            for j in 0..DOF {
+            for j in 0..ARM_DOF {
                 q[j] += scale * d[j];
             }
         }
@@ -95,7 +98,7 @@ mod tests {
         let hard = JointLimits::of(&chain).unwrap();
         assert!((soft.upper[3] - -0.2698).abs() < 1e-9 && (soft.lower[5] - 0.1825).abs() < 1e-9);
         let smooth = Smoothness::new(30, 0.1).unwrap();
-        let mut xi: Vec<Config> = (0..30)
+        let mut xi: Vec<ArmConfig> = (0..30)
             .map(|i| {
                 let s = i as f64 / 29.0;
                 [2.9 * s, 0.0, 0.0, -1.0 + 0.95 * s, 0.0, 1.5, 0.0]

@@ -23,5 +23,5 @@ pub mod trajectory;
 pub use chomp::{
     InitialGuess, IterationRecord, Optimizer, Plan, PlannerConfig, PlanningScene, plan_with_field,
 };
-pub use obstacle::{ObjectSdf, ObstacleOptions, Sphere};
-pub use trajectory::{Config, DOF, Trajectory};
+pub use obstacle::{ObjectSdf, ObstacleOptions};
+pub use trajectory::Trajectory;

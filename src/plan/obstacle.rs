@@ -8,26 +8,10 @@
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::trajectory::{Config, DOF};
 use crate::geometry::Pose;
 use crate::kinematics::JointAxis;
 use crate::objects::sdf_grid::SdfGrid;
-
-/// A sphere fixed to one frame of the planner's chain.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Sphere {
-    /// The chain frame it rides on.
-    pub frame: usize,
-    /// Its centre in that frame (m).
-    pub centre: [f64; 3],
-    /// Radius (m).
-    pub radius: f64,
-    /// Whether it covers a finger: finger spheres enter the cost only with
-    /// [`ObstacleOptions::finger_cost`], and always count for collisions.
-    pub finger: bool,
-    /// The body it covers (for recordings and messages).
-    pub body: String,
-}
+use crate::robot::{ARM_DOF, ArmConfig, Sphere};
 
 /// The curvature term of the functional gradient.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -221,17 +205,17 @@ pub fn obstacle_gradient(
     spheres: &[Sphere],
     sdf: &ObjectSdf,
     frames: &[Vec<Pose>],
-    axes: &[[JointAxis; DOF]],
+    axes: &[[JointAxis; ARM_DOF]],
     dt: f64,
     opts: &ObstacleOptions,
     tail_without_cost: usize,
     ws: &mut ObstacleWorkspace,
-    grad: &mut [Config],
+    grad: &mut [ArmConfig],
 ) -> ObstacleEval {
     let n = axes.len();
     debug_assert_eq!(frames.len(), n + 2);
     let s_count = spheres.len();
-    grad.iter_mut().for_each(|g| *g = [0.0; DOF]);
+    grad.iter_mut().for_each(|g| *g = [0.0; ARM_DOF]);
     ws.centres.clear();
     for f in frames {
         for s in spheres {
@@ -346,8 +330,8 @@ mod tests {
             (0..3).map(|k| vec![Pose::translation(0.01 * (k as f64 - 1.0), 0.0, 0.0)]).collect();
         let axis =
             JointAxis { origin: Point3::origin(), axis: Vector3::x(), prismatic: true, first_frame: 0 };
-        let axes = vec![[axis; DOF]];
-        let mut g = vec![[0.0; DOF]];
+        let axes = vec![[axis; ARM_DOF]];
+        let mut g = vec![[0.0; ARM_DOF]];
         let opts = ObstacleOptions::default();
         let e = obstacle_gradient(
             &spheres,

@@ -3,7 +3,8 @@
 //! `A xi + D^T e` with `A = tridiag(-1, 2, -1) / dt^2`, and `A^-1` in closed form (the metric
 //! the planner's steps are taken in).
 
-use super::trajectory::{Config, DOF, Trajectory};
+use super::trajectory::Trajectory;
+use crate::robot::{ARM_DOF, ArmConfig};
 use crate::{Error, Result};
 
 /// The smoothness metric of `n` waypoints `dt` apart.
@@ -67,14 +68,14 @@ impl Smoothness {
         let mut sum = 0.0;
         let mut prev = &t.start;
         for q in t.waypoints.iter().chain(std::iter::once(&t.anchor)) {
-            sum += (0..DOF).map(|j| ((q[j] - prev[j]) / self.dt).powi(2)).sum::<f64>();
+            sum += (0..ARM_DOF).map(|j| ((q[j] - prev[j]) / self.dt).powi(2)).sum::<f64>();
             prev = q;
         }
         0.5 * sum
     }
 
     /// `grad F_s = A xi + D^T e` into `out` (one row per waypoint).
-    pub fn gradient_into(&self, t: &Trajectory, out: &mut [Config]) {
+    pub fn gradient_into(&self, t: &Trajectory, out: &mut [ArmConfig]) {
         debug_assert_eq!(out.len(), self.n);
         let s = 1.0 / (self.dt * self.dt);
         let w = &t.waypoints;
@@ -86,13 +87,13 @@ impl Smoothness {
     }
 
     /// `out = A^-1 g`, column by column.
-    pub fn apply_a_inv(&self, g: &[Config], out: &mut [Config]) {
+    pub fn apply_a_inv(&self, g: &[ArmConfig], out: &mut [ArmConfig]) {
         debug_assert!(g.len() == self.n && out.len() == self.n);
         for (i, o) in out.iter_mut().enumerate() {
             let row = &self.a_inv[i * self.n..(i + 1) * self.n];
-            let mut acc = [0.0; DOF];
+            let mut acc = [0.0; ARM_DOF];
             for (a, gk) in row.iter().zip(g) {
-                for j in 0..DOF {
+                for j in 0..ARM_DOF {
                     acc[j] += a * gk[j];
                 }
             }

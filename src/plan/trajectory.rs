@@ -2,24 +2,19 @@
 //! fixed start and a fixed end anchor (PLANNER.md section 1). The fingers stay open and are not
 //! optimised.
 
+use crate::robot::ArmConfig;
 use crate::{Error, Result};
-
-/// Arm joints per waypoint.
-pub const DOF: usize = 7;
-
-/// A joint configuration of the arm.
-pub type Config = [f64; DOF];
 
 /// Waypoints `xi_1..xi_n` between `start` (`xi_0`) and `anchor` (`xi_{n+1}`); neither end is
 /// optimised, and the executed plan is the waypoints alone.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Trajectory {
     /// Where the arm is (`xi_0`).
-    pub start: Config,
+    pub start: ArmConfig,
     /// The end anchor (`xi_{n+1}`): the initial IK solution, the first goal, or the start.
-    pub anchor: Config,
+    pub anchor: ArmConfig,
     /// The waypoints `xi_1..xi_n`.
-    pub waypoints: Vec<Config>,
+    pub waypoints: Vec<ArmConfig>,
 }
 
 /// The clamped cubic spline through two points, which is the smoothstep `3 t^2 - 2 t^3`.
@@ -30,7 +25,7 @@ pub fn smoothstep(t: f64) -> f64 {
 impl Trajectory {
     /// `n` waypoints from `start` to `anchor` on the clamped cubic through the two (the
     /// original's `interpolate_waypoints`): `xi_k = start + (anchor - start) smoothstep(k/(n+1))`.
-    pub fn smoothstep(start: Config, anchor: Config, n: usize) -> Result<Self> {
+    pub fn smoothstep(start: ArmConfig, anchor: ArmConfig, n: usize) -> Result<Self> {
         check_waypoint_count(n)?;
         let waypoints = (1..=n)
             .map(|k| {
@@ -42,13 +37,13 @@ impl Trajectory {
     }
 
     /// Every waypoint at the start, anchored there too (the "no initial IK" start).
-    pub fn at_rest(start: Config, n: usize) -> Result<Self> {
+    pub fn at_rest(start: ArmConfig, n: usize) -> Result<Self> {
         check_waypoint_count(n)?;
         Ok(Trajectory { start, anchor: start, waypoints: vec![start; n] })
     }
 
     /// The last waypoint: where the hand is when the fingers close.
-    pub fn last(&self) -> &Config {
+    pub fn last(&self) -> &ArmConfig {
         self.waypoints.last().expect("a trajectory has at least one waypoint")
     }
 }

@@ -7,5 +7,7 @@
 //! by `sim::urdf_export` (`ngdf robot --export-urdf`) and a test keeps the two identical.
 
 pub mod panda;
+pub mod types;
 
 pub use panda::{ARM_JOINTS, HOME_Q, PLANNING_START_Q, Panda};
+pub use types::{ARM_DOF, ArmConfig, Sphere};

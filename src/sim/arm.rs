@@ -131,7 +131,7 @@ pub fn body_pose(data: &MjData<&MjModel>, body: usize) -> Pose {
 /// the fingers' on the hand, open 0.04 m each (the planner keeps them open). `link0` never
 /// moves and gets none, as in the original. The finger spheres are marked as such (the
 /// original gave its fingers no cost: `plan::ObstacleOptions::finger_cost`).
-pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<crate::plan::Sphere>> {
+pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<crate::robot::Sphere>> {
     use mujoco_rs::prelude::MjtGeomBase as mjtGeom;
 
     use crate::robot::panda::{BODIES, HOME_Q};
@@ -197,7 +197,7 @@ pub fn collision_spheres(chain: &crate::kinematics::SerialChain) -> Result<Vec<c
             };
             for (c, radius) in local {
                 let centre = geom * nalgebra::Point3::from(c);
-                spheres.push(crate::plan::Sphere {
+                spheres.push(crate::robot::Sphere {
                     frame,
                     centre: [centre.x, centre.y, centre.z],
                     radius,

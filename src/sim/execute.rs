@@ -12,7 +12,7 @@ use super::scene::{ObjKind, Scene};
 use crate::geometry::Pose;
 use crate::kinematics::{IkOptions, SerialChain, solve_ik};
 use crate::objects::asset::ObjectAsset;
-use crate::plan::Config;
+use crate::robot::ArmConfig;
 use crate::robot::Panda;
 use crate::robot::panda::{BODIES, FINGER_MAX_OPENING_M};
 use crate::sim::mjcf::add_sections;
@@ -185,7 +185,7 @@ impl ExecutionScene {
             scene.set_gravity([0.0; 3])?;
         }
         // The hand's contact model of the trial that labelled the grasps.
-        crate::grasps::ShakeParams::default().apply_hand_physics(&mut scene)?;
+        super::hand::HandPhysics::default().apply(&mut scene)?;
         scene.set_timestep(opts.timestep_s)?;
 
         let panda = PandaHandles::find(&scene)?;
@@ -211,8 +211,8 @@ impl ExecutionScene {
     /// Runs `waypoints` from `start` and scores the grasp.
     pub fn execute(
         &self,
-        start: &Config,
-        waypoints: &[Config],
+        start: &ArmConfig,
+        waypoints: &[ArmConfig],
         opts: &ExecutionOptions,
     ) -> Result<Execution> {
         opts.check()?;
@@ -238,7 +238,7 @@ impl ExecutionScene {
         // duration (linearly, with `ramp`), or jumps there.
         let mut setpoint = *start;
         let mut run = |data: &mut mujoco_rs::prelude::MjData<&mujoco_rs::prelude::MjModel>,
-                       q: &Config,
+                       q: &ArmConfig,
                        opening: f64,
                        n: usize,
                        watch: bool|
@@ -247,7 +247,7 @@ impl ExecutionScene {
             let mut touched = false;
             for s in 1..=n {
                 let t = if opts.ramp { s as f64 / n as f64 } else { 1.0 };
-                let c: Config = std::array::from_fn(|j| from[j] + (q[j] - from[j]) * t);
+                let c: ArmConfig = std::array::from_fn(|j| from[j] + (q[j] - from[j]) * t);
                 self.panda.command(data, &c, opening)?;
                 data.step();
                 if watch {

@@ -1,5 +1,5 @@
 //! MuJoCo: the library at run time, scenes loaded from MJCF ([`scene`]), the toolkit's models as
-//! scenes and their MJCF edited ([`mjcf`]), the Panda inside a scene ([`arm`]), executing a
+//! scenes and their MJCF edited ([`mjcf`]), the Panda inside a scene ([`arm`]), the hand's contact model ([`hand`]), executing a
 //! planned trajectory ([`execute`]), the real-system protocol's table and its settled objects
 //! ([`table`]), the URDF written from the MJCF ([`urdf_export`]), and the
 //! built-in self-test.
@@ -10,6 +10,7 @@
 
 pub mod arm;
 pub mod execute;
+pub mod hand;
 pub mod mjcf;
 pub mod runtime;
 pub mod scene;

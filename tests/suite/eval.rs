@@ -1,10 +1,11 @@
 //! Evaluation: the level-set optimiser on a field whose zero set is known.
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
-use ngdf::eval::{LevelSetOptions, NearestGraspField, PoseField, optimise_poses};
+use ngdf::eval::{LevelSetOptions, optimise_poses};
 use ngdf::geometry::Pose;
 use ngdf::geometry::grasp::grasp_distance;
 use ngdf::geometry::random::uniform_pose_in_ball;
+use ngdf::geometry::{NearestGraspField, PoseField};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -524,3 +524,8 @@ fn grasps_given_in_the_source_mesh_frame_land_where_they_were_on_the_imported_ob
     let e = misfit.check("grasp file grasps.csv", "cylinder").unwrap_err().to_string();
     assert!(e.contains("grasps.csv") && e.contains(&format!("{} of 8", misfit.closing_on_nothing)), "{e}");
 }
+
+#[test]
+fn the_hand_physics_default_is_the_shaking_trials_so_executed_grasps_are_held_as_labelled() {
+    assert_eq!(ShakeParams::default().hand_physics(), ngdf::sim::hand::HandPhysics::default());
+}

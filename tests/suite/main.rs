@@ -9,6 +9,7 @@ mod eval;
 mod experiments;
 mod grasps;
 mod jobs;
+mod layers;
 mod model;
 mod notebooks;
 mod objects;

@@ -479,7 +479,7 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
 /// A field that is zero everywhere: the settings are refused before it is asked.
 struct Flat;
 
-impl ngdf::eval::levelset::PoseField for Flat {
+impl ngdf::geometry::PoseField for Flat {
     fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {
         Ok(poses.iter().map(|_| (0.0, [0.0; 7])).collect())
     }

@@ -2,8 +2,8 @@
 //! analytic field executed by the simulated arm.
 
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use ngdf::eval::levelset::NearestGraspField;
 use ngdf::eval::reach::{Method, ReachOptions, ReachWorld, Sensing};
+use ngdf::geometry::NearestGraspField;
 use ngdf::geometry::Pose;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mesh::TriMesh;
@@ -72,7 +72,7 @@ fn every_collision_sphere_rides_on_the_mujoco_geom_it_covers_at_any_configuratio
 fn arm_and_grid(
     asset: &ObjectAsset,
     cell_m: f64,
-) -> (ngdf::kinematics::SerialChain, Vec<ngdf::plan::Sphere>, SdfGrid) {
+) -> (ngdf::kinematics::SerialChain, Vec<ngdf::robot::Sphere>, SdfGrid) {
     let chain = Panda::hand_chain().unwrap();
     let spheres = collision_spheres(&chain).unwrap();
     let grid =
@@ -241,7 +241,7 @@ fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
 /// A field that answers NaN: what a broken model would give.
 struct NanField;
 
-impl ngdf::eval::PoseField for NanField {
+impl ngdf::geometry::PoseField for NanField {
     fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {
         Ok(poses.iter().map(|_| (f64::NAN, [0.0; 7])).collect())
     }
