@@ -13,18 +13,19 @@ use std::time::Instant;
 
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use ngdf::model::adam::{Adam, AdamParams};
-use ngdf::model::encoder::{POINT_SCALE, VnEncoder, VnEncoderConfig};
-use ngdf::model::init::{seeded_init, seeded_init_kaiming};
 use ngdf::model::named_vars;
-use ngdf::model::occupancy::{OccupancyDecoder, bce_with_logits};
-use ngdf::model::vn::{VnLinearLeakyRelu, edge_features, mean_over_neighbours};
+use ngdf::model::net::decoder::OccupancyDecoder;
+use ngdf::model::net::encoder::{POINT_SCALE, VnEncoder, VnEncoderConfig};
+use ngdf::model::net::init::{seeded_init, seeded_init_kaiming};
+use ngdf::model::net::vn::{VnLinearLeakyRelu, edge_features, mean_over_neighbours};
+use ngdf::model::optim::{Adam, AdamParams};
+use ngdf::model::pretrain::data::bce_with_logits;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn main() {
     ngdf::model::flush_subnormals();
-    let recipe = ngdf::model::occupancy::PretrainConfig::default();
+    let recipe = ngdf::model::pretrain::artifact::PretrainConfig::default();
     let (clouds, points, queries) = (recipe.batch, recipe.points, recipe.samples_per_step);
     let config: VnEncoderConfig = recipe.encoder;
     let mut rng = ChaCha8Rng::seed_from_u64(0);

@@ -1,6 +1,6 @@
 //! The level-set optimiser on the full network: 50 queries x 3000 Adam steps on one object's
 //! cloud (weights from the seed: the speed does not depend on them), with the field evaluator
-//! (`model::fast_field`, what `Field` uses) and with candle's frozen network (the reference).
+//! (`model::infer::fast`, what `Field` uses) and with candle's frozen network (the reference).
 //! Prints a table.
 //!
 //! `RAYON_NUM_THREADS=2 cargo bench --bench levelset` (NGDF_BENCH_QUICK=1: 300 steps).
@@ -20,7 +20,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// The field through candle's frozen network.
-struct Reference<'a>(&'a ngdf::model::field::Field<'a>);
+struct Reference<'a>(&'a ngdf::model::infer::field::Field<'a>);
 
 impl PoseField for Reference<'_> {
     fn mean_distance_and_gradient(&self, poses: &[[f64; 7]]) -> ngdf::Result<Vec<(f64, [f64; 7])>> {

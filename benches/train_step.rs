@@ -7,7 +7,7 @@
 //!   the fused step's share of it;
 //! - where a step's time goes, for both engines;
 //! - the field's value and pose gradient at batch 1, 2, 8 and 50: the evaluator
-//!   (`model::fast_field`) and candle's frozen network.
+//!   (`model::infer::fast`) and candle's frozen network.
 //!
 //! `cargo bench --bench train_step` (RAYON_NUM_THREADS sets the threads, default 2;
 //! NGDF_PYTHON the interpreter, default ~/.cache/ngdf/torch-venv/bin/python, else python3;
@@ -24,11 +24,11 @@ use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::Point3;
 use ngdf::geometry::random::uniform_pose_in_ball;
-use ngdf::model::adam::{Adam, AdamParams};
-use ngdf::model::fused::{FusedNgdf, StepProfile};
-use ngdf::model::init::seeded_init;
 use ngdf::model::named_vars;
-use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::net::init::seeded_init;
+use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::optim::{Adam, AdamParams};
+use ngdf::model::train::fused::{FusedNgdf, StepProfile};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -139,13 +139,23 @@ fn gemm_rate(m: usize, n: usize, k: usize, threads: usize, seconds: f64) -> f64 
     calls * 2.0 * (m * n * k) as f64 / 1e9
 }
 
-/// GFLOP/s of the toolkit's product (`model::matmul`) with `tasks` pieces per thread.
+/// GFLOP/s of the toolkit's product (`model::kernels::matmul`) with `tasks` pieces per thread.
 fn matmul_rate(m: usize, n: usize, k: usize, threads: usize, tasks: usize, seconds: f64) -> f64 {
     let a = vec![0.5f32; m * k];
     let b = vec![0.25f32; k * n];
     let mut c = vec![0f32; m * n];
     let calls = rate(seconds, || {
-        ngdf::model::matmul::matmul_split(tasks, threads, (m, n, k), &mut c, (1, n), &a, (1, k), &b, (1, n))
+        ngdf::model::kernels::matmul::matmul_split(
+            tasks,
+            threads,
+            (m, n, k),
+            &mut c,
+            (1, n),
+            &a,
+            (1, k),
+            &b,
+            (1, n),
+        )
     });
     std::hint::black_box(&c);
     calls * 2.0 * (m * n * k) as f64 / 1e9
@@ -272,14 +282,18 @@ fn main() {
     println!("Beside a second job (one busy thread), train step at batch 256, samples/s\n");
     println!("| engine, product split | quiet | beside a busy thread | slowdown |");
     println!("|---|---|---|---|");
-    let default_tasks = ngdf::model::matmul::tasks_per_thread();
+    let default_tasks = ngdf::model::kernels::matmul::tasks_per_thread();
     for (name, tasks) in [
         ("reference (candle)", usize::MAX),
         ("fused, gemm's own split", 0),
         ("fused, 1 piece per thread", 1),
         ("fused, 4 pieces per thread", 4),
     ] {
-        ngdf::model::matmul::set_tasks_per_thread(if tasks == usize::MAX { default_tasks } else { tasks });
+        ngdf::model::kernels::matmul::set_tasks_per_thread(if tasks == usize::MAX {
+            default_tasks
+        } else {
+            tasks
+        });
         let run = || {
             if tasks == usize::MAX {
                 reference(256, seconds).0 * 256.0
@@ -303,7 +317,7 @@ fn main() {
         spinner.join().expect("spinner");
         println!("| {name} | {quiet:.0} | {busy:.0} | {:.2}x |", quiet / busy);
     }
-    ngdf::model::matmul::set_tasks_per_thread(default_tasks);
+    ngdf::model::kernels::matmul::set_tasks_per_thread(default_tasks);
 
     // Pose gradients through a saved and reloaded model, as the optimisers use it.
     let dir = std::env::temp_dir().join(format!("ngdf-bench-field-{}", std::process::id()));
@@ -312,7 +326,7 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     println!(
         "\nField value + pose gradient, 8 x 512 (evaluator: one-pose kernel up to batch {}, GEMMs above; f16: that kernel with f16 weights)\n",
-        ngdf::model::fast_field::SPARSE_MAX_BATCH
+        ngdf::model::infer::fast::SPARSE_MAX_BATCH
     );
     println!(
         "| batch | evaluator f32 us/call | f32 poses/s | evaluator f16 us/call | f16 poses/s | candle us/call | candle poses/s |"
@@ -330,7 +344,7 @@ fn main() {
         let fast = rate(seconds / 2.0, || {
             field.evaluator().evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")
         });
-        let f16 = (batch <= ngdf::model::fast_field::SPARSE_MAX_BATCH)
+        let f16 = (batch <= ngdf::model::infer::fast::SPARSE_MAX_BATCH)
             .then(|| rate(seconds / 2.0, || half.evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")));
         let slow = rate(seconds / 2.0, || {
             std::hint::black_box(field.evaluate_raw_reference(&poses).expect("evaluate"));
@@ -350,7 +364,7 @@ fn main() {
             "\nf16 accuracy on trained weights: set NGDF_FIELD_MODEL=DIR (a checkpoint folder) to measure it"
         ),
         Some(dir) => {
-            let trained = ngdf::model::field::FieldModel::load(&dir).expect("trained model");
+            let trained = ngdf::model::infer::field::FieldModel::load(&dir).expect("trained model");
             let tf = trained.for_cloud(&[Point3::origin()]).expect("field");
             let poses: Vec<[f64; 7]> = (0..10_000)
                 .map(|_| {

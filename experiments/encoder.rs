@@ -17,7 +17,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use ngdf::model::occupancy::{PretrainConfig, PretrainEvent, PretrainReport, pretrain_encoder};
+use ngdf::model::pretrain::artifact::{PretrainConfig, PretrainReport};
+use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
 
 /// Gate 0 passes when every family's training clouds reach this IoU (p > 0.5).
 const GATE0_IOU: f64 = 0.7;
@@ -158,8 +159,8 @@ fn main() -> anyhow::Result<()> {
             format!(
                 " The decoder has a second head, regressing the signed distance clamped to +-{:.0} mm \
                  over {:.0} mm, its L1 loss weighted {} beside the BCE.",
-                ngdf::model::occupancy::SDF_CLAMP_M * 1e3,
-                ngdf::model::occupancy::SDF_CLAMP_M * 1e3,
+                ngdf::model::pretrain::data::SDF_CLAMP_M * 1e3,
+                ngdf::model::pretrain::data::SDF_CLAMP_M * 1e3,
                 config.sdf_weight
             )
         } else {

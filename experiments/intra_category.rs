@@ -25,9 +25,9 @@ use ngdf::dataset::TrainingSet;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld, Sensing};
 use ngdf::eval::{Rate, evaluate_level_set};
 use ngdf::grasps::Positives;
-use ngdf::model::field::FieldModel;
-use ngdf::model::ngdf::PoseInput;
-use ngdf::model::run::TrainingRun;
+use ngdf::model::infer::field::FieldModel;
+use ngdf::model::net::ngdf::PoseInput;
+use ngdf::model::train::run::TrainingRun;
 use ngdf::objects::Family;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::pipeline;
@@ -193,8 +193,9 @@ fn main() -> anyhow::Result<()> {
     if let Some(s) = config.held_out.iter().find(|s| config.train_objects.contains(s)) {
         anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
     }
-    let encoder: ngdf::model::pretrained::PretrainReport = ngdf::io::artifact::read_manifest(&config.encoder)
-        .with_context(|| format!("the encoder {}", config.encoder.display()))?;
+    let encoder: ngdf::model::pretrain::artifact::PretrainReport =
+        ngdf::io::artifact::read_manifest(&config.encoder)
+            .with_context(|| format!("the encoder {}", config.encoder.display()))?;
     if let Some(s) = config.held_out.iter().find(|&&s| (s as usize) < encoder.config.train_shapes) {
         anyhow::bail!(
             "config {path}: held-out seed {s} is one of the encoder's {} pretraining shapes",

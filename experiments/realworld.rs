@@ -21,7 +21,7 @@ use ngdf::eval::reach::{FieldView, Method, Sensing};
 use ngdf::eval::realworld::{RealWorldOptions, RealWorldTrial, TableWorld};
 use ngdf::eval::split::Split;
 use ngdf::grasps::Positives;
-use ngdf::model::field::FieldModel;
+use ngdf::model::infer::field::FieldModel;
 use ngdf::objects::Family;
 use ngdf::objects::asset::ObjectAsset;
 use ngdf::pipeline;

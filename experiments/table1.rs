@@ -17,7 +17,7 @@ ngdf::use_mimalloc!();
 use anyhow::Context;
 use ngdf::eval::{Rate, difference_interval, evaluate_level_set};
 use ngdf::grasps::Positives;
-use ngdf::model::field::FieldModel;
+use ngdf::model::infer::field::FieldModel;
 use ngdf::objects::Family;
 use ngdf::pipeline::table1::{Artifacts, Config, artifacts};
 use polars::prelude::{Column, DataFrame, SerWriter};

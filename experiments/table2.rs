@@ -19,7 +19,7 @@ use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachTrial, ReachWorld,
 use ngdf::eval::split::Split;
 use ngdf::grasps::Positives;
 use ngdf::io::journal::Journal;
-use ngdf::model::field::FieldModel;
+use ngdf::model::infer::field::FieldModel;
 use ngdf::pipeline::shape_field::{self, FieldSpec};
 use polars::prelude::SerWriter;
 use serde::{Deserialize, Serialize};

@@ -2,11 +2,12 @@
 //! back as the optimisers use it (the speed does not depend on the weights).
 
 use candle_nn::{VarBuilder, VarMap};
-use ngdf::model::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
-use ngdf::model::field::FieldModel;
-use ngdf::model::init::seeded_init;
+use ngdf::model::infer::field::FieldModel;
 use ngdf::model::named_vars;
-use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::net::init::seeded_init;
+use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
+use ngdf::model::train::config::TrainConfig;
 
 /// The default 8 x 512 network with weights from seed 0, through a checkpoint in `dir`.
 pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {

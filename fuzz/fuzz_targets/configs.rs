@@ -13,7 +13,7 @@ fuzz_target!(|data: &[u8]| {
         0 => ngdf::jobs::JobConfig::from_toml(text, "fuzz").err(),
         1 => ngdf::pipeline::table1::Config::from_toml(text, "fuzz").err(),
         2 => ngdf::io::parse_toml::<ngdf::eval::ReachOptions>(text, "fuzz").and_then(|o| o.check()).err(),
-        3 => ngdf::io::parse_toml::<ngdf::model::pretrained::PretrainConfig>(text, "fuzz")
+        3 => ngdf::io::parse_toml::<ngdf::model::pretrain::artifact::PretrainConfig>(text, "fuzz")
             .and_then(|c| c.check())
             .err(),
         _ => serde_json::from_str::<ngdf::jobs::Plan>(text).err().map(|e| ngdf::Error::invalid("plan", e.to_string())),

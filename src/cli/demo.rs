@@ -8,10 +8,11 @@ use indicatif::ProgressBar;
 use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::grasps::CandidateOptions;
-use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{LrSchedule, TrainConfig};
-use ngdf::model::field::FieldModel;
-use ngdf::model::ngdf::{NgdfConfig, PoseInput};
+use ngdf::model::infer::field::FieldModel;
+use ngdf::model::net::ngdf::{NgdfConfig, PoseInput};
+use ngdf::model::optim::AdamParams;
+use ngdf::model::optim::LrSchedule;
+use ngdf::model::train::config::TrainConfig;
 use ngdf::objects::Family;
 use ngdf::pipeline;
 

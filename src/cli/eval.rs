@@ -9,7 +9,7 @@ use ngdf::dataset::{GraspSet, Search, TrainingSet};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
 use ngdf::io::Artifact;
 use ngdf::log::levelset::LevelSetScene;
-use ngdf::model::field::FieldModel;
+use ngdf::model::infer::field::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
 
 /// Arguments of `ngdf eval`.

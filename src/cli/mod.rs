@@ -119,7 +119,7 @@ mod tests {
     use ngdf::eval::reach::Method;
     use ngdf::grasps::import::GraspFrame;
     use ngdf::grasps::table::Positives;
-    use ngdf::model::ngdf::PoseInput;
+    use ngdf::model::net::ngdf::PoseInput;
     use ngdf::objects::Family;
 
     /// Every variant is listed, and every listed name parses to a distinct variant.

@@ -5,11 +5,13 @@ use std::path::PathBuf;
 use anyhow::Context;
 use ngdf::dataset::TrainingSet;
 use ngdf::io::Artifact;
-use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{LrSchedule, TrainConfig, TrainEngine};
-use ngdf::model::ngdf::PoseInput;
-use ngdf::model::occupancy::{PretrainConfig, PretrainEvent, pretrain_encoder};
-use ngdf::model::run::{Start, TrainingRun};
+use ngdf::model::net::ngdf::PoseInput;
+use ngdf::model::optim::AdamParams;
+use ngdf::model::optim::LrSchedule;
+use ngdf::model::pretrain::artifact::PretrainConfig;
+use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
+use ngdf::model::train::config::{TrainConfig, TrainEngine};
+use ngdf::model::train::run::{Start, TrainingRun};
 use ngdf::objects::Family;
 
 /// Arguments of `ngdf model`.
@@ -189,7 +191,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             )?;
             let mut roots = Vec::new();
             for f in &family {
-                let r = ngdf::model::occupancy::reconstruct_member(&encoder, *f, seed, fused, cell)?;
+                let r = ngdf::model::pretrain::eval::reconstruct_member(&encoder, *f, seed, fused, cell)?;
                 let surface = r.grid.surface(0.5);
                 let root = format!("{}/{f}_{seed}_{views}", ngdf::log::paths::WORLD);
                 let summary = format!(

@@ -7,8 +7,8 @@ use ngdf::dataset::TrainingSet;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld, Sensing};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
-use ngdf::model::checkpoint::EncoderSpec;
-use ngdf::model::field::FieldModel;
+use ngdf::model::infer::field::FieldModel;
+use ngdf::model::train::checkpoint::EncoderSpec;
 use ngdf::objects::asset::ObjectAsset;
 
 /// Arguments of `ngdf plan`.

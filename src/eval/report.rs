@@ -9,7 +9,7 @@ use super::stats::Rate;
 use crate::dataset::{GraspSet, Search, TrainingSet};
 use crate::geometry::Pose;
 use crate::grasps::{HandCollider, ShakeParams, ShakeScene};
-use crate::model::field::FieldModel;
+use crate::model::infer::field::FieldModel;
 use crate::objects::asset::ObjectAsset;
 use crate::{Error, Result};
 
@@ -139,7 +139,8 @@ pub fn evaluate_level_set(
     view: usize,
     opts: &LevelSetOptions,
 ) -> Result<(LevelSetReport, Vec<LevelSetPath>, Pose)> {
-    if view != 0 && matches!(model.checkpoint.encoder, crate::model::checkpoint::EncoderSpec::Constant { .. })
+    if view != 0
+        && matches!(model.checkpoint.encoder, crate::model::train::checkpoint::EncoderSpec::Constant { .. })
     {
         return Err(Error::invalid(
             "evaluation view",
@@ -193,7 +194,7 @@ pub fn evaluate_level_set(
 /// apart centred on `centre`, each at orientation `rotation` (world frame, as the field sees
 /// it). Returns the positions and the distances.
 pub fn field_slice(
-    field: &crate::model::field::Field<'_>,
+    field: &crate::model::infer::field::Field<'_>,
     centre: &nalgebra::Point3<f64>,
     rotation: nalgebra::UnitQuaternion<f64>,
     half: usize,

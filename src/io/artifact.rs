@@ -7,8 +7,8 @@
 //!
 //! The artifacts: [`crate::objects::ObjectAsset`] (`manifest.json`), [`crate::grasps::GraspTable`]
 //! (`manifest.json`), [`crate::dataset::TrainingSet`] (`manifest.json`),
-//! [`crate::model::checkpoint::NgdfCheckpoint`] (`model.json`) and
-//! [`crate::model::occupancy::PretrainedEncoder`] (`encoder.json`). Each has `save` (into a
+//! [`crate::model::train::checkpoint::NgdfCheckpoint`] (`model.json`) and
+//! [`crate::model::pretrain::artifact::PretrainedEncoder`] (`encoder.json`). Each has `save` (into a
 //! folder) and [`Artifact::load`]; [`Artifact::load_if_present`] tells absent from corrupt.
 
 use std::path::{Path, PathBuf};

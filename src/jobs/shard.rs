@@ -9,7 +9,7 @@ use crate::dataset::TrainingSetManifest;
 use crate::grasps::table::GraspManifest;
 use crate::io::artifact::{manifest_sha256, read_manifest};
 use crate::io::{Manifest, file_sha256};
-use crate::model::checkpoint::NgdfCheckpoint;
+use crate::model::train::checkpoint::NgdfCheckpoint;
 use crate::objects::asset::AssetManifest;
 use crate::{Error, Result, pipeline};
 

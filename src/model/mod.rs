@@ -1,25 +1,30 @@
 //! The field itself, in candle: the shape encoder, the NGDF network, training, checkpoints and
-//! the inference API the evaluation and the planner call.
+//! the inference API the evaluation and the planner call. One folder a stage:
 //!
-//! The stages: [`encoder`] (clouds -> latents; pretrained by [`occupancy`]) and [`ngdf`] (pose +
-//! latent -> distances), trained by [`train`] into checkpoints; [`field::Field`] answers
-//! distances and pose gradients for a cloud.
+//! - [`net`]: the networks (the NGDF, the vector-neuron encoder, the occupancy decoder).
+//! - [`train`]: training runs -> checkpoints (settings, run policy, loop, engines, log, the
+//!   checkpoint artifact).
+//! - [`pretrain`]: the encoder's occupancy pretraining -> a pretrained encoder.
+//! - [`infer`]: a checkpoint as a field answering distances and pose gradients for a cloud.
+//! - [`kernels`]: the hand-written CPU kernels of the two fast paths; [`optim`]: Adam and the
+//!   learning-rate schedule both trainings use; [`tensors`]: named tensors on disk.
+//!
+//! The interface types are re-exported here.
 
-pub mod adam;
-pub mod checkpoint;
-pub mod encoder;
-pub mod fast_field;
-pub mod field;
-pub mod fused;
-pub mod init;
-pub mod matmul;
-pub mod ngdf;
-pub mod occupancy;
-pub mod pretrained;
-pub mod run;
+pub mod infer;
+pub mod kernels;
+pub mod net;
+pub mod optim;
+pub mod pretrain;
+pub mod tensors;
 pub mod train;
-pub mod train_log;
-pub mod vn;
+
+pub use infer::field::{Field, FieldModel};
+pub use net::ngdf::{NgdfConfig, PoseInput};
+pub use pretrain::artifact::{PretrainConfig, PretrainedEncoder};
+pub use train::checkpoint::{EncoderSpec, NgdfCheckpoint};
+pub use train::config::TrainConfig;
+pub use train::run::TrainingRun;
 
 use candle_core::Device;
 

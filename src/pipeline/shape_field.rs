@@ -11,8 +11,8 @@ use super::table1;
 use crate::Result;
 use crate::dataset::TrainingSet;
 use crate::grasps::Positives;
-use crate::model::ngdf::PoseInput;
-use crate::model::run::TrainingRun;
+use crate::model::net::ngdf::PoseInput;
+use crate::model::train::run::TrainingRun;
 use crate::objects::Family;
 
 /// A shape-conditioned field per category, trained on these procedural seeds.

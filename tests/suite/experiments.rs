@@ -139,7 +139,7 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
 
 #[test]
 fn the_encoder_experiments_config_is_the_recipe_the_library_defaults_to() {
-    use ngdf::model::occupancy::PretrainConfig;
+    use ngdf::model::pretrain::artifact::PretrainConfig;
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/encoder.toml")).unwrap();
     let config: PretrainConfig = toml::from_str(&text).unwrap();

@@ -17,7 +17,7 @@ fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// A file's module path below src/ (`model/ngdf.rs` -> ["model", "ngdf"]; `mod.rs` names its folder).
+/// A file's module path below src/ (`model/net/ngdf.rs` -> ["model", "net", "ngdf"]; `mod.rs` names its folder).
 fn module_of(src: &Path, file: &Path) -> Vec<String> {
     let rel = file.strip_prefix(src).unwrap();
     let mut parts: Vec<String> = rel.iter().map(|c| c.to_string_lossy().into_owned()).collect();
@@ -193,12 +193,12 @@ fn no_files_of_a_folder_use_each_other_in_a_circle() {
         }
         let mut state = BTreeMap::new();
         for n in arrows.keys() {
-            if state.get(n.as_str()).copied().unwrap_or(0) == 0 {
-                if let Some(c) = visit(n, arrows, &mut state, &mut Vec::new()) {
-                    // One circle a folder (the search stops at it).
-                    circles.push(format!("src/{}: {}", parent.join("/"), c.join(" -> ")));
-                    break;
-                }
+            if state.get(n.as_str()).copied().unwrap_or(0) == 0
+                && let Some(c) = visit(n, arrows, &mut state, &mut Vec::new())
+            {
+                // One circle a folder (the search stops at it).
+                circles.push(format!("src/{}: {}", parent.join("/"), c.join(" -> ")));
+                break;
             }
         }
     }

@@ -10,13 +10,15 @@ use ngdf::geometry::random::{uniform_pose_in_ball, uniform_rotation};
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable};
 use ngdf::grasps::{GraspSource, ShakeParams};
 use ngdf::io::Artifact;
-use ngdf::model::adam::AdamParams;
-use ngdf::model::checkpoint::{EncoderSpec, TrainConfig};
-use ngdf::model::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder, VnEncoderConfig};
-use ngdf::model::field::FieldModel;
-use ngdf::model::init::seeded_init;
-use ngdf::model::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::train::{TrainObject, Trainer, prepare_object};
+use ngdf::model::infer::field::FieldModel;
+use ngdf::model::net::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder, VnEncoderConfig};
+use ngdf::model::net::init::seeded_init;
+use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
+use ngdf::model::optim::AdamParams;
+use ngdf::model::train::checkpoint::EncoderSpec;
+use ngdf::model::train::config::TrainConfig;
+use ngdf::model::train::data::{TrainObject, prepare_object};
+use ngdf::model::train::trainer::Trainer;
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use rand::SeedableRng;
@@ -85,8 +87,8 @@ fn ngdf_network_overfits_a_tiny_batch() {
     for _ in 0..32 {
         let q = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.3);
         let g = uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.05);
-        ngdf::model::train::input_row(
-            ngdf::model::ngdf::PoseInput::Quaternion,
+        ngdf::model::train::data::input_row(
+            ngdf::model::net::ngdf::PoseInput::Quaternion,
             &q,
             &[[0.1, 0.2, 0.3], [0.0, -0.1, 0.2]],
             &mut x,
@@ -95,7 +97,7 @@ fn ngdf_network_overfits_a_tiny_batch() {
     }
     let x = Tensor::from_vec(x, (32, 13), &candle_core::Device::Cpu).unwrap();
     let y = Tensor::from_vec(y, (32, 5), &candle_core::Device::Cpu).unwrap();
-    let mut adam = ngdf::model::adam::Adam::new(
+    let mut adam = ngdf::model::optim::Adam::new(
         ngdf::model::named_vars(&varmap),
         AdamParams { lr: 1e-3, ..AdamParams::default() },
     )
@@ -220,7 +222,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
         );
     }
     // The resumed run's log holds both epochs, as the straight run's does.
-    let log = |d: &str| ngdf::model::train::read_log(&root.join(d).join("train_log.parquet")).unwrap();
+    let log = |d: &str| ngdf::model::train::log::read_log(&root.join(d).join("train_log.parquet")).unwrap();
     let (ls, lr) = (log("straight"), log("resumed"));
     assert_eq!(ls.iter().filter(|r| r.val_loss.is_some()).count(), 2);
     assert_eq!(
@@ -250,8 +252,8 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     let mut x = Vec::new();
     for p in &poses {
         let local = Pose::from_parts((p.translation.vector - mean).into(), p.rotation);
-        ngdf::model::train::input_row(
-            ngdf::model::ngdf::PoseInput::Quaternion,
+        ngdf::model::train::data::input_row(
+            ngdf::model::net::ngdf::PoseInput::Quaternion,
             &local,
             &[[0.0; 3], [0.0; 3]],
             &mut x,
@@ -319,7 +321,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
 
 /// A field's gradient of the mean distance at a raw pose against central differences.
 fn assert_field_gradient_matches_finite_differences(
-    field: &ngdf::model::field::Field,
+    field: &ngdf::model::infer::field::Field,
     p: &[f64; 7],
     g: &[f64; 7],
 ) {
@@ -336,7 +338,7 @@ fn assert_field_gradient_matches_finite_differences(
 
 #[test]
 fn a_control_point_model_trains_resumes_only_as_itself_and_its_field_gradient_matches_finite_differences() {
-    use ngdf::model::ngdf::PoseInput;
+    use ngdf::model::net::ngdf::PoseInput;
     let root = std::env::temp_dir().join(format!("ngdf-model-cp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let objs = objects(&tiny_set(&root));
@@ -402,7 +404,7 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
     let mut good = trainer(&objs, 1);
     good.train(&objs, &dir, &mut |_, _| {}, &mut |_, _| {}).unwrap();
     let tensors = |d: &std::path::Path| {
-        let ckpt: ngdf::model::checkpoint::NgdfCheckpoint =
+        let ckpt: ngdf::model::train::checkpoint::NgdfCheckpoint =
             ngdf::io::read_json(d.join("model.json")).unwrap();
         std::fs::read(ckpt.tensors_path(d)).unwrap()
     };
@@ -487,7 +489,7 @@ impl ngdf::geometry::PoseField for Flat {
 
 #[test]
 fn training_and_level_set_settings_outside_their_domain_are_refused_by_name() {
-    use ngdf::model::adam::AdamParams;
+    use ngdf::model::optim::AdamParams;
     let base = config(1);
     let adam = |lr: f64| TrainConfig { adam: AdamParams { lr, ..base.adam }, ..base };
     let cases = [
@@ -521,8 +523,8 @@ fn training_and_level_set_settings_outside_their_domain_are_refused_by_name() {
 
 /// Pretraining at a size that runs in seconds: one training and one held-out shape per family,
 /// one orientation, 64-point clouds, four steps with an evaluation every two.
-fn tiny_pretraining() -> ngdf::model::occupancy::PretrainConfig {
-    ngdf::model::occupancy::PretrainConfig {
+fn tiny_pretraining() -> ngdf::model::pretrain::artifact::PretrainConfig {
+    ngdf::model::pretrain::artifact::PretrainConfig {
         train_shapes: 1,
         test_shapes: 1,
         view_groups: 1,
@@ -543,7 +545,7 @@ fn tiny_pretraining() -> ngdf::model::occupancy::PretrainConfig {
 
 #[test]
 fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_same_encoder() {
-    use ngdf::model::occupancy::{PretrainEvent, pretrain_encoder};
+    use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
     let root = std::env::temp_dir().join(format!("ngdf-pretrain-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let config = tiny_pretraining();
@@ -569,7 +571,7 @@ fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_
     assert!(names.iter().all(|n| !n.starts_with("pretrain_state")), "state left behind: {names:?}");
     // A finished folder of the same settings is the answer; another's is refused.
     assert_eq!(pretrain_encoder(&config, root.join("whole"), &mut |_| panic!("recomputed")).unwrap(), whole);
-    let other = ngdf::model::occupancy::PretrainConfig { seed: 1, ..config };
+    let other = ngdf::model::pretrain::artifact::PretrainConfig { seed: 1, ..config };
     let e = pretrain_encoder(&other, root.join("whole"), &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("other settings"), "{e}");
 
@@ -599,7 +601,8 @@ fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_
 
 #[test]
 fn the_decoders_distance_head_learns_the_clamped_signed_distance_and_loads_back() {
-    use ngdf::model::occupancy::{PretrainConfig, PretrainedEncoder, pretrain_encoder};
+    use ngdf::model::pretrain::artifact::{PretrainConfig, PretrainedEncoder};
+    use ngdf::model::pretrain::run::pretrain_encoder;
     let root = std::env::temp_dir().join(format!("ngdf-sdf-head-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let config = PretrainConfig {
@@ -644,8 +647,9 @@ fn the_decoders_distance_head_learns_the_clamped_signed_distance_and_loads_back(
 
 #[test]
 fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another() {
-    use ngdf::model::occupancy::{PretrainReport, pretrain_encoder};
-    use ngdf::model::run::{Start, TrainingRun};
+    use ngdf::model::pretrain::artifact::PretrainReport;
+    use ngdf::model::pretrain::run::pretrain_encoder;
+    use ngdf::model::train::run::{Start, TrainingRun};
     let root = std::env::temp_dir().join(format!("ngdf-points-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let enc_dir = root.join("encoder");
@@ -657,7 +661,7 @@ fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another(
         encoder: Some(enc_dir.clone()),
         layers: 4,
         hidden: 64,
-        pose_input: ngdf::model::ngdf::PoseInput::Quaternion,
+        pose_input: ngdf::model::net::ngdf::PoseInput::Quaternion,
         config: config(1),
     };
     let prepared = run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
@@ -687,8 +691,8 @@ fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another(
 
 #[test]
 fn the_pretrained_encoders_latents_tell_two_held_out_bottles_apart_better_than_two_views_of_one() {
-    use ngdf::model::occupancy::rig_views;
-    use ngdf::model::pretrained::PretrainedEncoder;
+    use ngdf::model::pretrain::artifact::PretrainedEncoder;
+    use ngdf::model::pretrain::data::rig_views;
     use ngdf::objects::{DEFAULT_CELL_M, Family, make_mesh};
     // The committed encoder (experiments/results/encoder.md); bottles 60, 62 and 63 are among its
     // held-out shapes (pretraining trains on seeds 0-59). 62 is 4 cm taller than 60, 63 is 6 cm
@@ -702,7 +706,7 @@ fn the_pretrained_encoders_latents_tell_two_held_out_bottles_apart_better_than_t
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
     let untrained = VnEncoder::new(enc.encoder.config(), vb.pp("encoder")).unwrap();
-    ngdf::model::init::seeded_init_kaiming(&varmap, "encoder.", 0).unwrap();
+    ngdf::model::net::init::seeded_init_kaiming(&varmap, "encoder.", 0).unwrap();
     // Each of four orientations' fused rig view, as its invariant Gram matrix Z Z^T (the latent
     // turns with the cloud; this does not).
     let grams = |encoder: &VnEncoder, seed: u64| -> Vec<Vec<f64>> {
@@ -753,7 +757,7 @@ fn the_pretrained_encoders_latents_tell_two_held_out_bottles_apart_better_than_t
 
 #[test]
 fn the_committed_encoder_reconstructs_a_held_out_bottle_and_the_recording_holds_it() {
-    use ngdf::model::occupancy::reconstruct_member;
+    use ngdf::model::pretrain::eval::reconstruct_member;
     use ngdf::objects::Family;
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/results/encoder"));
     // Held-out bottle 60 from the rig's four views, decoded on a 5 mm grid.
@@ -785,9 +789,9 @@ fn the_committed_encoder_reconstructs_a_held_out_bottle_and_the_recording_holds_
 #[test]
 fn a_latent_frame_field_is_invariant_when_object_and_hand_turn_together_and_its_gradient_matches_finite_differences()
  {
-    use ngdf::model::ngdf::PoseInput;
-    use ngdf::model::occupancy::pretrain_encoder;
-    use ngdf::model::run::{Start, TrainingRun};
+    use ngdf::model::net::ngdf::PoseInput;
+    use ngdf::model::pretrain::run::pretrain_encoder;
+    use ngdf::model::train::run::{Start, TrainingRun};
     let root = std::env::temp_dir().join(format!("ngdf-latent-frame-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let enc_dir = root.join("encoder");

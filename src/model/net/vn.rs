@@ -503,7 +503,7 @@ mod tests {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let layer = VnLinearLeakyRelu::new(3, 16, 0.0, vb.pp("l")).unwrap();
-        crate::model::init::seeded_init_kaiming(&varmap, "", 4).unwrap();
+        crate::model::net::init::seeded_init_kaiming(&varmap, "", 4).unwrap();
         let points: Vec<[f32; 3]> = (0..40)
             .map(|i| {
                 [
@@ -542,7 +542,7 @@ mod tests {
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         for slope in [0.0, 0.2] {
             let act = VnLeakyRelu::new(8, 8, slope, vb.pp(format!("a{slope}"))).unwrap();
-            crate::model::init::seeded_init_kaiming(&varmap, "", 5).unwrap();
+            crate::model::net::init::seeded_init_kaiming(&varmap, "", 5).unwrap();
             let x =
                 Var::from_tensor(&Tensor::randn(0f32, 1.0, (2, 8, 3, 37), &Device::Cpu).unwrap()).unwrap();
             let target = Tensor::randn(0f32, 1.0, (2, 8, 3, 37), &Device::Cpu).unwrap();

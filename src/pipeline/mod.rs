@@ -20,10 +20,11 @@ use crate::grasps::{
     sample_candidates,
 };
 use crate::io::{Artifact, sha256_hex};
-use crate::model::adam::AdamParams;
-use crate::model::checkpoint::{LrSchedule, TrainConfig};
-use crate::model::ngdf::{NgdfConfig, PoseInput};
-use crate::model::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
+use crate::model::net::ngdf::{NgdfConfig, PoseInput};
+use crate::model::optim::AdamParams;
+use crate::model::optim::LrSchedule;
+use crate::model::train::config::TrainConfig;
+use crate::model::train::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::{DEFAULT_CELL_M, Family};
 use crate::{Error, Result};
@@ -290,7 +291,8 @@ pub fn shape_model(
         .encoder
         .as_ref()
         .ok_or_else(|| Error::invalid("shape-conditioned model", "the training run names no encoder"))?;
-    let report: crate::model::pretrained::PretrainReport = crate::io::artifact::read_manifest(encoder)?;
+    let report: crate::model::pretrain::artifact::PretrainReport =
+        crate::io::artifact::read_manifest(encoder)?;
     let hashes: Vec<&str> = sets.iter().map(|(_, s)| s.manifest_sha256.as_str()).collect();
     let dir = folder(root, "models", name, &shape_model_key(&hashes, &report.sha256, run)?);
     let prepared = run.prepare(sets, &dir, Start::ResumeOrNew)?;

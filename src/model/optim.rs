@@ -1,4 +1,5 @@
-//! Adam (Kingma and Ba) over candle variables, with its moments kept as tensors so that a
+//! The optimiser of the networks (NGDF training and encoder pretraining) and their learning-rate
+//! schedule. Adam (Kingma and Ba) over candle variables, with its moments kept as tensors so that a
 //! checkpoint can save them and a resumed run continues exactly (candle's optimiser keeps its
 //! state private).
 
@@ -7,6 +8,8 @@ use std::collections::HashMap;
 use candle_core::{Tensor, Var, backprop::GradStore};
 
 use crate::model::candle_err;
+use serde::{Deserialize, Serialize};
+
 use crate::{Error, Result};
 
 /// Adam's settings.
@@ -141,5 +144,36 @@ impl Adam {
         let step = state.get("adam.step").ok_or_else(|| Error::invalid("checkpoint", "has no adam.step"))?;
         self.step = step.to_vec1::<f64>().map_err(candle_err("adam.step"))?[0] as u64;
         Ok(())
+    }
+}
+
+/// The learning rate over a run of `T` steps (`epochs` x batches per epoch).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum LrSchedule {
+    /// Adam's `lr` throughout (the original's).
+    #[default]
+    Constant,
+    /// Half a cosine from `lr` at the first step to `lr * final_fraction` at the last.
+    Cosine {
+        /// The last step's share of `lr`.
+        final_fraction: f64,
+    },
+}
+
+impl LrSchedule {
+    /// The rate of step `step` (1-based) of `total`, for a base rate `lr`.
+    pub fn rate(&self, lr: f64, step: u64, total: u64) -> f64 {
+        match *self {
+            LrSchedule::Constant => lr,
+            LrSchedule::Cosine { final_fraction } => {
+                let t = if total > 1 {
+                    (step.saturating_sub(1) as f64 / (total - 1) as f64).min(1.0)
+                } else {
+                    1.0
+                };
+                lr * (final_fraction
+                    + (1.0 - final_fraction) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+            }
+        }
     }
 }

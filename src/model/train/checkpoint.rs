@@ -8,34 +8,13 @@ use std::path::Path;
 use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::adam::AdamParams;
-use super::encoder::VnEncoderConfig;
-use super::ngdf::NgdfConfig;
 use crate::geometry::grasp::CONTROL_POINTS_M;
 use crate::io::{Artifact, Listed, Manifest, artifact, file_sha256};
-use crate::model::candle_err;
+use crate::model::net::encoder::VnEncoderConfig;
+use crate::model::net::ngdf::NgdfConfig;
+use crate::model::tensors::{load_tensors, save_tensors};
+use crate::model::train::config::TrainConfig;
 use crate::{Error, Result};
-
-/// Writes named tensors to a safetensors file atomically.
-pub fn save_tensors(path: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
-    let path = path.as_ref();
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".tmp{}", std::process::id()));
-    candle_core::safetensors::save(tensors, &tmp)
-        .map_err(candle_err(format!("saving {}", path.display())))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
-/// Reads a safetensors file.
-pub fn load_tensors(path: impl AsRef<Path>, device: &Device) -> Result<HashMap<String, Tensor>> {
-    let path = path.as_ref();
-    if !path.is_file() {
-        return Err(Error::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));
-    }
-    candle_core::safetensors::load(path, device).map_err(candle_err(format!("reading {}", path.display())))
-}
 
 /// The steps of [`NgdfCheckpoint::save`], in order: a kill lands after one of them (or inside
 /// the next one's write, which leaves only a temporary file).
@@ -93,162 +72,6 @@ pub struct DataRef {
     pub object: String,
     /// SHA-256 of its manifest.
     pub manifest_sha256: String,
-}
-
-/// Settings of a training run (everything that decides its result).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Epochs.
-    pub epochs: usize,
-    /// Samples drawn per epoch (`None`: every training sample once).
-    pub epoch_samples: Option<usize>,
-    /// Batch size.
-    pub batch: usize,
-    /// Adam's settings.
-    pub adam: AdamParams,
-    /// Probability of the random-rotation augmentation per sample. Must be 0 with a constant
-    /// latent, which cannot turn with the cloud (`Trainer::new` refuses anything else).
-    pub augment_prob: f64,
-    /// Validation samples evaluated each epoch.
-    pub val_samples: usize,
-    /// The run stops when a batch loss exceeds this multiple of the first epoch's mean.
-    pub divergence_factor: f64,
-    /// The seed of every random choice.
-    pub seed: u64,
-    /// How the learning rate changes over the run.
-    #[serde(default)]
-    pub schedule: LrSchedule,
-    /// Steps over which the rate ramps up linearly from `lr / warmup_steps` (0: none). Left
-    /// out of the JSON when 0, so configs from before it keep their cache keys.
-    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
-    pub warmup_steps: u64,
-    /// Which implementation runs the train step. The two agree to f32 rounding (tested), not
-    /// bitwise, so the checkpoint records which one made it; a checkpoint from before this
-    /// field was made by the reference.
-    #[serde(default = "TrainEngine::before_the_choice")]
-    pub engine: TrainEngine,
-}
-
-impl TrainConfig {
-    /// An error naming the first setting outside its domain, with the value and the range.
-    pub fn check(&self) -> Result<()> {
-        let bad = |name: &str, v: String, range: &str| {
-            Err(Error::invalid(format!("training setting {name}"), format!("{v} is not {range}")))
-        };
-        if self.epochs == 0 {
-            return bad("epochs", self.epochs.to_string(), "at least 1");
-        }
-        if self.batch == 0 {
-            return bad("batch", self.batch.to_string(), "at least 1");
-        }
-        if self.epoch_samples == Some(0) {
-            return bad("epoch_samples", "0".into(), "at least 1");
-        }
-        let a = &self.adam;
-        if !(a.lr > 0.0 && a.lr <= 1.0) {
-            return bad(
-                "lr",
-                a.lr.to_string(),
-                "in (0, 1] (a negative rate climbs the loss, 0 learns nothing)",
-            );
-        }
-        for (name, b) in [("beta1", a.beta1), ("beta2", a.beta2)] {
-            if !(0.0..1.0).contains(&b) {
-                return bad(name, b.to_string(), "in [0, 1)");
-            }
-        }
-        if !(a.eps > 0.0 && a.eps.is_finite()) {
-            return bad("eps", a.eps.to_string(), "a positive number");
-        }
-        if !(0.0..=1.0).contains(&self.augment_prob) {
-            return bad("augment_prob", self.augment_prob.to_string(), "a probability in [0, 1]");
-        }
-        if !(self.divergence_factor > 0.0 && self.divergence_factor.is_finite()) {
-            return bad("divergence_factor", self.divergence_factor.to_string(), "a positive number");
-        }
-        if let LrSchedule::Cosine { final_fraction } = self.schedule
-            && !(0.0..=1.0).contains(&final_fraction)
-        {
-            return bad("the cosine's final share", final_fraction.to_string(), "in [0, 1]");
-        }
-        Ok(())
-    }
-}
-
-/// The implementation of the train step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TrainEngine {
-    /// `model::fused`: the step fused by hand over candle's variables (CPU only; on another
-    /// device the trainer runs the reference and records that).
-    #[default]
-    Fused,
-    /// candle's autograd through `NgdfNet` and `model::adam::Adam`.
-    Reference,
-}
-
-impl TrainEngine {
-    fn before_the_choice() -> Self {
-        TrainEngine::Reference
-    }
-}
-
-impl TrainConfig {
-    /// The learning rate of step `step` (1-based) of `total`: the schedule times the warm-up.
-    pub fn rate(&self, step: u64, total: u64) -> f64 {
-        let ramp =
-            if self.warmup_steps > 0 { (step as f64 / self.warmup_steps as f64).min(1.0) } else { 1.0 };
-        ramp * self.schedule.rate(self.adam.lr, step, total)
-    }
-}
-
-/// The learning rate over a run of `T` steps (`epochs` x batches per epoch).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub enum LrSchedule {
-    /// Adam's `lr` throughout (the original's).
-    #[default]
-    Constant,
-    /// Half a cosine from `lr` at the first step to `lr * final_fraction` at the last.
-    Cosine {
-        /// The last step's share of `lr`.
-        final_fraction: f64,
-    },
-}
-
-impl LrSchedule {
-    /// The rate of step `step` (1-based) of `total`, for a base rate `lr`.
-    pub fn rate(&self, lr: f64, step: u64, total: u64) -> f64 {
-        match *self {
-            LrSchedule::Constant => lr,
-            LrSchedule::Cosine { final_fraction } => {
-                let t = if total > 1 {
-                    (step.saturating_sub(1) as f64 / (total - 1) as f64).min(1.0)
-                } else {
-                    1.0
-                };
-                lr * (final_fraction
-                    + (1.0 - final_fraction) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
-            }
-        }
-    }
-}
-
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            epochs: 20,
-            epoch_samples: None,
-            batch: 256,
-            adam: AdamParams::default(),
-            augment_prob: 0.7,
-            val_samples: 4096,
-            divergence_factor: 100.0,
-            seed: 0,
-            schedule: LrSchedule::Constant,
-            warmup_steps: 0,
-            engine: TrainEngine::Fused,
-        }
-    }
 }
 
 /// The JSON half of an NGDF checkpoint.
@@ -422,7 +245,7 @@ impl Artifact for NgdfCheckpoint {
 
 #[cfg(test)]
 mod tests {
-    use super::LrSchedule;
+    use crate::model::optim::LrSchedule;
 
     #[test]
     fn a_save_killed_at_any_step_leaves_the_old_or_the_new_checkpoint_loadable() {
@@ -494,7 +317,7 @@ mod tests {
         assert!((1..101).all(|t| s.rate(1e-3, t + 1, 101) < s.rate(1e-3, t, 101)));
         assert_eq!(LrSchedule::Constant.rate(1e-3, 77, 101), 1e-3);
         let warm = super::TrainConfig {
-            adam: crate::model::adam::AdamParams { lr: 1e-3, ..Default::default() },
+            adam: crate::model::optim::AdamParams { lr: 1e-3, ..Default::default() },
             schedule: LrSchedule::Constant,
             warmup_steps: 10,
             ..Default::default()

@@ -10,13 +10,15 @@
 
 use std::path::{Path, PathBuf};
 
-use super::checkpoint::{EncoderSpec, NgdfCheckpoint, TrainConfig};
-use super::encoder::{ConstantEncoder, ShapeEncoder};
-use super::ngdf::{NgdfConfig, PoseInput};
-use super::pretrained::PretrainedEncoder;
-use super::train::{TrainObject, TrainReport, Trainer, prepare_object};
 use crate::dataset::TrainingSet;
 use crate::io::artifact;
+use crate::model::net::encoder::{ConstantEncoder, ShapeEncoder};
+use crate::model::net::ngdf::{NgdfConfig, PoseInput};
+use crate::model::pretrain::artifact::PretrainedEncoder;
+use crate::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
+use crate::model::train::config::TrainConfig;
+use crate::model::train::data::{TrainObject, prepare_object};
+use crate::model::train::trainer::{TrainReport, Trainer};
 use crate::{Error, Result};
 
 /// The channels of the constant latent of a single-object field (its latent is 3 x this).
@@ -77,7 +79,7 @@ impl TrainingRun {
         if sets.is_empty() {
             return Err(Error::invalid("training run", "has no training set"));
         }
-        let device = super::default_device()?;
+        let device = crate::model::default_device()?;
         let (encoder, spec, points): (Box<dyn ShapeEncoder>, EncoderSpec, usize) = match &self.encoder {
             Some(dir) => {
                 let pretrained = PretrainedEncoder::load_on(dir, &device)?;
@@ -155,7 +157,7 @@ impl TrainingRun {
 impl PreparedRun {
     /// Optimiser steps in one epoch.
     pub fn steps_per_epoch(&self) -> usize {
-        super::train::steps_per_epoch(&self.config, &self.objects) as usize
+        crate::model::train::data::steps_per_epoch(&self.config, &self.objects) as usize
     }
 
     /// Trains to the configured epochs, checkpointing into `out` after each;

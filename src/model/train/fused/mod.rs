@@ -1,4 +1,4 @@
-//! The NGDF train step fused by hand: forward, backward and Adam for [`super::ngdf::NgdfNet`]
+//! The NGDF train step fused by hand: forward, backward and Adam for [`crate::model::net::ngdf::NgdfNet`]
 //! in a handful of passes over contiguous buffers, GEMMs through the `gemm` crate (the one
 //! candle's CPU backend calls), buffers reused between steps.
 //!
@@ -16,50 +16,32 @@
 //! The network's variables stay candle's: the [`VarMap`] the network was built from is the
 //! source of truth, read in place each step and updated in place by a candle in-place op, so
 //! checkpoints, validation (`NgdfNet::forward`) and resumption see exactly what was trained.
-//! Adam's moments live here and export under the names [`super::adam::Adam`] uses, so either
+//! Adam's moments live here and export under the names [`crate::model::optim::Adam`] uses, so either
 //! engine resumes the other's checkpoints. The autograd path (`NgdfNet` + `Adam`) is the
 //! reference; a test checks this engine against it.
 
 use std::collections::HashMap;
 
-use candle_core::{CpuStorage, Device, InplaceOp1, Layout, Storage, Tensor, Var};
+use candle_core::{CpuStorage, Device, Layout, Storage, Tensor, Var};
 use candle_nn::VarMap;
-use rayon::prelude::*;
 
-use super::adam::AdamParams;
-use super::matmul::matmul;
-use super::ngdf::{NgdfConfig, softplus_f32 as softplus};
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::model::candle_err;
+use crate::model::kernels::matmul::matmul;
+use crate::model::kernels::softplus_f32 as softplus;
+use crate::model::net::ngdf::NgdfConfig;
+use crate::model::optim::AdamParams;
 use crate::{Error, Result};
+
+mod adam_pass;
+mod layer;
+
+use adam_pass::AdamStep;
+use layer::{Layer, backward_rows, par_rows};
 
 /// Rows per task when a pass is split over threads (weight rows in Adam, batch rows in the
 /// element-wise passes).
-const ROWS_PER_TASK: usize = 32;
-
-/// One layer's variables, gradients and Adam moments. Layout as candle's: weight (out, in)
-/// row-major, gain (out, 1), bias (out).
-struct Layer {
-    d_in: usize,
-    d_out: usize,
-    /// `weight` (the first layer) or `weight_v` (weight-normalised).
-    weight: (String, Var),
-    /// `weight_g` of a weight-normalised layer.
-    gain: Option<(String, Var)>,
-    bias: (String, Var),
-    grad_w: Vec<f32>,
-    grad_g: Vec<f32>,
-    grad_b: Vec<f32>,
-    /// Per row of `grad_w`: the coefficient of the row's own weights that completes the weight
-    /// gradient of a weight-normalised layer (`-ds g / |v|^3`).
-    row_coef: Vec<f32>,
-    m: [Vec<f32>; 3],
-    v: [Vec<f32>; 3],
-    /// `|v|` of each row (weight-normalised layers), kept current by the Adam pass.
-    norm: Vec<f32>,
-    /// `g / |v|` of each row.
-    scale: Vec<f32>,
-}
+pub(crate) const ROWS_PER_TASK: usize = 32;
 
 /// Per-batch buffers: inputs, activations and their gradients.
 #[derive(Default)]
@@ -113,96 +95,17 @@ fn var_of(varmap: &VarMap, name: &str) -> Result<(String, Var)> {
 }
 
 /// The variable's values: a contiguous f32 tensor on the CPU.
-fn read<'a>(guard: &'a candle_core::StorageRef<'_>, layout: &Layout, what: &str) -> Result<&'a [f32]> {
+pub(crate) fn read<'a>(
+    guard: &'a candle_core::StorageRef<'_>,
+    layout: &Layout,
+    what: &str,
+) -> Result<&'a [f32]> {
     match (&**guard, layout.contiguous_offsets()) {
         (Storage::Cpu(CpuStorage::F32(v)), Some((a, b))) => Ok(&v[a..b]),
         _ => Err(Error::invalid(
             format!("variable {what}"),
             "is not a contiguous f32 tensor on the CPU (the fused train step runs on the CPU only)",
         )),
-    }
-}
-
-/// `f(row index, row)` for each `width`-long row of `data`, the rows split over the threads
-/// when there are enough of them to pay for it.
-fn par_rows(data: &mut [f32], width: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
-    let rows = data.len() / width.max(1);
-    if rows < 2 * ROWS_PER_TASK || rayon::current_num_threads() < 2 {
-        for (r, row) in data.chunks_exact_mut(width).enumerate() {
-            f(r, row);
-        }
-        return;
-    }
-    data.par_chunks_mut(ROWS_PER_TASK * width).enumerate().for_each(|(t, block)| {
-        for (i, row) in block.chunks_exact_mut(width).enumerate() {
-            f(t * ROWS_PER_TASK + i, row);
-        }
-    });
-}
-
-/// The element-wise part of a layer's backward pass over `grad` (rows of `width`): zero where
-/// `h_out` is not positive (a ReLU layer), the column sums into `db` and, for a weight-normalised
-/// layer (`wn` = its pre-scale products u and its scales s), `sum dz * u` into `ds` and
-/// `grad = dz * s`. Rows are split in fixed blocks whose sums are added in block order, so the
-/// result does not depend on the threads.
-fn backward_rows(
-    grad: &mut [f32],
-    width: usize,
-    h_out: Option<&[f32]>,
-    wn: Option<(&[f32], &[f32])>,
-    partials: &mut Vec<f32>,
-    db: &mut [f32],
-    ds: &mut [f32],
-) {
-    let rows = grad.len() / width;
-    let blocks = rows.div_ceil(ROWS_PER_TASK);
-    partials.clear();
-    partials.resize(blocks * 2 * width, 0.0);
-    let block = |t: usize, g: &mut [f32], part: &mut [f32]| {
-        let (pb, ps) = part.split_at_mut(width);
-        for (i, gr) in g.chunks_exact_mut(width).enumerate() {
-            let r = t * ROWS_PER_TASK + i;
-            if let Some(h) = h_out {
-                for (g, h) in gr.iter_mut().zip(&h[r * width..(r + 1) * width]) {
-                    if *h <= 0.0 {
-                        *g = 0.0;
-                    }
-                }
-            }
-            for (b, g) in pb.iter_mut().zip(gr.iter()) {
-                *b += g;
-            }
-            if let Some((u, scale)) = wn {
-                for (((s_acc, g), u), s) in
-                    ps.iter_mut().zip(gr.iter_mut()).zip(&u[r * width..(r + 1) * width]).zip(scale)
-                {
-                    *s_acc += *g * u;
-                    *g *= s;
-                }
-            }
-        }
-    };
-    if blocks < 2 || rayon::current_num_threads() < 2 {
-        for (t, (g, part)) in
-            grad.chunks_mut(ROWS_PER_TASK * width).zip(partials.chunks_exact_mut(2 * width)).enumerate()
-        {
-            block(t, g, part);
-        }
-    } else {
-        grad.par_chunks_mut(ROWS_PER_TASK * width)
-            .zip(partials.par_chunks_exact_mut(2 * width))
-            .enumerate()
-            .for_each(|(t, (g, part))| block(t, g, part));
-    }
-    db.iter_mut().for_each(|v| *v = 0.0);
-    ds.iter_mut().for_each(|v| *v = 0.0);
-    for part in partials.chunks_exact(2 * width) {
-        for (d, p) in db.iter_mut().zip(&part[..width]) {
-            *d += p;
-        }
-        for (d, p) in ds.iter_mut().zip(&part[width..]) {
-            *d += p;
-        }
     }
 }
 
@@ -505,7 +408,7 @@ impl FusedNgdf {
         Ok(out)
     }
 
-    /// Adam's state under [`super::adam::Adam::state`]'s names (`adam.m.NAME`, `adam.v.NAME`,
+    /// Adam's state under [`crate::model::optim::Adam::state`]'s names (`adam.m.NAME`, `adam.v.NAME`,
     /// `adam.step`).
     pub fn state(&self) -> Result<HashMap<String, Tensor>> {
         let mut out = HashMap::new();
@@ -553,229 +456,6 @@ impl FusedNgdf {
     }
 }
 
-impl Layer {
-    /// (index into m and v, variable): weight, gain (if any), bias.
-    fn vars(&self) -> impl Iterator<Item = (usize, &(String, Var))> {
-        std::iter::once((0, &self.weight))
-            .chain(self.gain.iter().map(|g| (1, g)))
-            .chain(std::iter::once((2, &self.bias)))
-    }
-
-    /// Recomputes `|v|` and `g / |v|` from the variables.
-    fn refresh_norms(&mut self) -> Result<()> {
-        let Some((gname, gvar)) = &self.gain else { return Ok(()) };
-        let (guard, layout) = self.weight.1.as_tensor().storage_and_layout();
-        let w = read(&guard, layout, &self.weight.0)?;
-        let (gguard, glayout) = gvar.as_tensor().storage_and_layout();
-        let g = read(&gguard, glayout, gname)?;
-        for (j, row) in w.chunks_exact(self.d_in).enumerate() {
-            // The same f32 sum, in the same order, as the Adam pass keeps: a resumed run
-            // continues bit for bit.
-            let mut sq = 0f32;
-            for v in row {
-                sq += v * v;
-            }
-            self.norm[j] = sq.sqrt();
-            self.scale[j] = g[j] / self.norm[j];
-        }
-        Ok(())
-    }
-
-    /// One Adam step on the layer's variables, in place.
-    fn adam(&mut self, hyper: &AdamStep) -> Result<()> {
-        let d_in = self.d_in;
-        let [mw, mg, mb] = &mut self.m;
-        let [vw, vg, vb] = &mut self.v;
-        let wn = self.gain.is_some();
-        let op = AdamPass {
-            hyper: *hyper,
-            grad: &self.grad_w,
-            row_len: d_in,
-            row_coef: wn.then_some(self.row_coef.as_slice()),
-            m: std::cell::RefCell::new(mw),
-            v: std::cell::RefCell::new(vw),
-            norms: std::cell::RefCell::new(if wn { Some(&mut self.norm) } else { None }),
-        };
-        self.weight
-            .1
-            .as_tensor()
-            .inplace_op1(&op)
-            .map_err(candle_err(format!("Adam step of {}", self.weight.0)))?;
-        if let Some((name, var)) = &self.gain {
-            let op = AdamPass {
-                hyper: *hyper,
-                grad: &self.grad_g,
-                row_len: self.d_out,
-                row_coef: None,
-                m: std::cell::RefCell::new(mg),
-                v: std::cell::RefCell::new(vg),
-                norms: std::cell::RefCell::new(None),
-            };
-            var.as_tensor().inplace_op1(&op).map_err(candle_err(format!("Adam step of {name}")))?;
-            let (gguard, glayout) = var.as_tensor().storage_and_layout();
-            let g = read(&gguard, glayout, name)?;
-            for ((s, g), n) in self.scale.iter_mut().zip(g).zip(&self.norm) {
-                *s = g / n;
-            }
-        }
-        let op = AdamPass {
-            hyper: *hyper,
-            grad: &self.grad_b,
-            row_len: self.d_out,
-            row_coef: None,
-            m: std::cell::RefCell::new(mb),
-            v: std::cell::RefCell::new(vb),
-            norms: std::cell::RefCell::new(None),
-        };
-        self.bias.1.as_tensor().inplace_op1(&op).map_err(candle_err(format!("Adam step of {}", self.bias.0)))
-    }
-}
-
-/// Adam's numbers for one step, in f32 as the reference's tensor ops use them.
-#[derive(Debug, Clone, Copy)]
-struct AdamStep {
-    lr: f32,
-    b1: f32,
-    b2: f32,
-    one_minus_b1: f32,
-    one_minus_b2: f32,
-    inv_c1: f32,
-    inv_c2: f32,
-    eps: f32,
-}
-
-/// Adam on one variable as a candle in-place op: parameter, moments and (weight-normalised
-/// weights) the rows' new norms in one pass, rows split over the threads.
-struct AdamPass<'a> {
-    hyper: AdamStep,
-    grad: &'a [f32],
-    row_len: usize,
-    /// Per row: the multiple of the row's own weights added to its gradient.
-    row_coef: Option<&'a [f32]>,
-    m: std::cell::RefCell<&'a mut Vec<f32>>,
-    v: std::cell::RefCell<&'a mut Vec<f32>>,
-    norms: std::cell::RefCell<Option<&'a mut Vec<f32>>>,
-}
-
-impl AdamPass<'_> {
-    /// One row: the update, then the row's new sum of squares (in order, as `refresh_norms`).
-    #[inline(always)]
-    fn row_generic(h: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], coef: f32) -> f32 {
-        for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-            let grad = g + coef * *p;
-            let mi = *m * h.b1 + grad * h.one_minus_b1;
-            let vi = *v * h.b2 + (grad * grad) * h.one_minus_b2;
-            let denom = (vi * h.inv_c2).sqrt() + h.eps;
-            *p -= ((mi * h.inv_c1) / denom) * h.lr;
-            *m = mi;
-            *v = vi;
-        }
-        let mut sq = 0f32;
-        for p in p.iter() {
-            sq += p * p;
-        }
-        sq
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn row_avx512(
-        h: &AdamStep,
-        p: &mut [f32],
-        g: &[f32],
-        m: &mut [f32],
-        v: &mut [f32],
-        coef: f32,
-    ) -> f32 {
-        Self::row_generic(h, p, g, m, v, coef)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn row_avx2(
-        h: &AdamStep,
-        p: &mut [f32],
-        g: &[f32],
-        m: &mut [f32],
-        v: &mut [f32],
-        coef: f32,
-    ) -> f32 {
-        Self::row_generic(h, p, g, m, v, coef)
-    }
-
-    /// [`AdamPass::row_generic`] in the widest vectors the CPU has. No FMA: the same roundings
-    /// as the reference's separate multiplies and adds, on every CPU.
-    fn row(h: &AdamStep, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], coef: f32) -> f32 {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU has the feature the function is compiled for.
-                return unsafe { Self::row_avx512(h, p, g, m, v, coef) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: as above.
-                return unsafe { Self::row_avx2(h, p, g, m, v, coef) };
-            }
-        }
-        Self::row_generic(h, p, g, m, v, coef)
-    }
-}
-
-impl InplaceOp1 for AdamPass<'_> {
-    fn name(&self) -> &'static str {
-        "fused-adam"
-    }
-
-    fn cpu_fwd(&self, storage: &mut CpuStorage, layout: &Layout) -> candle_core::Result<()> {
-        let (CpuStorage::F32(all), Some((a, b))) = (storage, layout.contiguous_offsets()) else {
-            candle_core::bail!("fused Adam needs a contiguous f32 variable");
-        };
-        let p = &mut all[a..b];
-        let mut m = self.m.borrow_mut();
-        let mut v = self.v.borrow_mut();
-        if p.len() != self.grad.len() || m.len() != p.len() || v.len() != p.len() {
-            candle_core::bail!("fused Adam: {} parameters, {} gradients", p.len(), self.grad.len());
-        }
-        let h = &self.hyper;
-        let n = self.row_len.max(1);
-        let mut norms = self.norms.borrow_mut();
-        let row_coef = self.row_coef;
-        let coef = move |r: usize| row_coef.map_or(0.0, |c| c[r]);
-        if p.len() < 4 * ROWS_PER_TASK * n || rayon::current_num_threads() < 2 {
-            for (r, (((pr, gr), mr), vr)) in
-                p.chunks_mut(n).zip(self.grad.chunks(n)).zip(m.chunks_mut(n)).zip(v.chunks_mut(n)).enumerate()
-            {
-                let sq = Self::row(h, pr, gr, mr, vr, coef(r));
-                if let Some(norms) = norms.as_mut() {
-                    norms[r] = sq.sqrt();
-                }
-            }
-            return Ok(());
-        }
-        let task = ROWS_PER_TASK * n;
-        let mut sums = vec![0f32; p.len().div_ceil(n)];
-        p.par_chunks_mut(task)
-            .zip(self.grad.par_chunks(task))
-            .zip(m.par_chunks_mut(task))
-            .zip(v.par_chunks_mut(task))
-            .zip(sums.par_chunks_mut(ROWS_PER_TASK))
-            .enumerate()
-            .for_each(|(t, ((((pt, gt), mt), vt), st))| {
-                for (i, (((pr, gr), mr), vr)) in
-                    pt.chunks_mut(n).zip(gt.chunks(n)).zip(mt.chunks_mut(n)).zip(vt.chunks_mut(n)).enumerate()
-                {
-                    st[i] = Self::row(h, pr, gr, mr, vr, coef(t * ROWS_PER_TASK + i));
-                }
-            });
-        if let Some(norms) = norms.as_mut() {
-            for (d, s) in norms.iter_mut().zip(&sums) {
-                *d = s.sqrt();
-            }
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use candle_core::{DType, Module};
@@ -783,9 +463,9 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::*;
-    use crate::model::adam::Adam;
     use crate::model::named_vars;
-    use crate::model::ngdf::{NgdfNet, PoseInput};
+    use crate::model::net::ngdf::{NgdfNet, PoseInput};
+    use crate::model::optim::Adam;
 
     /// Tensors equal to `rel` of the larger one's largest magnitude.
     fn assert_close(what: &str, got: &Tensor, want: &Tensor, rel: f32) {
@@ -799,7 +479,7 @@ mod tests {
         let config = NgdfConfig { layers: 4, hidden: 160, latent_dim: 12, input };
         let varmap = VarMap::new();
         let net = NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
-        crate::model::init::seeded_init(&varmap, "", seed).unwrap();
+        crate::model::net::init::seeded_init(&varmap, "", seed).unwrap();
         (config, varmap, net)
     }
 

@@ -10,15 +10,16 @@ use candle_core::{Device, Tensor};
 use candle_nn::VarBuilder;
 use nalgebra::{Point3, Vector3};
 
-use super::checkpoint::{EncoderSpec, NgdfCheckpoint};
-use super::encoder::{ConstantEncoder, ShapeEncoder};
-use super::fast_field::FastField;
-use super::ngdf::{FrozenNgdf, NgdfNet, POSE_DIM, PoseInput};
-use super::pretrained::PretrainedEncoder;
-use super::vn::DTYPE;
 use crate::geometry::Pose;
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::model::candle_err;
+use crate::model::infer::fast::FastField;
+use crate::model::infer::frozen::FrozenNgdf;
+use crate::model::net::encoder::{ConstantEncoder, ShapeEncoder};
+use crate::model::net::ngdf::{NgdfNet, POSE_DIM, PoseInput};
+use crate::model::net::vn::DTYPE;
+use crate::model::pretrain::artifact::PretrainedEncoder;
+use crate::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use crate::{Error, Result};
 
 /// A trained NGDF and its encoder.
@@ -52,8 +53,8 @@ pub struct Field<'a> {
 impl FieldModel {
     /// Loads a checkpoint folder (and the encoder it names).
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
-        super::flush_subnormals();
-        let device = super::default_device()?;
+        crate::model::flush_subnormals();
+        let device = crate::model::default_device()?;
         let (checkpoint, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
         // Plain tensors, not variables: a pose gradient then differentiates the input only,
         // never the 2M weights.
@@ -139,8 +140,8 @@ impl FieldModel {
         let rows: Vec<Vec<f32>> =
             latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("latent"))?;
         let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
-        let net = self.net.freeze(&flat)?;
-        Ok(Field { model: self, fast: net.evaluator()?, net, mean, latent: flat })
+        let net = FrozenNgdf::new(&self.net, &flat)?;
+        Ok(Field { model: self, fast: FastField::from_frozen(&net)?, net, mean, latent: flat })
     }
 }
 
@@ -167,7 +168,7 @@ impl Field<'_> {
         self.model.checkpoint.architecture.input
     }
 
-    /// Network inputs per pose ([`NgdfConfig::pose_columns`](super::ngdf::NgdfConfig::pose_columns)).
+    /// Network inputs per pose ([`NgdfConfig::pose_columns`](crate::model::net::ngdf::NgdfConfig::pose_columns)).
     pub fn pose_columns(&self) -> usize {
         self.model.checkpoint.architecture.pose_columns()
     }
@@ -225,7 +226,7 @@ impl Field<'_> {
     /// A copy of the evaluator whose single poses read f16 weights
     /// ([`FastField::with_half_weights`]); the field itself stays f32.
     pub fn evaluator_with_half_weights(&self) -> Result<FastField> {
-        Ok(self.net.evaluator()?.with_half_weights())
+        Ok(FastField::from_frozen(&self.net)?.with_half_weights())
     }
 
     /// Distances of raw 7-number poses (position in the world, quaternion w x y z, taken as

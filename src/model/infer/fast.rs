@@ -3,7 +3,7 @@
 //! with no allocation per call once its buffers have grown to the batch.
 //!
 //! The weights are stored input-major (row `j` holds the weights leaving input `j`), the layout
-//! [`super::ngdf::FrozenNgdf`] keeps too. One pose at a time, a layer is then a sum of the rows
+//! [`crate::model::infer::frozen::FrozenNgdf`] keeps too. One pose at a time, a layer is then a sum of the rows
 //! of its active inputs (ReLU zeroes about half of them) and its backward pass a dot product
 //! with the same rows, so forward and backward together read each active row twice and skip
 //! the inactive ones (../shared/reference/PLANNER.md, section 11). Larger batches go through
@@ -12,9 +12,14 @@
 
 use std::sync::Mutex;
 
-use super::matmul::matmul;
-use super::ngdf::softplus_f32 as softplus;
+use super::frozen::FrozenNgdf;
 use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::model::kernels::matmul::matmul;
+use crate::model::kernels::softplus_f32 as softplus;
+use candle_core::Tensor;
+
+use crate::model::candle_err;
+use crate::model::kernels::rows::{Dense, Scratch, half_kernel_available, one_pose, sigmoid};
 use crate::{Error, Result};
 
 /// Batches up to this size run the one-pose kernel pose by pose; larger ones the GEMMs
@@ -23,30 +28,6 @@ pub const SPARSE_MAX_BATCH: usize = 2;
 
 /// Batches smaller than this run their GEMMs on the calling thread.
 const BATCH_FOR_THREADS: usize = 32;
-
-/// One layer: input-major weights (`d_in` rows of `d_out`), the same output-major (`d_out`
-/// rows of `d_in`: the batched backward reads them so, and gemm would otherwise repack the
-/// whole matrix on every call), and the bias.
-#[derive(Debug, Clone)]
-struct Dense {
-    d_in: usize,
-    d_out: usize,
-    w: Vec<f32>,
-    w_out_major: Vec<f32>,
-    /// `w` in half precision (f16 bits), when the evaluator reads f16 weights.
-    w16: Vec<u16>,
-    bias: Vec<f32>,
-}
-
-/// Buffers of one call.
-#[derive(Debug, Default)]
-struct Scratch {
-    /// Activations of every layer, batch-major (rows x width), the output layer's last.
-    acts: Vec<Vec<f32>>,
-    grad_a: Vec<f32>,
-    grad_b: Vec<f32>,
-    active: Vec<u32>,
-}
 
 /// One layer as [`FastField::new`] takes it.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,6 +70,24 @@ pub struct FastField {
 }
 
 impl FastField {
+    /// The evaluator of a frozen network (its weights copied out of candle).
+    pub fn from_frozen(frozen: &FrozenNgdf) -> Result<FastField> {
+        let flat = |t: &Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>());
+        let make = || -> candle_core::Result<Vec<LayerWeights>> {
+            let mut layers = vec![LayerWeights {
+                d_in: frozen.first_pose_t.dim(0)?,
+                d_out: frozen.first_pose_t.dim(1)?,
+                w: flat(&frozen.first_pose_t)?,
+                bias: flat(&frozen.first_bias)?,
+            }];
+            for (w, b) in &frozen.layers {
+                layers.push(LayerWeights { d_in: w.dim(0)?, d_out: w.dim(1)?, w: flat(w)?, bias: flat(b)? });
+            }
+            Ok(layers)
+        };
+        FastField::new(make().map_err(candle_err("the evaluator's weights"))?)
+    }
+
     /// From each layer's weights, the first layer's pose rows first (with the latent folded
     /// into its bias); the last layer has the control points as outputs.
     pub fn new(layers: Vec<LayerWeights>) -> Result<Self> {
@@ -317,252 +316,6 @@ impl FastField {
     }
 }
 
-#[inline]
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
-}
-
-/// How a layer's rows are read: f32 weights (with FMA or without) or f16 weights.
-trait RowKernel {
-    /// `out += a * row j of the layer`.
-    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]);
-    /// `row j of the layer . v`.
-    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32;
-}
-
-/// f32 weights; `FMA` where the caller's target features have it.
-struct F32Rows<const FMA: bool>;
-
-impl<const FMA: bool> RowKernel for F32Rows<FMA> {
-    #[inline(always)]
-    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]) {
-        for (o, w) in out.iter_mut().zip(&layer.w[j * layer.d_out..(j + 1) * layer.d_out]) {
-            *o = madd::<FMA>(a, *w, *o);
-        }
-    }
-
-    #[inline(always)]
-    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32 {
-        let row = &layer.w[j * layer.d_out..(j + 1) * layer.d_out];
-        let mut acc = [0f32; 16];
-        let (rc, vc) = (row.chunks_exact(16), v.chunks_exact(16));
-        let (rr, vr) = (rc.remainder(), vc.remainder());
-        for (a, b) in rc.zip(vc) {
-            for l in 0..16 {
-                acc[l] = madd::<FMA>(a[l], b[l], acc[l]);
-            }
-        }
-        let mut sum = 0.0;
-        for (a, b) in rr.iter().zip(vr) {
-            sum = madd::<FMA>(*a, *b, sum);
-        }
-        acc.iter().sum::<f32>() + sum
-    }
-}
-
-/// f16 weights (`Dense::w16`), converted by F16C, accumulated in f32. Only instantiated inside
-/// [`one_pose_f16`], whose caller has checked AVX2, FMA and F16C.
-#[cfg(target_arch = "x86_64")]
-struct F16Rows;
-
-#[cfg(target_arch = "x86_64")]
-impl RowKernel for F16Rows {
-    #[inline(always)]
-    fn axpy(layer: &Dense, j: usize, a: f32, out: &mut [f32]) {
-        use std::arch::x86_64::*;
-        let row = &layer.w16[j * layer.d_out..(j + 1) * layer.d_out];
-        let n = out.len().min(row.len());
-        let mut i = 0;
-        // SAFETY: the features were checked before one_pose_f16 was called (this kernel is
-        // inlined into it); every load and store stays below n.
-        unsafe {
-            let va = _mm256_set1_ps(a);
-            while i + 8 <= n {
-                let w = _mm256_cvtph_ps(_mm_loadu_si128(row.as_ptr().add(i) as *const __m128i));
-                let o = out.as_mut_ptr().add(i);
-                _mm256_storeu_ps(o, _mm256_fmadd_ps(va, w, _mm256_loadu_ps(o)));
-                i += 8;
-            }
-        }
-        for k in i..n {
-            out[k] += a * half::f16::from_bits(row[k]).to_f32();
-        }
-    }
-
-    #[inline(always)]
-    fn dot(layer: &Dense, j: usize, v: &[f32]) -> f32 {
-        use std::arch::x86_64::*;
-        let row = &layer.w16[j * layer.d_out..(j + 1) * layer.d_out];
-        let n = v.len().min(row.len());
-        let mut i = 0;
-        let mut sum = 0f32;
-        // SAFETY: as in axpy.
-        unsafe {
-            let mut acc = [_mm256_setzero_ps(); 4];
-            while i + 32 <= n {
-                for (q, a) in acc.iter_mut().enumerate() {
-                    let w = _mm256_cvtph_ps(_mm_loadu_si128(row.as_ptr().add(i + 8 * q) as *const __m128i));
-                    *a = _mm256_fmadd_ps(w, _mm256_loadu_ps(v.as_ptr().add(i + 8 * q)), *a);
-                }
-                i += 32;
-            }
-            let t = _mm256_add_ps(_mm256_add_ps(acc[0], acc[1]), _mm256_add_ps(acc[2], acc[3]));
-            let mut lanes = [0f32; 8];
-            _mm256_storeu_ps(lanes.as_mut_ptr(), t);
-            sum += lanes.iter().sum::<f32>();
-        }
-        for k in i..n {
-            sum += half::f16::from_bits(row[k]).to_f32() * v[k];
-        }
-        sum
-    }
-}
-
-/// Whether the CPU runs the f16 kernel (F16C, AVX2 and FMA); elsewhere f16 weights go unread.
-fn half_kernel_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
-            && std::arch::is_x86_feature_detected!("f16c")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
-/// One pose, forward and backward, with the widest vector instructions the CPU has, reading
-/// the hidden and output layers' f16 weights if `half` (and the CPU has F16C).
-fn one_pose(
-    layers: &[Dense],
-    half: bool,
-    x: &[f32],
-    s: &mut Scratch,
-    d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let fma = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
-        if half && half_kernel_available() {
-            // SAFETY: the CPU has the features the function is compiled for.
-            return unsafe { one_pose_f16(layers, x, s, d, g) };
-        }
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: as above.
-            return unsafe { one_pose_avx512(layers, x, s, d, g) };
-        }
-        if fma {
-            // SAFETY: as above.
-            return unsafe { one_pose_avx2(layers, x, s, d, g) };
-        }
-    }
-    one_pose_generic::<F32Rows<false>, F32Rows<false>>(layers, x, s, d, g)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn one_pose_avx512(
-    layers: &[Dense],
-    x: &[f32],
-    s: &mut Scratch,
-    d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32],
-) {
-    one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn one_pose_avx2(
-    layers: &[Dense],
-    x: &[f32],
-    s: &mut Scratch,
-    d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32],
-) {
-    one_pose_generic::<F32Rows<true>, F32Rows<true>>(layers, x, s, d, g)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,f16c")]
-unsafe fn one_pose_f16(
-    layers: &[Dense],
-    x: &[f32],
-    s: &mut Scratch,
-    d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32],
-) {
-    one_pose_generic::<F32Rows<true>, F16Rows>(layers, x, s, d, g)
-}
-
-/// `a * b + c`, fused where the CPU has FMA (the caller's target features).
-#[inline(always)]
-fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
-}
-
-/// The one-pose pass: `First` reads the first layer's rows (the pose inputs'), `Rest` the
-/// others'.
-#[inline(always)]
-fn one_pose_generic<First: RowKernel, Rest: RowKernel>(
-    layers: &[Dense],
-    x: &[f32],
-    s: &mut Scratch,
-    d: &mut [f32; N_CONTROL_POINTS],
-    g: &mut [f32],
-) {
-    let n = layers.len();
-    s.acts.resize_with(n, Vec::new);
-    for l in 0..n {
-        let layer = &layers[l];
-        let (done, rest) = s.acts.split_at_mut(l);
-        let out = &mut rest[0];
-        out.clear();
-        out.extend_from_slice(&layer.bias);
-        if l == 0 {
-            for (j, &a) in x.iter().enumerate() {
-                First::axpy(layer, j, a, out);
-            }
-        } else {
-            for (j, &a) in done[l - 1].iter().enumerate() {
-                if a > 0.0 {
-                    Rest::axpy(layer, j, a, out);
-                }
-            }
-        }
-        if l != n - 1 {
-            for v in out.iter_mut() {
-                *v = v.max(0.0);
-            }
-        }
-    }
-    let z = &s.acts[n - 1];
-    s.grad_a.clear();
-    for k in 0..N_CONTROL_POINTS {
-        d[k] = softplus(z[k]);
-        s.grad_a.push(sigmoid(z[k]) / N_CONTROL_POINTS as f32);
-    }
-    // Backward: the gradient reaching a hidden input that ReLU zeroed is zero, so only the
-    // active rows are read.
-    for l in (1..n).rev() {
-        let layer = &layers[l];
-        let h_in = &s.acts[l - 1];
-        s.active.clear();
-        s.active.extend((0..layer.d_in as u32).filter(|&j| h_in[j as usize] > 0.0));
-        s.grad_b.clear();
-        s.grad_b.resize(layer.d_in, 0.0);
-        for &j in &s.active {
-            s.grad_b[j as usize] = Rest::dot(layer, j as usize, &s.grad_a);
-        }
-        std::mem::swap(&mut s.grad_a, &mut s.grad_b);
-    }
-    for (j, gj) in g.iter_mut().enumerate() {
-        *gj = First::dot(&layers[0], j, &s.grad_a);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use candle_core::{DType, Device, Tensor};
@@ -570,7 +323,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     use super::*;
-    use crate::model::ngdf::{NgdfConfig, NgdfNet, PoseInput};
+    use crate::model::net::ngdf::{NgdfConfig, NgdfNet, PoseInput};
 
     #[test]
     fn the_evaluator_equals_the_candle_path_for_single_poses_and_batches() {
@@ -580,11 +333,11 @@ mod tests {
             let varmap = VarMap::new();
             let net =
                 NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
-            crate::model::init::seeded_init(&varmap, "", 11).unwrap();
+            crate::model::net::init::seeded_init(&varmap, "", 11).unwrap();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
             let latent: Vec<f32> = (0..config.latent_dim).map(|_| rng.random_range(-0.3f32..0.3)).collect();
-            let frozen = net.freeze(&latent).unwrap();
-            let fast = frozen.evaluator().unwrap();
+            let frozen = crate::model::infer::frozen::FrozenNgdf::new(&net, &latent).unwrap();
+            let fast = FastField::from_frozen(&frozen).unwrap();
             assert_eq!(fast.input_dim(), dim);
             let n = 1000;
             let poses: Vec<f32> = (0..n * dim)
@@ -624,7 +377,7 @@ mod tests {
             }
             // f16 weights: the same function to within f16's rounding (a wrong kernel is off by
             // the distances themselves); whether that is good enough is judged on trained weights.
-            let half = frozen.evaluator().unwrap().with_half_weights();
+            let half = FastField::from_frozen(&frozen).unwrap().with_half_weights();
             let err = half.half_precision_error(&poses[..200 * dim]).unwrap();
             assert_eq!(err.poses, 200);
             assert!(err.max_distance_error_m <= 1e-2 * scale_d as f64, "{err:?} (distance scale {scale_d})");

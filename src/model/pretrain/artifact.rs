@@ -1,7 +1,7 @@
 //! The pretrained shape encoder as an artifact: `encoder.safetensors` (the encoder's weights)
 //! and `encoder.json` (its pretraining settings and what pretraining measured, with the tensors'
-//! hash), written tensors first and JSON last. Made by [`super::occupancy::pretrain_encoder`],
-//! read by the field ([`super::field::FieldModel`]) and training runs.
+//! hash), written tensors first and JSON last. Made by [`crate::model::pretrain::run::pretrain_encoder`],
+//! read by the field ([`crate::model::infer::field::FieldModel`]) and training runs.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -10,15 +10,15 @@ use candle_core::{Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 
-use super::checkpoint::{load_tensors, save_tensors};
-use super::encoder::{VnEncoder, VnEncoderConfig};
-use super::named_vars;
-use super::vn::DTYPE;
 use crate::io::{Artifact, Listed, Manifest, artifact, file_sha256};
 use crate::model::candle_err;
+use crate::model::named_vars;
+use crate::model::net::encoder::{VnEncoder, VnEncoderConfig};
+use crate::model::net::vn::DTYPE;
+use crate::model::tensors::{load_tensors, save_tensors};
 use crate::{Error, Result};
 
-/// Settings of encoder pretraining ([`super::occupancy::pretrain_encoder`]). The defaults are
+/// Settings of encoder pretraining ([`crate::model::pretrain::run::pretrain_encoder`]). The defaults are
 /// ENCODER.md's CPU recipe (section 6): 60 training and 10 held-out shapes of each family; per
 /// shape two orientations, each seen by the four rig cameras (four single views and their
 /// fusion, each farthest-point sampled to 256 points); queries a third box-uniform, a third
@@ -309,7 +309,7 @@ impl PretrainedEncoder {
     pub fn load_decoder(
         dir: impl AsRef<Path>,
         device: &Device,
-    ) -> Result<super::occupancy::OccupancyDecoder> {
+    ) -> Result<crate::model::net::decoder::OccupancyDecoder> {
         let dir = dir.as_ref();
         let report: PretrainReport = artifact::read_manifest(dir)?;
         if report.decoder_sha256.is_empty() {
@@ -321,7 +321,7 @@ impl PretrainedEncoder {
         let tensors = load_tensors(dir.join("decoder.safetensors"), device)?;
         let vb = VarBuilder::from_tensors(tensors, DTYPE, device);
         let c = &report.config;
-        super::occupancy::OccupancyDecoder::new(
+        crate::model::net::decoder::OccupancyDecoder::new(
             c.encoder.latent,
             c.decoder_hidden,
             c.decoder_blocks,
@@ -351,8 +351,8 @@ impl PretrainedEncoder {
 impl Artifact for PretrainedEncoder {
     type Manifest = PretrainReport;
 
-    /// Reads the encoder in `dir` onto the toolkit's device ([`super::default_device`]).
+    /// Reads the encoder in `dir` onto the toolkit's device ([`crate::model::default_device`]).
     fn load(dir: impl AsRef<Path>) -> Result<Self> {
-        Self::load_on(dir, &super::default_device()?)
+        Self::load_on(dir, &crate::model::default_device()?)
     }
 }

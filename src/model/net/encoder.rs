@@ -13,10 +13,10 @@ use candle_core::{Device, Module, Tensor};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
-use super::vn::{
+use crate::model::candle_err;
+use crate::model::net::vn::{
     DTYPE, VnLeakyRelu, VnLinear, VnLinearLeakyRelu, VnResBlock, edge_features, mean_over_points,
 };
-use crate::model::candle_err;
 use crate::{Error, Result};
 
 /// What every encoder does: clouds in, latents out.

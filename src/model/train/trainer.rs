@@ -15,154 +15,24 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
-use rand::seq::SliceRandom;
 
-use super::adam::Adam;
-use super::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint, TrainConfig, TrainEngine};
-use super::encoder::ShapeEncoder;
-use super::fused::FusedNgdf;
-use super::init::seeded_init;
-use super::ngdf::{NgdfConfig, NgdfNet, PoseInput};
-pub use super::train_log::{LogRow, read_log};
-use super::train_log::{LogWindow, log_frame};
-use super::vn::DTYPE;
-use crate::dataset::TrainingSet;
-use crate::geometry::Pose;
-use crate::geometry::grasp::{N_CONTROL_POINTS, control_point_distances};
+use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::geometry::random::uniform_rotation;
 use crate::io::write_parquet;
 use crate::model::candle_err;
+use crate::model::net::init::seeded_init;
+use crate::model::net::ngdf::{NgdfConfig, NgdfNet};
+use crate::model::net::vn::DTYPE;
+use crate::model::optim::Adam;
+use crate::model::train::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint};
+use crate::model::train::config::{TrainConfig, TrainEngine};
+use crate::model::train::data::*;
+use crate::model::train::engine::Engine;
+use crate::model::train::fused::FusedNgdf;
+pub use crate::model::train::log::{LogRow, read_log};
+use crate::model::train::log::{LogWindow, log_frame};
 use crate::{Error, Result};
-
-/// One training view, ready: the object's pose, the cloud's mean (world) and its latent.
-#[derive(Debug, Clone)]
-pub struct PreparedView {
-    /// Object frame to world.
-    pub object_pose: Pose,
-    /// The cloud's mean, world frame (m).
-    pub mean: Vector3<f64>,
-    /// The latent vectors of the mean-centred cloud.
-    pub latent: Vec<[f32; 3]>,
-}
-
-/// One object's data, ready for training.
-#[derive(Debug, Clone)]
-pub struct TrainObject {
-    /// Where it came from.
-    pub data: DataRef,
-    /// Its views.
-    pub views: Vec<PreparedView>,
-    /// Its grasp set (positives and flips), object frame.
-    pub grasps: Vec<Pose>,
-    /// Training samples: a query (object frame) and its nearest grasp's index.
-    pub train: Vec<(Pose, u32)>,
-    /// Validation samples.
-    pub val: Vec<(Pose, u32)>,
-}
-
-/// Encodes the views of a loaded training set (at most `points` points each, the cloud's first
-/// ones: they are farthest-point ordered; [`super::run::TrainingRun`] refuses a set whose views
-/// are shorter than a pretrained encoder's count) and splits its samples.
-pub fn prepare_object(
-    dir: &Path,
-    set: &TrainingSet,
-    encoder: &dyn ShapeEncoder,
-    points: usize,
-) -> Result<TrainObject> {
-    let mut views = Vec::with_capacity(set.views.len());
-    for (pose, cloud) in &set.views {
-        let n = points.min(cloud.len());
-        let mean = cloud[..n].iter().map(|p| p.coords).sum::<Vector3<f64>>() / n as f64;
-        let centred: Vec<[f32; 3]> =
-            cloud[..n].iter().map(|p| (p.coords - mean).map(|v| v as f32).into()).collect();
-        let latent = encoder.encode(&[centred])?;
-        let rows: Vec<Vec<f32>> =
-            latent.squeeze(0).and_then(|t| t.to_vec2()).map_err(candle_err("view latent"))?;
-        views.push(PreparedView {
-            object_pose: *pose,
-            mean,
-            latent: rows.iter().map(|r| [r[0], r[1], r[2]]).collect(),
-        });
-    }
-    let mut train = Vec::new();
-    let mut val = Vec::new();
-    for &(q, g, is_val) in &set.queries {
-        if is_val { val.push((q, g)) } else { train.push((q, g)) }
-    }
-    for (i, &(g, is_val)) in set.grasps.iter().enumerate() {
-        if is_val { val.push((g, i as u32)) } else { train.push((g, i as u32)) }
-    }
-    Ok(TrainObject {
-        data: DataRef {
-            path: dir.display().to_string(),
-            object: set.manifest.object.clone(),
-            manifest_sha256: set.manifest_sha256.clone(),
-        },
-        views,
-        grasps: set.grasps.iter().map(|g| g.0).collect(),
-        train,
-        val,
-    })
-}
-
-/// The network input of a pose (in the cloud's mean frame) and a latent: the pose as `input`
-/// gives it ([`PoseInput::dim`] numbers), then the 3 C numbers of the latent where the input
-/// takes them ([`PoseInput::takes_latent`]).
-pub fn input_row(input: PoseInput, pose: &Pose, latent: &[[f32; 3]], out: &mut Vec<f32>) {
-    input.extend(&crate::geometry::pose::to_raw(pose), latent.as_flattened(), out);
-    if input.takes_latent() {
-        out.extend(latent.iter().flatten());
-    }
-}
-
-/// One sample made concrete: the view it is seen in and the augmentation drawn for it.
-#[derive(Debug, Clone, Copy)]
-struct Draw {
-    object: usize,
-    sample: usize,
-    view: usize,
-    rotation: Option<UnitQuaternion<f64>>,
-    negate_quaternion: bool,
-}
-
-/// Appends the input and label rows of a drawn sample.
-fn sample_rows(
-    objects: &[TrainObject],
-    d: &Draw,
-    val: bool,
-    pose_input: PoseInput,
-    input: &mut Vec<f32>,
-    label: &mut Vec<f32>,
-) {
-    let o = &objects[d.object];
-    let (q, g) = if val { o.val[d.sample] } else { o.train[d.sample] };
-    let v = &o.views[d.view];
-    let to_cloud = Pose::from_parts(Translation3::from(-v.mean), UnitQuaternion::identity()) * v.object_pose;
-    let (mut qc, mut gc) = (to_cloud * q, to_cloud * o.grasps[g as usize]);
-    let mut latent = v.latent.clone();
-    if let Some(r) = d.rotation {
-        let turn = Pose::from_parts(Translation3::identity(), r);
-        qc = turn * qc;
-        gc = turn * gc;
-        let m = r.to_rotation_matrix();
-        for l in &mut latent {
-            let t = m * Vector3::new(l[0] as f64, l[1] as f64, l[2] as f64);
-            *l = [t.x as f32, t.y as f32, t.z as f32];
-        }
-    }
-    let start = input.len();
-    input_row(pose_input, &qc, &latent, input);
-    if d.negate_quaternion && pose_input == PoseInput::Quaternion {
-        // q and -q are one rotation: the network sees both (control points are the same for
-        // both; the draw is made either way, so the stream of samples does not depend on it).
-        for x in &mut input[start + 3..start + 7] {
-            *x = -*x;
-        }
-    }
-    label.extend(control_point_distances(&qc, &gc).map(|x| x as f32));
-}
 
 /// What a training run reports.
 #[derive(Debug, Clone, PartialEq)]
@@ -177,51 +47,6 @@ pub struct TrainReport {
     pub log: Vec<LogRow>,
     /// Wall-clock seconds of this run.
     pub seconds: f64,
-}
-
-/// The train step's implementation (`TrainConfig::engine`).
-enum Engine {
-    /// candle's autograd and [`Adam`]; the loss of the batch whose backward pass is due.
-    Reference(Adam, Option<Tensor>),
-    /// [`FusedNgdf`].
-    Fused(Box<FusedNgdf>),
-}
-
-impl Engine {
-    fn steps(&self) -> u64 {
-        match self {
-            Engine::Reference(adam, _) => adam.steps(),
-            Engine::Fused(f) => f.steps(),
-        }
-    }
-
-    fn lr(&self) -> f64 {
-        match self {
-            Engine::Reference(adam, _) => adam.params.lr,
-            Engine::Fused(f) => f.lr(),
-        }
-    }
-
-    fn set_lr(&mut self, lr: f64) {
-        match self {
-            Engine::Reference(adam, _) => adam.params.lr = lr,
-            Engine::Fused(f) => f.set_lr(lr),
-        }
-    }
-
-    fn state(&self) -> Result<std::collections::HashMap<String, Tensor>> {
-        match self {
-            Engine::Reference(adam, _) => adam.state(),
-            Engine::Fused(f) => f.state(),
-        }
-    }
-
-    fn load_state(&mut self, state: &std::collections::HashMap<String, Tensor>) -> Result<()> {
-        match self {
-            Engine::Reference(adam, _) => adam.load_state(state),
-            Engine::Fused(f) => f.load_state(state),
-        }
-    }
 }
 
 /// A run stops (and is not evaluated) when, after an epoch, its predictions over the validation
@@ -308,7 +133,7 @@ impl Trainer {
                 ),
             ));
         }
-        let device = super::default_device()?;
+        let device = crate::model::default_device()?;
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DTYPE, &device);
         let net = NgdfNet::new(arch, vb)?;
@@ -320,7 +145,7 @@ impl Trainer {
         }
         let engine = match config.engine {
             TrainEngine::Reference => {
-                Engine::Reference(Adam::new(super::named_vars(&varmap), config.adam)?, None)
+                Engine::Reference(Adam::new(crate::model::named_vars(&varmap), config.adam)?, None)
             }
             TrainEngine::Fused => Engine::Fused(Box::new(FusedNgdf::new(arch, &varmap, config.adam)?)),
         };
@@ -342,7 +167,7 @@ impl Trainer {
         data: &[DataRef],
         config: &TrainConfig,
     ) -> Result<Self> {
-        let device = super::default_device()?;
+        let device = crate::model::default_device()?;
         let (ckpt, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
         let old = ckpt.architecture;
         if (old.layers, old.hidden) != (arch.layers, arch.hidden) {
@@ -370,7 +195,7 @@ impl Trainer {
             ));
         }
         let mut t = Trainer::new(ckpt.architecture, ckpt.encoder.clone(), ckpt.data.clone(), *config)?;
-        for (name, var) in super::named_vars(&t.varmap) {
+        for (name, var) in crate::model::named_vars(&t.varmap) {
             let value =
                 tensors.get(&name).ok_or_else(|| Error::invalid("checkpoint", format!("has no {name}")))?;
             var.set(value).map_err(candle_err(&name))?;
@@ -400,7 +225,7 @@ impl Trainer {
     /// The weights and Adam's state, named.
     pub fn tensors(&self) -> Result<std::collections::HashMap<String, Tensor>> {
         let mut out = self.engine.state()?;
-        for (name, var) in super::named_vars(&self.varmap) {
+        for (name, var) in crate::model::named_vars(&self.varmap) {
             out.insert(name, var.as_tensor().clone());
         }
         Ok(out)
@@ -525,7 +350,7 @@ impl Trainer {
         on_step: &mut dyn FnMut(u64, f64),
         on_epoch: &mut dyn FnMut(usize, f64),
     ) -> Result<TrainReport> {
-        super::flush_subnormals();
+        crate::model::flush_subnormals();
         let out_dir: PathBuf = out_dir.as_ref().to_path_buf();
         let _lock = crate::io::FolderLock::acquire(&out_dir)?;
         let config = self.checkpoint.train;
@@ -670,38 +495,13 @@ impl Trainer {
     }
 }
 
-/// Optimiser steps in one epoch of `config` over `objects`.
-pub fn steps_per_epoch(config: &TrainConfig, objects: &[TrainObject]) -> u64 {
-    config.epoch_samples.unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum()).div_ceil(config.batch)
-        as u64
-}
-
-/// Epoch `epoch`'s sample order (object, sample), and the generator its batches draw on from.
-/// Each epoch draws from its own stream: a run resumed at an epoch boundary repeats what the
-/// uninterrupted run would have done.
-fn epoch_order(
-    config: &TrainConfig,
-    objects: &[TrainObject],
-    epoch: usize,
-) -> (Vec<(usize, usize)>, rand_chacha::ChaCha8Rng) {
-    let mut rng = crate::geometry::random::stream_rng(
-        config.seed,
-        crate::geometry::random::Stream::EpochOrder(epoch as u64),
-    );
-    let mut order: Vec<(usize, usize)> =
-        objects.iter().enumerate().flat_map(|(o, obj)| (0..obj.train.len()).map(move |i| (o, i))).collect();
-    match config.epoch_samples {
-        Some(n) => order = (0..n).map(|_| order[rng.random_range(0..order.len())]).collect(),
-        None => order.shuffle(&mut rng),
-    }
-    (order, rng)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::adam::AdamParams;
-    use crate::model::checkpoint::LrSchedule;
+    use crate::geometry::Pose;
+    use crate::model::optim::AdamParams;
+    use crate::model::optim::LrSchedule;
+    use nalgebra::Vector3;
 
     /// One object at the origin, a constant latent of 2 channels, grasps around it and queries
     /// in a ball about it, labelled by their nearest grasp.
@@ -764,7 +564,7 @@ mod tests {
         // The output layer's scale at zero: the output is its bias, whatever the pose; at this
         // rate it stays so through the epoch.
         let mut t = trainer(1e-9);
-        for (name, var) in super::super::named_vars(&t.varmap) {
+        for (name, var) in crate::model::named_vars(&t.varmap) {
             if name == "out.weight_g" {
                 var.set(&var.as_tensor().zeros_like().unwrap()).unwrap();
             }

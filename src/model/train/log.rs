@@ -37,7 +37,7 @@ pub(crate) fn log_frame(rows: &[LogRow]) -> Result<DataFrame> {
     crate::io::table::frame(n, cols, "training log")
 }
 
-/// Reads a log written by [`super::train::Trainer::train`] (`val_loss` is null between epochs' ends; every
+/// Reads a log written by [`crate::model::train::trainer::Trainer::train`] (`val_loss` is null between epochs' ends; every
 /// other column is required).
 pub fn read_log(path: &Path) -> Result<Vec<LogRow>> {
     use crate::io::table;

@@ -275,7 +275,7 @@ impl WeightNormLinear {
 
 impl WeightNormLinear {
     /// The effective weight `g v / |v|`, transposed to (in, out), and the bias as (1, out).
-    fn effective_t(&self) -> candle_core::Result<(Tensor, Tensor)> {
+    pub(crate) fn effective_t(&self) -> candle_core::Result<(Tensor, Tensor)> {
         let norm = self.v.sqr()?.sum_keepdim(1)?.sqrt()?;
         let w = self.v.broadcast_mul(&(&self.g / norm)?)?;
         Ok((w.t()?.contiguous()?.detach(), self.bias.unsqueeze(0)?.detach()))
@@ -298,19 +298,13 @@ pub fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
     x.relu()? + (x.abs()?.neg()?.exp()? + 1.0)?.log()?
 }
 
-/// [`softplus`] of one f32, by the same formula (the hand-written paths match the tensor one).
-#[inline]
-pub(crate) fn softplus_f32(x: f32) -> f32 {
-    x.max(0.0) + (1.0 + (-x.abs()).exp()).ln()
-}
-
 /// The NGDF network.
 #[derive(Debug, Clone)]
 pub struct NgdfNet {
-    config: NgdfConfig,
-    first: candle_nn::Linear,
-    hidden: Vec<WeightNormLinear>,
-    out: WeightNormLinear,
+    pub(crate) config: NgdfConfig,
+    pub(crate) first: candle_nn::Linear,
+    pub(crate) hidden: Vec<WeightNormLinear>,
+    pub(crate) out: WeightNormLinear,
 }
 
 impl NgdfNet {
@@ -343,117 +337,6 @@ impl Module for NgdfNet {
     }
 }
 
-/// The network with its weights fixed and one shape latent folded into the first layer's bias
-/// (with [`PoseInput::LatentFrame`] the latent is in the pose's inputs instead, and the bias is
-/// the layer's own): the form the level-set optimiser and the planner evaluate thousands of times per cloud. Its
-/// input is the pose's numbers alone ([`PoseInput::dim`]), and [`FrozenNgdf::forward_with_grad`]
-/// gives the gradient of each row's mean distance with respect to them by one backward sweep through the layers
-/// (the weights' gradients, which autograd would also form, are never needed here).
-#[derive(Debug, Clone)]
-pub struct FrozenNgdf {
-    /// First layer's pose columns, transposed: (pose inputs, hidden).
-    first_pose_t: Tensor,
-    /// First layer's bias plus its latent columns times the latent: (1, hidden).
-    first_bias: Tensor,
-    /// The weight-normalised layers, the output layer last: effective weight transposed to
-    /// (in, out) and bias (1, out).
-    layers: Vec<(Tensor, Tensor)>,
-}
-
-impl NgdfNet {
-    /// Freezes the network for one latent (`latent_dim` numbers, the layout of the input row).
-    pub fn freeze(&self, latent: &[f32]) -> Result<FrozenNgdf> {
-        let l = self.config.latent_dim;
-        if latent.len() != l {
-            return Err(Error::invalid(
-                "shape latent",
-                format!("has {} numbers; the network takes {l}", latent.len()),
-            ));
-        }
-        let make = || -> candle_core::Result<FrozenNgdf> {
-            let w0 = self.first.weight();
-            let device = w0.device();
-            let lat = Tensor::from_slice(latent, (1, l), device)?;
-            let p = self.config.pose_columns();
-            let first_pose_t = w0.narrow(1, 0, p)?.t()?.contiguous()?.detach();
-            let b0 = match self.first.bias() {
-                Some(b) => b.unsqueeze(0)?,
-                None => Tensor::zeros((1, self.config.hidden), w0.dtype(), device)?,
-            };
-            let first_bias = if self.config.latent_columns() == 0 {
-                b0.detach()
-            } else {
-                lat.matmul(&w0.narrow(1, p, l)?.t()?)?.add(&b0)?.detach()
-            };
-            let mut layers = Vec::with_capacity(self.hidden.len() + 1);
-            for layer in self.hidden.iter().chain(std::iter::once(&self.out)) {
-                layers.push(layer.effective_t()?);
-            }
-            Ok(FrozenNgdf { first_pose_t, first_bias, layers })
-        };
-        make().map_err(candle_err("freezing the network"))
-    }
-}
-
-impl FrozenNgdf {
-    /// The same network for [`super::fast_field::FastField`], the evaluator without candle.
-    pub fn evaluator(&self) -> Result<super::fast_field::FastField> {
-        let flat = |t: &Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>());
-        use super::fast_field::LayerWeights;
-        let make = || -> candle_core::Result<Vec<LayerWeights>> {
-            let mut layers = vec![LayerWeights {
-                d_in: self.first_pose_t.dim(0)?,
-                d_out: self.first_pose_t.dim(1)?,
-                w: flat(&self.first_pose_t)?,
-                bias: flat(&self.first_bias)?,
-            }];
-            for (w, b) in &self.layers {
-                layers.push(LayerWeights { d_in: w.dim(0)?, d_out: w.dim(1)?, w: flat(w)?, bias: flat(b)? });
-            }
-            Ok(layers)
-        };
-        super::fast_field::FastField::new(make().map_err(candle_err("the evaluator's weights"))?)
-    }
-
-    /// Per-control-point distances of a (rows, pose inputs) batch of poses.
-    pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        let mut h = x.matmul(&self.first_pose_t)?.broadcast_add(&self.first_bias)?.relu()?;
-        let last = self.layers.len() - 1;
-        for (i, (w, b)) in self.layers.iter().enumerate() {
-            let z = h.matmul(w)?.broadcast_add(b)?;
-            h = if i == last { softplus(&z)? } else { z.relu()? };
-        }
-        Ok(h)
-    }
-
-    /// Distances of a (rows, pose inputs) batch and the gradient of each row's mean distance
-    /// with respect to its inputs, of the same shape.
-    pub fn forward_with_grad(&self, x: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
-        // Forward, keeping each hidden activation: ReLU's derivative is where it is positive.
-        let mut acts = Vec::with_capacity(self.layers.len());
-        acts.push(x.matmul(&self.first_pose_t)?.broadcast_add(&self.first_bias)?.relu()?);
-        let last = self.layers.len() - 1;
-        for (w, b) in &self.layers[..last] {
-            let h = acts[acts.len() - 1].matmul(w)?.broadcast_add(b)?.relu()?;
-            acts.push(h);
-        }
-        let (w_out, b_out) = &self.layers[last];
-        let z = acts[last].matmul(w_out)?.broadcast_add(b_out)?;
-        let out = softplus(&z)?;
-        // Backward: d mean / d z = sigmoid(z) / points; then through each layer.
-        let points = z.dim(1)? as f64;
-        let sigmoid = (z.neg()?.exp()? + 1.0)?.recip()?;
-        let mut grad = (sigmoid / points)?.matmul(&w_out.t()?)?;
-        for i in (0..last).rev() {
-            let mask = acts[i + 1].gt(0f64)?.to_dtype(grad.dtype())?;
-            grad = (grad * mask)?.matmul(&self.layers[i].0.t()?)?;
-        }
-        let mask = acts[0].gt(0f64)?.to_dtype(grad.dtype())?;
-        let dx = (grad * mask)?.matmul(&self.first_pose_t.t()?)?;
-        Ok((out, dx))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use candle_core::{DType, Device, Var};
@@ -468,7 +351,7 @@ mod tests {
             let varmap = VarMap::new();
             let net =
                 NgdfNet::new(config, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
-            crate::model::init::seeded_init(&varmap, "", 3).unwrap();
+            crate::model::net::init::seeded_init(&varmap, "", 3).unwrap();
             let latent = [0.3f32, -0.2, 0.5, 0.1, -0.4, 0.25];
             let (p, l) = (config.pose_columns(), config.latent_columns());
             let poses: Vec<f32> = (0..4 * p).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.05).collect();
@@ -482,7 +365,7 @@ mod tests {
             let grads = want.mean(1).unwrap().sum_all().unwrap().backward().unwrap();
             let want_grad = grads.get(&full).unwrap().narrow(1, 0, p).unwrap();
 
-            let frozen = net.freeze(&latent).unwrap();
+            let frozen = crate::model::infer::frozen::FrozenNgdf::new(&net, &latent).unwrap();
             let x = Tensor::from_vec(poses, (4, p), &Device::Cpu).unwrap();
             let (out, grad) = frozen.forward_with_grad(&x).unwrap();
             let close = |a: &Tensor, b: &Tensor| {
@@ -493,7 +376,12 @@ mod tests {
             close(&out, &want);
             close(&frozen.forward(&x).unwrap(), &want);
             close(&grad, &want_grad);
-            assert!(net.freeze(&latent[..5]).unwrap_err().to_string().contains("latent"));
+            assert!(
+                crate::model::infer::frozen::FrozenNgdf::new(&net, &latent[..5])
+                    .unwrap_err()
+                    .to_string()
+                    .contains("latent")
+            );
         }
     }
 

@@ -1,0 +1,133 @@
+//! The settings of a training run: the network's, the optimiser's and the schedule's
+//! ([`TrainConfig`], its schedule a `model::optim::LrSchedule`) and the engine that steps it
+//! ([`TrainEngine`]). A checkpoint records them; `train::run` decides a run from them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::optim::{AdamParams, LrSchedule};
+use crate::{Error, Result};
+
+/// Settings of a training run (everything that decides its result).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Epochs.
+    pub epochs: usize,
+    /// Samples drawn per epoch (`None`: every training sample once).
+    pub epoch_samples: Option<usize>,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam's settings.
+    pub adam: AdamParams,
+    /// Probability of the random-rotation augmentation per sample. Must be 0 with a constant
+    /// latent, which cannot turn with the cloud (`Trainer::new` refuses anything else).
+    pub augment_prob: f64,
+    /// Validation samples evaluated each epoch.
+    pub val_samples: usize,
+    /// The run stops when a batch loss exceeds this multiple of the first epoch's mean.
+    pub divergence_factor: f64,
+    /// The seed of every random choice.
+    pub seed: u64,
+    /// How the learning rate changes over the run.
+    #[serde(default)]
+    pub schedule: LrSchedule,
+    /// Steps over which the rate ramps up linearly from `lr / warmup_steps` (0: none). Left
+    /// out of the JSON when 0, so configs from before it keep their cache keys.
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
+    pub warmup_steps: u64,
+    /// Which implementation runs the train step. The two agree to f32 rounding (tested), not
+    /// bitwise, so the checkpoint records which one made it; a checkpoint from before this
+    /// field was made by the reference.
+    #[serde(default = "TrainEngine::before_the_choice")]
+    pub engine: TrainEngine,
+}
+
+impl TrainConfig {
+    /// An error naming the first setting outside its domain, with the value and the range.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name: &str, v: String, range: &str| {
+            Err(Error::invalid(format!("training setting {name}"), format!("{v} is not {range}")))
+        };
+        if self.epochs == 0 {
+            return bad("epochs", self.epochs.to_string(), "at least 1");
+        }
+        if self.batch == 0 {
+            return bad("batch", self.batch.to_string(), "at least 1");
+        }
+        if self.epoch_samples == Some(0) {
+            return bad("epoch_samples", "0".into(), "at least 1");
+        }
+        let a = &self.adam;
+        if !(a.lr > 0.0 && a.lr <= 1.0) {
+            return bad(
+                "lr",
+                a.lr.to_string(),
+                "in (0, 1] (a negative rate climbs the loss, 0 learns nothing)",
+            );
+        }
+        for (name, b) in [("beta1", a.beta1), ("beta2", a.beta2)] {
+            if !(0.0..1.0).contains(&b) {
+                return bad(name, b.to_string(), "in [0, 1)");
+            }
+        }
+        if !(a.eps > 0.0 && a.eps.is_finite()) {
+            return bad("eps", a.eps.to_string(), "a positive number");
+        }
+        if !(0.0..=1.0).contains(&self.augment_prob) {
+            return bad("augment_prob", self.augment_prob.to_string(), "a probability in [0, 1]");
+        }
+        if !(self.divergence_factor > 0.0 && self.divergence_factor.is_finite()) {
+            return bad("divergence_factor", self.divergence_factor.to_string(), "a positive number");
+        }
+        if let LrSchedule::Cosine { final_fraction } = self.schedule
+            && !(0.0..=1.0).contains(&final_fraction)
+        {
+            return bad("the cosine's final share", final_fraction.to_string(), "in [0, 1]");
+        }
+        Ok(())
+    }
+}
+
+/// The implementation of the train step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainEngine {
+    /// `model::fused`: the step fused by hand over candle's variables (CPU only; on another
+    /// device the trainer runs the reference and records that).
+    #[default]
+    Fused,
+    /// candle's autograd through `NgdfNet` and `model::optim::Adam`.
+    Reference,
+}
+
+impl TrainEngine {
+    fn before_the_choice() -> Self {
+        TrainEngine::Reference
+    }
+}
+
+impl TrainConfig {
+    /// The learning rate of step `step` (1-based) of `total`: the schedule times the warm-up.
+    pub fn rate(&self, step: u64, total: u64) -> f64 {
+        let ramp =
+            if self.warmup_steps > 0 { (step as f64 / self.warmup_steps as f64).min(1.0) } else { 1.0 };
+        ramp * self.schedule.rate(self.adam.lr, step, total)
+    }
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 20,
+            epoch_samples: None,
+            batch: 256,
+            adam: AdamParams::default(),
+            augment_prob: 0.7,
+            val_samples: 4096,
+            divergence_factor: 100.0,
+            seed: 0,
+            schedule: LrSchedule::Constant,
+            warmup_steps: 0,
+            engine: TrainEngine::Fused,
+        }
+    }
+}
