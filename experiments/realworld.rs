@@ -293,9 +293,9 @@ fn main() -> anyhow::Result<()> {
         return Ok(());
     }
     let path = &args[1];
-    let text = ngdf::io::read_config_text(path).with_context(|| format!("reading {path}"))?;
+    let text = ngdf::io::read_toml_text(path).with_context(|| format!("reading {path}"))?;
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
-    let t1_text = ngdf::io::read_config_text(&config.table1)
+    let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.protocol.check().with_context(|| format!("config {path}: [protocol]"))?;

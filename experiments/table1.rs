@@ -210,7 +210,7 @@ fn frame(rows: &[Row]) -> anyhow::Result<DataFrame> {
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
-    let text = ngdf::io::read_config_text(&path).with_context(|| format!("reading {path}"))?;
+    let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
     let config = Config::from_toml(&text, &path)?;
     let start = std::time::Instant::now();
     let mut rows = Vec::new();

@@ -366,9 +366,9 @@ fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
     let command = format!("cargo run --release --bin table2 -- {path}");
-    let text = ngdf::io::read_config_text(&path).with_context(|| format!("reading {path}"))?;
+    let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
-    let t1_text = ngdf::io::read_config_text(&config.table1)
+    let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     // Every field of both configs before any work.

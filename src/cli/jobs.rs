@@ -86,8 +86,7 @@ enum Command {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Plan { config, out, table1, replace } => {
-            let text =
-                ngdf::io::read_config_text(&config).with_context(|| format!("{}", config.display()))?;
+            let text = ngdf::io::read_toml_text(&config).with_context(|| format!("{}", config.display()))?;
             let what = config.display().to_string();
             let config = if table1 {
                 JobConfig::from_table1(&ngdf::pipeline::table1::Config::from_toml(&text, &what)?)?

@@ -13,7 +13,7 @@ pub use artifact::{Artifact, Listed, Manifest};
 pub use lock::FolderLock;
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::{Error, Result};
 
@@ -157,10 +157,74 @@ fn cut_to(text: &str, n: usize) -> String {
     format!("{} ...", text.chars().take(n).collect::<String>())
 }
 
-/// Reads a TOML config through the input gate and parses it ([`parse_toml`]).
+/// Reads a TOML config through the input gate and parses it ([`parse_toml`]), its `extends`
+/// resolved ([`read_toml_text`]).
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: impl AsRef<Path>) -> Result<T> {
     let path = path.as_ref();
-    parse_toml(&read_config_text(path)?, &format!("config {}", path.display()))
+    parse_toml(&read_toml_text(path)?, &format!("config {}", path.display()))
+}
+
+/// How deep `extends` may chain (a config extending one that extends another ...).
+pub const MAX_EXTENDS_DEPTH: usize = 8;
+
+/// The text of a TOML config with its `extends = "base.toml"` resolved: the base (a path
+/// relative to the config's folder, itself read this way) with this file's keys laid over it,
+/// tables merged key by key, and `extends` dropped. A config without `extends` is returned as
+/// its bytes are; one with it as the merged TOML, so that what a program records is the whole
+/// config it ran. Errors name the file: a base that is missing or not TOML, an `extends` that
+/// is not a string, a circle, or a chain deeper than [`MAX_EXTENDS_DEPTH`].
+pub fn read_toml_text(path: impl AsRef<Path>) -> Result<String> {
+    let path = path.as_ref();
+    let text = read_config_text(path)?;
+    let table: toml::Table = parse_toml(&text, &format!("config {}", path.display()))?;
+    if !table.contains_key("extends") {
+        return Ok(text);
+    }
+    let merged = resolve_extends(path, table, &mut Vec::new())?;
+    let body = toml::to_string(&merged)
+        .map_err(|e| Error::Config { what: format!("config {}", path.display()), detail: e.to_string() })?;
+    Ok(format!("# {} with its `extends` resolved\n{body}", path.display()))
+}
+
+fn resolve_extends(path: &Path, mut table: toml::Table, chain: &mut Vec<PathBuf>) -> Result<toml::Table> {
+    let what = format!("config {}", path.display());
+    let here = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
+    if chain.contains(&here) {
+        return Err(Error::Config { what, detail: "`extends` leads back to this file (a circle)".into() });
+    }
+    if chain.len() >= MAX_EXTENDS_DEPTH {
+        return Err(Error::Config {
+            what,
+            detail: format!("`extends` chains deeper than {MAX_EXTENDS_DEPTH} files"),
+        });
+    }
+    chain.push(here);
+    let Some(base) = table.remove("extends") else { return Ok(table) };
+    let toml::Value::String(base) = base else {
+        return Err(Error::Config {
+            what,
+            detail: "`extends` must be a string (a path to a TOML file)".into(),
+        });
+    };
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(&base);
+    let base_text = read_config_text(&base_path)?;
+    let base_table: toml::Table =
+        parse_toml(&base_text, &format!("config {} (extended by {})", base_path.display(), path.display()))?;
+    let mut merged = resolve_extends(&base_path, base_table, chain)?;
+    merge_tables(&mut merged, table);
+    Ok(merged)
+}
+
+/// Lays `over`'s keys over `base`'s: tables merge key by key, any other value replaces.
+fn merge_tables(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
 }
 
 /// Reads a JSON file into `T`.
@@ -267,6 +331,31 @@ pub fn check_disk(dir: &Path, what: &str, bytes: f64) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn extends_lays_a_variants_keys_over_its_base_and_refuses_circles() {
+        use super::{read_toml, read_toml_text};
+        let dir = std::env::temp_dir().join(format!("ngdf-extends-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        std::fs::write(dir.join("base.toml"), "a = 1\nb = 2\n[t]\nx = 1\ny = 2\n").unwrap();
+        std::fs::write(dir.join("sub/v.toml"), "extends = \"../base.toml\"\nb = 3\n[t]\ny = 4\n").unwrap();
+        let merged: toml::Table = read_toml(dir.join("sub/v.toml")).unwrap();
+        let want: toml::Table = toml::from_str("a = 1\nb = 3\n[t]\nx = 1\ny = 4\n").unwrap();
+        assert_eq!(merged, want);
+        // A config without `extends` comes back byte for byte.
+        assert_eq!(read_toml_text(dir.join("base.toml")).unwrap(), "a = 1\nb = 2\n[t]\nx = 1\ny = 2\n");
+        std::fs::write(dir.join("c1.toml"), "extends = \"c2.toml\"\n").unwrap();
+        std::fs::write(dir.join("c2.toml"), "extends = \"c1.toml\"\n").unwrap();
+        let e = read_toml_text(dir.join("c1.toml")).unwrap_err().to_string();
+        assert!(e.contains("circle"), "{e}");
+        std::fs::write(dir.join("bad.toml"), "extends = 3\n").unwrap();
+        let e = read_toml_text(dir.join("bad.toml")).unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("must be a string"), "{e}");
+        std::fs::write(dir.join("gone.toml"), "extends = \"nowhere.toml\"\n").unwrap();
+        let e = read_toml_text(dir.join("gone.toml")).unwrap_err().to_string();
+        assert!(e.contains("nowhere.toml"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn a_size_in_a_message_is_never_shown_as_zero() {
         assert_eq!(super::gib(3.0 * (1u64 << 30) as f64), "3.0 GiB");

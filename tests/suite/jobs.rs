@@ -192,7 +192,7 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     for s in t1.train_seeds() {
         assert_eq!(train.train_config(s), t1.train_config(s));
     }
-    // Every committed Table I config and the job example read and check.
+    // Every committed Table I config (the variants extend table1.toml) and the job example read and check.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -202,7 +202,7 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     names.sort();
     assert!(names.iter().any(|n| n == "table1.toml") && names.len() > 1, "{names:?}");
     for name in &names {
-        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let text = ngdf::io::read_toml_text(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         let t =
             ngdf::pipeline::table1::Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         Plan::new(&JobConfig::from_table1(&t).unwrap()).unwrap();
