@@ -107,6 +107,47 @@ pub enum Error {
         detail: String,
     },
 
+    /// An artifact or input is not the one a later stage was made from (a hash differs): rebuild
+    /// the later stage, or point it at the right one.
+    #[error("stale {what}: {detail}")]
+    Stale {
+        /// The artifact or input concerned ("encoder PATH", "grasp table PATH", ...).
+        what: String,
+        /// What it was expected to be, and what to do.
+        detail: String,
+    },
+
+    /// A folder is being written by another process (its `.lock` is held).
+    #[error(
+        "folder {} is being written by another process (its .lock is held); wait for it, or choose another folder",
+        path.display()
+    )]
+    Locked {
+        /// The folder.
+        path: PathBuf,
+    },
+
+    /// A computation left the finite numbers (a simulation, an optimiser, a network's output):
+    /// not an input's fault, though an input may have led there.
+    #[error("numerical failure in {what}: {detail}")]
+    Numerical {
+        /// The computation concerned.
+        what: String,
+        /// Where (step, iteration, sample) and what became of it.
+        detail: String,
+    },
+
+    /// A library outside the chosen stack's typed errors failed (Rerun's stream, the STL
+    /// writer, a thread pool, a distribution): its own error kept as the source.
+    #[error("{what}: {source}")]
+    External {
+        /// What was being done.
+        what: String,
+        /// The library's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+
     /// An argument is outside what the function accepts.
     #[error("invalid {name}: {reason}")]
     InvalidInput {
@@ -136,6 +177,24 @@ impl Error {
     pub fn json(what: impl Into<String>) -> impl FnOnce(serde_json::Error) -> Self {
         let what = what.into();
         move |source| Error::Json { what, source }
+    }
+
+    /// An [`Error::Numerical`] in computation `what`.
+    pub fn numerical(what: impl Into<String>, detail: impl Into<String>) -> Self {
+        Error::Numerical { what: what.into(), detail: detail.into() }
+    }
+
+    /// An [`Error::Stale`] for artifact or input `what`.
+    pub fn stale(what: impl Into<String>, detail: impl Into<String>) -> Self {
+        Error::Stale { what: what.into(), detail: detail.into() }
+    }
+
+    /// An [`Error::External`] for what was being done, keeping the library's error.
+    pub fn external<E: std::error::Error + Send + Sync + 'static>(
+        what: impl Into<String>,
+    ) -> impl FnOnce(E) -> Self {
+        let what = what.into();
+        move |source| Error::External { what, source: Box::new(source) }
     }
 
     /// An [`Error::Io`] for `path`.

@@ -56,13 +56,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let model = FieldModel::load(&model)?;
     let set = TrainingSet::load(&data)?;
     let asset = ObjectAsset::load(&object)?;
-    if asset.manifest.mesh_sha256 != set.manifest.object_mesh_sha256 {
-        anyhow::bail!(
-            "object {} is not the one training set {} was made for",
-            object.display(),
-            data.display()
-        );
-    }
+    ngdf::io::artifact::same_object(
+        &format!("training set {}", data.display()),
+        &set.manifest.object_mesh_sha256,
+        &object.display().to_string(),
+        &asset.manifest.mesh_sha256,
+    )?;
     // The output folder before the run, not after it.
     if out.exists() && !out.is_dir() {
         anyhow::bail!("--out {} is a file, not a folder", out.display());

@@ -162,9 +162,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         grasps = if matches!(args.method, Method::O1 | Method::Omg) {
             let dir = args.grasps.as_ref().context("O1 and OMG need --grasps (the object's grasp table)")?;
             let table = GraspTable::load(dir)?;
-            if table.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256 {
-                anyhow::bail!("grasp table {} is not of object {}", dir.display(), args.object.display());
-            }
+            ngdf::io::artifact::same_object(
+                &format!("grasp table {}", dir.display()),
+                &table.manifest.object_mesh_sha256,
+                &args.object.display().to_string(),
+                &asset.manifest.mesh_sha256,
+            )?;
             table.positives(Positives::All)
         } else {
             Vec::new()
@@ -186,10 +189,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         set = data
             .map(|d| TrainingSet::load(&d).with_context(|| format!("loading {}", d.display())))
             .transpose()?;
-        if let Some(s) = &set
-            && s.manifest.object_mesh_sha256 != asset.manifest.mesh_sha256
-        {
-            anyhow::bail!("the model's training set is not of object {}", args.object.display());
+        if let Some(s) = &set {
+            ngdf::io::artifact::same_object(
+                "the model's training set",
+                &s.manifest.object_mesh_sha256,
+                &args.object.display().to_string(),
+                &asset.manifest.mesh_sha256,
+            )?;
         }
         Some(FieldView::of(&model, set.as_ref())?)
     };

@@ -90,7 +90,7 @@ pub fn optimise_poses(
         for p in &mut x {
             let n = (p[3] * p[3] + p[4] * p[4] + p[5] * p[5] + p[6] * p[6]).sqrt();
             if n.is_nan() || n < 1e-12 {
-                return Err(Error::invalid(
+                return Err(Error::numerical(
                     "level-set optimisation",
                     format!("a quaternion collapsed at step {step}"),
                 ));

@@ -242,10 +242,8 @@ pub fn sample_candidates(asset: &ObjectAsset, opts: &CandidateOptions, seed: u64
             .take(n_antipodal)
             .map(|&pose| Candidate { pose, source: GraspSource::Antipodal }),
     );
-    let pos_noise = Normal::new(0.0, opts.perturb_position_m)
-        .map_err(|e| Error::invalid("perturbation", e.to_string()))?;
-    let ang_noise = Normal::new(0.0, opts.perturb_angle_rad)
-        .map_err(|e| Error::invalid("perturbation", e.to_string()))?;
+    let pos_noise = Normal::new(0.0, opts.perturb_position_m).map_err(Error::external("perturbation"))?;
+    let ang_noise = Normal::new(0.0, opts.perturb_angle_rad).map_err(Error::external("perturbation"))?;
     let mut made = 0;
     while made < n_perturbed {
         give_up(&mut attempts, "perturbed", made)?;

@@ -211,7 +211,7 @@ pub fn relabel(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(run.threads.unwrap_or(0))
         .build()
-        .map_err(|e| Error::invalid("relabelling threads", e.to_string()))?;
+        .map_err(Error::external("relabelling threads"))?;
     let mut computed = 0usize;
     let mut done = (0..total).filter(|&i| chunk_path(i).is_file()).count();
     on_chunk(done, total);

@@ -99,7 +99,7 @@ pub fn read_manifest<M: Manifest>(dir: &Path) -> Result<M> {
         let path = dir.join(&f.file);
         let actual = file_sha256(&path)?;
         if actual != f.sha256 {
-            return Err(Error::invalid(
+            return Err(Error::stale(
                 format!("{} {}", M::KIND, dir.display()),
                 format!(
                     "{} does not match its manifest's {} (edited, swapped or half-written)",
@@ -140,8 +140,45 @@ pub(crate) fn check_name(dir: &Path, name: &str) -> Result<()> {
     Ok(())
 }
 
+/// That an artifact made from an object (`derived`: "grasp table PATH", "training set PATH")
+/// was made from `object` (its name): the mesh hash it records against the object's. An [`Error::Stale`]
+/// naming both when not. The one provenance check of every stage that pairs an object with
+/// something made from it.
+pub fn same_object(
+    derived: &str,
+    derived_mesh_sha256: &str,
+    object: &str,
+    object_mesh_sha256: &str,
+) -> Result<()> {
+    if derived_mesh_sha256 == object_mesh_sha256 {
+        return Ok(());
+    }
+    Err(Error::stale(
+        derived.to_string(),
+        format!(
+            "was made for another mesh than object {}'s (mesh sha256 {} against {}): pair it with its own object, or rebuild it",
+            object,
+            short(derived_mesh_sha256),
+            short(object_mesh_sha256)
+        ),
+    ))
+}
+
+fn short(sha: &str) -> &str {
+    &sha[..sha.len().min(12)]
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn an_artifact_of_another_object_is_stale_and_names_both() {
+        super::same_object("grasp table g", "aaaa", "mug_0", "aaaa").unwrap();
+        let e = super::same_object("grasp table g", "aaaabbbbccccdddd", "mug_0", "eeee").unwrap_err();
+        assert!(matches!(e, crate::Error::Stale { .. }), "{e:?}");
+        let e = e.to_string();
+        assert!(e.contains("grasp table g") && e.contains("mug_0") && e.contains("aaaabbbbcccc"), "{e}");
+    }
+
     use super::*;
 
     #[derive(serde::Serialize, serde::Deserialize)]

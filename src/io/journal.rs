@@ -51,10 +51,9 @@ impl Journal {
 
     /// Appends `item` as one line and syncs it to disk.
     pub fn append<T: Serialize>(&mut self, item: &T) -> Result<()> {
-        let io =
-            |e: std::io::Error| Error::invalid(format!("journal {}", self.path.display()), e.to_string());
-        let line = serde_json::to_string(item)
-            .map_err(|e| Error::invalid(format!("journal {}", self.path.display()), e.to_string()))?;
+        let io = |e: std::io::Error| Error::io(&self.path, e);
+        let line =
+            serde_json::to_string(item).map_err(Error::json(format!("journal {}", self.path.display())))?;
         self.file.write_all(format!("{line}\n").as_bytes()).map_err(io)?;
         self.file.sync_data().map_err(io)
     }

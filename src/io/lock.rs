@@ -29,10 +29,7 @@ impl FolderLock {
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(Error::invalid(
-                    format!("folder {}", dir.display()),
-                    "is being written by another process (its .lock is held); wait for it, or choose another folder",
-                ));
+                return Err(Error::Locked { path: dir.to_path_buf() });
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&path, e)),
         }
@@ -73,7 +70,10 @@ mod tests {
         std::fs::write(dir.join("keep.tmp"), b"not ours").unwrap();
         let first = FolderLock::acquire(&dir).unwrap();
         assert!(!dir.join("queries_000.parquet.tmp29707").exists() && dir.join("keep.tmp").exists());
-        let e = FolderLock::acquire(&dir).unwrap_err().to_string();
+        let e = FolderLock::acquire(&dir).unwrap_err();
+        // A caller can tell a held lock from a bad input, and wait.
+        assert!(matches!(&e, Error::Locked { path } if *path == dir), "{e:?}");
+        let e = e.to_string();
         assert!(e.contains("another process") && e.contains(&dir.display().to_string()), "{e}");
         drop(first);
         FolderLock::acquire(&dir).unwrap();

@@ -167,8 +167,7 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
     let bytes = parquet_bytes(&mut frame, "merged grasps")?;
     let out = dir.join("merged");
     let grasps_sha256 = artifact::write_file(&out, "grasps.parquet", &bytes)?;
-    let config_json =
-        serde_json::to_vec(&plan.config).map_err(|e| Error::invalid("plan config", e.to_string()))?;
+    let config_json = serde_json::to_vec(&plan.config).map_err(Error::json("plan config"))?;
     let manifest = MergedManifest {
         config_sha256: crate::io::sha256_hex(&config_json),
         ngdf_version: plan.ngdf_version.clone(),

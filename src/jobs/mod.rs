@@ -310,8 +310,7 @@ impl Plan {
                 });
                 let inputs =
                     (&name, &object, config.seed, config.candidate_options(), config.specs(), models);
-                let json =
-                    serde_json::to_vec(&inputs).map_err(|e| Error::invalid("shard inputs", e.to_string()))?;
+                let json = serde_json::to_vec(&inputs).map_err(Error::json("shard inputs"))?;
                 Ok(Shard { index, name, object, key: sha256_hex(&json)[..16].to_string() })
             })
             .collect::<Result<Vec<_>>>()?;

@@ -40,7 +40,7 @@ impl ArtifactRef {
         let manifest = read_manifest::<M>(&dir)?;
         let actual = manifest_sha256::<M>(&dir)?;
         if actual != self.manifest_sha256 {
-            return Err(Error::invalid(
+            return Err(Error::stale(
                 format!("{} {}", M::KIND, dir.display()),
                 format!(
                     "its manifest is not the one the receipt records ({actual} against {})",
@@ -105,7 +105,7 @@ impl ModelRef {
         let dir = store.join(&self.dir);
         let checkpoint = read_manifest::<NgdfCheckpoint>(&dir)?;
         if checkpoint.tensors_sha256 != self.tensors_sha256 {
-            return Err(Error::invalid(
+            return Err(Error::stale(
                 format!("checkpoint {}", dir.display()),
                 format!(
                     "its weights are not the ones the receipt records ({} against {})",
@@ -191,7 +191,7 @@ fn run_shard_inner(
         ObjectInput::Mesh { path, sha256, options, physics } => {
             let actual = file_sha256(path)?;
             if actual != *sha256 {
-                return Err(Error::invalid(
+                return Err(Error::stale(
                     format!("shard {} input {}", shard.index, path.display()),
                     format!(
                         "changed since the plan was made (sha256 {actual}, planned {sha256}): restore it or plan again"

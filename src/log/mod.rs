@@ -101,7 +101,7 @@ impl Recording {
         let stream = rerun::RecordingStreamBuilder::new(application)
             .recording_name(name)
             .save(&tmp)
-            .map_err(|e| Error::invalid(format!("recording {}", path.display()), e.to_string()))?;
+            .map_err(Error::external(format!("recording {}", path.display())))?;
         let rec = Recording { stream, tmp, path };
         rec.stream
             .log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
@@ -125,8 +125,8 @@ impl Recording {
         let what = format!("recording {}", self.path.display());
         blueprint
             .send(&self.stream, rerun::blueprint::BlueprintActivation::default())
-            .map_err(|e| Error::invalid(&what, e.to_string()))?;
-        self.stream.flush_blocking().map_err(|e| Error::invalid(&what, e.to_string()))?;
+            .map_err(Error::external(what.clone()))?;
+        self.stream.flush_blocking().map_err(Error::external(what))?;
         drop(self.stream);
         std::fs::rename(&self.tmp, &self.path).map_err(|e| Error::io(&self.path, e))?;
         Ok(self.path)

@@ -34,8 +34,8 @@ impl RobotDrawing {
     /// The Panda from its shipped URDF.
     pub fn panda() -> Result<Self> {
         let origin = "urdf/panda.urdf";
-        let robot = urdf_rs::read_from_string(PANDA_URDF)
-            .map_err(|e| Error::invalid(format!("URDF {origin}"), e.to_string()))?;
+        let robot =
+            urdf_rs::read_from_string(PANDA_URDF).map_err(Error::external(format!("URDF {origin}")))?;
         let mut shapes = BTreeMap::new();
         for link in &robot.links {
             let v: Vec<(Pose, Shape)> = link

@@ -85,7 +85,7 @@ fn mesh_on_grid(
             .collect()
     };
     if samples.iter().any(|v| !v.is_finite()) {
-        return Err(Error::invalid("signed distance", "returned a non-finite value"));
+        return Err(Error::numerical("signed distance", "returned a non-finite value"));
     }
     let mut buffer = SurfaceNetsBuffer::default();
     surface_nets(&samples, &shape, [0; 3], [dims[0] - 1, dims[1] - 1, dims[2] - 1], &mut buffer);

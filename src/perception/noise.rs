@@ -190,7 +190,7 @@ impl DepthNoise {
                 format!("{} depths, {} incidences, width {width}", depth.len(), incidence.len()),
             ));
         }
-        let unit = Normal::new(0.0f64, 1.0).map_err(|e| Error::invalid("depth noise", e.to_string()))?;
+        let unit = Normal::new(0.0f64, 1.0).map_err(Error::external("depth noise"))?;
         for (d, a) in depth.iter_mut().zip(incidence) {
             if *d <= 0.0 {
                 continue;

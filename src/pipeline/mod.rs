@@ -151,7 +151,7 @@ impl TrainSettings {
 
 /// A short content key of a stage's inputs.
 pub fn key<T: Serialize>(inputs: &T) -> Result<String> {
-    let json = serde_json::to_vec(inputs).map_err(|e| Error::invalid("stage inputs", e.to_string()))?;
+    let json = serde_json::to_vec(inputs).map_err(Error::json("stage inputs"))?;
     Ok(sha256_hex(&json)[..12].to_string())
 }
 

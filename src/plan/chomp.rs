@@ -401,7 +401,7 @@ impl Workspace {
         if t.waypoints.iter().flatten().all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err(Error::invalid("plan", format!("a waypoint became non-finite at iteration {iteration}")))
+            Err(Error::numerical("plan", format!("a waypoint became non-finite at iteration {iteration}")))
         }
     }
 }

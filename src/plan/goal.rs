@@ -26,7 +26,7 @@ pub fn field_goal(
     let out = field.mean_distance_and_gradient(&[raw])?;
     let (d, g) = out.first().copied().ok_or_else(|| Error::invalid("grasp field", "gave no output"))?;
     if !(d.is_finite() && g.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid(
+        return Err(Error::numerical(
             "grasp field",
             format!("gave a non-finite distance {d} or gradient {g:?} at hand pose {raw:?}"),
         ));

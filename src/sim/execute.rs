@@ -216,18 +216,7 @@ impl ExecutionScene {
         opts: &ExecutionOptions,
     ) -> Result<Execution> {
         opts.check()?;
-        let Some(last) = waypoints.last() else {
-            return Err(Error::invalid("plan to execute", "has no waypoints"));
-        };
-        self.chain.check_config(start).map_err(|e| Error::invalid("execution start", e.to_string()))?;
-        for (i, q) in waypoints.iter().enumerate() {
-            if !q.iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid(
-                    "plan to execute",
-                    format!("waypoint {} is not finite: {q:?}", i + 1),
-                ));
-            }
-        }
+        let last = self.check_plan(start, waypoints)?;
         let dt = self.scene.timestep();
         let steps = |s: f64| (s / dt).round().max(1.0) as usize;
         let mut data = self.scene.make_data();
@@ -256,7 +245,7 @@ impl ExecutionScene {
             }
             setpoint = *q;
             if !data.qpos().iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid("execution", "the simulation state became non-finite"));
+                return Err(Error::numerical("execution", "the simulation state became non-finite"));
             }
             Ok(touched)
         };
@@ -311,6 +300,23 @@ impl ExecutionScene {
             lift_orientation_dropped_at,
             lift_ik_failed,
         })
+    }
+
+    /// The plan's last waypoint, or an error naming what is wrong with the start or a waypoint.
+    fn check_plan<'w>(&self, start: &ArmConfig, waypoints: &'w [ArmConfig]) -> Result<&'w ArmConfig> {
+        let Some(last) = waypoints.last() else {
+            return Err(Error::invalid("plan to execute", "has no waypoints"));
+        };
+        self.chain.check_config(start).map_err(|e| Error::invalid("execution start", e.to_string()))?;
+        for (i, q) in waypoints.iter().enumerate() {
+            if !q.iter().all(|v| v.is_finite()) {
+                return Err(Error::invalid(
+                    "plan to execute",
+                    format!("waypoint {} is not finite: {q:?}", i + 1),
+                ));
+            }
+        }
+        Ok(last)
     }
 
     fn contacts_with_object<'d>(

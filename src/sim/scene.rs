@@ -280,7 +280,7 @@ pub fn step_summary(scene: &Scene, steps: usize) -> Result<StepSummary> {
     for i in 0..steps {
         data.step();
         if i % 100 == 99 && !data.qpos().iter().all(|v| v.is_finite()) {
-            return Err(Error::invalid(
+            return Err(Error::numerical(
                 format!("simulation of {}", scene.origin()),
                 format!("the state became non-finite by step {}", i + 1),
             ));
@@ -297,7 +297,7 @@ pub fn step_summary(scene: &Scene, steps: usize) -> Result<StepSummary> {
     ] {
         let n = data.warning()[warning as usize].number;
         if n > 0 {
-            return Err(Error::invalid(
+            return Err(Error::numerical(
                 format!("simulation of {}", scene.origin()),
                 format!(
                     "MuJoCo reset the state {n} time(s) over a huge or non-finite {what} (dof {}): the result is not the model's",

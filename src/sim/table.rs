@@ -364,7 +364,7 @@ impl TableScene {
             data.step();
             let q = data.qpos();
             if !q.iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid("table scene", "the simulation state became non-finite"));
+                return Err(Error::numerical("table scene", "the simulation state became non-finite"));
             }
             let pose = body_pose(&data, self.object_body);
             if pose.translation.z < self.table.top_z_m - 0.05 {

@@ -69,7 +69,7 @@ impl FieldModel {
             EncoderSpec::Vn { path, sha256, points, .. } => {
                 let PretrainedEncoder { report, encoder: enc } = PretrainedEncoder::load_on(path, &device)?;
                 if &report.sha256 != sha256 {
-                    return Err(Error::invalid(
+                    return Err(Error::stale(
                         format!("encoder {path}"),
                         "is not the one the model was trained with (its hash differs)",
                     ));

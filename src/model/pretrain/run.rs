@@ -234,32 +234,11 @@ pub fn pretrain_encoder(
 ) -> Result<PretrainReport> {
     config.check()?;
     let dir = dir.as_ref();
-    if crate::io::artifact::is_present::<PretrainReport>(dir) {
-        let done: PretrainReport = crate::io::artifact::read_manifest(dir)?;
-        if done.config == *config {
-            return Ok(done);
-        }
-        return Err(Error::invalid(
-            format!("encoder folder {}", dir.display()),
-            "holds an encoder pretrained with other settings (remove it or choose another folder)",
-        ));
-    }
-    let state_path = dir.join(STATE_JSON);
-    let state: Option<PretrainState> =
-        match crate::io::input::read_input_if_present(&state_path, crate::io::input::InputKind::Config)? {
-            Some(bytes) => {
-                let s: PretrainState = serde_json::from_slice(&bytes)
-                    .map_err(|e| Error::invalid(format!("{}", state_path.display()), e.to_string()))?;
-                if s.config != *config {
-                    return Err(Error::invalid(
-                        format!("encoder folder {}", dir.display()),
-                        "holds a pretraining run of other settings (remove it or choose another folder)",
-                    ));
-                }
-                Some(s)
-            }
-            None => None,
-        };
+    let state = match claim(config, dir)? {
+        Claim::Done(report) => return Ok(report),
+        Claim::Resume(state) => Some(state),
+        Claim::New => None,
+    };
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
 
     let data_start = std::time::Instant::now();
@@ -273,15 +252,7 @@ pub fn pretrain_encoder(
         Adam::new(named_vars(&nets.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
     let mut state = match state {
         Some(s) => {
-            let path = dir.join(&s.tensors);
-            let tensors = load_tensors(&path, &nets.device)?;
-            for (name, var) in named_vars(&nets.varmap) {
-                let value = tensors
-                    .get(&name)
-                    .ok_or_else(|| Error::invalid(format!("{}", path.display()), format!("has no {name}")))?;
-                var.set(value).map_err(candle_err(&name))?;
-            }
-            adam.load_state(&tensors)?;
+            restore(dir, &s, &nets, &mut adam)?;
             s
         }
         None => PretrainState {
@@ -295,58 +266,23 @@ pub fn pretrain_encoder(
         },
     };
     let schedule = LrSchedule::Cosine { final_fraction: config.lr_final_fraction };
-    let (mut span_loss, mut span_sdf, mut span_pos, mut span_n) = (0.0, 0.0, 0.0, 0usize);
+    let mut span = Span::default();
     let mut began = std::time::Instant::now();
     for step in state.step + 1..=config.steps {
         let ramp =
             if config.warmup_steps > 0 { (step as f64 / config.warmup_steps as f64).min(1.0) } else { 1.0 };
         let lr = ramp * schedule.rate(config.lr, step as u64, config.steps as u64);
         adam.params.lr = lr;
-        let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
-        let clouds = pools.draw(config.batch, config.fused_share, &mut rng);
-        let picks: Vec<Vec<usize>> = clouds
-            .iter()
-            .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
-            .collect();
-        let latent = nets.latents(&clouds)?;
-        let Decoded { logits, labels: lab, sdf } = nets.decode(&latent, &clouds, &picks)?;
-        let bce = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
-        let (loss, sdf_l1) = match &sdf {
-            Some((predicted, truth)) => {
-                let l = l1(predicted, truth).map_err(candle_err("distance loss"))?;
-                let total = (&bce + (&l * config.sdf_weight).map_err(candle_err("distance loss"))?)
-                    .map_err(candle_err("loss"))?;
-                (total, Some(l.to_scalar::<f32>().map_err(candle_err("distance loss"))? as f64))
-            }
-            None => (bce.clone(), None),
-        };
-        let value = bce.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
-        let total = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
-        if !(value.is_finite() && total.is_finite()) {
-            return Err(Error::Diverged {
-                detail: format!("encoder pretraining at step {step}: the loss is {total} (BCE {value})"),
-            });
-        }
-        let grads = loss.backward().map_err(candle_err("backward"))?;
-        adam.step_clipped(&grads, config.clip_norm)?;
-        span_loss += value;
-        span_sdf += sdf_l1.unwrap_or(0.0);
-        span_pos += lab.mean_all().and_then(|m| m.to_scalar::<f32>()).map_err(candle_err("labels"))? as f64;
-        span_n += 1;
+        let (value, sdf_l1, positives) = train_step(config, step, &pools, &nets, &mut adam)?;
+        span.add(value, sdf_l1, positives);
         state.recent.push(value);
         if state.recent.len() > 20 {
             state.recent.remove(0);
         }
         on_event(PretrainEvent::Step { step, bce: value });
         if step % config.eval_every == 0 || step == config.steps {
-            let row = LossRow {
-                step,
-                bce: span_loss / span_n as f64,
-                base_rate_bce: base_rate_entropy(span_pos / span_n as f64),
-                lr,
-                sdf_l1: config.sdf_head().then(|| span_sdf / span_n as f64),
-            };
-            (span_loss, span_sdf, span_pos, span_n) = (0.0, 0.0, 0.0, 0);
+            let row = span.row(step, lr, config.sdf_head());
+            span = Span::default();
             let rows = nets.evaluate(&test, step)?;
             on_event(PretrainEvent::Eval { loss: &row, rows: &rows });
             state.losses.push(row);
@@ -355,22 +291,153 @@ pub fn pretrain_encoder(
             state.seconds += began.elapsed().as_secs_f64();
             began = std::time::Instant::now();
             if step < config.steps {
-                // This step's tensors under their own name, then the JSON that names them, then
-                // the previous step's removed: a kill anywhere leaves a JSON and its tensors.
-                let mut tensors = adam.state()?;
-                for (name, var) in named_vars(&nets.varmap) {
-                    tensors.insert(name, var.as_tensor().clone());
-                }
-                let previous =
-                    std::mem::replace(&mut state.tensors, format!("pretrain_state_{step:07}.safetensors"));
-                save_tensors(dir.join(&state.tensors), &tensors)?;
-                let json = serde_json::to_vec_pretty(&state)
-                    .map_err(|e| Error::invalid("pretraining state", e.to_string()))?;
-                crate::io::write_atomic(dir.join(STATE_JSON), &json)?;
-                remove_if_present(&dir.join(previous))?;
+                save_state(dir, &mut state, &nets, &adam)?;
             }
         }
     }
+    finish(dir, state, &nets, data_seconds)
+}
+
+/// What a folder holds for a pretraining run of `config`.
+enum Claim {
+    /// The finished encoder of these settings.
+    Done(PretrainReport),
+    /// A killed run of these settings, to resume.
+    Resume(PretrainState),
+    /// Nothing yet.
+    New,
+}
+
+/// Reads what `dir` holds; another run's encoder or state is an error.
+fn claim(config: &PretrainConfig, dir: &Path) -> Result<Claim> {
+    if crate::io::artifact::is_present::<PretrainReport>(dir) {
+        let done: PretrainReport = crate::io::artifact::read_manifest(dir)?;
+        if done.config == *config {
+            return Ok(Claim::Done(done));
+        }
+        return Err(Error::invalid(
+            format!("encoder folder {}", dir.display()),
+            "holds an encoder pretrained with other settings (remove it or choose another folder)",
+        ));
+    }
+    let state_path = dir.join(STATE_JSON);
+    match crate::io::input::read_input_if_present(&state_path, crate::io::input::InputKind::Config)? {
+        Some(bytes) => {
+            let s: PretrainState =
+                serde_json::from_slice(&bytes).map_err(Error::json(format!("{}", state_path.display())))?;
+            if s.config != *config {
+                return Err(Error::invalid(
+                    format!("encoder folder {}", dir.display()),
+                    "holds a pretraining run of other settings (remove it or choose another folder)",
+                ));
+            }
+            Ok(Claim::Resume(s))
+        }
+        None => Ok(Claim::New),
+    }
+}
+
+/// Sets the networks and Adam's moments to a killed run's last saved state.
+fn restore(dir: &Path, state: &PretrainState, nets: &Occupancy, adam: &mut Adam) -> Result<()> {
+    let path = dir.join(&state.tensors);
+    let tensors = load_tensors(&path, &nets.device)?;
+    for (name, var) in named_vars(&nets.varmap) {
+        let value = tensors
+            .get(&name)
+            .ok_or_else(|| Error::invalid(format!("{}", path.display()), format!("has no {name}")))?;
+        var.set(value).map_err(candle_err(&name))?;
+    }
+    adam.load_state(&tensors)
+}
+
+/// One step: the step's clouds and query picks (from the step's own seed), the losses, the
+/// clipped Adam step. Returns the BCE, the distance head's L1 (if any) and the share of inside
+/// labels.
+fn train_step(
+    config: &PretrainConfig,
+    step: usize,
+    pools: &Pools,
+    nets: &Occupancy,
+    adam: &mut Adam,
+) -> Result<(f64, Option<f64>, f64)> {
+    let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
+    let clouds = pools.draw(config.batch, config.fused_share, &mut rng);
+    let picks: Vec<Vec<usize>> = clouds
+        .iter()
+        .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
+        .collect();
+    let latent = nets.latents(&clouds)?;
+    let Decoded { logits, labels: lab, sdf } = nets.decode(&latent, &clouds, &picks)?;
+    let bce = bce_with_logits(&logits, &lab).map_err(candle_err("occupancy loss"))?;
+    let (loss, sdf_l1) = match &sdf {
+        Some((predicted, truth)) => {
+            let l = l1(predicted, truth).map_err(candle_err("distance loss"))?;
+            let total = (&bce + (&l * config.sdf_weight).map_err(candle_err("distance loss"))?)
+                .map_err(candle_err("loss"))?;
+            (total, Some(l.to_scalar::<f32>().map_err(candle_err("distance loss"))? as f64))
+        }
+        None => (bce.clone(), None),
+    };
+    let value = bce.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+    let total = loss.to_scalar::<f32>().map_err(candle_err("loss"))? as f64;
+    if !(value.is_finite() && total.is_finite()) {
+        return Err(Error::Diverged {
+            detail: format!("encoder pretraining at step {step}: the loss is {total} (BCE {value})"),
+        });
+    }
+    let grads = loss.backward().map_err(candle_err("backward"))?;
+    adam.step_clipped(&grads, config.clip_norm)?;
+    let positives = lab.mean_all().and_then(|m| m.to_scalar::<f32>()).map_err(candle_err("labels"))? as f64;
+    Ok((value, sdf_l1, positives))
+}
+
+/// The sums of the steps since the last evaluation.
+#[derive(Default)]
+struct Span {
+    loss: f64,
+    sdf: f64,
+    positives: f64,
+    n: usize,
+}
+
+impl Span {
+    fn add(&mut self, loss: f64, sdf_l1: Option<f64>, positives: f64) {
+        self.loss += loss;
+        self.sdf += sdf_l1.unwrap_or(0.0);
+        self.positives += positives;
+        self.n += 1;
+    }
+
+    /// The evaluation's loss row: the span's means.
+    fn row(&self, step: usize, lr: f64, sdf_head: bool) -> LossRow {
+        let n = self.n as f64;
+        LossRow {
+            step,
+            bce: self.loss / n,
+            base_rate_bce: base_rate_entropy(self.positives / n),
+            lr,
+            sdf_l1: sdf_head.then(|| self.sdf / n),
+        }
+    }
+}
+
+/// Saves the run's state: this step's tensors under their own name, then the JSON that names
+/// them, then the previous step's removed, so that a kill anywhere leaves a JSON and its tensors.
+fn save_state(dir: &Path, state: &mut PretrainState, nets: &Occupancy, adam: &Adam) -> Result<()> {
+    let mut tensors = adam.state()?;
+    for (name, var) in named_vars(&nets.varmap) {
+        tensors.insert(name, var.as_tensor().clone());
+    }
+    let previous =
+        std::mem::replace(&mut state.tensors, format!("pretrain_state_{:07}.safetensors", state.step));
+    save_tensors(dir.join(&state.tensors), &tensors)?;
+    let json = serde_json::to_vec_pretty(&state).map_err(Error::json("pretraining state"))?;
+    crate::io::write_atomic(dir.join(STATE_JSON), &json)?;
+    remove_if_present(&dir.join(previous))
+}
+
+/// The finished run: its report, the encoder saved, the run's state removed.
+fn finish(dir: &Path, state: PretrainState, nets: &Occupancy, data_seconds: f64) -> Result<PretrainReport> {
     let last = state.evals.iter().map(|r| r.step).max().unwrap_or(0);
     let test_iou: Vec<(String, f64)> = state
         .evals
@@ -380,7 +447,7 @@ pub fn pretrain_encoder(
         .collect();
     let mean_test_iou = test_iou.iter().map(|x| x.1).sum::<f64>() / test_iou.len().max(1) as f64;
     let report = PretrainReport {
-        config: *config,
+        config: state.config,
         final_loss: state.recent.iter().sum::<f64>() / state.recent.len().max(1) as f64,
         losses: state.losses,
         evals: state.evals,

@@ -37,233 +37,58 @@ use crate::objects::asset::ObjectAsset;
 use crate::robot::panda::FINGER_MAX_OPENING_M;
 use crate::sim::Scene;
 use crate::sim::arm::body_pose;
-use crate::sim::hand::HandPhysics;
 use crate::sim::mjcf::add_sections;
 use crate::sim::scene::ObjKind;
 use crate::{Error, Result};
+
+mod params;
+
+pub use params::{CommandProfile, ShakeParams};
 
 /// A finger holds the object at the end of a stage if it touched it in any of the stage's last
 /// this many steps (40 ms): a squeezed contact chatters, and one step without it is not a drop.
 pub const HOLD_WINDOW_STEPS: usize = 20;
 
-/// How the commanded hand motion is shaped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CommandProfile {
-    /// Each leg from its start to its end along a half cosine (zero velocity at both ends),
-    /// legs fixed relative to the rest pose.
-    #[default]
-    HalfCosine,
-    /// The original's: each leg a constant-velocity ramp by its amplitude, starting from
-    /// where the hand's setpoint is when the leg begins (so a lagging hand is not snapped back).
-    Ramp,
+/// The hand's setpoint along and about its approach axis as it follows the command: a
+/// first-order lag (exact for a constant command over one step) whose velocity changes no faster
+/// than the hand can accelerate, and stays within its speed.
+struct HandSetpoint {
+    alpha: f64,
+    dt: f64,
+    /// The largest change of the velocity per step, along and about the axis.
+    dv_max: [f64; 2],
+    v_max: [f64; 2],
+    velocity: [f64; 2],
+    setpoint: [f64; 2],
 }
 
-/// The parameters of the trial.
-///
-/// Defaults follow the original's protocol as its code ran it (PROTOCOL.md;
-/// tools/pybullet_reference/shake.py runs it in PyBullet): stage durations, constant-velocity
-/// commands, a hand that lags its commands as the original's position-controlled arm did, and
-/// its success rule (both fingers open more than 1 mm). Fields added after the first release
-/// read, when absent from an older manifest, as the trial that wrote it ran.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ShakeParams {
-    /// Time the fingers are given to close (s). The original's 0.13 s; fingers still short of
-    /// the object then close on during the shakes (the command stays shut), and the close
-    /// stage fails only a jaw already shut.
-    pub close_s: f64,
-    /// Amplitude of the linear shake along the approach axis (m).
-    pub linear_m: f64,
-    /// Duration of each way of the linear shake (s); the slow shake takes twice as long.
-    pub linear_s: f64,
-    /// Amplitude of the roll about the approach axis (rad).
-    pub roll_rad: f64,
-    /// Duration of each way of the roll (s).
-    pub roll_s: f64,
-    /// The slow linear shake's duration relative to the first.
-    pub slow_factor: f64,
-    /// The smallest jaw gap (sum of both finger openings, m) that still counts as holding.
-    pub min_gap_m: f64,
-    /// The smallest opening of each finger (m) that still counts as holding: the original's
-    /// and the paper's rule, both fingers open more than 1 mm.
-    #[serde(default)]
-    pub min_finger_m: f64,
-    /// Whether a holding grasp must also touch the object with both fingers at the end of each
-    /// stage (the first release's rule; the original had none).
-    #[serde(default = "yes")]
-    pub require_touch: bool,
-    /// Command shape (see [`CommandProfile`]).
-    #[serde(default)]
-    pub profile: CommandProfile,
-    /// Time constant (s) of the first-order lag between the commanded hand pose and the
-    /// setpoint its weld follows; 0 follows the command exactly. The original's arm moved by
-    /// PyBullet position motors with gain 0.01 per 1 ms step: a lag of 0.1 s, which let the
-    /// hand travel about half of each commanded shake.
-    #[serde(default)]
-    pub hand_lag_s: f64,
-    /// Simulation timestep (s).
-    #[serde(default = "first_timestep_s")]
-    pub timestep_s: f64,
-    /// Torsional friction of the finger pads (m): the largest torque about the contact normal
-    /// per newton of normal force. A pad presses a patch; for a disc of radius a under uniform
-    /// pressure the torque limit is (2/3) mu a.
-    #[serde(default = "first_pad_torsion_m")]
-    pub pad_torsion_m: f64,
-    /// The hand's largest linear acceleration along its approach axis (m/s^2; 0: unbounded).
-    /// The Panda's end effector reaches 13 m/s^2 at most (Franka's datasheet).
-    #[serde(default)]
-    pub hand_max_accel_m_s2: f64,
-    /// The hand's largest angular acceleration about its approach axis (rad/s^2; 0:
-    /// unbounded): the Panda's joint 7 reaches 20 rad/s^2 at most.
-    #[serde(default)]
-    pub hand_max_angular_accel_rad_s2: f64,
-    /// The hand's largest speed along its approach axis (m/s; 0: unbounded): the Panda's
-    /// end effector moves at 1.7 m/s at most.
-    #[serde(default)]
-    pub hand_max_speed_m_s: f64,
-    /// The hand's largest angular speed about its approach axis (rad/s; 0: unbounded): the
-    /// Panda's joint 7 turns at 2.61 rad/s at most.
-    #[serde(default)]
-    pub hand_max_angular_speed_rad_s: f64,
-    /// The force each finger squeezes with once it meets the object (N). The Panda hand holds
-    /// 70 N continuously and 140 N at most.
-    #[serde(default = "first_finger_force_n")]
-    pub finger_force_n: f64,
-    /// MuJoCo's multi-point convex collision (`multiccd`, MuJoCo's default) for the finger and
-    /// object contacts; off, each convex pair touches at one point. Off by default: against the
-    /// PyBullet reference it agreed as well or better (0.912 against 0.899 on 1200 grasps) at
-    /// twice the trials per second.
-    #[serde(default = "yes")]
-    pub multiccd: bool,
-    /// MuJoCo's no-slip solver passes after each step (the first release ran 3). None by
-    /// default: against the PyBullet reference dropping them moved the agreement from 0.912 to
-    /// 0.917 and made a trial 10-35% faster.
-    #[serde(default = "first_noslip_iterations")]
-    pub noslip_iterations: u32,
-    /// End a trial at the first step its fingers break the success rule, instead of at the
-    /// end of the stage: a jaw shut on nothing does not reopen, so the label is the same, in
-    /// a fraction of the steps.
-    #[serde(default)]
-    pub early_exit: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
-fn first_timestep_s() -> f64 {
-    0.002
-}
-
-fn first_pad_torsion_m() -> f64 {
-    0.01
-}
-
-fn first_noslip_iterations() -> u32 {
-    3
-}
-
-fn first_finger_force_n() -> f64 {
-    70.0
-}
-
-impl Default for ShakeParams {
-    fn default() -> Self {
-        let hand = HandPhysics::default();
-        ShakeParams {
-            close_s: 0.13,
-            linear_m: 0.15,
-            linear_s: 0.15,
-            roll_rad: std::f64::consts::PI,
-            roll_s: 0.15,
-            slow_factor: 2.0,
-            min_gap_m: 0.001,
-            min_finger_m: 0.001,
-            require_touch: false,
-            profile: CommandProfile::Ramp,
-            hand_lag_s: 0.1,
-            timestep_s: hand.timestep_s,
-            pad_torsion_m: hand.pad_torsion_m,
-            finger_force_n: hand.finger_force_n,
-            hand_max_accel_m_s2: 13.0,
-            hand_max_angular_accel_rad_s2: 20.0,
-            hand_max_speed_m_s: 1.7,
-            hand_max_angular_speed_rad_s: 2.61,
-            early_exit: true,
-            multiccd: hand.multiccd,
-            noslip_iterations: hand.noslip_iterations,
-        }
-    }
-}
-
-impl ShakeParams {
-    /// The trial of the first release (half-cosine commands tracked exactly, 0.3 s to close,
-    /// contact with both fingers required), kept to compare with.
-    pub fn first_release() -> Self {
-        ShakeParams {
-            close_s: 0.3,
-            min_finger_m: 0.0,
-            require_touch: true,
-            profile: CommandProfile::HalfCosine,
-            hand_lag_s: 0.0,
-            timestep_s: first_timestep_s(),
-            pad_torsion_m: first_pad_torsion_m(),
-            early_exit: false,
-            multiccd: true,
-            noslip_iterations: first_noslip_iterations(),
-            hand_max_accel_m_s2: 0.0,
-            hand_max_angular_accel_rad_s2: 0.0,
-            hand_max_speed_m_s: 0.0,
-            hand_max_angular_speed_rad_s: 0.0,
-            ..ShakeParams::default()
+impl HandSetpoint {
+    fn new(p: &ShakeParams, dt: f64) -> Self {
+        HandSetpoint {
+            alpha: if p.hand_lag_s > 0.0 { 1.0 - (-dt / p.hand_lag_s).exp() } else { 1.0 },
+            dt,
+            dv_max: [p.hand_max_accel_m_s2 * dt, p.hand_max_angular_accel_rad_s2 * dt],
+            v_max: [p.hand_max_speed_m_s, p.hand_max_angular_speed_rad_s],
+            velocity: [0.0; 2],
+            setpoint: [0.0; 2],
         }
     }
 
-    /// An error naming the first parameter out of its domain.
-    pub fn validate(&self) -> Result<()> {
-        let positive = [
-            ("close_s", self.close_s),
-            ("linear_m", self.linear_m),
-            ("linear_s", self.linear_s),
-            ("roll_rad", self.roll_rad),
-            ("roll_s", self.roll_s),
-            ("slow_factor", self.slow_factor),
-            ("min_gap_m", self.min_gap_m),
-            ("timestep_s", self.timestep_s),
-            ("finger_force_n", self.finger_force_n),
-        ];
-        for (name, v) in positive {
-            if v.is_nan() || v <= 0.0 || v.is_infinite() {
-                return Err(Error::invalid(
-                    format!("shake parameter {name}"),
-                    format!("{v} is not positive"),
-                ));
+    /// One step towards `command`.
+    fn follow(&mut self, command: &[f64; 2]) {
+        let (alpha, dt) = (self.alpha, self.dt);
+        #[allow(clippy::needless_range_loop)] // the two axes index five arrays alike
+        for k in 0..2 {
+            // The lag's velocity, reached no faster than the hand can accelerate.
+            let wanted = alpha * (command[k] - self.setpoint[k]) / dt;
+            let dv = wanted - self.velocity[k];
+            self.velocity[k] +=
+                if self.dv_max[k] > 0.0 { dv.clamp(-self.dv_max[k], self.dv_max[k]) } else { dv };
+            if self.v_max[k] > 0.0 {
+                self.velocity[k] = self.velocity[k].clamp(-self.v_max[k], self.v_max[k]);
             }
+            self.setpoint[k] += self.velocity[k] * dt;
         }
-        let non_negative = [
-            ("min_finger_m", self.min_finger_m),
-            ("hand_lag_s", self.hand_lag_s),
-            ("pad_torsion_m", self.pad_torsion_m),
-            ("hand_max_accel_m_s2", self.hand_max_accel_m_s2),
-            ("hand_max_angular_accel_rad_s2", self.hand_max_angular_accel_rad_s2),
-            ("hand_max_speed_m_s", self.hand_max_speed_m_s),
-            ("hand_max_angular_speed_rad_s", self.hand_max_angular_speed_rad_s),
-        ];
-        for (name, v) in non_negative {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("shake parameter {name}"),
-                    format!("{v} is not a non-negative number"),
-                ));
-            }
-        }
-        if self.timestep_s > 0.01 {
-            return Err(Error::invalid(
-                "shake parameter timestep_s",
-                format!("{} s is above 0.01 s: the finger contact would not resolve", self.timestep_s),
-            ));
-        }
-        Ok(())
     }
 }
 
@@ -396,20 +221,6 @@ pub struct ShakeScene {
 impl std::fmt::Debug for ShakeScene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ShakeScene").field("scene", &self.scene).field("params", &self.params).finish()
-    }
-}
-
-impl ShakeParams {
-    /// The hand's contact model of this trial (the grasps are then held the way their labels
-    /// were made).
-    pub fn hand_physics(&self) -> HandPhysics {
-        HandPhysics {
-            timestep_s: self.timestep_s,
-            multiccd: self.multiccd,
-            noslip_iterations: self.noslip_iterations,
-            pad_torsion_m: self.pad_torsion_m,
-            finger_force_n: self.finger_force_n,
-        }
     }
 }
 
@@ -635,14 +446,7 @@ impl ShakeScene {
         self.place(data, grasp);
         let dt = self.scene.timestep();
         let p = &self.params;
-        // The setpoint follows the command through a first-order lag (exact for a constant
-        // command over one step).
-        let alpha = if p.hand_lag_s > 0.0 { 1.0 - (-dt / p.hand_lag_s).exp() } else { 1.0 };
-        // The largest change of the setpoint's velocity per step, along and about the axis.
-        let dv_max = [p.hand_max_accel_m_s2 * dt, p.hand_max_angular_accel_rad_s2 * dt];
-        let v_max = [p.hand_max_speed_m_s, p.hand_max_angular_speed_rad_s];
-        let mut velocity = [0.0f64; 2];
-        let mut setpoint = [0.0f64; 2];
+        let mut hand = HandSetpoint::new(p, dt);
         let mut command = [0.0f64; 2];
         let mut steps = 0usize;
         for stage in Stage::ALL {
@@ -660,24 +464,15 @@ impl ShakeScene {
                 // from its measured state at the start of a shake, so an axis a leg does not
                 // move holds still rather than chasing an earlier leg's end.
                 if p.profile == CommandProfile::Ramp {
-                    command = setpoint;
+                    command = hand.setpoint;
                 }
-                let base = setpoint;
+                let base = hand.setpoint;
                 for i in 1..=n {
                     if let Some((axis, value)) = motion.command(p.profile, i as f64 / n as f64, base) {
                         command[axis] = value;
                     }
-                    for k in 0..2 {
-                        // The lag's velocity, reached no faster than the hand can accelerate.
-                        let wanted = alpha * (command[k] - setpoint[k]) / dt;
-                        let dv = wanted - velocity[k];
-                        velocity[k] += if dv_max[k] > 0.0 { dv.clamp(-dv_max[k], dv_max[k]) } else { dv };
-                        if v_max[k] > 0.0 {
-                            velocity[k] = velocity[k].clamp(-v_max[k], v_max[k]);
-                        }
-                        setpoint[k] += velocity[k] * dt;
-                    }
-                    let target = self.rest * offset_pose(setpoint);
+                    hand.follow(&command);
+                    let target = self.rest * offset_pose(hand.setpoint);
                     self.set_target(data, &target);
                     data.step();
                     steps += 1;
@@ -695,20 +490,12 @@ impl ShakeScene {
                         touched = [touched[0] || t[0], touched[1] || t[1]];
                     }
                     if let Some(trace) = trace.as_deref_mut() {
-                        let qpos = data.qpos();
-                        trace.push(TraceStep {
-                            time_s: data.time(),
-                            stage,
-                            target,
-                            hand: body_pose(data, self.hand_body),
-                            object: body_pose(data, self.object_body),
-                            gap_m: qpos[self.finger_qpos[0]] + qpos[self.finger_qpos[1]],
-                        });
+                        trace.push(self.trace_step(data, stage, target));
                     }
                 }
             }
             if !data.qpos().iter().all(|v| v.is_finite()) {
-                return Err(Error::invalid(
+                return Err(Error::numerical(
                     format!("shaking trial of grasp {grasp:?}"),
                     format!("the simulation became non-finite during stage {}", stage.name()),
                 ));
@@ -725,6 +512,19 @@ impl ShakeScene {
         }
         let gap = self.gap(data);
         Ok(TrialOutcome { success: true, failed_stage: None, final_gap_m: gap, steps })
+    }
+
+    /// The trace's record of the step just taken.
+    fn trace_step(&self, data: &MjData<&MjModel>, stage: Stage, target: Pose) -> TraceStep {
+        let qpos = data.qpos();
+        TraceStep {
+            time_s: data.time(),
+            stage,
+            target,
+            hand: body_pose(data, self.hand_body),
+            object: body_pose(data, self.object_body),
+            gap_m: qpos[self.finger_qpos[0]] + qpos[self.finger_qpos[1]],
+        }
     }
 
     /// The success rule on the fingers: the jaw gap and each finger's opening above their
