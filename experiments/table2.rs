@@ -248,7 +248,7 @@ fn run_trials(
                     let cloud = world.cloud(&pose, row.sensing, k)?;
                     let goal =
                         plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
-                    let root = format!("{}/{name}/{:?}", ngdf::log::paths::WORLD, row.method);
+                    let root = format!("{}/{name}/{}", ngdf::log::paths::WORLD, row.method.name());
                     let scene = ngdf::log::plan::PlanScene {
                         robot: &robot,
                         object: &a.asset.mesh,

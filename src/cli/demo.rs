@@ -45,9 +45,9 @@ pub struct Args {
     /// choice; 3 lifts the mug's clean success from 0.78 to 0.92, README).
     #[arg(long, default_value_t = 3.0)]
     clearance_mm: f64,
-    /// How the network sees a pose: `control-points` (the hand's five control points) or
+    /// How the network sees a pose: `control_points` (the hand's five control points) or
     /// `quaternion` (position and quaternion, the original's input).
-    #[arg(long, default_value = "control-points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    #[arg(long, default_value = "control_points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
     pose_input: PoseInput,
 }
 

@@ -17,8 +17,8 @@ use clap::{Parser, Subcommand};
 use serde::de::DeserializeOwned;
 
 /// A parser for one of the library's enums by name: `names` are its values as the command line
-/// writes them (kebab-case, as clap writes enum values), each the serde name of a variant with
-/// `-` for `_`. The library's types carry no clap derive; the tests below check every list.
+/// writes them, each the serde name of a variant (the name its configs, tables and recordings
+/// use: one spelling). The library's types carry no clap derive; the tests below check every list.
 fn library_enum<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
 where
     T: DeserializeOwned + Clone + Send + Sync + 'static,
@@ -27,27 +27,28 @@ where
 }
 
 fn parse_library_enum<T: DeserializeOwned>(name: &str) -> Result<T, serde_json::Error> {
-    serde_json::from_value(serde_json::Value::String(name.replace('-', "_")))
+    serde_json::from_value(serde_json::Value::String(name.to_string()))
 }
 
 /// The command line's names of each library enum.
 const FAMILIES: &[&str] = &["bottle", "bowl", "mug"];
 const POSITIVES: &[&str] = &["filtered", "all"];
 const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
-const POSE_INPUTS: &[&str] = &["control-points", "quaternion", "latent-frame"];
+const POSE_INPUTS: &[&str] = &["control_points", "quaternion", "latent_frame"];
+const ENGINES: &[&str] = &["fused", "reference"];
 const METHODS: &[&str] = &[
     "ngdf",
-    "ngdf-no-adam",
-    "ngdf-no-ik",
+    "ngdf_no_adam",
+    "ngdf_no_ik",
     "o1",
     "omg",
     "b1",
     "b2",
     "b3",
     "b4",
-    "ngdf-guarded",
-    "ngdf-approach",
-    "ngdf-cleared",
+    "ngdf_guarded",
+    "ngdf_approach",
+    "ngdf_cleared",
 ];
 
 /// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation, reach-and-grasp planning, and the data stages as cluster shards.
@@ -120,6 +121,7 @@ mod tests {
     use ngdf::grasps::import::GraspFrame;
     use ngdf::grasps::table::Positives;
     use ngdf::model::net::ngdf::PoseInput;
+    use ngdf::model::train::config::TrainEngine;
     use ngdf::objects::Family;
 
     /// Every variant is listed, and every listed name parses to a distinct variant.
@@ -141,5 +143,6 @@ mod tests {
         check(GRASP_FRAMES, &[GraspFrame::Ngdf, GraspFrame::Acronym]);
         check(POSE_INPUTS, &[PoseInput::ControlPoints, PoseInput::Quaternion, PoseInput::LatentFrame]);
         check(METHODS, &Method::ALL);
+        check(ENGINES, &[TrainEngine::Fused, TrainEngine::Reference]);
     }
 }

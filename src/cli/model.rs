@@ -108,17 +108,17 @@ struct TrainArgs {
     /// Width of the hidden layers.
     #[arg(long, default_value_t = 512)]
     hidden: usize,
-    /// How the network sees a pose: `control-points` (the hand's five control points; Table I's
+    /// How the network sees a pose: `control_points` (the hand's five control points; Table I's
     /// and the demo's) or `quaternion` (position and quaternion, the original's input).
-    #[arg(long, default_value = "control-points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    #[arg(long, default_value = "control_points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
     pose_input: PoseInput,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// The train step's implementation: `fused` (hand-fused, CPU) or `reference` (candle's
     /// autograd). They agree to f32 rounding; the checkpoint records which ran.
-    #[arg(long, default_value = "fused", value_parser = ["fused", "reference"])]
-    engine: String,
+    #[arg(long, default_value = "fused", value_parser = super::library_enum::<TrainEngine>(super::ENGINES))]
+    engine: TrainEngine,
     /// Continue the run whose checkpoint is in --out.
     #[arg(long)]
     resume: bool,
@@ -272,7 +272,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         },
         warmup_steps,
         seed,
-        engine: if engine == "reference" { TrainEngine::Reference } else { TrainEngine::Fused },
+        engine,
         ..TrainConfig::default()
     };
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };

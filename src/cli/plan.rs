@@ -125,7 +125,7 @@ fn run_table(
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.rrd {
-        let name = format!("{} on the table by {:?}, trial {k}", asset.manifest.name, args.method);
+        let name = format!("{} on the table by {}, trial {k}", asset.manifest.name, args.method.name());
         let properties = [("object", asset.manifest.name.clone()), ("command", "plan --scene table".into())];
         match ngdf::log::realworld::record_trial(path, &world, &group, &name, &properties)? {
             Some(file) => println!("wrote {} (open with `rerun {}`)", file.display(), path.display()),
@@ -240,10 +240,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let rec = ngdf::log::Recording::create(
             path,
             "ngdf-plan",
-            &format!("{} by {:?}, orientation {}", asset.manifest.name, trial.method, args.orientation),
+            &format!("{} by {}, orientation {}", asset.manifest.name, trial.method.name(), args.orientation),
             &[
                 ("object", asset.manifest.name.clone()),
-                ("method", format!("{:?}", trial.method)),
+                ("method", trial.method.name().to_string()),
                 ("orientation", args.orientation.to_string()),
                 ("command", "plan".into()),
             ],

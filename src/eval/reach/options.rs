@@ -63,6 +63,25 @@ impl Method {
         Method::NgdfCleared,
     ];
 
+    /// The method's one name: in configs (its serde name), on the command line (`--method`), in
+    /// recordings' entity paths and in the tables' `method` column.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ngdf => "ngdf",
+            Method::NgdfNoAdam => "ngdf_no_adam",
+            Method::NgdfNoIk => "ngdf_no_ik",
+            Method::O1 => "o1",
+            Method::Omg => "omg",
+            Method::B1 => "b1",
+            Method::B2 => "b2",
+            Method::B3 => "b3",
+            Method::B4 => "b4",
+            Method::NgdfGuarded => "ngdf_guarded",
+            Method::NgdfApproach => "ngdf_approach",
+            Method::NgdfCleared => "ngdf_cleared",
+        }
+    }
+
     /// Whether the method plans to a goal set (known grasps or a detector's), not a field.
     pub fn uses_goal_set(self) -> bool {
         matches!(self, Method::O1 | Method::Omg | Method::B1 | Method::B2 | Method::B3 | Method::B4)
@@ -262,6 +281,18 @@ impl Default for ReachOptions {
             noise: DepthNoise::azure_kinect(),
             edge_filter_m: 0.01,
             segment: SegmentOptions::default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_methods_name_is_its_serde_name() {
+        for m in Method::ALL {
+            assert_eq!(serde_json::to_value(m).unwrap(), serde_json::Value::String(m.name().into()));
         }
     }
 }

@@ -89,7 +89,7 @@ pub fn trials_frame(trials: &[ReachTrial]) -> Result<polars::prelude::DataFrame>
     let exec = |t: &ReachTrial, f: &dyn Fn(&Execution) -> f64| t.execution.as_ref().map_or(f64::NAN, f);
     let columns = vec![
         Column::new("object".into(), trials.iter().map(|t| t.object.clone()).collect::<Vec<_>>()),
-        Column::new("method".into(), trials.iter().map(|t| format!("{:?}", t.method)).collect::<Vec<_>>()),
+        Column::new("method".into(), trials.iter().map(|t| t.method.name()).collect::<Vec<_>>()),
         Column::new("orientation".into(), trials.iter().map(|t| t.orientation as u64).collect::<Vec<_>>()),
         col_b("success", &|t| t.success),
         col_b("clean_success", &|t| t.clean_success()),
