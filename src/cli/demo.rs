@@ -5,16 +5,13 @@
 use std::path::PathBuf;
 
 use indicatif::ProgressBar;
-use ngdf::dataset::{GraspSet, Search, TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{GraspSet, Search};
 use ngdf::eval::{LevelSetOptions, evaluate_level_set};
-use ngdf::grasps::CandidateOptions;
 use ngdf::model::infer::field::FieldModel;
-use ngdf::model::net::ngdf::{NgdfConfig, PoseInput};
-use ngdf::model::optim::AdamParams;
-use ngdf::model::optim::LrSchedule;
-use ngdf::model::train::config::TrainConfig;
+use ngdf::model::net::ngdf::PoseInput;
 use ngdf::objects::Family;
 use ngdf::pipeline;
+use ngdf::pipeline::demo::DemoRecipe;
 
 /// Arguments of `ngdf demo`.
 #[derive(Debug, clap::Args)]
@@ -67,6 +64,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let dir = |s: &str| a.out.join(s);
     println!("ngdf demo: one procedural mug end to end, in {} (seed {})", a.out.display(), a.seed);
+    let recipe = DemoRecipe {
+        seed: a.seed,
+        candidates: a.candidates,
+        queries: a.queries,
+        samples: a.samples,
+        eval_queries: a.eval_queries,
+        clearance_m: a.clearance_mm * 1e-3,
+        pose_input: a.pose_input,
+    };
 
     let cache = dir("cache");
     let pb = stage(1, "object: mug");
@@ -74,11 +80,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     done(&pb, format!("object: {} ({} convex parts)", asset.manifest.name, asset.parts.len()));
 
     let pb = stage(2, "grasps: sampling and shaking in MuJoCo");
-    let options = CandidateOptions { count: a.candidates, ..CandidateOptions::default() };
-    let (table, _) = pipeline::grasps(&cache, &asset, &options, a.seed, &mut |done, total| {
-        pb.set_length(total as u64);
-        pb.set_position(done as u64);
-    })?;
+    let (table, _) =
+        pipeline::grasps(&cache, &asset, &recipe.candidate_options(), a.seed, &mut |done, total| {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        })?;
     let s = &table.manifest.summary;
     done(
         &pb,
@@ -89,17 +95,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
 
     let pb = stage(3, "training set");
-    let spec = TrainingSetSpec {
-        queries: a.queries,
-        shard_rows: 100_000,
-        eval_queries: a.eval_queries.max(10),
-        views: ViewOptions { views: 4, ..ViewOptions::default() },
-        seed: a.seed,
-        // Half the queries near the positives: a field trained for a minute needs them.
-        near_fraction: 0.5,
-        clearance_m: a.clearance_mm * 1e-3,
-        ..TrainingSetSpec::default()
-    };
+    let spec = recipe.training_set_spec();
     let (set, set_dir) = pipeline::dataset(&cache, &asset, &table, &spec, &mut |done, total| {
         pb.set_length(total as u64);
         pb.set_position(done as u64);
@@ -110,21 +106,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         4,
         &format!("training a small NGDF (4 x 256, constant latent, pose as {})", a.pose_input.describe()),
     );
-    let epochs = 4;
-    let config = TrainConfig {
-        epochs,
-        epoch_samples: Some(a.samples / epochs),
-        batch: 256,
-        adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
-        schedule: LrSchedule::Cosine { final_fraction: 0.01 },
-        // A network that collapses at the first steps' full rate never recovers (Table I's mug).
-        // (A tenth of a run shorter than 2000 steps: a warm-up never ends in a run shorter than it.)
-        warmup_steps: 200.min((a.samples / 256 / 10) as u64),
-        seed: a.seed,
-        ..TrainConfig::default()
-    };
-    pb.set_length((a.samples / 256) as u64);
-    let arch = NgdfConfig { layers: 4, hidden: 256, latent_dim: 768, input: a.pose_input };
+    let config = recipe.train_config();
+    pb.set_length(recipe.train_steps());
+    let arch = recipe.network();
     let model_dir = pipeline::single_object_model(&cache, &set, &set_dir, arch, &config, &mut |step, _| {
         pb.set_position(step)
     })?;
@@ -139,8 +123,34 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     let rrd = dir("demo.rrd");
     let table_md = ls.markdown();
+    record(&rrd, &a, &asset, &set, &ls, &paths, object_pose, &table_md)?;
+    ngdf::io::write_atomic(dir("levelset.md"), table_md.as_bytes())?;
+    println!("\n{table_md}");
+    println!("table: {} (and levelset.json)", dir("levelset.md").display());
+    println!(
+        "recording: {} (open it with `rerun {}`; `pip install rerun-sdk==0.36.3`)",
+        rrd.display(),
+        rrd.display()
+    );
+    println!("demo finished in {:.0} s", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// The demo's recording: the mug, its cloud, the query paths, each one's nearest known grasp
+/// and the table.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    rrd: &std::path::Path,
+    a: &Args,
+    asset: &ngdf::objects::asset::ObjectAsset,
+    set: &ngdf::dataset::TrainingSet,
+    ls: &ngdf::eval::LevelSetReport,
+    paths: &[ngdf::eval::LevelSetPath],
+    object_pose: ngdf::geometry::Pose,
+    table_md: &str,
+) -> anyhow::Result<()> {
     let rec = ngdf::log::Recording::create(
-        &rrd,
+        rrd,
         "ngdf-demo",
         &format!("demo: level set on {}", asset.manifest.name),
         &[
@@ -158,20 +168,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let scene = ngdf::log::levelset::LevelSetScene {
         results: Some(&ls.queries),
         closest: Some(&closest),
-        summary: Some(table_md.clone()),
-        ..ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, &paths)
+        summary: Some(table_md.to_string()),
+        ..ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, paths)
     };
     ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
     rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
 
-    ngdf::io::write_atomic(dir("levelset.md"), table_md.as_bytes())?;
-    println!("\n{table_md}");
-    println!("table: {} (and levelset.json)", dir("levelset.md").display());
-    println!(
-        "recording: {} (open it with `rerun {}`; `pip install rerun-sdk==0.36.3`)",
-        rrd.display(),
-        rrd.display()
-    );
-    println!("demo finished in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())
 }

@@ -66,7 +66,7 @@ fn trial_params(spec: &str) -> anyhow::Result<ShakeParams> {
             serde_json::from_value(base).map_err(|e| anyhow::anyhow!("--trial {json:?}: {e}"))?
         }
     };
-    params.validate()?;
+    params.check()?;
     Ok(params)
 }
 
@@ -130,29 +130,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (asset, candidates, GraspOrigin::Sampled { seed, options }, common)
         }
         Command::Import { file, object, frame, grasp_frame, force, common } => {
-            let asset = ObjectAsset::load(&object)?;
-            let given_in = match grasp_frame {
-                GivenIn::Mesh => GraspsGivenIn::SourceMesh,
-                GivenIn::Object => GraspsGivenIn::Object,
-            };
-            let source = asset.source_frame();
-            let (candidates, origin) = read_grasp_file(&file, frame, given_in, &source)?;
-            if given_in == GraspsGivenIn::SourceMesh && source != ngdf::objects::import::SourceFrame::IDENTITY
-            {
-                println!(
-                    "moved the grasps from the mesh file's frame: scale {}, shift {:?} m",
-                    source.scale, source.translation_m
-                );
-            }
-            let fit = grasp_fit(&asset, &candidates)?;
-            println!(
-                "{} of {} grasps have the object between their pads",
-                fit.grasps - fit.closing_on_nothing,
-                fit.grasps
-            );
-            if !force {
-                fit.check(&format!("grasp file {}", file.display()), &asset.manifest.name)?;
-            }
+            let (asset, candidates, origin) = import(&file, &object, frame, grasp_frame, force)?;
             (asset, candidates, origin, common)
         }
     };
@@ -200,24 +178,68 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             common.out.join("grasps.parquet").display()
         );
     }
-    if let Some(path) = common.rrd {
-        let name = &object.manifest.name;
-        let rec = ngdf::log::Recording::create(
-            &path,
-            "ngdf-grasps",
-            &format!("grasps of {name}"),
-            &[
-                ("object", name.clone()),
-                ("candidates", table.records.len().to_string()),
-                ("command", "grasps relabel".into()),
-            ],
-        )?;
-        let world = ngdf::log::paths::WORLD;
-        let identity = ngdf::geometry::Pose::identity();
-        ngdf::log::object::log_object(rec.stream(), world, &identity, &object.mesh, &[])?;
-        ngdf::log::grasps::log_grasps(rec.stream(), world, &table.records, &table.manifest.summary)?;
-        println!("wrote {}", rec.finish(ngdf::log::grasps::blueprint())?.display());
+    if let Some(path) = &common.rrd {
+        record(path, &object, &table)?;
     }
+    Ok(())
+}
+
+/// `ngdf grasps import`: a published grasp file read into the object's frame, and how many of
+/// its grasps close on the object (too few is refused unless forced).
+fn import(
+    file: &std::path::Path,
+    object: &std::path::Path,
+    frame: GraspFrame,
+    grasp_frame: GivenIn,
+    force: bool,
+) -> anyhow::Result<(ObjectAsset, Vec<ngdf::grasps::Candidate>, GraspOrigin)> {
+    let asset = ObjectAsset::load(object)?;
+    let given_in = match grasp_frame {
+        GivenIn::Mesh => GraspsGivenIn::SourceMesh,
+        GivenIn::Object => GraspsGivenIn::Object,
+    };
+    let source = asset.source_frame();
+    let (candidates, origin) = read_grasp_file(file, frame, given_in, &source)?;
+    if given_in == GraspsGivenIn::SourceMesh && source != ngdf::objects::import::SourceFrame::IDENTITY {
+        println!(
+            "moved the grasps from the mesh file's frame: scale {}, shift {:?} m",
+            source.scale, source.translation_m
+        );
+    }
+    let fit = grasp_fit(&asset, &candidates)?;
+    println!(
+        "{} of {} grasps have the object between their pads",
+        fit.grasps - fit.closing_on_nothing,
+        fit.grasps
+    );
+    if !force {
+        fit.check(&format!("grasp file {}", file.display()), &asset.manifest.name)?;
+    }
+    Ok((asset, candidates, origin))
+}
+
+/// The relabelled table's recording: the object and its grasps by outcome.
+fn record(
+    path: &std::path::Path,
+    object: &ObjectAsset,
+    table: &ngdf::grasps::GraspTable,
+) -> anyhow::Result<()> {
+    let name = &object.manifest.name;
+    let rec = ngdf::log::Recording::create(
+        path,
+        "ngdf-grasps",
+        &format!("grasps of {name}"),
+        &[
+            ("object", name.clone()),
+            ("candidates", table.records.len().to_string()),
+            ("command", "grasps relabel".into()),
+        ],
+    )?;
+    let world = ngdf::log::paths::WORLD;
+    let identity = ngdf::geometry::Pose::identity();
+    ngdf::log::object::log_object(rec.stream(), world, &identity, &object.mesh, &[])?;
+    ngdf::log::grasps::log_grasps(rec.stream(), world, &table.records, &table.manifest.summary)?;
+    println!("wrote {}", rec.finish(ngdf::log::grasps::blueprint())?.display());
     Ok(())
 }
 

@@ -85,98 +85,11 @@ enum Command {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
-        Command::Plan { config, out, table1, replace } => {
-            let text = ngdf::io::read_toml_text(&config).with_context(|| format!("{}", config.display()))?;
-            let what = config.display().to_string();
-            let config = if table1 {
-                JobConfig::from_table1(&ngdf::pipeline::table1::Config::from_toml(&text, &what)?)?
-            } else {
-                JobConfig::from_toml(&text, &what)?
-            };
-            let plan = Plan::new(&config)?;
-            let path = plan.write(&out, replace)?;
-            println!(
-                "{}: {} shards, store {}",
-                path.display(),
-                plan.shards.len(),
-                plan.store(&out).display()
-            );
-            Ok(())
-        }
-        Command::Shard { plan: dir, index } => {
-            let plan = Plan::load(&dir)?;
-            let started = std::time::Instant::now();
-            let name = &plan.shard(index)?.name;
-            let outcome = ngdf::jobs::run_shard(&dir, &plan, index, &mut |stage| {
-                eprintln!("shard {index} ({name}): {stage} from {:.1} s", started.elapsed().as_secs_f64());
-            })?;
-            let r = outcome.receipt();
-            let verb = match outcome {
-                ShardOutcome::Ran(_) => "done",
-                ShardOutcome::AlreadyDone(_) => "already done, nothing to do",
-            };
-            println!(
-                "shard {index} ({}): {verb} in {:.1} s: {} trials ({} held), {} training sets, {} models",
-                r.name,
-                started.elapsed().as_secs_f64(),
-                r.trials,
-                r.held,
-                r.datasets.len(),
-                r.models.len()
-            );
-            Ok(())
-        }
-        Command::Run { plan: dir } => {
-            let plan = Plan::load(&dir)?;
-            let started = std::time::Instant::now();
-            let results = ngdf::jobs::run_local(&dir, &plan, &mut |shard, r| match r {
-                Ok(o) => println!(
-                    "shard {} ({}): {} ({} trials), {:.1} s so far",
-                    shard.index,
-                    shard.name,
-                    if matches!(o, ShardOutcome::Ran(_)) { "done" } else { "already done" },
-                    o.receipt().trials,
-                    started.elapsed().as_secs_f64()
-                ),
-                Err(e) => eprintln!("shard {} ({}): failed: {e}", shard.index, shard.name),
-            });
-            let failed = results.iter().filter(|r| r.is_err()).count();
-            if failed > 0 {
-                anyhow::bail!(
-                    "{failed} of {} shards failed (errors in {}/shards/shard-K.error); run again to retry them",
-                    results.len(),
-                    dir.display()
-                );
-            }
-            println!("all {} shards done in {:.1} s", results.len(), started.elapsed().as_secs_f64());
-            Ok(())
-        }
-        Command::Status { plan: dir } => {
-            let plan = Plan::load(&dir)?;
-            let faults = ngdf::jobs::shard_faults(&dir, &plan);
-            for shard in &plan.shards {
-                match faults.iter().find(|f| f.index == shard.index) {
-                    Some(f) => println!("shard {} ({}): {}", shard.index, shard.name, f.why),
-                    None => println!("shard {} ({}): done", shard.index, shard.name),
-                }
-            }
-            println!("{} of {} shards done", plan.shards.len() - faults.len(), plan.shards.len());
-            Ok(())
-        }
-        Command::Merge { plan: dir } => {
-            let plan = Plan::load(&dir)?;
-            let (merged, out) = ngdf::jobs::merge(&dir, &plan)?;
-            let m = &merged.manifest;
-            println!(
-                "{}: {} shards, {} trials ({} held), grasps.parquet sha256 {}",
-                out.display(),
-                m.shards.len(),
-                m.trials,
-                m.held,
-                m.grasps_sha256
-            );
-            Ok(())
-        }
+        Command::Plan { config, out, table1, replace } => plan(&config, &out, table1, replace),
+        Command::Shard { plan: dir, index } => shard(&dir, index),
+        Command::Run { plan: dir } => run_all(&dir),
+        Command::Status { plan: dir } => status(&dir),
+        Command::Merge { plan: dir } => merge(&dir),
         Command::Slurm {
             plan: dir,
             out,
@@ -201,4 +114,101 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `ngdf jobs plan`.
+fn plan(config: &std::path::Path, out: &std::path::Path, table1: bool, replace: bool) -> anyhow::Result<()> {
+    let text = ngdf::io::read_toml_text(config).with_context(|| format!("{}", config.display()))?;
+    let what = config.display().to_string();
+    let config = if table1 {
+        JobConfig::from_table1(&ngdf::pipeline::table1::Config::from_toml(&text, &what)?)?
+    } else {
+        JobConfig::from_toml(&text, &what)?
+    };
+    let plan = Plan::new(&config)?;
+    let path = plan.write(out, replace)?;
+    println!("{}: {} shards, store {}", path.display(), plan.shards.len(), plan.store(out).display());
+    Ok(())
+}
+
+/// `ngdf jobs shard`.
+fn shard(dir: &std::path::Path, index: usize) -> anyhow::Result<()> {
+    let plan = Plan::load(dir)?;
+    let started = std::time::Instant::now();
+    let name = &plan.shard(index)?.name;
+    let outcome = ngdf::jobs::run_shard(dir, &plan, index, &mut |stage| {
+        eprintln!("shard {index} ({name}): {stage} from {:.1} s", started.elapsed().as_secs_f64());
+    })?;
+    let r = outcome.receipt();
+    let verb = match outcome {
+        ShardOutcome::Ran(_) => "done",
+        ShardOutcome::AlreadyDone(_) => "already done, nothing to do",
+    };
+    println!(
+        "shard {index} ({}): {verb} in {:.1} s: {} trials ({} held), {} training sets, {} models",
+        r.name,
+        started.elapsed().as_secs_f64(),
+        r.trials,
+        r.held,
+        r.datasets.len(),
+        r.models.len()
+    );
+    Ok(())
+}
+
+/// `ngdf jobs run`: every shard on this machine.
+fn run_all(dir: &std::path::Path) -> anyhow::Result<()> {
+    let plan = Plan::load(dir)?;
+    let started = std::time::Instant::now();
+    let results = ngdf::jobs::run_local(dir, &plan, &mut |shard, r| match r {
+        Ok(o) => println!(
+            "shard {} ({}): {} ({} trials), {:.1} s so far",
+            shard.index,
+            shard.name,
+            if matches!(o, ShardOutcome::Ran(_)) { "done" } else { "already done" },
+            o.receipt().trials,
+            started.elapsed().as_secs_f64()
+        ),
+        Err(e) => eprintln!("shard {} ({}): failed: {e}", shard.index, shard.name),
+    });
+    let failed = results.iter().filter(|r| r.is_err()).count();
+    if failed > 0 {
+        anyhow::bail!(
+            "{failed} of {} shards failed (errors in {}/shards/shard-K.error); run again to retry them",
+            results.len(),
+            dir.display()
+        );
+    }
+    println!("all {} shards done in {:.1} s", results.len(), started.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// `ngdf jobs status`.
+fn status(dir: &std::path::Path) -> anyhow::Result<()> {
+    let plan = Plan::load(dir)?;
+    let faults = ngdf::jobs::shard_faults(dir, &plan);
+    for shard in &plan.shards {
+        match faults.iter().find(|f| f.index == shard.index) {
+            Some(f) => println!("shard {} ({}): {}", shard.index, shard.name, f.why),
+            None => println!("shard {} ({}): done", shard.index, shard.name),
+        }
+    }
+    println!("{} of {} shards done", plan.shards.len() - faults.len(), plan.shards.len());
+    Ok(())
+}
+
+/// `ngdf jobs merge`.
+fn merge(dir: &std::path::Path) -> anyhow::Result<()> {
+    let plan = Plan::load(dir)?;
+    let (merged, out) = ngdf::jobs::merge(dir, &plan)?;
+    let m = &merged.manifest;
+    println!(
+        "{}: {} shards, {} trials ({} held), grasps.parquet sha256 {}",
+        out.display(),
+        m.shards.len(),
+        m.trials,
+        m.held,
+        m.grasps_sha256
+    );
+    Ok(())
 }

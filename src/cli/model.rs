@@ -11,7 +11,7 @@ use ngdf::model::optim::LrSchedule;
 use ngdf::model::pretrain::artifact::PretrainConfig;
 use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
 use ngdf::model::train::config::{TrainConfig, TrainEngine};
-use ngdf::model::train::run::{Start, TrainingRun};
+use ngdf::model::train::run::{Start, TrainObserver, TrainingRun};
 use ngdf::objects::Family;
 
 /// Arguments of `ngdf model`.
@@ -246,21 +246,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         replace,
         rrd,
     } = args;
-    if !resume && !replace && out.join("model.json").is_file() {
-        anyhow::bail!(
-            "{} holds a checkpoint already: --resume continues it, --replace starts over",
-            out.display()
-        );
-    }
-    for (i, d) in data.iter().enumerate() {
-        if data[..i].iter().any(|e| e.canonicalize().ok() == d.canonicalize().ok() || e == d) {
-            anyhow::bail!("training set {} is given twice in --data", d.display());
-        }
-    }
-    let sets = data
-        .iter()
-        .map(|dir| TrainingSet::load(dir).with_context(|| format!("loading {}", dir.display())))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let sets = load_sets(&data)?;
     let config = TrainConfig {
         epochs,
         epoch_samples,
@@ -278,7 +264,12 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };
     let inputs: Vec<(&std::path::Path, &TrainingSet)> =
         data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
-    let prepared = run.prepare(&inputs, &out, if resume { Start::Resume } else { Start::New })?;
+    let start = match (resume, replace) {
+        (true, _) => Start::Resume,
+        (false, true) => Start::Replace,
+        (false, false) => Start::New,
+    };
+    let prepared = run.prepare(&inputs, &out, start)?;
     let per_epoch = prepared.steps_per_epoch();
     let done = prepared.trainer.epoch();
     let pb = super::progress_bar(
@@ -286,12 +277,11 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         format!("training from epoch {done}"),
         "steps",
     );
-    let start_step = (done * per_epoch) as u64;
     let rec = rrd
         .as_ref()
         .map(|p| {
             let objects = sets.iter().map(|s| s.manifest.object.clone()).collect::<Vec<_>>().join(", ");
-            let rec = ngdf::log::Recording::create(
+            ngdf::log::Recording::create(
                 p,
                 "ngdf-train",
                 &format!("training on {objects}"),
@@ -300,55 +290,64 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
                     ("out", out.display().to_string()),
                     ("command", "model train".into()),
                 ],
-            )?;
-            ngdf::log::training::log_series_styles(rec.stream())?;
-            Ok::<_, ngdf::Error>(rec)
+            )
         })
         .transpose()?;
-    // Both callbacks note into these; errors of the recording surface after training.
-    let last_step = std::cell::Cell::new(0u64);
-    let log_error: std::cell::RefCell<Option<ngdf::Error>> = std::cell::RefCell::new(None);
-    let report = prepared.train(
-        &out,
-        &mut |step, loss| {
-            pb.set_position(step.saturating_sub(start_step));
-            pb.set_message(format!("L1 {loss:.4}"));
-            last_step.set(step);
-            if let Some(r) = &rec
-                && step % 10 == 0
-                && let Err(e) = ngdf::log::training::log_scalar(
-                    r.stream(),
-                    &ngdf::log::training::training_loss(),
-                    step,
-                    loss,
-                )
-            {
-                log_error.borrow_mut().get_or_insert(e);
-            }
-        },
-        &mut |epoch, val| {
-            pb.suspend(|| println!("epoch {epoch}: validation L1 {val:.5} m"));
-            if let Some(r) = &rec
-                && let Err(e) = ngdf::log::training::log_scalar(
-                    r.stream(),
-                    &ngdf::log::training::validation_loss(),
-                    last_step.get(),
-                    val,
-                )
-            {
-                log_error.borrow_mut().get_or_insert(e);
-            }
-        },
-    )?;
+    let recorder =
+        rec.as_ref().map(|r| ngdf::log::training::TrainingRecorder::new(r.stream())).transpose()?;
+    let mut progress = Progress { pb: &pb, start_step: (done * per_epoch) as u64, recorder };
+    let report = prepared.train(&out, &mut progress)?;
     pb.finish_and_clear();
-    if let Some(e) = log_error.into_inner() {
-        return Err(e.into());
+    if let Some(recorder) = progress.recorder {
+        recorder.finish()?;
     }
     if let Some(r) = rec {
         println!("wrote {}", r.finish(ngdf::log::training::blueprint())?.display());
     }
+    println!("{}", trained_line(&report, &out));
+    Ok(())
+}
+
+/// `ngdf model train`'s observer: the progress bar, each epoch's line and the optional recording.
+struct Progress<'a> {
+    pb: &'a indicatif::ProgressBar,
+    start_step: u64,
+    recorder: Option<ngdf::log::training::TrainingRecorder<'a>>,
+}
+
+impl TrainObserver for Progress<'_> {
+    fn step(&mut self, step: u64, loss: f64) {
+        self.pb.set_position(step.saturating_sub(self.start_step));
+        self.pb.set_message(format!("L1 {loss:.4}"));
+        if let Some(r) = &mut self.recorder {
+            r.step(step, loss);
+        }
+    }
+
+    fn epoch(&mut self, epoch: usize, validation: f64) {
+        self.pb.suspend(|| println!("epoch {epoch}: validation L1 {validation:.5} m"));
+        if let Some(r) = &mut self.recorder {
+            r.epoch(epoch, validation);
+        }
+    }
+}
+
+/// The training sets of `--data`, each given once.
+fn load_sets(data: &[PathBuf]) -> anyhow::Result<Vec<TrainingSet>> {
+    for (i, d) in data.iter().enumerate() {
+        if data[..i].iter().any(|e| e.canonicalize().ok() == d.canonicalize().ok() || e == d) {
+            anyhow::bail!("training set {} is given twice in --data", d.display());
+        }
+    }
+    data.iter()
+        .map(|dir| TrainingSet::load(dir).with_context(|| format!("loading {}", dir.display())))
+        .collect::<anyhow::Result<Vec<_>>>()
+}
+
+/// What a run did, in one line.
+fn trained_line(report: &ngdf::model::train::trainer::TrainReport, out: &std::path::Path) -> String {
     match report.val_losses.last() {
-        Some(val) => println!(
+        Some(val) => format!(
             "trained {} epochs ({} steps) in {:.0} s; validation L1 {val:.5} m; wrote {}",
             report.epochs,
             report.steps,
@@ -356,11 +355,10 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
             out.join("model.json").display()
         ),
         // A resumed checkpoint already at its last epoch: nothing ran, so no loss was measured.
-        None => println!(
+        None => format!(
             "the checkpoint in {} is at its last epoch already ({} steps): nothing trained",
             out.display(),
             report.steps
         ),
     }
-    Ok(())
 }

@@ -156,58 +156,76 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ngdf::io::check_writable(path)?;
     }
     let asset = ObjectAsset::load(&args.object)?;
-    let (model, set, grasps);
-    let view = if args.method.uses_goal_set() {
-        // O1 and OMG plan to the object's known grasps; B1-B4 to the detector's, on the cloud.
-        grasps = if matches!(args.method, Method::O1 | Method::Omg) {
-            let dir = args.grasps.as_ref().context("O1 and OMG need --grasps (the object's grasp table)")?;
-            let table = GraspTable::load(dir)?;
-            ngdf::io::artifact::same_object(
-                &format!("grasp table {}", dir.display()),
-                &table.manifest.object_mesh_sha256,
-                &args.object.display().to_string(),
-                &asset.manifest.mesh_sha256,
-            )?;
-            table.positives(Positives::All)
-        } else {
-            Vec::new()
-        };
-        None
-    } else {
-        grasps = Vec::new();
-        let dir = args.model.as_ref().context("the NGDF methods need --model")?;
-        model = FieldModel::load(dir)?;
-        // A shape-conditioned model sees the trial's cloud and plans on any object; only a
-        // constant-latent one needs its training set (and so its own object).
-        let constant = matches!(model.checkpoint.encoder, EncoderSpec::Constant { .. });
-        let data = match (&args.data, model.checkpoint.data.first()) {
-            _ if !constant => None,
-            (Some(d), _) => Some(d.clone()),
-            (None, Some(r)) => Some(PathBuf::from(&r.path)),
-            (None, None) => None,
-        };
-        set = data
-            .map(|d| TrainingSet::load(&d).with_context(|| format!("loading {}", d.display())))
-            .transpose()?;
-        if let Some(s) = &set {
-            ngdf::io::artifact::same_object(
-                "the model's training set",
-                &s.manifest.object_mesh_sha256,
-                &args.object.display().to_string(),
-                &asset.manifest.mesh_sha256,
-            )?;
-        }
-        Some(FieldView::of(&model, set.as_ref())?)
-    };
+    let (model, set, grasps) = method_inputs(&args, &asset)?;
+    let view = model.as_ref().map(|m| FieldView::of(m, set.as_ref())).transpose()?;
     if args.scene == SceneKind::Table {
         return run_table(&args, &asset, options, view.as_ref(), &grasps);
     }
     let world = ReachWorld::new(&asset, options)?;
     let noise = sensing(args.noise.unwrap_or(NoiseKind::None));
     let (trial, plan) = world.trial(args.method, args.orientation, view.as_ref(), &grasps, noise)?;
+    print_trial(args.method, &trial);
+    if let Some(path) = &args.out {
+        let json = serde_json::json!({ "trial": trial, "plan": plan, "options": world.options() });
+        ngdf::io::write_json(path, &json)?;
+        println!("wrote {}", path.display());
+    }
+    if let (Some(path), Some(plan)) = (&args.rrd, &plan) {
+        record_plan(path, &args, &asset, &world, &trial, plan, noise)?;
+    }
+    Ok(())
+}
+
+/// What the method plans from: the field (and, for a constant-latent one, its training set, of
+/// this object) or the known grasps (O1, OMG; B1-B4 find theirs on the cloud).
+fn method_inputs(
+    args: &Args,
+    asset: &ObjectAsset,
+) -> anyhow::Result<(Option<FieldModel>, Option<TrainingSet>, Vec<ngdf::geometry::Pose>)> {
+    if args.method.uses_goal_set() {
+        if !matches!(args.method, Method::O1 | Method::Omg) {
+            return Ok((None, None, Vec::new()));
+        }
+        let dir = args.grasps.as_ref().context("O1 and OMG need --grasps (the object's grasp table)")?;
+        let table = GraspTable::load(dir)?;
+        ngdf::io::artifact::same_object(
+            &format!("grasp table {}", dir.display()),
+            &table.manifest.object_mesh_sha256,
+            &args.object.display().to_string(),
+            &asset.manifest.mesh_sha256,
+        )?;
+        return Ok((None, None, table.positives(Positives::All)));
+    }
+    let dir = args.model.as_ref().context("the NGDF methods need --model")?;
+    let model = FieldModel::load(dir)?;
+    // A shape-conditioned model sees the trial's cloud and plans on any object; only a
+    // constant-latent one needs its training set (and so its own object).
+    let constant = matches!(model.checkpoint.encoder, EncoderSpec::Constant { .. });
+    let data = match (&args.data, model.checkpoint.data.first()) {
+        _ if !constant => None,
+        (Some(d), _) => Some(d.clone()),
+        (None, Some(r)) => Some(PathBuf::from(&r.path)),
+        (None, None) => None,
+    };
+    let set = data
+        .map(|d| TrainingSet::load(&d).with_context(|| format!("loading {}", d.display())))
+        .transpose()?;
+    if let Some(s) = &set {
+        ngdf::io::artifact::same_object(
+            "the model's training set",
+            &s.manifest.object_mesh_sha256,
+            &args.object.display().to_string(),
+            &asset.manifest.mesh_sha256,
+        )?;
+    }
+    Ok((Some(model), set, Vec::new()))
+}
+
+/// The trial's outcome, in two or three lines.
+fn print_trial(method: Method, trial: &ngdf::eval::ReachTrial) {
     println!(
         "{} on {}, orientation {}: {} (clean: {}, held: {}); {} iterations in {:.3} s, final goal cost {:.4}",
-        args.method.label(),
+        method.label(),
         trial.object,
         trial.orientation,
         if trial.success { "success" } else { "failure" },
@@ -231,45 +249,48 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if trial.no_goal {
         println!("no known grasp had a reachable, collision-free goal");
     }
-    if let Some(path) = &args.out {
-        let json = serde_json::json!({ "trial": trial, "plan": plan, "options": world.options() });
-        ngdf::io::write_json(path, &json)?;
-        println!("wrote {}", path.display());
-    }
-    if let (Some(path), Some(plan)) = (&args.rrd, &plan) {
-        let rec = ngdf::log::Recording::create(
-            path,
-            "ngdf-plan",
-            &format!("{} by {}, orientation {}", asset.manifest.name, trial.method.name(), args.orientation),
-            &[
-                ("object", asset.manifest.name.clone()),
-                ("method", trial.method.name().to_string()),
-                ("orientation", args.orientation.to_string()),
-                ("command", "plan".into()),
-            ],
-        )?;
-        let pose = world.object_pose(args.orientation)?;
-        let cloud = world.cloud(&pose, noise, args.orientation)?;
-        let goal = match (&plan.init, plan.final_goal) {
-            (_, Some(_)) => {
-                Some(ngdf::kinematics::SerialChain::tip_pose(&world.chain, plan.trajectory.last())?)
-            }
-            _ => None,
-        };
-        let robot = ngdf::log::robot::RobotDrawing::panda()?;
-        let scene = ngdf::log::plan::PlanScene {
-            robot: &robot,
-            object: &asset.mesh,
-            object_pose: pose,
-            cloud: &cloud,
-            plan,
-            goal_grasp: goal,
-            trial: Some(&trial),
-        };
-        let world = ngdf::log::paths::WORLD;
-        ngdf::log::plan::log_plan(rec.stream(), world, &scene)?;
-        let blueprint = ngdf::log::plan::blueprint(&[world.to_string()]);
-        println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
-    }
+}
+
+/// The trial's recording: the arm, the object, the cloud, the plan and its goal.
+fn record_plan(
+    path: &std::path::Path,
+    args: &Args,
+    asset: &ObjectAsset,
+    world: &ReachWorld,
+    trial: &ngdf::eval::ReachTrial,
+    plan: &ngdf::plan::Plan,
+    noise: ngdf::eval::Sensing,
+) -> anyhow::Result<()> {
+    let rec = ngdf::log::Recording::create(
+        path,
+        "ngdf-plan",
+        &format!("{} by {}, orientation {}", asset.manifest.name, trial.method.name(), args.orientation),
+        &[
+            ("object", asset.manifest.name.clone()),
+            ("method", trial.method.name().to_string()),
+            ("orientation", args.orientation.to_string()),
+            ("command", "plan".into()),
+        ],
+    )?;
+    let pose = world.object_pose(args.orientation)?;
+    let cloud = world.cloud(&pose, noise, args.orientation)?;
+    let goal = match (&plan.init, plan.final_goal) {
+        (_, Some(_)) => Some(ngdf::kinematics::SerialChain::tip_pose(&world.chain, plan.trajectory.last())?),
+        _ => None,
+    };
+    let robot = ngdf::log::robot::RobotDrawing::panda()?;
+    let scene = ngdf::log::plan::PlanScene {
+        robot: &robot,
+        object: &asset.mesh,
+        object_pose: pose,
+        cloud: &cloud,
+        plan,
+        goal_grasp: goal,
+        trial: Some(trial),
+    };
+    let root = ngdf::log::paths::WORLD;
+    ngdf::log::plan::log_plan(rec.stream(), root, &scene)?;
+    let blueprint = ngdf::log::plan::blueprint(&[root.to_string()]);
+    println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
     Ok(())
 }

@@ -108,7 +108,7 @@ pub const MAX_CANDIDATES: usize = 1_000_000;
 impl CandidateOptions {
     /// An error naming the first setting outside its domain, with the value (the count's
     /// memory is checked where the candidates are made).
-    pub fn validate(&self) -> Result<()> {
+    pub fn check(&self) -> Result<()> {
         let share_ok = |s: f64| (0.0..=1.0).contains(&s);
         if self.count == 0 {
             return Err(Error::invalid("candidate count", "must be at least 1"));
@@ -200,7 +200,7 @@ fn antipodal(
 /// antipodal ones, then the perturbed, then the random. Deterministic for a seed. An error if
 /// the object offers too few collision-free grasps.
 pub fn sample_candidates(asset: &ObjectAsset, opts: &CandidateOptions, seed: u64) -> Result<Vec<Candidate>> {
-    opts.validate()?;
+    opts.check()?;
     // The candidates, their labels and the table's columns: a few copies of each.
     crate::io::check_memory(
         &format!("grasp candidate count {}", opts.count),

@@ -193,7 +193,7 @@ impl JobConfig {
         for (k, o) in self.objects.iter().enumerate() {
             o.check(k)?;
         }
-        self.candidate_options().validate()?;
+        self.candidate_options().check()?;
         if self.dataset.is_some() && self.positives.is_empty() {
             return Err(Error::invalid("job config field `positives`", "lists no choice of positives"));
         }

@@ -3,6 +3,7 @@
 
 use super::{log_err, palette, paths};
 use crate::Result;
+use crate::model::train::run::TrainObserver;
 
 /// Where the loss series go.
 pub fn loss_root() -> String {
@@ -45,4 +46,43 @@ pub fn blueprint() -> rerun::blueprint::Blueprint {
     let view = rerun::blueprint::TimeSeriesView::new("loss (m) per optimiser step")
         .with_origin(format!("/{}", loss_root()));
     super::blueprint(view, Some("step"))
+}
+
+/// A training run's curves into a recording, as a [`TrainObserver`]: the training loss every
+/// ten steps, the validation loss each epoch at the step it followed. A failed write is kept
+/// (the first one) and surfaces from [`TrainingRecorder::finish`], after training.
+pub struct TrainingRecorder<'a> {
+    stream: &'a rerun::RecordingStream,
+    last_step: u64,
+    error: Option<crate::Error>,
+}
+
+impl<'a> TrainingRecorder<'a> {
+    /// Curves into `stream` (its series styled first).
+    pub fn new(stream: &'a rerun::RecordingStream) -> Result<Self> {
+        log_series_styles(stream)?;
+        Ok(TrainingRecorder { stream, last_step: 0, error: None })
+    }
+
+    /// The first failed write, if any.
+    pub fn finish(self) -> Result<()> {
+        self.error.map_or(Ok(()), Err)
+    }
+}
+
+impl TrainObserver for TrainingRecorder<'_> {
+    fn step(&mut self, step: u64, loss: f64) {
+        self.last_step = step;
+        if step.is_multiple_of(10)
+            && let Err(e) = log_scalar(self.stream, &training_loss(), step, loss)
+        {
+            self.error.get_or_insert(e);
+        }
+    }
+
+    fn epoch(&mut self, _epoch: usize, validation: f64) {
+        if let Err(e) = log_scalar(self.stream, &validation_loss(), self.last_step, validation) {
+            self.error.get_or_insert(e);
+        }
+    }
 }

@@ -6,6 +6,7 @@
 //! rebuilt over. The demo and the experiment programs compose these; any stage can still be run
 //! alone from the CLI.
 
+pub mod demo;
 pub mod shape_field;
 pub mod table1;
 
@@ -272,7 +273,7 @@ pub fn single_object_model(
     let dir =
         folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, run.config()))?);
     let prepared = run.prepare(&[(set_dir, set)], &dir, Start::ResumeOrNew)?;
-    prepared.train(&dir, on_step, &mut |_, _| {})?;
+    prepared.train(&dir, &mut crate::model::train::run::OnStep(on_step))?;
     Ok(dir)
 }
 
@@ -296,7 +297,7 @@ pub fn shape_model(
     let hashes: Vec<&str> = sets.iter().map(|(_, s)| s.manifest_sha256.as_str()).collect();
     let dir = folder(root, "models", name, &shape_model_key(&hashes, &report.sha256, run)?);
     let prepared = run.prepare(sets, &dir, Start::ResumeOrNew)?;
-    prepared.train(&dir, on_step, &mut |_, _| {})?;
+    prepared.train(&dir, &mut crate::model::train::run::OnStep(on_step))?;
     Ok(dir)
 }
 

@@ -173,7 +173,7 @@ impl Config {
                     .into(),
             );
         }
-        self.candidate_options().validate()?;
+        self.candidate_options().check()?;
         if self.positives.is_empty() {
             return bad("positives", "is empty: no model would be trained".into());
         }

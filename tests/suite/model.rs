@@ -665,7 +665,11 @@ fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another(
         config: config(1),
     };
     let prepared = run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
-    prepared.train(&root.join("model"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    prepared.train(&root.join("model"), &mut ()).unwrap();
+    // The start rule: a new run refuses the finished checkpoint; told to, it replaces it.
+    let e = run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).err().unwrap().to_string();
+    assert!(e.contains("holds a checkpoint already") && e.contains("--replace"), "{e}");
+    run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::Replace).unwrap();
     let model = FieldModel::load(root.join("model")).unwrap();
     match &model.checkpoint.encoder {
         EncoderSpec::Vn { points, .. } => assert_eq!(*points, 64),
@@ -811,7 +815,7 @@ fn a_latent_frame_field_is_invariant_when_object_and_hand_turn_together_and_its_
     assert!(e.contains("no shape encoder"), "{e}");
     let prepared =
         run(Some(enc_dir.clone())).prepare(&[(&set_dir, &set)], &root.join("model"), Start::New).unwrap();
-    prepared.train(&root.join("model"), &mut |_, _| {}, &mut |_, _| {}).unwrap();
+    prepared.train(&root.join("model"), &mut ()).unwrap();
     let model = FieldModel::load(root.join("model")).unwrap();
     let arch = model.checkpoint.architecture;
     assert_eq!(arch.input, PoseInput::LatentFrame);

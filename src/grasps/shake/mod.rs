@@ -227,7 +227,7 @@ impl std::fmt::Debug for ShakeScene {
 impl ShakeScene {
     /// The floating hand with `asset` beside it.
     pub fn new(asset: &ObjectAsset, params: ShakeParams) -> Result<Self> {
-        params.validate()?;
+        params.check()?;
         // The object starts far from the hand; every trial places it.
         let (asset_xml, body_xml) = asset.to_mjcf(&Pose::translation(0.0, 0.0, -1.0))?;
         let xml = add_sections(&crate::sim::mjcf::hand_scene_xml_with(&body_xml)?, &asset_xml)?;

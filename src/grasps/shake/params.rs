@@ -179,7 +179,7 @@ impl ShakeParams {
     }
 
     /// An error naming the first parameter out of its domain.
-    pub fn validate(&self) -> Result<()> {
+    pub fn check(&self) -> Result<()> {
         let positive = [
             ("close_s", self.close_s),
             ("linear_m", self.linear_m),

@@ -6,7 +6,9 @@
 //! latent (it cannot turn with the cloud). Each view's cloud: its first points (farthest-point
 //! ordered), as many as the encoder was pretrained on ([`PretrainedEncoder::points`]), or
 //! [`CLOUD_POINTS`] for the constant latent (whose input is the pose in the cloud's mean frame).
-//! A new run, or the continuation of the checkpoint in the folder.
+//! The start rule ([`Start`]): a new run refuses a folder that holds a checkpoint, unless it is
+//! told to resume it or to replace it. A run reports to a [`TrainObserver`] (the CLI's progress
+//! bar, a Rerun recording: `log::training::TrainingRecorder`).
 
 use std::path::{Path, PathBuf};
 
@@ -30,11 +32,33 @@ pub const AUGMENT_WITH_ENCODER: f64 = 0.7;
 /// The points of each training view's cloud whose mean frames a constant-latent model's poses.
 pub const CLOUD_POINTS: usize = 1500;
 
+/// What a training run reports as it goes. Both default to nothing.
+pub trait TrainObserver {
+    /// After optimiser step `step` (counting a resumed run's earlier ones), its batch's L1.
+    fn step(&mut self, _step: u64, _loss: f64) {}
+    /// After epoch `epoch` (1-based), the validation L1 (m).
+    fn epoch(&mut self, _epoch: usize, _validation: f64) {}
+}
+
+/// Observes nothing.
+impl TrainObserver for () {}
+
+/// Observes the steps through a closure (the pipeline's progress).
+pub struct OnStep<'a>(pub &'a mut dyn FnMut(u64, f64));
+
+impl TrainObserver for OnStep<'_> {
+    fn step(&mut self, step: u64, loss: f64) {
+        (self.0)(step, loss)
+    }
+}
+
 /// How a run treats a checkpoint already in its folder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Start {
-    /// A new run (its first checkpoint replaces any there).
+    /// A new run: a folder that holds a checkpoint already is refused (resume it, or replace it).
     New,
+    /// A new run whose first checkpoint replaces any there.
+    Replace,
     /// Continue the checkpoint there (an error if there is none, or it is another run's).
     Resume,
     /// Continue the checkpoint there if there is one, else start: the pipeline's cache. A
@@ -76,6 +100,12 @@ impl TrainingRun {
     /// Loads the encoder, encodes the sets' views and makes (or resumes, per `start`) the
     /// trainer whose checkpoints go to `out`. `sets`: each training set's folder and contents.
     pub fn prepare(&self, sets: &[(&Path, &TrainingSet)], out: &Path, start: Start) -> Result<PreparedRun> {
+        if start == Start::New && out.join("model.json").is_file() {
+            return Err(Error::invalid(
+                format!("model folder {}", out.display()),
+                "holds a checkpoint already: resume it (--resume) or start over (--replace)",
+            ));
+        }
         if sets.is_empty() {
             return Err(Error::invalid("training run", "has no training set"));
         }
@@ -141,7 +171,7 @@ impl TrainingRun {
             input: self.pose_input,
         };
         let resume = match start {
-            Start::New => false,
+            Start::New | Start::Replace => false,
             Start::Resume => true,
             Start::ResumeOrNew => artifact::is_present::<NgdfCheckpoint>(out),
         };
@@ -160,14 +190,15 @@ impl PreparedRun {
         crate::model::train::data::steps_per_epoch(&self.config, &self.objects) as usize
     }
 
-    /// Trains to the configured epochs, checkpointing into `out` after each;
-    /// `on_step(step, loss)` and `on_epoch(epoch, validation loss)` report.
-    pub fn train(
-        mut self,
-        out: &Path,
-        on_step: &mut dyn FnMut(u64, f64),
-        on_epoch: &mut dyn FnMut(usize, f64),
-    ) -> Result<TrainReport> {
-        self.trainer.train(&self.objects, out, on_step, on_epoch)
+    /// Trains to the configured epochs, checkpointing into `out` after each, reporting every
+    /// step and every epoch's validation loss to `observer`.
+    pub fn train(mut self, out: &Path, observer: &mut dyn TrainObserver) -> Result<TrainReport> {
+        let observer = std::cell::RefCell::new(observer);
+        self.trainer.train(
+            &self.objects,
+            out,
+            &mut |step, loss| observer.borrow_mut().step(step, loss),
+            &mut |epoch, validation| observer.borrow_mut().epoch(epoch, validation),
+        )
     }
 }
