@@ -96,7 +96,7 @@ struct Row {
 
 /// The object's asset and training set (Table I's spec), built or read from the cache.
 fn object_set(
-    t1: &ngdf::pipeline::table1::Config,
+    t1: &ngdf::pipeline::table1::Table1Config,
     family: Family,
     seed: u64,
     positives: Positives,
@@ -114,7 +114,7 @@ fn object_set(
 /// recorded under `root` when given.
 fn level_set(
     model: &FieldModel,
-    t1: &ngdf::pipeline::table1::Config,
+    t1: &ngdf::pipeline::table1::Table1Config,
     asset: &ObjectAsset,
     set: &TrainingSet,
     views: usize,
@@ -175,7 +175,7 @@ fn main() -> anyhow::Result<()> {
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
     let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
+    let t1 = ngdf::pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.reach.check().with_context(|| format!("config {path}: reach"))?;
     let pose_input = config.pose_input.unwrap_or(t1.pose_input);
     if config.families.is_empty() || config.train_objects.is_empty() || config.held_out.is_empty() {
@@ -202,7 +202,7 @@ fn main() -> anyhow::Result<()> {
             encoder.config.train_shapes
         );
     }
-    let train = ngdf::pipeline::table1::Config {
+    let train = ngdf::pipeline::table1::Table1Config {
         epochs: config.epochs,
         epoch_samples: config.epoch_samples,
         lr: config.lr,

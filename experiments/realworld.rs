@@ -163,7 +163,7 @@ struct Entry {
 
 /// A field's model per category, trained (or read from the cache).
 fn train_field(
-    t1: &pipeline::table1::Config,
+    t1: &pipeline::table1::Table1Config,
     config: &Config,
     spec: &FieldSpec,
     family: Family,
@@ -297,7 +297,7 @@ fn main() -> anyhow::Result<()> {
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
     let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1 = pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
+    let t1 = pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.protocol.check().with_context(|| format!("config {path}: [protocol]"))?;
     if !(1..=1000).contains(&config.trials) {
         anyhow::bail!("config {path}: trials = {} is not in 1..=1000", config.trials);

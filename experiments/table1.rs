@@ -19,7 +19,7 @@ use ngdf::eval::{Rate, difference_interval, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::infer::field::FieldModel;
 use ngdf::objects::Family;
-use ngdf::pipeline::table1::{Artifacts, Config, artifacts};
+use ngdf::pipeline::table1::{Artifacts, Table1Config, artifacts};
 use polars::prelude::{Column, DataFrame, SerWriter};
 use serde::Serialize;
 
@@ -97,7 +97,7 @@ fn cell(r: &Rate) -> String {
 }
 
 /// The markdown: per family the pooled rates (the headline), the filter's effect, then every run.
-fn markdown(config: &Config, rows: &[Row], secs: f64) -> String {
+fn markdown(config: &Table1Config, rows: &[Row], secs: f64) -> String {
     let mut md = String::from(
         "| family | positives | runs | n | clean success (95% CI) | one run's clean success, min-max | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate (95% CI) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -211,7 +211,7 @@ fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
     let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
-    let config = Config::from_toml(&text, &path)?;
+    let config = Table1Config::from_toml(&text, &path)?;
     let start = std::time::Instant::now();
     let mut rows = Vec::new();
     let rec = ngdf::log::Recording::create(

@@ -174,7 +174,7 @@ fn summarise(row: &Row, object: &str, trials: &[&ReachTrial]) -> Summary {
 /// first NGDF row recorded into `rec`.
 fn run_trials(
     config: &Config,
-    t1: &ngdf::pipeline::table1::Config,
+    t1: &ngdf::pipeline::table1::Table1Config,
     rec: &ngdf::log::Recording,
 ) -> anyhow::Result<(Vec<Entry>, Vec<String>)> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
@@ -370,7 +370,7 @@ fn main() -> anyhow::Result<()> {
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
     let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1 = ngdf::pipeline::table1::Config::from_toml(&t1_text, &config.table1.display().to_string())?;
+    let t1 = ngdf::pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     // Every field of both configs before any work.
     config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
     if config.methods.is_empty() && config.cloud_methods.is_empty() {

@@ -121,7 +121,7 @@ fn plan(config: &std::path::Path, out: &std::path::Path, table1: bool, replace: 
     let text = ngdf::io::read_toml_text(config).with_context(|| format!("{}", config.display()))?;
     let what = config.display().to_string();
     let config = if table1 {
-        JobConfig::from_table1(&ngdf::pipeline::table1::Config::from_toml(&text, &what)?)?
+        JobConfig::from_table1(&ngdf::pipeline::table1::Table1Config::from_toml(&text, &what)?)?
     } else {
         JobConfig::from_toml(&text, &what)?
     };

@@ -150,7 +150,7 @@ impl JobConfig {
     /// sets of each and a model per training seed on each, in its cache, with the settings the
     /// `table1` program builds them with (so a cluster run fills the cache that program reads;
     /// its level sets stay the program's).
-    pub fn from_table1(t: &crate::pipeline::table1::Config) -> Result<Self> {
+    pub fn from_table1(t: &crate::pipeline::table1::Table1Config) -> Result<Self> {
         let config = JobConfig {
             seed: t.seed,
             store: Some(t.cache.clone()),

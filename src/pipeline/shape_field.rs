@@ -54,7 +54,7 @@ pub fn field_name(family: Family, train_objects: &[u64]) -> String {
 /// folder) or read from the cache; `on_line` gets a progress line every half minute (step, loss,
 /// the time left at this run's pace) and one when it is ready.
 pub fn category_field(
-    t1: &table1::Config,
+    t1: &table1::Table1Config,
     encoder: &Path,
     spec: &FieldSpec,
     family: Family,
@@ -69,7 +69,7 @@ pub fn category_field(
         let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
         sets.push((dir, set));
     }
-    let train = table1::Config {
+    let train = table1::Table1Config {
         epochs: spec.epochs,
         epoch_samples: spec.epoch_samples,
         lr: spec.lr,

@@ -20,7 +20,7 @@ use crate::pipeline;
 /// The experiment's parameters.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Config {
+pub struct Table1Config {
     /// Seed of every random choice.
     pub seed: u64,
     /// Results folder.
@@ -89,10 +89,10 @@ pub struct Artifacts {
     pub model_dir: PathBuf,
 }
 
-impl Config {
+impl Table1Config {
     /// Reads and checks a Table I config from TOML text (`what` names it in errors).
     pub fn from_toml(text: &str, what: &str) -> crate::Result<Self> {
-        let config: Config = crate::io::parse_toml(text, &format!("Table I config {what}"))?;
+        let config: Table1Config = crate::io::parse_toml(text, &format!("Table I config {what}"))?;
         config.check().map_err(|e| crate::Error::invalid(format!("Table I config {what}"), e.to_string()))?;
         Ok(config)
     }
@@ -191,7 +191,7 @@ impl Config {
 /// Object `object_seed` of `family` and its model trained on `positives` with `train_seed`,
 /// built or read from the cache.
 pub fn artifacts(
-    config: &Config,
+    config: &Table1Config,
     family: Family,
     object_seed: u64,
     train_seed: u64,

@@ -171,7 +171,7 @@ fn a_config_with_a_fault_is_refused_naming_the_field() {
 fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/table1.toml");
     let t1 =
-        ngdf::pipeline::table1::Config::from_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml")
+        ngdf::pipeline::table1::Table1Config::from_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml")
             .unwrap();
     let config = JobConfig::from_table1(&t1).unwrap();
     let plan = Plan::new(&config).unwrap();
@@ -204,7 +204,7 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     for name in &names {
         let text = ngdf::io::read_toml_text(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         let t =
-            ngdf::pipeline::table1::Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            ngdf::pipeline::table1::Table1Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         Plan::new(&JobConfig::from_table1(&t).unwrap()).unwrap();
     }
     let example =
