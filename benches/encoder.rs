@@ -18,7 +18,7 @@ use ngdf::model::net::decoder::OccupancyDecoder;
 use ngdf::model::net::encoder::{POINT_SCALE, VnEncoder, VnEncoderConfig};
 use ngdf::model::net::init::{seeded_init, seeded_init_kaiming};
 use ngdf::model::net::vn::{VnLinearLeakyRelu, edge_features, mean_over_neighbours};
-use ngdf::model::optim::{Adam, AdamParams};
+use ngdf::model::optim::{Adam, AdamOptions};
 use ngdf::model::pretrain::data::bce_with_logits;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -66,7 +66,7 @@ fn main() {
         seeded_init(&varmap, "decoder.", 0).expect("init");
         seeded_init_kaiming(&varmap, "encoder.", 0).expect("init");
         let mut adam =
-            Adam::new(named_vars(&varmap), AdamParams { lr: 1e-3, ..Default::default() }).expect("adam");
+            Adam::new(named_vars(&varmap), AdamOptions { lr: 1e-3, ..Default::default() }).expect("adam");
         let reference = encoder.with_reference_ops();
         let mut split = [0.0f64; 3];
         let steps = if fused { 10 } else { 4 };

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use ngdf::dataset::{GraspSet, Search};
 use ngdf::geometry::random::uniform_pose_in_ball;
-use ngdf::grasps::{CandidateOptions, ShakeParams, ShakeScene, sample_candidates};
+use ngdf::grasps::{CandidateOptions, ShakeOptions, ShakeScene, sample_candidates};
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::objects::{DEFAULT_CELL_M, Family, TriMesh};
@@ -19,7 +19,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// (trials/s, steps/s, convex parts, share of positives).
-fn trials_per_second(asset: &ObjectAsset, n: usize, params: ShakeParams) -> (f64, f64, usize, f64) {
+fn trials_per_second(asset: &ObjectAsset, n: usize, params: ShakeOptions) -> (f64, f64, usize, f64) {
     let candidates =
         sample_candidates(asset, &CandidateOptions { count: n, ..CandidateOptions::default() }, 0)
             .expect("candidates");
@@ -78,7 +78,7 @@ fn main() {
         );
     }
     objects.push(imported_mug());
-    let trials = [("first release", ShakeParams::first_release()), ("default", ShakeParams::default())];
+    let trials = [("first release", ShakeOptions::first_release()), ("default", ShakeOptions::default())];
     for asset in objects.iter().filter(|_| std::env::var_os("NGDF_BENCH_LABELS_ONLY").is_none()) {
         for (name, params) in trials {
             let (tps, sps, parts, positives) = trials_per_second(asset, n_trials, params);

@@ -25,7 +25,7 @@ use ngdf::plan::goal::field_goal;
 use ngdf::plan::limits::{JointLimits, limit_pass};
 use ngdf::plan::obstacle::{ObstacleWorkspace, obstacle_gradient};
 use ngdf::plan::smooth::Smoothness;
-use ngdf::plan::{ObjectSdf, PlannerConfig, PlanningScene, Trajectory, plan_with_field};
+use ngdf::plan::{ObjectSdf, PlannerOptions, PlanningScene, Trajectory, plan_with_field};
 use ngdf::robot::Panda;
 use ngdf::robot::panda::PLANNING_START_Q;
 
@@ -85,7 +85,7 @@ fn main() {
         spheres: &spheres,
         object: ObjectSdf::new(&grid, Pose::translation(0.5, 0.0, 0.44)),
     };
-    let cfg = PlannerConfig::default();
+    let cfg = PlannerOptions::default();
     let soft = chain.with_limits_shrunk(0.2).expect("soft");
     let (traj, _) =
         ngdf::plan::chomp::initial_trajectory(&soft, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg)

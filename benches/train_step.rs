@@ -27,7 +27,7 @@ use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::model::named_vars;
 use ngdf::model::net::init::seeded_init;
 use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::optim::{Adam, AdamParams};
+use ngdf::model::optim::{Adam, AdamOptions};
 use ngdf::model::train::fused::{FusedNgdf, StepProfile};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -72,7 +72,7 @@ fn rate(seconds: f64, mut step: impl FnMut()) -> f64 {
 /// backward and Adam.
 fn reference(batch: usize, seconds: f64) -> (f64, [f64; 3]) {
     let (varmap, net) = network();
-    let mut adam = Adam::new(named_vars(&varmap), AdamParams::default()).expect("adam");
+    let mut adam = Adam::new(named_vars(&varmap), AdamOptions::default()).expect("adam");
     let (x, y) = data(batch);
     let x = Tensor::from_vec(x, (batch, 775), &Device::Cpu).expect("x");
     let y = Tensor::from_vec(y, (batch, 5), &Device::Cpu).expect("y");
@@ -95,7 +95,7 @@ fn reference(batch: usize, seconds: f64) -> (f64, [f64; 3]) {
 
 fn fused(batch: usize, seconds: f64) -> (f64, StepProfile) {
     let (varmap, _net) = network();
-    let mut f = FusedNgdf::new(NgdfConfig::default(), &varmap, AdamParams::default()).expect("fused");
+    let mut f = FusedNgdf::new(NgdfConfig::default(), &varmap, AdamOptions::default()).expect("fused");
     let (x, y) = data(batch);
     f.profile = Some(StepProfile::default());
     let steps = rate(seconds, || {

@@ -1,4 +1,4 @@
-//! Shape-encoder pretraining as ENCODER.md lays it out: gate 0 first (fit three clouds, one per
+//! Shape-encoder pretraining as docs/encoder.md lays it out: gate 0 first (fit three clouds, one per
 //! family, for 1500 steps; a recipe that cannot overfit them has a bug, and the full run is not
 //! started), then the full run of the config, with the held-out IoU per family for single views
 //! and fused views at every evaluation, next to the entropy of the base rate. Writes
@@ -6,12 +6,14 @@
 //! decoder decoder.safetensors, encoder.json)
 //! to experiments/results/encoder/, where the tests and the shape-conditioned fields read it.
 //!
-//! `cargo run --release --bin encoder -- experiments/encoder.toml` (runs in runs/encoder_gate0
+//! `cargo run --release --bin encoder -- experiments/configs/encoder/encoder.toml` (runs in runs/encoder_gate0
 //! and runs/encoder; a killed run resumes from its last evaluation). Another config writes under
-//! its own name: `experiments/encoder_sdf.toml` to runs/encoder_sdf, experiments/results/encoder_sdf.md
+//! its own name: `experiments/configs/encoder/encoder_sdf.toml` to runs/encoder_sdf, experiments/results/encoder_sdf.md
 //! and experiments/results/encoder_sdf/.
 
 ngdf::use_mimalloc!();
+
+mod common;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -87,18 +89,16 @@ fn table(report: &PretrainReport) -> String {
     s
 }
 
-fn main() -> anyhow::Result<()> {
-    let path = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "experiments/encoder.toml".into()));
-    let config: PretrainConfig = ngdf::io::read_toml(&path)?;
-    config.check().with_context(|| format!("checking {}", path.display()))?;
-    let name = path
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .with_context(|| format!("config {} has no file name", path.display()))?;
-    let results = Path::new("experiments/results");
-    let threads = rayon::current_num_threads();
-
-    let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..config };
+/// Gate 0 (three clouds overfitted): its section of the results, or the error after writing
+/// the results with the failure, the full run not started.
+fn gate0(
+    config: &PretrainConfig,
+    path: &Path,
+    name: &str,
+    results: &Path,
+    threads: usize,
+) -> anyhow::Result<String> {
+    let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..*config };
     let g = run(&gate, &Path::new("runs").join(format!("{name}_gate0")), "gate 0")?;
     let last = g.evals.iter().map(|r| r.step).max().unwrap_or(0);
     let failed: Vec<String> = g
@@ -111,12 +111,13 @@ fn main() -> anyhow::Result<()> {
     let _ = writeln!(md, "# Shape-encoder pretraining\n");
     let _ = writeln!(
         md,
-        "`cargo run --release --bin encoder -- {}` on {} ({threads} threads). IoU: mean over clouds of the \
+        "`cargo run --release --bin encoder -- {}` at commit {} on {} ({threads} threads). IoU: mean over clouds of the \
          IoU of predicted and true occupancy on points uniform in the shape's bounding box padded by 15 %, at \
          p > 0.5 and p > 0.2; BCE beside the entropy of always answering the points' base rate (a decoder \
          that ignores the shape reaches it); latent spread: how much the clouds' invariant Gram matrices \
          Z Z^T differ (0: one latent for every shape).\n",
         path.display(),
+        ngdf::io::git_commit(),
         ngdf::io::cpu_model()
     );
     let _ = writeln!(
@@ -133,8 +134,11 @@ fn main() -> anyhow::Result<()> {
         std::fs::write(results.join(format!("{name}.md")), &md)?;
         anyhow::bail!("gate 0 failed: {}", failed.join(", "));
     }
-    let run_dir = Path::new("runs").join(name);
-    let full = run(&config, &run_dir, "pretraining")?;
+    Ok(md)
+}
+
+/// The full run's section of the results: its data, budget and held-out IoU.
+fn full_run_section(md: &mut String, config: &PretrainConfig, full: &PretrainReport) {
     let _ = writeln!(
         md,
         "\n## The full run\n\n{} training shapes and {} held-out shapes per family, {} orientations each \
@@ -167,7 +171,7 @@ fn main() -> anyhow::Result<()> {
             String::new()
         }
     );
-    md.push_str(&table(&full));
+    md.push_str(&table(full));
     let _ = writeln!(
         md,
         "\nFinal held-out IoU (p > 0.5, four views): {} (mean {:.3}). Goal (issue 17): >= 0.80 for bottles, \
@@ -175,6 +179,33 @@ fn main() -> anyhow::Result<()> {
         full.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
         full.mean_test_iou
     );
+}
+
+fn main() -> anyhow::Result<()> {
+    // The log only: the committed encoders were pretrained without flushing subnormals.
+    common::logging();
+    let Some(path) = common::config_path(
+        "encoder",
+        "Shape-encoder pretraining on occupancy: gate 0 (three clouds overfitted), then the full run.",
+        Some("experiments/configs/encoder/encoder.toml"),
+    )?
+    else {
+        return Ok(());
+    };
+    let path = PathBuf::from(path);
+    let config: PretrainConfig = ngdf::io::read_toml(&path)?;
+    config.check().with_context(|| format!("checking {}", path.display()))?;
+    let name = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .with_context(|| format!("config {} has no file name", path.display()))?;
+    let results = Path::new("experiments/results");
+    let threads = rayon::current_num_threads();
+
+    let mut md = gate0(&config, &path, name, results, threads)?;
+    let run_dir = Path::new("runs").join(name);
+    let full = run(&config, &run_dir, "pretraining")?;
+    full_run_section(&mut md, &config, &full);
     let out = results.join(name);
     std::fs::create_dir_all(&out)?;
     for f in ["encoder.safetensors", "decoder.safetensors", "encoder.json"] {

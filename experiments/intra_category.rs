@@ -8,13 +8,15 @@
 //! objects is reported beside, to tell a field that did not learn from one that does not
 //! generalise.
 //!
-//! `cargo run --release --bin intra_category -- experiments/intra_category.toml`. Budgets,
+//! `cargo run --release --bin intra_category -- experiments/configs/intra_category/intra_category.toml`. Budgets,
 //! training sets and the level set come from Table I's config (its object seeds are replaced by
 //! this config's); artifacts are cached under its cache folder. Results: the config's `out`
 //! (results.csv, intra_category.md, and intra_category.rrd: each field's level-set paths on each
 //! held-out object, its first view).
 
 ngdf::use_mimalloc!();
+
+mod common;
 
 #[allow(dead_code)]
 use std::fmt::Write as _;
@@ -104,7 +106,7 @@ fn object_set(
 ) -> anyhow::Result<(ObjectAsset, TrainingSet, PathBuf)> {
     let (asset, _) = pipeline::object(&t1.cache, family, seed)?;
     let (table, _) = pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
-    let mut spec = t1.spec(positives);
+    let mut spec = t1.training_set_options(positives);
     spec.views.fused_views = fused_views;
     let (set, dir) = pipeline::dataset(&t1.cache, &asset, &table, &spec, &mut |_, _| {})?;
     Ok((asset, set, dir))
@@ -168,83 +170,87 @@ fn reach(
         .collect()
 }
 
-fn main() -> anyhow::Result<()> {
-    ngdf::model::flush_subnormals();
-    let path = std::env::args().nth(1).context("usage: intra_category CONFIG.toml")?;
-    let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
-    let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
-    let t1_text = ngdf::io::read_toml_text(&config.table1)
-        .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
-    let t1 = ngdf::pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
-    config.reach.check().with_context(|| format!("config {path}: reach"))?;
-    let pose_input = config.pose_input.unwrap_or(t1.pose_input);
-    if config.families.is_empty() || config.train_objects.is_empty() || config.held_out.is_empty() {
-        anyhow::bail!("config {path}: families, train_objects and held_out must each list at least one");
-    }
-    if config.methods.is_empty() {
-        anyhow::bail!("config {path}: methods lists none");
-    }
-    if let Some(m) = config.methods.iter().find(|m| m.uses_goal_set()) {
-        anyhow::bail!("config {path}: method {} does not plan on the field", m.label());
-    }
-    if let Some((i, m)) = config.methods.iter().enumerate().find(|(i, m)| config.methods[..*i].contains(m)) {
-        anyhow::bail!("config {path}: method {} is listed twice (at {i})", m.label());
-    }
-    if let Some(s) = config.held_out.iter().find(|s| config.train_objects.contains(s)) {
-        anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
-    }
-    let encoder: ngdf::model::pretrain::artifact::PretrainReport =
-        ngdf::io::artifact::read_manifest(&config.encoder)
-            .with_context(|| format!("the encoder {}", config.encoder.display()))?;
-    if let Some(s) = config.held_out.iter().find(|&&s| (s as usize) < encoder.config.train_shapes) {
-        anyhow::bail!(
-            "config {path}: held-out seed {s} is one of the encoder's {} pretraining shapes",
-            encoder.config.train_shapes
-        );
-    }
-    let train = ngdf::pipeline::table1::Table1Config {
-        epochs: config.epochs,
-        epoch_samples: config.epoch_samples,
-        lr: config.lr,
-        warmup_steps: config.warmup_steps,
-        ..t1.clone()
-    }
-    .train_config(t1.train_seeds()[0]);
-    train.check()?;
-    let start = std::time::Instant::now();
+/// An object's asset, its training set and the set's folder, with its family.
+type ObjectSet = (Family, ObjectAsset, TrainingSet, PathBuf);
 
-    // Every object's training set.
-    let mut train_sets: Vec<(Family, ObjectAsset, TrainingSet, PathBuf)> = Vec::new();
-    let mut held_sets: Vec<(Family, ObjectAsset, TrainingSet, PathBuf)> = Vec::new();
-    for &family in &config.families {
-        for (seeds, into) in [(&config.train_objects, &mut train_sets), (&config.held_out, &mut held_sets)] {
-            for &seed in seeds {
-                let began = std::time::Instant::now();
-                let (asset, set, dir) = object_set(&t1, family, seed, config.positives, config.fused_views)?;
-                eprintln!(
-                    "{}: training set ready ({:.0} s)",
-                    asset.manifest.name,
-                    began.elapsed().as_secs_f64()
-                );
-                into.push((family, asset, set, dir));
+/// The config read and checked: the experiment's, Table I's, the encoder's report and the
+/// fields' training.
+struct Setup {
+    path: String,
+    config: Config,
+    t1: ngdf::pipeline::table1::Table1Config,
+    encoder: ngdf::model::pretrain::artifact::PretrainReport,
+    pose_input: PoseInput,
+    train: ngdf::model::train::config::TrainOptions,
+}
+
+impl Setup {
+    fn read(path: String) -> anyhow::Result<Self> {
+        let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
+        let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
+        let t1_text = ngdf::io::read_toml_text(&config.table1)
+            .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
+        let t1 =
+            ngdf::pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
+        config.reach.check().with_context(|| format!("config {path}: reach"))?;
+        let pose_input = config.pose_input.unwrap_or(t1.pose_input);
+        config.check(&path)?;
+        let encoder: ngdf::model::pretrain::artifact::PretrainReport =
+            ngdf::io::artifact::read_manifest(&config.encoder)
+                .with_context(|| format!("the encoder {}", config.encoder.display()))?;
+        if let Some(s) = config.held_out.iter().find(|&&s| (s as usize) < encoder.config.train_shapes) {
+            anyhow::bail!(
+                "config {path}: held-out seed {s} is one of the encoder's {} pretraining shapes",
+                encoder.config.train_shapes
+            );
+        }
+        let train = ngdf::pipeline::table1::Table1Config {
+            epochs: config.epochs,
+            epoch_samples: config.epoch_samples,
+            lr: config.lr,
+            warmup_steps: config.warmup_steps,
+            ..t1.clone()
+        }
+        .train_options(t1.train_seeds()[0]);
+        train.check()?;
+        Ok(Self { path, config, t1, encoder, pose_input, train })
+    }
+
+    /// Every training and every held-out object's set, built or read from the cache.
+    fn object_sets(&self) -> anyhow::Result<(Vec<ObjectSet>, Vec<ObjectSet>)> {
+        let c = &self.config;
+        let (mut train_sets, mut held_sets) = (Vec::new(), Vec::new());
+        for &family in &c.families {
+            for (seeds, into) in [(&c.train_objects, &mut train_sets), (&c.held_out, &mut held_sets)] {
+                for &seed in seeds {
+                    let began = std::time::Instant::now();
+                    let (asset, set, dir) = object_set(&self.t1, family, seed, c.positives, c.fused_views)?;
+                    eprintln!(
+                        "{}: training set ready ({:.0} s)",
+                        asset.manifest.name,
+                        began.elapsed().as_secs_f64()
+                    );
+                    into.push((family, asset, set, dir));
+                }
             }
         }
+        Ok((train_sets, held_sets))
     }
-    // The fields: one per family, and one over all.
-    let mut fields: Vec<(String, Vec<Family>)> =
-        config.families.iter().map(|f| (format!("{f}s"), vec![*f])).collect();
-    if config.all_families && config.families.len() > 1 {
-        fields.push(("all families".into(), config.families.clone()));
+
+    /// The fields: one per family, and one over all when asked.
+    fn fields(&self) -> Vec<(String, Vec<Family>)> {
+        let c = &self.config;
+        let mut fields: Vec<(String, Vec<Family>)> =
+            c.families.iter().map(|f| (format!("{f}s"), vec![*f])).collect();
+        if c.all_families && c.families.len() > 1 {
+            fields.push(("all families".into(), c.families.clone()));
+        }
+        fields
     }
-    let mut rows = Vec::new();
-    let rec = ngdf::log::Recording::create(
-        config.out.join("intra_category.rrd"),
-        "ngdf-intra-category",
-        "shape-conditioned fields on held-out objects: level sets",
-        &[("config", path.clone()), ("command", "intra_category".into())],
-    )?;
-    let mut roots = Vec::new();
-    for (name, families) in &fields {
+
+    /// The field `name` over `families`' training objects, trained or read from the cache.
+    fn field(&self, name: &str, families: &[Family], train_sets: &[ObjectSet]) -> anyhow::Result<FieldModel> {
+        let (c, t1) = (&self.config, &self.t1);
         let began = std::time::Instant::now();
         let sets: Vec<(&Path, &TrainingSet)> = train_sets
             .iter()
@@ -253,11 +259,11 @@ fn main() -> anyhow::Result<()> {
             .collect();
         let slug = name.replace(' ', "_");
         let run = TrainingRun {
-            encoder: Some(config.encoder.clone()),
+            encoder: Some(c.encoder.clone()),
             layers: t1.layers,
             hidden: t1.hidden,
-            pose_input,
-            config: train,
+            pose_input: self.pose_input,
+            config: self.train,
         };
         let model_dir =
             pipeline::shape_model(&t1.cache, &format!("shape_{slug}"), &sets, &run, &mut |_, _| {})?;
@@ -266,37 +272,47 @@ fn main() -> anyhow::Result<()> {
             sets.len(),
             began.elapsed().as_secs_f64()
         );
-        let model = FieldModel::load(&model_dir)?;
+        Ok(FieldModel::load(&model_dir)?)
+    }
+
+    /// Trains (or reads) the field `name` over `families`' training objects and scores it on
+    /// one of its own training objects a family and on every held-out one; the held-out
+    /// objects' level-set roots are pushed onto `roots`.
+    fn field_rows(
+        &self,
+        (name, families): &(String, Vec<Family>),
+        (train_sets, held_sets): (&[ObjectSet], &[ObjectSet]),
+        rec: &ngdf::log::Recording,
+        roots: &mut Vec<String>,
+    ) -> anyhow::Result<Vec<Row>> {
+        let (c, t1) = (&self.config, &self.t1);
+        let model = self.field(name, families, train_sets)?;
+        let slug = name.replace(' ', "_");
         // One of its training objects (the first of each family), then the held-out ones.
-        let own = train_sets.iter().filter(|(f, ..)| families.contains(f)).fold(
-            Vec::new(),
-            |mut v: Vec<&(Family, ObjectAsset, TrainingSet, PathBuf)>, o| {
-                if !v.iter().any(|w| w.0 == o.0) {
-                    v.push(o);
-                }
-                v
-            },
-        );
-        for (held_out, objects) in
-            [(false, own), (true, held_sets.iter().filter(|(f, ..)| families.contains(f)).collect())]
-        {
+        let mut own: Vec<&ObjectSet> = Vec::new();
+        for o in train_sets.iter().filter(|(f, ..)| families.contains(f)) {
+            if !own.iter().any(|w| w.0 == o.0) {
+                own.push(o);
+            }
+        }
+        let held: Vec<&ObjectSet> = held_sets.iter().filter(|(f, ..)| families.contains(f)).collect();
+        let mut rows = Vec::new();
+        for (held_out, objects) in [(false, own), (true, held)] {
             for (_, asset, set, _) in objects {
                 let began = std::time::Instant::now();
                 let root = format!("{}/{}_{}", ngdf::log::paths::WORLD, slug, asset.manifest.name);
-                let record = held_out.then_some((&rec, root.as_str()));
-                let (levelset_clean, levelset_raw) =
-                    level_set(&model, &t1, asset, set, config.eval_views, record)?;
+                let record = held_out.then_some((rec, root.as_str()));
+                let (levelset_clean, levelset_raw) = level_set(&model, t1, asset, set, c.eval_views, record)?;
                 if held_out {
                     roots.push(root.clone());
                 }
                 let reach_rates =
-                    if held_out { reach(&model, asset, &config.methods, config.reach)? } else { Vec::new() };
+                    if held_out { reach(&model, asset, &c.methods, c.reach)? } else { Vec::new() };
                 eprintln!(
                     "field {name} on {}{}: level set clean {levelset_clean}{} ({:.0} s)",
                     asset.manifest.name,
                     if held_out { " (held out)" } else { " (trained on)" },
-                    config
-                        .methods
+                    c.methods
                         .iter()
                         .zip(&reach_rates)
                         .map(|(m, (c, _))| format!(", reach clean {c} ({})", m.label()))
@@ -313,9 +329,70 @@ fn main() -> anyhow::Result<()> {
                 });
             }
         }
+        Ok(rows)
     }
+}
 
+impl Config {
+    /// The lists non-empty and consistent: no method that does not plan on the field, none
+    /// twice, no held-out object trained on.
+    fn check(&self, path: &str) -> anyhow::Result<()> {
+        if self.families.is_empty() || self.train_objects.is_empty() || self.held_out.is_empty() {
+            anyhow::bail!("config {path}: families, train_objects and held_out must each list at least one");
+        }
+        if self.methods.is_empty() {
+            anyhow::bail!("config {path}: methods lists none");
+        }
+        if let Some(m) = self.methods.iter().find(|m| m.uses_goal_set()) {
+            anyhow::bail!("config {path}: method {} does not plan on the field", m.label());
+        }
+        if let Some((i, m)) = self.methods.iter().enumerate().find(|(i, m)| self.methods[..*i].contains(m)) {
+            anyhow::bail!("config {path}: method {} is listed twice (at {i})", m.label());
+        }
+        if let Some(s) = self.held_out.iter().find(|s| self.train_objects.contains(s)) {
+            anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
+        }
+        Ok(())
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    common::start();
+    let Some(path) = common::config_path(
+        "intra_category",
+        "Shape-conditioned fields on held-out objects: level sets and reach and grasp.",
+        None,
+    )?
+    else {
+        return Ok(());
+    };
+    let setup = Setup::read(path.clone())?;
+    let start = std::time::Instant::now();
+    let (train_sets, held_sets) = setup.object_sets()?;
+    let rec = ngdf::log::Recording::create(
+        setup.config.out.join("intra_category.rrd"),
+        "ngdf-intra-category",
+        "shape-conditioned fields on held-out objects: level sets",
+        &[("config", path.clone()), ("command", "intra_category".into())],
+    )?;
+    let (mut rows, mut roots) = (Vec::new(), Vec::new());
+    for field in &setup.fields() {
+        rows.extend(setup.field_rows(field, (&train_sets, &held_sets), &rec, &mut roots)?);
+    }
     rec.finish(ngdf::log::levelset::blueprint(&roots))?;
+    let (mut md, csv) = tables(&setup, &rows);
+    let command = format!("cargo run --release --bin intra_category -- {path}");
+    let _ = writeln!(md, "\n{}", ngdf::io::made_by(&command, start.elapsed().as_secs_f64()));
+    std::fs::create_dir_all(&setup.config.out)?;
+    ngdf::io::write_atomic(setup.config.out.join("results.csv"), csv.as_bytes())?;
+    ngdf::io::write_atomic(setup.config.out.join("intra_category.md"), md.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
+
+/// The results' title and the paragraph that says how every field was made and measured.
+fn preamble(setup: &Setup) -> String {
+    let Setup { path, config, t1, encoder, pose_input, .. } = setup;
     let mut md = String::new();
     let _ = writeln!(md, "# Shape-conditioned fields: intra-category and all families\n");
     let _ = writeln!(
@@ -349,19 +426,26 @@ fn main() -> anyhow::Result<()> {
         t1.eval_queries,
         config.reach.orientations
     );
+    md
+}
+
+/// The results' markdown (without its wall-time line) and CSV.
+fn tables(setup: &Setup, rows: &[Row]) -> (String, String) {
+    let config = &setup.config;
+    let mut md = preamble(setup);
     let mut header = String::from("| field | object | | level set: clean success (95% CI) | raw |");
     let mut csv = String::from(
         "field,object,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw",
     );
     for m in &config.methods {
         let _ = write!(header, " reach and grasp, {}: clean success (95% CI) | raw |", m.label());
-        let slug = serde_json::to_value(m)?.as_str().unwrap_or("method").to_string();
+        let slug = m.name();
         let _ = write!(csv, ",{slug}_n,{slug}_clean,{slug}_clean_lo,{slug}_clean_hi,{slug}_raw");
     }
     csv.push('\n');
     let _ = writeln!(md, "{header}");
     let _ = writeln!(md, "|---|---|---|---|---|{}", "---|---|".repeat(config.methods.len()));
-    for r in &rows {
+    for r in rows {
         let _ = write!(
             md,
             "| {} | {} | {} | {} | {:.2} |",
@@ -398,15 +482,5 @@ fn main() -> anyhow::Result<()> {
         md.push('\n');
         csv.push('\n');
     }
-    let _ = writeln!(
-        md,
-        "\n{:.0} s wall on this machine ({}).",
-        start.elapsed().as_secs_f64(),
-        ngdf::io::cpu_model()
-    );
-    std::fs::create_dir_all(&config.out)?;
-    ngdf::io::write_atomic(config.out.join("results.csv"), csv.as_bytes())?;
-    ngdf::io::write_atomic(config.out.join("intra_category.md"), md.as_bytes())?;
-    println!("{md}");
-    Ok(())
+    (md, csv)
 }

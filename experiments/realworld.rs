@@ -4,7 +4,7 @@
 //! and grasped by plans made from that cloud alone; the same trials through noise-free cameras
 //! beside them, so that the cost of sensing is a column.
 //!
-//! `cargo run --release --bin realworld -- experiments/realworld.toml`. The fields are
+//! `cargo run --release --bin realworld -- experiments/configs/realworld/realworld.toml`. The fields are
 //! shape-conditioned (the pretrained encoder's latent of the segmented cloud), trained on
 //! procedural objects only, with Table I's candidates, training sets and budget per sample, and
 //! cached with the intra-category program's fields under Table I's cache. A killed run resumes:
@@ -12,6 +12,8 @@
 //! the config's `results` stem (`.md` and `.csv`), `out/realworld.rrd` (the first trial).
 
 ngdf::use_mimalloc!();
+
+mod common;
 
 use std::path::{Path, PathBuf};
 
@@ -176,6 +178,8 @@ fn rate_cell(r: &Rate) -> String {
     format!("{:.2} [{:.2}, {:.2}] ({}/{})", r.rate, r.lo, r.hi, r.successes, r.n)
 }
 
+/// The results' markdown: the rates by method and sensing, then by object with the failure
+/// stages, then timings and provenance.
 fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &str) -> String {
     let mut md = String::from("# The real-system protocol in simulation\n\n");
     md.push_str(&format!(
@@ -202,6 +206,27 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
         .collect();
     md.push_str(&objects.join("; "));
     md.push_str(".\n\n");
+    rates_table(&mut md, config, rows, done);
+    md.push_str("\n## Per object (clean success), and where trials failed\n\n| object | category | method | sensing | clean | settle | segment | no goal | hand inside | not held | segmentation precision / recall |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    per_object_table(&mut md, config, rows, done);
+    let mut plan: Vec<f64> = done.iter().map(|e| e.trial.plan_s).collect();
+    plan.sort_by(f64::total_cmp);
+    let mut sense: Vec<f64> = done.iter().map(|e| e.trial.sense_s).collect();
+    sense.sort_by(f64::total_cmp);
+    let median = |v: &[f64]| if v.is_empty() { f64::NAN } else { v[v.len() / 2] };
+    md.push_str(&format!(
+        "\nPlan time median {:.3} s; rendering, segmentation and collision grid median {:.3} s a trial.\n\n\
+         Made by `{command}` at commit {} on {}, {secs:.0} s wall for this invocation (trials already in the journal are read back, not rerun: a run that resumed, or only rewrote this file, counts its own part).\n",
+        median(&plan),
+        median(&sense),
+        ngdf::io::git_commit(),
+        ngdf::io::cpu_model()
+    ));
+    md
+}
+
+/// The rates of every row under every sensing, over all objects and by category.
+fn rates_table(md: &mut String, config: &Config, rows: &[Row], done: &[Entry]) {
     let mut categories: Vec<String> = done.iter().map(|e| e.trial.category.clone()).collect();
     categories.sort();
     categories.dedup();
@@ -228,7 +253,11 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
             md.push('\n');
         }
     }
-    md.push_str("\n## Per object (clean success), and where trials failed\n\n| object | category | method | sensing | clean | settle | segment | no goal | hand inside | not held | segmentation precision / recall |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+}
+
+/// Per object, row and sensing: the clean rate, the failures by stage and the segmentation's
+/// mean precision and recall.
+fn per_object_table(md: &mut String, config: &Config, rows: &[Row], done: &[Entry]) {
     let mut objects: Vec<(String, String)> =
         done.iter().map(|e| (e.trial.object.clone(), e.trial.category.clone())).collect();
     objects.dedup();
@@ -267,32 +296,10 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
             }
         }
     }
-    let mut plan: Vec<f64> = done.iter().map(|e| e.trial.plan_s).collect();
-    plan.sort_by(f64::total_cmp);
-    let mut sense: Vec<f64> = done.iter().map(|e| e.trial.sense_s).collect();
-    sense.sort_by(f64::total_cmp);
-    let median = |v: &[f64]| if v.is_empty() { f64::NAN } else { v[v.len() / 2] };
-    md.push_str(&format!(
-        "\nPlan time median {:.3} s; rendering, segmentation and collision grid median {:.3} s a trial.\n\n\
-         Made by `{command}` at commit {} on {}, {secs:.0} s wall for this invocation (trials already in the journal are read back, not rerun: a run that resumed, or only rewrote this file, counts its own part).\n",
-        median(&plan),
-        median(&sense),
-        ngdf::io::git_commit(),
-        ngdf::io::cpu_model()
-    ));
-    md
 }
 
-fn main() -> anyhow::Result<()> {
-    ngdf::model::flush_subnormals();
-    let args: Vec<String> = std::env::args().collect();
-    if args.len() != 2 || args[1] == "--help" || args[1] == "-h" {
-        println!(
-            "usage: realworld CONFIG.toml\n\nRuns the real-system protocol of the config (experiments/realworld.toml) and writes its results."
-        );
-        return Ok(());
-    }
-    let path = &args[1];
+/// The config read and checked, with Table I's.
+fn read_config(path: &str) -> anyhow::Result<(Config, pipeline::table1::Table1Config)> {
     let text = ngdf::io::read_toml_text(path).with_context(|| format!("reading {path}"))?;
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
     let t1_text = ngdf::io::read_toml_text(&config.table1)
@@ -307,58 +314,81 @@ fn main() -> anyhow::Result<()> {
     {
         anyhow::bail!("config {path}: `baselines` take goal-set methods, `field_methods` field methods");
     }
-    let start = std::time::Instant::now();
-    std::fs::create_dir_all(&config.out)?;
-    let journal_path = config.out.join("trials.jsonl");
-    let (mut journal, mut done) = ngdf::io::journal::Journal::open::<Entry>(&journal_path)?;
-    let mut rows: Vec<Row> = config.baselines.iter().map(|&method| Row { method, field: None }).collect();
-    for f in &config.fields {
-        rows.extend(config.field_methods.iter().map(|&method| Row { method, field: Some(f.name.as_str()) }));
+    Ok((config, t1))
+}
+
+/// The run's state across objects: the journal and its finished trials, the fields trained so
+/// far, and whether a trial has been recorded.
+struct Run<'a> {
+    path: &'a str,
+    config: &'a Config,
+    t1: &'a pipeline::table1::Table1Config,
+    rows: Vec<Row<'a>>,
+    journal: ngdf::io::journal::Journal,
+    done: Vec<Entry>,
+    models: std::collections::HashMap<(String, Family), FieldModel>,
+    rrd: PathBuf,
+    recorded: bool,
+}
+
+impl Run<'_> {
+    fn is_done(&self, row: &Row, object: &str, s: Sensing, k: usize) -> bool {
+        self.done.iter().any(|e| {
+            e.row == row.key() && e.trial.object == object && e.trial.sensing == s && e.trial.trial == k
+        })
     }
-    let mut models: std::collections::HashMap<(String, Family), FieldModel> = Default::default();
-    let rrd = config.out.join("realworld.rrd");
-    let mut recorded = rrd.is_file();
-    for spec in &config.objects {
+
+    /// The config's fields of `category`, trained or read from the cache, once a run.
+    fn ensure_fields(&mut self, category: Family) -> anyhow::Result<()> {
+        let config = self.config;
+        for f in &config.fields {
+            if let std::collections::hash_map::Entry::Vacant(slot) =
+                self.models.entry((f.name.clone(), category))
+            {
+                slot.insert(train_field(self.t1, config, f, category)?);
+            }
+        }
+        Ok(())
+    }
+
+    /// The object's relabelled positives when an oracle row (O1, OMG) needs them.
+    fn known_grasps(&self, asset: &ObjectAsset) -> anyhow::Result<Vec<ngdf::geometry::Pose>> {
+        let config = self.config;
+        Ok(if config.baselines.iter().any(|m| matches!(m, Method::O1 | Method::Omg)) {
+            let (table, _) = pipeline::grasps(
+                &self.t1.cache,
+                asset,
+                &self.t1.candidate_options(),
+                self.t1.seed,
+                &mut |_, _| {},
+            )?;
+            table.positives(Positives::All)
+        } else {
+            Vec::new()
+        })
+    }
+
+    /// Runs the trials of `spec` not yet in the journal, journalling each as it ends.
+    fn object(&mut self, spec: &ObjectSpec) -> anyhow::Result<()> {
+        let config = self.config;
         let category = spec.category()?;
-        let asset = spec.asset(&t1.cache)?;
+        let asset = spec.asset(&self.t1.cache)?;
         let name = asset.manifest.name.clone();
         let pending: Vec<(Sensing, usize)> = config
             .sensing
             .iter()
             .flat_map(|&s| (0..config.trials).map(move |k| (s, k)))
-            .filter(|(s, k)| {
-                !rows.iter().all(|r| {
-                    done.iter().any(|e| {
-                        e.row == r.key()
-                            && e.trial.object == name
-                            && e.trial.sensing == *s
-                            && e.trial.trial == *k
-                    })
-                })
-            })
+            .filter(|&(s, k)| !self.rows.iter().all(|r| self.is_done(r, &name, s, k)))
             .collect();
         if pending.is_empty() {
-            continue;
+            return Ok(());
         }
-        for f in &config.fields {
-            if let std::collections::hash_map::Entry::Vacant(slot) = models.entry((f.name.clone(), category))
-            {
-                slot.insert(train_field(&t1, &config, f, category)?);
-            }
-        }
-        let known = if config.baselines.iter().any(|m| matches!(m, Method::O1 | Method::Omg)) {
-            let (table, _) =
-                pipeline::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
-            table.positives(Positives::All)
-        } else {
-            Vec::new()
-        };
-        let views: Vec<(Row, Option<FieldView>)> = rows
+        self.ensure_fields(category)?;
+        let known = self.known_grasps(&asset)?;
+        let views: Vec<(Row, Option<FieldView>)> = self
+            .rows
             .iter()
-            .map(|r| {
-                let view = r.field.map(|f| FieldView::Cloud(&models[&(f.to_string(), category)]));
-                (*r, view)
-            })
+            .map(|r| (*r, r.field.map(|f| FieldView::Cloud(&self.models[&(f.to_string(), category)]))))
             .collect();
         let world = TableWorld::new(&asset, config.protocol)?.with_classes(&spec.stable_poses);
         let began = std::time::Instant::now();
@@ -373,21 +403,20 @@ fn main() -> anyhow::Result<()> {
                 config.split.trial_seed(),
                 k,
             )?;
-            if !recorded {
-                let properties = [("config", path.clone()), ("command", "realworld".into())];
-                let name = format!("the real-system protocol: {name}, trial {k}");
-                recorded =
-                    ngdf::log::realworld::record_trial(&rrd, &world, &group, &name, &properties)?.is_some();
+            if !self.recorded {
+                let properties = [("config", self.path.to_string()), ("command", "realworld".into())];
+                let title = format!("the real-system protocol: {name}, trial {k}");
+                self.recorded =
+                    ngdf::log::realworld::record_trial(&self.rrd, &world, &group, &title, &properties)?
+                        .is_some();
             }
             for ((row, _), (trial, _)) in views.iter().zip(group.trials) {
-                if done.iter().any(|e| {
-                    e.row == row.key() && e.trial.object == name && e.trial.sensing == s && e.trial.trial == k
-                }) {
+                if self.is_done(row, &name, s, k) {
                     continue;
                 }
                 let entry = Entry { row: row.key(), trial };
-                journal.append(&entry)?;
-                done.push(entry);
+                self.journal.append(&entry)?;
+                self.done.push(entry);
             }
             eprintln!(
                 "{name} ({category}) {} trial {}/{}: {:.0} s",
@@ -397,22 +426,23 @@ fn main() -> anyhow::Result<()> {
                 began.elapsed().as_secs_f64()
             );
         }
+        Ok(())
     }
-    let command = format!("cargo run --release --bin realworld -- {path}");
-    let md = markdown(&config, &rows, &done, start.elapsed().as_secs_f64(), &command);
-    let stem = config.results.display().to_string();
-    ngdf::io::write_atomic(format!("{stem}.md"), md.as_bytes())?;
+}
+
+/// One CSV row per trial.
+fn csv(done: &[Entry]) -> String {
     let mut csv = String::from(
         "object,category,method,field,sensing,trial,stable_pose,failed_drops,success,clean_success,failure_stage,plan_s,sense_s,precision,recall,object_points\n",
     );
-    for e in &done {
+    for e in done {
         let t = &e.trial;
         let field = e.row.split_once(':').map_or("", |(_, f)| f);
         csv.push_str(&format!(
-            "{},{},{:?},{field},{:?},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{}\n",
+            "{},{},{},{field},{:?},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{}\n",
             t.object,
             t.category,
-            t.method,
+            t.method.name(),
             t.sensing,
             t.trial,
             t.stable_pose,
@@ -427,7 +457,49 @@ fn main() -> anyhow::Result<()> {
             t.object_points
         ));
     }
-    ngdf::io::write_atomic(format!("{stem}.csv"), csv.as_bytes())?;
+    csv
+}
+
+fn main() -> anyhow::Result<()> {
+    common::start();
+    let Some(path) = common::config_path(
+        "realworld",
+        "The paper's real-system protocol in simulation: objects on a table, noisy cameras, segmentation.",
+        None,
+    )?
+    else {
+        return Ok(());
+    };
+    let path = &path;
+    let (config, t1) = read_config(path)?;
+    let start = std::time::Instant::now();
+    std::fs::create_dir_all(&config.out)?;
+    let (journal, done) = ngdf::io::journal::Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;
+    let mut rows: Vec<Row> = config.baselines.iter().map(|&method| Row { method, field: None }).collect();
+    for f in &config.fields {
+        rows.extend(config.field_methods.iter().map(|&method| Row { method, field: Some(f.name.as_str()) }));
+    }
+    let rrd = config.out.join("realworld.rrd");
+    let recorded = rrd.is_file();
+    let mut run = Run {
+        path,
+        config: &config,
+        t1: &t1,
+        rows,
+        journal,
+        done,
+        models: Default::default(),
+        rrd,
+        recorded,
+    };
+    for spec in &config.objects {
+        run.object(spec)?;
+    }
+    let command = format!("cargo run --release --bin realworld -- {path}");
+    let md = markdown(&config, &run.rows, &run.done, start.elapsed().as_secs_f64(), &command);
+    let stem = config.results.display().to_string();
+    ngdf::io::write_atomic(format!("{stem}.md"), md.as_bytes())?;
+    ngdf::io::write_atomic(format!("{stem}.csv"), csv(&run.done).as_bytes())?;
     println!("{md}");
     Ok(())
 }

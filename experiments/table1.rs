@@ -5,12 +5,14 @@
 //! error, the final predicted distance and the collision rate, beside the paper's numbers; then
 //! every run.
 //!
-//! `cargo run --release --bin table1 -- experiments/table1.toml` (every parameter and seed is in
+//! `cargo run --release --bin table1 -- experiments/configs/table1/table1.toml` (every parameter and seed is in
 //! the config). Artifacts are cached under the config's `cache` folder by content, so a second
 //! run, or a run with one parameter changed, rebuilds only what depends on it. Results go to the
 //! config's `out` folder: results.parquet, results.csv, table1.md, table1.rrd, config.toml.
 
 ngdf::use_mimalloc!();
+
+mod common;
 
 // Shared with table2, which also reads the grasp tables.
 #[allow(dead_code)]
@@ -96,11 +98,8 @@ fn cell(r: &Rate) -> String {
     format!("{:.2} [{:.2}, {:.2}]", r.rate, r.lo, r.hi)
 }
 
-/// The markdown: per family the pooled rates (the headline), the filter's effect, then every run.
-fn markdown(config: &Table1Config, rows: &[Row], secs: f64) -> String {
-    let mut md = String::from(
-        "| family | positives | runs | n | clean success (95% CI) | one run's clean success, min-max | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate (95% CI) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-    );
+/// Per family the pooled rates of each positives' rows, then the filter's effect.
+fn family_rows(md: &mut String, config: &Table1Config, rows: &[Row]) {
     let mut effects = String::new();
     for &family in &config.families {
         let f = summarise(rows, family, "filtered");
@@ -140,6 +139,14 @@ fn markdown(config: &Table1Config, rows: &[Row], secs: f64) -> String {
         );
         md.push_str(&effects);
     }
+}
+
+/// The markdown: per family the pooled rates (the headline), the filter's effect, then every run.
+fn markdown(config: &Table1Config, rows: &[Row], secs: f64) -> String {
+    let mut md = String::from(
+        "| family | positives | runs | n | clean success (95% CI) | one run's clean success, min-max | raw trial success (95% CI) | paper | train set error (m) | predicted distance (m) | collision rate (95% CI) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    family_rows(&mut md, config, rows);
     md.push_str(
         "\nEvery run:\n\n| object | training seed | positives | n | clean success (95% CI) | raw trial success (95% CI) | train set error (m) | predicted distance (m) | collision rate |\n|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -207,9 +214,64 @@ fn frame(rows: &[Row]) -> anyhow::Result<DataFrame> {
     )?)
 }
 
+/// One model's level set: its row and its recording's root.
+fn run_model(
+    config: &Table1Config,
+    rec: &ngdf::log::Recording,
+    family: Family,
+    object_seed: u64,
+    train_seed: u64,
+    positives: Positives,
+) -> anyhow::Result<(Row, String)> {
+    let began = std::time::Instant::now();
+    let Artifacts { asset, set, model_dir, .. } =
+        artifacts(config, family, object_seed, train_seed, positives)?;
+    let model = FieldModel::load(&model_dir)?;
+    let opts = config.levelset_options();
+    let (report, paths, object_pose) =
+        evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
+    let filtered = positives == Positives::Filtered;
+    let label = if filtered { "filtered" } else { "unfiltered" };
+    let entity = format!("{}/{}/seed_{train_seed}/{label}", ngdf::log::paths::WORLD, asset.manifest.name);
+    let scene = ngdf::log::levelset::LevelSetScene {
+        results: Some(&report.queries),
+        summary: Some(report.markdown()),
+        ..ngdf::log::levelset::LevelSetScene::new(&asset.mesh, object_pose, &set.views[0].1, &paths)
+    };
+    ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
+    println!(
+        "{} seed {train_seed} {label}: clean {}, raw {} ({:.0} s)",
+        asset.manifest.name,
+        report.clean_success,
+        report.success,
+        began.elapsed().as_secs_f64()
+    );
+    let row = Row {
+        family: family.name().into(),
+        object: asset.manifest.name.clone(),
+        train_seed,
+        positives: label.into(),
+        clean: report.clean_success,
+        raw: report.success,
+        collision: report.collision,
+        paper_success: paper(family, filtered),
+        train_set_error_m: report.mean_train_set_error,
+        predicted_distance_m: report.mean_predicted_distance,
+        optimise_s: report.optimise_s,
+    };
+    Ok((row, entity))
+}
+
 fn main() -> anyhow::Result<()> {
-    ngdf::model::flush_subnormals();
-    let path = std::env::args().nth(1).context("usage: table1 CONFIG.toml")?;
+    common::start();
+    let Some(path) = common::config_path(
+        "table1",
+        "The paper's Table I: level-set evaluation of single-object fields.",
+        None,
+    )?
+    else {
+        return Ok(());
+    };
     let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
     let config = Table1Config::from_toml(&text, &path)?;
     let start = std::time::Instant::now();
@@ -225,58 +287,20 @@ fn main() -> anyhow::Result<()> {
         for &object_seed in &config.object_seeds {
             for train_seed in config.train_seeds() {
                 for &positives in &config.positives {
-                    let began = std::time::Instant::now();
-                    let Artifacts { asset, set, model_dir, .. } =
-                        artifacts(&config, family, object_seed, train_seed, positives)?;
-                    let model = FieldModel::load(&model_dir)?;
-                    let opts = config.levelset_options();
-                    let (report, paths, object_pose) =
-                        evaluate_level_set(&model, &set, &asset, config.eval_queries, 0, &opts)?;
-                    let filtered = positives == Positives::Filtered;
-                    let label = if filtered { "filtered" } else { "unfiltered" };
-                    let entity = format!(
-                        "{}/{}/seed_{train_seed}/{label}",
-                        ngdf::log::paths::WORLD,
-                        asset.manifest.name
-                    );
-                    let scene = ngdf::log::levelset::LevelSetScene {
-                        results: Some(&report.queries),
-                        summary: Some(report.markdown()),
-                        ..ngdf::log::levelset::LevelSetScene::new(
-                            &asset.mesh,
-                            object_pose,
-                            &set.views[0].1,
-                            &paths,
-                        )
-                    };
-                    ngdf::log::levelset::log_run(rec.stream(), &entity, &scene)?;
+                    let (row, entity) = run_model(&config, &rec, family, object_seed, train_seed, positives)?;
+                    rows.push(row);
                     roots.push(entity);
-                    println!(
-                        "{} seed {train_seed} {label}: clean {}, raw {} ({:.0} s)",
-                        asset.manifest.name,
-                        report.clean_success,
-                        report.success,
-                        began.elapsed().as_secs_f64()
-                    );
-                    rows.push(Row {
-                        family: family.name().into(),
-                        object: asset.manifest.name.clone(),
-                        train_seed,
-                        positives: label.into(),
-                        clean: report.clean_success,
-                        raw: report.success,
-                        collision: report.collision,
-                        paper_success: paper(family, filtered),
-                        train_set_error_m: report.mean_train_set_error,
-                        predicted_distance_m: report.mean_predicted_distance,
-                        optimise_s: report.optimise_s,
-                    });
                 }
             }
         }
     }
     rec.finish(ngdf::log::levelset::blueprint(&roots))?;
-    let md = markdown(&config, &rows, start.elapsed().as_secs_f64());
+    let secs = start.elapsed().as_secs_f64();
+    let mut md = markdown(&config, &rows, secs);
+    md.push_str(&format!(
+        "\n{}\n",
+        ngdf::io::made_by(&format!("cargo run --release --bin table1 -- {path}"), secs)
+    ));
     ngdf::io::write_atomic(config.out.join("table1.md"), md.as_bytes())?;
     ngdf::io::write_atomic(config.out.join("config.toml"), text.as_bytes())?;
     let mut df = frame(&rows)?;

@@ -5,11 +5,13 @@
 //! plan time median and 95th percentile, the final goal cost, and how often the arm touched the
 //! object on the way, beside the paper's numbers.
 //!
-//! `cargo run --release --bin table2 -- experiments/table2.toml`. The models are Table I's
+//! `cargo run --release --bin table2 -- experiments/configs/table2/table2.toml`. The models are Table I's
 //! (its config names them; they are built, or read from its cache). Results go to the config's
 //! `out` folder: trials.parquet, trials.csv, table2.md, table2.rrd, config.toml.
 
 ngdf::use_mimalloc!();
+
+mod common;
 
 use std::path::PathBuf;
 
@@ -169,6 +171,110 @@ fn summarise(row: &Row, object: &str, trials: &[&ReachTrial]) -> Summary {
     }
 }
 
+/// The trials so far: the journal, its entries and where each (row key, object, orientation)
+/// is among them, the recording's roots, and the pace of the trials this invocation ran.
+struct Trials {
+    journal: Journal,
+    done: Vec<Entry>,
+    index: std::collections::HashMap<(String, String, usize), usize>,
+    roots: Vec<String>,
+    /// Seconds in the trials this invocation ran (not the models' training), for the estimate.
+    trial_s: f64,
+    ran: usize,
+    total: usize,
+}
+
+impl Trials {
+    /// Runs `row`'s orientations on `world` not yet journalled (and those to be recorded),
+    /// journalling each; returns its clean successes.
+    #[allow(clippy::too_many_arguments)]
+    fn row(
+        &mut self,
+        world: &ReachWorld,
+        row: &Row,
+        view: Option<&FieldView>,
+        known: &[ngdf::geometry::Pose],
+        record: Option<(&ngdf::log::Recording, &ngdf::log::robot::RobotDrawing)>,
+        orientations: usize,
+    ) -> anyhow::Result<usize> {
+        let (key, name) = (row.key(), world.asset.manifest.name.clone());
+        let mut clean = 0;
+        for k in 0..orientations {
+            let recorded = record.filter(|_| k == 0);
+            let id = (key.clone(), name.clone(), k);
+            let previous = self.index.get(&id).copied();
+            if let Some(i) = previous
+                && recorded.is_none()
+            {
+                clean += self.done[i].trial.clean_success() as usize;
+                continue;
+            }
+            let trial_began = std::time::Instant::now();
+            let (trial, plan) = world.trial(row.method, k, view, known, row.sensing)?;
+            self.trial_s += trial_began.elapsed().as_secs_f64();
+            clean += trial.clean_success() as usize;
+            if let (Some((rec, robot)), Some(plan)) = (recorded, &plan) {
+                let root = format!("{}/{name}/{}", ngdf::log::paths::WORLD, row.method.name());
+                ngdf::log::plan::log_trial(rec.stream(), &root, robot, world, &trial, plan, row.sensing)?;
+                self.roots.push(root);
+            }
+            if previous.is_none() {
+                let entry = Entry { row: key.clone(), trial };
+                self.journal.append(&entry)?;
+                self.index.insert(id, self.done.len());
+                self.done.push(entry);
+                self.ran += 1;
+            }
+        }
+        Ok(clean)
+    }
+
+    /// A row's line: its clean successes, time, and the trials done and left.
+    fn print_row(
+        &self,
+        object: &str,
+        row: &Row,
+        clean: usize,
+        orientations: usize,
+        began: std::time::Instant,
+    ) {
+        println!(
+            "{object} {} ({}, {}): clean {clean}/{orientations} in {:.0} s; {}/{} trials done, about {:.0} s left",
+            row.method.label(),
+            row.input(),
+            row.sensing.label(),
+            began.elapsed().as_secs_f64(),
+            self.done.len().min(self.total),
+            self.total,
+            self.eta_s()
+        );
+    }
+
+    /// Seconds left at the pace of the trials this invocation ran.
+    fn eta_s(&self) -> f64 {
+        let pace = self.trial_s / self.ran.max(1) as f64;
+        pace * self.total.saturating_sub(self.done.len().min(self.total)) as f64
+    }
+}
+
+/// The family's shape-conditioned fields of the config, trained or read from the cache (none
+/// when no row reads the cloud).
+fn family_fields(
+    config: &Config,
+    t1: &ngdf::pipeline::table1::Table1Config,
+    family: ngdf::objects::Family,
+) -> anyhow::Result<std::collections::HashMap<String, FieldModel>> {
+    let mut fields = std::collections::HashMap::new();
+    if !config.cloud_methods.is_empty() {
+        for f in &config.fields {
+            let encoder = config.encoder.as_ref().context("`fields` need an `encoder`")?;
+            let dir = shape_field::category_field(t1, encoder, f, family, &mut |l| eprintln!("{l}"))?;
+            fields.insert(f.name.clone(), FieldModel::load(&dir)?);
+        }
+    }
+    Ok(fields)
+}
+
 /// Every trial of every row on each of Table I's objects, those in the journal read back, the
 /// others run and journalled; one plan of the first object's first orientation by O1 and by the
 /// first NGDF row recorded into `rec`.
@@ -179,20 +285,17 @@ fn run_trials(
 ) -> anyhow::Result<(Vec<Entry>, Vec<String>)> {
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let rows = table_rows(config);
-    let (mut journal, mut done) = Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;
-    // Where each finished trial (row key, object, orientation) is in `done`.
-    let mut index: std::collections::HashMap<(String, String, usize), usize> = done
+    let (journal, done) = Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;
+    let index = done
         .iter()
         .enumerate()
         .map(|(i, e)| ((e.row.clone(), e.trial.object.clone(), e.trial.orientation), i))
         .collect();
-    let mut roots = Vec::new();
     let reach = ReachOptions { rotation_seed: config.split.trial_seed(), ..config.reach };
+    let total = rows.len() * t1.families.len() * reach.orientations;
+    let mut trials = Trials { journal, done, index, roots: Vec::new(), trial_s: 0.0, ran: 0, total };
     // The first NGDF row's first trial is recorded beside O1's.
     let first_field = rows.iter().find(|r| !r.method.uses_goal_set()).cloned();
-    let total = rows.len() * t1.families.len() * reach.orientations;
-    // Seconds in the trials this invocation ran (not the models' training), for the estimate.
-    let (mut trial_s, mut ran) = (0.0, 0usize);
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
@@ -205,84 +308,32 @@ fn run_trials(
         )?;
         let model = FieldModel::load(&a.model_dir)?;
         let pose_given = FieldView::of(&model, Some(&a.set))?;
-        let mut fields = std::collections::HashMap::new();
-        if !config.cloud_methods.is_empty() {
-            for f in &config.fields {
-                let encoder = config.encoder.as_ref().context("`fields` need an `encoder`")?;
-                let dir = shape_field::category_field(t1, encoder, f, family, &mut |l| eprintln!("{l}"))?;
-                fields.insert(f.name.clone(), FieldModel::load(&dir)?);
-            }
-        }
+        let fields = family_fields(config, t1, family)?;
         let cloud_views: std::collections::HashMap<&String, FieldView> =
             fields.iter().map(|(n, m)| (n, FieldView::Cloud(m))).collect();
         let known = a.table.positives(Positives::All);
         let world = ReachWorld::new(&a.asset, reach)?;
-        let name = a.asset.manifest.name.clone();
         for row in &rows {
-            let key = row.key();
             let view = match &row.field {
                 Some(f) => Some(&cloud_views[f]),
                 None if row.method.uses_goal_set() => None,
                 None => Some(&pose_given),
             };
+            let recorded = fi == 0
+                && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
             let row_began = std::time::Instant::now();
-            let mut clean = 0;
-            for k in 0..reach.orientations {
-                let recorded = fi == 0
-                    && k == 0
-                    && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
-                let id = (key.clone(), name.clone(), k);
-                let previous = index.get(&id).copied();
-                if let Some(i) = previous
-                    && !recorded
-                {
-                    clean += done[i].trial.clean_success() as usize;
-                    continue;
-                }
-                let trial_began = std::time::Instant::now();
-                let (trial, plan) = world.trial(row.method, k, view, &known, row.sensing)?;
-                trial_s += trial_began.elapsed().as_secs_f64();
-                clean += trial.clean_success() as usize;
-                if recorded && let Some(plan) = &plan {
-                    let pose = world.object_pose(k)?;
-                    let cloud = world.cloud(&pose, row.sensing, k)?;
-                    let goal =
-                        plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
-                    let root = format!("{}/{name}/{}", ngdf::log::paths::WORLD, row.method.name());
-                    let scene = ngdf::log::plan::PlanScene {
-                        robot: &robot,
-                        object: &a.asset.mesh,
-                        object_pose: pose,
-                        cloud: &cloud,
-                        plan,
-                        goal_grasp: goal,
-                        trial: Some(&trial),
-                    };
-                    ngdf::log::plan::log_plan(rec.stream(), &root, &scene)?;
-                    roots.push(root);
-                }
-                if previous.is_none() {
-                    let entry = Entry { row: key.clone(), trial };
-                    journal.append(&entry)?;
-                    index.insert(id, done.len());
-                    done.push(entry);
-                    ran += 1;
-                }
-            }
-            let finished = done.len().min(total);
-            let pace = trial_s / ran.max(1) as f64;
-            println!(
-                "{name} {} ({}, {}): clean {clean}/{} in {:.0} s; {finished}/{total} trials done, about {:.0} s left",
-                row.method.label(),
-                row.input(),
-                row.sensing.label(),
+            let clean = trials.row(
+                &world,
+                row,
+                view,
+                &known,
+                recorded.then_some((rec, &robot)),
                 reach.orientations,
-                row_began.elapsed().as_secs_f64(),
-                pace * total.saturating_sub(finished) as f64
-            );
+            )?;
+            trials.print_row(&a.asset.manifest.name, row, clean, reach.orientations, row_began);
         }
     }
-    Ok((done, roots))
+    Ok((trials.done, trials.roots))
 }
 
 /// Each row over all objects, then one per object.
@@ -362,39 +413,79 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
     md
 }
 
+impl Config {
+    /// Every field before any work: some method, cloud methods with their fields and
+    /// encoder, cameras, and the rotation seed the split's.
+    fn check(&self, path: &str) -> anyhow::Result<()> {
+        let config = self;
+        config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
+        if config.methods.is_empty() && config.cloud_methods.is_empty() {
+            anyhow::bail!("config {path}: `methods` and `cloud_methods` list no method");
+        }
+        if config.cloud_methods.iter().any(|m| m.uses_goal_set()) {
+            anyhow::bail!(
+                "config {path}: `cloud_methods` take the NGDF methods (a goal-set method plans on no field)"
+            );
+        }
+        if !config.cloud_methods.is_empty() && (config.fields.is_empty() || config.encoder.is_none()) {
+            anyhow::bail!("config {path}: `cloud_methods` need `fields` and their `encoder`");
+        }
+        if config.sensing.is_empty() {
+            anyhow::bail!("config {path}: `sensing` lists no cameras");
+        }
+        if config.reach.rotation_seed != 0 && config.reach.rotation_seed != config.split.trial_seed() {
+            anyhow::bail!(
+                "config {path}: [reach] rotation_seed = {} is the split's to choose ({} for {})",
+                config.reach.rotation_seed,
+                config.split.trial_seed(),
+                config.split.label()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Every trial in the table's row order, as trials.parquet and trials.csv, with its input,
+/// cameras and split.
+fn write_trials(config: &Config, done: &[Entry]) -> anyhow::Result<()> {
+    let order = table_rows(config);
+    let mut sorted: Vec<&Entry> = done.iter().collect();
+    sorted.sort_by_key(|e| order.iter().position(|r| r.key() == e.row));
+    let trials: Vec<ReachTrial> = sorted.iter().map(|e| e.trial.clone()).collect();
+    let mut df = ngdf::eval::reach::trials_frame(&trials)?;
+    let of_row = |f: &dyn Fn(&Row) -> String| -> Vec<String> {
+        sorted.iter().map(|e| order.iter().find(|r| r.key() == e.row).map_or_else(String::new, f)).collect()
+    };
+    df.with_column(polars::prelude::Column::new("input".into(), of_row(&|r| r.input())))?;
+    df.with_column(polars::prelude::Column::new(
+        "cameras".into(),
+        of_row(&|r| r.sensing.label().to_string()),
+    ))?;
+    df.with_column(polars::prelude::Column::new("split".into(), vec![config.split.label(); trials.len()]))?;
+    ngdf::io::write_parquet(config.out.join("trials.parquet"), &mut df)?;
+    let mut csv = Vec::new();
+    polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;
+    ngdf::io::write_atomic(config.out.join("trials.csv"), &csv)?;
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
-    ngdf::model::flush_subnormals();
-    let path = std::env::args().nth(1).context("usage: table2 CONFIG.toml")?;
+    common::start();
+    let Some(path) = common::config_path(
+        "table2",
+        "The paper's Table II and Table III: reach and grasp by every method, executed by the simulated Panda.",
+        None,
+    )?
+    else {
+        return Ok(());
+    };
     let command = format!("cargo run --release --bin table2 -- {path}");
     let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
     let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
     let t1_text = ngdf::io::read_toml_text(&config.table1)
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = ngdf::pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
-    // Every field of both configs before any work.
-    config.reach.check().with_context(|| format!("config {path}: [reach]"))?;
-    if config.methods.is_empty() && config.cloud_methods.is_empty() {
-        anyhow::bail!("config {path}: `methods` and `cloud_methods` list no method");
-    }
-    if config.cloud_methods.iter().any(|m| m.uses_goal_set()) {
-        anyhow::bail!(
-            "config {path}: `cloud_methods` take the NGDF methods (a goal-set method plans on no field)"
-        );
-    }
-    if !config.cloud_methods.is_empty() && (config.fields.is_empty() || config.encoder.is_none()) {
-        anyhow::bail!("config {path}: `cloud_methods` need `fields` and their `encoder`");
-    }
-    if config.sensing.is_empty() {
-        anyhow::bail!("config {path}: `sensing` lists no cameras");
-    }
-    if config.reach.rotation_seed != 0 && config.reach.rotation_seed != config.split.trial_seed() {
-        anyhow::bail!(
-            "config {path}: [reach] rotation_seed = {} is the split's to choose ({} for {})",
-            config.reach.rotation_seed,
-            config.split.trial_seed(),
-            config.split.label()
-        );
-    }
+    config.check(&path)?;
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
     // A journal is resumed only under the config that wrote it.
@@ -420,24 +511,7 @@ fn main() -> anyhow::Result<()> {
     let secs = start.elapsed().as_secs_f64();
     let md = markdown(&config, &rows(&config, &done), secs, &command);
     ngdf::io::write_atomic(config.out.join("table2.md"), md.as_bytes())?;
-    let order = table_rows(&config);
-    let mut sorted: Vec<&Entry> = done.iter().collect();
-    sorted.sort_by_key(|e| order.iter().position(|r| r.key() == e.row));
-    let trials: Vec<ReachTrial> = sorted.iter().map(|e| e.trial.clone()).collect();
-    let mut df = ngdf::eval::reach::trials_frame(&trials)?;
-    let of_row = |f: &dyn Fn(&Row) -> String| -> Vec<String> {
-        sorted.iter().map(|e| order.iter().find(|r| r.key() == e.row).map_or_else(String::new, f)).collect()
-    };
-    df.with_column(polars::prelude::Column::new("input".into(), of_row(&|r| r.input())))?;
-    df.with_column(polars::prelude::Column::new(
-        "cameras".into(),
-        of_row(&|r| r.sensing.label().to_string()),
-    ))?;
-    df.with_column(polars::prelude::Column::new("split".into(), vec![config.split.label(); trials.len()]))?;
-    ngdf::io::write_parquet(config.out.join("trials.parquet"), &mut df)?;
-    let mut csv = Vec::new();
-    polars::prelude::CsvWriter::new(&mut csv).finish(&mut df)?;
-    ngdf::io::write_atomic(config.out.join("trials.csv"), &csv)?;
+    write_trials(&config, &done)?;
     print!("\n{md}");
     println!("wrote {} (and trials.parquet, trials.csv, table2.rrd)", config.out.join("table2.md").display());
     Ok(())

@@ -20,7 +20,7 @@
         <joint type="slide" axis="0 1 0" range="0 0.04" armature="0.2" damping="350"/>
         <geom rgba="0.25 0.25 0.27 1"/>
         <default class="pad">
-          <!-- Rubber pads: friction 1.0 (PROTOCOL.md), torsional friction so a held object
+          <!-- Rubber pads: friction 1.0 (docs/protocol.md), torsional friction so a held object
                does not spin about the closing axis too freely. solref 0.01 with a hard
                solimp: a stiffer reference (0.002) made the squeezed contact chatter and a
                held 0.2 kg box creep 2.5 mm/s; at 0.01 it settles within 0.7 mm and stays. -->

@@ -1,8 +1,8 @@
 <!--
   Franka Emika Panda: the 7-joint arm and the Panda hand, written for ngdf-rs from the numbers in
-  PROTOCOL.md (joint origins, limits, hand and finger geometry; the robot base at the world origin).
+  docs/protocol.md (joint origins, limits, hand and finger geometry; the robot base at the world origin).
 
-  Kinematics: each body's pos/quat is the joint origin of PROTOCOL.md; every joint turns about its
+  Kinematics: each body's pos/quat is the joint origin of docs/protocol.md; every joint turns about its
   body's z. Quaternions are w-first; q(rx, a) = (cos a/2, sin a/2, 0, 0) for the +-pi/2 turns.
   urdf/panda.urdf holds the same kinematics; tests/suite prove they agree with MuJoCo to 1e-9.
 
@@ -41,7 +41,7 @@
         <joint type="slide" axis="0 1 0" range="0 0.04" armature="0.2" damping="350"/>
         <geom rgba="0.25 0.25 0.27 1"/>
         <default class="pad">
-          <!-- Rubber pads: friction 1.0 (PROTOCOL.md), torsional friction so a held object
+          <!-- Rubber pads: friction 1.0 (docs/protocol.md), torsional friction so a held object
                does not spin about the closing axis too freely. solref 0.01 with a hard
                solimp: a stiffer reference (0.002) made the squeezed contact chatter and a
                held 0.2 kg box creep 2.5 mm/s; at 0.01 it settles within 0.7 mm and stays. -->

@@ -7,7 +7,7 @@ use ngdf::model::named_vars;
 use ngdf::model::net::init::seeded_init;
 use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
 use ngdf::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
-use ngdf::model::train::config::TrainConfig;
+use ngdf::model::train::config::TrainOptions;
 
 /// The default 8 x 512 network with weights from seed 0, through a checkpoint in `dir`.
 pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {
@@ -20,7 +20,7 @@ pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {
         NgdfConfig::default(),
         EncoderSpec::Constant { channels: 256 },
         vec![],
-        TrainConfig { augment_prob: 0.0, ..TrainConfig::default() },
+        TrainOptions { augment_prob: 0.0, ..TrainOptions::default() },
     );
     ckpt.save(dir, &tensors).expect("save");
     FieldModel::load(dir).expect("load")

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{TrainingSet, TrainingSetOptions, ViewOptions};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
@@ -71,7 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } = args.command;
     let asset = ObjectAsset::load(&object)?;
     let table = GraspTable::load(&grasps)?;
-    let spec = TrainingSetSpec {
+    let spec = TrainingSetOptions {
         queries,
         shard_rows,
         positives,
@@ -80,7 +80,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         seed,
         near_fraction,
         clearance_m: clearance_mm * 1e-3,
-        ..TrainingSetSpec::default()
+        ..TrainingSetOptions::default()
     };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
     let start = std::time::Instant::now();

@@ -39,7 +39,7 @@ pub struct Args {
     steps: usize,
     /// Train only on positives whose open hand clears the object by this margin (mm) on every
     /// side, so the zero set lies that far from colliding poses (0: every positive, the paper's
-    /// choice; 3 lifts the mug's clean success from 0.78 to 0.92, README).
+    /// choice; 3 lifts the mug's clean success from 0.78 to 0.92, experiments/results/table1_mug_clearance.md).
     #[arg(long, default_value_t = 3.0)]
     clearance_mm: f64,
     /// How the network sees a pose: `control_points` (the hand's five control points) or
@@ -79,41 +79,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (asset, _) = pipeline::object(&cache, Family::Mug, a.seed)?;
     done(&pb, format!("object: {} ({} convex parts)", asset.manifest.name, asset.parts.len()));
 
-    let pb = stage(2, "grasps: sampling and shaking in MuJoCo");
-    let (table, _) =
-        pipeline::grasps(&cache, &asset, &recipe.candidate_options(), a.seed, &mut |done, total| {
-            pb.set_length(total as u64);
-            pb.set_position(done as u64);
-        })?;
-    let s = &table.manifest.summary;
-    done(
-        &pb,
-        format!(
-            "grasps: {} candidates, {} held, {} after the contact-normal filter",
-            s.candidates, s.positives, s.positives_filtered
-        ),
-    );
-
-    let pb = stage(3, "training set");
-    let spec = recipe.training_set_spec();
-    let (set, set_dir) = pipeline::dataset(&cache, &asset, &table, &spec, &mut |done, total| {
-        pb.set_length(total as u64);
-        pb.set_position(done as u64);
-    })?;
-    done(&pb, format!("training set: {} queries, {} grasps with flips", set.queries.len(), set.grasps.len()));
-
-    let pb = stage(
-        4,
-        &format!("training a small NGDF (4 x 256, constant latent, pose as {})", a.pose_input.describe()),
-    );
-    let config = recipe.train_config();
-    pb.set_length(recipe.train_steps());
-    let arch = recipe.network();
-    let model_dir = pipeline::single_object_model(&cache, &set, &set_dir, arch, &config, &mut |step, _| {
-        pb.set_position(step)
-    })?;
-    let model = FieldModel::load(&model_dir)?;
-    done(&pb, format!("model: {} epochs, in {}", model.checkpoint.epoch, model_dir.display()));
+    let (set, model) = labels_set_and_model(&cache, &asset, &recipe)?;
 
     let pb = stage(5, "level-set evaluation");
     let opts = LevelSetOptions { steps: a.steps, ..LevelSetOptions::default() };
@@ -134,6 +100,54 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
     println!("demo finished in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Stages 2-4: the grasps labelled in MuJoCo, the training set and the trained field (each
+/// read from the cache when there).
+fn labels_set_and_model(
+    cache: &std::path::Path,
+    asset: &ngdf::objects::asset::ObjectAsset,
+    recipe: &DemoRecipe,
+) -> anyhow::Result<(ngdf::dataset::TrainingSet, FieldModel)> {
+    let pb = stage(2, "grasps: sampling and shaking in MuJoCo");
+    let (table, _) =
+        pipeline::grasps(cache, asset, &recipe.candidate_options(), recipe.seed, &mut |done, total| {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        })?;
+    let s = &table.manifest.summary;
+    done(
+        &pb,
+        format!(
+            "grasps: {} candidates, {} held, {} after the contact-normal filter",
+            s.candidates, s.positives, s.positives_filtered
+        ),
+    );
+
+    let pb = stage(3, "training set");
+    let spec = recipe.training_set_options();
+    let (set, set_dir) = pipeline::dataset(cache, asset, &table, &spec, &mut |done, total| {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    })?;
+    done(&pb, format!("training set: {} queries, {} grasps with flips", set.queries.len(), set.grasps.len()));
+
+    let pb = stage(
+        4,
+        &format!(
+            "training a small NGDF (4 x 256, constant latent, pose as {})",
+            recipe.pose_input.describe()
+        ),
+    );
+    let config = recipe.train_options();
+    pb.set_length(recipe.train_steps());
+    let arch = recipe.network();
+    let model_dir = pipeline::single_object_model(cache, &set, &set_dir, arch, &config, &mut |step, _| {
+        pb.set_position(step)
+    })?;
+    let model = FieldModel::load(&model_dir)?;
+    done(&pb, format!("model: {} epochs, in {}", model.checkpoint.epoch, model_dir.display()));
+    Ok((set, model))
 }
 
 /// The demo's recording: the mug, its cloud, the query paths, each one's nearest known grasp

@@ -84,38 +84,55 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out.join("report.json").display()
     );
     if let Some(path) = rrd {
-        let gs = GraspSet::new(&set.train_positives())?;
-        let closest: Vec<_> = paths
-            .iter()
-            .map(|p| object_pose * gs.pose(gs.nearest(&(object_pose.inverse() * p.end), Search::Tree).0))
-            .collect();
-        // The field over the horizontal plane through the cloud's mean, at the first final
-        // pose's orientation.
-        let cloud = &set.views[0].1;
-        let mean =
-            Point3::from(cloud.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / cloud.len() as f64);
-        let rot = paths.first().map(|p| p.end.rotation).unwrap_or_default();
-        let (pts, d) = ngdf::eval::field_slice(&model.for_cloud(cloud)?, &mean, rot, 20, 0.01)?;
-        let rec = ngdf::log::Recording::create(
-            &path,
-            "ngdf-levelset",
-            &format!("level set on {}", asset.manifest.name),
-            &[
-                ("object", asset.manifest.name.clone()),
-                ("model", model_path.clone()),
-                ("command", "eval levelset".into()),
-            ],
-        )?;
-        let scene = LevelSetScene {
-            results: Some(&report.queries),
-            closest: Some(&closest),
-            slice: Some((&pts, &d)),
-            summary: Some(report.markdown()),
-            ..LevelSetScene::new(&asset.mesh, object_pose, cloud, &paths)
-        };
-        ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
-        let written = rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
-        println!("wrote {} (open with `rerun {}`)", written.display(), path.display());
+        record(&path, &model, &model_path, &set, &asset, &report, &paths, object_pose)?;
     }
+    Ok(())
+}
+
+/// `--rrd`: the run's paths, each final pose's nearest known grasp and the field over the
+/// horizontal plane through the cloud's mean.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    path: &std::path::Path,
+    model: &FieldModel,
+    model_path: &str,
+    set: &TrainingSet,
+    asset: &ObjectAsset,
+    report: &ngdf::eval::LevelSetReport,
+    paths: &[ngdf::eval::LevelSetPath],
+    object_pose: ngdf::geometry::Pose,
+) -> anyhow::Result<()> {
+    let gs = GraspSet::new(&set.train_positives())?;
+    let closest: Vec<_> = paths
+        .iter()
+        .map(|p| object_pose * gs.pose(gs.nearest(&(object_pose.inverse() * p.end), Search::Tree).0))
+        .collect();
+    // The field over the horizontal plane through the cloud's mean, at the first final
+    // pose's orientation.
+    let cloud = &set.views[0].1;
+    let mean =
+        Point3::from(cloud.iter().map(|p| p.coords).sum::<nalgebra::Vector3<f64>>() / cloud.len() as f64);
+    let rot = paths.first().map(|p| p.end.rotation).unwrap_or_default();
+    let (pts, d) = ngdf::eval::field_slice(&model.for_cloud(cloud)?, &mean, rot, 20, 0.01)?;
+    let rec = ngdf::log::Recording::create(
+        path,
+        "ngdf-levelset",
+        &format!("level set on {}", asset.manifest.name),
+        &[
+            ("object", asset.manifest.name.clone()),
+            ("model", model_path.to_string()),
+            ("command", "eval levelset".into()),
+        ],
+    )?;
+    let scene = LevelSetScene {
+        results: Some(&report.queries),
+        closest: Some(&closest),
+        slice: Some((&pts, &d)),
+        summary: Some(report.markdown()),
+        ..LevelSetScene::new(&asset.mesh, object_pose, cloud, paths)
+    };
+    ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
+    let written = rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
+    println!("wrote {} (open with `rerun {}`)", written.display(), path.display());
     Ok(())
 }

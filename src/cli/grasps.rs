@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use ngdf::grasps::import::{GraspFrame, GraspsGivenIn, grasp_fit, read_grasp_file};
 use ngdf::grasps::table::GraspSummary;
 use ngdf::grasps::{
-    CandidateOptions, GraspOrigin, RelabelOutcome, RunOptions, ShakeParams, relabel, sample_candidates,
+    CandidateOptions, GraspOrigin, RelabelOutcome, RunOptions, ShakeOptions, relabel, sample_candidates,
 };
 use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
@@ -42,12 +42,12 @@ struct Common {
 }
 
 /// The trial parameters named by `--trial`.
-fn trial_params(spec: &str) -> anyhow::Result<ShakeParams> {
+fn trial_options(spec: &str) -> anyhow::Result<ShakeOptions> {
     let params = match spec {
-        "default" => ShakeParams::default(),
-        "first_release" => ShakeParams::first_release(),
+        "default" => ShakeOptions::default(),
+        "first_release" => ShakeOptions::first_release(),
         json => {
-            let mut base = serde_json::to_value(ShakeParams::default())?;
+            let mut base = serde_json::to_value(ShakeOptions::default())?;
             let changes: serde_json::Value = serde_json::from_str(json).map_err(|e| {
                 anyhow::anyhow!("--trial {json:?}: not default, first_release or a JSON object: {e}")
             })?;
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             (asset, candidates, origin, common)
         }
     };
-    let shake = trial_params(&common.trial)?;
+    let shake = trial_options(&common.trial)?;
     let run = RunOptions {
         threads: common.threads,
         chunk_size: common.chunk,
@@ -157,31 +157,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let RelabelOutcome::Complete(table) = outcome else { anyhow::bail!("relabelling stopped early") };
-    let secs = start.elapsed().as_secs_f64();
     print_summary(&table.manifest.summary);
     let ran = if finished_before && reused.is_none() {
         0
     } else {
         candidates.len().saturating_sub(reused.unwrap_or(0) * common.chunk)
     };
+    print_ran(ran, candidates.len(), start.elapsed().as_secs_f64(), &common.out);
+    if let Some(path) = &common.rrd {
+        record(path, &object, &table)?;
+    }
+    Ok(())
+}
+
+/// What the run did: the trials it ran and their pace, or that the table was finished already.
+fn print_ran(ran: usize, candidates: usize, secs: f64, out: &std::path::Path) {
     if ran == 0 {
         println!(
-            "the table in {} was finished already with these inputs: {} trials read back, none run",
-            common.out.display(),
-            candidates.len()
+            "the table in {} was finished already with these inputs: {candidates} trials read back, none run",
+            out.display()
         );
     } else {
         println!(
             "{ran} trials run in {secs:.1} s ({:.0} trials/s), {} reused from an earlier run; wrote {}",
             ran as f64 / secs,
-            candidates.len() - ran,
-            common.out.join("grasps.parquet").display()
+            candidates - ran,
+            out.join("grasps.parquet").display()
         );
     }
-    if let Some(path) = &common.rrd {
-        record(path, &object, &table)?;
-    }
-    Ok(())
 }
 
 /// `ngdf grasps import`: a published grasp file read into the object's frame, and how many of

@@ -22,7 +22,7 @@ enum Command {
         /// The plan folder to write.
         #[arg(long)]
         out: PathBuf,
-        /// The config is Table I's (`experiments/table1*.toml`): plan its stages up to its models into its cache.
+        /// The config is Table I's (`experiments/configs/table1/*.toml`): plan its stages up to its models into its cache.
         #[arg(long)]
         table1: bool,
         /// Replace another plan already in the folder.

@@ -6,11 +6,11 @@ use anyhow::Context;
 use ngdf::dataset::TrainingSet;
 use ngdf::io::Artifact;
 use ngdf::model::net::ngdf::PoseInput;
-use ngdf::model::optim::AdamParams;
+use ngdf::model::optim::AdamOptions;
 use ngdf::model::optim::LrSchedule;
 use ngdf::model::pretrain::artifact::PretrainConfig;
 use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
-use ngdf::model::train::config::{TrainConfig, TrainEngine};
+use ngdf::model::train::config::{TrainEngine, TrainOptions};
 use ngdf::model::train::run::{Start, TrainObserver, TrainingRun};
 use ngdf::objects::Family;
 
@@ -24,7 +24,7 @@ pub struct Args {
 #[derive(Debug, clap::Subcommand)]
 enum Command {
     /// Pretrain the vector-neuron shape encoder on occupancy of bottles, bowls and mugs
-    /// (ENCODER.md's recipe unless a config says otherwise); a killed run resumes.
+    /// (docs/encoder.md's recipe unless a config says otherwise); a killed run resumes.
     PretrainEncoder {
         /// Output folder (encoder.safetensors, encoder.json).
         #[arg(long)]
@@ -133,96 +133,114 @@ struct TrainArgs {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::PretrainEncoder { out, config, steps, shapes, seed, overfit } => {
-            let mut c = match &config {
-                Some(path) => ngdf::io::read_toml::<PretrainConfig>(path)
-                    .with_context(|| format!("pretraining settings {}", path.display()))?,
-                None => PretrainConfig::default(),
-            };
-            c.steps = steps.unwrap_or(c.steps);
-            c.train_shapes = shapes.unwrap_or(c.train_shapes);
-            c.seed = seed.unwrap_or(c.seed);
-            c.overfit |= overfit;
-            let pb = super::progress_bar(c.steps as u64, "pretraining the encoder", "steps");
-            let report = pretrain_encoder(&c, &out, &mut |event| match event {
-                PretrainEvent::Data { train, test, seconds } => pb.println(format!(
-                    "{train} training clouds, {test} measured clouds ({}), built in {seconds:.0} s",
-                    if c.overfit { "the training shapes" } else { "held-out shapes" }
-                )),
-                PretrainEvent::Step { step, bce } => {
-                    pb.set_position(step as u64);
-                    pb.set_message(format!("BCE {bce:.3}"));
-                }
-                PretrainEvent::Eval { loss, rows } => {
-                    pb.println(format!(
-                        "step {}: training BCE {:.4} (base rate {:.4}), lr {:.1e}",
-                        loss.step, loss.bce, loss.base_rate_bce, loss.lr
-                    ));
-                    for r in rows {
-                        pb.println(format!(
-                            "  {:<6} {:<6} n={:<3} IoU@0.5 {:.3}  IoU@0.2 {:.3}  BCE {:.4} (base rate {:.4})  latent spread {:.3}",
-                            r.family, r.views, r.clouds, r.iou_050, r.iou_020, r.bce, r.base_rate_bce, r.latent_spread
-                        ));
-                    }
-                }
-            })?;
-            pb.finish_and_clear();
-            println!(
-                "encoder: final BCE {:.4}; IoU (p > 0.5, four views) {} (mean {:.3}); {:.0} s of steps, {:.0} s of data; wrote {}",
-                report.final_loss,
-                report.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
-                report.mean_test_iou,
-                report.seconds,
-                report.data_seconds,
-                out.join("encoder.json").display()
-            );
-            Ok(())
+            pretrain(out, config, steps, shapes, seed, overfit)
         }
         Command::Reconstruct { encoder, family, seed, views, cell, rrd } => {
-            let fused = views == "four";
-            let rec = ngdf::log::Recording::create(
-                &rrd,
-                "ngdf-reconstruct",
-                "encoder reconstructions",
-                &[
-                    ("encoder", encoder.display().to_string()),
-                    ("views", views.clone()),
-                    ("seed", seed.to_string()),
-                ],
-            )?;
-            let mut roots = Vec::new();
-            for f in &family {
-                let r = ngdf::model::pretrain::eval::reconstruct_member(&encoder, *f, seed, fused, cell)?;
-                let surface = r.grid.surface(0.5);
-                let root = format!("{}/{f}_{seed}_{views}", ngdf::log::paths::WORLD);
-                let summary = format!(
-                    "**{f} {seed}**, {views} view(s): {} cloud points; IoU against the true shape on the {:?} grid of {cell} m: \
-                     {:.3} at p > 0.5, {:.3} at p > 0.2; {} surface nodes.",
-                    r.cloud.len(),
-                    r.grid.lattice.dims,
-                    r.iou_050,
-                    r.iou_020,
-                    surface.len()
-                );
-                let scene = ngdf::log::occupancy::ReconstructionScene {
-                    mesh: &r.mesh,
-                    object_pose: r.object_pose,
-                    cloud: &r.cloud,
-                    surface: &surface,
-                    summary,
-                };
-                ngdf::log::occupancy::log_reconstruction(rec.stream(), &root, &scene)?;
-                println!(
-                    "{f} {seed} ({views}): IoU {:.3} at p > 0.5, {:.3} at p > 0.2",
-                    r.iou_050, r.iou_020
-                );
-                roots.push(root);
-            }
-            let path = rec.finish(ngdf::log::occupancy::blueprint(&roots))?;
-            println!("wrote {}", path.display());
-            Ok(())
+            reconstruct(encoder, family, seed, views, cell, rrd)
         }
         Command::Train(args) => train(args),
     }
+}
+
+/// `ngdf model pretrain-encoder`: the settings (a file's, then the flags), a progress bar and
+/// the report.
+fn pretrain(
+    out: PathBuf,
+    config: Option<PathBuf>,
+    steps: Option<usize>,
+    shapes: Option<usize>,
+    seed: Option<u64>,
+    overfit: bool,
+) -> anyhow::Result<()> {
+    let mut c = match &config {
+        Some(path) => ngdf::io::read_toml::<PretrainConfig>(path)
+            .with_context(|| format!("pretraining settings {}", path.display()))?,
+        None => PretrainConfig::default(),
+    };
+    c.steps = steps.unwrap_or(c.steps);
+    c.train_shapes = shapes.unwrap_or(c.train_shapes);
+    c.seed = seed.unwrap_or(c.seed);
+    c.overfit |= overfit;
+    let pb = super::progress_bar(c.steps as u64, "pretraining the encoder", "steps");
+    let report = pretrain_encoder(&c, &out, &mut |event| match event {
+        PretrainEvent::Data { train, test, seconds } => pb.println(format!(
+            "{train} training clouds, {test} measured clouds ({}), built in {seconds:.0} s",
+            if c.overfit { "the training shapes" } else { "held-out shapes" }
+        )),
+        PretrainEvent::Step { step, bce } => {
+            pb.set_position(step as u64);
+            pb.set_message(format!("BCE {bce:.3}"));
+        }
+        PretrainEvent::Eval { loss, rows } => {
+            pb.println(format!(
+                "step {}: training BCE {:.4} (base rate {:.4}), lr {:.1e}",
+                loss.step, loss.bce, loss.base_rate_bce, loss.lr
+            ));
+            for r in rows {
+                pb.println(format!(
+                    "  {:<6} {:<6} n={:<3} IoU@0.5 {:.3}  IoU@0.2 {:.3}  BCE {:.4} (base rate {:.4})  latent spread {:.3}",
+                    r.family, r.views, r.clouds, r.iou_050, r.iou_020, r.bce, r.base_rate_bce, r.latent_spread
+                ));
+            }
+        }
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "encoder: final BCE {:.4}; IoU (p > 0.5, four views) {} (mean {:.3}); {:.0} s of steps, {:.0} s of data; wrote {}",
+        report.final_loss,
+        report.test_iou.iter().map(|(f, v)| format!("{f} {v:.3}")).collect::<Vec<_>>().join(", "),
+        report.mean_test_iou,
+        report.seconds,
+        report.data_seconds,
+        out.join("encoder.json").display()
+    );
+    Ok(())
+}
+
+/// `ngdf model reconstruct`: each family member's reconstruction by the encoder, recorded.
+fn reconstruct(
+    encoder: PathBuf,
+    family: Vec<ngdf::objects::Family>,
+    seed: u64,
+    views: String,
+    cell: f64,
+    rrd: PathBuf,
+) -> anyhow::Result<()> {
+    let fused = views == "four";
+    let rec = ngdf::log::Recording::create(
+        &rrd,
+        "ngdf-reconstruct",
+        "encoder reconstructions",
+        &[("encoder", encoder.display().to_string()), ("views", views.clone()), ("seed", seed.to_string())],
+    )?;
+    let mut roots = Vec::new();
+    for f in &family {
+        let r = ngdf::model::pretrain::eval::reconstruct_member(&encoder, *f, seed, fused, cell)?;
+        let surface = r.grid.surface(0.5);
+        let root = format!("{}/{f}_{seed}_{views}", ngdf::log::paths::WORLD);
+        let summary = format!(
+            "**{f} {seed}**, {views} view(s): {} cloud points; IoU against the true shape on the {:?} grid of {cell} m: \
+             {:.3} at p > 0.5, {:.3} at p > 0.2; {} surface nodes.",
+            r.cloud.len(),
+            r.grid.lattice.dims,
+            r.iou_050,
+            r.iou_020,
+            surface.len()
+        );
+        let scene = ngdf::log::occupancy::ReconstructionScene {
+            mesh: &r.mesh,
+            object_pose: r.object_pose,
+            cloud: &r.cloud,
+            surface: &surface,
+            summary,
+        };
+        ngdf::log::occupancy::log_reconstruction(rec.stream(), &root, &scene)?;
+        println!("{f} {seed} ({views}): IoU {:.3} at p > 0.5, {:.3} at p > 0.2", r.iou_050, r.iou_020);
+        roots.push(root);
+    }
+    let path = rec.finish(ngdf::log::occupancy::blueprint(&roots))?;
+    println!("wrote {}", path.display());
+    Ok(())
 }
 
 /// `ngdf model train`: the run prepared by the library, a progress bar and the report.
@@ -247,29 +265,16 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         rrd,
     } = args;
     let sets = load_sets(&data)?;
-    let config = TrainConfig {
-        epochs,
-        epoch_samples,
-        batch,
-        adam: AdamParams { lr, ..AdamParams::default() },
-        schedule: match cosine_to {
-            Some(final_fraction) => LrSchedule::Cosine { final_fraction },
-            None => LrSchedule::Constant,
-        },
-        warmup_steps,
-        seed,
-        engine,
-        ..TrainConfig::default()
+    let config = TrainOptions {
+        adam: AdamOptions { lr, ..AdamOptions::default() },
+        schedule: cosine_to
+            .map_or(LrSchedule::Constant, |final_fraction| LrSchedule::Cosine { final_fraction }),
+        ..TrainOptions { epochs, epoch_samples, batch, warmup_steps, seed, engine, ..TrainOptions::default() }
     };
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };
     let inputs: Vec<(&std::path::Path, &TrainingSet)> =
         data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();
-    let start = match (resume, replace) {
-        (true, _) => Start::Resume,
-        (false, true) => Start::Replace,
-        (false, false) => Start::New,
-    };
-    let prepared = run.prepare(&inputs, &out, start)?;
+    let prepared = run.prepare(&inputs, &out, Start::from_flags(resume, replace))?;
     let per_epoch = prepared.steps_per_epoch();
     let done = prepared.trainer.epoch();
     let pb = super::progress_bar(
@@ -277,22 +282,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         format!("training from epoch {done}"),
         "steps",
     );
-    let rec = rrd
-        .as_ref()
-        .map(|p| {
-            let objects = sets.iter().map(|s| s.manifest.object.clone()).collect::<Vec<_>>().join(", ");
-            ngdf::log::Recording::create(
-                p,
-                "ngdf-train",
-                &format!("training on {objects}"),
-                &[
-                    ("objects", objects.clone()),
-                    ("out", out.display().to_string()),
-                    ("command", "model train".into()),
-                ],
-            )
-        })
-        .transpose()?;
+    let rec = rrd.as_deref().map(|p| training_recording(p, &sets, &out)).transpose()?;
     let recorder =
         rec.as_ref().map(|r| ngdf::log::training::TrainingRecorder::new(r.stream())).transpose()?;
     let mut progress = Progress { pb: &pb, start_step: (done * per_epoch) as u64, recorder };
@@ -306,6 +296,25 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
     }
     println!("{}", trained_line(&report, &out));
     Ok(())
+}
+
+/// The training curves' recording of `ngdf model train --rrd`.
+fn training_recording(
+    path: &std::path::Path,
+    sets: &[TrainingSet],
+    out: &std::path::Path,
+) -> anyhow::Result<ngdf::log::Recording> {
+    let objects = sets.iter().map(|s| s.manifest.object.clone()).collect::<Vec<_>>().join(", ");
+    Ok(ngdf::log::Recording::create(
+        path,
+        "ngdf-train",
+        &format!("training on {objects}"),
+        &[
+            ("objects", objects.clone()),
+            ("out", out.display().to_string()),
+            ("command", "model train".into()),
+        ],
+    )?)
 }
 
 /// `ngdf model train`'s observer: the progress bar, each epoch's line and the optional recording.

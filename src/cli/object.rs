@@ -89,72 +89,88 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             finish(&asset, &out, rrd, replace)
         }
         Command::Import { file, scale, out, mass_kg, density, rrd, replace } => {
-            let name = file
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("object")
-                .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
-            let options = ImportOptions { scale, ..ImportOptions::default() };
-            let physics = match (mass_kg, density) {
-                (Some(m), _) => {
-                    let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
-                    physics.check().with_context(|| format!("--mass-kg {m:?}"))?;
-                    physics
-                }
-                (None, Some(d)) => {
-                    // The volume is the repaired mesh's: read it once more (cheap beside the
-                    // decomposition) rather than guess it.
-                    let (mesh, _) = ngdf::objects::import::import_mesh(&file, &options)?;
-                    ObjectPhysics::from_density(d, mesh.signed_volume())?
-                }
-                (None, None) => ObjectPhysics::default(),
-            };
-            let asset = ObjectAsset::from_file(&name, &file, options, physics)?;
-            if let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source {
-                println!("import: {}", serde_json::to_string(report)?);
-            }
-            finish(&asset, &out, rrd, replace)
+            import(file, scale, out, mass_kg, density, rrd, replace)
         }
-        Command::Render { asset, points, noise, seed, rrd } => {
-            if points == 0 {
-                anyhow::bail!("--points 0: a cloud needs at least one point");
-            }
-            let a = ObjectAsset::load(&asset)?;
-            let parry = a.mesh.to_parry()?;
-            let centre = a.mesh.volume_centroid().context("object without volume")?;
-            let rig = default_rig(&centre)?;
-            let mut rng = ngdf::geometry::random::stream_rng(seed, ngdf::geometry::random::Stream::Main);
-            let images = render_rig(&rig, &parry, &Pose::identity(), 3.0, Some((noise, &mut rng)))?;
-            let cloud = fuse(&rig, &images)?;
-            let n = points.min(cloud.len());
-            let sampled = farthest_point_sample(&cloud, n, 0)?;
-            println!(
-                "{}: {} points seen by {} cameras, {} kept by farthest-point sampling (seed {seed})",
-                asset.display(),
-                cloud.len(),
-                rig.len(),
-                sampled.len()
-            );
-            if let Some(path) = rrd {
-                let rec = ngdf::log::Recording::create(
-                    &path,
-                    "ngdf-object",
-                    &format!("render {}", a.manifest.name),
-                    &[
-                        ("object", a.manifest.name.clone()),
-                        ("seed", seed.to_string()),
-                        ("command", "object render".into()),
-                    ],
-                )?;
-                let world = ngdf::log::paths::WORLD;
-                ngdf::log::object::log_object(rec.stream(), world, &Pose::identity(), &a.mesh, &a.parts)?;
-                ngdf::log::object::log_cameras(rec.stream(), world, &rig, Some(&images))?;
-                ngdf::log::object::log_cloud(rec.stream(), world, &sampled)?;
-                println!("wrote {}", rec.finish(ngdf::log::object::blueprint(rig.len()))?.display());
-            }
-            Ok(())
-        }
+        Command::Render { asset, points, noise, seed, rrd } => render(asset, points, noise, seed, rrd),
     }
+}
+
+/// `ngdf object import`: the mesh repaired, its physics from the flags, the asset written.
+fn import(
+    file: PathBuf,
+    scale: f64,
+    out: PathBuf,
+    mass_kg: Option<f64>,
+    density: Option<f64>,
+    rrd: Option<PathBuf>,
+    replace: bool,
+) -> anyhow::Result<()> {
+    let name = file
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("object")
+        .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+    let options = ImportOptions { scale, ..ImportOptions::default() };
+    let physics = match (mass_kg, density) {
+        (Some(m), _) => {
+            let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
+            physics.check().with_context(|| format!("--mass-kg {m:?}"))?;
+            physics
+        }
+        (None, Some(d)) => {
+            // The volume is the repaired mesh's: read it once more (cheap beside the
+            // decomposition) rather than guess it.
+            let (mesh, _) = ngdf::objects::import::import_mesh(&file, &options)?;
+            ObjectPhysics::from_density(d, mesh.signed_volume())?
+        }
+        (None, None) => ObjectPhysics::default(),
+    };
+    let asset = ObjectAsset::from_file(&name, &file, options, physics)?;
+    if let ngdf::objects::asset::ObjectSource::File { report, .. } = &asset.manifest.source {
+        println!("import: {}", serde_json::to_string(report)?);
+    }
+    finish(&asset, &out, rrd, replace)
+}
+
+/// `ngdf object render`: the rig's fused cloud of an asset, farthest-point sampled, recorded.
+fn render(asset: PathBuf, points: usize, noise: f64, seed: u64, rrd: Option<PathBuf>) -> anyhow::Result<()> {
+    if points == 0 {
+        anyhow::bail!("--points 0: a cloud needs at least one point");
+    }
+    let a = ObjectAsset::load(&asset)?;
+    let parry = a.mesh.to_parry()?;
+    let centre = a.mesh.volume_centroid().context("object without volume")?;
+    let rig = default_rig(&centre)?;
+    let mut rng = ngdf::geometry::random::stream_rng(seed, ngdf::geometry::random::Stream::Main);
+    let images = render_rig(&rig, &parry, &Pose::identity(), 3.0, Some((noise, &mut rng)))?;
+    let cloud = fuse(&rig, &images)?;
+    let n = points.min(cloud.len());
+    let sampled = farthest_point_sample(&cloud, n, 0)?;
+    println!(
+        "{}: {} points seen by {} cameras, {} kept by farthest-point sampling (seed {seed})",
+        asset.display(),
+        cloud.len(),
+        rig.len(),
+        sampled.len()
+    );
+    if let Some(path) = rrd {
+        let rec = ngdf::log::Recording::create(
+            &path,
+            "ngdf-object",
+            &format!("render {}", a.manifest.name),
+            &[
+                ("object", a.manifest.name.clone()),
+                ("seed", seed.to_string()),
+                ("command", "object render".into()),
+            ],
+        )?;
+        let world = ngdf::log::paths::WORLD;
+        ngdf::log::object::log_object(rec.stream(), world, &Pose::identity(), &a.mesh, &a.parts)?;
+        ngdf::log::object::log_cameras(rec.stream(), world, &rig, Some(&images))?;
+        ngdf::log::object::log_cloud(rec.stream(), world, &sampled)?;
+        println!("wrote {}", rec.finish(ngdf::log::object::blueprint(rig.len()))?.display());
+    }
+    Ok(())
 }
 
 fn finish(asset: &ObjectAsset, out: &PathBuf, rrd: Option<PathBuf>, replace: bool) -> anyhow::Result<()> {

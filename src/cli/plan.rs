@@ -272,24 +272,9 @@ fn record_plan(
             ("command", "plan".into()),
         ],
     )?;
-    let pose = world.object_pose(args.orientation)?;
-    let cloud = world.cloud(&pose, noise, args.orientation)?;
-    let goal = match (&plan.init, plan.final_goal) {
-        (_, Some(_)) => Some(ngdf::kinematics::SerialChain::tip_pose(&world.chain, plan.trajectory.last())?),
-        _ => None,
-    };
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
-    let scene = ngdf::log::plan::PlanScene {
-        robot: &robot,
-        object: &asset.mesh,
-        object_pose: pose,
-        cloud: &cloud,
-        plan,
-        goal_grasp: goal,
-        trial: Some(trial),
-    };
     let root = ngdf::log::paths::WORLD;
-    ngdf::log::plan::log_plan(rec.stream(), root, &scene)?;
+    ngdf::log::plan::log_trial(rec.stream(), root, &robot, world, trial, plan, noise)?;
     let blueprint = ngdf::log::plan::blueprint(&[root.to_string()]);
     println!("wrote {} (open with `rerun {}`)", rec.finish(blueprint)?.display(), path.display());
     Ok(())

@@ -1,5 +1,5 @@
 //! The label of a query pose: the per-control-point distance vector to its closest positive
-//! grasp, closest by the mean control-point distance (PROTOCOL.md), every positive counted also
+//! grasp, closest by the mean control-point distance (docs/protocol.md), every positive counted also
 //! in its 180-degree flipped copy.
 //!
 //! The mean control-point distance is the L1 distance between the 15 stacked control-point

@@ -9,5 +9,5 @@ pub mod training_set;
 pub mod views;
 
 pub use labels::{GraspSet, Label, Search};
-pub use training_set::{NearGrasps, TrainingSet, TrainingSetManifest, TrainingSetSpec, split_validation};
+pub use training_set::{NearGrasps, TrainingSet, TrainingSetManifest, TrainingSetOptions, split_validation};
 pub use views::{View, ViewOptions, render_views};

@@ -1,6 +1,6 @@
 //! The level-set optimiser: from query poses, Adam on the 7 pose numbers (position, quaternion)
 //! down the field's mean predicted distance, the quaternion renormalised before every forward
-//! pass (PROTOCOL.md: lr 1e-3, 3000 steps). All queries run together as one batch.
+//! pass (docs/protocol.md: lr 1e-3, 3000 steps). All queries run together as one batch.
 
 use serde::{Deserialize, Serialize};
 

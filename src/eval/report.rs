@@ -8,7 +8,7 @@ use super::levelset::{LevelSetOptions, LevelSetPath, optimise_poses};
 use super::stats::Rate;
 use crate::dataset::{GraspSet, Search, TrainingSet};
 use crate::geometry::Pose;
-use crate::grasps::{HandCollider, ShakeParams, ShakeScene};
+use crate::grasps::{HandCollider, ShakeOptions, ShakeScene};
 use crate::model::infer::field::FieldModel;
 use crate::objects::asset::ObjectAsset;
 use crate::{Error, Result};
@@ -170,7 +170,7 @@ pub fn evaluate_level_set(
     let paths = optimise_poses(&field, &queries, opts)?;
     let optimise_s = start.elapsed().as_secs_f64();
     let train_set = GraspSet::new(&set.train_positives())?;
-    let shake = ShakeScene::new(asset, ShakeParams::default())?;
+    let shake = ShakeScene::new(asset, ShakeOptions::default())?;
     let collider = HandCollider::new(asset)?;
     let mut data = shake.make_data();
     let mut results = Vec::with_capacity(paths.len());

@@ -146,7 +146,7 @@ mod tests {
     #[test]
     fn clopper_pearson_matches_the_papers_table_ii_intervals() {
         // NGDF 55/90 -> (0.503, 0.712); B2 35/90 -> (0.288, 0.497); B4 28/90 -> (0.218, 0.417)
-        // (PLANNER.md 8), and the ends: 0/20 -> (0, 0.1684), 20/20 -> (0.8316, 1).
+        // (docs/planner.md 8), and the ends: 0/20 -> (0, 0.1684), 20/20 -> (0.8316, 1).
         for (k, n, lo, hi) in [(55, 90, 0.503, 0.712), (35, 90, 0.288, 0.497), (28, 90, 0.218, 0.417)] {
             let (l, h) = clopper_pearson_interval(k, n, 0.05);
             assert!((l - lo).abs() < 6e-4 && (h - hi).abs() < 6e-4, "{k}/{n}: ({l:.4}, {h:.4})");

@@ -3,7 +3,7 @@
 //! Hand frame (the Panda `hand` body): origin at the flange, +z the approach direction, the
 //! fingers sliding along +-y. The original code laid the control points along x, 90 degrees off
 //! the fingers by an accident of frames; here they lie along the finger axis, so the metric
-//! follows the physical jaw (PROTOCOL.md).
+//! follows the physical jaw (docs/protocol.md).
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 

@@ -22,5 +22,5 @@ pub use candidates::{Candidate, CandidateOptions, GraspSource, sample_candidates
 pub use contact::{FILTER_MAX_COSINE, finger_contacts, passes_filter};
 pub use hand::HandCollider;
 pub use relabel::{RelabelOutcome, RunOptions, relabel};
-pub use shake::{ShakeParams, ShakeScene, Stage, TrialOutcome};
+pub use shake::{ShakeOptions, ShakeScene, Stage, TrialOutcome};
 pub use table::{GraspOrigin, GraspRecord, GraspTable, Positives};

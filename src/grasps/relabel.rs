@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::candidates::Candidate;
 use super::contact::finger_contacts;
 use super::hand::HandCollider;
-use super::shake::{ShakeParams, ShakeScene};
+use super::shake::{ShakeOptions, ShakeScene};
 use super::table::{GraspOrigin, GraspRecord, GraspTable, from_frame, to_frame};
 use crate::io::{Artifact, read_parquet, sha256_hex, write_parquet};
 use crate::objects::asset::ObjectAsset;
@@ -59,7 +59,7 @@ struct Fingerprint<'a> {
     mesh_sha256: &'a str,
     parts_sha256: &'a [String],
     origin: &'a GraspOrigin,
-    shake: &'a ShakeParams,
+    shake: &'a ShakeOptions,
     chunk_size: usize,
     candidates_sha256: String,
 }
@@ -71,7 +71,7 @@ fn chunk_tag(
     asset: &ObjectAsset,
     candidates: &[Candidate],
     origin: &GraspOrigin,
-    shake: &ShakeParams,
+    shake: &ShakeOptions,
     chunk_size: usize,
 ) -> Result<String> {
     let mut pose_bytes = Vec::with_capacity(candidates.len() * 7 * 8);
@@ -101,7 +101,7 @@ fn finished_table(
     asset: &ObjectAsset,
     candidates: &[Candidate],
     origin: &GraspOrigin,
-    shake: &ShakeParams,
+    shake: &ShakeOptions,
 ) -> Result<GraspTable> {
     let table = GraspTable::load(out_dir).map_err(|e| {
         Error::invalid(
@@ -171,7 +171,7 @@ pub fn relabel(
     asset: &ObjectAsset,
     candidates: &[Candidate],
     origin: GraspOrigin,
-    shake: ShakeParams,
+    shake: ShakeOptions,
     out_dir: impl AsRef<Path>,
     run: &RunOptions,
     on_chunk: &mut dyn FnMut(usize, usize),

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::candidates::GraspSource;
 use super::contact::passes_filter;
-use super::shake::{ShakeParams, Stage};
+use super::shake::{ShakeOptions, Stage};
 use crate::Result;
 use crate::geometry::Pose;
 use crate::io::table::{self, Precision, frame, pose_columns};
@@ -127,7 +127,7 @@ pub struct GraspManifest {
     /// Where the grasps came from.
     pub origin: GraspOrigin,
     /// The trial's parameters.
-    pub shake: ShakeParams,
+    pub shake: ShakeOptions,
     /// Every physical parameter of the trial, read from the compiled MuJoCo model.
     pub physical_parameters: Vec<(String, f64)>,
     /// Counts.
@@ -231,7 +231,7 @@ impl GraspTable {
     pub fn new(
         asset: &crate::objects::asset::ObjectAsset,
         origin: GraspOrigin,
-        shake: ShakeParams,
+        shake: ShakeOptions,
         physical_parameters: Vec<(String, f64)>,
         records: Vec<GraspRecord>,
     ) -> Self {

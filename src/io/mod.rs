@@ -269,6 +269,12 @@ pub fn git_commit() -> String {
     }
 }
 
+/// The provenance line every results file ends with: the command, the commit (`-dirty` when
+/// tracked files differ from it), the CPU and the wall time.
+pub fn made_by(command: &str, wall_s: f64) -> String {
+    format!("Made by `{command}` at commit {} on {}, {wall_s:.0} s wall.", git_commit(), cpu_model())
+}
+
 /// Memory the system can give a new job (Linux: `MemAvailable` of /proc/meminfo), in bytes;
 /// `None` where it cannot be read.
 pub fn available_memory() -> Option<f64> {

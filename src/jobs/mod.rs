@@ -31,13 +31,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::TrainingSetSpec;
+use crate::dataset::TrainingSetOptions;
 use crate::grasps::{CandidateOptions, Positives};
 use crate::io::{file_sha256, sha256_hex};
 use crate::objects::Family;
 use crate::objects::import::ImportOptions;
 use crate::objects::mjcf::ObjectPhysics;
-use crate::pipeline::{DatasetSettings, TrainSettings};
+use crate::pipeline::{DatasetOptions, ModelOptions};
 use crate::{Error, Result};
 
 /// The plan file's name inside a plan folder.
@@ -46,7 +46,7 @@ pub const PLAN_FILE: &str = "plan.json";
 pub const PLAN_FORMAT: u32 = 1;
 
 /// What a cluster run makes: objects, their relabelled candidates and (optionally) their
-/// training sets and single-object fields. Written as TOML (`experiments/jobs_example.toml`), or
+/// training sets and single-object fields. Written as TOML (`experiments/configs/jobs/jobs_example.toml`), or
 /// taken from Table I's config by [`JobConfig::from_table1`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,14 +64,14 @@ pub struct JobConfig {
     /// The training sets to build for each object, one per choice of `positives` (absent:
     /// relabelling only).
     #[serde(default)]
-    pub dataset: Option<DatasetSettings>,
+    pub dataset: Option<DatasetOptions>,
     /// Which positives the training sets learn from (default: the filtered ones).
     #[serde(default = "filtered")]
     pub positives: Vec<Positives>,
     /// A single-object field to train on each training set, once per training seed (absent: no
     /// training; needs `dataset`).
     #[serde(default)]
-    pub train: Option<TrainSettings>,
+    pub train: Option<ModelOptions>,
     /// The training seeds (absent: `[seed]`).
     #[serde(default)]
     pub train_seeds: Vec<u64>,
@@ -160,9 +160,9 @@ impl JobConfig {
                 .map(|&family| ObjectEntry::members(family, t.object_seeds.clone()))
                 .collect(),
             candidates: t.candidates,
-            dataset: Some(t.dataset_settings()),
+            dataset: Some(t.dataset_options()),
             positives: t.positives.clone(),
-            train: Some(t.train_settings()),
+            train: Some(t.model_options()),
             train_seeds: t.train_seeds(),
         };
         config.check()?;
@@ -180,9 +180,9 @@ impl JobConfig {
     }
 
     /// The training set of each choice of positives (none without `dataset`).
-    pub fn specs(&self) -> Vec<TrainingSetSpec> {
+    pub fn specs(&self) -> Vec<TrainingSetOptions> {
         let Some(d) = &self.dataset else { return Vec::new() };
-        self.positives.iter().map(|&p| d.spec(self.seed, p)).collect()
+        self.positives.iter().map(|&p| d.training_set_options(self.seed, p)).collect()
     }
 
     /// Every field checked before any work, through the library's own checks.
@@ -305,7 +305,7 @@ impl Plan {
                 let models = config.train.map(|t| {
                     (
                         t.arch(),
-                        config.train_seeds().into_iter().map(|s| t.train_config(s)).collect::<Vec<_>>(),
+                        config.train_seeds().into_iter().map(|s| t.train_options(s)).collect::<Vec<_>>(),
                     )
                 });
                 let inputs =

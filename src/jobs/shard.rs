@@ -213,7 +213,7 @@ fn run_shard_inner(
         if let Some(train) = &plan.config.train {
             for seed in plan.config.train_seeds() {
                 on_stage("model");
-                let config = train.train_config(seed);
+                let config = train.train_options(seed);
                 let dir = pipeline::single_object_model(
                     &store,
                     &set,

@@ -34,6 +34,34 @@ pub struct PlanScene<'a> {
     pub trial: Option<&'a ReachTrial>,
 }
 
+/// Logs a trial of `world` (at its orientation, seen under `sensing`) and its plan under
+/// `root`, as [`log_plan`] does: the object where it sat, the cloud the planner saw and the
+/// plan's goal grasp, each read from the world. The one plan scene of `ngdf plan` and Table II.
+pub fn log_trial(
+    rec: &rerun::RecordingStream,
+    root: &str,
+    robot: &RobotDrawing,
+    world: &crate::eval::reach::ReachWorld<'_>,
+    trial: &ReachTrial,
+    plan: &Plan,
+    sensing: crate::eval::reach::Sensing,
+) -> Result<()> {
+    let k = trial.orientation;
+    let object_pose = world.object_pose(k)?;
+    let cloud = world.cloud(&object_pose, sensing, k)?;
+    let goal_grasp = plan.final_goal.map(|_| world.chain.tip_pose(plan.trajectory.last())).transpose()?;
+    let scene = PlanScene {
+        robot,
+        object: &world.asset.mesh,
+        object_pose,
+        cloud: &cloud,
+        plan,
+        goal_grasp,
+        trial: Some(trial),
+    };
+    log_plan(rec, root, &scene)
+}
+
 /// Logs one trial under `root` (the robot at `{root}/robot`, the final hand and the goal under
 /// `{root}/grasps`) and its series under [`paths::plots_of`]`(root)`: the joint
 /// angles on `waypoint`, the costs on `iteration`.

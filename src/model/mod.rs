@@ -23,7 +23,7 @@ pub use infer::field::{Field, FieldModel};
 pub use net::ngdf::{NgdfConfig, PoseInput};
 pub use pretrain::artifact::{PretrainConfig, PretrainedEncoder};
 pub use train::checkpoint::{EncoderSpec, NgdfCheckpoint};
-pub use train::config::TrainConfig;
+pub use train::config::TrainOptions;
 pub use train::run::TrainingRun;
 
 use candle_core::Device;

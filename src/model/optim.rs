@@ -14,7 +14,7 @@ use crate::{Error, Result};
 
 /// Adam's settings.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct AdamParams {
+pub struct AdamOptions {
     /// Learning rate.
     pub lr: f64,
     /// First-moment decay.
@@ -25,9 +25,9 @@ pub struct AdamParams {
     pub eps: f64,
 }
 
-impl Default for AdamParams {
+impl Default for AdamOptions {
     fn default() -> Self {
-        AdamParams { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
+        AdamOptions { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
     }
 }
 
@@ -38,12 +38,12 @@ pub struct Adam {
     v: Vec<Tensor>,
     step: u64,
     /// Its settings (the learning rate may change between steps).
-    pub params: AdamParams,
+    pub params: AdamOptions,
 }
 
 impl Adam {
     /// Adam over `vars` (sorted by name, so the state's order is fixed).
-    pub fn new(mut vars: Vec<(String, Var)>, params: AdamParams) -> Result<Self> {
+    pub fn new(mut vars: Vec<(String, Var)>, params: AdamOptions) -> Result<Self> {
         vars.sort_by(|a, b| a.0.cmp(&b.0));
         let zeros = |v: &Var| v.zeros_like().map_err(candle_err("Adam moments"));
         let m = vars.iter().map(|(_, v)| zeros(v)).collect::<Result<_>>()?;

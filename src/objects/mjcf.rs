@@ -70,7 +70,7 @@ pub const DENSITY_KG_M3: (f64, f64) = (5.0, 25_000.0);
 pub const FRICTION: (f64, f64) = (0.01, 5.0);
 
 impl Default for ObjectPhysics {
-    /// 0.5 kg and friction 0.9, as the original shaking trials (PROTOCOL.md).
+    /// 0.5 kg and friction 0.9, as the original shaking trials (docs/protocol.md).
     fn default() -> Self {
         ObjectPhysics { mass_kg: 0.5, friction: 0.9 }
     }

@@ -85,13 +85,13 @@ fn ring(target: &Point3<f64>, yaws_deg: &[f64], intrinsics: Intrinsics) -> Resul
         .collect()
 }
 
-/// The default rig of PROTOCOL.md: four 640x480 cameras (58 deg vertical field of view)
+/// The default rig of docs/protocol.md: four 640x480 cameras (58 deg vertical field of view)
 /// 0.9 m from `centre`, at yaw 45, 135, 225 and 315 deg, looking down 34 deg.
 pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
     ring(centre, &[45.0, 135.0, 225.0, 315.0], Intrinsics::from_vertical_fov(640, 480, 58f64.to_radians())?)
 }
 
-/// The original's reach-and-grasp cameras (PLANNER.md 2): four 640x480 cameras with
+/// The original's reach-and-grasp cameras (docs/planner.md 2): four 640x480 cameras with
 /// fx = fy = 450 px (56.1 deg vertical field of view), 0.9 m from a point 3.5 cm below
 /// `centre`, looking down 34 deg, at PyBullet yaws 45, 225, 135 and 325 deg, which are 315, 135,
 /// 45 and 235 deg in this module's convention (PyBullet's yaw is 90 deg off).

@@ -3,11 +3,11 @@
 //! 4 x 256 network on a constant latent trained for four epochs with a warm-up and half a cosine.
 //! The front end states only the numbers a user may change.
 
-use crate::dataset::{TrainingSetSpec, ViewOptions};
+use crate::dataset::{TrainingSetOptions, ViewOptions};
 use crate::grasps::CandidateOptions;
 use crate::model::net::ngdf::{NgdfConfig, PoseInput};
-use crate::model::optim::{AdamParams, LrSchedule};
-use crate::model::train::config::TrainConfig;
+use crate::model::optim::{AdamOptions, LrSchedule};
+use crate::model::train::config::TrainOptions;
 use crate::model::train::run::CONSTANT_LATENT_CHANNELS;
 
 /// The numbers of a demo run a user may change (`ngdf demo`'s flags).
@@ -43,8 +43,8 @@ impl DemoRecipe {
 
     /// The training set: four views, half the queries near the positives (a field trained for a
     /// minute needs them).
-    pub fn training_set_spec(&self) -> TrainingSetSpec {
-        TrainingSetSpec {
+    pub fn training_set_options(&self) -> TrainingSetOptions {
+        TrainingSetOptions {
             queries: self.queries,
             shard_rows: 100_000,
             eval_queries: self.eval_queries.max(10),
@@ -52,7 +52,7 @@ impl DemoRecipe {
             seed: self.seed,
             near_fraction: 0.5,
             clearance_m: self.clearance_m,
-            ..TrainingSetSpec::default()
+            ..TrainingSetOptions::default()
         }
     }
 
@@ -70,16 +70,16 @@ impl DemoRecipe {
     /// half a cosine down to 1 %, a warm-up of 200 steps (a network that collapses at the first
     /// steps' full rate never recovers: Table I's mug), or a tenth of a shorter run (a warm-up
     /// never ends in a run shorter than it).
-    pub fn train_config(&self) -> TrainConfig {
-        TrainConfig {
+    pub fn train_options(&self) -> TrainOptions {
+        TrainOptions {
             epochs: DEMO_EPOCHS,
             epoch_samples: Some(self.samples / DEMO_EPOCHS),
             batch: DEMO_BATCH,
-            adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
+            adam: AdamOptions { lr: 1e-3, ..AdamOptions::default() },
             schedule: LrSchedule::Cosine { final_fraction: 0.01 },
             warmup_steps: 200.min((self.samples / DEMO_BATCH / 10) as u64),
             seed: self.seed,
-            ..TrainConfig::default()
+            ..TrainOptions::default()
         }
     }
 

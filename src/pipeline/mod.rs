@@ -14,46 +14,46 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
+use crate::dataset::{TrainingSet, TrainingSetOptions, ViewOptions};
 use crate::grasps::Positives;
 use crate::grasps::{
-    CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeParams, relabel,
+    CandidateOptions, GraspOrigin, GraspTable, RelabelOutcome, RunOptions, ShakeOptions, relabel,
     sample_candidates,
 };
 use crate::io::{Artifact, sha256_hex};
 use crate::model::net::ngdf::{NgdfConfig, PoseInput};
-use crate::model::optim::AdamParams;
+use crate::model::optim::AdamOptions;
 use crate::model::optim::LrSchedule;
-use crate::model::train::config::TrainConfig;
+use crate::model::train::config::TrainOptions;
 use crate::model::train::run::{CONSTANT_LATENT_CHANNELS, Start, TrainingRun};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::{DEFAULT_CELL_M, Family};
 use crate::{Error, Result};
 
 /// A training set's settings as the experiment and job configs write them; the rest of the
-/// [`TrainingSetSpec`] at its defaults.
+/// [`TrainingSetOptions`] at its defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DatasetSettings {
+pub struct DatasetOptions {
     /// Training queries.
     pub queries: usize,
     /// Training views.
     pub views: usize,
-    /// Share of the queries drawn near positives (0: PROTOCOL.md's uniform ball).
+    /// Share of the queries drawn near positives (0: docs/protocol.md's uniform ball).
     #[serde(default)]
     pub near_fraction: f64,
     /// Held-out evaluation queries.
     pub eval_queries: usize,
     /// The margin (m) by which a positive's open hand must clear the object to be trained on
-    /// ([`TrainingSetSpec::clearance_m`]; 0 if absent: every positive).
+    /// ([`TrainingSetOptions::clearance_m`]; 0 if absent: every positive).
     #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub clearance_m: f64,
 }
 
-impl DatasetSettings {
+impl DatasetOptions {
     /// The training set of one choice of positives, seeded by `seed`.
-    pub fn spec(&self, seed: u64, positives: Positives) -> TrainingSetSpec {
-        TrainingSetSpec {
+    pub fn training_set_options(&self, seed: u64, positives: Positives) -> TrainingSetOptions {
+        TrainingSetOptions {
             queries: self.queries,
             positives,
             views: ViewOptions { views: self.views, ..ViewOptions::default() },
@@ -61,16 +61,16 @@ impl DatasetSettings {
             seed,
             near_fraction: self.near_fraction,
             clearance_m: self.clearance_m,
-            ..TrainingSetSpec::default()
+            ..TrainingSetOptions::default()
         }
     }
 }
 
 /// A single-object field's network and training as the experiment and job configs write them;
-/// the rest of the [`TrainConfig`] at its defaults.
+/// the rest of the [`TrainOptions`] at its defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TrainSettings {
+pub struct ModelOptions {
     /// Network size.
     pub layers: usize,
     /// Width of its hidden layers.
@@ -94,7 +94,7 @@ pub struct TrainSettings {
     pub pose_input: PoseInput,
 }
 
-impl TrainSettings {
+impl ModelOptions {
     /// The network (constant latent).
     pub fn arch(&self) -> NgdfConfig {
         NgdfConfig {
@@ -106,12 +106,12 @@ impl TrainSettings {
     }
 
     /// The training of one seed.
-    pub fn train_config(&self, train_seed: u64) -> TrainConfig {
-        TrainConfig {
+    pub fn train_options(&self, train_seed: u64) -> TrainOptions {
+        TrainOptions {
             epochs: self.epochs,
             epoch_samples: Some(self.epoch_samples),
             batch: self.batch,
-            adam: AdamParams { lr: self.lr, ..AdamParams::default() },
+            adam: AdamOptions { lr: self.lr, ..AdamOptions::default() },
             schedule: if self.lr_final_fraction < 1.0 {
                 LrSchedule::Cosine { final_fraction: self.lr_final_fraction }
             } else {
@@ -119,7 +119,7 @@ impl TrainSettings {
             },
             warmup_steps: self.warmup_steps,
             seed: train_seed,
-            ..TrainConfig::default()
+            ..TrainOptions::default()
         }
     }
 
@@ -134,7 +134,7 @@ impl TrainSettings {
         }
         self.arch().check()?;
         for &seed in seeds {
-            self.train_config(seed).check()?;
+            self.train_options(seed).check()?;
         }
         let steps = (self.epochs * self.epoch_samples.div_ceil(self.batch.max(1))) as u64;
         if self.warmup_steps > steps {
@@ -204,7 +204,7 @@ pub fn grasps(
     seed: u64,
     on_chunk: &mut dyn FnMut(usize, usize),
 ) -> Result<(GraspTable, PathBuf)> {
-    let shake = ShakeParams::default();
+    let shake = ShakeOptions::default();
     let dir = folder(
         root,
         "grasps",
@@ -228,7 +228,7 @@ pub fn dataset(
     root: &Path,
     asset: &ObjectAsset,
     table: &GraspTable,
-    spec: &TrainingSetSpec,
+    spec: &TrainingSetOptions,
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<(TrainingSet, PathBuf)> {
     // The camera convention is part of the key: a set rendered under another one holds other
@@ -250,7 +250,7 @@ pub fn single_object_model(
     set: &TrainingSet,
     set_dir: &Path,
     arch: NgdfConfig,
-    config: &TrainConfig,
+    config: &TrainOptions,
     on_step: &mut dyn FnMut(u64, f64),
 ) -> Result<PathBuf> {
     if arch.latent_dim != 3 * CONSTANT_LATENT_CHANNELS {
@@ -319,7 +319,7 @@ mod tests {
             layers: 2,
             hidden: 8,
             pose_input,
-            config: TrainConfig::default(),
+            config: TrainOptions::default(),
         };
         let hashes = ["a", "b"];
         let q = run(PoseInput::Quaternion);

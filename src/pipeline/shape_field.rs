@@ -64,7 +64,7 @@ pub fn category_field(
     for &seed in &spec.train_objects {
         let (asset, _) = super::object(&t1.cache, family, seed)?;
         let (table, _) = super::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
-        let mut tspec = t1.spec(spec.positives);
+        let mut tspec = t1.training_set_options(spec.positives);
         tspec.views.fused_views = spec.fused_views;
         let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
         sets.push((dir, set));
@@ -76,7 +76,7 @@ pub fn category_field(
         warmup_steps: spec.warmup_steps,
         ..t1.clone()
     }
-    .train_config(t1.train_seeds()[0]);
+    .train_options(t1.train_seeds()[0]);
     train.check()?;
     let run = TrainingRun {
         encoder: Some(encoder.to_path_buf()),

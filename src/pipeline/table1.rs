@@ -7,12 +7,12 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use super::{DatasetSettings, TrainSettings};
-use crate::dataset::{TrainingSet, TrainingSetSpec};
+use super::{DatasetOptions, ModelOptions};
+use crate::dataset::{TrainingSet, TrainingSetOptions};
 use crate::eval::LevelSetOptions;
 use crate::grasps::{CandidateOptions, GraspTable, Positives};
 use crate::model::net::ngdf::{NgdfConfig, PoseInput};
-use crate::model::train::config::TrainConfig;
+use crate::model::train::config::TrainOptions;
 use crate::objects::Family;
 use crate::objects::asset::ObjectAsset;
 use crate::pipeline;
@@ -45,7 +45,7 @@ pub struct Table1Config {
     pub queries: usize,
     /// Training views per object.
     pub views: usize,
-    /// Share of the training queries drawn near positives (0: PROTOCOL.md's uniform ball).
+    /// Share of the training queries drawn near positives (0: docs/protocol.md's uniform ball).
     pub near_fraction: f64,
     /// Train only on positives whose open hand clears the object by this margin (m) on every
     /// side (0 if absent: every positive, as the paper).
@@ -108,8 +108,8 @@ impl Table1Config {
     }
 
     /// The training-set settings.
-    pub fn dataset_settings(&self) -> DatasetSettings {
-        DatasetSettings {
+    pub fn dataset_options(&self) -> DatasetOptions {
+        DatasetOptions {
             queries: self.queries,
             views: self.views,
             near_fraction: self.near_fraction,
@@ -119,8 +119,8 @@ impl Table1Config {
     }
 
     /// The network and its training.
-    pub fn train_settings(&self) -> TrainSettings {
-        TrainSettings {
+    pub fn model_options(&self) -> ModelOptions {
+        ModelOptions {
             layers: self.layers,
             hidden: self.hidden,
             epochs: self.epochs,
@@ -134,18 +134,18 @@ impl Table1Config {
     }
 
     /// The training set of one choice of positives.
-    pub fn spec(&self, positives: Positives) -> TrainingSetSpec {
-        self.dataset_settings().spec(self.seed, positives)
+    pub fn training_set_options(&self, positives: Positives) -> TrainingSetOptions {
+        self.dataset_options().training_set_options(self.seed, positives)
     }
 
     /// The network.
     pub fn arch(&self) -> NgdfConfig {
-        self.train_settings().arch()
+        self.model_options().arch()
     }
 
     /// The training of one seed.
-    pub fn train_config(&self, train_seed: u64) -> TrainConfig {
-        self.train_settings().train_config(train_seed)
+    pub fn train_options(&self, train_seed: u64) -> TrainOptions {
+        self.model_options().train_options(train_seed)
     }
 
     /// The level-set evaluation.
@@ -181,9 +181,9 @@ impl Table1Config {
             if self.positives[..i].contains(positives) {
                 return bad("positives", format!("names {positives:?} twice"));
             }
-            self.spec(*positives).check()?;
+            self.training_set_options(*positives).check()?;
         }
-        self.train_settings().check(&self.train_seeds())?;
+        self.model_options().check(&self.train_seeds())?;
         self.levelset_options().check()
     }
 }
@@ -200,9 +200,9 @@ pub fn artifacts(
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
     let options = config.candidate_options();
     let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
-    let spec = config.spec(positives);
+    let spec = config.training_set_options(positives);
     let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |_, _| {})?;
-    let train = config.train_config(train_seed);
+    let train = config.train_options(train_seed);
     let model_dir =
         pipeline::single_object_model(&config.cache, &set, &set_dir, config.arch(), &train, &mut |_, _| {})?;
     Ok(Artifacts { asset, table, set, model_dir })

@@ -1,4 +1,4 @@
-//! The optimiser (PLANNER.md 3-4): the initial IK and smoothstep trajectory, then per
+//! The optimiser (docs/planner.md 3-4): the initial IK and smoothstep trajectory, then per
 //! iteration the grasp, smoothness and obstacle gradients, preconditioned by `A^-1`, a step of
 //! Adam (CHOMP-Adam) or a fixed covariant step (the "no Adam" ablation), and the limit pass.
 
@@ -53,10 +53,10 @@ pub const MAX_WAYPOINTS: usize = 1000;
 /// The most iterations a plan may run.
 pub const MAX_ITERATIONS: usize = 100_000;
 
-/// Every setting of the planner; the defaults are the original's (PLANNER.md 10).
+/// Every setting of the planner; the defaults are the original's (docs/planner.md 10).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct PlannerConfig {
+pub struct PlannerOptions {
     /// Waypoints between start and anchor.
     pub waypoints: usize,
     /// Time between waypoints in the smoothness cost (s).
@@ -96,9 +96,9 @@ pub struct PlannerConfig {
     pub init_standoff_m: f64,
 }
 
-impl Default for PlannerConfig {
+impl Default for PlannerOptions {
     fn default() -> Self {
-        PlannerConfig {
+        PlannerOptions {
             waypoints: 30,
             dt_s: 0.1,
             iterations: 500,
@@ -121,7 +121,7 @@ impl Default for PlannerConfig {
     }
 }
 
-impl PlannerConfig {
+impl PlannerOptions {
     /// Checks every setting; the error names it, its value and its range.
     pub fn check(&self) -> Result<()> {
         let bad = |name: &str, value: String, range: &str| {
@@ -282,7 +282,7 @@ pub fn initial_trajectory(
     soft_chain: &SerialChain,
     start: &ArmConfig,
     centre: &Point3<f64>,
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
 ) -> Result<(Trajectory, InitialGuess)> {
     if !cfg.initial_ik {
         return Ok((Trajectory::at_rest(*start, cfg.waypoints)?, InitialGuess::AtRest));
@@ -348,7 +348,7 @@ impl Workspace {
     pub(super) fn obstacle(
         &mut self,
         scene: &PlanningScene,
-        cfg: &PlannerConfig,
+        cfg: &PlannerOptions,
         tail_without_cost: usize,
     ) -> ObstacleEval {
         obstacle_gradient(
@@ -371,7 +371,7 @@ impl Workspace {
         smooth: &Smoothness,
         t: &Trajectory,
         w_obs: f64,
-        cfg: &PlannerConfig,
+        cfg: &PlannerOptions,
     ) {
         smooth.gradient_into(t, &mut self.g_smooth);
         for ((g, o), s) in self.g.iter_mut().zip(&self.g_obs).zip(&self.g_smooth) {
@@ -387,7 +387,7 @@ impl Workspace {
         t: &mut Trajectory,
         limits: &JointLimits,
         smooth: &Smoothness,
-        cfg: &PlannerConfig,
+        cfg: &PlannerOptions,
         iteration: usize,
     ) -> Result<()> {
         limit_pass(
@@ -413,7 +413,7 @@ pub fn plan_with_field(
     field: &dyn PoseField,
     start: &ArmConfig,
     cloud_centre: &Point3<f64>,
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
 ) -> Result<Plan> {
     let began = Instant::now();
     cfg.check()?;
@@ -478,21 +478,21 @@ mod tests {
 
     #[test]
     fn sizes_and_schedules_past_sense_are_refused_by_name_with_their_range() {
-        let c = PlannerConfig::default();
+        let c = PlannerOptions::default();
         assert!(c.check().is_ok());
-        let e = PlannerConfig { waypoints: 1_000_000_000, ..c }.check().unwrap_err().to_string();
+        let e = PlannerOptions { waypoints: 1_000_000_000, ..c }.check().unwrap_err().to_string();
         assert!(e.contains("waypoints") && e.contains("1000000000") && e.contains("2..=1000"), "{e}");
-        let e = PlannerConfig { iterations: 1_000_000_000_000, ..c }.check().unwrap_err().to_string();
+        let e = PlannerOptions { iterations: 1_000_000_000_000, ..c }.check().unwrap_err().to_string();
         assert!(e.contains("iterations") && e.contains("1..=100000"), "{e}");
         // 0.001 x 1.01^100000 overflows: refused before any step.
-        let e = PlannerConfig { iterations: 100_000, ..c }.check().unwrap_err().to_string();
+        let e = PlannerOptions { iterations: 100_000, ..c }.check().unwrap_err().to_string();
         assert!(e.contains("obstacle_weight") && e.contains("under 1e6"), "{e}");
-        assert!(PlannerConfig { iterations: 1000, ..c }.check().is_ok());
+        assert!(PlannerOptions { iterations: 1000, ..c }.check().is_ok());
     }
 
     #[test]
     fn the_start_pose_and_the_initial_target_are_the_originals() {
-        // PLANNER.md 12.3: hand origin (0.1461, 0, 0.7060), approach (0.4794, 0, -0.8776);
+        // docs/planner.md 12.3: hand origin (0.1461, 0, 0.7060), approach (0.4794, 0, -0.8776);
         // the target 0.28 m back from a cloud centred at (0.5, 0, 0.5): (0.3658, 0, 0.7457).
         let chain = Panda::hand_chain().unwrap();
         let hand = chain.tip_pose(&PLANNING_START_Q).unwrap();
@@ -504,7 +504,7 @@ mod tests {
             assert!((got - want).abs() < 1e-4, "{got} vs {want}");
         }
         let soft = chain.with_limits_shrunk(0.2).unwrap();
-        let cfg = PlannerConfig::default();
+        let cfg = PlannerOptions::default();
         let (t, init) =
             initial_trajectory(&soft, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg).unwrap();
         let InitialGuess::Ik { q } = init else { panic!("IK failed: {init:?}") };
@@ -520,7 +520,7 @@ mod tests {
             let want = PLANNING_START_Q[j] + 0.996_946_9 * (q[j] - PLANNING_START_Q[j]);
             assert!((t.last()[j] - want).abs() < 1e-6);
         }
-        let cfg = PlannerConfig { initial_ik: false, ..cfg };
+        let cfg = PlannerOptions { initial_ik: false, ..cfg };
         let (t, init) =
             initial_trajectory(&soft, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg).unwrap();
         assert_eq!(init, InitialGuess::AtRest);
@@ -529,7 +529,7 @@ mod tests {
 
     #[test]
     fn adam_moves_every_element_by_the_step_size_at_first_and_the_schedule_is_the_originals() {
-        let cfg = PlannerConfig::default();
+        let cfg = PlannerOptions::default();
         let mut adam = Adam::<ARM_DOF>::new(3, cfg.betas, cfg.adam_eps);
         let u = vec![[1.0, -2.0, 1e-3, 0.0, 5.0, -1e-4, 3.0]; 3];
         let mut xi = vec![[0.0; ARM_DOF]; 3];
@@ -557,15 +557,15 @@ mod tests {
     #[test]
     fn settings_out_of_their_domain_are_refused_by_name() {
         for (cfg, name) in [
-            (PlannerConfig { lr: -0.03, ..Default::default() }, "lr"),
-            (PlannerConfig { iterations: 0, ..Default::default() }, "iterations"),
-            (PlannerConfig { waypoints: 1, ..Default::default() }, "waypoints"),
-            (PlannerConfig { betas: (0.9, 1.0), ..Default::default() }, "betas.1"),
-            (PlannerConfig { grasp_weight: f64::NAN, ..Default::default() }, "grasp_weight"),
+            (PlannerOptions { lr: -0.03, ..Default::default() }, "lr"),
+            (PlannerOptions { iterations: 0, ..Default::default() }, "iterations"),
+            (PlannerOptions { waypoints: 1, ..Default::default() }, "waypoints"),
+            (PlannerOptions { betas: (0.9, 1.0), ..Default::default() }, "betas.1"),
+            (PlannerOptions { grasp_weight: f64::NAN, ..Default::default() }, "grasp_weight"),
         ] {
             let e = cfg.check().unwrap_err().to_string();
             assert!(e.contains(&format!("planner setting {name}")), "{e}");
         }
-        PlannerConfig::default().check().unwrap();
+        PlannerOptions::default().check().unwrap();
     }
 }

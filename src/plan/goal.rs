@@ -1,4 +1,4 @@
-//! The NGDF goal cost (PLANNER.md 5.2): the field's mean distance at the last waypoint's hand
+//! The NGDF goal cost (docs/planner.md 5.2): the field's mean distance at the last waypoint's hand
 //! pose, and its gradient carried into joint space through the analytic Jacobian, the
 //! quaternion part included.
 

@@ -1,4 +1,4 @@
-//! The goal-set baselines (PLANNER.md 7): grasps turned into goal configurations by IK with a
+//! The goal-set baselines (docs/planner.md 7): grasps turned into goal configurations by IK with a
 //! 5-row standoff, filtered; a goal chosen (O1: the nearest in joint space plus its obstacle
 //! potential, fixed); and CHOMP's goal-set step, which keeps the last 5 waypoints on the goal's
 //! approach exactly (a projected covariant step, no Adam), stopping once the path is clear and
@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, SMatrix};
 use rand::seq::IndexedRandom;
 use serde::{Deserialize, Serialize};
 
-use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerConfig, PlanningScene, Workspace};
+use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerOptions, PlanningScene, Workspace};
 use super::limits::JointLimits;
 use super::obstacle::configuration_potential;
 use super::smooth::Smoothness;
@@ -134,7 +134,7 @@ pub fn goal_set(
     soft_chain: &SerialChain,
     grasps: &[Pose],
     start: &ArmConfig,
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
     opts: &GoalSetOptions,
     known: bool,
 ) -> Result<Vec<Goal>> {
@@ -189,7 +189,7 @@ pub fn goal_of(
     soft_chain: &SerialChain,
     grasp: &Pose,
     seed: &ArmConfig,
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
     opts: &GoalSetOptions,
 ) -> Option<Goal> {
     let approach = approach_from(soft_chain, grasp, seed, opts.standoff_m)?;
@@ -227,7 +227,7 @@ fn projection(smooth: &Smoothness) -> Result<DMatrix<f64>> {
     }))
 }
 
-/// One goal-set step (PLANNER.md 7.2): `xi -= eta U - eta M C U + M b` with `U = A^-1 G` and
+/// One goal-set step (docs/planner.md 7.2): `xi -= eta U - eta M C U + M b` with `U = A^-1 G` and
 /// `b` the last rows' offset from the goal's approach; afterwards those rows equal it exactly.
 fn goal_set_step(
     xi: &mut [ArmConfig],
@@ -265,7 +265,7 @@ pub enum GoalRule {
     MirrorDescent,
 }
 
-/// OMG's online learner (`omg/online_learner.py`, PLANNER.md 7.3): mirror descent with a
+/// OMG's online learner (`omg/online_learner.py`, docs/planner.md 7.3): mirror descent with a
 /// shifted entropy over the goals, run by 5 experts of different step sizes mixed by their
 /// losses. The intended rules: the mixture is updated once per iteration, after the experts.
 #[derive(Debug, Clone)]
@@ -344,7 +344,7 @@ fn path_costs(
     from: &ArmConfig,
     steps: usize,
     goals: &[Goal],
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
 ) -> Vec<f64> {
     use rayon::prelude::*;
     let reach = cfg.obstacle.epsilon_m.max(cfg.obstacle.clearance_m);
@@ -396,7 +396,7 @@ pub fn plan_with_goal(
     first: usize,
     rule: GoalRule,
     start: &ArmConfig,
-    cfg: &PlannerConfig,
+    cfg: &PlannerOptions,
     opts: &GoalSetOptions,
 ) -> Result<Plan> {
     let began = Instant::now();
@@ -473,7 +473,7 @@ pub fn plan_with_goal(
 }
 
 /// No waypoint before the approach has a sphere (fingers included) within the clearance.
-fn clear_before_approach(scene: &PlanningScene, ws: &Workspace, cfg: &PlannerConfig) -> bool {
+fn clear_before_approach(scene: &PlanningScene, ws: &Workspace, cfg: &PlannerOptions) -> bool {
     let n = ws.axes.len();
     ws.frames[1..=n - STANDOFF_ROWS].iter().all(|frames| {
         scene.spheres.iter().all(|s| {

@@ -1,4 +1,4 @@
-//! Joint limits the planner keeps (PLANNER.md 4, step 6): the arm's limits shrunk by a padding
+//! Joint limits the planner keeps (docs/planner.md 4, step 6): the arm's limits shrunk by a padding
 //! ("soft limits"), enforced after every step by CHOMP's smooth correction (the violation
 //! preconditioned by `A^-1`, scaled so its largest element is undone), not by a clamp.
 

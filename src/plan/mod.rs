@@ -1,5 +1,5 @@
 //! Reach-and-grasp planning (the paper's Table II): CHOMP with Adam over 30 waypoints of the
-//! arm, the NGDF as the goal cost, as PLANNER.md reads the original code. Pure maths: no files,
+//! arm, the NGDF as the goal cost, as docs/planner.md reads the original code. Pure maths: no files,
 //! no MuJoCo. The robot's collision spheres come in as data (`sim::arm::collision_spheres`
 //! reads them off mjcf/panda.xml), the object as a signed distance grid at a pose.
 //!
@@ -21,7 +21,7 @@ pub mod smooth;
 pub mod trajectory;
 
 pub use chomp::{
-    InitialGuess, IterationRecord, Optimizer, Plan, PlannerConfig, PlanningScene, plan_with_field,
+    InitialGuess, IterationRecord, Optimizer, Plan, PlannerOptions, PlanningScene, plan_with_field,
 };
 pub use obstacle::{ObjectSdf, ObstacleOptions};
 pub use trajectory::Trajectory;

@@ -1,4 +1,4 @@
-//! The obstacle cost of CHOMP (PLANNER.md 5.3): spheres on the arm's links against the
+//! The obstacle cost of CHOMP (docs/planner.md 5.3): spheres on the arm's links against the
 //! object's signed distance grid, the CHOMP potential, and the arc-length weighted functional
 //! gradient (OMG's form), keeping the `top_k` largest potentials.
 //!

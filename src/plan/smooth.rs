@@ -1,4 +1,4 @@
-//! The smoothness cost of CHOMP (PLANNER.md 5.1): finite differences over `dt` with the fixed
+//! The smoothness cost of CHOMP (docs/planner.md 5.1): finite differences over `dt` with the fixed
 //! start and end anchor, `F_s = 1/2 sum_{i=1}^{n+1} |(xi_i - xi_{i-1}) / dt|^2`, its gradient
 //! `A xi + D^T e` with `A = tridiag(-1, 2, -1) / dt^2`, and `A^-1` in closed form (the metric
 //! the planner's steps are taken in).
@@ -116,7 +116,7 @@ mod tests {
                 assert!((p - want).abs() < 1e-12, "(A A^-1)[{i}][{j}] = {p}");
             }
         }
-        // Its column 30 (1-based) is 0.01 i / 31, the path of a goal gradient (PLANNER.md 5.1).
+        // Its column 30 (1-based) is 0.01 i / 31, the path of a goal gradient (docs/planner.md 5.1).
         for i in 0..30 {
             assert!((s.a_inv_entry(i, 29) - 0.01 * (i + 1) as f64 / 31.0).abs() < 1e-15);
         }

@@ -1,5 +1,5 @@
 //! The trajectory the planner optimises: `n` waypoints of the 7 arm joints strictly between a
-//! fixed start and a fixed end anchor (PLANNER.md section 1). The fingers stay open and are not
+//! fixed start and a fixed end anchor (docs/planner.md section 1). The fingers stay open and are not
 //! optimised.
 
 use crate::robot::ArmConfig;

@@ -3,7 +3,7 @@
 //! models into MuJoCo, editing their MJCF and exporting the URDF are in [`crate::sim`]
 //! (`sim::mjcf`, `sim::urdf_export`).
 //!
-//! mjcf/panda.xml is the model written from PROTOCOL.md; urdf/panda.urdf is generated from it
+//! mjcf/panda.xml is the model written from docs/protocol.md; urdf/panda.urdf is generated from it
 //! by `sim::urdf_export` (`ngdf robot --export-urdf`) and a test keeps the two identical.
 
 pub mod panda;

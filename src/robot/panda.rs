@@ -26,7 +26,7 @@ pub const BODIES: [&str; 11] = [
 /// published hand pose checks out.
 #[allow(clippy::approx_constant)]
 pub const HOME_Q: [f64; 7] = [0.0, 0.0, 0.0, -1.5708, 0.0, 1.5708, -0.7853];
-/// The start configuration of the reach-and-grasp experiments (PROTOCOL.md).
+/// The start configuration of the reach-and-grasp experiments (docs/protocol.md).
 pub const PLANNING_START_Q: [f64; 7] = [0.0, -1.285, 0.0, -2.356, 0.0, 1.571, 0.785];
 /// Velocity limits of the arm joints (rad/s).
 pub const ARM_MAX_VELOCITY: [f64; 7] = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];

@@ -1,4 +1,4 @@
-//! Executing a plan with the simulated Panda (PLANNER.md 6): the object floating at its pose,
+//! Executing a plan with the simulated Panda (docs/planner.md 6): the object floating at its pose,
 //! gravity off (the paper's protocol), the arm's position servos commanded to each waypoint in
 //! turn, then the fingers closed, the hand lifted 0.3 m in 10 steps and held.
 //!

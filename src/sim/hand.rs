@@ -8,7 +8,7 @@ use super::Scene;
 use super::scene::ObjKind;
 use crate::Result;
 
-/// Radius (m) of the disc of the same area as a pad's face (17.5 x 18.5 mm, PROTOCOL.md).
+/// Radius (m) of the disc of the same area as a pad's face (17.5 x 18.5 mm, docs/protocol.md).
 pub const PAD_PATCH_RADIUS_M: f64 = 0.0101;
 
 /// The hand's contact model.

@@ -21,7 +21,7 @@ pub trait JointLimits {
     fn limits(&self, name: &str) -> Option<(f64, f64)>;
 }
 
-/// The Panda's velocity and effort limits (PROTOCOL.md).
+/// The Panda's velocity and effort limits (docs/protocol.md).
 #[derive(Debug, Clone, Copy)]
 pub struct PandaLimits;
 

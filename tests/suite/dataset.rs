@@ -2,11 +2,11 @@
 //! sharded training sets.
 
 use nalgebra::Point3;
-use ngdf::dataset::{GraspSet, NearGrasps, Search, TrainingSet, TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{GraspSet, NearGrasps, Search, TrainingSet, TrainingSetOptions, ViewOptions};
 use ngdf::geometry::grasp::{control_point_distances, flip_about_approach, grasp_distance};
 use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable, Positives};
-use ngdf::grasps::{GraspSource, ShakeParams};
+use ngdf::grasps::{GraspSource, ShakeOptions};
 use ngdf::io::{Artifact, read_parquet};
 use ngdf::objects::TriMesh;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
@@ -81,7 +81,7 @@ fn table_for(asset: &ObjectAsset, positives: &[ngdf::geometry::Pose]) -> GraspTa
         frame: "ngdf".into(),
         moved_by: None,
     };
-    GraspTable::new(asset, origin, ShakeParams::default(), vec![], records)
+    GraspTable::new(asset, origin, ShakeOptions::default(), vec![], records)
 }
 
 /// A 6 cm cube at the origin.
@@ -99,13 +99,13 @@ fn cube() -> ObjectAsset {
 fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     let asset = cube();
     let table = table_for(&asset, &grasps(60, 4));
-    let spec = TrainingSetSpec {
+    let spec = TrainingSetOptions {
         queries: 5000,
         shard_rows: 2000,
         eval_queries: 100,
         views: ViewOptions { views: 2, points: 200, noise_m: 0.001, fused_views: 0 },
         seed: 9,
-        ..TrainingSetSpec::default()
+        ..TrainingSetOptions::default()
     };
     let root = std::env::temp_dir().join(format!("ngdf-dataset-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
@@ -189,15 +189,15 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
     assert_eq!(resumed, full);
     assert!(!part.join("progress.json").exists());
     // Other parameters in the same folder are refused.
-    let other = TrainingSetSpec { positives: Positives::All, ..spec };
+    let other = TrainingSetOptions { positives: Positives::All, ..spec };
     let err = TrainingSet::build(&asset, &table, &other, &part, &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("other parameters"), "{err}");
 
     // Near-grasp queries start from training positives only: with no spread each one is a
     // positive or a flip outside the validation split (label 0); with the default spread, half
     // of them pull the mean label well below the uniform ball's.
-    let small = TrainingSetSpec { queries: 2000, shard_rows: 2000, eval_queries: 10, ..spec };
-    let labels = |spec: &TrainingSetSpec, name: &str| {
+    let small = TrainingSetOptions { queries: 2000, shard_rows: 2000, eval_queries: 10, ..spec };
+    let labels = |spec: &TrainingSetOptions, name: &str| {
         let dir = root.join(name);
         TrainingSet::build(&asset, &table, spec, &dir, &mut |_, _| {}).unwrap();
         let q = read_parquet(dir.join("queries_000.parquet")).unwrap();
@@ -218,16 +218,19 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
             .collect();
         (d, nearest, val)
     };
-    let exact =
-        TrainingSetSpec { near_fraction: 1.0, near: NearGrasps { position_m: 0.0, angle_rad: 0.0 }, ..small };
+    let exact = TrainingSetOptions {
+        near_fraction: 1.0,
+        near: NearGrasps { position_m: 0.0, angle_rad: 0.0 },
+        ..small
+    };
     let (d, nearest, val) = labels(&exact, "exact");
     assert!(d.iter().all(|&x| x < 1e-6), "every query sits on a grasp");
     assert!(nearest.iter().all(|&i| !val[i as usize]), "none on a validation grasp");
     let mean = |d: &[f32]| d.iter().sum::<f32>() / d.len() as f32;
     let (uniform, _, _) = labels(&small, "uniform");
-    let (near, _, _) = labels(&TrainingSetSpec { near_fraction: 0.5, ..small }, "near");
+    let (near, _, _) = labels(&TrainingSetOptions { near_fraction: 0.5, ..small }, "near");
     assert!(mean(&near) < 0.75 * mean(&uniform), "near {} vs uniform {}", mean(&near), mean(&uniform));
-    let bad = TrainingSetSpec { near_fraction: 1.5, ..small };
+    let bad = TrainingSetOptions { near_fraction: 1.5, ..small };
     let err = TrainingSet::build(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("near fraction"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
@@ -238,14 +241,14 @@ fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
     let asset = cube();
     let table = table_for(&asset, &grasps(90, 5));
     let collider = ngdf::grasps::HandCollider::new(&asset).unwrap();
-    let spec = TrainingSetSpec { positives: Positives::All, ..TrainingSetSpec::default() };
+    let spec = TrainingSetOptions { positives: Positives::All, ..TrainingSetOptions::default() };
     let all = ngdf::dataset::training_set::clear_positives(&asset, &table, &spec).unwrap();
     assert_eq!(all, table.positives(Positives::All), "no clearance keeps every positive");
     let margin = 0.01;
     let kept = ngdf::dataset::training_set::clear_positives(
         &asset,
         &table,
-        &TrainingSetSpec { clearance_m: margin, ..spec },
+        &TrainingSetOptions { clearance_m: margin, ..spec },
     )
     .unwrap();
     let expected: Vec<_> = all.iter().copied().filter(|g| !collider.open_hand_within(g, margin)).collect();
@@ -254,7 +257,7 @@ fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
     // The set trains on those alone, and an absent clearance leaves older cache keys as they were.
     let root = std::env::temp_dir().join(format!("ngdf-clearance-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let small = TrainingSetSpec {
+    let small = TrainingSetOptions {
         queries: 500,
         shard_rows: 500,
         eval_queries: 10,
@@ -270,12 +273,12 @@ fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
     let err = ngdf::dataset::training_set::clear_positives(
         &asset,
         &table_for(&asset, &dropped),
-        &TrainingSetSpec { clearance_m: margin, ..spec },
+        &TrainingSetOptions { clearance_m: margin, ..spec },
     )
     .unwrap_err()
     .to_string();
     assert!(err.contains("positive clearance") && err.contains("leaves none"), "{err}");
-    let bad = TrainingSetSpec { clearance_m: -0.001, ..small };
+    let bad = TrainingSetOptions { clearance_m: -0.001, ..small };
     let err = TrainingSet::build(&asset, &table, &bad, root.join("bad"), &mut |_, _| {}).unwrap_err();
     assert!(err.to_string().contains("positive clearance"), "{err}");
     let _ = std::fs::remove_dir_all(&root);

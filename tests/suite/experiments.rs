@@ -140,8 +140,11 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
 #[test]
 fn the_encoder_experiments_config_is_the_recipe_the_library_defaults_to() {
     use ngdf::model::pretrain::artifact::PretrainConfig;
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/encoder.toml")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/experiments/configs/encoder/encoder.toml"
+    ))
+    .unwrap();
     let config: PretrainConfig = toml::from_str(&text).unwrap();
     assert_eq!(config, PretrainConfig::default());
     config.check().unwrap();

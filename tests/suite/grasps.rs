@@ -6,7 +6,7 @@ use ngdf::grasps::hand::OPEN_HAND;
 use ngdf::grasps::import::{GraspFrame, GraspsGivenIn, grasp_fit, read_grasp_file};
 use ngdf::grasps::table::GraspTable;
 use ngdf::grasps::{
-    CandidateOptions, GraspOrigin, GraspSource, HandCollider, RelabelOutcome, RunOptions, ShakeParams,
+    CandidateOptions, GraspOrigin, GraspSource, HandCollider, RelabelOutcome, RunOptions, ShakeOptions,
     ShakeScene, Stage, finger_contacts, relabel, sample_candidates,
 };
 use ngdf::io::Artifact;
@@ -81,7 +81,7 @@ fn lagged_ramp(amplitude: f64, duration: f64, tau: f64) -> f64 {
 
 #[test]
 fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_as_the_original_arm_did() {
-    let params = ShakeParams::default();
+    let params = ShakeOptions::default();
     let shake = ShakeScene::new(&cylinder(), params).unwrap();
     let mut data = shake.make_data();
     let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
@@ -152,7 +152,7 @@ fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_as_the_origina
 
     // The squeeze: each finger presses with the Panda hand's 70 N, give or take the drive's
     // proportional band (0.3 s: long enough for the fingers to reach the cylinder and settle).
-    let settle = ShakeScene::new(&cylinder(), ShakeParams { close_s: 0.3, ..params }).unwrap();
+    let settle = ShakeScene::new(&cylinder(), ShakeOptions { close_s: 0.3, ..params }).unwrap();
     let mut data = settle.make_data();
     settle.close_only(&mut data, &centred_cylinder_grasp()).unwrap();
     for f in settle.finger_forces_n(&data) {
@@ -162,7 +162,7 @@ fn centred_grasp_across_a_5cm_cylinder_holds_and_the_hand_travels_as_the_origina
 
 #[test]
 fn the_first_release_trial_tracks_its_commands_exactly() {
-    let shake = ShakeScene::new(&cylinder(), ShakeParams::first_release()).unwrap();
+    let shake = ShakeScene::new(&cylinder(), ShakeOptions::first_release()).unwrap();
     let mut data = shake.make_data();
     let (outcome, trace) = shake.run_traced(&mut data, &centred_cylinder_grasp()).unwrap();
     assert!(outcome.success, "{outcome:?}");
@@ -184,12 +184,12 @@ fn grasp_on_empty_air_fails_once_the_jaw_has_shut() {
     let air = grasp_at(Point3::new(0.5, 0.5, 0.5), Vector3::x(), Vector3::y());
     // The original's 0.13 s leaves the fingers still travelling (0.2 m/s): the jaw shuts
     // during the linear shake, and the trial fails there, as the original's did.
-    let shake = ShakeScene::new(&cylinder(), ShakeParams::default()).unwrap();
+    let shake = ShakeScene::new(&cylinder(), ShakeOptions::default()).unwrap();
     let outcome = shake.run(&mut shake.make_data(), &air).unwrap();
     assert_eq!(outcome.failed_stage, Some(Stage::Linear), "{outcome:?}");
     assert!(outcome.final_gap_m < 0.002, "the jaw should have closed: gap {}", outcome.final_gap_m);
     // The first release gave the fingers 0.3 s and failed it at the close.
-    let first = ShakeScene::new(&cylinder(), ShakeParams::first_release()).unwrap();
+    let first = ShakeScene::new(&cylinder(), ShakeOptions::first_release()).unwrap();
     let outcome = first.run(&mut first.make_data(), &air).unwrap();
     assert_eq!(outcome.failed_stage, Some(Stage::Close), "{outcome:?}");
 }
@@ -197,17 +197,17 @@ fn grasp_on_empty_air_fails_once_the_jaw_has_shut() {
 #[test]
 fn trial_parameters_out_of_their_domain_are_refused_by_name() {
     let cases = [
-        (ShakeParams { hand_lag_s: -0.1, ..ShakeParams::default() }, "hand_lag_s"),
-        (ShakeParams { timestep_s: 0.05, ..ShakeParams::default() }, "timestep_s"),
-        (ShakeParams { pad_torsion_m: f64::NAN, ..ShakeParams::default() }, "pad_torsion_m"),
-        (ShakeParams { close_s: 0.0, ..ShakeParams::default() }, "close_s"),
+        (ShakeOptions { hand_lag_s: -0.1, ..ShakeOptions::default() }, "hand_lag_s"),
+        (ShakeOptions { timestep_s: 0.05, ..ShakeOptions::default() }, "timestep_s"),
+        (ShakeOptions { pad_torsion_m: f64::NAN, ..ShakeOptions::default() }, "pad_torsion_m"),
+        (ShakeOptions { close_s: 0.0, ..ShakeOptions::default() }, "close_s"),
     ];
     for (params, name) in cases {
         let e = ShakeScene::new(&cylinder(), params).unwrap_err().to_string();
         assert!(e.contains(name), "{name}: {e}");
     }
     // What the scene runs is what the manifest says: the timestep and the pads' torsion.
-    let p = ShakeParams { timestep_s: 0.001, pad_torsion_m: 0.004, ..ShakeParams::default() };
+    let p = ShakeOptions { timestep_s: 0.001, pad_torsion_m: 0.004, ..ShakeOptions::default() };
     let shake = ShakeScene::new(&cylinder(), p).unwrap();
     let read: std::collections::HashMap<_, _> = shake.physical_parameters().into_iter().collect();
     assert_eq!(read["solver.timestep_s"], 0.001);
@@ -218,7 +218,7 @@ fn trial_parameters_out_of_their_domain_are_refused_by_name() {
 fn pinching_a_thin_edge_with_the_pads_edge_fails_during_shaking() {
     // The hand approaches along the plate's edge (y), closing across its 3 mm thickness (z);
     // the pads (17.5 mm wide along the plate's x) overlap the plate by `overlap`.
-    let shake = ShakeScene::new(&plate(), ShakeParams::default()).unwrap();
+    let shake = ShakeScene::new(&plate(), ShakeOptions::default()).unwrap();
     let edge_grasp =
         |overlap: f64| grasp_at(Point3::new(-0.05 - 0.00875 + overlap, 0.0, 0.0), Vector3::y(), Vector3::z());
     let thin = shake.run(&mut shake.make_data(), &edge_grasp(0.002)).unwrap();
@@ -322,7 +322,7 @@ fn relabel_into(dir: &std::path::Path, threads: usize, stop: Option<usize>) -> R
         &c,
         &candidates,
         GraspOrigin::Sampled { seed: 3, options },
-        ShakeParams::default(),
+        ShakeOptions::default(),
         dir,
         &run,
         &mut |_, _| {},
@@ -377,14 +377,14 @@ fn relabelling_is_identical_for_1_and_2_threads_and_after_a_resumed_kill() {
     };
     let mut run = RunOptions { threads: Some(2), chunk_size: 8, stop_after_chunks: None, overwrite: false };
     let e =
-        relabel(&c, &fewer, origin.clone(), ShakeParams::default(), root.join("one"), &run, &mut |_, _| {})
+        relabel(&c, &fewer, origin.clone(), ShakeOptions::default(), root.join("one"), &run, &mut |_, _| {})
             .unwrap_err()
             .to_string();
     assert!(e.contains("already holds a finished table") && e.contains("40 grasps"), "{e}");
     assert_eq!(GraspTable::load(root.join("one")).unwrap(), *one, "the refused rerun left the table alone");
     run.overwrite = true;
     let RelabelOutcome::Complete(replaced) =
-        relabel(&c, &fewer, origin, ShakeParams::default(), root.join("one"), &run, &mut |_, _| {}).unwrap()
+        relabel(&c, &fewer, origin, ShakeOptions::default(), root.join("one"), &run, &mut |_, _| {}).unwrap()
     else {
         panic!()
     };
@@ -399,7 +399,7 @@ fn relabelling_is_identical_for_1_and_2_threads_and_after_a_resumed_kill() {
         seed: 3,
         options: CandidateOptions { count: 40, ..CandidateOptions::default() },
     };
-    let e = relabel(&c, &candidates, origin, ShakeParams::default(), root.join("one"), &run, &mut |_, _| {})
+    let e = relabel(&c, &candidates, origin, ShakeOptions::default(), root.join("one"), &run, &mut |_, _| {})
         .unwrap_err()
         .to_string();
     assert!(e.contains("does not load") && e.contains("table_sha256"), "{e}");
@@ -527,5 +527,5 @@ fn grasps_given_in_the_source_mesh_frame_land_where_they_were_on_the_imported_ob
 
 #[test]
 fn the_hand_physics_default_is_the_shaking_trials_so_executed_grasps_are_held_as_labelled() {
-    assert_eq!(ShakeParams::default().hand_physics(), ngdf::sim::hand::HandPhysics::default());
+    assert_eq!(ShakeOptions::default().hand_physics(), ngdf::sim::hand::HandPhysics::default());
 }

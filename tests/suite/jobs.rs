@@ -169,10 +169,12 @@ fn a_config_with_a_fault_is_refused_naming_the_field() {
 
 #[test]
 fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/table1.toml");
-    let t1 =
-        ngdf::pipeline::table1::Table1Config::from_toml(&std::fs::read_to_string(&path).unwrap(), "table1.toml")
-            .unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/configs/table1/table1.toml");
+    let t1 = ngdf::pipeline::table1::Table1Config::from_toml(
+        &std::fs::read_to_string(&path).unwrap(),
+        "table1.toml",
+    )
+    .unwrap();
     let config = JobConfig::from_table1(&t1).unwrap();
     let plan = Plan::new(&config).unwrap();
     assert_eq!(plan.shards.len(), 9, "three objects of each of three families");
@@ -183,17 +185,17 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     assert_eq!(specs[1].positives, ngdf::grasps::Positives::All);
     // The same settings the table1 program builds with, so that the shards fill its cache.
     for (spec, p) in specs.iter().zip([ngdf::grasps::Positives::Filtered, ngdf::grasps::Positives::All]) {
-        assert_eq!(*spec, t1.spec(p));
+        assert_eq!(*spec, t1.training_set_options(p));
     }
     assert_eq!(config.candidate_options(), t1.candidate_options());
     let train = config.train.unwrap();
     assert_eq!(train.arch(), t1.arch());
     assert_eq!(config.train_seeds(), t1.train_seeds());
     for s in t1.train_seeds() {
-        assert_eq!(train.train_config(s), t1.train_config(s));
+        assert_eq!(train.train_options(s), t1.train_options(s));
     }
     // Every committed Table I config (the variants extend table1.toml) and the job example read and check.
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/configs/table1");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -203,12 +205,14 @@ fn table_ones_config_plans_its_objects_training_sets_and_models_into_its_cache()
     assert!(names.iter().any(|n| n == "table1.toml") && names.len() > 1, "{names:?}");
     for name in &names {
         let text = ngdf::io::read_toml_text(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let t =
-            ngdf::pipeline::table1::Table1Config::from_toml(&text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let t = ngdf::pipeline::table1::Table1Config::from_toml(&text, name)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         Plan::new(&JobConfig::from_table1(&t).unwrap()).unwrap();
     }
-    let example =
-        JobConfig::from_toml(&std::fs::read_to_string(dir.join("jobs_example.toml")).unwrap(), "example");
+    let example = JobConfig::from_toml(
+        &std::fs::read_to_string(dir.join("../jobs/jobs_example.toml")).unwrap(),
+        "example",
+    );
     assert_eq!(Plan::new(&example.unwrap()).unwrap().shards.len(), 3);
 }
 

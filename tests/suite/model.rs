@@ -4,19 +4,19 @@
 use candle_core::{Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use nalgebra::{Point3, Vector3};
-use ngdf::dataset::{TrainingSet, TrainingSetSpec, ViewOptions};
+use ngdf::dataset::{TrainingSet, TrainingSetOptions, ViewOptions};
 use ngdf::geometry::Pose;
 use ngdf::geometry::random::{uniform_pose_in_ball, uniform_rotation};
 use ngdf::grasps::table::{GraspOrigin, GraspRecord, GraspTable};
-use ngdf::grasps::{GraspSource, ShakeParams};
+use ngdf::grasps::{GraspSource, ShakeOptions};
 use ngdf::io::Artifact;
 use ngdf::model::infer::field::FieldModel;
 use ngdf::model::net::encoder::{ConstantEncoder, ShapeEncoder, VnEncoder, VnEncoderConfig};
 use ngdf::model::net::init::seeded_init;
 use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
-use ngdf::model::optim::AdamParams;
+use ngdf::model::optim::AdamOptions;
 use ngdf::model::train::checkpoint::EncoderSpec;
-use ngdf::model::train::config::TrainConfig;
+use ngdf::model::train::config::TrainOptions;
 use ngdf::model::train::data::{TrainObject, prepare_object};
 use ngdf::model::train::trainer::Trainer;
 use ngdf::objects::TriMesh;
@@ -99,7 +99,7 @@ fn ngdf_network_overfits_a_tiny_batch() {
     let y = Tensor::from_vec(y, (32, 5), &candle_core::Device::Cpu).unwrap();
     let mut adam = ngdf::model::optim::Adam::new(
         ngdf::model::named_vars(&varmap),
-        AdamParams { lr: 1e-3, ..AdamParams::default() },
+        AdamOptions { lr: 1e-3, ..AdamOptions::default() },
     )
     .unwrap();
     let loss_of = |net: &NgdfNet| (net.forward(&x).unwrap() - &y).unwrap().abs().unwrap().mean_all().unwrap();
@@ -140,13 +140,13 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
         frame: "ngdf".into(),
         moved_by: None,
     };
-    let table = GraspTable::new(&asset, origin, ShakeParams::default(), vec![], records);
-    let spec = TrainingSetSpec {
+    let table = GraspTable::new(&asset, origin, ShakeOptions::default(), vec![], records);
+    let spec = TrainingSetOptions {
         queries: 1500,
         shard_rows: 1500,
         eval_queries: 10,
         views: ViewOptions { views: 2, points: 100, noise_m: 0.0, fused_views: 0 },
-        ..TrainingSetSpec::default()
+        ..TrainingSetOptions::default()
     };
     let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
     TrainingSet::build(&asset, &table, &spec, &dir, &mut |_, _| {}).unwrap();
@@ -159,16 +159,16 @@ fn objects(dir: &std::path::Path) -> Vec<TrainObject> {
     vec![prepare_object(dir, &set, &enc, 100).unwrap()]
 }
 
-fn config(epochs: usize) -> TrainConfig {
-    TrainConfig {
+fn config(epochs: usize) -> TrainOptions {
+    TrainOptions {
         epochs,
         epoch_samples: Some(512),
         batch: 64,
-        adam: AdamParams { lr: 1e-3, ..AdamParams::default() },
+        adam: AdamOptions { lr: 1e-3, ..AdamOptions::default() },
         val_samples: 256,
         augment_prob: 0.0,
         seed: 5,
-        ..TrainConfig::default()
+        ..TrainOptions::default()
     }
 }
 
@@ -288,7 +288,7 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
     }
     // The planner's goal gradient in joint space (J_v^T g_p + J_w^T G^T g_q) on this trained
     // field, against central differences of the field's distance along the arm's joints
-    // (PLANNER.md 12.4: within 1e-2 relative, the field's ReLU kinks allowing; single precision).
+    // (docs/planner.md 12.4: within 1e-2 relative, the field's ReLU kinks allowing; single precision).
     let chain = ngdf::robot::Panda::hand_chain().unwrap();
     let hand = chain.n_frames() - 1;
     let goal = |q: &[f64; 7]| {
@@ -396,7 +396,7 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
         NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         EncoderSpec::Constant { channels: 2 },
         objs.iter().map(|o| o.data.clone()).collect(),
-        TrainConfig { augment_prob: 0.7, ..config(1) },
+        TrainOptions { augment_prob: 0.7, ..config(1) },
     );
     let err = refused.err().map(|e| e.to_string()).unwrap_or_default();
     assert!(err.contains("augment_prob") && err.contains("constant"), "{err}");
@@ -436,7 +436,7 @@ fn bad_settings_a_nan_in_a_batch_or_a_diverging_loss_stop_training_and_keep_the_
         NgdfConfig { layers: 4, hidden: 64, latent_dim: 6, ..NgdfConfig::default() },
         EncoderSpec::Constant { channels: 2 },
         data,
-        TrainConfig { divergence_factor: 1e-3, ..config(2) },
+        TrainOptions { divergence_factor: 1e-3, ..config(2) },
     )
     .unwrap();
     let err = t.train(&objs, root.join("blown"), &mut |_, _| {}, &mut |_, _| {}).unwrap_err().to_string();
@@ -489,19 +489,19 @@ impl ngdf::geometry::PoseField for Flat {
 
 #[test]
 fn training_and_level_set_settings_outside_their_domain_are_refused_by_name() {
-    use ngdf::model::optim::AdamParams;
+    use ngdf::model::optim::AdamOptions;
     let base = config(1);
-    let adam = |lr: f64| TrainConfig { adam: AdamParams { lr, ..base.adam }, ..base };
+    let adam = |lr: f64| TrainOptions { adam: AdamOptions { lr, ..base.adam }, ..base };
     let cases = [
         (adam(-0.001), "lr"),
         (adam(0.0), "lr"),
         (adam(f64::NAN), "lr"),
-        (TrainConfig { epoch_samples: Some(0), ..base }, "epoch_samples"),
-        (TrainConfig { epochs: 0, ..base }, "epochs"),
-        (TrainConfig { batch: 0, ..base }, "batch"),
-        (TrainConfig { augment_prob: 1.5, ..base }, "augment_prob"),
-        (TrainConfig { divergence_factor: f64::INFINITY, ..base }, "divergence_factor"),
-        (TrainConfig { adam: AdamParams { beta2: 1.0, ..base.adam }, ..base }, "beta2"),
+        (TrainOptions { epoch_samples: Some(0), ..base }, "epoch_samples"),
+        (TrainOptions { epochs: 0, ..base }, "epochs"),
+        (TrainOptions { batch: 0, ..base }, "batch"),
+        (TrainOptions { augment_prob: 1.5, ..base }, "augment_prob"),
+        (TrainOptions { divergence_factor: f64::INFINITY, ..base }, "divergence_factor"),
+        (TrainOptions { adam: AdamOptions { beta2: 1.0, ..base.adam }, ..base }, "beta2"),
     ];
     for (c, name) in cases {
         let e = c.check().unwrap_err().to_string();

@@ -8,7 +8,7 @@ use ngdf::geometry::Pose;
 use ngdf::objects::asset::{ObjectAsset, ObjectSource};
 use ngdf::objects::mesh::TriMesh;
 use ngdf::objects::sdf_grid::{SdfGrid, SdfGridOptions};
-use ngdf::plan::{ObjectSdf, PlannerConfig, PlanningScene, plan_with_field};
+use ngdf::plan::{ObjectSdf, PlannerOptions, PlanningScene, plan_with_field};
 use ngdf::robot::Panda;
 use ngdf::robot::panda::{FINGER_MAX_OPENING_M, PLANNING_START_Q};
 use ngdf::sim::arm::{PandaHandles, collision_spheres};
@@ -110,7 +110,7 @@ fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_
     let field = NearestGraspField { grasps: vec![grasp] };
     let centre = Point3::new(0.5, 0.0, 0.5);
     let plan =
-        plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &PlannerConfig::default()).unwrap();
+        plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &PlannerOptions::default()).unwrap();
     assert!(matches!(plan.init, ngdf::plan::InitialGuess::Ik { .. }), "{:?}", plan.init);
     assert_eq!(plan.history.len(), 500);
     // Adam's last steps are still 0.018 rad per joint (its rate decays only to 0.6 of the
@@ -137,7 +137,7 @@ fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_
 
 #[test]
 fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fields_grasps() {
-    // PLANNER.md 12.9 on an analytic field whose zero set is known: 8 side grasps around a
+    // docs/planner.md 12.9 on an analytic field whose zero set is known: 8 side grasps around a
     // cylinder at (0.5, 0, 0.5), turned with it to 6 seeded orientations; "no Adam" beside it
     // (the paper: much worse). The original gives the fingers no obstacle cost, and here too
     // they sweep through the cylinder on some approaches: the count is printed, not asserted
@@ -152,9 +152,9 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let configs = [
-        ("default", PlannerConfig::default()),
-        ("no IK", PlannerConfig { initial_ik: false, ..PlannerConfig::default() }),
-        ("no Adam", PlannerConfig { optimizer: ngdf::plan::Optimizer::Chomp, ..PlannerConfig::default() }),
+        ("default", PlannerOptions::default()),
+        ("no IK", PlannerOptions { initial_ik: false, ..PlannerOptions::default() }),
+        ("no Adam", PlannerOptions { optimizer: ngdf::plan::Optimizer::Chomp, ..PlannerOptions::default() }),
     ];
     let (mut reached, mut penetrated) = ([0usize; 3], [0usize; 3]);
     for _ in 0..6 {
@@ -196,7 +196,7 @@ fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
     let scene = PlanningScene { chain: &chain, spheres: &spheres, object: sdf.clone() };
     let field = NearestGraspField { grasps: vec![grasp] };
     let centre = Point3::new(0.5, 0.0, 0.5);
-    let cfg = PlannerConfig { iterations: 60, ..PlannerConfig::default() };
+    let cfg = PlannerOptions { iterations: 60, ..PlannerOptions::default() };
     let plan = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &cfg).unwrap();
     let soft = chain.with_limits_shrunk(0.2).unwrap();
     let (init, _) = ngdf::plan::chomp::initial_trajectory(&soft, &PLANNING_START_Q, &centre, &cfg).unwrap();
@@ -255,7 +255,7 @@ fn bad_starts_broken_fields_out_of_reach_objects_and_bad_settings_are_errors_or_
         PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
     let field = NearestGraspField { grasps: vec![grasp] };
     let centre = Point3::new(0.5, 0.0, 0.5);
-    let cfg = PlannerConfig { iterations: 20, ..PlannerConfig::default() };
+    let cfg = PlannerOptions { iterations: 20, ..PlannerOptions::default() };
     // A start outside the joint limits.
     let mut bad = PLANNING_START_Q;
     bad[3] = 0.5;

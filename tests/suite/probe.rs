@@ -1,4 +1,4 @@
-//! The reliability probe's defects (../shared/reference/RELIABILITY-PROBE.md) as a table: each
+//! The reliability probe's defects (a first probe of the CLI: 222 cases of bad input, interruptions and huge numbers) as a table: each
 //! case the command a careless or unlucky user typed, and what the toolkit must do now (refuse
 //! it with an error naming the input and the fault, or do it right). The probe's verdict for
 //! each (SILENT: nonsense accepted and run; LOST: finished work replaced) is beside it; a case

@@ -33,7 +33,7 @@ fn hand_pose_at_zero_and_at_home() {
 
     let frames = chain.fk(&HOME_Q).unwrap();
     let p = frames[hand].translation.vector;
-    // PROTOCOL.md gives 4 decimals, for the 4-decimal home angles.
+    // docs/protocol.md gives 4 decimals, for the 4-decimal home angles.
     assert!((p - Vector3::new(0.5545, 0.0, 0.6245)).norm() < 2e-4, "hand at home: {p}");
     let approach = frames[hand].rotation * Vector3::z();
     assert!(approach.dot(&-Vector3::z()) > 1.0 - 1e-6, "approach at home: {approach}");

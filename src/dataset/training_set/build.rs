@@ -29,7 +29,7 @@ struct QuerySource<'a> {
 impl QuerySource<'_> {
     /// Query shard `s`: its poses from its own stream, their labels, and which validate (every
     /// `1 / val_fraction`-th query by global index).
-    fn shard(&self, spec: &TrainingSetSpec, s: usize) -> (Vec<Pose>, Vec<(usize, Label)>, Vec<bool>) {
+    fn shard(&self, spec: &TrainingSetOptions, s: usize) -> (Vec<Pose>, Vec<(usize, Label)>, Vec<bool>) {
         let lo = s * spec.shard_rows;
         let rows = spec.shard_rows.min(spec.queries - lo);
         let mut rng = stream_rng(spec.seed, Stream::QueryShard(s as u64));
@@ -51,7 +51,7 @@ impl QuerySource<'_> {
     }
 
     /// The held-out evaluation queries, uniform in the ball, and their labels.
-    fn eval_queries(&self, spec: &TrainingSetSpec) -> (Vec<Pose>, Vec<(usize, Label)>) {
+    fn eval_queries(&self, spec: &TrainingSetOptions) -> (Vec<Pose>, Vec<(usize, Label)>) {
         let mut rng = stream_rng(spec.seed, Stream::EvalQueries);
         let poses: Vec<Pose> = (0..spec.eval_queries)
             .map(|_| uniform_pose_in_ball(&mut rng, &self.centre, spec.radius_m))
@@ -162,10 +162,10 @@ impl<'a> Files<'a> {
 
 /// The folder must hold this spec's set or none: a folder holding another spec's shards would
 /// mix two sets.
-fn claim_folder(out: &Path, spec: &TrainingSetSpec, table: &GraspTable) -> Result<()> {
+fn claim_folder(out: &Path, spec: &TrainingSetOptions, table: &GraspTable) -> Result<()> {
     let spec_path = out.join("spec.json");
     if spec_path.is_file() {
-        let (old_spec, old_table): (TrainingSetSpec, String) = read_json(&spec_path)?;
+        let (old_spec, old_table): (TrainingSetOptions, String) = read_json(&spec_path)?;
         if (&old_spec, &old_table) != (spec, &table.manifest.table_sha256) {
             return Err(Error::invalid(
                 format!("training-set folder {}", out.display()),
@@ -180,7 +180,11 @@ fn claim_folder(out: &Path, spec: &TrainingSetSpec, table: &GraspTable) -> Resul
 
 /// The table's positives of `spec.positives` kept by `spec.clearance_m`: an error naming the
 /// clearance when it leaves none.
-pub fn clear_positives(asset: &ObjectAsset, table: &GraspTable, spec: &TrainingSetSpec) -> Result<Vec<Pose>> {
+pub fn clear_positives(
+    asset: &ObjectAsset,
+    table: &GraspTable,
+    spec: &TrainingSetOptions,
+) -> Result<Vec<Pose>> {
     let positives = table.positives(spec.positives);
     if spec.clearance_m == 0.0 {
         return Ok(positives);
@@ -214,7 +218,7 @@ impl TrainingSet {
     pub fn build(
         asset: &ObjectAsset,
         table: &GraspTable,
-        spec: &TrainingSetSpec,
+        spec: &TrainingSetOptions,
         out: impl AsRef<Path>,
         on_file: &mut dyn FnMut(usize, usize),
     ) -> Result<TrainingSetManifest> {
@@ -228,7 +232,7 @@ impl TrainingSet {
     pub fn build_until(
         asset: &ObjectAsset,
         table: &GraspTable,
-        spec: &TrainingSetSpec,
+        spec: &TrainingSetOptions,
         out: impl AsRef<Path>,
         on_file: &mut dyn FnMut(usize, usize),
         stop_after: Option<usize>,

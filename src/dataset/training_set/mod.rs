@@ -19,11 +19,11 @@
 //! Validation: 5% of the queries and 5% of the positives (chosen by the seed) are marked `val`;
 //! every label is the distance to the whole positive set, the field's ground truth.
 //!
-//! Queries: PROTOCOL.md's are uniform in a 0.5 m ball (`near_fraction` 0, the default). With
+//! Queries: docs/protocol.md's are uniform in a 0.5 m ball (`near_fraction` 0, the default). With
 //! `near_fraction` > 0 that share of the queries are instead training positives (or their flips)
 //! moved by a random offset and turn ([`NearGrasps`]): samples near the zero level set, where
 //! the level-set optimiser ends, which uniform queries almost never reach. A model trained for
-//! far fewer steps than the original's million needs them (see experiments/table1.toml).
+//! far fewer steps than the original's million needs them (see experiments/configs/table1/table1.toml).
 
 use std::path::Path;
 
@@ -46,7 +46,7 @@ pub use build::clear_positives;
 
 /// Parameters of a training set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrainingSetSpec {
+pub struct TrainingSetOptions {
     /// Query poses (the original used about 1M).
     pub queries: usize,
     /// Queries per shard file.
@@ -111,9 +111,9 @@ impl NearGrasps {
     }
 }
 
-impl Default for TrainingSetSpec {
+impl Default for TrainingSetOptions {
     fn default() -> Self {
-        TrainingSetSpec {
+        TrainingSetOptions {
             queries: 1_000_000,
             shard_rows: 250_000,
             radius_m: 0.5,
@@ -145,7 +145,7 @@ pub struct ShardEntry {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainingSetManifest {
     /// The parameters.
-    pub spec: TrainingSetSpec,
+    pub spec: TrainingSetOptions,
     /// Object name.
     pub object: String,
     /// The object's mesh hash.
@@ -176,7 +176,7 @@ fn pose_frame(poses: &[Pose], labels: &[(usize, Label)], val: &[bool]) -> Result
     frame(poses.len(), cols, "training-set table")
 }
 
-impl TrainingSetSpec {
+impl TrainingSetOptions {
     /// An error naming the first setting outside its domain.
     pub fn check(&self) -> Result<()> {
         if self.shard_rows == 0 || self.queries == 0 {
@@ -271,7 +271,7 @@ pub const MAX_VIEWS: usize = 10_000;
 pub const MAX_QUERIES: usize = 1_000_000_000;
 
 /// Which positives validate: `val_fraction` of them, chosen by the seed's split stream.
-pub fn split_validation(positives: usize, spec: &TrainingSetSpec) -> Vec<bool> {
+pub fn split_validation(positives: usize, spec: &TrainingSetOptions) -> Vec<bool> {
     let mut order: Vec<usize> = (0..positives).collect();
     order.shuffle(&mut stream_rng(spec.seed, Stream::ValidationSplit));
     let n_val = (positives as f64 * spec.val_fraction).round() as usize;

@@ -118,7 +118,7 @@ impl<'a> ReachWorld<'a> {
             &asset.mesh,
             &SdfGridOptions { cell_m: Some(options.sdf_cell_m), padding_m: Some(options.sdf_padding_m) },
         )?;
-        let shake = crate::grasps::ShakeScene::new(asset, crate::grasps::ShakeParams::default())?;
+        let shake = crate::grasps::ShakeScene::new(asset, crate::grasps::ShakeOptions::default())?;
         let surface = crate::plan::obstacle::surface_bound(&grid);
         Ok(ReachWorld {
             asset,

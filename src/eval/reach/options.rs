@@ -5,7 +5,7 @@
 use crate::perception::noise::DepthNoise;
 use crate::perception::segment::SegmentOptions;
 use crate::plan::goalset::GoalSetOptions;
-use crate::plan::{Optimizer, PlannerConfig};
+use crate::plan::{Optimizer, PlannerOptions};
 use crate::sim::execute::ExecutionOptions;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -124,10 +124,10 @@ impl Method {
     }
 
     /// The planner settings of the method.
-    pub fn planner(self, base: &PlannerConfig) -> PlannerConfig {
+    pub fn planner(self, base: &PlannerOptions) -> PlannerOptions {
         match self {
-            Method::NgdfNoAdam => PlannerConfig { optimizer: Optimizer::Chomp, ..*base },
-            Method::NgdfNoIk => PlannerConfig { initial_ik: false, ..*base },
+            Method::NgdfNoAdam => PlannerOptions { optimizer: Optimizer::Chomp, ..*base },
+            Method::NgdfNoIk => PlannerOptions { initial_ik: false, ..*base },
             Method::NgdfGuarded => {
                 let mut c = *base;
                 c.obstacle.finger_cost = true;
@@ -156,7 +156,7 @@ pub struct ReachOptions {
     /// Points of the cloud the encoder gets (farthest-point sampled).
     pub cloud_points: usize,
     /// The planner.
-    pub planner: PlannerConfig,
+    pub planner: PlannerOptions,
     /// The goal-set baselines.
     pub goal_set: GoalSetOptions,
     /// At most this many known grasps go into a goal set (a seeded sample; each costs up to 65
@@ -272,7 +272,7 @@ impl Default for ReachOptions {
             sdf_cell_m: 0.005,
             sdf_padding_m: 0.2,
             cloud_points: 1500,
-            planner: PlannerConfig::default(),
+            planner: PlannerOptions::default(),
             goal_set: GoalSetOptions::default(),
             goal_set_grasps: 200,
             execution: ExecutionOptions::default(),

@@ -1,19 +1,19 @@
 //! The shaking trial that labels a grasp: the floating Panda hand of mjcf/hand.xml closes on
-//! the object, then shakes it along and about its approach axis (PROTOCOL.md).
+//! the object, then shakes it along and about its approach axis (docs/protocol.md).
 //!
 //! Gravity is off and the hand is held in space by its mocap weld; the object is placed so that
 //! the grasp (the hand's pose in the object frame) coincides with the hand. Stages, stopping at
 //! the first failure:
-//! 1. close the fingers ([`ShakeParams::close_s`]);
+//! 1. close the fingers ([`ShakeOptions::close_s`]);
 //! 2. linear shake: 0.15 m along the approach axis and back, 0.15 s each way;
 //! 3. rotational shake: roll 180 deg about the approach axis and back, 0.15 s each way;
 //! 4. the linear shake again at half speed.
 //!
 //! After each stage the grasp holds if both fingers are still open by more than 1 mm (the
-//! original's rule; [`ShakeParams::require_touch`] adds the first release's "and touching both
+//! original's rule; [`ShakeOptions::require_touch`] adds the first release's "and touching both
 //! fingers"). The commands are the original's: each leg a constant-velocity ramp from where the
 //! hand is. The hand follows them as a real arm does: the original's lag (its position motors
-//! made a first-order lag of 0.1 s, [`ShakeParams::hand_lag_s`]) within the Panda's speed and
+//! made a first-order lag of 0.1 s, [`ShakeOptions::hand_lag_s`]) within the Panda's speed and
 //! acceleration limits. It travels about 0.095 m of each linear shake and 0.45 rad of the roll,
 //! where the first release's stiff weld snapped a 0.5 kg object through 180 deg in 0.15 s (and
 //! the original's arm, at over 1000 rad/s^2, through 1.5 rad). The trial can record the hand's
@@ -41,9 +41,9 @@ use crate::sim::mjcf::add_sections;
 use crate::sim::scene::ObjKind;
 use crate::{Error, Result};
 
-mod params;
+mod options;
 
-pub use params::{CommandProfile, ShakeParams};
+pub use options::{CommandProfile, ShakeOptions};
 
 /// A finger holds the object at the end of a stage if it touched it in any of the stage's last
 /// this many steps (40 ms): a squeezed contact chatters, and one step without it is not a drop.
@@ -63,7 +63,7 @@ struct HandSetpoint {
 }
 
 impl HandSetpoint {
-    fn new(p: &ShakeParams, dt: f64) -> Self {
+    fn new(p: &ShakeOptions, dt: f64) -> Self {
         HandSetpoint {
             alpha: if p.hand_lag_s > 0.0 { 1.0 - (-dt / p.hand_lag_s).exp() } else { 1.0 },
             dt,
@@ -206,7 +206,7 @@ fn offset_pose(setpoint: [f64; 2]) -> Pose {
 /// worker, each with its own state from [`ShakeScene::make_data`].
 pub struct ShakeScene {
     scene: Scene,
-    params: ShakeParams,
+    params: ShakeOptions,
     rest: Pose,
     hand_qpos: usize,
     finger_qpos: [usize; 2],
@@ -226,7 +226,7 @@ impl std::fmt::Debug for ShakeScene {
 
 impl ShakeScene {
     /// The floating hand with `asset` beside it.
-    pub fn new(asset: &ObjectAsset, params: ShakeParams) -> Result<Self> {
+    pub fn new(asset: &ObjectAsset, params: ShakeOptions) -> Result<Self> {
         params.check()?;
         // The object starts far from the hand; every trial places it.
         let (asset_xml, body_xml) = asset.to_mjcf(&Pose::translation(0.0, 0.0, -1.0))?;
@@ -263,7 +263,7 @@ impl ShakeScene {
     }
 
     /// The trial's parameters.
-    pub fn params(&self) -> &ShakeParams {
+    pub fn options(&self) -> &ShakeOptions {
         &self.params
     }
 

@@ -6,7 +6,7 @@
 //! [`crate::model::infer::frozen::FrozenNgdf`] keeps too. One pose at a time, a layer is then a sum of the rows
 //! of its active inputs (ReLU zeroes about half of them) and its backward pass a dot product
 //! with the same rows, so forward and backward together read each active row twice and skip
-//! the inactive ones (../shared/reference/PLANNER.md, section 11). Larger batches go through
+//! the inactive ones (docs/planner.md, section 11). Larger batches go through
 //! the `gemm` crate on every thread. The candle path (`FrozenNgdf::forward_with_grad`) stays
 //! the reference; a test checks this one against it.
 

@@ -18,7 +18,7 @@ pub struct OccupancyDecoder {
     pub(crate) fc_in: candle_nn::Linear,
     pub(crate) blocks: Vec<[candle_nn::Linear; 2]>,
     pub(crate) fc_out: candle_nn::Linear,
-    /// The second head, regressing the clamped signed distance (ENCODER.md, section 6), when the
+    /// The second head, regressing the clamped signed distance (docs/encoder.md, section 6), when the
     /// decoder has one.
     pub(crate) fc_sdf: Option<candle_nn::Linear>,
 }

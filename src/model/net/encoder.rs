@@ -1,6 +1,6 @@
 //! Shape encoders: a point cloud (mean-centred) -> a latent of 3-D vectors, `(batch, 256, 3)`.
 //!
-//! [`VnEncoder`] is the original's vector-neuron PointNet (PROTOCOL.md): kNN edge features
+//! [`VnEncoder`] is the original's vector-neuron PointNet (docs/protocol.md): kNN edge features
 //! (k = 20), a VN linear + leaky ReLU layer 3 -> 128, five VN residual blocks of width 128 with
 //! mean-pooled global features concatenated after each, a mean over points and a VN linear to
 //! 256 channels; points multiplied by 10 inside. It is rotation-equivariant: turning the cloud

@@ -1,6 +1,6 @@
 //! The NGDF network: (query pose in the cloud's mean frame, shape latent) -> one distance per
 //! control point. 8 hidden layers of 512 with ReLU, weight normalisation on all but the first,
-//! softplus on the output (PROTOCOL.md). The pose reaches the network as its 7 numbers
+//! softplus on the output (docs/protocol.md). The pose reaches the network as its 7 numbers
 //! (position, quaternion: the original's) or as its five control points ([`PoseInput`]).
 
 use candle_core::{Module, Tensor};
@@ -18,7 +18,7 @@ pub const POSE_DIM: usize = 7;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PoseInput {
-    /// Position and unit quaternion, 7 numbers (PROTOCOL.md: the original's input). `q` and
+    /// Position and unit quaternion, 7 numbers (docs/protocol.md: the original's input). `q` and
     /// `-q` are one rotation but two inputs: training shows the network both.
     #[default]
     Quaternion,

@@ -19,7 +19,7 @@ use crate::model::tensors::{load_tensors, save_tensors};
 use crate::{Error, Result};
 
 /// Settings of encoder pretraining ([`crate::model::pretrain::run::pretrain_encoder`]). The defaults are
-/// ENCODER.md's CPU recipe (section 6): 60 training and 10 held-out shapes of each family; per
+/// docs/encoder.md's CPU recipe (section 6): 60 training and 10 held-out shapes of each family; per
 /// shape two orientations, each seen by the four rig cameras (four single views and their
 /// fusion, each farthest-point sampled to 256 points); queries a third box-uniform, a third
 /// within ~3 mm and a third within ~12 mm of the surface, labelled by the exact signed distance;
@@ -63,7 +63,7 @@ pub struct PretrainConfig {
     /// Residual blocks of the decoder.
     pub decoder_blocks: usize,
     /// Weight of the decoder's second head, an L1 loss on the signed distance clamped to +-10 mm
-    /// over 10 mm (ENCODER.md, section 6: dense gradients near thin walls), beside the BCE. 0 (or
+    /// over 10 mm (docs/encoder.md, section 6: dense gradients near thin walls), beside the BCE. 0 (or
     /// absent): no second head.
     #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub sdf_weight: f64,
@@ -71,7 +71,7 @@ pub struct PretrainConfig {
     /// family alike, so a fifth are fused). The trials and the planner encode fused clouds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fused_share: Option<f64>,
-    /// Gate 0 (ENCODER.md): fit three clouds (one per family: shape 0's fused view) and measure
+    /// Gate 0 (docs/encoder.md): fit three clouds (one per family: shape 0's fused view) and measure
     /// the IoU on those same clouds. A recipe that cannot overfit them has a bug.
     pub overfit: bool,
     /// Mesh resolution of the shapes (m).

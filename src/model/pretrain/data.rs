@@ -19,7 +19,7 @@ use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
 /// The signed distance the decoder's second head regresses is clamped to +-this (m) and
-/// divided by it, so its targets lie in [-1, 1] (ENCODER.md: 10 mm).
+/// divided by it, so its targets lie in [-1, 1] (docs/encoder.md: 10 mm).
 pub const SDF_CLAMP_M: f64 = 0.01;
 
 /// Mean absolute difference of two tensors of one shape.

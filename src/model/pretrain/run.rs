@@ -5,7 +5,7 @@
 //! product with a learned mix of them, the point's squared norm), as the vector-neuron
 //! occupancy network does, so the predicted occupancy turns with the cloud.
 //!
-//! The recipe is ENCODER.md's (section 6), whose reasons are kept at each step: clouds as the
+//! The recipe is docs/encoder.md's (section 6), whose reasons are kept at each step: clouds as the
 //! rig sees them (each camera's view and the four fused, all farthest-point sampled to the same
 //! count, the count every later use encodes), queries that carry signal (a third uniform in the
 //! padded box, two thirds near the surface at two noise levels), the originals' zeroed residual
@@ -29,7 +29,7 @@ use crate::model::net::encoder::VnEncoder;
 use crate::model::net::init::{seeded_init, seeded_init_kaiming};
 use crate::model::net::vn::DTYPE;
 use crate::model::optim::LrSchedule;
-use crate::model::optim::{Adam, AdamParams};
+use crate::model::optim::{Adam, AdamOptions};
 use crate::model::pretrain::artifact::{IouRow, LossRow, PretrainConfig, PretrainReport, PretrainedEncoder};
 use crate::model::pretrain::data::*;
 use crate::model::tensors::{load_tensors, save_tensors};
@@ -249,7 +249,7 @@ pub fn pretrain_encoder(
     let first: Vec<&OccCloud> = pools.all.iter().filter_map(|v| v.first().copied()).collect();
     let nets = Occupancy::new(config, &first)?;
     let mut adam =
-        Adam::new(named_vars(&nets.varmap), AdamParams { lr: config.lr, ..AdamParams::default() })?;
+        Adam::new(named_vars(&nets.varmap), AdamOptions { lr: config.lr, ..AdamOptions::default() })?;
     let mut state = match state {
         Some(s) => {
             restore(dir, &s, &nets, &mut adam)?;

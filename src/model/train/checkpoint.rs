@@ -13,7 +13,7 @@ use crate::io::{Artifact, Listed, Manifest, artifact, file_sha256};
 use crate::model::net::encoder::VnEncoderConfig;
 use crate::model::net::ngdf::NgdfConfig;
 use crate::model::tensors::{load_tensors, save_tensors};
-use crate::model::train::config::TrainConfig;
+use crate::model::train::config::TrainOptions;
 use crate::{Error, Result};
 
 /// The steps of [`NgdfCheckpoint::save`], in order: a kill lands after one of them (or inside
@@ -88,7 +88,7 @@ pub struct NgdfCheckpoint {
     /// The training sets.
     pub data: Vec<DataRef>,
     /// The training settings.
-    pub train: TrainConfig,
+    pub train: TrainOptions,
     /// Epochs completed.
     pub epoch: usize,
     /// Optimiser steps taken.
@@ -118,7 +118,7 @@ impl NgdfCheckpoint {
         architecture: NgdfConfig,
         encoder: EncoderSpec,
         data: Vec<DataRef>,
-        train: TrainConfig,
+        train: TrainOptions,
     ) -> Self {
         NgdfCheckpoint {
             architecture,
@@ -270,7 +270,7 @@ mod tests {
                 arch,
                 EncoderSpec::Constant { channels: 2 },
                 vec![],
-                TrainConfig::default(),
+                TrainOptions::default(),
             );
             old.epoch = 1;
             old.save(&dir, &version(1.0)).unwrap();
@@ -316,8 +316,8 @@ mod tests {
         assert!((s.rate(1e-3, 101, 101) - 1e-5).abs() < 1e-15);
         assert!((1..101).all(|t| s.rate(1e-3, t + 1, 101) < s.rate(1e-3, t, 101)));
         assert_eq!(LrSchedule::Constant.rate(1e-3, 77, 101), 1e-3);
-        let warm = super::TrainConfig {
-            adam: crate::model::optim::AdamParams { lr: 1e-3, ..Default::default() },
+        let warm = super::TrainOptions {
+            adam: crate::model::optim::AdamOptions { lr: 1e-3, ..Default::default() },
             schedule: LrSchedule::Constant,
             warmup_steps: 10,
             ..Default::default()
@@ -326,7 +326,7 @@ mod tests {
         assert_eq!(warm.rate(10, 101), 1e-3);
         assert_eq!(warm.rate(50, 101), 1e-3);
         // A config without warm-up serialises as before the field existed (cache keys stay).
-        let json = serde_json::to_string(&super::TrainConfig::default()).unwrap();
+        let json = serde_json::to_string(&super::TrainOptions::default()).unwrap();
         assert!(!json.contains("warmup"), "{json}");
     }
 }

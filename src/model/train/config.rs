@@ -1,15 +1,15 @@
 //! The settings of a training run: the network's, the optimiser's and the schedule's
-//! ([`TrainConfig`], its schedule a `model::optim::LrSchedule`) and the engine that steps it
+//! ([`TrainOptions`], its schedule a `model::optim::LrSchedule`) and the engine that steps it
 //! ([`TrainEngine`]). A checkpoint records them; `train::run` decides a run from them.
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::optim::{AdamParams, LrSchedule};
+use crate::model::optim::{AdamOptions, LrSchedule};
 use crate::{Error, Result};
 
 /// Settings of a training run (everything that decides its result).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
+pub struct TrainOptions {
     /// Epochs.
     pub epochs: usize,
     /// Samples drawn per epoch (`None`: every training sample once).
@@ -17,7 +17,7 @@ pub struct TrainConfig {
     /// Batch size.
     pub batch: usize,
     /// Adam's settings.
-    pub adam: AdamParams,
+    pub adam: AdamOptions,
     /// Probability of the random-rotation augmentation per sample. Must be 0 with a constant
     /// latent, which cannot turn with the cloud (`Trainer::new` refuses anything else).
     pub augment_prob: f64,
@@ -41,7 +41,7 @@ pub struct TrainConfig {
     pub engine: TrainEngine,
 }
 
-impl TrainConfig {
+impl TrainOptions {
     /// An error naming the first setting outside its domain, with the value and the range.
     pub fn check(&self) -> Result<()> {
         let bad = |name: &str, v: String, range: &str| {
@@ -105,7 +105,7 @@ impl TrainEngine {
     }
 }
 
-impl TrainConfig {
+impl TrainOptions {
     /// The learning rate of step `step` (1-based) of `total`: the schedule times the warm-up.
     pub fn rate(&self, step: u64, total: u64) -> f64 {
         let ramp =
@@ -114,13 +114,13 @@ impl TrainConfig {
     }
 }
 
-impl Default for TrainConfig {
+impl Default for TrainOptions {
     fn default() -> Self {
-        TrainConfig {
+        TrainOptions {
             epochs: 20,
             epoch_samples: None,
             batch: 256,
-            adam: AdamParams::default(),
+            adam: AdamOptions::default(),
             augment_prob: 0.7,
             val_samples: 4096,
             divergence_factor: 100.0,

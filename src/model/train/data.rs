@@ -9,7 +9,7 @@ use crate::model::candle_err;
 use crate::model::net::encoder::ShapeEncoder;
 use crate::model::net::ngdf::PoseInput;
 use crate::model::train::checkpoint::DataRef;
-use crate::model::train::config::TrainConfig;
+use crate::model::train::config::TrainOptions;
 pub use crate::model::train::log::{LogRow, read_log};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
@@ -145,7 +145,7 @@ pub(crate) fn sample_rows(
 }
 
 /// Optimiser steps in one epoch of `config` over `objects`.
-pub fn steps_per_epoch(config: &TrainConfig, objects: &[TrainObject]) -> u64 {
+pub fn steps_per_epoch(config: &TrainOptions, objects: &[TrainObject]) -> u64 {
     config.epoch_samples.unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum()).div_ceil(config.batch)
         as u64
 }
@@ -154,7 +154,7 @@ pub fn steps_per_epoch(config: &TrainConfig, objects: &[TrainObject]) -> u64 {
 /// Each epoch draws from its own stream: a run resumed at an epoch boundary repeats what the
 /// uninterrupted run would have done.
 pub(crate) fn epoch_order(
-    config: &TrainConfig,
+    config: &TrainOptions,
     objects: &[TrainObject],
     epoch: usize,
 ) -> (Vec<(usize, usize)>, rand_chacha::ChaCha8Rng) {

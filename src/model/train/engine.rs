@@ -1,5 +1,5 @@
 //! The train step's two implementations behind one interface: candle's autograd with [`Adam`]
-//! (the reference) and the fused CPU step ([`FusedNgdf`]), chosen by `TrainConfig::engine`.
+//! (the reference) and the fused CPU step ([`FusedNgdf`]), chosen by `TrainOptions::engine`.
 
 use crate::Result;
 use crate::model::optim::Adam;
@@ -7,7 +7,7 @@ use crate::model::train::fused::FusedNgdf;
 pub use crate::model::train::log::{LogRow, read_log};
 use candle_core::Tensor;
 
-/// The train step's implementation (`TrainConfig::engine`).
+/// The train step's implementation (`TrainOptions::engine`).
 pub(crate) enum Engine {
     /// candle's autograd and [`Adam`]; the loss of the batch whose backward pass is due.
     Reference(Adam, Option<Tensor>),

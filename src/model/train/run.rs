@@ -18,7 +18,7 @@ use crate::model::net::encoder::{ConstantEncoder, ShapeEncoder};
 use crate::model::net::ngdf::{NgdfConfig, PoseInput};
 use crate::model::pretrain::artifact::PretrainedEncoder;
 use crate::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
-use crate::model::train::config::TrainConfig;
+use crate::model::train::config::TrainOptions;
 use crate::model::train::data::{TrainObject, prepare_object};
 use crate::model::train::trainer::{TrainReport, Trainer};
 use crate::{Error, Result};
@@ -66,6 +66,18 @@ pub enum Start {
     ResumeOrNew,
 }
 
+impl Start {
+    /// The start a front end's `--resume` and `--replace` flags ask for: resume wins, then
+    /// replace, else a new run.
+    pub fn from_flags(resume: bool, replace: bool) -> Self {
+        match (resume, replace) {
+            (true, _) => Start::Resume,
+            (false, true) => Start::Replace,
+            (false, false) => Start::New,
+        }
+    }
+}
+
 /// Everything that decides a training run, as a researcher states it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingRun {
@@ -78,7 +90,7 @@ pub struct TrainingRun {
     /// How the NGDF sees a pose.
     pub pose_input: PoseInput,
     /// The optimisation (its `augment_prob` is set by the encoder rule above).
-    pub config: TrainConfig,
+    pub config: TrainOptions,
 }
 
 /// A run ready to train: the trainer (fresh or resumed) and its objects' prepared samples.
@@ -87,14 +99,14 @@ pub struct PreparedRun {
     pub trainer: Trainer,
     /// The objects, their views encoded.
     pub objects: Vec<TrainObject>,
-    config: TrainConfig,
+    config: TrainOptions,
 }
 
 impl TrainingRun {
     /// The run's training settings after the augmentation rule.
-    pub fn config(&self) -> TrainConfig {
+    pub fn config(&self) -> TrainOptions {
         let augment_prob = if self.encoder.is_some() { AUGMENT_WITH_ENCODER } else { 0.0 };
-        TrainConfig { augment_prob, ..self.config }
+        TrainOptions { augment_prob, ..self.config }
     }
 
     /// Loads the encoder, encodes the sets' views and makes (or resumes, per `start`) the

@@ -26,7 +26,7 @@ use crate::model::net::ngdf::{NgdfConfig, NgdfNet};
 use crate::model::net::vn::DTYPE;
 use crate::model::optim::Adam;
 use crate::model::train::checkpoint::{DataRef, EncoderSpec, NgdfCheckpoint};
-use crate::model::train::config::{TrainConfig, TrainEngine};
+use crate::model::train::config::{TrainEngine, TrainOptions};
 use crate::model::train::data::*;
 use crate::model::train::engine::Engine;
 use crate::model::train::fused::FusedNgdf;
@@ -97,7 +97,7 @@ impl Trainer {
         arch: NgdfConfig,
         encoder: EncoderSpec,
         data: Vec<DataRef>,
-        config: TrainConfig,
+        config: TrainOptions,
     ) -> Result<Self> {
         config.check()?;
         // Weights, gradients and Adam's two moments (f32), and a batch's activations forward and
@@ -165,7 +165,7 @@ impl Trainer {
         dir: impl AsRef<Path>,
         arch: &NgdfConfig,
         data: &[DataRef],
-        config: &TrainConfig,
+        config: &TrainOptions,
     ) -> Result<Self> {
         let device = crate::model::default_device()?;
         let (ckpt, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device)?;
@@ -499,7 +499,7 @@ impl Trainer {
 mod tests {
     use super::*;
     use crate::geometry::Pose;
-    use crate::model::optim::AdamParams;
+    use crate::model::optim::AdamOptions;
     use crate::model::optim::LrSchedule;
     use nalgebra::Vector3;
 
@@ -537,17 +537,17 @@ mod tests {
         }
     }
 
-    fn config(lr: f64) -> TrainConfig {
-        TrainConfig {
+    fn config(lr: f64) -> TrainOptions {
+        TrainOptions {
             epochs: 1,
             epoch_samples: Some(4 * COLLAPSE_GUARD_MIN_STEPS as usize),
             batch: 4,
-            adam: AdamParams { lr, ..AdamParams::default() },
+            adam: AdamOptions { lr, ..AdamOptions::default() },
             augment_prob: 0.0,
             val_samples: 300,
             schedule: LrSchedule::Constant,
             engine: TrainEngine::Reference,
-            ..TrainConfig::default()
+            ..TrainOptions::default()
         }
     }
 

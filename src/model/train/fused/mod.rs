@@ -30,7 +30,7 @@ use crate::model::candle_err;
 use crate::model::kernels::matmul::matmul;
 use crate::model::kernels::softplus_f32 as softplus;
 use crate::model::net::ngdf::NgdfConfig;
-use crate::model::optim::AdamParams;
+use crate::model::optim::AdamOptions;
 use crate::{Error, Result};
 
 mod adam_pass;
@@ -81,7 +81,7 @@ pub struct FusedNgdf {
     config: NgdfConfig,
     layers: Vec<Layer>,
     buffers: Buffers,
-    params: AdamParams,
+    params: AdamOptions,
     step: u64,
     threads: usize,
     /// Accumulated timings, when enabled.
@@ -113,7 +113,7 @@ impl FusedNgdf {
     /// The engine for the network built from `varmap` with `config` (variables `l0.weight`,
     /// `l0.bias`, `l{i}.weight_v`, `l{i}.weight_g`, `l{i}.bias`, `out.*`), Adam's moments zero.
     /// Reads the variables' current values; rebuild it after setting them from outside.
-    pub fn new(config: NgdfConfig, varmap: &VarMap, params: AdamParams) -> Result<Self> {
+    pub fn new(config: NgdfConfig, varmap: &VarMap, params: AdamOptions) -> Result<Self> {
         let d_in = config.input_dim();
         let mut layers = Vec::with_capacity(config.layers + 1);
         let names: Vec<(String, usize, usize, bool)> =
@@ -494,7 +494,7 @@ mod tests {
         // Control-point inputs: a first layer of 15 + 12 (the other test has 7 + 12).
         let (config, ref_map, ref_net) = network(7, PoseInput::ControlPoints);
         let (_, fused_map, _) = network(7, PoseInput::ControlPoints);
-        let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
+        let params = AdamOptions { lr: 1e-3, ..AdamOptions::default() };
         let mut adam = Adam::new(named_vars(&ref_map), params).unwrap();
         let mut fused = FusedNgdf::new(config, &fused_map, params).unwrap();
         let width = config.input_dim();
@@ -542,7 +542,7 @@ mod tests {
     fn a_restored_state_continues_as_the_engine_that_saved_it() {
         let (config, map_a, _) = network(1, PoseInput::Quaternion);
         let (_, map_b, _) = network(1, PoseInput::Quaternion);
-        let params = AdamParams { lr: 1e-3, ..AdamParams::default() };
+        let params = AdamOptions { lr: 1e-3, ..AdamOptions::default() };
         let width = config.input_dim();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let batches: Vec<_> = (0..6).map(|_| batch(&mut rng, 16, width)).collect();
