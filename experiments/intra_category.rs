@@ -146,7 +146,6 @@ fn level_set(
     Ok((Rate::new(clean, n), Rate::new(raw, n)))
 }
 
-/// Clean and raw success of the NGDF method over the configured orientations.
 /// Clean and raw reach-and-grasp success of each method, the trial world built once.
 fn reach(
     model: &FieldModel,
@@ -156,18 +155,10 @@ fn reach(
 ) -> anyhow::Result<Vec<(Rate, Rate)>> {
     let view = FieldView::of(model, None)?;
     let world = ReachWorld::new(asset, options)?;
-    methods
+    Ok(methods
         .iter()
-        .map(|&method| {
-            let (mut clean, mut raw) = (0, 0);
-            for k in 0..options.orientations {
-                let (trial, _) = world.trial(method, k, Some(&view), &[], Sensing::Clean)?;
-                clean += trial.clean_success() as usize;
-                raw += trial.success as usize;
-            }
-            Ok((Rate::new(clean, options.orientations), Rate::new(raw, options.orientations)))
-        })
-        .collect()
+        .map(|&m| world.rates(m, Some(&view), &[], Sensing::Clean))
+        .collect::<ngdf::Result<_>>()?)
 }
 
 /// An object's asset, its training set and the set's folder, with its family.

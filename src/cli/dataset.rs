@@ -6,6 +6,7 @@ use ngdf::dataset::{TrainingSet, TrainingSetOptions, ViewOptions};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
+use ngdf::pipeline::recipe::Recipe;
 
 /// Arguments of `ngdf dataset`.
 #[derive(Debug, clap::Args)]
@@ -27,9 +28,13 @@ enum Command {
         /// Output folder; a killed build resumes from it.
         #[arg(long)]
         out: PathBuf,
-        /// Query poses.
-        #[arg(long, default_value_t = 1_000_000)]
-        queries: usize,
+        /// The recipe whose settings the flags below default to: `toolkit` (Table I's, what the
+        /// committed results stand on) or `paper` (the original's, docs/protocol.md).
+        #[arg(long, value_parser = super::library_enum::<Recipe>(super::RECIPES), default_value = "toolkit")]
+        recipe: Recipe,
+        /// Query poses [toolkit: 1000000; paper: 1000000].
+        #[arg(long)]
+        queries: Option<usize>,
         /// Queries per shard.
         #[arg(long, default_value_t = 250_000)]
         shard_rows: usize,
@@ -39,19 +44,20 @@ enum Command {
         /// Held-out evaluation queries.
         #[arg(long, default_value_t = 1000)]
         eval_queries: usize,
-        /// Training views (partial clouds).
-        #[arg(long, default_value_t = 8)]
-        views: usize,
+        /// Training views (partial clouds) [toolkit: 8; paper: 8].
+        #[arg(long)]
+        views: Option<usize>,
         /// Seed of every random choice.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Share of the queries drawn near training positives (0: the paper's uniform ball).
-        #[arg(long, default_value_t = 0.0)]
-        near_fraction: f64,
+        /// Share of the queries drawn near training positives [toolkit: 0.5; paper: 0, the
+        /// uniform ball].
+        #[arg(long)]
+        near_fraction: Option<f64>,
         /// Train only on positives whose open hand clears the object by this margin (mm) on every
-        /// side (0: every positive, the paper's choice).
-        #[arg(long, default_value_t = 0.0)]
-        clearance_mm: f64,
+        /// side [toolkit: 3; paper: 0, every positive].
+        #[arg(long)]
+        clearance_mm: Option<f64>,
     },
 }
 
@@ -60,6 +66,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         object,
         grasps,
         out,
+        recipe,
         queries,
         shard_rows,
         positives,
@@ -71,6 +78,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } = args.command;
     let asset = ObjectAsset::load(&object)?;
     let table = GraspTable::load(&grasps)?;
+    let r = recipe.data();
+    let (queries, views) = (queries.unwrap_or(r.queries), views.unwrap_or(r.views));
     let spec = TrainingSetOptions {
         queries,
         shard_rows,
@@ -78,8 +87,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eval_queries,
         views: ViewOptions { views, ..ViewOptions::default() },
         seed,
-        near_fraction,
-        clearance_m: clearance_mm * 1e-3,
+        near_fraction: near_fraction.unwrap_or(r.near_fraction),
+        clearance_m: clearance_mm.map_or(r.clearance_m, |mm| mm * 1e-3),
         ..TrainingSetOptions::default()
     };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
@@ -90,11 +99,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     println!(
-        "{}: {} queries labelled against {} positives ({:?}) and their flips, {} evaluation queries, {} views, in {:.1} s; wrote {}",
+        "{}: {} queries labelled against {} positives ({}) and their flips, {} evaluation queries, {} views, in {:.1} s; wrote {}",
         manifest.object,
         queries,
         manifest.positives,
-        positives,
+        match positives {
+            Positives::Filtered => "filtered",
+            Positives::All => "all",
+        },
         eval_queries,
         views,
         start.elapsed().as_secs_f64(),

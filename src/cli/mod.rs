@@ -36,6 +36,7 @@ const POSITIVES: &[&str] = &["filtered", "all"];
 const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
 const POSE_INPUTS: &[&str] = &["control_points", "quaternion", "latent_frame"];
 const ENGINES: &[&str] = &["fused", "reference"];
+const RECIPES: &[&str] = &["toolkit", "paper"];
 const METHODS: &[&str] = &[
     "ngdf",
     "ngdf_no_adam",
@@ -123,6 +124,7 @@ mod tests {
     use ngdf::model::net::ngdf::PoseInput;
     use ngdf::model::train::config::TrainEngine;
     use ngdf::objects::Family;
+    use ngdf::pipeline::recipe::Recipe;
 
     /// Every variant is listed, and every listed name parses to a distinct variant.
     fn check<T: DeserializeOwned + serde::Serialize + PartialEq + std::fmt::Debug>(
@@ -144,5 +146,6 @@ mod tests {
         check(POSE_INPUTS, &[PoseInput::ControlPoints, PoseInput::Quaternion, PoseInput::LatentFrame]);
         check(METHODS, &Method::ALL);
         check(ENGINES, &[TrainEngine::Fused, TrainEngine::Reference]);
+        check(RECIPES, &[Recipe::Toolkit, Recipe::Paper]);
     }
 }

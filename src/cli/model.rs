@@ -6,13 +6,12 @@ use anyhow::Context;
 use ngdf::dataset::TrainingSet;
 use ngdf::io::Artifact;
 use ngdf::model::net::ngdf::PoseInput;
-use ngdf::model::optim::AdamOptions;
-use ngdf::model::optim::LrSchedule;
 use ngdf::model::pretrain::artifact::PretrainConfig;
 use ngdf::model::pretrain::run::{PretrainEvent, pretrain_encoder};
 use ngdf::model::train::config::{TrainEngine, TrainOptions};
 use ngdf::model::train::run::{Start, TrainObserver, TrainingRun};
 use ngdf::objects::Family;
+use ngdf::pipeline::recipe::Recipe;
 
 /// Arguments of `ngdf model`.
 #[derive(Debug, clap::Args)]
@@ -84,34 +83,41 @@ struct TrainArgs {
     /// Pretrained encoder folder; without it the latent is constant (one object only).
     #[arg(long)]
     encoder: Option<PathBuf>,
-    /// Epochs.
-    #[arg(long, default_value_t = 20)]
-    epochs: usize,
-    /// Samples per epoch (default: every training sample once).
+    /// The recipe whose settings the flags below default to: `toolkit` (Table I's, what the
+    /// committed results stand on) or `paper` (the original's, docs/protocol.md).
+    #[arg(long, value_parser = super::library_enum::<Recipe>(super::RECIPES), default_value = "toolkit")]
+    recipe: Recipe,
+    /// Epochs [toolkit: 4; paper: 20].
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Samples per epoch [toolkit: 3000000; paper: every training sample once].
     #[arg(long)]
     epoch_samples: Option<usize>,
-    /// Batch size.
-    #[arg(long, default_value_t = 256)]
-    batch: usize,
-    /// Adam's learning rate.
-    #[arg(long, default_value_t = 1e-4)]
-    lr: f64,
-    /// Decay the rate by half a cosine to this share of --lr at the last step (default: constant).
+    /// Batch size [toolkit: 256; paper: 20].
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Adam's peak learning rate [toolkit: 1e-3; paper: 1e-4].
+    #[arg(long)]
+    lr: Option<f64>,
+    /// Decay the rate by half a cosine to this share of --lr at the last step (1: constant)
+    /// [toolkit: 0.01; paper: constant].
     #[arg(long)]
     cosine_to: Option<f64>,
-    /// Ramp the rate up linearly over this many first steps.
-    #[arg(long, default_value_t = 0)]
-    warmup_steps: u64,
-    /// Hidden layers and their width.
-    #[arg(long, default_value_t = 8)]
-    layers: usize,
-    /// Width of the hidden layers.
-    #[arg(long, default_value_t = 512)]
-    hidden: usize,
-    /// How the network sees a pose: `control_points` (the hand's five control points; Table I's
-    /// and the demo's) or `quaternion` (position and quaternion, the original's input).
-    #[arg(long, default_value = "control_points", value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
-    pose_input: PoseInput,
+    /// Ramp the rate up linearly over this many first steps [toolkit: 500, at most a tenth of
+    /// the run; paper: 0].
+    #[arg(long)]
+    warmup_steps: Option<u64>,
+    /// Hidden layers [toolkit: 4; paper: 8].
+    #[arg(long)]
+    layers: Option<usize>,
+    /// Width of the hidden layers [toolkit: 256; paper: 512].
+    #[arg(long)]
+    hidden: Option<usize>,
+    /// How the network sees a pose: `control_points` (the hand's five control points), `quaternion`
+    /// (position and quaternion, the original's input) or `latent_frame` (with an encoder)
+    /// [toolkit: control_points; paper: quaternion].
+    #[arg(long, value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    pose_input: Option<PoseInput>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -249,6 +255,7 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         data,
         out,
         encoder,
+        recipe,
         epochs,
         epoch_samples,
         batch,
@@ -265,12 +272,28 @@ fn train(args: TrainArgs) -> anyhow::Result<()> {
         rrd,
     } = args;
     let sets = load_sets(&data)?;
-    let config = TrainOptions {
-        adam: AdamOptions { lr, ..AdamOptions::default() },
-        schedule: cosine_to
-            .map_or(LrSchedule::Constant, |final_fraction| LrSchedule::Cosine { final_fraction }),
-        ..TrainOptions { epochs, epoch_samples, batch, warmup_steps, seed, engine, ..TrainOptions::default() }
+    let r = recipe.model();
+    let m = ngdf::pipeline::recipe::ModelRecipe {
+        layers: layers.unwrap_or(r.layers),
+        hidden: hidden.unwrap_or(r.hidden),
+        pose_input: pose_input.unwrap_or(r.pose_input),
+        epochs: epochs.unwrap_or(r.epochs),
+        epoch_samples: epoch_samples.or(r.epoch_samples),
+        batch: batch.unwrap_or(r.batch),
+        lr: lr.unwrap_or(r.lr),
+        cosine_to: cosine_to.or(r.cosine_to),
+        warmup_steps: 0,
     };
+    // The recipe's warm-up, at most a tenth of a short run (the trainer refuses a warm-up
+    // longer than the run); a given --warmup-steps is taken as it is.
+    let samples = m.epoch_samples.unwrap_or_else(|| sets.iter().map(|s| s.queries.len()).sum());
+    let steps = (m.epochs * samples.div_ceil(m.batch.max(1))) as u64;
+    let m = ngdf::pipeline::recipe::ModelRecipe {
+        warmup_steps: warmup_steps.unwrap_or(r.warmup_steps.min(steps / 10)),
+        ..m
+    };
+    let config = TrainOptions { engine, ..m.train_options(seed) };
+    let (layers, hidden, pose_input, epochs) = (m.layers, m.hidden, m.pose_input, m.epochs);
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };
     let inputs: Vec<(&std::path::Path, &TrainingSet)> =
         data.iter().map(|d| d.as_path()).zip(sets.iter()).collect();

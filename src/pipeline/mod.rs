@@ -7,6 +7,7 @@
 //! alone from the CLI.
 
 pub mod demo;
+pub mod recipe;
 pub mod shape_field;
 pub mod table1;
 

@@ -250,3 +250,29 @@ fn the_slurm_script_runs_each_shard_of_the_array_with_its_logs_and_retries() {
     let zero = SlurmOptions { attempts: 0, ..SlurmOptions::default() };
     assert!(script(Path::new("/p"), &plan, &zero).is_err());
 }
+
+#[test]
+fn the_clis_toolkit_recipe_is_table_ones_config() {
+    // One default per setting: `ngdf dataset build` and `ngdf model train` default to the
+    // settings the committed Table I stands on, read here from its config.
+    use ngdf::pipeline::recipe::Recipe;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/configs/table1/table1.toml");
+    let t1 = ngdf::pipeline::table1::Table1Config::from_toml(
+        &ngdf::io::read_toml_text(&path).unwrap(),
+        "table1.toml",
+    )
+    .unwrap();
+    let (d, m) = (Recipe::Toolkit.data(), Recipe::Toolkit.model());
+    assert_eq!(
+        (d.queries, d.views, d.near_fraction, d.clearance_m),
+        (t1.queries, t1.views, t1.near_fraction, t1.clearance_m)
+    );
+    assert_eq!((m.layers, m.hidden, m.pose_input), (t1.layers, t1.hidden, t1.pose_input));
+    assert_eq!(
+        (m.epochs, m.epoch_samples, m.batch, m.lr, m.cosine_to, m.warmup_steps),
+        (t1.epochs, Some(t1.epoch_samples), t1.batch, t1.lr, Some(t1.lr_final_fraction), t1.warmup_steps)
+    );
+    // And the training it gives is Table I's first seed's.
+    let seed = t1.train_seeds()[0];
+    assert_eq!(m.train_options(seed), t1.train_options(seed));
+}

@@ -5,6 +5,7 @@ ngdf::use_mimalloc!();
 
 mod cli;
 mod dataset;
+mod docs;
 mod eval;
 mod experiments;
 mod grasps;

@@ -9,6 +9,7 @@ use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
 use rand::seq::IndexedRandom;
 
 use crate::dataset::TrainingSet;
+use crate::eval::stats::Rate;
 use crate::geometry::Pose;
 use crate::geometry::random::uniform_rotation;
 use crate::grasps::HandCollider;
@@ -463,6 +464,25 @@ impl<'a> ReachWorld<'a> {
         };
         let t = first.time_s + clear_s + if plan.final_goal.is_some() { plan.time_s } else { 0.0 };
         Ok((plan, t))
+    }
+
+    /// Clean and raw success of `method` over every configured orientation, each trial as
+    /// [`ReachWorld::trial`] runs it: the rate loop of an experiment that journals nothing.
+    pub fn rates(
+        &self,
+        method: Method,
+        view: Option<&FieldView>,
+        grasps: &[Pose],
+        sensing: Sensing,
+    ) -> Result<(Rate, Rate)> {
+        let (mut clean, mut raw) = (0, 0);
+        let n = self.options.orientations;
+        for k in 0..n {
+            let (trial, _) = self.trial(method, k, view, grasps, sensing)?;
+            clean += trial.clean_success() as usize;
+            raw += trial.success as usize;
+        }
+        Ok((Rate::new(clean, n), Rate::new(raw, n)))
     }
 
     /// Plans, executes and measures trial `k` of `method` (`view` for the NGDF methods, `grasps`
