@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use ngdf::dataset::{TrainingSet, TrainingSetOptions, ViewOptions};
+use ngdf::dataset::{TrainingSet, TrainingSetOptions};
 use ngdf::grasps::{GraspTable, Positives};
 use ngdf::io::Artifact;
 use ngdf::objects::asset::ObjectAsset;
@@ -79,18 +79,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let asset = ObjectAsset::load(&object)?;
     let table = GraspTable::load(&grasps)?;
     let r = recipe.data();
-    let (queries, views) = (queries.unwrap_or(r.queries), views.unwrap_or(r.views));
-    let spec = TrainingSetOptions {
-        queries,
-        shard_rows,
-        positives,
-        eval_queries,
-        views: ViewOptions { views, ..ViewOptions::default() },
-        seed,
+    let d = ngdf::pipeline::recipe::DataRecipe {
+        queries: queries.unwrap_or(r.queries),
+        views: views.unwrap_or(r.views),
         near_fraction: near_fraction.unwrap_or(r.near_fraction),
         clearance_m: clearance_mm.map_or(r.clearance_m, |mm| mm * 1e-3),
-        ..TrainingSetOptions::default()
     };
+    let (queries, views) = (d.queries, d.views);
+    let spec = TrainingSetOptions { shard_rows, positives, eval_queries, ..d.training_set_options(seed) };
     let bar = super::progress_bar(0, format!("training set of {}", asset.manifest.name), "files");
     let start = std::time::Instant::now();
     let manifest = TrainingSet::build(&asset, &table, &spec, &out, &mut |done, total| {

@@ -89,7 +89,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     let rrd = dir("demo.rrd");
     let table_md = ls.markdown();
-    record(&rrd, &a, &asset, &set, &ls, &paths, object_pose, &table_md)?;
+    let properties =
+        [("seed", a.seed.to_string()), ("samples", a.samples.to_string()), ("command", "demo".into())];
+    let level_set = LevelSetRun { asset: &asset, set: &set, report: &ls, paths: &paths, object_pose };
+    record(
+        &rrd,
+        "ngdf-demo",
+        &format!("demo: level set on {}", asset.manifest.name),
+        &properties,
+        &level_set,
+        &table_md,
+    )?;
     ngdf::io::write_atomic(dir("levelset.md"), table_md.as_bytes())?;
     println!("\n{table_md}");
     println!("table: {} (and levelset.json)", dir("levelset.md").display());
@@ -150,30 +160,29 @@ fn labels_set_and_model(
     Ok((set, model))
 }
 
-/// The demo's recording: the mug, its cloud, the query paths, each one's nearest known grasp
-/// and the table.
-#[allow(clippy::too_many_arguments)]
-fn record(
+/// A finished level-set run: the object, its training set, the report and the paths.
+pub(super) struct LevelSetRun<'a> {
+    pub asset: &'a ngdf::objects::asset::ObjectAsset,
+    pub set: &'a ngdf::dataset::TrainingSet,
+    pub report: &'a ngdf::eval::LevelSetReport,
+    pub paths: &'a [ngdf::eval::LevelSetPath],
+    pub object_pose: ngdf::geometry::Pose,
+}
+
+/// A level set's recording (the demo's and `ngdf fit`'s): the object, its cloud, the query
+/// paths, each one's nearest known grasp and the table; `properties` beside the object's name.
+pub(super) fn record(
     rrd: &std::path::Path,
-    a: &Args,
-    asset: &ngdf::objects::asset::ObjectAsset,
-    set: &ngdf::dataset::TrainingSet,
-    ls: &ngdf::eval::LevelSetReport,
-    paths: &[ngdf::eval::LevelSetPath],
-    object_pose: ngdf::geometry::Pose,
+    application: &'static str,
+    title: &str,
+    properties: &[(&'static str, String)],
+    run: &LevelSetRun,
     table_md: &str,
 ) -> anyhow::Result<()> {
-    let rec = ngdf::log::Recording::create(
-        rrd,
-        "ngdf-demo",
-        &format!("demo: level set on {}", asset.manifest.name),
-        &[
-            ("object", asset.manifest.name.clone()),
-            ("seed", a.seed.to_string()),
-            ("samples", a.samples.to_string()),
-            ("command", "demo".into()),
-        ],
-    )?;
+    let LevelSetRun { asset, set, report: ls, paths, object_pose } = *run;
+    let mut props = vec![("object", asset.manifest.name.clone())];
+    props.extend(properties.iter().cloned());
+    let rec = ngdf::log::Recording::create(rrd, application, title, &props)?;
     let gs = GraspSet::new(&set.train_positives())?;
     let closest: Vec<_> = paths
         .iter()
@@ -187,6 +196,5 @@ fn record(
     };
     ngdf::log::levelset::log_run(rec.stream(), ngdf::log::paths::WORLD, &scene)?;
     rec.finish(ngdf::log::levelset::blueprint(&[ngdf::log::paths::WORLD.to_string()]))?;
-
     Ok(())
 }

@@ -3,6 +3,7 @@
 mod dataset;
 mod demo;
 mod eval;
+mod fit;
 mod grasps;
 mod info;
 mod jobs;
@@ -68,6 +69,9 @@ enum Command {
     Demo(demo::Args),
     /// Evaluation: the level-set evaluation of a trained field (a row of the paper's Table I).
     Eval(eval::Args),
+    /// Your own object in one command: a mesh file to a field (the toolkit's recipe), its level
+    /// set and planned grasps, each stage cached and resumed under --out.
+    Fit(fit::Args),
     /// Grasp data: sample candidates and label them by shaking in MuJoCo; relabel a published set.
     Grasps(grasps::Args),
     /// Print the versions of the toolkit, MuJoCo and candle's device, and run the MuJoCo self-test.
@@ -103,6 +107,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Dataset(a) => dataset::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Fit(a) => fit::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Grasps(a) => grasps::run(a),
         Command::Info(a) => info::run(a),

@@ -83,41 +83,8 @@ struct TrainArgs {
     /// Pretrained encoder folder; without it the latent is constant (one object only).
     #[arg(long)]
     encoder: Option<PathBuf>,
-    /// The recipe whose settings the flags below default to: `toolkit` (Table I's, what the
-    /// committed results stand on) or `paper` (the original's, docs/protocol.md).
-    #[arg(long, value_parser = super::library_enum::<Recipe>(super::RECIPES), default_value = "toolkit")]
-    recipe: Recipe,
-    /// Epochs [toolkit: 4; paper: 20].
-    #[arg(long)]
-    epochs: Option<usize>,
-    /// Samples per epoch [toolkit: 3000000; paper: every training sample once].
-    #[arg(long)]
-    epoch_samples: Option<usize>,
-    /// Batch size [toolkit: 256; paper: 20].
-    #[arg(long)]
-    batch: Option<usize>,
-    /// Adam's peak learning rate [toolkit: 1e-3; paper: 1e-4].
-    #[arg(long)]
-    lr: Option<f64>,
-    /// Decay the rate by half a cosine to this share of --lr at the last step (1: constant)
-    /// [toolkit: 0.01; paper: constant].
-    #[arg(long)]
-    cosine_to: Option<f64>,
-    /// Ramp the rate up linearly over this many first steps [toolkit: 500, at most a tenth of
-    /// the run; paper: 0].
-    #[arg(long)]
-    warmup_steps: Option<u64>,
-    /// Hidden layers [toolkit: 4; paper: 8].
-    #[arg(long)]
-    layers: Option<usize>,
-    /// Width of the hidden layers [toolkit: 256; paper: 512].
-    #[arg(long)]
-    hidden: Option<usize>,
-    /// How the network sees a pose: `control_points` (the hand's five control points), `quaternion`
-    /// (position and quaternion, the original's input) or `latent_frame` (with an encoder)
-    /// [toolkit: control_points; paper: quaternion].
-    #[arg(long, value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
-    pose_input: Option<PoseInput>,
+    #[command(flatten)]
+    network: NetworkArgs,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -249,49 +216,78 @@ fn reconstruct(
     Ok(())
 }
 
+/// `ngdf model train`'s network and training flags, each defaulting to its recipe's value.
+#[derive(Debug, clap::Args)]
+struct NetworkArgs {
+    /// The recipe whose settings the flags below default to: `toolkit` (Table I's, what the
+    /// committed results stand on) or `paper` (the original's, docs/protocol.md).
+    #[arg(long, value_parser = super::library_enum::<Recipe>(super::RECIPES), default_value = "toolkit")]
+    recipe: Recipe,
+    /// Epochs [toolkit: 4; paper: 20].
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Samples per epoch [toolkit: 3000000; paper: every training sample once].
+    #[arg(long)]
+    epoch_samples: Option<usize>,
+    /// Batch size [toolkit: 256; paper: 20].
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Adam's peak learning rate [toolkit: 1e-3; paper: 1e-4].
+    #[arg(long)]
+    lr: Option<f64>,
+    /// Decay the rate by half a cosine to this share of --lr at the last step (1: constant)
+    /// [toolkit: 0.01; paper: constant].
+    #[arg(long)]
+    cosine_to: Option<f64>,
+    /// Ramp the rate up linearly over this many first steps [toolkit: 500, at most a tenth of
+    /// the run; paper: 0].
+    #[arg(long)]
+    warmup_steps: Option<u64>,
+    /// Hidden layers [toolkit: 4; paper: 8].
+    #[arg(long)]
+    layers: Option<usize>,
+    /// Width of the hidden layers [toolkit: 256; paper: 512].
+    #[arg(long)]
+    hidden: Option<usize>,
+    /// How the network sees a pose: `control_points` (the hand's five control points), `quaternion`
+    /// (position and quaternion, the original's input) or `latent_frame` (with an encoder)
+    /// [toolkit: control_points; paper: quaternion].
+    #[arg(long, value_parser = super::library_enum::<PoseInput>(super::POSE_INPUTS))]
+    pose_input: Option<PoseInput>,
+}
+
+impl NetworkArgs {
+    /// The recipe with the given flags in place of its values; its warm-up at most a tenth of a
+    /// short run over `sets` (the trainer refuses a warm-up longer than the run), a given
+    /// `--warmup-steps` taken as it is.
+    fn resolve(&self, sets: &[TrainingSet]) -> ngdf::pipeline::recipe::ModelRecipe {
+        let r = self.recipe.model();
+        let m = ngdf::pipeline::recipe::ModelRecipe {
+            layers: self.layers.unwrap_or(r.layers),
+            hidden: self.hidden.unwrap_or(r.hidden),
+            pose_input: self.pose_input.unwrap_or(r.pose_input),
+            epochs: self.epochs.unwrap_or(r.epochs),
+            epoch_samples: self.epoch_samples.or(r.epoch_samples),
+            batch: self.batch.unwrap_or(r.batch),
+            lr: self.lr.unwrap_or(r.lr),
+            cosine_to: self.cosine_to.or(r.cosine_to),
+            warmup_steps: r.warmup_steps,
+        };
+        match self.warmup_steps {
+            Some(w) => ngdf::pipeline::recipe::ModelRecipe { warmup_steps: w, ..m },
+            None => {
+                let samples = m.epoch_samples.unwrap_or_else(|| sets.iter().map(|s| s.queries.len()).sum());
+                m.with_warmup_within((m.epochs * samples.div_ceil(m.batch.max(1))) as u64)
+            }
+        }
+    }
+}
+
 /// `ngdf model train`: the run prepared by the library, a progress bar and the report.
 fn train(args: TrainArgs) -> anyhow::Result<()> {
-    let TrainArgs {
-        data,
-        out,
-        encoder,
-        recipe,
-        epochs,
-        epoch_samples,
-        batch,
-        lr,
-        cosine_to,
-        warmup_steps,
-        layers,
-        hidden,
-        pose_input,
-        seed,
-        engine,
-        resume,
-        replace,
-        rrd,
-    } = args;
+    let TrainArgs { data, out, encoder, network, seed, engine, resume, replace, rrd } = args;
     let sets = load_sets(&data)?;
-    let r = recipe.model();
-    let m = ngdf::pipeline::recipe::ModelRecipe {
-        layers: layers.unwrap_or(r.layers),
-        hidden: hidden.unwrap_or(r.hidden),
-        pose_input: pose_input.unwrap_or(r.pose_input),
-        epochs: epochs.unwrap_or(r.epochs),
-        epoch_samples: epoch_samples.or(r.epoch_samples),
-        batch: batch.unwrap_or(r.batch),
-        lr: lr.unwrap_or(r.lr),
-        cosine_to: cosine_to.or(r.cosine_to),
-        warmup_steps: 0,
-    };
-    // The recipe's warm-up, at most a tenth of a short run (the trainer refuses a warm-up
-    // longer than the run); a given --warmup-steps is taken as it is.
-    let samples = m.epoch_samples.unwrap_or_else(|| sets.iter().map(|s| s.queries.len()).sum());
-    let steps = (m.epochs * samples.div_ceil(m.batch.max(1))) as u64;
-    let m = ngdf::pipeline::recipe::ModelRecipe {
-        warmup_steps: warmup_steps.unwrap_or(r.warmup_steps.min(steps / 10)),
-        ..m
-    };
+    let m = network.resolve(&sets);
     let config = TrainOptions { engine, ..m.train_options(seed) };
     let (layers, hidden, pose_input, epochs) = (m.layers, m.hidden, m.pose_input, m.epochs);
     let run = TrainingRun { encoder, layers, hidden, pose_input, config };

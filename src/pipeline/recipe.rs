@@ -8,9 +8,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::net::ngdf::PoseInput;
+use crate::dataset::{TrainingSetOptions, ViewOptions};
+use crate::model::net::ngdf::{NgdfConfig, PoseInput};
 use crate::model::optim::{AdamOptions, LrSchedule};
 use crate::model::train::config::TrainOptions;
+use crate::model::train::run::CONSTANT_LATENT_CHANNELS;
 
 /// A field's recipe.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -109,7 +111,38 @@ impl Recipe {
     }
 }
 
+impl DataRecipe {
+    /// A single object's training set of these settings (the rest at
+    /// [`TrainingSetOptions::default`]).
+    pub fn training_set_options(&self, seed: u64) -> TrainingSetOptions {
+        TrainingSetOptions {
+            queries: self.queries,
+            views: ViewOptions { views: self.views, ..ViewOptions::default() },
+            near_fraction: self.near_fraction,
+            clearance_m: self.clearance_m,
+            seed,
+            ..TrainingSetOptions::default()
+        }
+    }
+}
+
 impl ModelRecipe {
+    /// The same recipe with its warm-up at most a tenth of a run of `steps` (a warm-up longer
+    /// than the run is refused by the trainer; Table I's 500 steps are far inside its 46 875).
+    pub fn with_warmup_within(self, steps: u64) -> Self {
+        ModelRecipe { warmup_steps: self.warmup_steps.min(steps / 10), ..self }
+    }
+
+    /// The network of a single-object field (a constant latent).
+    pub fn network(&self) -> NgdfConfig {
+        NgdfConfig {
+            layers: self.layers,
+            hidden: self.hidden,
+            latent_dim: 3 * CONSTANT_LATENT_CHANNELS,
+            input: self.pose_input,
+        }
+    }
+
     /// The training settings (the rest at [`TrainOptions::default`]).
     pub fn train_options(&self, seed: u64) -> TrainOptions {
         TrainOptions {

@@ -306,3 +306,57 @@ fn demo_runs_end_to_end_on_a_small_budget_and_reuses_its_stages() {
     assert_eq!(std::fs::read_to_string(dir.join("levelset.md")).unwrap(), table);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn fit_takes_a_real_mesh_to_a_field_a_level_set_and_a_planned_grasp_and_resumes() {
+    // YCB's mug (scripts/setup-ycb.sh), on a small budget.
+    let mesh = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".ycb/025_mug.stl");
+    assert!(mesh.is_file(), "{} is missing: run scripts/setup-ycb.sh", mesh.display());
+    let dir = std::env::temp_dir().join(format!("ngdf-cli-fit-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let args = [
+        "fit",
+        mesh.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--candidates",
+        "80",
+        "--queries",
+        "5000",
+        "--samples",
+        "4000",
+        "--eval-queries",
+        "2",
+        "--steps",
+        "50",
+        "--trials",
+        "1",
+    ];
+    let (ok, stdout, stderr) = ngdf(&args);
+    assert!(ok, "stdout: {stdout}\nstderr: {stderr}");
+    for stage in [
+        "[1/5] object: 025_mug",
+        "[2/5] grasps: 80 candidates",
+        "[3/5] training set of 5000",
+        "[4/5] level set: 2 queries",
+        "[5/5] reach and grasp",
+    ] {
+        assert!(stdout.contains(stage), "{stage} missing in:\n{stdout}");
+    }
+    assert!(stdout.contains("privileged"), "the reach rows are labelled: {stdout}");
+    let fit = std::fs::read_to_string(dir.join("fit.md")).unwrap();
+    assert!(fit.contains("| 025_mug | 2 |") && fit.contains("Made by `ngdf fit"), "{fit}");
+    let report: ngdf::eval::report::LevelSetReport =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("levelset.json")).unwrap()).unwrap();
+    super::recordings::assert_level_set_matches(
+        &super::recordings::decode(&dir.join("levelset.rrd")),
+        &report,
+    );
+    assert!(dir.join("plan.rrd").is_file());
+    // Again: every stage is read back from the cache, and the level set's table is the same.
+    let table = std::fs::read_to_string(dir.join("levelset.md")).unwrap();
+    let (ok, _, stderr) = ngdf(&args);
+    assert!(ok, "{stderr}");
+    assert_eq!(std::fs::read_to_string(dir.join("levelset.md")).unwrap(), table);
+    let _ = std::fs::remove_dir_all(&dir);
+}
