@@ -167,6 +167,24 @@ impl Error {
         Error::InvalidInput { name: name.into(), reason: reason.into() }
     }
 
+    /// `Ok` when `value` is a finite number in `lo..=hi`; else an [`Error::InvalidInput`] naming
+    /// `what`, the value and the range in `unit`, with `sense` (what the range is, in the world:
+    /// "the original's servo lag is 0.1 s"). The one check of a physical or numerical setting's
+    /// sense, so that every such refusal reads alike.
+    pub fn within(
+        what: impl Into<String>,
+        value: f64,
+        (lo, hi): (f64, f64),
+        unit: &str,
+        sense: &str,
+    ) -> Result<()> {
+        if value.is_finite() && (lo..=hi).contains(&value) {
+            return Ok(());
+        }
+        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        Err(Error::invalid(what, format!("{value:?}{unit} is not in {lo:?}..={hi:?}{unit} ({sense})")))
+    }
+
     /// An [`Error::Table`] for table `what`.
     pub fn table(what: impl Into<String>) -> impl FnOnce(polars::error::PolarsError) -> Self {
         let what = what.into();

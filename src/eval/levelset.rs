@@ -30,12 +30,13 @@ impl Default for LevelSetOptions {
 impl LevelSetOptions {
     /// An error naming the first setting outside its domain, with the value and the range.
     pub fn check(&self) -> Result<()> {
-        if !(self.lr > 0.0 && self.lr <= 1.0) {
-            return Err(Error::invalid(
-                "level-set learning rate",
-                format!("{} is not in (0, 1] (the pose is in metres and a unit quaternion)", self.lr),
-            ));
-        }
+        Error::within(
+            "level-set learning rate",
+            self.lr,
+            (1e-8, 0.1),
+            "",
+            "Adam's step on a pose in metres and a unit quaternion; the original's 1e-3",
+        )?;
         if self.steps == 0 {
             return Err(Error::invalid("level-set steps", "0 is not at least 1: no step would be taken"));
         }

@@ -204,7 +204,7 @@ pub fn relabel(
         return Ok(RelabelOutcome::Complete(Box::new(table)));
     }
     let chunk_dir = out_dir.join("chunks");
-    std::fs::create_dir_all(&chunk_dir).map_err(|e| Error::io(&chunk_dir, e))?;
+    crate::io::create_folder(&chunk_dir)?;
     let chunk_path = |i: usize| -> PathBuf { chunk_dir.join(format!("{tag}_{i:05}.parquet")) };
     let total = candidates.len().div_ceil(run.chunk_size);
     let (object, seed) = (asset.manifest.name.clone(), origin.seed());

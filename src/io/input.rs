@@ -48,26 +48,33 @@ impl InputKind {
     }
 }
 
+/// What a path's metadata says it is: "a regular file", "a directory", "a FIFO", ...
+pub fn kind_of(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let ft = meta.file_type();
+    if ft.is_file() {
+        "a regular file"
+    } else if ft.is_dir() {
+        "a directory"
+    } else if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_char_device() {
+        "a character device"
+    } else if ft.is_block_device() {
+        "a block device"
+    } else if ft.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
 /// Checks `path` is a regular file within `kind`'s cap and returns its length; the error names
 /// the file and the fault.
 pub fn check_input(path: &Path, kind: InputKind) -> Result<u64> {
     let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    let ft = meta.file_type();
-    if !ft.is_file() {
-        use std::os::unix::fs::FileTypeExt;
-        let what = if ft.is_dir() {
-            "a directory"
-        } else if ft.is_fifo() {
-            "a FIFO"
-        } else if ft.is_char_device() {
-            "a character device"
-        } else if ft.is_block_device() {
-            "a block device"
-        } else if ft.is_socket() {
-            "a socket"
-        } else {
-            "not a regular file"
-        };
+    if !meta.file_type().is_file() {
+        let what = kind_of(&meta);
         return Err(Error::invalid(
             format!("input {}", path.display()),
             format!("is {what}, not a regular file ({} expected)", kind.name()),

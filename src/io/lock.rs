@@ -18,7 +18,7 @@ impl FolderLock {
     /// it. With the lock held no other writer is alive there, so the temporary files a killed job
     /// left (`NAME.tmpPID`, `NAME.newPID`) are removed.
     pub fn acquire(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        super::create_folder(dir)?;
         let path = dir.join(".lock");
         let file = std::fs::OpenOptions::new()
             .create(true)

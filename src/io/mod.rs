@@ -17,11 +17,24 @@ use std::path::{Path, PathBuf};
 
 use crate::{Error, Result};
 
+/// Makes folder `dir` (and its parents) if it is not there; a path that is a file (or another
+/// non-folder) is refused naming it, instead of the system's bare "File exists".
+pub fn create_folder(dir: impl AsRef<Path>) -> Result<()> {
+    let dir = dir.as_ref();
+    if let Some(kind) = dir.metadata().ok().filter(|m| !m.is_dir()).map(|m| input::kind_of(&m)) {
+        return Err(Error::invalid(
+            format!("folder {}", dir.display()),
+            format!("is {kind}, not a folder: give the path of a folder (an existing one, or a new one)"),
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
 /// Writes `bytes` to `path` atomically: to a temporary file beside it, synced, then renamed.
 pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
     let path = path.as_ref();
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    create_folder(dir)?;
     let Some(name) = path.file_name() else {
         return Err(Error::invalid(format!("output path {}", path.display()), "has no file name"));
     };
@@ -119,7 +132,7 @@ pub fn check_writable(path: &Path) -> Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    create_folder(parent)?;
     let probe = parent.join(format!(".ngdf-write-check.tmp{}", std::process::id()));
     std::fs::write(&probe, b"").map_err(|e| {
         Error::invalid(format!("output {}", path.display()), format!("its folder cannot be written: {e}"))

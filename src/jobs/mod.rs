@@ -331,7 +331,7 @@ impl Plan {
             let old: Plan = crate::io::read_json(&path)?;
             if old == *self {
                 for sub in ["shards", "logs"] {
-                    std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir.join(sub), e))?;
+                    crate::io::create_folder(dir.join(sub))?;
                 }
                 return Ok(path);
             }
@@ -344,7 +344,7 @@ impl Plan {
         }
         // Executors write into these (Slurm opens its log files before a task starts).
         for sub in ["shards", "logs"] {
-            std::fs::create_dir_all(dir.join(sub)).map_err(|e| Error::io(dir.join(sub), e))?;
+            crate::io::create_folder(dir.join(sub))?;
         }
         crate::io::write_json(&path, self)?;
         Ok(path)

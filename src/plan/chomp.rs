@@ -168,6 +168,13 @@ impl PlannerOptions {
                 return bad(name, v.to_string(), "a finite number >= 0");
             }
         }
+        Error::within(
+            "planner setting dt_s",
+            self.dt_s,
+            (1e-4, 10.0),
+            "s",
+            "the original's waypoints are 0.1 s apart",
+        )?;
         if self.lr > 1.0 {
             return bad("lr", self.lr.to_string(), "in (0, 1] (a step in radians)");
         }

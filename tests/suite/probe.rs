@@ -283,6 +283,12 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         ("T_lrNaN", "CLEAR", train(&["--lr", "NaN"], "t_lrnan"), Expect::Refused(&["lr", "NaN"])),
         ("T_lrInf", "CLEAR", train(&["--lr", "inf"], "t_lrinf"), Expect::Refused(&["lr", "inf"])),
         ("T_lrHuge", "CLEAR", train(&["--lr", "1e30"], "t_lrhuge"), Expect::Refused(&["lr"])),
+        (
+            "T2_lr_past_sense",
+            "SILENT",
+            train(&["--lr", "0.5"], "t_lrhalf"),
+            Expect::Refused(&["lr", "0.5", "0.1"]),
+        ),
         ("T_batch0", "CLEAR", train(&["--batch", "0"], "t_b0"), Expect::Refused(&["batch", "0"])),
         (
             "T_epochs0",
@@ -707,7 +713,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "E_lrhuge",
             "SILENT",
             eval(&["--steps", "50", "--lr", "1e30"]),
-            Expect::Refused(&["learning rate", "1000000000000000000000000000000"]),
+            Expect::Refused(&["learning rate", "1e30"]),
         ),
         (
             "E_model_other_object",
@@ -1226,6 +1232,22 @@ fn every_bad_relabelling_the_probe_tried_is_refused_by_name_and_the_good_ones_ru
             (
                 relabel("mug", &["--count", "5", "--threads", "1000000000"], "grth"),
                 Expect::Refused(&["threads", "1000000000", "four per core"]),
+            ),
+        ),
+        (
+            "GR2_out_is_a_file",
+            "UNCLEAR",
+            (
+                relabel("mug", &["--count", "5"], "mug/manifest.json"),
+                Expect::Refused(&["manifest.json", "is a regular file, not a folder"]),
+            ),
+        ),
+        (
+            "GR2_trial_lag_huge",
+            "SILENT",
+            (
+                relabel("mug", &["--count", "5", "--trial", r#"{"hand_lag_s": 1e308}"#], "grlag"),
+                Expect::Refused(&["hand_lag_s", "1e308", "0.1 s"]),
             ),
         ),
         (

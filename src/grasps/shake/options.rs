@@ -178,53 +178,73 @@ impl ShakeOptions {
         }
     }
 
-    /// An error naming the first parameter out of its domain.
+    /// An error naming the first parameter outside its range of sense, with the value and the
+    /// range (each range holds the original's value and the first release's).
     pub fn check(&self) -> Result<()> {
-        let positive = [
-            ("close_s", self.close_s),
-            ("linear_m", self.linear_m),
-            ("linear_s", self.linear_s),
-            ("roll_rad", self.roll_rad),
-            ("roll_s", self.roll_s),
-            ("slow_factor", self.slow_factor),
-            ("min_gap_m", self.min_gap_m),
-            ("timestep_s", self.timestep_s),
-            ("finger_force_n", self.finger_force_n),
+        let stage = "the trial's stages last milliseconds to seconds";
+        let ranges: [SenseRange; 16] = [
+            ("close_s", self.close_s, (0.01, 5.0), "s", stage),
+            ("linear_m", self.linear_m, (0.001, 1.0), "m", "the original shakes 0.15 m"),
+            ("linear_s", self.linear_s, (0.01, 5.0), "s", stage),
+            ("roll_rad", self.roll_rad, (0.01, std::f64::consts::TAU), "rad", "at most a full turn"),
+            ("roll_s", self.roll_s, (0.01, 5.0), "s", stage),
+            ("slow_factor", self.slow_factor, (0.1, 10.0), "", "the original's second shake is 2x slower"),
+            ("min_gap_m", self.min_gap_m, (1e-5, 0.08), "m", "the jaw opens 0.08 m"),
+            ("min_finger_m", self.min_finger_m, (0.0, 0.04), "m", "a finger travels 0.04 m"),
+            (
+                "timestep_s",
+                self.timestep_s,
+                (1e-5, 0.01),
+                "s",
+                "above 0.01 s the finger contact would not resolve",
+            ),
+            ("finger_force_n", self.finger_force_n, (0.1, 1000.0), "N", "the Panda's fingers push 20-100 N"),
+            ("hand_lag_s", self.hand_lag_s, (0.0, 1.0), "s", "the original's servo lag is 0.1 s"),
+            (
+                "pad_torsion_m",
+                self.pad_torsion_m,
+                (0.0, 0.05),
+                "m",
+                "a torsional contact patch, the pad's size",
+            ),
+            (
+                "hand_max_accel_m_s2",
+                self.hand_max_accel_m_s2,
+                (0.0, 1000.0),
+                "m/s^2",
+                "0: no limit; the Panda's 13 m/s^2",
+            ),
+            (
+                "hand_max_angular_accel_rad_s2",
+                self.hand_max_angular_accel_rad_s2,
+                (0.0, 1000.0),
+                "rad/s^2",
+                "0: no limit; the Panda's 20 rad/s^2",
+            ),
+            (
+                "hand_max_speed_m_s",
+                self.hand_max_speed_m_s,
+                (0.0, 100.0),
+                "m/s",
+                "0: no limit; the Panda's 1.7 m/s",
+            ),
+            (
+                "hand_max_angular_speed_rad_s",
+                self.hand_max_angular_speed_rad_s,
+                (0.0, 100.0),
+                "rad/s",
+                "0: no limit; the Panda's 2.61 rad/s",
+            ),
         ];
-        for (name, v) in positive {
-            if v.is_nan() || v <= 0.0 || v.is_infinite() {
-                return Err(Error::invalid(
-                    format!("shake parameter {name}"),
-                    format!("{v} is not positive"),
-                ));
-            }
-        }
-        let non_negative = [
-            ("min_finger_m", self.min_finger_m),
-            ("hand_lag_s", self.hand_lag_s),
-            ("pad_torsion_m", self.pad_torsion_m),
-            ("hand_max_accel_m_s2", self.hand_max_accel_m_s2),
-            ("hand_max_angular_accel_rad_s2", self.hand_max_angular_accel_rad_s2),
-            ("hand_max_speed_m_s", self.hand_max_speed_m_s),
-            ("hand_max_angular_speed_rad_s", self.hand_max_angular_speed_rad_s),
-        ];
-        for (name, v) in non_negative {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("shake parameter {name}"),
-                    format!("{v} is not a non-negative number"),
-                ));
-            }
-        }
-        if self.timestep_s > 0.01 {
-            return Err(Error::invalid(
-                "shake parameter timestep_s",
-                format!("{} s is above 0.01 s: the finger contact would not resolve", self.timestep_s),
-            ));
+        for (name, value, range, unit, sense) in ranges {
+            Error::within(format!("shake parameter {name}"), value, range, unit, sense)?;
         }
         Ok(())
     }
 }
+
+/// A parameter's name, value, range of sense, unit and what the range is.
+type SenseRange = (&'static str, f64, (f64, f64), &'static str, &'static str);
 
 impl ShakeOptions {
     /// The hand's contact model of this trial (the grasps are then held the way their labels

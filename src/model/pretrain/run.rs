@@ -239,7 +239,7 @@ pub fn pretrain_encoder(
         Claim::Resume(state) => Some(state),
         Claim::New => None,
     };
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    crate::io::create_folder(dir)?;
 
     let data_start = std::time::Instant::now();
     let (train, test) = pretraining_clouds(config)?;

@@ -57,13 +57,22 @@ impl TrainOptions {
             return bad("epoch_samples", "0".into(), "at least 1");
         }
         let a = &self.adam;
-        if !(a.lr > 0.0 && a.lr <= 1.0) {
+        // Adam's step is about lr in every weight: 0 learns nothing, a negative rate climbs the
+        // loss, and past 0.1 the steps throw the weights around.
+        if a.lr.is_nan() || a.lr <= 0.0 {
             return bad(
                 "lr",
                 a.lr.to_string(),
-                "in (0, 1] (a negative rate climbs the loss, 0 learns nothing)",
+                "positive (a negative rate climbs the loss, 0 learns nothing)",
             );
         }
+        Error::within(
+            "training setting lr",
+            a.lr,
+            (1e-12, 0.1),
+            "",
+            "the toolkit trains at 1e-3, the paper at 1e-4",
+        )?;
         for (name, b) in [("beta1", a.beta1), ("beta2", a.beta2)] {
             if !(0.0..1.0).contains(&b) {
                 return bad(name, b.to_string(), "in [0, 1)");
