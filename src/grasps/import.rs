@@ -139,6 +139,18 @@ pub fn read_grasp_file(
     if df.height() == 0 {
         return Err(Error::invalid(what, "holds no grasps"));
     }
+    // Every grasp becomes a shaking trial: the same cap as sampled candidates, with the cost.
+    let max = super::candidates::MAX_CANDIDATES;
+    if df.height() > max {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "holds {} grasps, more than {max}: each is a shaking trial in MuJoCo, about {:.0} core-hours at 45 trials/s a core; split the file",
+                df.height(),
+                df.height() as f64 / 45.0 / 3600.0
+            ),
+        ));
+    }
     // Any numeric column type, as f64 (a text cell is a null after the cast: refused below).
     if let Some(c) = df.columns().iter().find(|c| !(c.dtype().is_primitive_numeric() || c.dtype().is_null()))
     {

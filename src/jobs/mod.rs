@@ -260,6 +260,16 @@ pub struct Plan {
     pub shards: Vec<Shard>,
 }
 
+/// A hash of everything that decides shard `name`'s outputs under `config`.
+fn shard_key(config: &JobConfig, name: &str, object: &ObjectInput) -> Result<String> {
+    let models = config.train.map(|t| {
+        (t.arch(), config.train_seeds().into_iter().map(|s| t.train_options(s)).collect::<Vec<_>>())
+    });
+    let inputs = (name, object, config.seed, config.candidate_options(), config.specs(), models);
+    let json = serde_json::to_vec(&inputs).map_err(Error::json("shard inputs"))?;
+    Ok(sha256_hex(&json)[..16].to_string())
+}
+
 impl Plan {
     /// The plan of `config`: one shard per object, mesh files hashed now.
     pub fn new(config: &JobConfig) -> Result<Plan> {
@@ -302,16 +312,8 @@ impl Plan {
             .into_iter()
             .enumerate()
             .map(|(index, (name, object))| {
-                let models = config.train.map(|t| {
-                    (
-                        t.arch(),
-                        config.train_seeds().into_iter().map(|s| t.train_options(s)).collect::<Vec<_>>(),
-                    )
-                });
-                let inputs =
-                    (&name, &object, config.seed, config.candidate_options(), config.specs(), models);
-                let json = serde_json::to_vec(&inputs).map_err(Error::json("shard inputs"))?;
-                Ok(Shard { index, name, object, key: sha256_hex(&json)[..16].to_string() })
+                let key = shard_key(config, &name, &object)?;
+                Ok(Shard { index, name, object, key })
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Plan {
@@ -350,14 +352,32 @@ impl Plan {
         Ok(path)
     }
 
-    /// Reads the plan in `dir`.
+    /// Reads the plan in `dir`, each shard's key recomputed from the plan's config (a plan
+    /// edited by hand after it was made is stale: its finished shards were built from another).
     pub fn load(dir: &Path) -> Result<Plan> {
-        let plan: Plan = crate::io::read_json(dir.join(PLAN_FILE))?;
+        let path = dir.join(PLAN_FILE);
+        let plan: Plan = crate::io::read_json(&path)?;
         if plan.format != PLAN_FORMAT {
             return Err(Error::invalid(
-                format!("plan {}", dir.join(PLAN_FILE).display()),
+                format!("plan {}", path.display()),
                 format!("format {} is not this toolkit's {PLAN_FORMAT}", plan.format),
             ));
+        }
+        plan.config.check().map_err(|e| Error::invalid(format!("plan {}", path.display()), e.to_string()))?;
+        for shard in &plan.shards {
+            let key = shard_key(&plan.config, &shard.name, &shard.object)?;
+            if key != shard.key {
+                return Err(Error::stale(
+                    format!("plan {}", path.display()),
+                    format!(
+                        "shard {} ({}) records key {} but the plan's config makes {key}: the plan was edited after it was made; make it again (`ngdf jobs plan CONFIG --out {} --replace`)",
+                        shard.index,
+                        shard.name,
+                        shard.key,
+                        dir.display()
+                    ),
+                ));
+            }
         }
         Ok(plan)
     }

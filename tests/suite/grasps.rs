@@ -529,3 +529,23 @@ fn grasps_given_in_the_source_mesh_frame_land_where_they_were_on_the_imported_ob
 fn the_hand_physics_default_is_the_shaking_trials_so_executed_grasps_are_held_as_labelled() {
     assert_eq!(ShakeOptions::default().hand_physics(), ngdf::sim::hand::HandPhysics::default());
 }
+
+#[test]
+fn a_grasp_file_of_more_grasps_than_relabelling_takes_is_refused_with_its_cost() {
+    // The probe's 10-million-row file was accepted whole; the cap is sampled candidates' own.
+    let n = ngdf::grasps::candidates::MAX_CANDIDATES + 1;
+    let identity = ngdf::geometry::pose::to_matrix(&Pose::identity());
+    let columns: Vec<polars::prelude::Column> = (0..16)
+        .map(|k| polars::prelude::Column::new(format!("m{k}").into(), vec![identity[(k / 4, k % 4)]; n]))
+        .collect();
+    let mut df = polars::prelude::DataFrame::new(n, columns).unwrap();
+    let dir = std::env::temp_dir().join(format!("ngdf-import-cap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("many.parquet");
+    ngdf::io::write_parquet(&path, &mut df).unwrap();
+    let e = read_grasp_file(&path, GraspFrame::Ngdf, GraspsGivenIn::Object, &SourceFrame::IDENTITY)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("many.parquet") && e.contains("1000001 grasps") && e.contains("core-hours"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

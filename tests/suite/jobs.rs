@@ -276,3 +276,25 @@ fn the_clis_toolkit_recipe_is_table_ones_config() {
     let seed = t1.train_seeds()[0];
     assert_eq!(m.train_options(seed), t1.train_options(seed));
 }
+
+#[test]
+fn a_plan_edited_by_hand_after_it_was_made_is_refused_as_stale_naming_its_shard() {
+    let dir = scratch("edited");
+    let config = JobConfig::from_toml(
+        "seed = 0\ncandidates = 40\n[[objects]]\nfamily = \"mug\"\nseeds = [0, 1]\n",
+        "t",
+    )
+    .unwrap();
+    Plan::new(&config).unwrap().write(&dir, false).unwrap();
+    assert_eq!(Plan::load(&dir).unwrap().shards.len(), 2);
+    // The probe's edit: the config's candidates changed in plan.json after the plan was made.
+    let path = dir.join("plan.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("\"candidates\": 40"), "{text}");
+    std::fs::write(&path, text.replacen("\"candidates\": 40", "\"candidates\": 41", 1)).unwrap();
+    let e = Plan::load(&dir).unwrap_err();
+    assert!(matches!(e, ngdf::Error::Stale { .. }), "{e:?}");
+    let e = e.to_string();
+    assert!(e.contains("plan.json") && e.contains("shard 0 (mug_0)") && e.contains("--replace"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
