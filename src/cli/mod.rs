@@ -99,7 +99,74 @@ pub(crate) fn progress_bar(len: u64, prefix: impl Into<String>, unit: &str) -> i
     .progress_chars("=> ");
     let bar = indicatif::ProgressBar::new(len).with_style(style);
     bar.set_prefix(prefix.into());
+    // Off a terminal (a log file, a cluster's stderr) indicatif draws nothing: a plain line of
+    // the bar's state every PLAIN_EVERY instead.
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::term_like_with_hz(
+            Box::new(PlainLines::default()),
+            1,
+        ));
+    }
     bar
+}
+
+/// How often a progress bar off a terminal writes its line.
+const PLAIN_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// A progress bar's terminal off a terminal: its state as a plain stderr line at most every
+/// [`PLAIN_EVERY`], any other line (a bar's `println`) as it comes.
+#[derive(Debug, Default)]
+struct PlainLines {
+    last: std::sync::Mutex<Option<std::time::Instant>>,
+}
+
+impl PlainLines {
+    fn line(&self, s: &str) {
+        let s = s.trim_end();
+        if s.is_empty() {
+            return;
+        }
+        if s.contains(" elapsed, ETA ") {
+            let mut last = self.last.lock().unwrap_or_else(|e| e.into_inner());
+            if last.is_some_and(|t| t.elapsed() < PLAIN_EVERY) {
+                return;
+            }
+            *last = Some(std::time::Instant::now());
+        }
+        eprintln!("{s}");
+    }
+}
+
+impl indicatif::TermLike for PlainLines {
+    fn width(&self) -> u16 {
+        120
+    }
+    fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn write_line(&self, s: &str) -> std::io::Result<()> {
+        self.line(s);
+        Ok(())
+    }
+    fn write_str(&self, s: &str) -> std::io::Result<()> {
+        self.line(s);
+        Ok(())
+    }
+    fn clear_line(&self) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn flush(&self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Runs the parsed command line.
