@@ -22,18 +22,10 @@ pub fn config_path(program: &str, about: &str, default: Option<&str>) -> anyhow:
     }
 }
 
-/// What every program that trains or evaluates fields does first: the log ([`logging`]) and
+/// What every program that trains or evaluates fields does first: the log ([`ngdf::init_logging`]) and
 /// subnormal floats flushed to zero (they made late training epochs slow).
 #[allow(dead_code)] // the encoder program logs without flushing (see its main)
 pub fn start() {
     ngdf::model::flush_subnormals();
-    logging();
-}
-
-/// The toolkit's and MuJoCo's log lines to stderr at `NGDF_LOG` (`warn` when unset, so
-/// warnings are never dropped).
-pub fn logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("NGDF_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    ngdf::init_logging();
 }

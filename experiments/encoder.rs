@@ -183,7 +183,7 @@ fn full_run_section(md: &mut String, config: &PretrainConfig, full: &PretrainRep
 
 fn main() -> anyhow::Result<()> {
     // The log only: the committed encoders were pretrained without flushing subnormals.
-    common::logging();
+    ngdf::init_logging();
     let Some(path) = common::config_path(
         "encoder",
         "Shape-encoder pretraining on occupancy: gate 0 (three clouds overfitted), then the full run.",

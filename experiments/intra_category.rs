@@ -398,10 +398,7 @@ fn preamble(setup: &Setup) -> String {
         t1.layers,
         t1.hidden,
         pose_input.describe(),
-        match config.positives {
-            Positives::Filtered => "filtered",
-            Positives::All => "all",
-        },
+        config.positives.name(),
         config.encoder.display(),
         config.encoder.display(),
         t1.views,

@@ -104,13 +104,7 @@ impl ObjectSpec {
     fn asset(&self, cache: &Path) -> anyhow::Result<ObjectAsset> {
         match (&self.mesh, self.family, self.seed) {
             (Some(mesh), None, None) => {
-                let name: String = mesh
-                    .file_stem()
-                    .and_then(|s| s.to_str())
-                    .context("a mesh path has no file name")?
-                    .chars()
-                    .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
-                    .collect();
+                let name = ngdf::objects::import::asset_name(mesh).context("a mesh path has no file name")?;
                 let options =
                     ngdf::objects::import::ImportOptions { scale: self.scale, ..Default::default() };
                 let physics = match self.density_kg_m3 {

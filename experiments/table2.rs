@@ -187,7 +187,6 @@ struct Trials {
 impl Trials {
     /// Runs `row`'s orientations on `world` not yet journalled (and those to be recorded),
     /// journalling each; returns its clean successes.
-    #[allow(clippy::too_many_arguments)]
     fn row(
         &mut self,
         world: &ReachWorld,
@@ -195,11 +194,10 @@ impl Trials {
         view: Option<&FieldView>,
         known: &[ngdf::geometry::Pose],
         record: Option<(&ngdf::log::Recording, &ngdf::log::robot::RobotDrawing)>,
-        orientations: usize,
     ) -> anyhow::Result<usize> {
         let (key, name) = (row.key(), world.asset.manifest.name.clone());
         let mut clean = 0;
-        for k in 0..orientations {
+        for k in 0..world.options().orientations {
             let recorded = record.filter(|_| k == 0);
             let id = (key.clone(), name.clone(), k);
             let previous = self.index.get(&id).copied();
@@ -322,14 +320,7 @@ fn run_trials(
             let recorded = fi == 0
                 && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
             let row_began = std::time::Instant::now();
-            let clean = trials.row(
-                &world,
-                row,
-                view,
-                &known,
-                recorded.then_some((rec, &robot)),
-                reach.orientations,
-            )?;
+            let clean = trials.row(&world, row, view, &known, recorded.then_some((rec, &robot)))?;
             trials.print_row(&a.asset.manifest.name, row, clean, reach.orientations, row_began);
         }
     }

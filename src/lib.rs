@@ -82,3 +82,12 @@ pub use mimalloc;
 
 /// The toolkit's version, from Cargo.toml.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Sends the toolkit's and MuJoCo's log lines to stderr at the level `NGDF_LOG` names (`warn`
+/// when unset, so warnings are never dropped): what the `ngdf` binary and every experiment
+/// program do first. A program of your own may call it once, or install its own subscriber.
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("NGDF_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+}

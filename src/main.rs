@@ -10,9 +10,7 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     ngdf::model::flush_subnormals();
-    let filter = tracing_subscriber::EnvFilter::try_from_env("NGDF_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    ngdf::init_logging();
 
     let args = cli::Cli::parse();
     match cli::run(args) {

@@ -99,10 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         manifest.object,
         queries,
         manifest.positives,
-        match positives {
-            Positives::Filtered => "filtered",
-            Positives::All => "all",
-        },
+        positives.name(),
         eval_queries,
         views,
         start.elapsed().as_secs_f64(),

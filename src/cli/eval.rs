@@ -62,13 +62,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &object.display().to_string(),
         &asset.manifest.mesh_sha256,
     )?;
-    // The output folder before the run, not after it.
-    if out.exists() && !out.is_dir() {
-        anyhow::bail!("--out {} is a file, not a folder", out.display());
-    }
-    std::fs::create_dir_all(&out).with_context(|| format!("creating the output folder {}", out.display()))?;
+    // The output folders before the run, not after it.
+    ngdf::io::create_folder(&out).with_context(|| format!("creating the output folder {}", out.display()))?;
     if let Some(dir) = rrd.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| {
+        ngdf::io::create_folder(dir).with_context(|| {
             format!("creating the recording's folder {} before the evaluation", dir.display())
         })?;
     }

@@ -11,7 +11,6 @@ use ngdf::eval::{LevelSetOptions, Rate, evaluate_level_set};
 use ngdf::grasps::CandidateOptions;
 use ngdf::model::infer::field::FieldModel;
 use ngdf::objects::import::ImportOptions;
-use ngdf::objects::mjcf::ObjectPhysics;
 use ngdf::pipeline;
 use ngdf::pipeline::recipe::Recipe;
 
@@ -58,22 +57,9 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let cache = a.out.join("cache");
-    let name: String = a
-        .mesh
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .with_context(|| format!("mesh {}: no file name", a.mesh.display()))?
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
-        .collect();
-    let physics = match a.mass_kg {
-        Some(m) => {
-            let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
-            physics.check().with_context(|| format!("--mass-kg {m:?}"))?;
-            physics
-        }
-        None => ObjectPhysics::default(),
-    };
+    let name = ngdf::objects::import::asset_name(&a.mesh)
+        .with_context(|| format!("mesh {}: no file name", a.mesh.display()))?;
+    let physics = a.mass_kg.map(super::object::mass_physics).transpose()?.unwrap_or_default();
     let options = ImportOptions { scale: a.scale, ..ImportOptions::default() };
     let (asset, _) = pipeline::imported_object(&cache, &name, &a.mesh, &options, &physics)
         .with_context(|| format!("mesh {}", a.mesh.display()))?;
@@ -140,8 +126,7 @@ fn set_and_model(
     if let Some(samples) = a.samples {
         m.epoch_samples = Some(samples.div_ceil(m.epochs).max(1));
     }
-    let per_epoch = m.epoch_samples.unwrap_or(set.queries.len());
-    let steps = (m.epochs * per_epoch.div_ceil(m.batch)) as u64;
+    let steps = m.steps(set.queries.len());
     let m = m.with_warmup_within(steps);
     let pb = super::progress_bar(steps, "3/5", "steps");
     pb.set_message(format!("training ({} x {}, {} recipe)", m.layers, m.hidden, a.recipe.name()));

@@ -275,10 +275,7 @@ impl NetworkArgs {
         };
         match self.warmup_steps {
             Some(w) => ngdf::pipeline::recipe::ModelRecipe { warmup_steps: w, ..m },
-            None => {
-                let samples = m.epoch_samples.unwrap_or_else(|| sets.iter().map(|s| s.queries.len()).sum());
-                m.with_warmup_within((m.epochs * samples.div_ceil(m.batch.max(1))) as u64)
-            }
+            None => m.with_warmup_within(m.steps(sets.iter().map(|s| s.queries.len()).sum())),
         }
     }
 }

@@ -95,6 +95,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
+/// The physics of `--mass-kg M` (the rest the protocol's), checked and named by the flag.
+pub(super) fn mass_physics(mass_kg: f64) -> anyhow::Result<ObjectPhysics> {
+    let physics = ObjectPhysics { mass_kg, ..ObjectPhysics::default() };
+    physics.check().with_context(|| format!("--mass-kg {mass_kg:?}"))?;
+    Ok(physics)
+}
+
 /// `ngdf object import`: the mesh repaired, its physics from the flags, the asset written.
 fn import(
     file: PathBuf,
@@ -105,18 +112,10 @@ fn import(
     rrd: Option<PathBuf>,
     replace: bool,
 ) -> anyhow::Result<()> {
-    let name = file
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("object")
-        .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+    let name = ngdf::objects::import::asset_name(&file).unwrap_or_else(|| "object".into());
     let options = ImportOptions { scale, ..ImportOptions::default() };
     let physics = match (mass_kg, density) {
-        (Some(m), _) => {
-            let physics = ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() };
-            physics.check().with_context(|| format!("--mass-kg {m:?}"))?;
-            physics
-        }
+        (Some(m), _) => mass_physics(m)?,
         (None, Some(d)) => {
             // The volume is the repaired mesh's: read it once more (cheap beside the
             // decomposition) rather than guess it.

@@ -55,6 +55,16 @@ pub enum Positives {
     All,
 }
 
+impl Positives {
+    /// Its name in configs, tables and messages (the serde name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Positives::Filtered => "filtered",
+            Positives::All => "all",
+        }
+    }
+}
+
 /// Where the grasps of a table came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -293,5 +303,17 @@ impl Artifact for GraspTable {
         let table = dir.join("grasps.parquet");
         let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
         Ok(GraspTable { manifest, records })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Positives;
+
+    #[test]
+    fn a_positives_name_is_its_serde_name() {
+        for p in [Positives::Filtered, Positives::All] {
+            assert_eq!(serde_json::to_value(p).unwrap(), serde_json::Value::String(p.name().into()));
+        }
     }
 }

@@ -282,11 +282,7 @@ impl Plan {
                 }
             }
             if let Some(mesh) = &entry.mesh {
-                let name = mesh
-                    .file_stem()
-                    .and_then(|s| s.to_str())
-                    .unwrap_or("object")
-                    .replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+                let name = crate::objects::import::asset_name(mesh).unwrap_or_else(|| "object".into());
                 let physics = match entry.mass_kg {
                     Some(m) => ObjectPhysics { mass_kg: m, ..ObjectPhysics::default() },
                     None => ObjectPhysics::default(),

@@ -205,7 +205,7 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     let (ok, _, stderr) = eval("0", &p("ev"));
     assert!(!ok && stderr.contains("0 were asked for"), "{stderr}");
     let (ok, _, stderr) = eval("2", &p("set/manifest.json"));
-    assert!(!ok && stderr.contains("is a file"), "{stderr}");
+    assert!(!ok && stderr.contains("is a regular file, not a folder"), "{stderr}");
     let (ok, stdout, stderr) = eval("2", &p("ev"));
     assert!(ok && dir.join("ev/report.json").is_file(), "{stdout}\n{stderr}");
     // Sizes beyond the machine are refused before anything is reserved, naming the input.

@@ -524,7 +524,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "RO_eval_fileout",
             "UNCLEAR",
             eval_of(&p("mug_model"), &p("mug_set"), &p("mug"), "3", &p("zerots.xml"), &[]),
-            Expect::Refused(&["zerots.xml", "is a file"]),
+            Expect::Refused(&["zerots.xml", "is a regular file, not a folder"]),
         ),
         (
             "T_swapped_shard_after_rebuild",

@@ -299,6 +299,18 @@ fn check_stl_length(bytes: &[u8], what: &str) -> Result<()> {
     Ok(())
 }
 
+/// The asset name of a mesh file: its stem with every character other than a letter, a digit,
+/// `_` or `-` as `_`; `None` for a path without a file name. `ngdf object import`, `ngdf fit`,
+/// the job plans and the real-system protocol name their imported objects by it.
+pub fn asset_name(path: &Path) -> Option<String> {
+    let stem = path.file_stem()?.to_str()?;
+    Some(
+        stem.chars()
+            .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' })
+            .collect(),
+    )
+}
+
 /// The mesh as OBJ text (single precision, as STL stores it, so both formats round-trip alike).
 pub fn to_obj(mesh: &TriMesh) -> String {
     use std::fmt::Write;
