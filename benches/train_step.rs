@@ -5,9 +5,9 @@
 //!   a message where PyTorch is missing: scripts/setup-torch.sh);
 //! - the GEMM rate of one 256 x 512 x 512 product (the `gemm` crate both candle paths use) and
 //!   the fused step's share of it;
-//! - where a step's time goes, for both engines;
-//! - the field's value and pose gradient at batch 1, 2, 8 and 50: the evaluator
-//!   (`model::infer::fast`) and candle's frozen network.
+//! - where a step's time goes, for both engines.
+//!
+//! The field's value and pose gradient (the frozen network at inference): `benches/field.rs`.
 //!
 //! `cargo bench --bench train_step` (RAYON_NUM_THREADS sets the threads, default 2;
 //! NGDF_PYTHON the interpreter, default ~/.cache/ngdf/torch-venv/bin/python, else python3;
@@ -17,13 +17,8 @@ ngdf::use_mimalloc!();
 
 use std::time::Instant;
 
-#[path = "common/mod.rs"]
-mod common;
-
 use candle_core::{Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use nalgebra::Point3;
-use ngdf::geometry::random::uniform_pose_in_ball;
 use ngdf::model::named_vars;
 use ngdf::model::net::init::seeded_init;
 use ngdf::model::net::ngdf::{NgdfConfig, NgdfNet};
@@ -318,82 +313,4 @@ fn main() {
         println!("| {name} | {quiet:.0} | {busy:.0} | {:.2}x |", quiet / busy);
     }
     ngdf::model::kernels::matmul::set_tasks_per_thread(default_tasks);
-
-    // Pose gradients through a saved and reloaded model, as the optimisers use it.
-    let dir = std::env::temp_dir().join(format!("ngdf-bench-field-{}", std::process::id()));
-    let model = common::seeded_field_model(&dir);
-    let field = model.for_cloud(&[Point3::origin()]).expect("field");
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    println!(
-        "\nField value + pose gradient, 8 x 512 (evaluator: one-pose kernel up to batch {}, GEMMs above; f16: that kernel with f16 weights)\n",
-        ngdf::model::infer::fast::SPARSE_MAX_BATCH
-    );
-    println!(
-        "| batch | evaluator f32 us/call | f32 poses/s | evaluator f16 us/call | f16 poses/s | candle us/call | candle poses/s |"
-    );
-    println!("|---|---|---|---|---|---|---|");
-    let half = field.evaluator_with_half_weights().expect("half");
-    for batch in [1, 2, 8, 50] {
-        let poses: Vec<[f64; 7]> = (0..batch)
-            .map(|_| ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.5)))
-            .collect();
-        let mut inputs = Vec::new();
-        field.network_inputs(&poses, &mut inputs).expect("inputs");
-        let mut d = vec![[0f32; 5]; batch];
-        let mut g = vec![0f32; inputs.len()];
-        let fast = rate(seconds / 2.0, || {
-            field.evaluator().evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")
-        });
-        let f16 = (batch <= ngdf::model::infer::fast::SPARSE_MAX_BATCH)
-            .then(|| rate(seconds / 2.0, || half.evaluate_into(&inputs, &mut d, &mut g).expect("evaluate")));
-        let slow = rate(seconds / 2.0, || {
-            std::hint::black_box(field.evaluate_raw_reference(&poses).expect("evaluate"));
-        });
-        println!(
-            "| {batch} | {:.0} | {:.0} | {} | {} | {:.0} | {:.0} |",
-            1e6 / fast,
-            fast * batch as f64,
-            f16.map_or("-".into(), |r| format!("{:.0}", 1e6 / r)),
-            f16.map_or("-".into(), |r| format!("{:.0}", r * batch as f64)),
-            1e6 / slow,
-            slow * batch as f64
-        );
-    }
-    match std::env::var_os("NGDF_FIELD_MODEL") {
-        None => println!(
-            "\nf16 accuracy on trained weights: set NGDF_FIELD_MODEL=DIR (a checkpoint folder) to measure it"
-        ),
-        Some(dir) => {
-            let trained = ngdf::model::infer::field::FieldModel::load(&dir).expect("trained model");
-            let tf = trained.for_cloud(&[Point3::origin()]).expect("field");
-            let poses: Vec<[f64; 7]> = (0..10_000)
-                .map(|_| {
-                    ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(&mut rng, &Point3::origin(), 0.5))
-                })
-                .collect();
-            let mut inputs = Vec::new();
-            tf.network_inputs(&poses, &mut inputs).expect("inputs");
-            let err = tf.evaluator().half_precision_error(&inputs).expect("compare");
-            println!(
-                "\nf16 against f32 on trained weights ({}; {} poses uniform in the 0.5 m ball)\n",
-                std::path::Path::new(&dir).display(),
-                err.poses
-            );
-            println!("| max distance error (m) | gradient relative error: max | p99 | median |");
-            println!("|---|---|---|---|");
-            println!(
-                "| {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
-                err.max_distance_error_m,
-                err.max_gradient_relative_error,
-                err.p99_gradient_relative_error,
-                err.median_gradient_relative_error
-            );
-            let pass = err.max_distance_error_m <= 1e-4 && err.max_gradient_relative_error <= 1e-2;
-            println!(
-                "\nthe test (distances within 1e-4 m, gradients within 1e-2 relative on every pose): {}",
-                if pass { "passed" } else { "failed" }
-            );
-        }
-    }
-    let _ = std::fs::remove_dir_all(&dir);
 }

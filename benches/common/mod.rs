@@ -10,14 +10,20 @@ use ngdf::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use ngdf::model::train::config::TrainOptions;
 
 /// The default 8 x 512 network with weights from seed 0, through a checkpoint in `dir`.
+#[allow(dead_code)]
 pub fn seeded_field_model(dir: &std::path::Path) -> FieldModel {
+    seeded_model_of(dir, NgdfConfig::default())
+}
+
+/// The network of `config` with weights from seed 0, through a checkpoint in `dir`.
+pub fn seeded_model_of(dir: &std::path::Path, config: NgdfConfig) -> FieldModel {
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &candle_core::Device::Cpu);
-    let _net = NgdfNet::new(NgdfConfig::default(), vb).expect("net");
+    let _net = NgdfNet::new(config, vb).expect("net");
     seeded_init(&varmap, "", 0).expect("init");
     let tensors = named_vars(&varmap).into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect();
     let mut ckpt = NgdfCheckpoint::new(
-        NgdfConfig::default(),
+        config,
         EncoderSpec::Constant { channels: 256 },
         vec![],
         TrainOptions { augment_prob: 0.0, ..TrainOptions::default() },

@@ -6,14 +6,16 @@
 //! [`crate::model::infer::frozen::FrozenNgdf`] keeps too. One pose at a time, a layer is then a sum of the rows
 //! of its active inputs (ReLU zeroes about half of them) and its backward pass a dot product
 //! with the same rows, so forward and backward together read each active row twice and skip
-//! the inactive ones (docs/planner.md, section 11). Larger batches go through
-//! the `gemm` crate on every thread. The candle path (`FrozenNgdf::forward_with_grad`) stays
+//! the inactive ones (docs/planner.md, section 11). A few poses at once (planner seeds) go
+//! through the few-row product (`kernels::few`: each weight read once for a group of poses),
+//! many through the `gemm` crate on every thread. The candle path (`FrozenNgdf::forward_with_grad`) stays
 //! the reference; a test checks this one against it.
 
 use std::sync::Mutex;
 
 use super::frozen::FrozenNgdf;
 use crate::geometry::grasp::N_CONTROL_POINTS;
+use crate::model::kernels::few;
 use crate::model::kernels::matmul::matmul;
 use crate::model::kernels::softplus_f32 as softplus;
 use candle_core::Tensor;
@@ -23,11 +25,22 @@ use crate::model::kernels::rows::{Dense, Scratch, half_kernel_available, one_pos
 use crate::{Error, Result};
 
 /// Batches up to this size run the one-pose kernel pose by pose; larger ones the GEMMs
-/// (`cargo bench --bench train_step` prints both sides of the crossing).
-pub const SPARSE_MAX_BATCH: usize = 2;
+/// (`cargo bench --bench field` prints both sides of the crossing).
+pub const SPARSE_MAX_BATCH: usize = 4;
 
-/// Batches smaller than this run their GEMMs on the calling thread.
-const BATCH_FOR_THREADS: usize = 32;
+/// Batches smaller than this run the few-row product on the calling thread, larger ones the
+/// `gemm` crate on every thread (`cargo bench --bench field` prints both sides).
+pub const FEW_MAX_BATCH: usize = 16;
+
+/// `out (rows x n) = x (rows x k) * w (k x n)`, all row-major: the few-row kernel on this
+/// thread below [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate), else gemm.
+fn product(threads: usize, rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
+    if rows < FEW_MAX_BATCH {
+        few::product(rows, k, n, x, w, out);
+    } else {
+        matmul(threads, (rows, n, k), out, (1, n), x, (1, k), w, (1, n));
+    }
+}
 
 /// One layer as [`FastField::new`] takes it.
 #[derive(Debug, Clone, PartialEq)]
@@ -239,7 +252,7 @@ impl FastField {
         Ok(())
     }
 
-    /// The GEMM path: every layer as one product over the batch, on every thread.
+    /// The batched path: every layer as one product over the batch ([`product`]).
     fn batched(
         &self,
         inputs: &[f32],
@@ -248,9 +261,7 @@ impl FastField {
         gradients: &mut [f32],
     ) {
         let rows = distances.len();
-        // A few rows run faster on one thread: 8 x 512 x 512 at 139-147 GFLOP/s alone, 54-94
-        // split in pieces (`cargo bench --bench train_step`, the product table).
-        let threads = if rows < BATCH_FOR_THREADS { 1 } else { self.threads };
+        let threads = self.threads;
         let n = self.layers.len();
         s.acts.resize_with(n, Vec::new);
         for (l, layer) in self.layers.iter().enumerate() {
@@ -259,16 +270,7 @@ impl FastField {
             out.resize(rows * layer.d_out, 0.0);
             let input: &[f32] = if l == 0 { inputs } else { &done[l - 1] };
             // out = input (rows x d_in) * w (d_in x d_out).
-            matmul(
-                threads,
-                (rows, layer.d_out, layer.d_in),
-                out,
-                (1, layer.d_out),
-                input,
-                (1, layer.d_in),
-                &layer.w,
-                (1, layer.d_out),
-            );
+            product(threads, rows, layer.d_in, layer.d_out, input, &layer.w, out);
             let last = l == n - 1;
             for row in out.chunks_exact_mut(layer.d_out) {
                 for (v, b) in row.iter_mut().zip(&layer.bias) {
@@ -300,16 +302,7 @@ impl FastField {
             }
             s.grad_b.resize(rows * layer.d_in, 0.0);
             // grad_in = grad_out (rows x d_out) * w^T, w^T being the output-major copy.
-            matmul(
-                threads,
-                (rows, layer.d_in, layer.d_out),
-                &mut s.grad_b,
-                (1, layer.d_in),
-                &s.grad_a,
-                (1, layer.d_out),
-                &layer.w_out_major,
-                (1, layer.d_in),
-            );
+            product(threads, rows, layer.d_out, layer.d_in, &s.grad_a, &layer.w_out_major, &mut s.grad_b);
             std::mem::swap(&mut s.grad_a, &mut s.grad_b);
         }
         gradients.copy_from_slice(&s.grad_a[..gradients.len()]);
@@ -349,8 +342,9 @@ mod tests {
                 (want_d.to_vec2().unwrap(), want_g.to_vec2().unwrap());
             let scale_d = want_d.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
             let scale_g = want_g.iter().flatten().fold(0f32, |m, v| m.max(v.abs()));
-            // Batches of 1 and 2 take the one-pose kernel, 3 and 50 the GEMMs.
-            for batch in [1, 2, 3, 50] {
+            // Batches of 1 to 4 take the one-pose kernel, 5, 8 and 15 the few-row product,
+            // 50 the GEMMs.
+            for batch in [1, 2, 4, 5, 8, 15, 50] {
                 let (mut worst_d, mut worst_g) = (0f32, 0f32);
                 for start in (0..n).step_by(batch) {
                     let end = (start + batch).min(n);

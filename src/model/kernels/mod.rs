@@ -1,8 +1,9 @@
 //! Hand-written CPU kernels of the two fast paths (the fused training step and the frozen
-//! field's evaluator): the threaded matrix product ([`matmul`]), the one-pose row kernels
-//! ([`rows`]) and the scalar softplus. Each has its reference in candle and a test against it
+//! field's evaluator): the threaded matrix product ([`matmul`]), the product of a few rows
+//! ([`few`]), the one-pose row kernels ([`rows`]) and the scalar softplus. Each has its reference in candle and a test against it
 //! beside the fast path that uses it.
 
+pub mod few;
 pub mod matmul;
 pub mod rows;
 
