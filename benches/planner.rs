@@ -3,6 +3,9 @@
 //! goal, a 6 x 12 cm cylinder at (0.5, 0, 0.5) as the obstacle, the Panda's collision spheres.
 //! Prints a table.
 //!
+//! Then whole plans of K seeds in lockstep (`PlannerOptions::seeds`) on Table II's 4 x 256 field and
+//! the 8 x 512, on one thread and on all.
+//!
 //! `RAYON_NUM_THREADS=1 cargo bench --bench planner` (NGDF_BENCH_QUICK=1: fewer repeats).
 
 ngdf::use_mimalloc!();
@@ -132,7 +135,7 @@ fn main() {
         plan_with_field(&scene, &half, &PLANNING_START_Q, &Point3::new(0.5, 0.0, 0.5), &cfg).expect("plan");
     });
     println!("machine: {}; one thread; {} collision spheres", ngdf::io::cpu_model(), spheres.len());
-    println!("\n| term | us per iteration |\n|---|---|");
+    println!("\n| term (8 x 512 field) | us per iteration |\n|---|---|");
     for (name, t) in [
         ("FK and joint axes of 30 waypoints", fk),
         ("obstacle: spheres against the grid, functional gradient", obstacle),
@@ -142,8 +145,53 @@ fn main() {
     ] {
         println!("| {name} | {:.1} |", t * 1e6);
     }
-    println!("\n| plan (500 iterations, CHOMP-Adam) | median ms |\n|---|---|");
+    println!("\n| plan (500 iterations, CHOMP-Adam), 8 x 512 | median ms |\n|---|---|");
     println!("| f32 field | {:.1} |", plan_f32 * 1e3);
     println!("| f16 field | {:.1} |", plan_f16 * 1e3);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // Seeds in lockstep (`PlannerOptions::seeds`) on both networks, on one thread and on all.
+    let all = candle_core::utils::get_num_threads().max(2);
+    println!(
+        "\n| field | seeds | one thread: median ms | x one seed | {all} threads: median ms | x one seed | seeds kept of those asked |\n|---|---|---|---|---|---|---|"
+    );
+    let tii = ngdf::model::net::ngdf::NgdfConfig { layers: 4, hidden: 256, ..Default::default() };
+    for (name, config) in [("4 x 256", tii), ("8 x 512", Default::default())] {
+        let model = common::seeded_model_of(&dir, config);
+        let field = model.for_cloud(&cloud).expect("field");
+        let (mut one_1, mut one_n) = (0.0, 0.0);
+        for seeds in [1, 4, 8, 16] {
+            let cfg = PlannerOptions { seeds, ..cfg };
+            let mut ran = 0;
+            let mut timed = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+                pool.install(|| {
+                    median(plans.min(if seeds > 4 { 5 } else { plans }), || {
+                        let p = plan_with_field(
+                            &scene,
+                            &field,
+                            &PLANNING_START_Q,
+                            &Point3::new(0.5, 0.0, 0.5),
+                            &cfg,
+                        )
+                        .expect("plan");
+                        ran = p.seed_costs.len().max(1);
+                    })
+                })
+            };
+            let (t1, tn) = (timed(1), timed(all));
+            if seeds == 1 {
+                (one_1, one_n) = (t1, tn);
+            }
+            println!(
+                "| {name} | {seeds} | {:.1} | {:.2} | {:.1} | {:.2} | {ran} of {seeds} |",
+                t1 * 1e3,
+                t1 / one_1,
+                tn * 1e3,
+                tn / one_n
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

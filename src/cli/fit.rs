@@ -46,9 +46,15 @@ pub struct Args {
     /// Level-set steps.
     #[arg(long, default_value_t = 3000)]
     steps: usize,
-    /// Reach-and-grasp trials (Table II's first orientations) by its best NGDF row.
+    /// Reach-and-grasp trials (Table II's first orientations).
     #[arg(long, default_value_t = 10)]
     trials: usize,
+    /// The NGDF method of the trials [default: Table II's best row, ngdf_cleared; ngdf: the paper's].
+    #[arg(long, value_parser = super::library_enum::<Method>(super::METHODS), default_value = "ngdf_cleared")]
+    method: Method,
+    /// Planner seeds run at once, the plan of lowest final cost kept (1: the paper's planner).
+    #[arg(long, default_value_t = 1)]
+    seeds: usize,
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -56,6 +62,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
+    // Settings refused before hours of work, not after.
+    if a.method.uses_goal_set() {
+        anyhow::bail!("--method {}: plans with a goal set, not the fitted field", a.method.name());
+    }
+    ngdf::plan::PlannerOptions { seeds: a.seeds, ..Default::default() }.check().context("--seeds")?;
     let cache = a.out.join("cache");
     let name = ngdf::objects::import::asset_name(&a.mesh)
         .with_context(|| format!("mesh {}: no file name", a.mesh.display()))?;
@@ -77,15 +88,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     println!("[4/5] level set: {} queries, clean success {}", ls.success.n, ls.clean_success);
     let reach = reach(&a, &asset, &model, &set)?;
     println!(
-        "[5/5] reach and grasp ({}, the object's pose given: a one-object field knows one view; privileged): clean {reach}",
-        Method::NgdfCleared.label()
+        "[5/5] reach and grasp ({}, {}; the object's pose given: a one-object field knows one view; privileged): clean {reach}",
+        a.method.label(),
+        seeds_label(a.seeds)
     );
     let md = format!(
-        "# ngdf fit: {}\n\n{table_md}\nReach and grasp, {} (the object's pose given, privileged), clean success over Table II's first {} orientations: {reach}.\n\n{}\n",
+        "# ngdf fit: {}\n\n{table_md}\nReach and grasp, {} ({}; the object's pose given, privileged), clean success over Table II's first {} orientations: {reach}.\n\n{}\n",
         asset.manifest.name,
-        Method::NgdfCleared.label(),
+        a.method.label(),
+        seeds_label(a.seeds),
         a.trials,
-        ngdf::io::made_by(&format!("ngdf fit {}", a.mesh.display()), start.elapsed().as_secs_f64())
+        ngdf::io::made_by(&std::env::args().collect::<Vec<_>>().join(" "), start.elapsed().as_secs_f64())
     );
     ngdf::io::write_atomic(a.out.join("fit.md"), md.as_bytes())?;
     println!(
@@ -149,16 +162,23 @@ fn set_and_model(
     Ok((set, model))
 }
 
-/// Stage 5: the field's grasp moved clear of the cloud and reached along its approach (Table
-/// II's best NGDF row) at each of the first `trials` orientations; the first recorded.
+/// What the planner's seeds are, in words.
+fn seeds_label(seeds: usize) -> String {
+    if seeds == 1 { "one planner seed, the paper's".into() } else { format!("{seeds} planner seeds") }
+}
+
+/// Stage 5: the method's plans (by default the field's grasp moved clear of the cloud and
+/// reached along its approach: Table II's best NGDF row) at each of the first `trials`
+/// orientations; the first recorded.
 fn reach(
     a: &Args,
     asset: &ngdf::objects::asset::ObjectAsset,
     model: &FieldModel,
     set: &ngdf::dataset::TrainingSet,
 ) -> anyhow::Result<Rate> {
-    let world =
-        ReachWorld::new(asset, ReachOptions { orientations: a.trials.max(1), ..ReachOptions::default() })?;
+    let mut options = ReachOptions { orientations: a.trials.max(1), ..ReachOptions::default() };
+    options.planner.seeds = a.seeds;
+    let world = ReachWorld::new(asset, options)?;
     let view = FieldView::of(model, Some(set))?;
     let robot = ngdf::log::robot::RobotDrawing::panda()?;
     let rec = ngdf::log::Recording::create(
@@ -169,7 +189,7 @@ fn reach(
     )?;
     let mut clean = 0;
     for k in 0..a.trials {
-        let (trial, plan) = world.trial(Method::NgdfCleared, k, Some(&view), &[], Sensing::Clean)?;
+        let (trial, plan) = world.trial(a.method, k, Some(&view), &[], Sensing::Clean)?;
         clean += trial.clean_success() as usize;
         if let (0, Some(plan)) = (k, &plan) {
             ngdf::log::plan::log_trial(

@@ -7,9 +7,10 @@ use std::time::Instant;
 use nalgebra::{Point3, Translation3};
 use serde::{Deserialize, Serialize};
 
-use super::goal::field_goal;
+use super::goal::field_goals;
 use super::limits::{JointLimits, limit_pass};
-use super::obstacle::{ObjectSdf, ObstacleEval, ObstacleOptions, ObstacleWorkspace, obstacle_gradient};
+use super::obstacle::{ObjectSdf, ObstacleEval, ObstacleWorkspace, obstacle_gradient};
+use super::options::{Optimizer, PlannerOptions};
 use super::smooth::Smoothness;
 use super::trajectory::Trajectory;
 use crate::geometry::optim::Adam;
@@ -17,198 +18,6 @@ use crate::geometry::{Pose, PoseField, pose};
 use crate::kinematics::{IkOptions, JointAxis, SerialChain, solve_ik};
 use crate::robot::{ARM_DOF, ArmConfig, Sphere};
 use crate::{Error, Result};
-
-/// How a step is taken from the preconditioned gradient `U = A^-1 G`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Optimizer {
-    /// Adam on `U` with a decaying rate (the paper's CHOMP-Adam).
-    #[default]
-    ChompAdam,
-    /// `xi -= lr U` (CHOMP's covariant step; the "no Adam" ablation).
-    Chomp,
-}
-
-/// An exponential schedule `base * rate^k` held beyond a bound.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ObstacleSchedule {
-    /// The value at iteration 0.
-    pub base: f64,
-    /// Growth per iteration.
-    pub rate: f64,
-    /// The floor (the original's `min_obstacle_weight`).
-    pub min: f64,
-}
-
-impl ObstacleSchedule {
-    /// The weight at iteration `k`: `max(base rate^k, min)`.
-    pub fn at(&self, k: usize) -> f64 {
-        (self.base * self.rate.powi(k as i32)).max(self.min)
-    }
-}
-
-/// The most waypoints a plan may have.
-pub const MAX_WAYPOINTS: usize = 1000;
-/// The most iterations a plan may run.
-pub const MAX_ITERATIONS: usize = 100_000;
-
-/// Every setting of the planner; the defaults are the original's (docs/planner.md 10).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PlannerOptions {
-    /// Waypoints between start and anchor.
-    pub waypoints: usize,
-    /// Time between waypoints in the smoothness cost (s).
-    pub dt_s: f64,
-    /// Iterations (the NGDF planner never stops early).
-    pub iterations: usize,
-    /// CHOMP-Adam or plain covariant steps.
-    pub optimizer: Optimizer,
-    /// Step size at iteration 0.
-    pub lr: f64,
-    /// The step size's decay per iteration.
-    pub lr_decay: f64,
-    /// Adam's moment decays.
-    pub betas: (f64, f64),
-    /// Adam's epsilon.
-    pub adam_eps: f64,
-    /// Weight of the grasp cost.
-    pub grasp_weight: f64,
-    /// Weight of the smoothness cost.
-    pub smooth_weight: f64,
-    /// Weight of the obstacle cost, per iteration.
-    pub obstacle_weight: ObstacleSchedule,
-    /// The obstacle term.
-    pub obstacle: ObstacleOptions,
-    /// The weighted obstacle gradient is clipped elementwise to this.
-    pub obstacle_clip: f64,
-    /// The soft limits lie this far inside the arm's (rad).
-    pub soft_limit_padding_rad: f64,
-    /// At most this many limit passes per iteration.
-    pub limit_passes: usize,
-    /// The limit pass stops below this violation (Frobenius norm, rad).
-    pub limit_tolerance_rad: f64,
-    /// Start from IK to a pose `init_standoff_m` back from the cloud's centre (else every
-    /// waypoint at the start: the "no initial IK" ablation).
-    pub initial_ik: bool,
-    /// How far back along the start's approach axis the initial hand pose sits (m).
-    pub init_standoff_m: f64,
-}
-
-impl Default for PlannerOptions {
-    fn default() -> Self {
-        PlannerOptions {
-            waypoints: 30,
-            dt_s: 0.1,
-            iterations: 500,
-            optimizer: Optimizer::ChompAdam,
-            lr: 0.03,
-            lr_decay: 0.999,
-            betas: (0.9, 0.999),
-            adam_eps: 1e-8,
-            grasp_weight: 1000.0,
-            smooth_weight: 0.01,
-            obstacle_weight: ObstacleSchedule { base: 0.001, rate: 1.01, min: 0.1 },
-            obstacle: ObstacleOptions::default(),
-            obstacle_clip: 10.0,
-            soft_limit_padding_rad: 0.2,
-            limit_passes: 10,
-            limit_tolerance_rad: 1e-2,
-            initial_ik: true,
-            init_standoff_m: 0.28,
-        }
-    }
-}
-
-impl PlannerOptions {
-    /// Checks every setting; the error names it, its value and its range.
-    pub fn check(&self) -> Result<()> {
-        let bad = |name: &str, value: String, range: &str| {
-            Err(Error::invalid(format!("planner setting {name}"), format!("{value} is not {range}")))
-        };
-        let positive = |v: f64| v > 0.0 && v.is_finite();
-        let non_negative = |v: f64| v >= 0.0 && v.is_finite();
-        // Upper bounds from sense: the original plans 30 waypoints in 500 iterations; a
-        // trajectory's memory and an iteration's time grow with the waypoints.
-        if !(2..=MAX_WAYPOINTS).contains(&self.waypoints) {
-            return bad("waypoints", self.waypoints.to_string(), &format!("in 2..={MAX_WAYPOINTS}"));
-        }
-        if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
-            return bad("iterations", self.iterations.to_string(), &format!("in 1..={MAX_ITERATIONS}"));
-        }
-        if self.limit_passes > 1000 {
-            return bad("limit_passes", self.limit_passes.to_string(), "in 0..=1000");
-        }
-        for (name, v) in [
-            ("dt_s", self.dt_s),
-            ("lr", self.lr),
-            ("lr_decay", self.lr_decay),
-            ("adam_eps", self.adam_eps),
-            ("obstacle_clip", self.obstacle_clip),
-            ("obstacle.epsilon_m", self.obstacle.epsilon_m),
-            ("obstacle.penalize_inside", self.obstacle.penalize_inside),
-            ("obstacle_weight.rate", self.obstacle_weight.rate),
-            ("limit_tolerance_rad", self.limit_tolerance_rad),
-        ] {
-            if !positive(v) {
-                return bad(name, v.to_string(), "a positive finite number");
-            }
-        }
-        for (name, v) in [
-            ("grasp_weight", self.grasp_weight),
-            ("smooth_weight", self.smooth_weight),
-            ("obstacle_weight.base", self.obstacle_weight.base),
-            ("obstacle_weight.min", self.obstacle_weight.min),
-            ("obstacle.clearance_m", self.obstacle.clearance_m),
-            ("soft_limit_padding_rad", self.soft_limit_padding_rad),
-            ("init_standoff_m", self.init_standoff_m),
-        ] {
-            if !non_negative(v) {
-                return bad(name, v.to_string(), "a finite number >= 0");
-            }
-        }
-        Error::within(
-            "planner setting dt_s",
-            self.dt_s,
-            (1e-4, 10.0),
-            "s",
-            "the original's waypoints are 0.1 s apart",
-        )?;
-        if self.lr > 1.0 {
-            return bad("lr", self.lr.to_string(), "in (0, 1] (a step in radians)");
-        }
-        if self.lr_decay > 1.0 {
-            return bad("lr_decay", self.lr_decay.to_string(), "in (0, 1]");
-        }
-        for (name, b) in [("betas.0", self.betas.0), ("betas.1", self.betas.1)] {
-            if !(0.0..1.0).contains(&b) {
-                return bad(name, b.to_string(), "in [0, 1)");
-            }
-        }
-        if !(1..=10_000_000).contains(&self.obstacle.top_k) {
-            return bad("obstacle.top_k", self.obstacle.top_k.to_string(), "in 1..=10000000");
-        }
-        // The schedule's last weight must stay a number a step can take.
-        let last = self.obstacle_weight.at(self.iterations);
-        if !(last.is_finite() && last <= 1e6) {
-            return bad(
-                "obstacle_weight",
-                format!("{:?}", self.obstacle_weight),
-                &format!(
-                    "a schedule whose weight stays under 1e6 (it reaches {last:e} at iteration {})",
-                    self.iterations
-                ),
-            );
-        }
-        Ok(())
-    }
-
-    /// The step size at iteration `t` (1-based): `lr * lr_decay^t`.
-    pub fn step_size(&self, t: usize) -> f64 {
-        self.lr * self.lr_decay.powi(t as i32)
-    }
-}
 
 /// The world the planner plans in: the arm (a chain from `link0` to `hand`, with its true
 /// limits), its collision spheres and the object's distance grid at its pose.
@@ -278,6 +87,12 @@ pub struct Plan {
     pub final_goal: Option<usize>,
     /// The obstacle term on the final trajectory.
     pub final_obstacle: ObstacleEval,
+    /// Which of the planner's seeds it is (0: the paper's initial IK; [`PlannerOptions::seeds`]).
+    #[serde(default)]
+    pub seed: usize,
+    /// The final cost of every seed that ran, when more than one did (the plan is the lowest).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seed_costs: Vec<f64>,
     /// Wall time of the plan, initialisation included (s).
     pub time_s: f64,
 }
@@ -291,13 +106,30 @@ pub fn initial_trajectory(
     centre: &Point3<f64>,
     cfg: &PlannerOptions,
 ) -> Result<(Trajectory, InitialGuess)> {
+    initial_trajectory_turned(soft_chain, start, centre, 0.0, cfg)
+}
+
+/// [`initial_trajectory`] with its IK target turned `yaw` (rad) about the vertical through
+/// `centre` (seed `k` of [`PlannerOptions::seeds`]: [`seed_yaw`]).
+pub fn initial_trajectory_turned(
+    soft_chain: &SerialChain,
+    start: &ArmConfig,
+    centre: &Point3<f64>,
+    yaw: f64,
+    cfg: &PlannerOptions,
+) -> Result<(Trajectory, InitialGuess)> {
     if !cfg.initial_ik {
         return Ok((Trajectory::at_rest(*start, cfg.waypoints)?, InitialGuess::AtRest));
     }
     let mut frames = vec![Pose::identity(); soft_chain.n_frames()];
     soft_chain.fk_into(start, &mut frames);
     let hand = frames[frames.len() - 1];
-    let target = Pose::from_parts(Translation3::from(centre.coords), hand.rotation)
+    let about_centre = Pose::from_parts(Translation3::from(centre.coords), Default::default());
+    let turn = about_centre
+        * Pose::from_parts(Default::default(), nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, yaw))
+        * about_centre.inverse();
+    let target = turn
+        * Pose::from_parts(Translation3::from(centre.coords), hand.rotation)
         * Pose::translation(0.0, 0.0, -cfg.init_standoff_m);
     let opts = IkOptions { random_restarts: 0, ..IkOptions::default() };
     match solve_ik(soft_chain, &target, &[start.to_vec()], &opts) {
@@ -413,8 +245,116 @@ impl Workspace {
     }
 }
 
+/// One seed's trajectory and optimiser state.
+struct Seed {
+    traj: Trajectory,
+    init: InitialGuess,
+    ws: Workspace,
+    adam: Adam<ARM_DOF>,
+    history: Vec<IterationRecord>,
+}
+
+impl Seed {
+    /// Iteration `t`'s step, the field's `grasp` distance and its joint gradient `g_goal` at
+    /// the last waypoint given (the kinematics done).
+    fn step(
+        &mut self,
+        scene: &PlanningScene,
+        (smooth, limits): (&Smoothness, &JointLimits),
+        cfg: &PlannerOptions,
+        t: usize,
+        (grasp, g_goal): (f64, ArmConfig),
+    ) -> Result<()> {
+        let (ws, traj) = (&mut self.ws, &mut self.traj);
+        let n = traj.waypoints.len();
+        let w_obs = cfg.obstacle_weight.at(t);
+        let obstacle = ws.obstacle(scene, cfg, 0);
+        ws.smooth_and_obstacle_gradient(smooth, traj, w_obs, cfg);
+        for (g, goal) in ws.g[n - 1].iter_mut().zip(g_goal) {
+            *g += cfg.grasp_weight * goal;
+        }
+        self.history.push(IterationRecord {
+            grasp,
+            smooth: smooth.cost(traj),
+            obstacle,
+            obstacle_weight: w_obs,
+        });
+        smooth.apply_a_inv(&ws.g, &mut ws.u);
+        let lr = cfg.step_size(t);
+        match cfg.optimizer {
+            Optimizer::ChompAdam => self.adam.step(&ws.u, t, lr, &mut traj.waypoints),
+            Optimizer::Chomp => {
+                for (q, u) in traj.waypoints.iter_mut().zip(&ws.u) {
+                    for j in 0..ARM_DOF {
+                        q[j] -= lr * u[j];
+                    }
+                }
+            }
+        }
+        ws.keep_limits(traj, limits, smooth, cfg, t)
+    }
+}
+
+/// Runs `f` on every seed, on rayon's threads when there are several (each seed's work is its
+/// own, so the result does not depend on the threads).
+fn each_seed<T: Send>(seeds: &mut [T], f: impl Fn(&mut T) -> Result<()> + Sync + Send) -> Result<()> {
+    use rayon::prelude::*;
+    if seeds.len() == 1 { f(&mut seeds[0]) } else { seeds.par_iter_mut().try_for_each(f) }
+}
+
+/// The field's goal at every seed's last hand pose, asked once for all.
+fn seed_goals(field: &dyn PoseField, seeds: &[Seed], hand: usize) -> Result<Vec<(f64, ArmConfig)>> {
+    let hands: Vec<(Pose, &[JointAxis; ARM_DOF])> = seeds
+        .iter()
+        .map(|s| {
+            let n = s.traj.waypoints.len();
+            (s.ws.frames[n][hand], &s.ws.axes[n - 1])
+        })
+        .collect();
+    field_goals(field, &hands, hand)
+}
+
+/// Seed `k`'s turn of the paper's IK target about the vertical through the cloud's centre
+/// (rad), of `seeds`: 0 for seed 0, then alternately left and right in equal steps out to a
+/// quarter turn (the front half of the object as the arm sees it; targets turned further
+/// behind the object were out of IK's reach for most of them).
+pub fn seed_yaw(k: usize, seeds: usize) -> f64 {
+    if k == 0 {
+        return 0.0;
+    }
+    let steps = (seeds - 1).div_ceil(2) as f64;
+    let side = if k % 2 == 1 { 1.0 } else { -1.0 };
+    side * k.div_ceil(2) as f64 / steps * std::f64::consts::FRAC_PI_2
+}
+
+/// The seeds' initial trajectories: seed 0 the paper's; seed `k` its IK target turned
+/// [`seed_yaw`] about the vertical through `centre`, kept only where IK reaches it.
+fn initial_seeds(
+    chain: &SerialChain,
+    soft: &SerialChain,
+    start: &ArmConfig,
+    centre: &Point3<f64>,
+    cfg: &PlannerOptions,
+) -> Result<Vec<Seed>> {
+    let mut seeds = Vec::with_capacity(cfg.seeds);
+    for k in 0..cfg.seeds {
+        let yaw = seed_yaw(k, cfg.seeds);
+        let (traj, init) = initial_trajectory_turned(soft, start, centre, yaw, cfg)?;
+        if k > 0 && !matches!(init, InitialGuess::Ik { .. }) {
+            continue;
+        }
+        let ws = Workspace::new(chain, &traj);
+        let adam = Adam::<ARM_DOF>::new(traj.waypoints.len(), cfg.betas, cfg.adam_eps);
+        seeds.push(Seed { traj, init, ws, adam, history: Vec::with_capacity(cfg.iterations) });
+    }
+    Ok(seeds)
+}
+
 /// Plans a reach and grasp with `field` as the goal cost from arm configuration `start`;
 /// `cloud_centre` is the centre of the cloud the field was given (the initial IK aims at it).
+/// With [`PlannerOptions::seeds`] above 1, the seeds run in lockstep and the plan of lowest
+/// final cost (the grasp, obstacle and smoothness terms at the last iteration's weights) is
+/// returned, [`Plan::seed_costs`] saying every seed's.
 pub fn plan_with_field(
     scene: &PlanningScene,
     field: &dyn PoseField,
@@ -432,47 +372,49 @@ pub fn plan_with_field(
     let soft = chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
     let limits = JointLimits::of(&soft)?;
     let smooth = Smoothness::new(cfg.waypoints, cfg.dt_s)?;
-    let (mut traj, init) = initial_trajectory(&soft, start, cloud_centre, cfg)?;
-    let n = traj.waypoints.len();
+    let mut seeds = initial_seeds(chain, &soft, start, cloud_centre, cfg)?;
     let hand = chain.n_frames() - 1;
-    let mut ws = Workspace::new(chain, &traj);
-    let mut adam = Adam::<ARM_DOF>::new(n, cfg.betas, cfg.adam_eps);
-    let mut history = Vec::with_capacity(cfg.iterations);
     for t in 1..=cfg.iterations {
-        ws.kinematics(chain, &traj);
-        let (grasp, g_goal) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
-        let w_obs = cfg.obstacle_weight.at(t);
-        let obstacle = ws.obstacle(scene, cfg, 0);
-        ws.smooth_and_obstacle_gradient(&smooth, &traj, w_obs, cfg);
-        for (g, goal) in ws.g[n - 1].iter_mut().zip(g_goal) {
-            *g += cfg.grasp_weight * goal;
-        }
-        history.push(IterationRecord { grasp, smooth: smooth.cost(&traj), obstacle, obstacle_weight: w_obs });
-        smooth.apply_a_inv(&ws.g, &mut ws.u);
-        let lr = cfg.step_size(t);
-        match cfg.optimizer {
-            Optimizer::ChompAdam => adam.step(&ws.u, t, lr, &mut traj.waypoints),
-            Optimizer::Chomp => {
-                for (q, u) in traj.waypoints.iter_mut().zip(&ws.u) {
-                    for j in 0..ARM_DOF {
-                        q[j] -= lr * u[j];
-                    }
-                }
-            }
-        }
-        ws.keep_limits(&mut traj, &limits, &smooth, cfg, t)?;
+        each_seed(&mut seeds, |s| {
+            s.ws.kinematics(chain, &s.traj);
+            Ok(())
+        })?;
+        let goals = seed_goals(field, &seeds, hand)?;
+        let mut with_goals: Vec<(&mut Seed, (f64, ArmConfig))> = seeds.iter_mut().zip(goals).collect();
+        each_seed(&mut with_goals, |(s, goal)| s.step(scene, (&smooth, &limits), cfg, t, *goal))?;
     }
-    ws.kinematics(chain, &traj);
-    let (final_grasp_distance, _) = field_goal(field, &ws.frames[n][hand], hand, &ws.axes[n - 1])?;
-    let final_obstacle = ws.obstacle(scene, cfg, 0);
+    each_seed(&mut seeds, |s| {
+        s.ws.kinematics(chain, &s.traj);
+        Ok(())
+    })?;
+    let finals = seed_goals(field, &seeds, hand)?;
+    let w_obs = cfg.obstacle_weight.at(cfg.iterations);
+    let mut ends: Vec<(f64, ObstacleEval, f64)> = Vec::with_capacity(seeds.len());
+    for (s, (d, _)) in seeds.iter_mut().zip(&finals) {
+        let obstacle = s.ws.obstacle(scene, cfg, 0);
+        let cost = cfg.grasp_weight * d + w_obs * obstacle.cost + cfg.smooth_weight * smooth.cost(&s.traj);
+        ends.push((*d, obstacle, cost));
+    }
+    // Feasible first (cuRobo's rule): the fewest waypoints with a sphere inside the object,
+    // then the lowest cost.
+    let rank = |i: usize| (ends[i].1.penetrating_waypoints, ends[i].2);
+    let best = (0..seeds.len())
+        .min_by(|&a, &b| rank(a).0.cmp(&rank(b).0).then(rank(a).1.total_cmp(&rank(b).1)))
+        .unwrap_or(0);
+    let seed_costs = if seeds.len() > 1 { ends.iter().map(|e| e.2).collect() } else { Vec::new() };
+    let (final_grasp_distance, final_obstacle, _) = ends.swap_remove(best);
+    let s = seeds.swap_remove(best);
+    let n = s.traj.waypoints.len();
     Ok(Plan {
-        final_hand_pose: pose::to_raw(&ws.frames[n][hand]),
-        trajectory: traj,
-        init,
-        history,
+        final_hand_pose: pose::to_raw(&s.ws.frames[n][hand]),
+        trajectory: s.traj,
+        init: s.init,
+        history: s.history,
         final_grasp_distance,
         final_goal: None,
         final_obstacle,
+        seed: best,
+        seed_costs,
         time_s: began.elapsed().as_secs_f64(),
     })
 }
@@ -484,17 +426,19 @@ mod tests {
     use crate::robot::panda::PLANNING_START_Q;
 
     #[test]
-    fn sizes_and_schedules_past_sense_are_refused_by_name_with_their_range() {
-        let c = PlannerOptions::default();
-        assert!(c.check().is_ok());
-        let e = PlannerOptions { waypoints: 1_000_000_000, ..c }.check().unwrap_err().to_string();
-        assert!(e.contains("waypoints") && e.contains("1000000000") && e.contains("2..=1000"), "{e}");
-        let e = PlannerOptions { iterations: 1_000_000_000_000, ..c }.check().unwrap_err().to_string();
-        assert!(e.contains("iterations") && e.contains("1..=100000"), "{e}");
-        // 0.001 x 1.01^100000 overflows: refused before any step.
-        let e = PlannerOptions { iterations: 100_000, ..c }.check().unwrap_err().to_string();
-        assert!(e.contains("obstacle_weight") && e.contains("under 1e6"), "{e}");
-        assert!(PlannerOptions { iterations: 1000, ..c }.check().is_ok());
+    fn the_seeds_turns_are_distinct_within_a_quarter_turn_and_reach_it() {
+        for seeds in 1..=17 {
+            let mut yaws: Vec<f64> = (0..seeds).map(|k| seed_yaw(k, seeds)).collect();
+            assert_eq!(yaws[0], 0.0);
+            assert!(yaws.iter().all(|y| y.abs() <= std::f64::consts::FRAC_PI_2 + 1e-12), "{yaws:?}");
+            if seeds > 1 {
+                assert!((yaws[1] - seed_yaw(1, seeds)).abs() < 1e-12 && yaws[1] > 0.0);
+                let widest = yaws.iter().fold(0f64, |m, y| m.max(y.abs()));
+                assert!((widest - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{seeds}: {yaws:?}");
+            }
+            yaws.sort_by(f64::total_cmp);
+            assert!(yaws.windows(2).all(|w| w[1] - w[0] > 1e-3), "{seeds}: {yaws:?}");
+        }
     }
 
     #[test]
@@ -559,20 +503,5 @@ mod tests {
         assert!((w(463) - 0.1002).abs() < 1e-4, "{}", w(463));
         assert!((w(500) - 0.1448).abs() < 1e-4, "{}", w(500));
         assert!((cfg.step_size(500) - 0.0182).abs() < 1e-4);
-    }
-
-    #[test]
-    fn settings_out_of_their_domain_are_refused_by_name() {
-        for (cfg, name) in [
-            (PlannerOptions { lr: -0.03, ..Default::default() }, "lr"),
-            (PlannerOptions { iterations: 0, ..Default::default() }, "iterations"),
-            (PlannerOptions { waypoints: 1, ..Default::default() }, "waypoints"),
-            (PlannerOptions { betas: (0.9, 1.0), ..Default::default() }, "betas.1"),
-            (PlannerOptions { grasp_weight: f64::NAN, ..Default::default() }, "grasp_weight"),
-        ] {
-            let e = cfg.check().unwrap_err().to_string();
-            assert!(e.contains(&format!("planner setting {name}")), "{e}");
-        }
-        PlannerOptions::default().check().unwrap();
     }
 }

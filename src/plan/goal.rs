@@ -22,28 +22,46 @@ pub fn field_goal(
     hand_frame: usize,
     axes: &[JointAxis; ARM_DOF],
 ) -> Result<(f64, ArmConfig)> {
-    let raw = pose::to_raw(hand);
-    let out = field.mean_distance_and_gradient(&[raw])?;
-    let (d, g) = out.first().copied().ok_or_else(|| Error::invalid("grasp field", "gave no output"))?;
-    if !(d.is_finite() && g.iter().all(|v| v.is_finite())) {
-        return Err(Error::numerical(
+    let mut out = field_goals(field, &[(*hand, axes)], hand_frame)?;
+    out.pop().ok_or_else(|| Error::invalid("grasp field", "gave no output"))
+}
+
+/// [`field_goal`] of several hand poses (the planner's seeds), the field asked once for all.
+pub fn field_goals(
+    field: &dyn PoseField,
+    hands: &[(Pose, &[JointAxis; ARM_DOF])],
+    hand_frame: usize,
+) -> Result<Vec<(f64, ArmConfig)>> {
+    let raws: Vec<[f64; 7]> = hands.iter().map(|(h, _)| pose::to_raw(h)).collect();
+    let out = field.mean_distance_and_gradient(&raws)?;
+    if out.len() != raws.len() {
+        return Err(Error::invalid(
             "grasp field",
-            format!("gave a non-finite distance {d} or gradient {g:?} at hand pose {raw:?}"),
+            format!("gave {} outputs for {} poses", out.len(), raws.len()),
         ));
     }
-    let sign = if d < 0.0 { -1.0 } else { 1.0 };
-    let p = Point3::new(raw[0], raw[1], raw[2]);
-    let g_p = Vector3::new(g[0], g[1], g[2]) * sign;
-    let (g_w, g_v) = (g[3] * sign, Vector3::new(g[4], g[5], g[6]) * sign);
-    let (w, v) = (raw[3], Vector3::new(raw[4], raw[5], raw[6]));
-    // G^T g_q = 1/2 (-g_w v + w g_v + v x g_v): the torque-like vector of the rotation part.
-    let h = 0.5 * (-g_w * v + w * g_v + v.cross(&g_v));
-    let grad = std::array::from_fn(|j| {
-        let a = &axes[j];
-        let rot = if a.prismatic || hand_frame < a.first_frame { 0.0 } else { a.axis.dot(&h) };
-        a.generalised_force(hand_frame, &p, &g_p) + rot
-    });
-    Ok((d.abs(), grad))
+    let goal = |(raw, (d, g)): (&[f64; 7], (f64, [f64; 7])), axes: &[JointAxis; ARM_DOF]| {
+        if !(d.is_finite() && g.iter().all(|v| v.is_finite())) {
+            return Err(Error::numerical(
+                "grasp field",
+                format!("gave a non-finite distance {d} or gradient {g:?} at hand pose {raw:?}"),
+            ));
+        }
+        let sign = if d < 0.0 { -1.0 } else { 1.0 };
+        let p = Point3::new(raw[0], raw[1], raw[2]);
+        let g_p = Vector3::new(g[0], g[1], g[2]) * sign;
+        let (g_w, g_v) = (g[3] * sign, Vector3::new(g[4], g[5], g[6]) * sign);
+        let (w, v) = (raw[3], Vector3::new(raw[4], raw[5], raw[6]));
+        // G^T g_q = 1/2 (-g_w v + w g_v + v x g_v): the torque-like vector of the rotation part.
+        let h = 0.5 * (-g_w * v + w * g_v + v.cross(&g_v));
+        let grad = std::array::from_fn(|j| {
+            let a = &axes[j];
+            let rot = if a.prismatic || hand_frame < a.first_frame { 0.0 } else { a.axis.dot(&h) };
+            a.generalised_force(hand_frame, &p, &g_p) + rot
+        });
+        Ok((d.abs(), grad))
+    };
+    raws.iter().zip(out).zip(hands).map(|(o, (_, axes))| goal(o, axes)).collect()
 }
 
 /// A field that takes poses in another frame, seen from the world: `frame` is that frame's pose

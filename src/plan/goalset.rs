@@ -10,9 +10,10 @@ use nalgebra::{DMatrix, SMatrix};
 use rand::seq::IndexedRandom;
 use serde::{Deserialize, Serialize};
 
-use super::chomp::{InitialGuess, IterationRecord, Plan, PlannerOptions, PlanningScene, Workspace};
+use super::chomp::{InitialGuess, IterationRecord, Plan, PlanningScene, Workspace};
 use super::limits::JointLimits;
 use super::obstacle::configuration_potential;
+use super::options::PlannerOptions;
 use super::smooth::Smoothness;
 use super::trajectory::Trajectory;
 use crate::geometry::{Pose, pose};
@@ -468,6 +469,8 @@ pub fn plan_with_goal(
         history,
         final_goal: Some(goal),
         final_obstacle,
+        seed: 0,
+        seed_costs: Vec::new(),
         time_s: began.elapsed().as_secs_f64(),
     })
 }

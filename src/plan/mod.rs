@@ -8,6 +8,7 @@
 //! - [`obstacle`]: spheres against the object's distance grid, CHOMP's functional gradient.
 //! - [`goal`]: the field's distance at the last hand pose, into joint space.
 //! - [`limits`]: soft joint limits and the smooth limit pass.
+//! - [`options`]: every setting of the planner, checked.
 //! - [`chomp`]: the optimiser (CHOMP-Adam, or plain covariant steps) and its initialisation.
 //! - [`goalset`]: the goal-set baselines: goals by IK with a standoff, O1's choice, the
 //!   goal-set step.
@@ -17,11 +18,11 @@ pub mod goal;
 pub mod goalset;
 pub mod limits;
 pub mod obstacle;
+pub mod options;
 pub mod smooth;
 pub mod trajectory;
 
-pub use chomp::{
-    InitialGuess, IterationRecord, Optimizer, Plan, PlannerOptions, PlanningScene, plan_with_field,
-};
+pub use chomp::{InitialGuess, IterationRecord, Plan, PlanningScene, plan_with_field};
 pub use obstacle::{ObjectSdf, ObstacleOptions};
+pub use options::{ObstacleSchedule, Optimizer, PlannerOptions};
 pub use trajectory::Trajectory;

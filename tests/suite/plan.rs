@@ -189,6 +189,50 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
 }
 
 #[test]
+fn many_seeds_run_in_lockstep_keep_the_lowest_final_cost_and_seed_zero_is_the_one_seed_plan() {
+    // The analytic field answers each pose alone, so a batch of seeds sees what one seed would:
+    // seed 0 of four must end exactly where the one-seed plan does, and the plan kept is the
+    // seed of lowest final cost, whatever the threads.
+    let (asset, _, side) = cylinder_and_grasp();
+    let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
+    let centre = Point3::new(0.5, 0.0, 0.5);
+    let about_axis = |a: f64| {
+        Pose::translation(0.5, 0.0, 0.5)
+            * Pose::rotation(Vector3::z() * a)
+            * Pose::translation(-0.5, 0.0, -0.5)
+    };
+    let field = NearestGraspField {
+        grasps: (0..8).map(|k| about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect(),
+    };
+    let scene = PlanningScene {
+        chain: &chain,
+        spheres: &spheres,
+        object: ObjectSdf::new(&grid, Pose::translation(0.5, 0.0, 0.44)),
+    };
+    let one = PlannerOptions { iterations: 150, ..PlannerOptions::default() };
+    let four = PlannerOptions { seeds: 4, ..one };
+    let p1 = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &one).unwrap();
+    let p4 = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &four).unwrap();
+    assert!(p1.seed == 0 && p1.seed_costs.is_empty(), "{} {:?}", p1.seed, p1.seed_costs);
+    assert!((2..=4).contains(&p4.seed_costs.len()), "{:?}", p4.seed_costs);
+    let smooth = ngdf::plan::smooth::Smoothness::new(one.waypoints, one.dt_s).unwrap();
+    let cost = |p: &ngdf::plan::Plan| {
+        one.grasp_weight * p.final_grasp_distance
+            + one.obstacle_weight.at(one.iterations) * p.final_obstacle.cost
+            + one.smooth_weight * smooth.cost(&p.trajectory)
+    };
+    assert_eq!(p4.seed_costs[0], cost(&p1), "seed 0 of four against the one-seed plan");
+    assert_eq!(p4.seed_costs[p4.seed], cost(&p4));
+    assert!(p4.seed_costs.iter().all(|c| *c >= cost(&p4)), "{:?} kept {}", p4.seed_costs, p4.seed);
+    let alone = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let p4_alone =
+        alone.install(|| plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &four).unwrap());
+    assert_eq!(p4_alone.trajectory, p4.trajectory);
+    assert_eq!(p4_alone.seed_costs, p4.seed_costs);
+    eprintln!("seed costs {:?}, kept {}", p4.seed_costs, p4.seed);
+}
+
+#[test]
 fn culling_spheres_far_from_the_object_changes_no_cost_gradient_or_collision() {
     let (asset, object_pose, grasp) = cylinder_and_grasp();
     let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);

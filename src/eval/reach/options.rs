@@ -131,7 +131,7 @@ impl Method {
             Method::NgdfGuarded => {
                 let mut c = *base;
                 c.obstacle.finger_cost = true;
-                c.obstacle_weight = crate::plan::chomp::ObstacleSchedule { base: 0.01, rate: 1.01, min: 1.0 };
+                c.obstacle_weight = crate::plan::ObstacleSchedule { base: 0.01, rate: 1.01, min: 1.0 };
                 c
             }
             _ => *base,

@@ -14,48 +14,93 @@ pub const GROUP: usize = 4;
 /// Columns of a strip (two AVX2 registers, one AVX-512 register).
 pub const LANES: usize = 16;
 
-/// `out (rows x n) = x (rows x k) * w (k x n)`, every matrix row-major and dense.
+/// Products of at least this many multiply-adds are cut into column halves on two threads.
+const SPLIT_MIN_MACS: usize = 1 << 20;
+
+/// `out (rows x n) = x (rows x k) * w (k x n)`, every matrix row-major and dense; a large
+/// product on two of rayon's threads, each its own columns (the same sums either way).
 ///
 /// # Panics
 /// If a slice is shorter than its matrix (a bug of the caller, not of its input).
 pub fn product(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
+    let half = (n / 2).next_multiple_of(LANES);
+    if rows * k * n < SPLIT_MIN_MACS || rayon::current_num_threads() < 2 || half >= n {
+        let len = out.len();
+        return columns(rows, k, n, 0..n, x, w, Out(out.as_mut_ptr(), len));
+    }
+    // Each half writes its own columns of every row, through short-lived slices of exactly
+    // those elements.
+    let shared = Out(out.as_mut_ptr(), out.len());
+    rayon::join(|| columns(rows, k, n, 0..half, x, w, shared), || columns(rows, k, n, half..n, x, w, shared));
+}
+
+/// The product's `out`, shared by the two halves of [`product`].
+#[derive(Clone, Copy)]
+struct Out(*mut f32, usize);
+// SAFETY: the halves write disjoint columns of out (each through `Out::range` of its own
+// elements only) and only read x and w; out outlives both (rayon::join returns after them).
+unsafe impl Send for Out {}
+unsafe impl Sync for Out {}
+
+impl Out {
+    /// Elements `start..start + len`, which no other thread touches while the slice lives.
+    #[allow(clippy::mut_from_ref)]
+    fn range(&self, start: usize, len: usize) -> &mut [f32] {
+        assert!(start + len <= self.1, "few::product: {start}+{len} past {}", self.1);
+        // SAFETY: in bounds (above); the callers' ranges are disjoint between threads.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(start), len) }
+    }
+}
+
+/// Columns `cols` of the product (`cols.start` a multiple of [`LANES`]).
+fn columns(rows: usize, k: usize, n: usize, cols: std::ops::Range<usize>, x: &[f32], w: &[f32], out: Out) {
     assert!(
-        x.len() >= rows * k && w.len() >= k * n && out.len() >= rows * n,
+        x.len() >= rows * k && w.len() >= k * n && out.1 >= rows * n,
         "few::product: {rows} x {k} x {n} past a slice ({}, {}, {})",
         x.len(),
         w.len(),
-        out.len()
+        out.1
     );
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has the features the function is compiled for.
-            return unsafe { product_avx512(rows, k, n, x, w, out) };
+            return unsafe { product_avx512(rows, k, n, cols, x, w, out) };
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             // SAFETY: as above.
-            return unsafe { product_avx2(rows, k, n, x, w, out) };
+            return unsafe { product_avx2(rows, k, n, cols, x, w, out) };
         }
     }
-    product_generic::<false>(rows, k, n, x, w, out)
+    product_generic::<false>(rows, k, n, cols, x, w, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn product_avx512(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
-    product_generic::<true>(rows, k, n, x, w, out)
+unsafe fn product_avx512(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
+    product_generic::<true>(rows, k, n, cols, x, w, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn product_avx2(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
-    product_generic::<true>(rows, k, n, x, w, out)
+unsafe fn product_avx2(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
+    product_generic::<true>(rows, k, n, cols, x, w, out)
 }
 
+type Cols = std::ops::Range<usize>;
+
 #[inline(always)]
-fn product_generic<const FMA: bool>(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
-    let full = n / LANES * LANES;
-    for c in (0..full).step_by(LANES) {
+fn product_generic<const FMA: bool>(
+    rows: usize,
+    k: usize,
+    n: usize,
+    cols: Cols,
+    x: &[f32],
+    w: &[f32],
+    out: Out,
+) {
+    let full = cols.start + (cols.end - cols.start) / LANES * LANES;
+    for c in (cols.start..full).step_by(LANES) {
         let mut r = 0;
         while r < rows {
             match rows - r {
@@ -68,13 +113,13 @@ fn product_generic<const FMA: bool>(rows: usize, k: usize, n: usize, x: &[f32], 
         }
     }
     // The last columns, fewer than a strip (the output layer's 5, the first layer's inputs).
-    if full < n {
+    if full < cols.end {
         for r in 0..rows {
             let xr = &x[r * k..(r + 1) * k];
-            let o = &mut out[r * n + full..(r + 1) * n];
+            let o = out.range(r * n + full, cols.end - full);
             o.fill(0.0);
             for (j, &a) in xr.iter().enumerate() {
-                for (v, &b) in o.iter_mut().zip(&w[j * n + full..(j + 1) * n]) {
+                for (v, &b) in o.iter_mut().zip(&w[j * n + full..j * n + cols.end]) {
                     *v = super::rows::madd::<FMA>(a, b, *v);
                 }
             }
@@ -91,7 +136,7 @@ fn strip<const R: usize, const FMA: bool>(
     n: usize,
     x: &[f32],
     w: &[f32],
-    out: &mut [f32],
+    out: Out,
 ) {
     let mut acc = [[0f32; LANES]; R];
     let xs: [&[f32]; R] = std::array::from_fn(|i| &x[(r + i) * k..(r + i + 1) * k]);
@@ -105,7 +150,7 @@ fn strip<const R: usize, const FMA: bool>(
         }
     }
     for (i, a) in acc.iter().enumerate() {
-        out[(r + i) * n + c..(r + i) * n + c + LANES].copy_from_slice(a);
+        out.range((r + i) * n + c, LANES).copy_from_slice(a);
     }
 }
 
@@ -117,7 +162,7 @@ mod tests {
     fn the_few_row_product_equals_the_gemm_one_for_every_remainder() {
         // Rows 1..9 cover every group remainder; columns a strip's multiple, with a tail, and
         // fewer than a strip.
-        for (k, n) in [(7, 512), (256, 40), (512, 5), (33, 16)] {
+        for (k, n) in [(7, 512), (256, 40), (512, 5), (33, 16), (512, 512)] {
             for rows in 1..=9 {
                 let x: Vec<f32> = (0..rows * k).map(|i| ((i * 7919) % 13) as f32 * 0.25 - 1.5).collect();
                 let w: Vec<f32> = (0..k * n).map(|i| ((i * 104_729) % 11) as f32 * 0.125 - 0.6).collect();
@@ -125,6 +170,11 @@ mod tests {
                 super::super::matmul::matmul(1, (rows, n, k), &mut want, (1, n), &x, (1, k), &w, (1, n));
                 let mut got = vec![f32::NAN; rows * n];
                 product(rows, k, n, &x, &w, &mut got);
+                // Cut in two halves on two threads: the same sums.
+                let mut halves = vec![f32::NAN; rows * n];
+                let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+                two.install(|| product(rows, k, n, &x, &w, &mut halves));
+                assert_eq!(halves, got, "{rows} x {k} x {n} in halves");
                 for (i, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert!(
                         (a - b).abs() <= 1e-4 * (1.0 + b.abs()),

@@ -20,7 +20,7 @@ use crate::model::net::vn::{
 use crate::{Error, Result};
 
 /// What every encoder does: clouds in, latents out.
-pub trait ShapeEncoder {
+pub trait ShapeEncoder: Send + Sync {
     /// Latent vectors per cloud.
     fn latent_channels(&self) -> usize;
 
