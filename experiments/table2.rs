@@ -354,6 +354,13 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
         config.split.label(),
         config.split.trial_seed()
     );
+    md.push_str(&match config.reach.planner.seeds {
+        1 => "Planner: one seed, the paper's (the IK start).\n\n".to_string(),
+        k => format!(
+            "Planner: **{k} seeds** in lockstep for every NGDF row (`PlannerOptions::seeds`: the paper's IK start and its target \
+             turned about the vertical out to a quarter turn, the feasible plan of lowest final cost kept; docs/planning.md).\n\n"
+        ),
+    });
     md.push_str(
         "| method | input | cameras | object | success, paper's rule (95% CI) | clean success (95% CI) | paper | held and lifted | hand ends in object | final pose holds in the labelling trial | arm touched object on the way | plan penetrates | IK failed | no goal | plan time median / p95 (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );

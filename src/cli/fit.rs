@@ -98,7 +98,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         a.method.label(),
         seeds_label(a.seeds),
         a.trials,
-        ngdf::io::made_by(&std::env::args().collect::<Vec<_>>().join(" "), start.elapsed().as_secs_f64())
+        ngdf::io::made_by(
+            &format!("ngdf {}", std::env::args().skip(1).collect::<Vec<_>>().join(" ")),
+            start.elapsed().as_secs_f64()
+        )
     );
     ngdf::io::write_atomic(a.out.join("fit.md"), md.as_bytes())?;
     println!(
