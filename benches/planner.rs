@@ -175,7 +175,7 @@ fn main() {
                             &cfg,
                         )
                         .expect("plan");
-                        ran = p.seed_costs.len().max(1);
+                        ran = p.seed_ends.len().max(1);
                     })
                 })
             };

@@ -69,6 +69,23 @@ pub struct IterationRecord {
     pub obstacle_weight: f64,
 }
 
+/// How one of a plan's seeds ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SeedEnd {
+    /// Waypoints with a sphere inside the object.
+    pub penetrating_waypoints: usize,
+    /// The final cost: the grasp, obstacle and smoothness terms at the last iteration's weights.
+    pub cost: f64,
+}
+
+impl SeedEnd {
+    /// The order the plan is chosen by: feasible first (cuRobo's rule: the fewest waypoints
+    /// with a sphere inside the object), then the lowest cost.
+    pub fn rank(&self, other: &SeedEnd) -> std::cmp::Ordering {
+        self.penetrating_waypoints.cmp(&other.penetrating_waypoints).then(self.cost.total_cmp(&other.cost))
+    }
+}
+
 /// A planned trajectory and how it came about.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -90,9 +107,10 @@ pub struct Plan {
     /// Which of the planner's seeds it is (0: the paper's initial IK; [`PlannerOptions::seeds`]).
     #[serde(default)]
     pub seed: usize,
-    /// The final cost of every seed that ran, when more than one did (the plan is the lowest).
+    /// How every seed that ran ended, when more than one did (the plan is the first by
+    /// [`SeedEnd::rank`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub seed_costs: Vec<f64>,
+    pub seed_ends: Vec<SeedEnd>,
     /// Wall time of the plan, initialisation included (s).
     pub time_s: f64,
 }
@@ -352,9 +370,9 @@ fn initial_seeds(
 
 /// Plans a reach and grasp with `field` as the goal cost from arm configuration `start`;
 /// `cloud_centre` is the centre of the cloud the field was given (the initial IK aims at it).
-/// With [`PlannerOptions::seeds`] above 1, the seeds run in lockstep and the plan of lowest
-/// final cost (the grasp, obstacle and smoothness terms at the last iteration's weights) is
-/// returned, [`Plan::seed_costs`] saying every seed's.
+/// With [`PlannerOptions::seeds`] above 1, the seeds run in lockstep and the first by
+/// [`SeedEnd::rank`] (feasible first, then the lowest final cost) is
+/// returned, [`Plan::seed_ends`] saying how every seed ended.
 pub fn plan_with_field(
     scene: &PlanningScene,
     field: &dyn PoseField,
@@ -389,19 +407,14 @@ pub fn plan_with_field(
     })?;
     let finals = seed_goals(field, &seeds, hand)?;
     let w_obs = cfg.obstacle_weight.at(cfg.iterations);
-    let mut ends: Vec<(f64, ObstacleEval, f64)> = Vec::with_capacity(seeds.len());
+    let mut ends: Vec<(f64, ObstacleEval, SeedEnd)> = Vec::with_capacity(seeds.len());
     for (s, (d, _)) in seeds.iter_mut().zip(&finals) {
         let obstacle = s.ws.obstacle(scene, cfg, 0);
         let cost = cfg.grasp_weight * d + w_obs * obstacle.cost + cfg.smooth_weight * smooth.cost(&s.traj);
-        ends.push((*d, obstacle, cost));
+        ends.push((*d, obstacle, SeedEnd { penetrating_waypoints: obstacle.penetrating_waypoints, cost }));
     }
-    // Feasible first (cuRobo's rule): the fewest waypoints with a sphere inside the object,
-    // then the lowest cost.
-    let rank = |i: usize| (ends[i].1.penetrating_waypoints, ends[i].2);
-    let best = (0..seeds.len())
-        .min_by(|&a, &b| rank(a).0.cmp(&rank(b).0).then(rank(a).1.total_cmp(&rank(b).1)))
-        .unwrap_or(0);
-    let seed_costs = if seeds.len() > 1 { ends.iter().map(|e| e.2).collect() } else { Vec::new() };
+    let best = (0..seeds.len()).min_by(|&a, &b| ends[a].2.rank(&ends[b].2)).unwrap_or(0);
+    let seed_ends = if seeds.len() > 1 { ends.iter().map(|e| e.2).collect() } else { Vec::new() };
     let (final_grasp_distance, final_obstacle, _) = ends.swap_remove(best);
     let s = seeds.swap_remove(best);
     let n = s.traj.waypoints.len();
@@ -414,7 +427,7 @@ pub fn plan_with_field(
         final_goal: None,
         final_obstacle,
         seed: best,
-        seed_costs,
+        seed_ends,
         time_s: began.elapsed().as_secs_f64(),
     })
 }

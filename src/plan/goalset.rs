@@ -470,7 +470,7 @@ pub fn plan_with_goal(
         final_goal: Some(goal),
         final_obstacle,
         seed: 0,
-        seed_costs: Vec::new(),
+        seed_ends: Vec::new(),
         time_s: began.elapsed().as_secs_f64(),
     })
 }

@@ -22,7 +22,7 @@ pub mod options;
 pub mod smooth;
 pub mod trajectory;
 
-pub use chomp::{InitialGuess, IterationRecord, Plan, PlanningScene, plan_with_field};
+pub use chomp::{InitialGuess, IterationRecord, Plan, PlanningScene, SeedEnd, plan_with_field};
 pub use obstacle::{ObjectSdf, ObstacleOptions};
 pub use options::{ObstacleSchedule, Optimizer, PlannerOptions};
 pub use trajectory::Trajectory;

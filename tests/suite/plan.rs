@@ -189,10 +189,10 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
 }
 
 #[test]
-fn many_seeds_run_in_lockstep_keep_the_lowest_final_cost_and_seed_zero_is_the_one_seed_plan() {
+fn many_seeds_run_in_lockstep_keep_the_first_feasible_lowest_cost_and_seed_zero_is_the_one_seed_plan() {
     // The analytic field answers each pose alone, so a batch of seeds sees what one seed would:
     // seed 0 of four must end exactly where the one-seed plan does, and the plan kept is the
-    // seed of lowest final cost, whatever the threads.
+    // first by feasibility, then final cost, whatever the threads.
     let (asset, _, side) = cylinder_and_grasp();
     let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let centre = Point3::new(0.5, 0.0, 0.5);
@@ -213,23 +213,27 @@ fn many_seeds_run_in_lockstep_keep_the_lowest_final_cost_and_seed_zero_is_the_on
     let four = PlannerOptions { seeds: 4, ..one };
     let p1 = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &one).unwrap();
     let p4 = plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &four).unwrap();
-    assert!(p1.seed == 0 && p1.seed_costs.is_empty(), "{} {:?}", p1.seed, p1.seed_costs);
-    assert!((2..=4).contains(&p4.seed_costs.len()), "{:?}", p4.seed_costs);
+    assert!(p1.seed == 0 && p1.seed_ends.is_empty(), "{} {:?}", p1.seed, p1.seed_ends);
+    assert!((2..=4).contains(&p4.seed_ends.len()), "{:?}", p4.seed_ends);
     let smooth = ngdf::plan::smooth::Smoothness::new(one.waypoints, one.dt_s).unwrap();
     let cost = |p: &ngdf::plan::Plan| {
         one.grasp_weight * p.final_grasp_distance
             + one.obstacle_weight.at(one.iterations) * p.final_obstacle.cost
             + one.smooth_weight * smooth.cost(&p.trajectory)
     };
-    assert_eq!(p4.seed_costs[0], cost(&p1), "seed 0 of four against the one-seed plan");
-    assert_eq!(p4.seed_costs[p4.seed], cost(&p4));
-    assert!(p4.seed_costs.iter().all(|c| *c >= cost(&p4)), "{:?} kept {}", p4.seed_costs, p4.seed);
+    let end = |p: &ngdf::plan::Plan| ngdf::plan::chomp::SeedEnd {
+        penetrating_waypoints: p.final_obstacle.penetrating_waypoints,
+        cost: cost(p),
+    };
+    assert_eq!(p4.seed_ends[0], end(&p1), "seed 0 of four against the one-seed plan");
+    assert_eq!(p4.seed_ends[p4.seed], end(&p4));
+    assert!(p4.seed_ends.iter().all(|e| e.rank(&end(&p4)).is_ge()), "{:?} kept {}", p4.seed_ends, p4.seed);
     let alone = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let p4_alone =
         alone.install(|| plan_with_field(&scene, &field, &PLANNING_START_Q, &centre, &four).unwrap());
     assert_eq!(p4_alone.trajectory, p4.trajectory);
-    assert_eq!(p4_alone.seed_costs, p4.seed_costs);
-    eprintln!("seed costs {:?}, kept {}", p4.seed_costs, p4.seed);
+    assert_eq!(p4_alone.seed_ends, p4.seed_ends);
+    eprintln!("seeds ended {:?}, kept {}", p4.seed_ends, p4.seed);
 }
 
 #[test]
