@@ -297,12 +297,13 @@ fn run_trials(
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
-        let a = ngdf::pipeline::table1::artifacts(
+        let a = ngdf::pipeline::table1::artifacts_saying(
             t1,
             family,
             object_seed,
             t1.train_seeds()[0],
             config.positives,
+            &mut |l| eprintln!("{l}"),
         )?;
         let model = FieldModel::load(&a.model_dir)?;
         let pose_given = FieldView::of(&model, Some(&a.set))?;

@@ -197,13 +197,48 @@ pub fn artifacts(
     train_seed: u64,
     positives: Positives,
 ) -> crate::Result<Artifacts> {
+    artifacts_saying(config, family, object_seed, train_seed, positives, &mut |_| {})
+}
+
+/// [`artifacts`], saying on `on_line` what it builds: a line per stage that does work and, while
+/// training, one at most every 30 s with the step and the time left.
+pub fn artifacts_saying(
+    config: &Table1Config,
+    family: Family,
+    object_seed: u64,
+    train_seed: u64,
+    positives: Positives,
+    on_line: &mut dyn FnMut(String),
+) -> crate::Result<Artifacts> {
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
+    let name = asset.manifest.name.clone();
     let options = config.candidate_options();
-    let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |_, _| {})?;
+    let began = std::time::Instant::now();
+    let mut last = began;
+    let mut every_30_s = |what: &str, done: u64, total: u64| {
+        if last.elapsed().as_secs() >= 30 {
+            last = std::time::Instant::now();
+            on_line(format!("{name}: {what} {done}/{total}, {:.0} s", began.elapsed().as_secs_f64()));
+        }
+    };
+    let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |done, total| {
+        every_30_s("grasps: shaking, chunk", done as u64, total as u64)
+    })?;
     let spec = config.training_set_options(positives);
-    let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |_, _| {})?;
+    let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |done, total| {
+        every_30_s("training set: file", done as u64, total as u64)
+    })?;
     let train = config.train_options(train_seed);
-    let model_dir =
-        pipeline::single_object_model(&config.cache, &set, &set_dir, config.arch(), &train, &mut |_, _| {})?;
+    let total =
+        (train.epochs * train.epoch_samples.unwrap_or(set.queries.len()).div_ceil(train.batch.max(1))) as u64;
+    let model_dir = pipeline::single_object_model(
+        &config.cache,
+        &set,
+        &set_dir,
+        config.arch(),
+        &train,
+        &mut |step, _| every_30_s("model: step", step, total),
+    )?;
+    on_line(format!("{name}: Table I's artifacts ready in {:.0} s", began.elapsed().as_secs_f64()));
     Ok(Artifacts { asset, table, set, model_dir })
 }
