@@ -193,5 +193,4 @@ fn main() {
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }

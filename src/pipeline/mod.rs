@@ -151,6 +151,39 @@ impl ModelOptions {
     }
 }
 
+/// A long stage's progress as lines, at most one every 30 s: the time so far and the time left
+/// at the pace since the first step seen (a resumed run's first step is where it took up).
+pub(crate) struct ProgressLines {
+    began: std::time::Instant,
+    last: std::time::Instant,
+    first: Option<u64>,
+}
+
+impl ProgressLines {
+    pub(crate) fn new() -> Self {
+        let now = std::time::Instant::now();
+        ProgressLines { began: now, last: now, first: None }
+    }
+
+    /// At `step` of `total`: `(seconds so far, seconds left)` once 30 s have passed since the
+    /// last line, else `None`.
+    pub(crate) fn due(&mut self, step: u64, total: u64) -> Option<(f64, f64)> {
+        let from = *self.first.get_or_insert(step);
+        if self.last.elapsed().as_secs() < 30 {
+            return None;
+        }
+        self.last = std::time::Instant::now();
+        let s = self.seconds();
+        let pace = s / step.saturating_sub(from).max(1) as f64;
+        Some((s, pace * total.saturating_sub(step) as f64))
+    }
+
+    /// Seconds since it began.
+    pub(crate) fn seconds(&self) -> f64 {
+        self.began.elapsed().as_secs_f64()
+    }
+}
+
 /// A short content key of a stage's inputs.
 pub fn key<T: Serialize>(inputs: &T) -> Result<String> {
     let json = serde_json::to_vec(inputs).map_err(Error::json("stage inputs"))?;

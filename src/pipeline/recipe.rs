@@ -130,8 +130,7 @@ impl ModelRecipe {
     /// The steps of a run over training sets of `set_samples` samples in all (an epoch of
     /// `epoch_samples`, else one pass over the sets).
     pub fn steps(&self, set_samples: usize) -> u64 {
-        let per_epoch = self.epoch_samples.unwrap_or(set_samples);
-        (self.epochs * per_epoch.div_ceil(self.batch.max(1))) as u64
+        self.train_options(0).steps(set_samples)
     }
 
     /// The same recipe with its warm-up at most a tenth of a run of `steps` (a warm-up longer

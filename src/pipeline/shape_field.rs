@@ -86,18 +86,10 @@ pub fn category_field(
         config: train,
     };
     let refs: Vec<(&Path, &TrainingSet)> = sets.iter().map(|(d, s)| (d.as_path(), s)).collect();
-    let began = std::time::Instant::now();
     let total = (spec.epochs * spec.epoch_samples / t1.batch.max(1)) as u64;
-    let mut last = std::time::Instant::now();
-    let mut first: Option<u64> = None;
+    let mut lines = super::ProgressLines::new();
     let mut on_step = |step: u64, loss: f64| {
-        // A resumed run's first step is where it took up.
-        let from = *first.get_or_insert(step);
-        if last.elapsed().as_secs() >= 30 {
-            last = std::time::Instant::now();
-            let s = began.elapsed().as_secs_f64();
-            let pace = s / step.saturating_sub(from).max(1) as f64;
-            let left = pace * total.saturating_sub(step) as f64;
+        if let Some((s, left)) = lines.due(step, total) {
             on_line(format!(
                 "field {} for {family}s: step {step}/{total}, loss {loss:.4}, {s:.0} s, about {left:.0} s left",
                 spec.name
@@ -106,6 +98,6 @@ pub fn category_field(
     };
     let name = field_name(family, &spec.train_objects);
     let dir = super::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
-    on_line(format!("field {} for {family}s: ready in {:.0} s", spec.name, began.elapsed().as_secs_f64()));
+    on_line(format!("field {} for {family}s: ready in {:.0} s", spec.name, lines.seconds()));
     Ok(dir)
 }

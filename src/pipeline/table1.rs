@@ -200,8 +200,8 @@ pub fn artifacts(
     artifacts_saying(config, family, object_seed, train_seed, positives, &mut |_| {})
 }
 
-/// [`artifacts`], saying on `on_line` what it builds: a line per stage that does work and, while
-/// training, one at most every 30 s with the step and the time left.
+/// [`artifacts`], saying on `on_line` what it builds: at most a line every 30 s while it shakes,
+/// writes the training set and trains (the count, the time and the time left), and one when ready.
 pub fn artifacts_saying(
     config: &Table1Config,
     family: Family,
@@ -213,31 +213,36 @@ pub fn artifacts_saying(
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
     let name = asset.manifest.name.clone();
     let options = config.candidate_options();
+    // One clock for the three stages; each line says its stage's count and the time left at
+    // the pace since that stage's first report.
     let began = std::time::Instant::now();
-    let mut last = began;
-    let mut every_30_s = |what: &str, done: u64, total: u64| {
-        if last.elapsed().as_secs() >= 30 {
-            last = std::time::Instant::now();
-            on_line(format!("{name}: {what} {done}/{total}, {:.0} s", began.elapsed().as_secs_f64()));
+    let mut say = |lines: &mut super::ProgressLines, what: &str, done: u64, total: u64| {
+        if let Some((_, left)) = lines.due(done, total) {
+            on_line(format!(
+                "{name}: {what} {done}/{total}, {:.0} s, about {left:.0} s left",
+                began.elapsed().as_secs_f64()
+            ));
         }
     };
+    let mut lines = super::ProgressLines::new();
     let (table, _) = pipeline::grasps(&config.cache, &asset, &options, config.seed, &mut |done, total| {
-        every_30_s("grasps: shaking, chunk", done as u64, total as u64)
+        say(&mut lines, "grasps: shaking, chunk", done as u64, total as u64)
     })?;
     let spec = config.training_set_options(positives);
+    let mut lines = super::ProgressLines::new();
     let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |done, total| {
-        every_30_s("training set: file", done as u64, total as u64)
+        say(&mut lines, "training set: file", done as u64, total as u64)
     })?;
     let train = config.train_options(train_seed);
-    let total =
-        (train.epochs * train.epoch_samples.unwrap_or(set.queries.len()).div_ceil(train.batch.max(1))) as u64;
+    let total = train.steps(set.queries.len());
+    let mut lines = super::ProgressLines::new();
     let model_dir = pipeline::single_object_model(
         &config.cache,
         &set,
         &set_dir,
         config.arch(),
         &train,
-        &mut |step, _| every_30_s("model: step", step, total),
+        &mut |step, _| say(&mut lines, "model: step", step, total),
     )?;
     on_line(format!("{name}: Table I's artifacts ready in {:.0} s", began.elapsed().as_secs_f64()));
     Ok(Artifacts { asset, table, set, model_dir })

@@ -392,19 +392,17 @@ pub fn plan_with_field(
     let smooth = Smoothness::new(cfg.waypoints, cfg.dt_s)?;
     let mut seeds = initial_seeds(chain, &soft, start, cloud_centre, cfg)?;
     let hand = chain.n_frames() - 1;
+    let kinematics = |s: &mut Seed| {
+        s.ws.kinematics(chain, &s.traj);
+        Ok(())
+    };
     for t in 1..=cfg.iterations {
-        each_seed(&mut seeds, |s| {
-            s.ws.kinematics(chain, &s.traj);
-            Ok(())
-        })?;
+        each_seed(&mut seeds, kinematics)?;
         let goals = seed_goals(field, &seeds, hand)?;
         let mut with_goals: Vec<(&mut Seed, (f64, ArmConfig))> = seeds.iter_mut().zip(goals).collect();
         each_seed(&mut with_goals, |(s, goal)| s.step(scene, (&smooth, &limits), cfg, t, *goal))?;
     }
-    each_seed(&mut seeds, |s| {
-        s.ws.kinematics(chain, &s.traj);
-        Ok(())
-    })?;
+    each_seed(&mut seeds, kinematics)?;
     let finals = seed_goals(field, &seeds, hand)?;
     let w_obs = cfg.obstacle_weight.at(cfg.iterations);
     let mut ends: Vec<(f64, ObstacleEval, SeedEnd)> = Vec::with_capacity(seeds.len());

@@ -101,6 +101,17 @@ fn cylinder_and_grasp() -> (ObjectAsset, Pose, Pose) {
     (asset, object_pose, grasp)
 }
 
+/// `side` turned to 8 grasps about the cylinder's axis (the vertical through (0.5, 0, 0.5)), 45
+/// degrees apart, then by `turn`.
+fn side_grasps_around_the_axis(turn: &Pose, side: &Pose) -> Vec<Pose> {
+    let about_axis = |a: f64| {
+        Pose::translation(0.5, 0.0, 0.5)
+            * Pose::rotation(Vector3::z() * a)
+            * Pose::translation(-0.5, 0.0, -0.5)
+    };
+    (0..8).map(|k| turn * about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect()
+}
+
 #[test]
 fn a_plan_to_a_known_grasp_of_a_cylinder_reaches_it_without_collision_and_lifts_the_cylinder() {
     let (asset, object_pose, grasp) = cylinder_and_grasp();
@@ -145,11 +156,6 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
     let (asset, _, side) = cylinder_and_grasp();
     let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let centre = Point3::new(0.5, 0.0, 0.5);
-    let about_axis = |a: f64| {
-        Pose::translation(0.5, 0.0, 0.5)
-            * Pose::rotation(Vector3::z() * a)
-            * Pose::translation(-0.5, 0.0, -0.5)
-    };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let configs = [
         ("default", PlannerOptions::default()),
@@ -162,9 +168,7 @@ fn from_seeded_orientations_chomp_adam_with_the_ik_start_reaches_an_analytic_fie
             * Pose::from_parts(Translation3::identity(), ngdf::geometry::random::uniform_rotation(&mut rng))
             * Pose::translation(-0.5, 0.0, -0.5);
         let object_pose = turn * Pose::translation(0.5, 0.0, 0.44);
-        let grasps =
-            (0..8).map(|k| turn * about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect();
-        let field = NearestGraspField { grasps };
+        let field = NearestGraspField { grasps: side_grasps_around_the_axis(&turn, &side) };
         let scene =
             PlanningScene { chain: &chain, spheres: &spheres, object: ObjectSdf::new(&grid, object_pose) };
         for (k, (_, cfg)) in configs.iter().enumerate() {
@@ -196,14 +200,7 @@ fn many_seeds_run_in_lockstep_keep_the_first_feasible_lowest_cost_and_seed_zero_
     let (asset, _, side) = cylinder_and_grasp();
     let (chain, spheres, grid) = arm_and_grid(&asset, 0.005);
     let centre = Point3::new(0.5, 0.0, 0.5);
-    let about_axis = |a: f64| {
-        Pose::translation(0.5, 0.0, 0.5)
-            * Pose::rotation(Vector3::z() * a)
-            * Pose::translation(-0.5, 0.0, -0.5)
-    };
-    let field = NearestGraspField {
-        grasps: (0..8).map(|k| about_axis(k as f64 * std::f64::consts::FRAC_PI_4) * side).collect(),
-    };
+    let field = NearestGraspField { grasps: side_grasps_around_the_axis(&Pose::identity(), &side) };
     let scene = PlanningScene {
         chain: &chain,
         spheres: &spheres,

@@ -28,12 +28,12 @@ use crate::{Error, Result};
 /// (`cargo bench --bench field` prints both sides of the crossing).
 pub const SPARSE_MAX_BATCH: usize = 4;
 
-/// Batches smaller than this run the few-row product on the calling thread, larger ones the
-/// `gemm` crate on every thread (`cargo bench --bench field` prints both sides).
+/// Batches smaller than this run the few-row product (`kernels::few`), larger ones the `gemm`
+/// crate on every thread (`cargo bench --bench field` prints both sides).
 pub const FEW_MAX_BATCH: usize = 16;
 
-/// `out (rows x n) = x (rows x k) * w (k x n)`, all row-major: the few-row kernel on this
-/// thread below [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate), else gemm.
+/// `out (rows x n) = x (rows x k) * w (k x n)`, all row-major: the few-row kernel below
+/// [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate), else gemm on `threads`.
 fn product(threads: usize, rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
     if rows < FEW_MAX_BATCH {
         few::product(rows, k, n, x, w, out);
@@ -261,7 +261,6 @@ impl FastField {
         gradients: &mut [f32],
     ) {
         let rows = distances.len();
-        let threads = self.threads;
         let n = self.layers.len();
         s.acts.resize_with(n, Vec::new);
         for (l, layer) in self.layers.iter().enumerate() {
@@ -270,7 +269,7 @@ impl FastField {
             out.resize(rows * layer.d_out, 0.0);
             let input: &[f32] = if l == 0 { inputs } else { &done[l - 1] };
             // out = input (rows x d_in) * w (d_in x d_out).
-            product(threads, rows, layer.d_in, layer.d_out, input, &layer.w, out);
+            product(self.threads, rows, layer.d_in, layer.d_out, input, &layer.w, out);
             let last = l == n - 1;
             for row in out.chunks_exact_mut(layer.d_out) {
                 for (v, b) in row.iter_mut().zip(&layer.bias) {
@@ -302,7 +301,15 @@ impl FastField {
             }
             s.grad_b.resize(rows * layer.d_in, 0.0);
             // grad_in = grad_out (rows x d_out) * w^T, w^T being the output-major copy.
-            product(threads, rows, layer.d_out, layer.d_in, &s.grad_a, &layer.w_out_major, &mut s.grad_b);
+            product(
+                self.threads,
+                rows,
+                layer.d_out,
+                layer.d_in,
+                &s.grad_a,
+                &layer.w_out_major,
+                &mut s.grad_b,
+            );
             std::mem::swap(&mut s.grad_a, &mut s.grad_b);
         }
         gradients.copy_from_slice(&s.grad_a[..gradients.len()]);

@@ -1,5 +1,6 @@
 //! The matrix product of a few rows (a few poses, a few planner seeds): `out = x w` with `x`
-//! of `rows` x `k`, `w` of `k` x `n`, all row-major, on the calling thread.
+//! of `rows` x `k`, `w` of `k` x `n`, all row-major; on the calling thread, or a large one in
+//! two column halves on two of rayon's threads.
 //!
 //! The `gemm` crate packs its right operand on every call; with a few rows that packing is most
 //! of the work (8 poses through the 8 x 512 field: 4.5 ms against candle's 2.4 ms, issue 42).
@@ -24,13 +25,12 @@ const SPLIT_MIN_MACS: usize = 1 << 20;
 /// If a slice is shorter than its matrix (a bug of the caller, not of its input).
 pub fn product(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
     let half = (n / 2).next_multiple_of(LANES);
+    let shared = Out(out.as_mut_ptr(), out.len());
     if rows * k * n < SPLIT_MIN_MACS || rayon::current_num_threads() < 2 || half >= n {
-        let len = out.len();
-        return columns(rows, k, n, 0..n, x, w, Out(out.as_mut_ptr(), len));
+        return columns(rows, k, n, 0..n, x, w, shared);
     }
     // Each half writes its own columns of every row, through short-lived slices of exactly
     // those elements.
-    let shared = Out(out.as_mut_ptr(), out.len());
     rayon::join(|| columns(rows, k, n, 0..half, x, w, shared), || columns(rows, k, n, half..n, x, w, shared));
 }
 

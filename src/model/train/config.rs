@@ -121,6 +121,17 @@ impl TrainOptions {
             if self.warmup_steps > 0 { (step as f64 / self.warmup_steps as f64).min(1.0) } else { 1.0 };
         ramp * self.schedule.rate(self.adam.lr, step, total)
     }
+
+    /// Optimiser steps in one epoch over training sets of `set_samples` samples in all (an epoch
+    /// of `epoch_samples`, else one pass over the sets).
+    pub fn steps_per_epoch(&self, set_samples: usize) -> u64 {
+        self.epoch_samples.unwrap_or(set_samples).div_ceil(self.batch.max(1)) as u64
+    }
+
+    /// Optimiser steps of the whole run over sets of `set_samples` samples in all.
+    pub fn steps(&self, set_samples: usize) -> u64 {
+        self.epochs as u64 * self.steps_per_epoch(set_samples)
+    }
 }
 
 impl Default for TrainOptions {

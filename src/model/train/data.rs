@@ -146,8 +146,7 @@ pub(crate) fn sample_rows(
 
 /// Optimiser steps in one epoch of `config` over `objects`.
 pub fn steps_per_epoch(config: &TrainOptions, objects: &[TrainObject]) -> u64 {
-    config.epoch_samples.unwrap_or_else(|| objects.iter().map(|o| o.train.len()).sum()).div_ceil(config.batch)
-        as u64
+    config.steps_per_epoch(objects.iter().map(|o| o.train.len()).sum())
 }
 
 /// Epoch `epoch`'s sample order (object, sample), and the generator its batches draw on from.
