@@ -28,6 +28,6 @@ pub fn seeded_model_of(dir: &std::path::Path, config: NgdfConfig) -> FieldModel 
         vec![],
         TrainOptions { augment_prob: 0.0, ..TrainOptions::default() },
     );
-    ckpt.save(dir, &tensors).expect("save");
+    ckpt.save(dir, &tensors, None).expect("save");
     FieldModel::load(dir).expect("load")
 }

@@ -77,7 +77,7 @@ struct TrainArgs {
     /// Training-set folders (from `ngdf dataset build`), one per object.
     #[arg(long, required = true, num_args = 1..)]
     data: Vec<PathBuf>,
-    /// Output folder: the checkpoint (model-HASH.safetensors, model.json) and train_log.parquet.
+    /// Output folder: the checkpoint (model-HASH.safetensors, train_log-HASH.parquet, model.json).
     #[arg(long)]
     out: PathBuf,
     /// Pretrained encoder folder; without it the latent is constant (one object only).

@@ -222,7 +222,13 @@ fn training_checkpoints_resume_exactly_and_the_field_gradient_matches_finite_dif
         );
     }
     // The resumed run's log holds both epochs, as the straight run's does.
-    let log = |d: &str| ngdf::model::train::log::read_log(&root.join(d).join("train_log.parquet")).unwrap();
+    let log = |d: &str| {
+        let dir = root.join(d);
+        <ngdf::model::train::checkpoint::NgdfCheckpoint as ngdf::io::Artifact>::load(&dir)
+            .unwrap()
+            .read_log(&dir)
+            .unwrap()
+    };
     let (ls, lr) = (log("straight"), log("resumed"));
     assert_eq!(ls.iter().filter(|r| r.val_loss.is_some()).count(), 2);
     assert_eq!(

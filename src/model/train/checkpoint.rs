@@ -100,9 +100,26 @@ pub struct NgdfCheckpoint {
     /// new checkpoint loadable (older checkpoints: `model.safetensors`).
     #[serde(default = "legacy_tensors_file")]
     pub tensors_file: String,
+    /// The training log (`train_log-HASH.parquet`), named by its hash and verified like the
+    /// tensors; `None` for a checkpoint saved without one (and for those written before logs
+    /// were hashed, whose unverified `train_log.parquet` sits beside them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<LogFile>,
     /// Toolkit version.
     pub ngdf_version: String,
 }
+
+/// A checkpoint's training log file and its hash.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogFile {
+    /// The file in the checkpoint's folder.
+    pub file: String,
+    /// Its SHA-256.
+    pub sha256: String,
+}
+
+/// The log's name in checkpoints written before logs were hashed.
+const LEGACY_LOG_FILE: &str = "train_log.parquet";
 
 fn legacy_tensors_file() -> String {
     "model.safetensors".to_string()
@@ -131,15 +148,23 @@ impl NgdfCheckpoint {
             step: 0,
             tensors_sha256: String::new(),
             tensors_file: legacy_tensors_file(),
+            log: None,
             ngdf_version: crate::VERSION.to_string(),
         }
     }
 
-    /// Writes the tensors to `dir/model-HASH.safetensors`, then `dir/model.json` naming them
-    /// (each atomically), then removes the tensors' files it superseded. Until the JSON is renamed
-    /// into place the previous checkpoint stays whole; after, the new one is.
-    pub fn save(&mut self, dir: impl AsRef<Path>, tensors: &HashMap<String, Tensor>) -> Result<()> {
-        self.save_until(dir, tensors, None).map(|_| ())
+    /// Writes the tensors to `dir/model-HASH.safetensors` and the training log's bytes (a
+    /// Parquet file, where given) to `dir/train_log-HASH.parquet`, then `dir/model.json` naming
+    /// both with their hashes (each atomically), then removes the files it superseded. Until the
+    /// JSON is renamed into place the previous checkpoint stays whole; after, the new one is: a
+    /// log edited on disk is refused on load as tensors are.
+    pub fn save(
+        &mut self,
+        dir: impl AsRef<Path>,
+        tensors: &HashMap<String, Tensor>,
+        log: Option<&[u8]>,
+    ) -> Result<()> {
+        self.save_until(dir, tensors, log, None).map(|_| ())
     }
 
     /// [`NgdfCheckpoint::save`], stopped after step `stop` as a kill there would stop it (for
@@ -149,6 +174,7 @@ impl NgdfCheckpoint {
         &mut self,
         dir: impl AsRef<Path>,
         tensors: &HashMap<String, Tensor>,
+        log: Option<&[u8]>,
         stop: Option<SaveStep>,
     ) -> Result<bool> {
         let dir = dir.as_ref();
@@ -172,6 +198,15 @@ impl NgdfCheckpoint {
         let mut next = self.clone();
         next.tensors_sha256 = sha;
         next.tensors_file = name;
+        next.log = match log {
+            Some(bytes) => {
+                let sha256 = crate::io::sha256_hex(bytes);
+                let file = format!("train_log-{}.parquet", &sha256[..16]);
+                crate::io::write_atomic(dir.join(&file), bytes)?;
+                Some(LogFile { file, sha256 })
+            }
+            None => None,
+        };
         let json = serde_json::to_vec_pretty(&next).map_err(Error::json("checkpoint description"))?;
         let description = dir.join(<Self as Manifest>::FILE);
         let tmp = dir.join(format!("{}.tmp{}", <Self as Manifest>::FILE, std::process::id()));
@@ -186,16 +221,37 @@ impl NgdfCheckpoint {
         if stop == Some(SaveStep::DescriptionNamed) {
             return Ok(false);
         }
-        // Superseded tensors (a previous epoch's, a legacy model.safetensors, those of a save
-        // killed before its JSON): the JSON no longer names them.
+        // Superseded tensors and logs (a previous epoch's, a legacy model.safetensors or
+        // train_log.parquet, those of a save killed before its JSON): the JSON no longer names them.
+        let log_file = self.log.as_ref().map(|l| l.file.as_str());
         let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
         for entry in entries.flatten() {
             let file = entry.file_name().to_string_lossy().into_owned();
-            if file.starts_with("model") && file.ends_with(".safetensors") && file != self.tensors_file {
+            let tensors = file.starts_with("model") && file.ends_with(".safetensors");
+            let log = file.starts_with("train_log") && file.ends_with(".parquet");
+            if (tensors && file != self.tensors_file) || (log && Some(file.as_str()) != log_file) {
                 let _ = std::fs::remove_file(entry.path());
             }
         }
         Ok(true)
+    }
+
+    /// The path of the training log of the checkpoint in `dir`: the hashed one it names (its
+    /// hash checked when the checkpoint was loaded), else a legacy `train_log.parquet` if there.
+    pub fn log_path(&self, dir: impl AsRef<Path>) -> Option<std::path::PathBuf> {
+        let dir = dir.as_ref();
+        match &self.log {
+            Some(l) => Some(dir.join(&l.file)),
+            None => Some(dir.join(LEGACY_LOG_FILE)).filter(|p| p.is_file()),
+        }
+    }
+
+    /// The rows of the checkpoint's training log in `dir` (empty where it has none).
+    pub fn read_log(&self, dir: impl AsRef<Path>) -> Result<Vec<crate::model::train::log::LogRow>> {
+        match self.log_path(dir) {
+            Some(path) => crate::model::train::log::read_log(&path),
+            None => Ok(Vec::new()),
+        }
     }
 
     /// The path of the tensors' file of the checkpoint in `dir`.
@@ -220,7 +276,11 @@ impl Manifest for NgdfCheckpoint {
     const FILE: &'static str = "model.json";
     const KIND: &'static str = "checkpoint";
     fn files(&self) -> Vec<Listed> {
-        vec![Listed::new(&self.tensors_file, &self.tensors_sha256, "tensors_sha256")]
+        let mut files = vec![Listed::new(&self.tensors_file, &self.tensors_sha256, "tensors_sha256")];
+        if let Some(l) = &self.log {
+            files.push(Listed::new(&l.file, &l.sha256, "log.sha256"));
+        }
+        files
     }
 }
 
@@ -273,24 +333,31 @@ mod tests {
                 TrainOptions::default(),
             );
             old.epoch = 1;
-            old.save(&dir, &version(1.0)).unwrap();
+            old.save(&dir, &version(1.0), Some(b"log of epoch 1")).unwrap();
             let mut new = old.clone();
             new.epoch = 2;
-            assert!(!new.save_until(&dir, &version(10.0), Some(stop)).unwrap());
+            assert!(!new.save_until(&dir, &version(10.0), Some(b"log of epochs 1-2"), Some(stop)).unwrap());
             // Killed inside the next step's write: a torn temporary beside the files.
             std::fs::write(dir.join(format!("model.json.tmp{}", 99_999)), b"{\"architecture\": {").unwrap();
             let (loaded, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap();
             let renamed = stop == SaveStep::DescriptionNamed;
             assert_eq!(loaded.epoch, if renamed { 2 } else { 1 }, "stopped after {stop:?}");
             assert_eq!(value(&tensors), if renamed { 10.0 } else { 1.0 }, "stopped after {stop:?}");
+            let log = std::fs::read(loaded.log_path(&dir).unwrap()).unwrap();
+            assert_eq!(
+                log,
+                if renamed { &b"log of epochs 1-2"[..] } else { b"log of epoch 1" },
+                "after {stop:?}"
+            );
             // The next run holds the folder (its temporaries swept) and saves whole: the new
             // state, and no file of the killed save left.
             let _lock = crate::io::FolderLock::acquire(&dir).unwrap();
             let mut again = loaded.clone();
             again.epoch = 3;
-            again.save(&dir, &version(20.0)).unwrap();
+            again.save(&dir, &version(20.0), Some(b"log of epochs 1-3")).unwrap();
             let (loaded, tensors) = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap();
             assert_eq!((loaded.epoch, value(&tensors)), (3, 20.0));
+            let log_file = loaded.log.as_ref().unwrap().file.clone();
             // The tensors' file has every other artifact's mode.
             use std::os::unix::fs::PermissionsExt;
             let mode = std::fs::metadata(dir.join(&loaded.tensors_file)).unwrap().permissions().mode();
@@ -301,9 +368,14 @@ mod tests {
                 .map(|e| e.file_name().to_string_lossy().into_owned())
                 .collect();
             files.sort();
-            let mut expected = vec![".lock".to_string(), "model.json".into(), loaded.tensors_file.clone()];
+            let mut expected =
+                vec![".lock".to_string(), "model.json".into(), loaded.tensors_file.clone(), log_file.clone()];
             expected.sort();
             assert_eq!(files, expected, "after {stop:?}");
+            // The log is verified as the tensors are: an edited one is refused, naming it.
+            std::fs::write(dir.join(&log_file), b"log of epochs 1-3, edited").unwrap();
+            let e = NgdfCheckpoint::load_with_tensors(&dir, &device).unwrap_err().to_string();
+            assert!(e.contains(&log_file), "{e}");
         }
         std::fs::remove_dir_all(&root).unwrap();
     }

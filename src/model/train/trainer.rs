@@ -19,7 +19,6 @@ use rand::Rng;
 
 use crate::geometry::grasp::N_CONTROL_POINTS;
 use crate::geometry::random::uniform_rotation;
-use crate::io::write_parquet;
 use crate::model::candle_err;
 use crate::model::net::init::seeded_init;
 use crate::model::net::ngdf::{NgdfConfig, NgdfNet};
@@ -203,6 +202,7 @@ impl Trainer {
         t.engine.load_state(&tensors)?;
         t.checkpoint.epoch = ckpt.epoch;
         t.checkpoint.step = ckpt.step;
+        t.checkpoint.log = ckpt.log.clone();
         t.checkpoint.train.epochs = config.epochs;
         Ok(t)
     }
@@ -342,7 +342,7 @@ impl Trainer {
     }
 
     /// Trains until `config.epochs` epochs are complete, writing a checkpoint into `out_dir`
-    /// after each and the log (`train_log.parquet`). `on_epoch(epoch, val_loss)` reports.
+    /// after each with its log (`train_log-HASH.parquet`, named in `model.json`). `on_epoch(epoch, val_loss)` reports.
     pub fn train(
         &mut self,
         objects: &[TrainObject],
@@ -359,9 +359,12 @@ impl Trainer {
         }
         let start = std::time::Instant::now();
         // A resumed run continues the log of the epochs it keeps.
-        let log_path = out_dir.join("train_log.parquet");
-        let mut log: Vec<LogRow> = if self.checkpoint.epoch > 0 && log_path.is_file() {
-            read_log(&log_path)?.into_iter().filter(|r| r.epoch <= self.checkpoint.epoch).collect()
+        let mut log: Vec<LogRow> = if self.checkpoint.epoch > 0 {
+            self.checkpoint
+                .read_log(&out_dir)?
+                .into_iter()
+                .filter(|r| r.epoch <= self.checkpoint.epoch)
+                .collect()
         } else {
             Vec::new()
         };
@@ -490,8 +493,8 @@ impl Trainer {
         self.checkpoint.epoch = epoch;
         self.checkpoint.step = self.engine.steps();
         let tensors = self.tensors()?;
-        self.checkpoint.save(out_dir, &tensors)?;
-        write_parquet(out_dir.join("train_log.parquet"), &mut log_frame(log)?)
+        let log = crate::io::parquet_bytes(&mut log_frame(log)?, "training log")?;
+        self.checkpoint.save(out_dir, &tensors, Some(&log))
     }
 }
 
