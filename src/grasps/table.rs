@@ -14,10 +14,10 @@ use serde::{Deserialize, Serialize};
 use super::candidates::GraspSource;
 use super::contact::passes_filter;
 use super::shake::{ShakeOptions, Stage};
-use crate::Result;
 use crate::geometry::Pose;
 use crate::io::table::{self, Precision, frame, pose_columns};
 use crate::io::{Artifact, Listed, Manifest, artifact, parquet_bytes, read_parquet};
+use crate::{Error, Result};
 
 /// One tried grasp.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -302,6 +302,20 @@ impl Artifact for GraspTable {
         let manifest: GraspManifest = artifact::read_manifest(dir)?;
         let table = dir.join("grasps.parquet");
         let records = from_frame(&read_parquet(&table)?, &table.display().to_string())?;
+        // The counts are recomputed from the verified table, not taken from the manifest.
+        let counted = summarize(&records);
+        if counted != manifest.summary {
+            return Err(Error::stale(
+                format!("grasp table {}", dir.display()),
+                format!(
+                    "its manifest's summary is not its table's: {} candidates and {} positives recorded, the table holds {} and {}",
+                    manifest.summary.candidates,
+                    manifest.summary.positives,
+                    counted.candidates,
+                    counted.positives
+                ),
+            ));
+        }
         Ok(GraspTable { manifest, records })
     }
 }

@@ -37,7 +37,7 @@ fn sound_receipts(dir: &Path, plan: &Plan) -> std::result::Result<Vec<Receipt>, 
     let mut receipts = Vec::new();
     let mut faults = Vec::new();
     for shard in &plan.shards {
-        match sound_receipt(dir, &store, shard) {
+        match sound_receipt(dir, &store, plan, shard) {
             Ok(r) => receipts.push(r),
             Err(why) => faults.push(ShardFault { index: shard.index, name: shard.name.clone(), why }),
         }
@@ -47,24 +47,33 @@ fn sound_receipts(dir: &Path, plan: &Plan) -> std::result::Result<Vec<Receipt>, 
 
 /// A shard's receipt once read and its artifacts verified, or why it is not finished and sound
 /// (with the end of its stderr where an executor kept one).
-fn sound_receipt(dir: &Path, store: &Path, shard: &super::Shard) -> std::result::Result<Receipt, String> {
+fn sound_receipt(
+    dir: &Path,
+    store: &Path,
+    plan: &Plan,
+    shard: &super::Shard,
+) -> std::result::Result<Receipt, String> {
     let err_file = error_path(dir, shard.index);
     let receipt_file = receipt_path(dir, shard.index);
     // A sound receipt is the shard's result, whatever an earlier (or concurrent) failed
     // attempt left in its error file.
-    let receipt_fault = if receipt_file.is_file() {
+    // A receipt of the shard's key that does not verify is the fault now, whatever an
+    // earlier attempt's error file says.
+    let (receipt_fault, keyed) = if receipt_file.is_file() {
         match crate::io::read_json::<Receipt>(&receipt_file) {
-            Err(e) => format!("its receipt does not read: {e}"),
-            Ok(r) if r.key != shard.key => "its receipt is of another plan: run it again".to_string(),
-            Ok(r) => match verify_receipt(store, &r) {
+            Err(e) => (format!("its receipt does not read: {e}"), false),
+            Ok(r) if r.key != shard.key => {
+                ("its receipt is of another plan: run it again".to_string(), false)
+            }
+            Ok(r) => match verify_receipt(store, plan, shard, &r) {
                 Ok(()) => return Ok(r),
-                Err(e) => format!("its artifacts do not verify: {e}"),
+                Err(e) => (format!("its artifacts do not verify: {e}"), true),
             },
         }
     } else {
-        "no receipt: killed mid-way or never run".to_string()
+        ("no receipt: killed mid-way or never run".to_string(), false)
     };
-    let mut why = if err_file.is_file() {
+    let mut why = if err_file.is_file() && !keyed {
         format!(
             "failed: {}",
             crate::io::input::read_input_text(&err_file, crate::io::input::InputKind::Text)
@@ -148,8 +157,12 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
     })?;
     let store = plan.store(dir);
     let mut frame: Option<polars::prelude::DataFrame> = None;
+    // The totals are counted from the verified tables, not summed from the receipts.
+    let (mut trials, mut held) = (0, 0);
     for (shard, receipt) in plan.shards.iter().zip(&receipts) {
         let table = GraspTable::load(store.join(&receipt.grasps.dir))?;
+        trials += table.records.len();
+        held += table.records.iter().filter(|r| r.success).count();
         let df = crate::grasps::table::to_frame(
             &table.records,
             &table.manifest.object,
@@ -171,8 +184,8 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
     let manifest = MergedManifest {
         config_sha256: crate::io::sha256_hex(&config_json),
         ngdf_version: plan.ngdf_version.clone(),
-        trials: receipts.iter().map(|r| r.trials).sum(),
-        held: receipts.iter().map(|r| r.held).sum(),
+        trials,
+        held,
         shards: receipts,
         grasps_sha256,
     };

@@ -6,11 +6,12 @@ use serde::{Deserialize, Serialize};
 
 use super::{ObjectInput, Plan, Shard, error_path, receipt_path};
 use crate::dataset::TrainingSetManifest;
-use crate::grasps::table::GraspManifest;
+use crate::grasps::GraspTable;
+use crate::grasps::table::{GraspManifest, GraspOrigin};
 use crate::io::artifact::{manifest_sha256, read_manifest};
-use crate::io::{Manifest, file_sha256};
+use crate::io::{Artifact, Manifest, file_sha256};
 use crate::model::train::checkpoint::NgdfCheckpoint;
-use crate::objects::asset::AssetManifest;
+use crate::objects::asset::{AssetManifest, ObjectSource};
 use crate::{Error, Result, pipeline};
 
 /// An artifact a shard made: its folder relative to the store, and its manifest's SHA-256.
@@ -179,7 +180,7 @@ fn run_shard_inner(
     if receipt_file.is_file() {
         let receipt: Receipt = crate::io::read_json(&receipt_file)?;
         if receipt.key == shard.key {
-            verify_receipt(&store, &receipt)?;
+            verify_receipt(&store, plan, shard, &receipt)?;
             return Ok(ShardOutcome::AlreadyDone(receipt));
         }
         // A receipt of an older plan of this folder: its artifacts may still serve (the stages
@@ -241,15 +242,118 @@ fn run_shard_inner(
     Ok(ShardOutcome::Ran(receipt))
 }
 
-/// Every artifact a receipt names, verified in `store`.
-pub(super) fn verify_receipt(store: &Path, receipt: &Receipt) -> Result<()> {
-    receipt.object.verify::<AssetManifest>(store)?;
-    receipt.grasps.verify::<GraspManifest>(store)?;
-    for d in &receipt.datasets {
-        d.verify::<TrainingSetManifest>(store)?;
+/// Every artifact a receipt names, verified in `store` and checked against the plan's shard:
+/// each folder is the one the shard's inputs key (the stages are content-keyed), each manifest
+/// records those inputs, the training sets and fields are as many as the plan makes, and the
+/// trial counts are the grasp table's own. A receipt that verifies but was made under another
+/// plan (copied in with its folders) is refused, naming what differs.
+pub(super) fn verify_receipt(store: &Path, plan: &Plan, shard: &Shard, receipt: &Receipt) -> Result<()> {
+    let what = format!("receipt of shard {} ({})", shard.index, shard.name);
+    let stale = |detail: String| {
+        Error::stale(
+            &what,
+            format!("{detail}: it is not this plan's receipt; remove it and run the shard again"),
+        )
+    };
+    let same_dir = |field: &str, recorded: &Path, expected: PathBuf| -> Result<()> {
+        let expected = expected.strip_prefix(store).map(Path::to_path_buf).unwrap_or(expected);
+        if recorded == expected {
+            Ok(())
+        } else {
+            Err(stale(format!(
+                "its {field} is {} where the shard's inputs make {}",
+                recorded.display(),
+                expected.display()
+            )))
+        }
+    };
+    if (receipt.index, receipt.name.as_str()) != (shard.index, shard.name.as_str()) {
+        return Err(stale(format!("it is the receipt of shard {} ({})", receipt.index, receipt.name)));
     }
-    for m in &receipt.models {
-        m.verify(store)?;
+    let asset = receipt.object.verify::<AssetManifest>(store)?;
+    let (expected, made_here) = match (&shard.object, &asset.source) {
+        (ObjectInput::Family { family, seed }, ObjectSource::Family { seed: s, params, .. }) => {
+            (pipeline::object_dir(store, *family, *seed)?, s == seed && params.family() == *family)
+        }
+        (
+            ObjectInput::Mesh { sha256, options, physics, .. },
+            ObjectSource::File { sha256: s, options: o, .. },
+        ) => (
+            pipeline::imported_object_dir(store, &shard.name, sha256, options, physics)?,
+            s == sha256 && o == options && asset.physics == *physics,
+        ),
+        (ObjectInput::Family { family, seed }, _) => (pipeline::object_dir(store, *family, *seed)?, false),
+        (ObjectInput::Mesh { sha256, options, physics, .. }, _) => {
+            (pipeline::imported_object_dir(store, &shard.name, sha256, options, physics)?, false)
+        }
+    };
+    same_dir("object", &receipt.object.dir, expected)?;
+    if asset.name != shard.name || !made_here {
+        return Err(stale(format!("its object {} was made from other inputs than the shard's", asset.name)));
+    }
+    receipt.grasps.verify::<GraspManifest>(store)?;
+    let table = GraspTable::load(store.join(&receipt.grasps.dir))?;
+    let (options, seed) = (plan.config.candidate_options(), plan.config.seed);
+    same_dir("grasp table", &receipt.grasps.dir, pipeline::grasps_dir(store, &asset, &options, seed)?)?;
+    let sampled_here = table.manifest.origin == GraspOrigin::Sampled { seed, options };
+    if table.manifest.object_mesh_sha256 != asset.mesh_sha256 || !sampled_here {
+        return Err(stale("its grasp table was sampled for other inputs than the shard's".to_string()));
+    }
+    let held = table.records.iter().filter(|r| r.success).count();
+    if (receipt.trials, receipt.held) != (table.records.len(), held) {
+        return Err(stale(format!(
+            "it records {} trials and {} held, its grasp table holds {} and {held}",
+            receipt.trials,
+            receipt.held,
+            table.records.len()
+        )));
+    }
+    let specs = plan.config.specs();
+    if receipt.datasets.len() != specs.len() {
+        return Err(stale(format!(
+            "it lists {} training sets, the plan makes {}",
+            receipt.datasets.len(),
+            specs.len()
+        )));
+    }
+    for (d, spec) in receipt.datasets.iter().zip(&specs) {
+        let set = d.verify::<TrainingSetManifest>(store)?;
+        same_dir("training set", &d.dir, pipeline::dataset_dir(store, &shard.name, &table.manifest, spec)?)?;
+        if set.spec != *spec || set.grasp_table_sha256 != table.manifest.table_sha256 {
+            return Err(stale(format!("its training set {} was built from other inputs", d.dir.display())));
+        }
+    }
+    let fields: Vec<(&ArtifactRef, u64)> = match &plan.config.train {
+        Some(_) => receipt
+            .datasets
+            .iter()
+            .flat_map(|d| plan.config.train_seeds().into_iter().map(move |s| (d, s)))
+            .collect(),
+        None => Vec::new(),
+    };
+    if receipt.models.len() != fields.len() {
+        return Err(stale(format!(
+            "it lists {} fields, the plan trains {}",
+            receipt.models.len(),
+            fields.len()
+        )));
+    }
+    if let Some(train) = &plan.config.train {
+        for (m, (d, seed)) in receipt.models.iter().zip(fields) {
+            let checkpoint = m.verify(store)?;
+            let expected = pipeline::single_object_model_dir(
+                store,
+                &shard.name,
+                &d.manifest_sha256,
+                train.arch(),
+                &train.train_options(seed),
+            )?;
+            same_dir("field", &m.dir, expected)?;
+            let data: Vec<&str> = checkpoint.data.iter().map(|r| r.manifest_sha256.as_str()).collect();
+            if data != [d.manifest_sha256.as_str()] || checkpoint.architecture != train.arch() {
+                return Err(stale(format!("its field {} was trained on other inputs", m.dir.display())));
+            }
+        }
     }
     Ok(())
 }

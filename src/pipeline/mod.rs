@@ -195,11 +195,76 @@ fn folder(root: &Path, stage: &str, name: &str, key: &str) -> PathBuf {
     root.join(stage).join(format!("{name}_{key}"))
 }
 
+/// The folder [`object`] keeps family member `family` `seed` in under `root`.
+pub fn object_dir(root: &Path, family: Family, seed: u64) -> Result<PathBuf> {
+    let inputs = (family.to_string(), seed, DEFAULT_CELL_M, crate::VERSION);
+    Ok(folder(root, "objects", &format!("{family}_{seed}"), &key(&inputs)?))
+}
+
+/// The folder [`imported_object`] keeps object `name` in under `root`, for a file of hash
+/// `file_sha256`.
+pub fn imported_object_dir(
+    root: &Path,
+    name: &str,
+    file_sha256: &str,
+    options: &crate::objects::import::ImportOptions,
+    physics: &crate::objects::mjcf::ObjectPhysics,
+) -> Result<PathBuf> {
+    Ok(folder(root, "objects", name, &key(&(file_sha256, options, physics, crate::VERSION))?))
+}
+
+/// The folder [`grasps`] keeps the candidates of the object of manifest `asset` in under `root`.
+pub fn grasps_dir(
+    root: &Path,
+    asset: &crate::objects::asset::AssetManifest,
+    options: &CandidateOptions,
+    seed: u64,
+) -> Result<PathBuf> {
+    let inputs = (&asset.mesh_sha256, options, seed, ShakeOptions::default());
+    Ok(folder(root, "grasps", &asset.name, &key(&inputs)?))
+}
+
+/// The folder [`dataset`] keeps object `name`'s training set of the table of manifest `table`
+/// in under `root`. The camera convention is part of the key: a set rendered under another one
+/// holds other clouds for the same inputs, and must not be reused.
+pub fn dataset_dir(
+    root: &Path,
+    name: &str,
+    table: &crate::grasps::table::GraspManifest,
+    spec: &TrainingSetOptions,
+) -> Result<PathBuf> {
+    let inputs = (&table.table_sha256, spec, crate::perception::camera::CAMERA_CONVENTION);
+    Ok(folder(root, "datasets", name, &key(&inputs)?))
+}
+
+/// The training run of a single-object field.
+fn single_object_run(arch: NgdfConfig, config: &TrainOptions) -> TrainingRun {
+    TrainingRun {
+        encoder: None,
+        layers: arch.layers,
+        hidden: arch.hidden,
+        pose_input: arch.input,
+        config: *config,
+    }
+}
+
+/// The folder [`single_object_model`] keeps object `name`'s field in under `root`, trained on
+/// the set of manifest hash `set_sha256` with `arch` and `config`.
+pub fn single_object_model_dir(
+    root: &Path,
+    name: &str,
+    set_sha256: &str,
+    arch: NgdfConfig,
+    config: &TrainOptions,
+) -> Result<PathBuf> {
+    let run = single_object_run(arch, config);
+    Ok(folder(root, "models", name, &key(&(set_sha256, arch, run.config()))?))
+}
+
 /// A family member's asset (cached under `root/objects`).
 pub fn object(root: &Path, family: Family, seed: u64) -> Result<(ObjectAsset, PathBuf)> {
     let name = format!("{family}_{seed}");
-    let dir =
-        folder(root, "objects", &name, &key(&(family.to_string(), seed, DEFAULT_CELL_M, crate::VERSION))?);
+    let dir = object_dir(root, family, seed)?;
     if let Some(a) = ObjectAsset::load_if_present(&dir)? {
         return Ok((a, dir));
     }
@@ -220,8 +285,7 @@ pub fn imported_object(
     options: &crate::objects::import::ImportOptions,
     physics: &crate::objects::mjcf::ObjectPhysics,
 ) -> Result<(ObjectAsset, PathBuf)> {
-    let file_sha256 = crate::io::file_sha256(file)?;
-    let dir = folder(root, "objects", name, &key(&(&file_sha256, options, physics, crate::VERSION))?);
+    let dir = imported_object_dir(root, name, &crate::io::file_sha256(file)?, options, physics)?;
     if let Some(a) = ObjectAsset::load_if_present(&dir)? {
         return Ok((a, dir));
     }
@@ -239,12 +303,7 @@ pub fn grasps(
     on_chunk: &mut dyn FnMut(usize, usize),
 ) -> Result<(GraspTable, PathBuf)> {
     let shake = ShakeOptions::default();
-    let dir = folder(
-        root,
-        "grasps",
-        &asset.manifest.name,
-        &key(&(&asset.manifest.mesh_sha256, options, seed, shake))?,
-    );
+    let dir = grasps_dir(root, &asset.manifest, options, seed)?;
     if let Some(t) = GraspTable::load_if_present(&dir)? {
         return Ok((t, dir));
     }
@@ -265,10 +324,7 @@ pub fn dataset(
     spec: &TrainingSetOptions,
     on_file: &mut dyn FnMut(usize, usize),
 ) -> Result<(TrainingSet, PathBuf)> {
-    // The camera convention is part of the key: a set rendered under another one holds other
-    // clouds for the same inputs, and must not be reused.
-    let inputs = (&table.manifest.table_sha256, spec, crate::perception::camera::CAMERA_CONVENTION);
-    let dir = folder(root, "datasets", &asset.manifest.name, &key(&inputs)?);
+    let dir = dataset_dir(root, &asset.manifest.name, &table.manifest, spec)?;
     if let Some(set) = TrainingSet::load_if_present(&dir)? {
         return Ok((set, dir));
     }
@@ -297,15 +353,8 @@ pub fn single_object_model(
             ),
         ));
     }
-    let run = TrainingRun {
-        encoder: None,
-        layers: arch.layers,
-        hidden: arch.hidden,
-        pose_input: arch.input,
-        config: *config,
-    };
-    let dir =
-        folder(root, "models", &set.manifest.object, &key(&(&set.manifest_sha256, arch, run.config()))?);
+    let run = single_object_run(arch, config);
+    let dir = single_object_model_dir(root, &set.manifest.object, &set.manifest_sha256, arch, config)?;
     let prepared = run.prepare(&[(set_dir, set)], &dir, Start::ResumeOrNew)?;
     prepared.train(&dir, &mut crate::model::train::run::OnStep(on_step))?;
     Ok(dir)

@@ -298,3 +298,86 @@ fn a_plan_edited_by_hand_after_it_was_made_is_refused_as_stale_naming_its_shard(
     assert!(e.contains("plan.json") && e.contains("shard 0 (mug_0)") && e.contains("--replace"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_receipt_forged_from_another_plan_or_with_edited_counts_is_refused_and_the_totals_are_the_tables() {
+    let root = scratch("forged");
+    let plan_of = |seed: u64| {
+        let text = format!("seed = {seed}\ncandidates = 12\n[[objects]]\nfamily = \"mug\"\nseeds = [0]\n");
+        Plan::new(&JobConfig::from_toml(&text, "t").unwrap()).unwrap()
+    };
+    let (p, q) = (plan_of(0), plan_of(1));
+    let (dir_p, dir_q) = (root.join("p"), root.join("q"));
+    p.write(&dir_p, false).unwrap();
+    q.write(&dir_q, false).unwrap();
+    for (dir, plan) in [(&dir_p, &p), (&dir_q, &q)] {
+        assert!(run_local(dir, plan, &mut |_, _| {}).iter().all(|r| r.is_ok()));
+    }
+    let (merged, _) = merge(&dir_p, &p).unwrap();
+    let table =
+        ngdf::grasps::GraspTable::load(p.store(&dir_p).join(&merged.manifest.shards[0].grasps.dir)).unwrap();
+    assert_eq!(merged.manifest.trials, table.records.len());
+    assert_eq!(merged.manifest.held, table.records.iter().filter(|r| r.success).count());
+    let own: ngdf::jobs::Receipt = ngdf::io::read_json(receipt_path(&dir_p, 0)).unwrap();
+    let refused = |what: &str, fragments: &[&str]| {
+        let e = merge(&dir_p, &p).unwrap_err().to_string();
+        for f in fragments {
+            assert!(e.contains(f), "{what}: {e}");
+        }
+        assert!(run_shard(&dir_p, &p, 0, &mut |_| {}).is_err(), "{what}: a shard took it as done");
+    };
+    let copy = |from: &Path, to: &Path| {
+        std::fs::create_dir_all(to).unwrap();
+        for f in std::fs::read_dir(from).unwrap().flatten() {
+            if f.path().is_file() {
+                std::fs::copy(f.path(), to.join(f.file_name())).unwrap();
+            }
+        }
+    };
+
+    // The probe's forgery: the other plan's receipt under this plan's key, its folders copied in.
+    let theirs: ngdf::jobs::Receipt = ngdf::io::read_json(receipt_path(&dir_q, 0)).unwrap();
+    assert_ne!(theirs.grasps.dir, own.grasps.dir, "the stages are content-keyed");
+    copy(&q.store(&dir_q).join(&theirs.grasps.dir), &p.store(&dir_p).join(&theirs.grasps.dir));
+    let forged = ngdf::jobs::Receipt { key: own.key.clone(), ..theirs.clone() };
+    ngdf::io::write_json(receipt_path(&dir_p, 0), &forged).unwrap();
+    refused(
+        "forged",
+        &["shard 0 (mug_0)", "grasp table", "where the shard's inputs make", "not this plan's"],
+    );
+
+    // The same, its folder moved to the name this plan's inputs give: its manifest says otherwise.
+    let moved = p.store(&dir_p).join(&own.grasps.dir);
+    std::fs::rename(&moved, root.join("own_grasps")).unwrap();
+    copy(&q.store(&dir_q).join(&theirs.grasps.dir), &moved);
+    let renamed = ngdf::jobs::Receipt {
+        grasps: ngdf::jobs::ArtifactRef { dir: own.grasps.dir.clone(), ..theirs.grasps.clone() },
+        ..forged
+    };
+    ngdf::io::write_json(receipt_path(&dir_p, 0), &renamed).unwrap();
+    refused("renamed", &["sampled for other inputs"]);
+    std::fs::remove_dir_all(&moved).unwrap();
+    std::fs::rename(root.join("own_grasps"), &moved).unwrap();
+
+    // This plan's receipt with its counts edited.
+    let edited = ngdf::jobs::Receipt { held: own.held + 1, ..own.clone() };
+    ngdf::io::write_json(receipt_path(&dir_p, 0), &edited).unwrap();
+    refused("edited counts", &[&format!("{} held", own.held + 1), "its grasp table holds"]);
+
+    // Restored, it merges; a copy of its table whose manifest's counts were edited does not load.
+    ngdf::io::write_json(receipt_path(&dir_p, 0), &own).unwrap();
+    merge(&dir_p, &p).unwrap();
+    let counts = root.join("counts");
+    copy(&moved, &counts);
+    let manifest = counts.join("manifest.json");
+    let mut json: serde_json::Value = ngdf::io::read_json(&manifest).unwrap();
+    json["summary"]["positives"] = serde_json::json!(own.held + 3);
+    ngdf::io::write_json(&manifest, &json).unwrap();
+    let e = ngdf::grasps::GraspTable::load(&counts).unwrap_err().to_string();
+    assert!(
+        e.contains("summary is not its table's")
+            && e.contains(&format!("{} positives recorded", own.held + 3)),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
