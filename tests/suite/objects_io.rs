@@ -282,6 +282,68 @@ fn an_open_main_surface_is_still_refused_with_its_fault_named() {
     assert!(e.contains("holed.obj") && e.contains("not watertight"), "{e}");
 }
 
+/// A closed UV sphere of radius `r` (m), `n_lon` segments about z, with rings at the polar
+/// angles `rings` (rad, in (0, pi), increasing): a fine one near a pole has edges shorter than
+/// the importer's 1 um merge tolerance.
+fn uv_sphere(r: f64, n_lon: usize, rings: &[f64]) -> TriMesh {
+    let mut vertices = vec![Point3::new(0.0, 0.0, r)];
+    for &t in rings {
+        for j in 0..n_lon {
+            let a = std::f64::consts::TAU * j as f64 / n_lon as f64;
+            vertices.push(Point3::new(r * t.sin() * a.cos(), r * t.sin() * a.sin(), r * t.cos()));
+        }
+    }
+    vertices.push(Point3::new(0.0, 0.0, -r));
+    let south = (vertices.len() - 1) as u32;
+    let at = |ring: usize, j: usize| (1 + ring * n_lon + j % n_lon) as u32;
+    let mut triangles = Vec::new();
+    for j in 0..n_lon {
+        triangles.push([0, at(0, j), at(0, j + 1)]);
+        for ring in 0..rings.len() - 1 {
+            triangles.push([at(ring, j), at(ring + 1, j), at(ring + 1, j + 1)]);
+            triangles.push([at(ring, j), at(ring + 1, j + 1), at(ring, j + 1)]);
+        }
+        triangles.push([at(rings.len() - 1, j), south, at(rings.len() - 1, j + 1)]);
+    }
+    TriMesh { vertices, triangles }
+}
+
+#[test]
+fn a_fine_mesh_the_vertex_merge_would_open_is_merged_finer_and_says_so() {
+    // The probe's case in small: a 5 cm sphere whose first rings about the pole have edges of
+    // 0.3-0.9 um (1000 segments), under the importer's 1 um merge tolerance.
+    let pi = std::f64::consts::PI;
+    let mut rings: Vec<f64> = (1..=3).map(|k| pi * k as f64 / 1000.0).collect();
+    rings.extend((1..20).map(|k| pi * k as f64 / 20.0));
+    let sphere = uv_sphere(0.05, 1000, &rings);
+    assert!(sphere.topology().is_watertight());
+    // Merging within the tolerance, as the importer did, collapsed 72 vertices and patched 172
+    // holes; now none is merged and nothing repaired.
+    let coarse = ImportOptions { merge_tolerance_m: 1e-6, ..ImportOptions::default() };
+    let (mesh, report) = repair_mesh(sphere.clone(), &coarse, "fine sphere").unwrap();
+    assert!(report.watertight, "{report:?}");
+    assert_eq!(mesh.triangles.len(), sphere.triangles.len(), "{report:?}");
+    assert!((mesh.signed_volume() / sphere.signed_volume() - 1.0).abs() < 1e-9);
+    let said = report.warnings.join("; ");
+    assert!(
+        said.contains("shorter than the 1e-6 m vertex merge tolerance") && said.contains("none collapsed"),
+        "{said}"
+    );
+    assert_eq!(
+        (report.merged_vertices, report.sliver_triangles, report.filled_holes),
+        (0, 0, 0),
+        "{report:?}"
+    );
+    // A mesh that is open for itself says the merge is not the cause it could be.
+    let mut holed = sphere;
+    holed.triangles.remove(5000);
+    let (_, report) =
+        repair_mesh(holed, &ImportOptions { max_hole_edges: 0, ..coarse }, "holed sphere").unwrap();
+    assert!(!report.watertight);
+    let said = report.warnings.join("; ");
+    assert!(said.contains("within it and within"), "{said}");
+}
+
 #[test]
 fn object_import_of_a_sliver_glued_mesh_succeeds_with_the_repairs_in_its_manifest() {
     let dir = tmp_dir("sliver-cli");

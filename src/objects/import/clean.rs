@@ -11,6 +11,12 @@ use std::collections::HashMap;
 /// The repair pipeline, step by step: check the input, merge vertices, drop degenerate
 /// triangles, duplicate and reversed faces, slivers, tiny pieces and (where that closes the
 /// surface) fins, compact, orient outwards, check the size, recentre.
+///
+/// A fine mesh whose own edges are shorter than the merge tolerance (a UV sphere's pole) is
+/// damaged by the merge itself (its short edges collapse, the repair then opens or patches the
+/// surface): where the file has such edges, vertices are merged within a quarter of its shortest
+/// edge instead, and the merge tolerance is used only if that leaves the surface open. Either way
+/// the report's warnings say so, so a refusal names the merge, not the file.
 pub(super) fn repair(
     vertices: Vec<Point3<f64>>,
     triangles: Vec<[u32; 3]>,
@@ -18,6 +24,58 @@ pub(super) fn repair(
     what: &str,
 ) -> Result<(TriMesh, ImportReport)> {
     check_input(&vertices, &triangles, what)?;
+    let (short, shortest) = short_edges(&vertices, &triangles, opts.scale, opts.merge_tolerance_m);
+    if short == 0 {
+        return repair_merging_within(&vertices, &triangles, opts, opts.merge_tolerance_m, what);
+    }
+    let finer = shortest / 4.0;
+    let said = format!(
+        "{short} triangles of the file have an edge shorter than the {:e} m vertex merge tolerance (the shortest {shortest:.2e} m)",
+        opts.merge_tolerance_m
+    );
+    if let Ok((mesh, mut report)) = repair_merging_within(&vertices, &triangles, opts, finer, what)
+        && report.watertight
+    {
+        report
+            .warnings
+            .push(format!("{said}: vertices were merged within {finer:.2e} m, so that none collapsed"));
+        return Ok((mesh, report));
+    }
+    let (mesh, mut report) =
+        repair_merging_within(&vertices, &triangles, opts, opts.merge_tolerance_m, what)?;
+    report.warnings.push(if report.watertight {
+        format!("{said}: merged within {finer:.2e} m the surface is open, so within the tolerance")
+    } else {
+        format!("{said}: the surface is open merging within it and within {finer:.2e} m too")
+    });
+    Ok((mesh, report))
+}
+
+/// How many triangles have an edge of length in (0, `tol_m`) after scaling, and the shortest
+/// such edge.
+fn short_edges(vertices: &[Point3<f64>], triangles: &[[u32; 3]], scale: f64, tol_m: f64) -> (usize, f64) {
+    let mut count = 0;
+    let mut shortest = f64::INFINITY;
+    for t in triangles {
+        let p = t.map(|i| vertices[i as usize] * scale);
+        let lengths = [(p[1] - p[0]).norm(), (p[2] - p[1]).norm(), (p[0] - p[2]).norm()];
+        let short: Vec<f64> = lengths.into_iter().filter(|&l| l > 0.0 && l < tol_m).collect();
+        if !short.is_empty() {
+            count += 1;
+            shortest = short.into_iter().fold(shortest, f64::min);
+        }
+    }
+    (count, shortest)
+}
+
+/// [`repair`] with vertices merged (and needles judged) within `tol_m`.
+fn repair_merging_within(
+    vertices: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    opts: &ImportOptions,
+    tol_m: f64,
+    what: &str,
+) -> Result<(TriMesh, ImportReport)> {
     let mut report = ImportReport {
         vertices_in: vertices.len(),
         triangles_in: triangles.len(),
@@ -50,14 +108,14 @@ pub(super) fn repair(
             ),
         ));
     }
-    let (mut merged, remap) = merge_vertices(&vertices, opts);
+    let (mut merged, remap) = merge_vertices(vertices, opts.scale, tol_m);
     report.merged_vertices = vertices.len() - merged.len();
-    let tris = drop_degenerate(&triangles, &remap, &mut report);
+    let tris = drop_degenerate(triangles, &remap, &mut report);
     if tris.is_empty() {
         return Err(Error::invalid(what, "every triangle is degenerate"));
     }
     let tris = remove_duplicate_faces(tris, &mut report);
-    let tris = remove_slivers(&merged, tris, opts.merge_tolerance_m, &mut report);
+    let tris = remove_slivers(&merged, tris, tol_m, &mut report);
     if tris.is_empty() {
         return Err(Error::invalid(what, "no triangle is left once duplicates and slivers are removed"));
     }
@@ -160,15 +218,15 @@ fn check_input(vertices: &[Point3<f64>], triangles: &[[u32; 3]], what: &str) -> 
     Ok(())
 }
 
-/// The vertices scaled and merged where they fall into the same tolerance cell (the first one
-/// wins), and each input vertex's index among them.
-fn merge_vertices(vertices: &[Point3<f64>], opts: &ImportOptions) -> (Vec<Point3<f64>>, Vec<u32>) {
+/// The vertices scaled and merged where they fall into the same cell of side `tol_m` (the first
+/// one wins), and each input vertex's index among them.
+fn merge_vertices(vertices: &[Point3<f64>], scale: f64, tol_m: f64) -> (Vec<Point3<f64>>, Vec<u32>) {
     let mut keys: HashMap<[i64; 3], u32> = HashMap::with_capacity(vertices.len());
     let mut remap = Vec::with_capacity(vertices.len());
     let mut merged: Vec<Point3<f64>> = Vec::with_capacity(vertices.len());
     for v in vertices {
-        let p = v * opts.scale;
-        let key = [0, 1, 2].map(|k| (p[k] / opts.merge_tolerance_m).round() as i64);
+        let p = v * scale;
+        let key = [0, 1, 2].map(|k| (p[k] / tol_m).round() as i64);
         let id = *keys.entry(key).or_insert_with(|| {
             merged.push(p);
             (merged.len() - 1) as u32
