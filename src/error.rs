@@ -185,6 +185,22 @@ impl Error {
         Err(Error::invalid(what, format!("{value:?}{unit} is not in {lo:?}..={hi:?}{unit} ({sense})")))
     }
 
+    /// `Ok` when the count `value` is in `lo..=hi`; else an [`Error::InvalidInput`] naming `what`,
+    /// the value and the range, with `sense` (why the bound is where it is, with the cost it
+    /// spares: "a level set converges in 3000 steps"). [`Error::within`]'s twin for sizes and
+    /// counts, so that every size a flag or config gives has an upper bound that reads alike.
+    pub fn count_within(
+        what: impl Into<String>,
+        value: u64,
+        (lo, hi): (u64, u64),
+        sense: &str,
+    ) -> Result<()> {
+        if (lo..=hi).contains(&value) {
+            return Ok(());
+        }
+        Err(Error::invalid(what, format!("{value} is not in {lo}..={hi} ({sense})")))
+    }
+
     /// An [`Error::Table`] for table `what`.
     pub fn table(what: impl Into<String>) -> impl FnOnce(polars::error::PolarsError) -> Self {
         let what = what.into();

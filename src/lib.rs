@@ -27,7 +27,7 @@
 //! ([`LAYERS`], bottom first; the suite's `layers` test fails on any arrow up or any circle):
 //! L0 `error`, `geometry`, `io`, `kinematics`, `robot` (pure foundations and the arm's types);
 //! L1 `sim`, `objects`, `perception`; L2 `grasps`, `dataset`; L3 `model`; L4 `plan`;
-//! L5 `eval`, `pipeline`, `jobs`; L6 `log`, `cli`.
+//! L5 `eval`, `pipeline`, `jobs`; L6 `log`, `cli`, `fuzzing` (the fuzz targets' bodies).
 //!
 //! Conventions used everywhere: SI units (metres, radians, seconds, kilograms); quaternions are
 //! w-first `(w, x, y, z)`, as MuJoCo writes them.
@@ -35,6 +35,8 @@
 pub mod dataset;
 pub mod error;
 pub mod eval;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod geometry;
 pub mod grasps;
 pub mod io;
@@ -60,7 +62,7 @@ pub const LAYERS: [&[&str]; 7] = [
     &["model"],
     &["plan"],
     &["eval", "pipeline", "jobs"],
-    &["log", "cli"],
+    &["log", "cli", "fuzzing"],
 ];
 
 /// Makes mimalloc the program's global allocator; the toolkit's binaries, tests and benches call

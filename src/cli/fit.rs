@@ -67,6 +67,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         anyhow::bail!("--method {}: plans with a goal set, not the fitted field", a.method.name());
     }
     ngdf::plan::PlannerOptions { seeds: a.seeds, ..Default::default() }.check().context("--seeds")?;
+    ngdf::eval::ReachOptions { orientations: a.trials.max(1), ..Default::default() }
+        .check()
+        .context("--trials")?;
+    LevelSetOptions { steps: a.steps, ..LevelSetOptions::default() }.check().context("--steps")?;
+    CandidateOptions { count: a.candidates, ..CandidateOptions::default() }
+        .check()
+        .context("--candidates")?;
     let cache = a.out.join("cache");
     let name = ngdf::objects::import::asset_name(&a.mesh)
         .with_context(|| format!("mesh {}: no file name", a.mesh.display()))?;

@@ -141,6 +141,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stop_after_chunks: None,
         overwrite: common.replace,
     };
+    say_estimate(candidates.len(), common.threads);
     let bar = super::progress_bar(
         0,
         format!("shaking {} grasps of {}", candidates.len(), object.manifest.name),
@@ -168,6 +169,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         record(path, &object, &table)?;
     }
     Ok(())
+}
+
+/// Before a run of over a minute, its estimated duration (at the measured pace a core).
+fn say_estimate(trials: usize, threads: Option<usize>) {
+    let secs = ngdf::grasps::relabel::estimated_seconds(trials, threads);
+    if secs > 60.0 {
+        println!(
+            "about {} of shaking: {trials} trials at about {} trials/s a core, {} threads; a kill resumes from the last chunk written",
+            indicatif::HumanDuration(std::time::Duration::from_secs_f64(secs)),
+            ngdf::grasps::relabel::TRIALS_PER_CORE_S,
+            threads.map_or("every core's".to_string(), |t| t.to_string())
+        );
+    }
 }
 
 /// What the run did: the trials it ran and their pace, or that the table was finished already.

@@ -128,6 +128,12 @@ fn plan(config: &std::path::Path, out: &std::path::Path, table1: bool, replace: 
     let plan = Plan::new(&config)?;
     let path = plan.write(out, replace)?;
     println!("{}: {} shards, store {}", path.display(), plan.shards.len(), plan.store(out).display());
+    let trials = plan.shards.len() * config.candidates;
+    let pace = ngdf::grasps::relabel::TRIALS_PER_CORE_S;
+    println!(
+        "{trials} shaking trials in all: about {:.1} core-hours at {pace} trials/s a core, before training sets and training",
+        trials as f64 / pace / 3600.0
+    );
     Ok(())
 }
 

@@ -27,6 +27,9 @@ impl Default for LevelSetOptions {
     }
 }
 
+/// The most level-set steps a run may ask for (the paper's 3000, 300 times over).
+pub const MAX_LEVEL_SET_STEPS: u64 = 1_000_000;
+
 impl LevelSetOptions {
     /// An error naming the first setting outside its domain, with the value and the range.
     pub fn check(&self) -> Result<()> {
@@ -40,6 +43,12 @@ impl LevelSetOptions {
         if self.steps == 0 {
             return Err(Error::invalid("level-set steps", "0 is not at least 1: no step would be taken"));
         }
+        Error::count_within(
+            "level-set steps",
+            self.steps as u64,
+            (1, MAX_LEVEL_SET_STEPS),
+            "the paper's level set takes 3000; each step is one field evaluation of every query",
+        )?;
         if !(0.0..1.0).contains(&self.betas.0) || !(0.0..1.0).contains(&self.betas.1) {
             return Err(Error::invalid(
                 "level-set Adam betas",

@@ -79,12 +79,15 @@ impl RealWorldOptions {
         if !self.rig_target_m.iter().all(|v| v.is_finite() && v.abs() <= 5.0) {
             return bad("rig_target_m", format!("{:?} is not within 5 m of the robot", self.rig_target_m));
         }
-        if !(0.5..=10.0).contains(&self.max_depth_m) {
-            return bad("max_depth_m", format!("{} m is not in 0.5..=10 m", self.max_depth_m));
-        }
-        if !(0.001..=0.05).contains(&self.obstacle_cell_m) {
-            return bad("obstacle_cell_m", format!("{} m is not in 0.001..=0.05 m", self.obstacle_cell_m));
-        }
+        let setting = |name: &str| format!("real-world setting {name}");
+        Error::within(setting("max_depth_m"), self.max_depth_m, (0.5, 10.0), "m", "a depth camera's range")?;
+        Error::within(
+            setting("obstacle_cell_m"),
+            self.obstacle_cell_m,
+            (0.001, 0.05),
+            "m",
+            "an obstacle grid's cell",
+        )?;
         if !(self.obstacle_padding_m >= self.reach.planner.obstacle.epsilon_m
             && self.obstacle_padding_m <= 1.0)
         {
@@ -96,13 +99,20 @@ impl RealWorldOptions {
                 ),
             );
         }
-        if !(0.005..=0.5).contains(&self.table_thickness_m) {
-            return bad("table_thickness_m", format!("{} m is not in 0.005..=0.5 m", self.table_thickness_m));
-        }
-        if !(0.0..=0.05).contains(&self.obstacle_radius_m) {
-            return bad("obstacle_radius_m", format!("{} m is not in 0..=0.05 m", self.obstacle_radius_m));
-        }
-        Ok(())
+        Error::within(
+            setting("table_thickness_m"),
+            self.table_thickness_m,
+            (0.005, 0.5),
+            "m",
+            "a table top's thickness",
+        )?;
+        Error::within(
+            setting("obstacle_radius_m"),
+            self.obstacle_radius_m,
+            (0.0, 0.05),
+            "m",
+            "an obstacle point's sphere",
+        )
     }
 }
 

@@ -145,9 +145,10 @@ pub fn read_grasp_file(
         return Err(Error::invalid(
             what,
             format!(
-                "holds {} grasps, more than {max}: each is a shaking trial in MuJoCo, about {:.0} core-hours at 45 trials/s a core; split the file",
+                "holds {} grasps, more than {max}: each is a shaking trial in MuJoCo, about {:.0} core-hours at {} trials/s a core; split the file",
                 df.height(),
-                df.height() as f64 / 45.0 / 3600.0
+                df.height() as f64 / super::relabel::TRIALS_PER_CORE_S / 3600.0,
+                super::relabel::TRIALS_PER_CORE_S
             ),
         ));
     }

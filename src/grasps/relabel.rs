@@ -131,6 +131,18 @@ fn finished_table(
     Ok(table)
 }
 
+/// Shaking trials one core runs a second: the pace a run's duration is estimated at before it
+/// starts (41-52 measured on one core of an AMD EPYC Zen 2 and an Intel Xeon, docs/grasps.md).
+pub const TRIALS_PER_CORE_S: f64 = 45.0;
+
+/// The estimated wall seconds of `trials` shaking trials on `threads` threads (`None`: every
+/// core; threads past the cores do not run faster).
+pub fn estimated_seconds(trials: usize, threads: Option<usize>) -> f64 {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let used = threads.unwrap_or(cores).clamp(1, cores);
+    trials as f64 / (TRIALS_PER_CORE_S * used as f64)
+}
+
 /// The trial and the contact filter on candidates `range` (ids are their indices), over the
 /// threads of `pool`, one MuJoCo data per thread.
 fn label_chunk(

@@ -202,7 +202,7 @@ impl SerialChain {
             if *v < j.lower - self.limit_tolerance || *v > j.upper + self.limit_tolerance {
                 return Err(Error::invalid(
                     "joint configuration",
-                    format!("{} = {v} is outside its limits [{}, {}]", j.name, j.lower, j.upper),
+                    format!("{} = {v:?} is outside its limits [{}, {}]", j.name, j.lower, j.upper),
                 ));
             }
         }

@@ -27,15 +27,13 @@ impl ObjectPhysics {
                 format!("{density_kg_m3} kg/m^3 over {volume_m3} m^3 is not a positive mass"),
             ));
         }
-        if !(DENSITY_KG_M3.0..=DENSITY_KG_M3.1).contains(&density_kg_m3) {
-            return Err(Error::invalid(
-                "object density",
-                format!(
-                    "{density_kg_m3} kg/m^3 is not in {}..={} kg/m^3 (aerogel-light foam to the densest metals)",
-                    DENSITY_KG_M3.0, DENSITY_KG_M3.1
-                ),
-            ));
-        }
+        Error::within(
+            "object density",
+            density_kg_m3,
+            DENSITY_KG_M3,
+            "kg/m^3",
+            "aerogel-light foam to the densest metals",
+        )?;
         let physics = ObjectPhysics { mass_kg, ..ObjectPhysics::default() };
         physics.check().map_err(|e| {
             Error::invalid("object density", format!("{density_kg_m3} kg/m^3 over {volume_m3:.3e} m^3: {e}"))
@@ -46,19 +44,14 @@ impl ObjectPhysics {
     /// Checks the values for sense: a mass a hand can be asked to grasp (1 g to 50 kg; MuJoCo
     /// refuses the inertia of a vanishing one) and a friction coefficient of real materials.
     pub fn check(&self) -> Result<()> {
-        if !(MASS_KG.0..=MASS_KG.1).contains(&self.mass_kg) {
-            return Err(Error::invalid(
-                "object mass",
-                format!("{:?} kg is not in {}..={} kg", self.mass_kg, MASS_KG.0, MASS_KG.1),
-            ));
-        }
-        if !(FRICTION.0..=FRICTION.1).contains(&self.friction) {
-            return Err(Error::invalid(
-                "object friction",
-                format!("{:?} is not in {}..={}", self.friction, FRICTION.0, FRICTION.1),
-            ));
-        }
-        Ok(())
+        Error::within("object mass", self.mass_kg, MASS_KG, "kg", "a mass a hand can be asked to grasp")?;
+        Error::within(
+            "object friction",
+            self.friction,
+            FRICTION,
+            "",
+            "the friction coefficients of real materials",
+        )
     }
 }
 

@@ -114,14 +114,13 @@ pub struct DepthImage {
 impl DepthImage {
     /// Adds zero-mean Gaussian noise of `sigma_m` to every valid pixel.
     pub fn add_noise<R: Rng + ?Sized>(&mut self, sigma_m: f64, rng: &mut R) -> Result<()> {
-        if !(0.0..=MAX_DEPTH_NOISE_M).contains(&sigma_m) {
-            return Err(Error::invalid(
-                "depth noise",
-                format!(
-                    "a standard deviation of {sigma_m} m is not in 0..{MAX_DEPTH_NOISE_M} m (a depth camera's noise is millimetres)"
-                ),
-            ));
-        }
+        Error::within(
+            "depth noise's standard deviation",
+            sigma_m,
+            (0.0, MAX_DEPTH_NOISE_M),
+            "m",
+            "a depth camera's noise is millimetres",
+        )?;
         let normal = Normal::new(0.0, sigma_m as f32)
             .map_err(|e| Error::invalid("depth noise", format!("sigma {sigma_m}: {e}")))?;
         for d in self.depth.iter_mut().filter(|d| **d > 0.0) {

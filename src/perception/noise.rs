@@ -117,26 +117,25 @@ impl DepthNoise {
 
     /// Checks every parameter for sense; the error names it, its value and its range.
     pub fn check(&self) -> Result<()> {
-        let ranges: [(&str, f64, f64, f64); 9] = [
-            ("axial_sigma_m", self.axial_sigma_m, 0.0, MAX_SIGMA_M),
-            ("axial_sigma_per_m2", self.axial_sigma_per_m2, 0.0, MAX_SIGMA_PER_M2),
-            ("lateral_sigma_px", self.lateral_sigma_px, 0.0, MAX_LATERAL_PX),
-            ("flying_edge_m", self.flying_edge_m, 1e-4, 1.0),
-            ("flying_probability", self.flying_probability, 0.0, 1.0),
-            ("dropout_from_deg", self.dropout_from_deg, 0.0, 90.0),
-            ("dropout_probability", self.dropout_probability, 0.0, 1.0),
-            ("extrinsic_rotation_deg", self.extrinsic_rotation_deg, 0.0, MAX_ROTATION_DEG),
-            ("extrinsic_translation_m", self.extrinsic_translation_m, 0.0, MAX_TRANSLATION_M),
+        let ranges: [(&str, f64, (f64, f64), &str); 9] = [
+            ("axial_sigma_m", self.axial_sigma_m, (0.0, MAX_SIGMA_M), "m"),
+            ("axial_sigma_per_m2", self.axial_sigma_per_m2, (0.0, MAX_SIGMA_PER_M2), "1/m"),
+            ("lateral_sigma_px", self.lateral_sigma_px, (0.0, MAX_LATERAL_PX), "px"),
+            ("flying_edge_m", self.flying_edge_m, (1e-4, 1.0), "m"),
+            ("flying_probability", self.flying_probability, (0.0, 1.0), ""),
+            ("dropout_from_deg", self.dropout_from_deg, (0.0, 90.0), "deg"),
+            ("dropout_probability", self.dropout_probability, (0.0, 1.0), ""),
+            ("extrinsic_rotation_deg", self.extrinsic_rotation_deg, (0.0, MAX_ROTATION_DEG), "deg"),
+            ("extrinsic_translation_m", self.extrinsic_translation_m, (0.0, MAX_TRANSLATION_M), "m"),
         ];
-        for (name, v, lo, hi) in ranges {
-            if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return Err(Error::invalid(
-                    format!("depth noise setting {name}"),
-                    format!(
-                        "{v} is not in {lo}..={hi} (a depth camera's noise is millimetres and tenths of a degree)"
-                    ),
-                ));
-            }
+        for (name, v, range, unit) in ranges {
+            Error::within(
+                format!("depth noise setting {name}"),
+                v,
+                range,
+                unit,
+                "a depth camera's noise is millimetres and tenths of a degree",
+            )?;
         }
         Ok(())
     }

@@ -90,18 +90,40 @@ impl SegmentOptions {
                 return bad("workspace", format!("axis {k}: {lo}..{hi} m is not a box of at most 10 m"));
             }
         }
-        for (name, v, lo, hi) in [
-            ("voxel_m", self.voxel_m, 1e-4, 0.05),
-            ("plane_threshold_m", self.plane_threshold_m, 1e-4, 0.1),
-            ("plane_max_tilt_deg", self.plane_max_tilt_deg, 0.0, 90.0),
-            ("above_plane_m", self.above_plane_m, 0.0, 0.1),
-            ("outlier_std_ratio", self.outlier_std_ratio, 0.1, 100.0),
-            ("cluster_eps_m", self.cluster_eps_m, 1e-4, 0.2),
-            ("second_cluster_fraction", self.second_cluster_fraction, 0.0, 1.0),
+        for (name, v, range, unit, sense) in [
+            ("voxel_m", self.voxel_m, (1e-4, 0.05), "m", "a voxel of a tabletop cloud"),
+            ("plane_threshold_m", self.plane_threshold_m, (1e-4, 0.1), "m", "a plane fit's inlier distance"),
+            (
+                "plane_max_tilt_deg",
+                self.plane_max_tilt_deg,
+                (0.0, 90.0),
+                "deg",
+                "the table's tilt from level",
+            ),
+            (
+                "above_plane_m",
+                self.above_plane_m,
+                (0.0, 0.1),
+                "m",
+                "the height an object starts above the table",
+            ),
+            (
+                "outlier_std_ratio",
+                self.outlier_std_ratio,
+                (0.1, 100.0),
+                "",
+                "standard deviations of an outlier",
+            ),
+            ("cluster_eps_m", self.cluster_eps_m, (1e-4, 0.2), "m", "the gap that splits two objects"),
+            (
+                "second_cluster_fraction",
+                self.second_cluster_fraction,
+                (0.0, 1.0),
+                "",
+                "a share of the points",
+            ),
         ] {
-            if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return bad(name, format!("{v} is not in {lo}..={hi}"));
-            }
+            Error::within(format!("segmentation setting {name}"), v, range, unit, sense)?;
         }
         for (name, v, lo, hi) in [
             ("plane_iterations", self.plane_iterations, 1, 100_000),

@@ -272,9 +272,15 @@ impl std::fmt::Display for StepSummary {
     }
 }
 
+/// The most time steps one call steps a scene by.
+pub const MAX_STEPS: u64 = 10_000_000;
+/// Why [`MAX_STEPS`] is where it is.
+pub const MAX_STEPS_SENSE: &str = "about 100 s of MuJoCo at 1e5 steps/s; a shaking trial takes 2000";
+
 /// Steps a fresh state of `scene` `steps` times from its reference configuration and
 /// reports what happened; an error if the state turns non-finite.
 pub fn step_summary(scene: &Scene, steps: usize) -> Result<StepSummary> {
+    Error::count_within("steps", steps as u64, (0, MAX_STEPS), MAX_STEPS_SENSE)?;
     let mut data = scene.make_data();
     let start = std::time::Instant::now();
     for i in 0..steps {

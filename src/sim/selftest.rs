@@ -53,6 +53,13 @@ pub fn falling_box_scene() -> Result<Scene> {
 
 /// Drops the box and steps `steps` times.
 pub fn run_falling_box(scene: &Scene, steps: usize) -> Result<FallingBoxOutcome> {
+    let max = crate::sim::scene::MAX_STEPS;
+    crate::Error::count_within(
+        "self-test steps",
+        steps as u64,
+        (0, max),
+        crate::sim::scene::MAX_STEPS_SENSE,
+    )?;
     let body = scene.id(ObjKind::Body, "box")?;
     let mut data = scene.make_data();
     let start = Instant::now();

@@ -56,16 +56,17 @@ impl TableSpec {
                 format!("{:?}, {} m is not within 5 m of the robot", self.centre_m, self.top_z_m),
             );
         }
-        if !self.half_extent_m.iter().all(|v| (0.05..=2.0).contains(v)) {
-            return bad("half_extent_m", format!("{:?} m is not in 0.05..=2 m", self.half_extent_m));
+        for v in self.half_extent_m {
+            Error::within("table setting half_extent_m", v, (0.05, 2.0), "m", "a table top's half size")?;
         }
-        if !(0.005..=0.5).contains(&self.thickness_m) {
-            return bad("thickness_m", format!("{} m is not in 0.005..=0.5 m", self.thickness_m));
-        }
-        if !(0.05..=2.0).contains(&self.friction) {
-            return bad("friction", format!("{} is not in 0.05..=2 (a real surface's range)", self.friction));
-        }
-        Ok(())
+        Error::within(
+            "table setting thickness_m",
+            self.thickness_m,
+            (0.005, 0.5),
+            "m",
+            "a table top's thickness",
+        )?;
+        Error::within("table setting friction", self.friction, (0.05, 2.0), "", "a real surface's range")
     }
 
     /// The top as a box: its half sizes and its centre's pose (robot base frame).
@@ -152,16 +153,14 @@ impl PlacementOptions {
                 }
             }
         }
-        for (name, v, lo, hi) in [
-            ("drop_gap_m", self.drop_gap_m, 0.0, 0.5),
-            ("max_settle_s", self.max_settle_s, 0.1, 60.0),
-            ("rest_speed_m_s", self.rest_speed_m_s, 1e-5, 1.0),
-            ("rest_hold_s", self.rest_hold_s, 0.0, 10.0),
-            ("timestep_s", self.timestep_s, 1e-4, 0.01),
+        for (name, v, range, unit, sense) in [
+            ("drop_gap_m", self.drop_gap_m, (0.0, 0.5), "m", "the gap an object is dropped from"),
+            ("max_settle_s", self.max_settle_s, (0.1, 60.0), "s", "an object settles in about a second"),
+            ("rest_speed_m_s", self.rest_speed_m_s, (1e-5, 1.0), "m/s", "the speed taken as at rest"),
+            ("rest_hold_s", self.rest_hold_s, (0.0, 10.0), "s", "how long it must stay at rest"),
+            ("timestep_s", self.timestep_s, (1e-4, 0.01), "s", "MuJoCo's stable time steps"),
         ] {
-            if !(v.is_finite() && (lo..=hi).contains(&v)) {
-                return bad(name, format!("{v} is not in {lo}..={hi}"));
-            }
+            Error::within(format!("placement setting {name}"), v, range, unit, sense)?;
         }
         if !(1..=100).contains(&self.max_draws) {
             return bad("max_draws", format!("{} is not in 1..=100", self.max_draws));

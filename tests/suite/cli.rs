@@ -231,7 +231,7 @@ fn grasps_relabel_then_dataset_build_compose_through_files() {
     let (ok, _, stderr) = sized("--hidden", "1000000000");
     assert!(!ok && stderr.contains("layers of 1000000000") && stderr.contains("memory"), "{stderr}");
     let (ok, _, stderr) = sized("--epoch-samples", "1000000000000");
-    assert!(!ok && stderr.contains("epoch_samples") && stderr.contains("memory"), "{stderr}");
+    assert!(!ok && stderr.contains("epochs x epoch_samples") && stderr.contains("hours"), "{stderr}");
     let (ok, _, stderr) =
         ngdf(&["grasps", "relabel", &p("object"), "--count", "1000000000000", "--out", &p("g2")]);
     assert!(!ok && stderr.contains("candidate count") && stderr.contains("more than 1000000"), "{stderr}");

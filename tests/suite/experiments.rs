@@ -84,7 +84,7 @@ fn a_table_config_with_a_field_out_of_its_domain_is_refused_before_any_work() {
         ("lr", "-0.001", "lr"),
         ("lr_final_fraction", "0", "lr_final_fraction"),
         ("layers", "0", "NGDF config"),
-        ("hidden", "1000000000", "memory"),
+        ("hidden", "1000000000", "hidden units"),
         ("eval_queries", "0", "eval_queries"),
         ("levelset_steps", "0", "level-set steps"),
         ("positives", "[]", "no model would be trained"),

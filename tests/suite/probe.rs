@@ -196,6 +196,14 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     });
     model_variant("mt_nojson", &|f, b| (f != "model.json").then_some(b));
     model_variant("mt_layers", &replace_in("model.json", "\"layers\": 2", "\"layers\": 3"));
+    // The training log edited (one loss of its Parquet bytes changed: still a readable file).
+    model_variant("mt_log", &|f, mut b| {
+        if f.starts_with("train_log") {
+            let i = b.len() / 2;
+            b[i] ^= 1;
+        }
+        Some(b)
+    });
     let build = |out: &str, extra: &[&str]| -> Vec<String> {
         let mut a: Vec<String> =
             ["dataset", "build", "--object", &p("mug"), "--grasps", &p("mug_grasps"), "--out", &p(out)]
@@ -349,6 +357,45 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
         ),
         ("E_ok", "REF", eval(&["--steps", "50"]), Expect::Done(&["mug_0"])),
         (
+            "T3_epochs_huge (fresh)",
+            "RUNAWAY",
+            args(&[
+                "model",
+                "train",
+                "--data",
+                &p("mug_set"),
+                "--out",
+                &p("t3_ep"),
+                "--epochs",
+                "1000000000",
+            ]),
+            Expect::Refused(&["epochs", "1000000000", "1..=100000"]),
+        ),
+        (
+            "T3_layers_huge (fresh)",
+            "ABORT",
+            train(&["--layers", "100000"], "t3_l"),
+            Expect::Refused(&["NGDF layers", "100000", "1..=64"]),
+        ),
+        (
+            "E3_steps_huge (fresh)",
+            "RUNAWAY",
+            eval(&["--steps", "1000000000"]),
+            Expect::Refused(&["level-set steps", "1..=1000000"]),
+        ),
+        (
+            "P3_pretrain_shapes_huge (fresh)",
+            "ABORT",
+            args(&["model", "pretrain-encoder", "--shapes", "1000000000", "--out", &p("p3")]),
+            Expect::Refused(&["train_shapes", "0..=10000"]),
+        ),
+        (
+            "T2_log_edited",
+            "SILENT",
+            eval_of(&p("mt_log"), &p("mug_set"), &p("mug"), "3", &p("e_log"), &[]),
+            Expect::Refused(&["mt_log", "train_log-", "log.sha256"]),
+        ),
+        (
             "E_ckpt_trunc",
             "CLEAR",
             eval_of(&p("mt_trunc"), &p("mug_set"), &p("mug"), "3", &p("e_tr"), &[]),
@@ -496,7 +543,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "T_epsamples1e12",
             "HANG",
             train(&["--epoch-samples", big], "t_es"),
-            Expect::Refused(&["epoch_samples", "memory"]),
+            Expect::Refused(&["epochs x epoch_samples", "1000000000000", "hours"]),
         ),
         (
             "T_same_data_twice",
@@ -946,14 +993,17 @@ fn every_malformed_mesh_the_probe_tried_is_refused_with_its_fault_and_every_vali
         (
             "M2_scale_overflow",
             "UNCLEAR",
-            (import("box.obj", &["--scale", "1e300"], "s300"), Expect::Refused(&["box.obj", "scale 1e300"])),
+            (
+                import("box.obj", &["--scale", "1e300"], "s300"),
+                Expect::Refused(&["box.obj", "scale", "1e300 is not in"]),
+            ),
         ),
         (
             "M2_scale_underflow",
             "UNCLEAR",
             (
                 import("box.obj", &["--scale", "1e-300"], "sm300"),
-                Expect::Refused(&["box.obj", "scale 1e-300"]),
+                Expect::Refused(&["box.obj", "scale", "1e-300 is not in"]),
             ),
         ),
         ("M_scaleNeg", "CLEAR", (import("box.obj", &["--scale", "-1"], "sneg"), Expect::Refused(&["-1"]))),
@@ -997,6 +1047,14 @@ fn every_bad_scene_configuration_and_path_the_probe_tried_for_step_info_and_robo
     };
     let cases: Vec<(&str, &str, Vec<String>, Expect)> = [
         ("S_ok", "REF", (args(&["step", &p("ok.xml"), "--steps", "200"]), Expect::Done(&["200 steps"]))),
+        (
+            "S3_steps_huge (fresh)",
+            "RUNAWAY",
+            (
+                args(&["step", &p("ok.xml"), "--steps", "1000000000000"]),
+                Expect::Refused(&["steps", "0..=10000000"]),
+            ),
+        ),
         ("S_malformed", "CLEAR", step("malformed.xml", &["malformed.xml", "could not load MJCF"])),
         ("S_unknownattr", "CLEAR", step("unknownattr.xml", &["unknownattr.xml", "bogus"])),
         (
@@ -1267,4 +1325,109 @@ fn every_bad_relabelling_the_probe_tried_is_refused_by_name_and_the_good_ones_ru
     .collect();
     run_table(&cases);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The config fuzz target's body on stable Rust: every committed config and the fuzz seeds,
+/// each mutated many ways (values swapped for extreme ones, lines dropped or doubled, the text
+/// cut, a huge value), through every config reader. None may panic; every error stays short.
+#[test]
+fn every_config_reader_answers_mutated_configs_with_a_value_or_a_short_error() {
+    use rand::{Rng, SeedableRng};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut texts: Vec<(String, String)> = Vec::new();
+    let mut folders = vec![root.join("experiments/configs")];
+    while let Some(dir) = folders.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                folders.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                texts.push((path.display().to_string(), std::fs::read_to_string(&path).unwrap()));
+            }
+        }
+    }
+    for entry in std::fs::read_dir(root.join("fuzz/seeds/configs")).unwrap().flatten() {
+        let bytes = std::fs::read(entry.path()).unwrap();
+        texts.push((entry.path().display().to_string(), String::from_utf8_lossy(&bytes[1..]).into_owned()));
+    }
+    texts.sort();
+    assert!(texts.len() >= 10, "{} configs found", texts.len());
+    let extremes = [
+        "0",
+        "-1",
+        "1e308",
+        "-1e308",
+        "nan",
+        "inf",
+        "-inf",
+        "18446744073709551616",
+        "1000000000000",
+        "1e-308",
+        "\"x\"",
+        "[]",
+        "{}",
+        "true",
+        "0.0",
+        "-0.0",
+        "4294967297",
+    ];
+    let huge = format!("\"{}\"", "9".repeat(200_000));
+    // A recorded seed: the same mutations every run.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(40);
+    let (mut tried, mut refused) = (0, 0);
+    for (name, text) in &texts {
+        for m in 0..60 {
+            let lines: Vec<&str> = text.lines().collect();
+            let k = rng.random_range(0..lines.len().max(1));
+            let mutated = match m % 5 {
+                // A value swapped for an extreme one.
+                0 | 1 => {
+                    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+                    if let Some(line) = out.get_mut(k)
+                        && let Some((key, _)) = line.split_once('=')
+                    {
+                        *line = format!("{key}= {}", extremes[rng.random_range(0..extremes.len())]);
+                    }
+                    out.join("\n")
+                }
+                2 => lines
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| i != k)
+                    .map(|(_, l)| *l)
+                    .collect::<Vec<_>>()
+                    .join("\n"),
+                3 => {
+                    let cut = rng.random_range(0..=text.len());
+                    let cut = (0..=cut).rev().find(|&c| text.is_char_boundary(c)).unwrap_or(0);
+                    text[..cut].to_string()
+                }
+                _ => {
+                    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+                    if let Some(line) = out.get_mut(k)
+                        && let Some((key, _)) = line.split_once('=')
+                    {
+                        *line = format!("{key}= {huge}");
+                    }
+                    out.join("\n")
+                }
+            };
+            for which in 0..ngdf::fuzzing::CONFIG_READERS {
+                tried += 1;
+                let answer = std::panic::catch_unwind(|| ngdf::fuzzing::config_reader(which, &mutated));
+                let Ok(answer) = answer else {
+                    panic!("reader {which} panicked on mutation {m} of {name}:\n{mutated}");
+                };
+                if let Err(e) = answer {
+                    refused += 1;
+                    let len = e.to_string().len();
+                    let cap = ngdf::fuzzing::config_error_cap(mutated.len());
+                    assert!(len <= cap, "reader {which}, mutation {m} of {name}: an error of {len} bytes");
+                }
+            }
+        }
+    }
+    // Each config is for one reader: most inputs are refused, and so the errors were seen.
+    assert!(tried >= 3000 && refused > tried / 2, "{refused} of {tried} inputs refused");
+    eprintln!("{refused} of {tried} mutated configs refused, none panicked");
 }

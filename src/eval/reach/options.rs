@@ -206,18 +206,24 @@ impl ReachOptions {
         self.noise.check()?;
         self.segment.check()?;
         let bad = |name: &str, why: String| Err(Error::invalid(format!("reach setting {name}"), why));
-        if !(0.0..=0.2).contains(&self.edge_filter_m) {
-            return bad("edge_filter_m", format!("{} m is not in 0..=0.2 m", self.edge_filter_m));
-        }
-        if self.orientations == 0 {
-            return bad("orientations", "0 is not at least 1".into());
-        }
-        if self.cloud_points == 0 {
-            return bad("cloud_points", "0 is not at least 1".into());
-        }
-        if self.goal_set_grasps == 0 {
-            return bad("goal_set_grasps", "0 is not at least 1".into());
-        }
+        Error::within(
+            "reach setting edge_filter_m",
+            self.edge_filter_m,
+            (0.0, 0.2),
+            "m",
+            "the depth jump a camera's edge filter drops",
+        )?;
+        let count = |name: &str, v: usize, hi: u64, sense: &str| {
+            Error::count_within(format!("reach setting {name}"), v as u64, (1, hi), sense)
+        };
+        count(
+            "orientations",
+            self.orientations,
+            10_000,
+            "Table II runs 30 an object; each is a planned and executed trial",
+        )?;
+        count("cloud_points", self.cloud_points, 1_000_000, "the encoder reads 1500-3000")?;
+        count("goal_set_grasps", self.goal_set_grasps, 100_000, "the toolkit's goal set holds 200")?;
         if !self.centre_m.iter().all(|v| v.is_finite()) {
             return bad("centre_m", format!("{:?} is not finite", self.centre_m));
         }

@@ -242,6 +242,18 @@ impl NgdfConfig {
                 ),
             ));
         }
+        Error::count_within(
+            "NGDF layers",
+            self.layers as u64,
+            (1, 64),
+            "the paper's field has 8, the toolkit's 4",
+        )?;
+        Error::count_within(
+            "NGDF hidden units",
+            self.hidden as u64,
+            (1, 16_384),
+            "the paper's field has 512",
+        )?;
         crate::io::check_memory(
             &format!(
                 "an NGDF of {} layers of {} units ({:.3e} weights)",

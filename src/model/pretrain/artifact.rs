@@ -174,7 +174,39 @@ impl PretrainConfig {
         if !(self.cell_m.is_finite() && self.cell_m > 0.0) {
             return bad("cell_m", format!("{} m is not a mesh cell", self.cell_m));
         }
-        Ok(())
+        let field = |name: &str| format!("pretraining config {name}");
+        Error::within(field("cell_m"), self.cell_m, (5e-4, 0.02), "m", "the shapes are meshed at 1.5 mm")?;
+        for (name, v, hi, sense) in [
+            (
+                "train_shapes",
+                self.train_shapes,
+                10_000,
+                "the recipe trains on 60 a family, each meshed and rendered",
+            ),
+            ("test_shapes", self.test_shapes, 10_000, "the recipe holds out 10 a family"),
+            ("view_groups", self.view_groups, 100, "the recipe turns each shape 2 ways"),
+            ("points", self.points, 100_000, "the recipe's clouds have 256 points"),
+            ("queries", self.queries, 1_000_000, "the recipe keeps 4096 an orientation"),
+            ("eval_points", self.eval_points, 1_000_000, "the recipe's IoU reads 8192"),
+            ("samples_per_step", self.samples_per_step, 1_000_000, "the recipe's 1024 a cloud"),
+            ("batch", self.batch, 1024, "the recipe's 6 clouds a step"),
+            ("steps", self.steps, 10_000_000, "the recipe's 6000"),
+            ("decoder_hidden", self.decoder_hidden, 8192, "the recipe's 128"),
+            ("decoder_blocks", self.decoder_blocks, 64, "the recipe's 3"),
+        ] {
+            Error::count_within(field(name), v as u64, (0, hi), sense)?;
+        }
+        // What the data holds in memory: every orientation's five clouds and its occupancy queries.
+        let orientations = 3.0 * (self.train_shapes + self.test_shapes) as f64 * self.view_groups as f64;
+        let bytes = orientations
+            * (5.0 * self.points as f64 * 12.0 + self.queries.max(self.eval_points) as f64 * 16.0);
+        crate::io::check_memory(
+            &format!(
+                "pretraining data of {} + {} shapes a family, {} orientations each",
+                self.train_shapes, self.test_shapes, self.view_groups
+            ),
+            bytes,
+        )
     }
 }
 

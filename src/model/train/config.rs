@@ -41,6 +41,12 @@ pub struct TrainOptions {
     pub engine: TrainEngine,
 }
 
+/// The most epochs a training run may ask for.
+pub const MAX_EPOCHS: u64 = 100_000;
+/// The most samples a training run may draw (epochs x epoch samples): 10^10, about 55 hours at
+/// the demo's pace.
+pub const MAX_TRAINING_SAMPLES: u64 = 10_000_000_000;
+
 impl TrainOptions {
     /// An error naming the first setting outside its domain, with the value and the range.
     pub fn check(&self) -> Result<()> {
@@ -55,6 +61,24 @@ impl TrainOptions {
         }
         if self.epoch_samples == Some(0) {
             return bad("epoch_samples", "0".into(), "at least 1");
+        }
+        Error::count_within(
+            "training setting epochs",
+            self.epochs as u64,
+            (1, MAX_EPOCHS),
+            "Table I trains 20",
+        )?;
+        if let Some(n) = self.epoch_samples {
+            let total = (n as u64).saturating_mul(self.epochs as u64);
+            Error::count_within(
+                "training setting epochs x epoch_samples",
+                total,
+                (1, MAX_TRAINING_SAMPLES),
+                &format!(
+                    "a run of {total} samples is about {:.0} hours at the demo's ~50000 samples/s; Table I's fields see 5M",
+                    total as f64 / 50_000.0 / 3600.0
+                ),
+            )?;
         }
         let a = &self.adam;
         // Adam's step is about lr in every weight: 0 learns nothing, a negative rate climbs the

@@ -191,12 +191,13 @@ pub fn repair_mesh(mesh: TriMesh, opts: &ImportOptions, what: &str) -> Result<(T
     }
     // A scale past these turns a file's coordinates into overflow or underflow (1e300, 1e-300)
     // and the repair would then blame the mesh; millimetres (0.001) to kilometres fit.
-    if !(1e-6..=1e6).contains(&opts.scale) {
-        return Err(Error::invalid(
-            what,
-            format!("scale {:?} is not in 1e-6..=1e6 (0.001 reads millimetres, 0.0254 inches)", opts.scale),
-        ));
-    }
+    Error::within(
+        format!("{what}: scale"),
+        opts.scale,
+        (1e-6, 1e6),
+        "",
+        "0.001 reads millimetres, 0.0254 inches",
+    )?;
     repair(mesh.vertices, mesh.triangles, opts, what)
 }
 
