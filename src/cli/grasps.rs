@@ -176,10 +176,14 @@ fn say_estimate(trials: usize, threads: Option<usize>) {
     let secs = ngdf::grasps::relabel::estimated_seconds(trials, threads);
     if secs > 60.0 {
         println!(
-            "about {} of shaking: {trials} trials at about {} trials/s a core, {} threads; a kill resumes from the last chunk written",
+            "about {} of shaking: {trials} trials at about {} trials/s a core, on {}; a kill resumes from the last chunk written",
             indicatif::HumanDuration(std::time::Duration::from_secs_f64(secs)),
             ngdf::grasps::relabel::TRIALS_PER_CORE_S,
-            threads.map_or("every core's".to_string(), |t| t.to_string())
+            match threads {
+                None => "every core".to_string(),
+                Some(1) => "1 thread".to_string(),
+                Some(t) => format!("{t} threads"),
+            }
         );
     }
 }

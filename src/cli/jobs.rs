@@ -104,6 +104,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let plan = Plan::load(&dir)?;
             let options = SlurmOptions { ngdf, cpus_per_task, max_parallel, time, mem, partition, attempts };
             let text = ngdf::jobs::slurm::script(&dir, &plan, &options)?;
+            let script = |p: &std::path::Path| {
+                ngdf::io::input::read_input_text(p, ngdf::io::input::InputKind::Text)
+                    .is_ok_and(|t| t.contains("#SBATCH"))
+            };
+            ngdf::io::check_replaceable(&out, "a Slurm script", &script)?;
             ngdf::io::write_atomic(&out, text.as_bytes())?;
             println!(
                 "{}: {} array tasks; submit with `sbatch {}`",
@@ -130,9 +135,10 @@ fn plan(config: &std::path::Path, out: &std::path::Path, table1: bool, replace: 
     println!("{}: {} shards, store {}", path.display(), plan.shards.len(), plan.store(out).display());
     let trials = plan.shards.len() * config.candidates;
     let pace = ngdf::grasps::relabel::TRIALS_PER_CORE_S;
+    let one_core = std::time::Duration::from_secs_f64(trials as f64 / pace);
     println!(
-        "{trials} shaking trials in all: about {:.1} core-hours at {pace} trials/s a core, before training sets and training",
-        trials as f64 / pace / 3600.0
+        "{trials} shaking trials in all: about {} on one core at {pace} trials/s, before training sets and training",
+        indicatif::HumanDuration(one_core)
     );
     Ok(())
 }

@@ -155,6 +155,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for path in [&args.out, &args.rrd].into_iter().flatten() {
         ngdf::io::check_writable(path)?;
     }
+    if let Some(path) = &args.out {
+        // Only an earlier plan's record is written over.
+        let record = |p: &std::path::Path| {
+            ngdf::io::read_json::<serde_json::Value>(p)
+                .is_ok_and(|v| v.get("trial").is_some() && v.get("plan").is_some())
+        };
+        ngdf::io::check_replaceable(path, "a plan's record (JSON of trial and plan)", &record)?;
+    }
+    if let Some(path) = &args.rrd {
+        ngdf::log::check_recording_path(path)?;
+    }
     let asset = ObjectAsset::load(&args.object)?;
     let (model, set, grasps) = method_inputs(&args, &asset)?;
     let view = model.as_ref().map(|m| FieldView::of(m, set.as_ref())).transpose()?;

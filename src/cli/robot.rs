@@ -33,6 +33,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             &urdf_export::PandaLimits,
             &[("finger_joint2", "finger_joint1")],
         )?;
+        let urdf_file =
+            |p: &std::path::Path| ngdf::io::read_config_text(p).is_ok_and(|t| t.contains("<robot"));
+        ngdf::io::check_replaceable(&path, "a URDF file", &urdf_file)?;
         ngdf::io::write_atomic(&path, urdf.as_bytes())?;
         println!("wrote {}", path.display());
         return Ok(());

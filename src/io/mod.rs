@@ -141,6 +141,26 @@ pub fn check_writable(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Refuses to write `what` over a file already at `path` unless `ours` says that file is an
+/// earlier output of the same kind (a recording, a plan's record): a mistyped output path must not
+/// replace somebody's mesh or config. No file there, or an earlier output, is `Ok`.
+pub fn check_replaceable(path: &Path, what: &str, ours: &dyn Fn(&Path) -> bool) -> Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_file() && !ours(path) => Err(Error::invalid(
+            format!("output {}", path.display()),
+            format!("is a file that is not {what}: it would be replaced; remove it or give another path"),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Whether the file at `path` starts with `magic`.
+pub fn starts_with(path: &Path, magic: &[u8]) -> bool {
+    use std::io::Read;
+    let mut head = vec![0u8; magic.len()];
+    std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head)).is_ok() && head == magic
+}
+
 /// Parses TOML `text` into `T`; `what` names it ("config PATH"). The error ([`Error::Config`]) gives the
 /// line, the column, the parser's message and the offending line cut to 80 characters, however
 /// long the value was.
@@ -260,12 +280,17 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
-/// The commit of the working tree a program runs in, with `-dirty` when it has uncommitted
+/// The commit of the source tree the program was built from (the package's folder, where it is
+/// still there; else the working folder's repository), with `-dirty` when it has uncommitted
 /// changes to tracked files (asked of `git`; "unknown" where there is no git or no repository),
-/// for the record of what made a results file.
+/// for the record of what made a results file. (Asking the working folder alone recorded
+/// "unknown" for a program run from outside the clone.)
 pub fn git_commit() -> String {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = if source.join(".git").exists() { source.to_path_buf() } else { PathBuf::from(".") };
     let git = |args: &[&str]| {
         std::process::Command::new("git")
+            .current_dir(&dir)
             .args(args)
             .output()
             .ok()

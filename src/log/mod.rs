@@ -74,6 +74,13 @@ pub mod paths {
     }
 }
 
+/// Refuses a recording's path where a file is that is not a Rerun recording (an `.rrd` file
+/// starts with `RRF`): only an earlier recording is written over. A program checks its
+/// recording's path with this before its work; [`Recording::create`] checks again.
+pub fn check_recording_path(path: &Path) -> Result<()> {
+    crate::io::check_replaceable(path, "a Rerun recording", &|p| crate::io::starts_with(p, b"RRF"))
+}
+
 /// An `.rrd` recording being written.
 pub struct Recording {
     stream: rerun::RecordingStream,
@@ -95,6 +102,7 @@ impl Recording {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             crate::io::create_folder(dir)?;
         }
+        check_recording_path(&path)?;
         let mut tmp = path.clone().into_os_string();
         tmp.push(format!(".tmp{}", std::process::id()));
         let tmp = PathBuf::from(tmp);

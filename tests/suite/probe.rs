@@ -390,6 +390,18 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             Expect::Refused(&["train_shapes", "0..=10000"]),
         ),
         (
+            "PL3_out_onto_a_mesh_config (fresh)",
+            "LOST",
+            args(&["plan", "--model", &p("mug_model"), "--object", &p("mug"), "--out", &p("zerots.xml")]),
+            Expect::Refused(&["zerots.xml", "not a plan's record", "would be replaced"]),
+        ),
+        (
+            "R3_rrd_onto_a_mesh_config (fresh)",
+            "LOST",
+            args(&["robot", "--rrd", &p("negts.xml")]),
+            Expect::Refused(&["negts.xml", "not a Rerun recording"]),
+        ),
+        (
             "T2_log_edited",
             "SILENT",
             eval_of(&p("mt_log"), &p("mug_set"), &p("mug"), "3", &p("e_log"), &[]),
@@ -793,6 +805,9 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
     use ngdf::io::Artifact;
     assert_eq!(ngdf::grasps::GraspTable::load(dir.join("gi")).unwrap().records.len(), 3);
     assert_eq!(ngdf::grasps::GraspTable::load(dir.join("mug_grasps")).unwrap().records.len(), 40);
+    // The files the refused outputs would have replaced are untouched.
+    assert!(std::fs::read_to_string(dir.join("zerots.xml")).unwrap().starts_with("<mujoco>"));
+    assert!(std::fs::read_to_string(dir.join("negts.xml")).unwrap().starts_with("<mujoco>"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
