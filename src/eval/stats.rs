@@ -1,5 +1,8 @@
 //! Rates with their uncertainty: every success rate the toolkit reports carries n and a 95%
-//! interval (Wilson's score interval; the exact Clopper-Pearson one where the paper used it).
+//! interval (Wilson's score interval; the exact Clopper-Pearson one where the paper used it,
+//! from statrs's beta quantiles). Wilson's interval and Newcombe's difference interval are closed
+//! formulas of a few lines that no well-kept crate offers; they stay here, tested against the
+//! published values.
 
 use serde::{Deserialize, Serialize};
 
@@ -20,47 +23,20 @@ pub fn wilson_interval(successes: usize, n: usize, z: f64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
-/// P(X <= k) for X ~ Binomial(n, p), summed in log space (exact for the n of an experiment).
-fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
-    if p <= 0.0 {
-        return 1.0;
-    }
-    if p >= 1.0 {
-        return if k >= n { 1.0 } else { 0.0 };
-    }
-    let (lp, lq) = (p.ln(), (1.0 - p).ln());
-    // log C(n, i), built up term by term.
-    let mut log_c = 0.0;
-    let mut sum = 0.0;
-    for i in 0..=k.min(n) {
-        if i > 0 {
-            log_c += ((n - i + 1) as f64).ln() - (i as f64).ln();
-        }
-        sum += (log_c + i as f64 * lp + (n - i) as f64 * lq).exp();
-    }
-    sum.min(1.0)
-}
-
 /// The exact (Clopper-Pearson) two-sided interval of `successes` out of `n` at level
-/// `1 - alpha`, by bisection on the binomial tails; `(0, 1)` when `n` is 0. The paper's Table II
-/// intervals are these.
+/// `1 - alpha`: the beta quantiles `Beta(alpha/2; k, n-k+1)` and `Beta(1-alpha/2; k+1, n-k)`
+/// (statrs); `(0, 1)` when `n` is 0. The paper's Table II intervals are these.
 pub fn clopper_pearson_interval(successes: usize, n: usize, alpha: f64) -> (f64, f64) {
+    use statrs::distribution::{Beta, ContinuousCDF};
     if n == 0 {
         return (0.0, 1.0);
     }
-    let k = successes.min(n);
-    let bisect = |f: &dyn Fn(f64) -> bool| {
-        // The smallest p in [0, 1] where f turns true (f is monotone).
-        let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        for _ in 0..100 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) { hi = mid } else { lo = mid }
-        }
-        0.5 * (lo + hi)
-    };
-    // Lower end: P(X >= k | p) = alpha / 2; upper end: P(X <= k | p) = alpha / 2.
-    let lo = if k == 0 { 0.0 } else { bisect(&|p| 1.0 - binomial_cdf(k - 1, n, p) >= alpha / 2.0) };
-    let hi = if k == n { 1.0 } else { bisect(&|p| binomial_cdf(k, n, p) <= alpha / 2.0) };
+    let k = successes.min(n) as f64;
+    let n = n as f64;
+    // Both shapes are positive here (k >= 1 on the lower end, k <= n - 1 on the upper).
+    let quantile = |a: f64, b: f64, p: f64| Beta::new(a, b).map_or(f64::NAN, |d| d.inverse_cdf(p));
+    let lo = if k == 0.0 { 0.0 } else { quantile(k, n - k + 1.0, alpha / 2.0) };
+    let hi = if k == n { 1.0 } else { quantile(k + 1.0, n - k, 1.0 - alpha / 2.0) };
     (lo, hi)
 }
 
@@ -156,5 +132,40 @@ mod tests {
         let (l, h) = clopper_pearson_interval(20, 20, 0.05);
         assert!((l - 0.8316).abs() < 1e-4 && h == 1.0, "{l}");
         assert_eq!(clopper_pearson_interval(0, 0, 0.05), (0.0, 1.0));
+    }
+
+    /// P(X <= k) for X ~ Binomial(n, p), summed in log space: the reference the crate's beta
+    /// quantiles are checked against (the toolkit's own code before statrs).
+    fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
+        let (lp, lq) = (p.ln(), (1.0 - p).ln());
+        let mut log_c = 0.0;
+        let mut sum = 0.0;
+        for i in 0..=k.min(n) {
+            if i > 0 {
+                log_c += ((n - i + 1) as f64).ln() - (i as f64).ln();
+            }
+            sum += (log_c + i as f64 * lp + (n - i) as f64 * lq).exp();
+        }
+        sum.min(1.0)
+    }
+
+    #[test]
+    fn the_exact_interval_ends_are_where_the_binomial_tails_reach_alpha_over_two() {
+        // At the lower end P(X >= k) = alpha/2, at the upper end P(X <= k) = alpha/2: every k of
+        // every n up to 120 (Table II's rows are n = 90).
+        for n in 1..=120 {
+            for k in 0..=n {
+                let (lo, hi) = clopper_pearson_interval(k, n, 0.05);
+                assert!(lo.is_finite() && hi.is_finite() && lo < hi, "{k}/{n}: {lo} {hi}");
+                if k > 0 {
+                    let tail = 1.0 - binomial_cdf(k - 1, n, lo);
+                    assert!((tail - 0.025).abs() < 1e-9, "{k}/{n}: P(X >= k | {lo}) = {tail}");
+                }
+                if k < n {
+                    let tail = binomial_cdf(k, n, hi);
+                    assert!((tail - 0.025).abs() < 1e-9, "{k}/{n}: P(X <= k | {hi}) = {tail}");
+                }
+            }
+        }
     }
 }
