@@ -12,8 +12,23 @@
 /// Rows of `x` whose products share one read of a weight.
 pub const GROUP: usize = 4;
 
-/// Columns of a strip (two AVX2 registers, one AVX-512 register).
+/// The largest group the remainders below are written for.
+const GROUP_MAX: usize = 8;
+
+/// Columns of a strip (two AVX2 registers).
 pub const LANES: usize = 16;
+
+/// Columns of a strip where the CPU has AVX-512 and the strip's weights fit in half of a 64 KiB
+/// L1 ([`WIDE_STRIP_BYTES`]): two of its registers a row, so a group's 4 rows keep 8 independent
+/// sums in flight as the AVX2 strip does. (With one register a row an AMD EPYC Zen 5 ran 8 poses
+/// of the 4 x 256 field in 70-77 us, with two in 55-56; the 8 x 512 field's strip of 512 x 32
+/// weights no longer stays in L1 and gained nothing, so it keeps 16; groups of 8 rows spilled.)
+/// Every product element is the same sum in the same order whatever the strip, so the choice
+/// changes no bit.
+pub const LANES_AVX512_WIDE: usize = 32;
+
+/// The most bytes of weights a wide strip may span (`k` x 32 x 4).
+const WIDE_STRIP_BYTES: usize = 32 * 1024;
 
 /// Products of at least this many multiply-adds are cut into column halves on two threads.
 const SPLIT_MIN_MACS: usize = 1 << 20;
@@ -72,25 +87,29 @@ fn columns(rows: usize, k: usize, n: usize, cols: std::ops::Range<usize>, x: &[f
             return unsafe { product_avx2(rows, k, n, cols, x, w, out) };
         }
     }
-    product_generic::<false>(rows, k, n, cols, x, w, out)
+    product_generic::<false, LANES, GROUP>(rows, k, n, cols, x, w, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn product_avx512(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
-    product_generic::<true>(rows, k, n, cols, x, w, out)
+    if k * LANES_AVX512_WIDE * 4 <= WIDE_STRIP_BYTES {
+        product_generic::<true, LANES_AVX512_WIDE, GROUP>(rows, k, n, cols, x, w, out)
+    } else {
+        product_generic::<true, LANES, GROUP>(rows, k, n, cols, x, w, out)
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn product_avx2(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
-    product_generic::<true>(rows, k, n, cols, x, w, out)
+    product_generic::<true, LANES, GROUP>(rows, k, n, cols, x, w, out)
 }
 
 type Cols = std::ops::Range<usize>;
 
 #[inline(always)]
-fn product_generic<const FMA: bool>(
+fn product_generic<const FMA: bool, const L: usize, const G: usize>(
     rows: usize,
     k: usize,
     n: usize,
@@ -99,17 +118,22 @@ fn product_generic<const FMA: bool>(
     w: &[f32],
     out: Out,
 ) {
-    let full = cols.start + (cols.end - cols.start) / LANES * LANES;
-    for c in (cols.start..full).step_by(LANES) {
+    let full = cols.start + (cols.end - cols.start) / L * L;
+    for c in (cols.start..full).step_by(L) {
         let mut r = 0;
         while r < rows {
-            match rows - r {
-                1 => strip::<1, FMA>(r, c, k, n, x, w, out),
-                2 => strip::<2, FMA>(r, c, k, n, x, w, out),
-                3 => strip::<3, FMA>(r, c, k, n, x, w, out),
-                _ => strip::<GROUP, FMA>(r, c, k, n, x, w, out),
+            let left = (rows - r).min(G).min(GROUP_MAX);
+            match left {
+                1 => strip::<1, FMA, L>(r, c, k, n, x, w, out),
+                2 => strip::<2, FMA, L>(r, c, k, n, x, w, out),
+                3 => strip::<3, FMA, L>(r, c, k, n, x, w, out),
+                4 => strip::<4, FMA, L>(r, c, k, n, x, w, out),
+                5 => strip::<5, FMA, L>(r, c, k, n, x, w, out),
+                6 => strip::<6, FMA, L>(r, c, k, n, x, w, out),
+                7 => strip::<7, FMA, L>(r, c, k, n, x, w, out),
+                _ => strip::<8, FMA, L>(r, c, k, n, x, w, out),
             }
-            r += GROUP;
+            r += left;
         }
     }
     // The last columns, fewer than a strip (the output layer's 5, the first layer's inputs).
@@ -127,9 +151,9 @@ fn product_generic<const FMA: bool>(
     }
 }
 
-/// Columns `c..c + LANES` of rows `r..r + R` of the product.
+/// Columns `c..c + L` of rows `r..r + R` of the product.
 #[inline(always)]
-fn strip<const R: usize, const FMA: bool>(
+fn strip<const R: usize, const FMA: bool, const L: usize>(
     r: usize,
     c: usize,
     k: usize,
@@ -138,19 +162,19 @@ fn strip<const R: usize, const FMA: bool>(
     w: &[f32],
     out: Out,
 ) {
-    let mut acc = [[0f32; LANES]; R];
+    let mut acc = [[0f32; L]; R];
     let xs: [&[f32]; R] = std::array::from_fn(|i| &x[(r + i) * k..(r + i + 1) * k]);
     for j in 0..k {
-        let wj: &[f32; LANES] = w[j * n + c..j * n + c + LANES].try_into().expect("a strip of LANES");
+        let wj: &[f32; L] = w[j * n + c..j * n + c + L].try_into().expect("a strip of L");
         for i in 0..R {
             let a = xs[i][j];
-            for l in 0..LANES {
+            for l in 0..L {
                 acc[i][l] = super::rows::madd::<FMA>(a, wj[l], acc[i][l]);
             }
         }
     }
     for (i, a) in acc.iter().enumerate() {
-        out.range((r + i) * n + c, LANES).copy_from_slice(a);
+        out.range((r + i) * n + c, L).copy_from_slice(a);
     }
 }
 
@@ -160,10 +184,10 @@ mod tests {
 
     #[test]
     fn the_few_row_product_equals_the_gemm_one_for_every_remainder() {
-        // Rows 1..9 cover every group remainder; columns a strip's multiple, with a tail, and
+        // Rows 1..17 cover every remainder of groups of 4 and 8; columns a strip's multiple, with a tail, and
         // fewer than a strip.
         for (k, n) in [(7, 512), (256, 40), (512, 5), (33, 16), (512, 512)] {
-            for rows in 1..=9 {
+            for rows in 1..=17 {
                 let x: Vec<f32> = (0..rows * k).map(|i| ((i * 7919) % 13) as f32 * 0.25 - 1.5).collect();
                 let w: Vec<f32> = (0..k * n).map(|i| ((i * 104_729) % 11) as f32 * 0.125 - 0.6).collect();
                 let mut want = vec![0f32; rows * n];
@@ -175,6 +199,20 @@ mod tests {
                 let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
                 two.install(|| product(rows, k, n, &x, &w, &mut halves));
                 assert_eq!(halves, got, "{rows} x {k} x {n} in halves");
+                // Every strip and group gives the same bits (each element one sum in one order).
+                for fma in [false, true] {
+                    let (mut narrow, mut wide) = (vec![f32::NAN; rows * n], vec![f32::NAN; rows * n]);
+                    let (o16, o32) =
+                        (Out(narrow.as_mut_ptr(), narrow.len()), Out(wide.as_mut_ptr(), wide.len()));
+                    if fma {
+                        product_generic::<true, 16, 4>(rows, k, n, 0..n, &x, &w, o16);
+                        product_generic::<true, 32, 4>(rows, k, n, 0..n, &x, &w, o32);
+                    } else {
+                        product_generic::<false, 16, 4>(rows, k, n, 0..n, &x, &w, o16);
+                        product_generic::<false, 32, 4>(rows, k, n, 0..n, &x, &w, o32);
+                    }
+                    assert_eq!(narrow, wide, "{rows} x {k} x {n}: strips of 16 and 32 (fma {fma})");
+                }
                 for (i, (a, b)) in got.iter().zip(&want).enumerate() {
                     assert!(
                         (a - b).abs() <= 1e-4 * (1.0 + b.abs()),
