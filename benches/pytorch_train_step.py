@@ -1,9 +1,11 @@
 """The NGDF network's training step in PyTorch, for benches/train_step.rs to compare against.
 
-Same network as ngdf::model::ngdf (7 + 768 inputs, 8 hidden layers of 512, ReLU, weight
-normalisation on all but the first, softplus), L1 loss, Adam; prints one line per batch size:
-`batch <b> samples_per_s <x>`. Usage: python pytorch_train_step.py THREADS SECONDS BATCH...
+Same network as ngdf::model::ngdf (7 + 768 inputs, 8 hidden layers of 512, or the LAYERSxWIDTH
+of NGDF_BENCH_NET, ReLU, weight normalisation on all but the first, softplus), L1 loss, Adam;
+prints one line per batch size: `batch <b> samples_per_s <x>`.
+Usage: python pytorch_train_step.py THREADS SECONDS BATCH...
 """
+import os
 import sys
 import time
 
@@ -17,10 +19,11 @@ except ImportError as e:  # the bench reports the skip
 
 
 def network():
-    layers = [nn.Linear(7 + 768, 512), nn.ReLU()]
-    for _ in range(7):
-        layers += [weight_norm(nn.Linear(512, 512)), nn.ReLU()]
-    layers += [weight_norm(nn.Linear(512, 5)), nn.Softplus()]
+    depth, width = (int(v) for v in os.environ.get("NGDF_BENCH_NET", "8x512").split("x"))
+    layers = [nn.Linear(7 + 768, width), nn.ReLU()]
+    for _ in range(depth - 1):
+        layers += [weight_norm(nn.Linear(width, width)), nn.ReLU()]
+    layers += [weight_norm(nn.Linear(width, 5)), nn.Softplus()]
     return nn.Sequential(*layers)
 
 

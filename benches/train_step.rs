@@ -1,5 +1,6 @@
 //! The NGDF network on this machine, all in one run so that the ratios compare like with like:
-//! - train-step samples per second (forward, backward, Adam) of the 8 x 512 network at batch
+//! - train-step samples per second (forward, backward, Adam) of the 8 x 512 network (or
+//!   NGDF_BENCH_NET's) at batch
 //!   20, 256 and 1024: candle's autograd (the reference), the fused step (`model::fused`) and
 //!   PyTorch on the same network, batch and threads (benches/pytorch_train_step.py; skipped with
 //!   a message where PyTorch is missing: scripts/setup-torch.sh);
@@ -11,7 +12,8 @@
 //!
 //! `cargo bench --bench train_step` (RAYON_NUM_THREADS sets the threads, default 2;
 //! NGDF_PYTHON the interpreter, default ~/.cache/ngdf/torch-venv/bin/python, else python3;
-//! NGDF_BENCH_SECONDS the seconds per row, default 4).
+//! NGDF_BENCH_SECONDS the seconds per row, default 4; NGDF_BENCH_NET the network as LAYERSxWIDTH,
+//! default 8x512, e.g. 4x256 for Table II's fields: PyTorch's script reads it too).
 
 ngdf::use_mimalloc!();
 
@@ -34,10 +36,20 @@ fn train_flop_per_sample(c: &NgdfConfig) -> f64 {
     6.0 * macs as f64
 }
 
+/// The network benched: NGDF_BENCH_NET (LAYERSxWIDTH), else the paper's 8 x 512.
+fn bench_config() -> NgdfConfig {
+    let Ok(net) = std::env::var("NGDF_BENCH_NET") else { return NgdfConfig::default() };
+    let parsed = net.split_once('x').and_then(|(l, h)| Some((l.parse().ok()?, h.parse().ok()?)));
+    let Some((layers, hidden)) = parsed else {
+        panic!("NGDF_BENCH_NET={net}: give LAYERSxWIDTH, e.g. 4x256")
+    };
+    NgdfConfig { layers, hidden, ..NgdfConfig::default() }
+}
+
 fn network() -> (VarMap, NgdfNet) {
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, candle_core::DType::F32, &Device::Cpu);
-    let net = NgdfNet::new(NgdfConfig::default(), vb).expect("net");
+    let net = NgdfNet::new(bench_config(), vb).expect("net");
     seeded_init(&varmap, "", 0).expect("init");
     (varmap, net)
 }
@@ -90,7 +102,7 @@ fn reference(batch: usize, seconds: f64) -> (f64, [f64; 3]) {
 
 fn fused(batch: usize, seconds: f64) -> (f64, StepProfile) {
     let (varmap, _net) = network();
-    let mut f = FusedNgdf::new(NgdfConfig::default(), &varmap, AdamOptions::default()).expect("fused");
+    let mut f = FusedNgdf::new(bench_config(), &varmap, AdamOptions::default()).expect("fused");
     let (x, y) = data(batch);
     f.profile = Some(StepProfile::default());
     let steps = rate(seconds, || {
@@ -169,10 +181,12 @@ fn main() {
     ngdf::model::flush_subnormals();
     let threads = candle_core::utils::get_num_threads();
     let seconds: f64 = std::env::var("NGDF_BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(4.0);
-    let config = NgdfConfig::default();
+    let config = bench_config();
     let batches = [20usize, 256, 1024];
     println!(
-        "NGDF network 775 -> 8 x 512 -> 5, L1 + Adam; {threads} threads; {seconds} s per row; {}",
+        "NGDF network 775 -> {} x {} -> 5, L1 + Adam; {threads} threads; {seconds} s per row; {}",
+        config.layers,
+        config.hidden,
         ngdf::io::cpu_model()
     );
     println!(
@@ -186,8 +200,11 @@ fn main() {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/pytorch_train_step.py");
     let mut args = vec![script.to_string(), threads.to_string(), seconds.to_string()];
     args.extend(batches.iter().map(|b| b.to_string()));
-    let torch =
-        std::process::Command::new(python()).args(&args).env("OMP_NUM_THREADS", threads.to_string()).output();
+    let torch = std::process::Command::new(python())
+        .args(&args)
+        .env("OMP_NUM_THREADS", threads.to_string())
+        .env("NGDF_BENCH_NET", format!("{}x{}", config.layers, config.hidden))
+        .output();
     let torch_text = match &torch {
         Ok(out) => String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr),
         Err(e) => format!("skip: could not run {}: {e}", python()),
