@@ -387,7 +387,7 @@ fn every_defect_the_probe_found_is_refused_by_name_or_done_right() {
             "P3_pretrain_shapes_huge (fresh)",
             "ABORT",
             args(&["model", "pretrain-encoder", "--shapes", "1000000000", "--out", &p("p3")]),
-            Expect::Refused(&["train_shapes", "0..=10000"]),
+            Expect::Refused(&["train_shapes", "1..=10000"]),
         ),
         (
             "PL3_out_onto_a_mesh_config (fresh)",

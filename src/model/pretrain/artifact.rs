@@ -176,25 +176,26 @@ impl PretrainConfig {
         }
         let field = |name: &str| format!("pretraining config {name}");
         Error::within(field("cell_m"), self.cell_m, (5e-4, 0.02), "m", "the shapes are meshed at 1.5 mm")?;
-        for (name, v, hi, sense) in [
+        for (name, v, lo, hi, sense) in [
             (
                 "train_shapes",
                 self.train_shapes,
+                1,
                 10_000,
                 "the recipe trains on 60 a family, each meshed and rendered",
             ),
-            ("test_shapes", self.test_shapes, 10_000, "the recipe holds out 10 a family"),
-            ("view_groups", self.view_groups, 100, "the recipe turns each shape 2 ways"),
-            ("points", self.points, 100_000, "the recipe's clouds have 256 points"),
-            ("queries", self.queries, 1_000_000, "the recipe keeps 4096 an orientation"),
-            ("eval_points", self.eval_points, 1_000_000, "the recipe's IoU reads 8192"),
-            ("samples_per_step", self.samples_per_step, 1_000_000, "the recipe's 1024 a cloud"),
-            ("batch", self.batch, 1024, "the recipe's 6 clouds a step"),
-            ("steps", self.steps, 10_000_000, "the recipe's 6000"),
-            ("decoder_hidden", self.decoder_hidden, 8192, "the recipe's 128"),
-            ("decoder_blocks", self.decoder_blocks, 64, "the recipe's 3"),
+            ("test_shapes", self.test_shapes, 0, 10_000, "the recipe holds out 10 a family"),
+            ("view_groups", self.view_groups, 1, 100, "the recipe turns each shape 2 ways"),
+            ("points", self.points, 1, 100_000, "the recipe's clouds have 256 points"),
+            ("queries", self.queries, 1, 1_000_000, "the recipe keeps 4096 an orientation"),
+            ("eval_points", self.eval_points, 1, 1_000_000, "the recipe's IoU reads 8192"),
+            ("samples_per_step", self.samples_per_step, 1, 1_000_000, "the recipe's 1024 a cloud"),
+            ("batch", self.batch, 1, 1024, "the recipe's 6 clouds a step"),
+            ("steps", self.steps, 1, 10_000_000, "the recipe's 6000"),
+            ("decoder_hidden", self.decoder_hidden, 1, 8192, "the recipe's 128"),
+            ("decoder_blocks", self.decoder_blocks, 0, 64, "the recipe's 3"),
         ] {
-            Error::count_within(field(name), v as u64, (0, hi), sense)?;
+            Error::count_within(field(name), v as u64, (lo, hi), sense)?;
         }
         // What the data holds in memory: every orientation's five clouds and its occupancy queries.
         let orientations = 3.0 * (self.train_shapes + self.test_shapes) as f64 * self.view_groups as f64;

@@ -75,7 +75,7 @@ impl TrainOptions {
                 total,
                 (1, MAX_TRAINING_SAMPLES),
                 &format!(
-                    "a run of {total} samples is about {:.0} hours at the demo's ~50000 samples/s; Table I's fields see 5M",
+                    "a run of {total} samples is about {:.0} hours at the demo's ~50000 samples/s; Table I's fields see 12M",
                     total as f64 / 50_000.0 / 3600.0
                 ),
             )?;
