@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use ngdf::dataset::TrainingSet;
 use ngdf::eval::reach::{FieldView, Method, ReachOptions, ReachWorld, Sensing};
+use ngdf::eval::split::Split;
 use ngdf::eval::{Rate, evaluate_level_set};
 use ngdf::grasps::Positives;
 use ngdf::model::infer::field::FieldModel;
@@ -50,8 +51,12 @@ struct Config {
     families: Vec<Family>,
     /// The training objects of each family (these seeds).
     train_objects: Vec<u64>,
-    /// The held-out objects of each family (seeds the encoder was not pretrained on either).
+    /// The held-out objects of each family (seeds the encoder was not pretrained on either),
+    /// every one of `split`'s.
     held_out: Vec<u64>,
+    /// The split (`ngdf::eval::split`) the held-out objects are of; its trial seed is the
+    /// orientations' rotation seed.
+    split: Split,
     /// Epochs and samples per epoch of each field (Table I's batch and schedule).
     epochs: usize,
     epoch_samples: usize,
@@ -178,7 +183,7 @@ struct Setup {
 impl Setup {
     fn read(path: String) -> anyhow::Result<Self> {
         let text = ngdf::io::read_toml_text(&path).with_context(|| format!("reading {path}"))?;
-        let config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
+        let mut config: Config = ngdf::io::parse_toml(&text, &format!("config {path}"))?;
         let t1_text = ngdf::io::read_toml_text(&config.table1)
             .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
         let t1 =
@@ -186,6 +191,7 @@ impl Setup {
         config.reach.check().with_context(|| format!("config {path}: reach"))?;
         let pose_input = config.pose_input.unwrap_or(t1.pose_input);
         config.check(&path)?;
+        config.reach.rotation_seed = config.split.trial_seed();
         let encoder: ngdf::model::pretrain::artifact::PretrainReport =
             ngdf::io::artifact::read_manifest(&config.encoder)
                 .with_context(|| format!("the encoder {}", config.encoder.display()))?;
@@ -343,6 +349,20 @@ impl Config {
         if let Some(s) = self.held_out.iter().find(|s| self.train_objects.contains(s)) {
             anyhow::bail!("config {path}: held-out object seed {s} is also a training object");
         }
+        if let Some(s) = self.held_out.iter().find(|&&s| !self.split.holds_object(s)) {
+            anyhow::bail!(
+                "config {path}: held-out object seed {s} is not of the {} split (its objects: {:?}...)",
+                self.split.label(),
+                self.split.held_out_objects(3)
+            );
+        }
+        let (given, own) = (self.reach.rotation_seed, self.split.trial_seed());
+        if given != 0 && given != own {
+            anyhow::bail!(
+                "config {path}: [reach] rotation_seed = {given} is the split's to choose ({own} for {})",
+                self.split.label()
+            );
+        }
         Ok(())
     }
 }
@@ -392,7 +412,7 @@ fn preamble(setup: &Setup) -> String {
          objects' sets ({} positives), conditioned on the frozen encoder `{}` (its held-out IoU in \
          `{}.md`), each set's {} single-camera views and {} fused from the reach-and-grasp rig's four cameras, 70 % of samples turned by a random rotation, {} epochs of {} samples, lr {:e} after {} warm-up steps \
          (decayed by half a cosine as Table I's). \
-         Training objects: seeds {:?} of each family; held out: seeds {:?} (the encoder trained on seeds 0-{}). \
+         Training objects: seeds {:?} of each family; held out: seeds {:?} of the {} split, its orientations' rotation seed {} (the encoder trained on seeds 0-{}). \
          Level set: {} views x {} queries of each object (clean: the open hand does not start inside the object). \
          Reach and grasp: {} orientations of each method (the paper's intra-category result, its NGDF method: 0.63).\n",
         t1.layers,
@@ -409,6 +429,8 @@ fn preamble(setup: &Setup) -> String {
         config.warmup_steps,
         config.train_objects,
         config.held_out,
+        config.split.label(),
+        config.split.trial_seed(),
         encoder.config.train_shapes.saturating_sub(1),
         config.eval_views,
         t1.eval_queries,
@@ -423,7 +445,7 @@ fn tables(setup: &Setup, rows: &[Row]) -> (String, String) {
     let mut md = preamble(setup);
     let mut header = String::from("| field | object | | level set: clean success (95% CI) | raw |");
     let mut csv = String::from(
-        "field,object,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw",
+        "field,object,split,held_out,n,levelset_clean,levelset_clean_lo,levelset_clean_hi,levelset_raw",
     );
     for m in &config.methods {
         let _ = write!(header, " reach and grasp, {}: clean success (95% CI) | raw |", m.label());
@@ -445,9 +467,10 @@ fn tables(setup: &Setup, rows: &[Row]) -> (String, String) {
         );
         let _ = write!(
             csv,
-            "{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             r.field,
             r.object,
+            config.split.label(),
             r.held_out,
             r.levelset_clean.n,
             r.levelset_clean.rate,

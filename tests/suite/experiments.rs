@@ -280,3 +280,35 @@ fn tiny_bottle_table1(dir: &std::path::Path) -> std::path::PathBuf {
     .unwrap();
     t1
 }
+
+#[test]
+fn the_intra_category_program_refuses_held_out_objects_or_orientations_of_another_split() {
+    let dir = std::env::temp_dir().join(format!("ngdf-intra-split-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let base = std::fs::read_to_string(
+        root.join("experiments/configs/intra_category/intra_category_14_8x512_test.toml"),
+    )
+    .unwrap();
+    // (what is edited, into what, a fragment of the error).
+    let cases = [
+        ("held_out = [100, 101, 102, 103, 104]", "held_out = [60, 100]", "seed 60 is not of the test split"),
+        (
+            "rotation_seed = 100",
+            "rotation_seed = 7",
+            "rotation_seed = 7 is the split's to choose (100 for test)",
+        ),
+        ("split = \"test\"", "split = \"development\"", "seed 100 is not of the development split"),
+    ];
+    for (from, to, fragment) in cases {
+        assert!(base.contains(from), "{from}");
+        let path = dir.join("config.toml");
+        std::fs::write(&path, base.replace(from, to)).unwrap();
+        let out =
+            Command::new(env!("CARGO_BIN_EXE_intra_category")).arg(&path).current_dir(root).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && stderr.contains(fragment), "{to}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
