@@ -135,10 +135,15 @@ fn finished_table(
 /// starts (41-52 measured on one core of an AMD EPYC Zen 2 and an Intel Xeon, docs/grasps.md).
 pub const TRIALS_PER_CORE_S: f64 = 45.0;
 
+/// This machine's cores (1 where the system does not say).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// The estimated wall seconds of `trials` shaking trials on `threads` threads (`None`: every
 /// core; threads past the cores do not run faster).
 pub fn estimated_seconds(trials: usize, threads: Option<usize>) -> f64 {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cores = cores();
     let used = threads.unwrap_or(cores).clamp(1, cores);
     trials as f64 / (TRIALS_PER_CORE_S * used as f64)
 }
@@ -195,7 +200,7 @@ pub fn relabel(
     if candidates.is_empty() {
         return Err(Error::invalid("grasps to relabel", "there are none"));
     }
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cores = cores();
     if let Some(t) = run.threads
         && !(1..=4 * cores).contains(&t)
     {

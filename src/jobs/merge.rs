@@ -30,9 +30,12 @@ pub fn shard_faults(dir: &Path, plan: &Plan) -> Vec<ShardFault> {
     sound_receipts(dir, plan).err().unwrap_or_default()
 }
 
-/// Every shard's receipt, in plan order, once each is read and its artifacts verified; or every
-/// shard that is not finished and sound.
-fn sound_receipts(dir: &Path, plan: &Plan) -> std::result::Result<Vec<Receipt>, Vec<ShardFault>> {
+/// Every shard's receipt and its verified grasp table, in plan order, once each is read and its
+/// artifacts verified; or every shard that is not finished and sound.
+fn sound_receipts(
+    dir: &Path,
+    plan: &Plan,
+) -> std::result::Result<Vec<(Receipt, GraspTable)>, Vec<ShardFault>> {
     let store = plan.store(dir);
     let mut receipts = Vec::new();
     let mut faults = Vec::new();
@@ -45,14 +48,14 @@ fn sound_receipts(dir: &Path, plan: &Plan) -> std::result::Result<Vec<Receipt>, 
     if faults.is_empty() { Ok(receipts) } else { Err(faults) }
 }
 
-/// A shard's receipt once read and its artifacts verified, or why it is not finished and sound
-/// (with the end of its stderr where an executor kept one).
+/// A shard's receipt and grasp table once read and its artifacts verified, or why it is not
+/// finished and sound (with the end of its stderr where an executor kept one).
 fn sound_receipt(
     dir: &Path,
     store: &Path,
     plan: &Plan,
     shard: &super::Shard,
-) -> std::result::Result<Receipt, String> {
+) -> std::result::Result<(Receipt, GraspTable), String> {
     let err_file = error_path(dir, shard.index);
     let receipt_file = receipt_path(dir, shard.index);
     // A sound receipt is the shard's result, whatever an earlier (or concurrent) failed
@@ -66,7 +69,7 @@ fn sound_receipt(
                 ("its receipt is of another plan: run it again".to_string(), false)
             }
             Ok(r) => match verify_receipt(store, plan, shard, &r) {
-                Ok(()) => return Ok(r),
+                Ok(table) => return Ok((r, table)),
                 Err(e) => (format!("its artifacts do not verify: {e}"), true),
             },
         }
@@ -142,7 +145,7 @@ impl Artifact for MergedRun {
 /// The result depends only on the plan's config and the shards' artifacts (no paths outside
 /// the store, no times), so any executor's run of one config merges to the same bytes.
 pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)> {
-    let receipts = sound_receipts(dir, plan).map_err(|faults| {
+    let sound = sound_receipts(dir, plan).map_err(|faults| {
         let list: Vec<String> =
             faults.iter().map(|f| format!("shard {} ({}): {}", f.index, f.name, f.why)).collect();
         Error::invalid(
@@ -155,12 +158,10 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
             ),
         )
     })?;
-    let store = plan.store(dir);
     let mut frame: Option<polars::prelude::DataFrame> = None;
     // The totals are counted from the verified tables, not summed from the receipts.
     let (mut trials, mut held) = (0, 0);
-    for (shard, receipt) in plan.shards.iter().zip(&receipts) {
-        let table = GraspTable::load(store.join(&receipt.grasps.dir))?;
+    for (shard, (_, table)) in plan.shards.iter().zip(&sound) {
         trials += table.records.len();
         held += table.records.iter().filter(|r| r.success).count();
         let df = crate::grasps::table::to_frame(
@@ -186,7 +187,7 @@ pub fn merge(dir: &Path, plan: &Plan) -> Result<(MergedRun, std::path::PathBuf)>
         ngdf_version: plan.ngdf_version.clone(),
         trials,
         held,
-        shards: receipts,
+        shards: sound.into_iter().map(|(receipt, _)| receipt).collect(),
         grasps_sha256,
     };
     artifact::write_manifest(&out, &manifest)?;

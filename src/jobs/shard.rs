@@ -37,8 +37,15 @@ impl ArtifactRef {
     /// Verifies the artifact in `store`: its manifest is the one recorded and every file it
     /// names matches its hash. Returns the manifest.
     pub fn verify<M: Manifest>(&self, store: &Path) -> Result<M> {
+        let manifest = read_manifest::<M>(&store.join(&self.dir))?;
+        self.check_recorded::<M>(store)?;
+        Ok(manifest)
+    }
+
+    /// That the artifact's manifest in `store` is the one recorded (its files are checked by
+    /// whatever reads the artifact: [`ArtifactRef::verify`], or its own `Artifact::load`).
+    fn check_recorded<M: Manifest>(&self, store: &Path) -> Result<()> {
         let dir = store.join(&self.dir);
-        let manifest = read_manifest::<M>(&dir)?;
         let actual = manifest_sha256::<M>(&dir)?;
         if actual != self.manifest_sha256 {
             return Err(Error::stale(
@@ -49,7 +56,7 @@ impl ArtifactRef {
                 ),
             ));
         }
-        Ok(manifest)
+        Ok(())
     }
 }
 
@@ -246,8 +253,14 @@ fn run_shard_inner(
 /// each folder is the one the shard's inputs key (the stages are content-keyed), each manifest
 /// records those inputs, the training sets and fields are as many as the plan makes, and the
 /// trial counts are the grasp table's own. A receipt that verifies but was made under another
-/// plan (copied in with its folders) is refused, naming what differs.
-pub(super) fn verify_receipt(store: &Path, plan: &Plan, shard: &Shard, receipt: &Receipt) -> Result<()> {
+/// plan (copied in with its folders) is refused, naming what differs. Returns the verified grasp
+/// table (the merge's rows).
+pub(super) fn verify_receipt(
+    store: &Path,
+    plan: &Plan,
+    shard: &Shard,
+    receipt: &Receipt,
+) -> Result<GraspTable> {
     let what = format!("receipt of shard {} ({})", shard.index, shard.name);
     let stale = |detail: String| {
         Error::stale(
@@ -271,28 +284,28 @@ pub(super) fn verify_receipt(store: &Path, plan: &Plan, shard: &Shard, receipt: 
         return Err(stale(format!("it is the receipt of shard {} ({})", receipt.index, receipt.name)));
     }
     let asset = receipt.object.verify::<AssetManifest>(store)?;
-    let (expected, made_here) = match (&shard.object, &asset.source) {
+    let expected = match &shard.object {
+        ObjectInput::Family { family, seed } => pipeline::object_dir(store, *family, *seed)?,
+        ObjectInput::Mesh { sha256, options, physics, .. } => {
+            pipeline::imported_object_dir(store, &shard.name, sha256, options, physics)?
+        }
+    };
+    same_dir("object", &receipt.object.dir, expected)?;
+    let made_here = match (&shard.object, &asset.source) {
         (ObjectInput::Family { family, seed }, ObjectSource::Family { seed: s, params, .. }) => {
-            (pipeline::object_dir(store, *family, *seed)?, s == seed && params.family() == *family)
+            s == seed && params.family() == *family
         }
         (
             ObjectInput::Mesh { sha256, options, physics, .. },
             ObjectSource::File { sha256: s, options: o, .. },
-        ) => (
-            pipeline::imported_object_dir(store, &shard.name, sha256, options, physics)?,
-            s == sha256 && o == options && asset.physics == *physics,
-        ),
-        (ObjectInput::Family { family, seed }, _) => (pipeline::object_dir(store, *family, *seed)?, false),
-        (ObjectInput::Mesh { sha256, options, physics, .. }, _) => {
-            (pipeline::imported_object_dir(store, &shard.name, sha256, options, physics)?, false)
-        }
+        ) => s == sha256 && o == options && asset.physics == *physics,
+        _ => false,
     };
-    same_dir("object", &receipt.object.dir, expected)?;
     if asset.name != shard.name || !made_here {
         return Err(stale(format!("its object {} was made from other inputs than the shard's", asset.name)));
     }
-    receipt.grasps.verify::<GraspManifest>(store)?;
     let table = GraspTable::load(store.join(&receipt.grasps.dir))?;
+    receipt.grasps.check_recorded::<GraspManifest>(store)?;
     let (options, seed) = (plan.config.candidate_options(), plan.config.seed);
     same_dir("grasp table", &receipt.grasps.dir, pipeline::grasps_dir(store, &asset, &options, seed)?)?;
     let sampled_here = table.manifest.origin == GraspOrigin::Sampled { seed, options };
@@ -355,7 +368,7 @@ pub(super) fn verify_receipt(store: &Path, plan: &Plan, shard: &Shard, receipt: 
             }
         }
     }
-    Ok(())
+    Ok(table)
 }
 
 /// The local executor: every shard of the plan in `dir` in turn (those done are skipped by

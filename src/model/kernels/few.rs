@@ -12,9 +12,6 @@
 /// Rows of `x` whose products share one read of a weight.
 pub const GROUP: usize = 4;
 
-/// The largest group the remainders below are written for.
-const GROUP_MAX: usize = 8;
-
 /// Columns of a strip (two AVX2 registers).
 pub const LANES: usize = 16;
 
@@ -87,29 +84,29 @@ fn columns(rows: usize, k: usize, n: usize, cols: std::ops::Range<usize>, x: &[f
             return unsafe { product_avx2(rows, k, n, cols, x, w, out) };
         }
     }
-    product_generic::<false, LANES, GROUP>(rows, k, n, cols, x, w, out)
+    product_generic::<false, LANES>(rows, k, n, cols, x, w, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn product_avx512(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
     if k * LANES_AVX512_WIDE * 4 <= WIDE_STRIP_BYTES {
-        product_generic::<true, LANES_AVX512_WIDE, GROUP>(rows, k, n, cols, x, w, out)
+        product_generic::<true, LANES_AVX512_WIDE>(rows, k, n, cols, x, w, out)
     } else {
-        product_generic::<true, LANES, GROUP>(rows, k, n, cols, x, w, out)
+        product_generic::<true, LANES>(rows, k, n, cols, x, w, out)
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn product_avx2(rows: usize, k: usize, n: usize, cols: Cols, x: &[f32], w: &[f32], out: Out) {
-    product_generic::<true, LANES, GROUP>(rows, k, n, cols, x, w, out)
+    product_generic::<true, LANES>(rows, k, n, cols, x, w, out)
 }
 
 type Cols = std::ops::Range<usize>;
 
 #[inline(always)]
-fn product_generic<const FMA: bool, const L: usize, const G: usize>(
+fn product_generic<const FMA: bool, const L: usize>(
     rows: usize,
     k: usize,
     n: usize,
@@ -122,18 +119,13 @@ fn product_generic<const FMA: bool, const L: usize, const G: usize>(
     for c in (cols.start..full).step_by(L) {
         let mut r = 0;
         while r < rows {
-            let left = (rows - r).min(G).min(GROUP_MAX);
-            match left {
+            match rows - r {
                 1 => strip::<1, FMA, L>(r, c, k, n, x, w, out),
                 2 => strip::<2, FMA, L>(r, c, k, n, x, w, out),
                 3 => strip::<3, FMA, L>(r, c, k, n, x, w, out),
-                4 => strip::<4, FMA, L>(r, c, k, n, x, w, out),
-                5 => strip::<5, FMA, L>(r, c, k, n, x, w, out),
-                6 => strip::<6, FMA, L>(r, c, k, n, x, w, out),
-                7 => strip::<7, FMA, L>(r, c, k, n, x, w, out),
-                _ => strip::<8, FMA, L>(r, c, k, n, x, w, out),
+                _ => strip::<GROUP, FMA, L>(r, c, k, n, x, w, out),
             }
-            r += left;
+            r += GROUP;
         }
     }
     // The last columns, fewer than a strip (the output layer's 5, the first layer's inputs).
@@ -184,7 +176,7 @@ mod tests {
 
     #[test]
     fn the_few_row_product_equals_the_gemm_one_for_every_remainder() {
-        // Rows 1..17 cover every remainder of groups of 4 and 8; columns a strip's multiple, with a tail, and
+        // Rows 1..17 cover every group remainder, several groups deep; columns a strip's multiple, with a tail, and
         // fewer than a strip.
         for (k, n) in [(7, 512), (256, 40), (512, 5), (33, 16), (512, 512)] {
             for rows in 1..=17 {
@@ -199,17 +191,17 @@ mod tests {
                 let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
                 two.install(|| product(rows, k, n, &x, &w, &mut halves));
                 assert_eq!(halves, got, "{rows} x {k} x {n} in halves");
-                // Every strip and group gives the same bits (each element one sum in one order).
+                // Every strip width gives the same bits (each element one sum in one order).
                 for fma in [false, true] {
                     let (mut narrow, mut wide) = (vec![f32::NAN; rows * n], vec![f32::NAN; rows * n]);
                     let (o16, o32) =
                         (Out(narrow.as_mut_ptr(), narrow.len()), Out(wide.as_mut_ptr(), wide.len()));
                     if fma {
-                        product_generic::<true, 16, 4>(rows, k, n, 0..n, &x, &w, o16);
-                        product_generic::<true, 32, 4>(rows, k, n, 0..n, &x, &w, o32);
+                        product_generic::<true, 16>(rows, k, n, 0..n, &x, &w, o16);
+                        product_generic::<true, 32>(rows, k, n, 0..n, &x, &w, o32);
                     } else {
-                        product_generic::<false, 16, 4>(rows, k, n, 0..n, &x, &w, o16);
-                        product_generic::<false, 32, 4>(rows, k, n, 0..n, &x, &w, o32);
+                        product_generic::<false, 16>(rows, k, n, 0..n, &x, &w, o16);
+                        product_generic::<false, 32>(rows, k, n, 0..n, &x, &w, o32);
                     }
                     assert_eq!(narrow, wide, "{rows} x {k} x {n}: strips of 16 and 32 (fma {fma})");
                 }

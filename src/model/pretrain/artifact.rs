@@ -171,9 +171,6 @@ impl PretrainConfig {
         {
             return bad("fused_share", format!("{share} is not a probability"));
         }
-        if !(self.cell_m.is_finite() && self.cell_m > 0.0) {
-            return bad("cell_m", format!("{} m is not a mesh cell", self.cell_m));
-        }
         let field = |name: &str| format!("pretraining config {name}");
         Error::within(field("cell_m"), self.cell_m, (5e-4, 0.02), "m", "the shapes are meshed at 1.5 mm")?;
         for (name, v, lo, hi, sense) in [

@@ -53,9 +53,6 @@ impl TrainOptions {
         let bad = |name: &str, v: String, range: &str| {
             Err(Error::invalid(format!("training setting {name}"), format!("{v} is not {range}")))
         };
-        if self.epochs == 0 {
-            return bad("epochs", self.epochs.to_string(), "at least 1");
-        }
         if self.batch == 0 {
             return bad("batch", self.batch.to_string(), "at least 1");
         }
