@@ -20,7 +20,7 @@ use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::SdfGrid;
 use crate::perception::scene::{SceneItem, SceneShape, SceneView, render_rig_scene};
 use crate::perception::segment::{SegmentFailure, Segmentation, segment_object};
-use crate::perception::{DepthNoise, farthest_point_sample, planning_rig};
+use crate::perception::{DepthNoise, FreeSpace, farthest_point_sample, planning_rig};
 use crate::plan::{ObjectSdf, Plan, PlanningScene};
 use crate::sim::execute::ExecutionScene;
 use crate::sim::table::{DropFailure, PlacementOptions, StableClass, StablePose, TableScene, TableSpec};
@@ -45,6 +45,13 @@ pub struct RealWorldOptions {
     pub obstacle_padding_m: f64,
     /// ... and the thickness given to each point (m).
     pub obstacle_radius_m: f64,
+    /// Whether the collision grid has an inside: the points within the segmented cloud's bounds
+    /// that no camera saw through ([`crate::perception::FreeSpace`]); off, the grid is the
+    /// cloud's clearance alone, in which a hand deep in the object looks clear.
+    pub carve_inside: bool,
+    /// A point is seen through only this far (m) or more in front of a measured depth (about
+    /// the depth noise: the time-of-flight model's axial sigma is 1.3 mm at the rig's 0.9 m).
+    pub free_space_tolerance_m: f64,
     /// The table in the collision cost: a slab this deep under the fitted plane, over its
     /// inliers' extent (m; the cameras see its top only).
     pub table_thickness_m: f64,
@@ -64,6 +71,8 @@ impl Default for RealWorldOptions {
             obstacle_padding_m: 0.2,
             obstacle_radius_m: 0.005,
             table_thickness_m: 0.05,
+            carve_inside: true,
+            free_space_tolerance_m: 0.003,
             reach: ReachOptions::default(),
         }
     }
@@ -100,6 +109,13 @@ impl RealWorldOptions {
             );
         }
         Error::within(
+            setting("free_space_tolerance_m"),
+            self.free_space_tolerance_m,
+            (0.0, 0.05),
+            "m",
+            "about the depth noise",
+        )?;
+        Error::within(
             setting("table_thickness_m"),
             self.table_thickness_m,
             (0.005, 0.5),
@@ -127,8 +143,8 @@ pub struct SensedScene {
     pub segmentation: std::result::Result<Segmentation, SegmentFailure>,
     /// The object's cloud farthest-point sampled to the encoder's size (empty on a failure).
     pub cloud: Vec<Point3<f64>>,
-    /// The planner's collision grid (world frame): the cloud's clearance joined with the
-    /// table's slab ([`Segmentation::table_distance`]; `None` on a failure).
+    /// The planner's collision grid (world frame): the cloud's signed distance (its inside what
+    /// no camera saw through, [`RealWorldOptions::carve_inside`]) joined with the table's slab ([`Segmentation::table_distance`]; `None` on a failure).
     pub grid: Option<SdfGrid>,
     /// The grid's surface bound ([`crate::plan::obstacle::surface_bound`]), found once for every
     /// method's plan.
@@ -260,11 +276,23 @@ impl<'a> TableWorld<'a> {
             recall = hits as f64 / truth.max(1) as f64;
             let n = self.options.reach.cloud_points.min(s.object.len());
             cloud = farthest_point_sample(&s.object, n, k % s.object.len())?;
-            let mut g = SdfGrid::from_points(
+            // The inside: what no camera saw through, within the segmented cloud's bounds.
+            let free = FreeSpace::new(&rig, &views, self.options.free_space_tolerance_m)?;
+            let (mut lo, mut hi) = (s.object[0], s.object[0]);
+            for p in &s.object {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            let carve = self.options.carve_inside;
+            let inside = |p: &Point3<f64>| {
+                carve && (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) && !free.seen_free(p)
+            };
+            let mut g = SdfGrid::from_points_with_inside(
                 &cloud,
                 self.options.obstacle_cell_m,
                 self.options.obstacle_padding_m,
                 self.options.obstacle_radius_m,
+                inside,
             )?;
             g.union_with(|p| s.table_distance(p, self.options.table_thickness_m));
             grid_bound = crate::plan::obstacle::surface_bound(&g);

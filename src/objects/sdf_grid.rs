@@ -64,6 +64,20 @@ impl SdfGrid {
     /// distance, and it is negative only within `radius_m` of a point. Samples every `cell_m`,
     /// `padding_m` around the cloud's bounds.
     pub fn from_points(points: &[Point3<f64>], cell_m: f64, padding_m: f64, radius_m: f64) -> Result<Self> {
+        Self::from_points_with_inside(points, cell_m, padding_m, radius_m, |_| false)
+    }
+
+    /// [`Self::from_points`] with an inside: where `inside(node)` holds (what no camera saw
+    /// through, [`crate::perception::FreeSpace`]), the value is minus the distance to the nearest
+    /// point minus `radius_m`, so the grid is a signed distance of the cloud's surface made
+    /// `radius_m` thick, continuous across it, and a hand deep in the object is deep in the grid.
+    pub fn from_points_with_inside(
+        points: &[Point3<f64>],
+        cell_m: f64,
+        padding_m: f64,
+        radius_m: f64,
+        inside: impl Fn(&Point3<f64>) -> bool + Sync,
+    ) -> Result<Self> {
         if points.is_empty() {
             return Err(Error::invalid("point cloud for a distance grid", "is empty"));
         }
@@ -92,7 +106,8 @@ impl SdfGrid {
             .map(|i| {
                 let q = lattice.node_at(i);
                 let near = tree.nearest_one::<kiddo::float::distance::SquaredEuclidean>(&[q.x, q.y, q.z]);
-                (near.distance.sqrt() - radius_m) as f32
+                let d = near.distance.sqrt();
+                (if inside(&q) { -d - radius_m } else { d - radius_m }) as f32
             })
             .collect();
         Ok(SdfGrid { lattice, values })

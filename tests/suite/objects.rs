@@ -281,4 +281,22 @@ fn point_cloud_distance_grid_approximates_the_clearance() {
         with_table.distance(&Point3::new(0.08, 0.0, 0.0)),
         grid.distance(&Point3::new(0.08, 0.0, 0.0))
     );
+    // With an inside (what no camera saw through: here the ball), the grid is the surface's
+    // signed distance: deep inside is deep in the grid, outside is the clearance unchanged, and
+    // the value runs on across the surface.
+    let signed =
+        SdfGrid::from_points_with_inside(&points, cell, 0.05, radius, |p| p.coords.norm() < 0.05).unwrap();
+    let centre = signed.distance(&Point3::origin());
+    assert!((centre - (-0.05 - radius)).abs() < cell, "the centre is {centre} m, not {}", -0.05 - radius);
+    assert!(grid.distance(&Point3::origin()) > 0.04, "without an inside the centre looks clear");
+    for p in [Point3::new(0.08, 0.0, 0.0), Point3::new(0.0, -0.07, 0.03)] {
+        assert_eq!(signed.distance(&p), grid.distance(&p), "outside at {p}");
+    }
+    let (mut last, mut worst_step) = (signed.distance(&Point3::new(0.0, 0.0, 0.09)), 0.0f64);
+    for i in 1..=90 {
+        let d = signed.distance(&Point3::new(0.0, 0.0, 0.09 - 0.001 * i as f64));
+        worst_step = worst_step.max((d - last).abs());
+        last = d;
+    }
+    assert!(worst_step < 2.0 * cell, "the signed grid jumps by {worst_step} m across the surface");
 }
