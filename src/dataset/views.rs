@@ -11,6 +11,7 @@ use crate::geometry::random::uniform_rotation;
 use crate::objects::TriMesh;
 use crate::perception::camera::back_project;
 use crate::perception::{default_rig, farthest_point_sample, fused_cloud, planning_rig, render_depth};
+use crate::sim::table::StableClass;
 use crate::{Error, Result};
 
 /// One training view.
@@ -39,21 +40,34 @@ pub struct ViewOptions {
     /// field. None by default (absent from older specs, whose keys it leaves unchanged).
     #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub fused_views: usize,
+    /// Fused views after those of the object resting as on a table, the cloud a table trial
+    /// gives: turned into one of the classes of pose objects rest in (upright, on its side,
+    /// upside down: [`StableClass::placement`], drawn uniformly, at a random turn about the
+    /// vertical), seen by the four cameras from above as before, and its points less than
+    /// [`RESTING_CUT_M`] above its lowest point dropped, as the table's removal drops them. None
+    /// by default (absent from older specs, whose keys it leaves unchanged).
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
+    pub resting_views: usize,
 }
+
+/// How far above the table the real-system protocol's segmentation removes everything
+/// ([`crate::perception::SegmentOptions::above_plane_m`]'s default): a resting view's cloud
+/// loses the same band.
+pub const RESTING_CUT_M: f64 = 0.015;
 
 /// [`View::camera`] of a fused view.
 pub const FUSED: usize = usize::MAX;
 
 impl Default for ViewOptions {
     fn default() -> Self {
-        ViewOptions { views: 8, points: 1500, noise_m: 0.001, fused_views: 0 }
+        ViewOptions { views: 8, points: 1500, noise_m: 0.001, fused_views: 0, resting_views: 0 }
     }
 }
 
 impl ViewOptions {
-    /// Views in all, single and fused.
+    /// Views in all: single, fused and resting.
     pub fn total(&self) -> usize {
-        self.views + self.fused_views
+        self.views + self.fused_views + self.resting_views
     }
 }
 
@@ -68,12 +82,28 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
     let parry = mesh.to_parry()?;
     let rig = default_rig(&Point3::origin())?;
     let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
-    let planning = if opts.fused_views > 0 { Some(planning_rig(&Point3::origin())?) } else { None };
+    let planning =
+        if opts.fused_views + opts.resting_views > 0 { Some(planning_rig(&Point3::origin())?) } else { None };
+    let resting = opts.views + opts.fused_views;
     (0..opts.total())
         .map(|i| {
-            let rot = uniform_rotation(&mut rng);
+            let rot = if i >= resting {
+                let class = StableClass::ALL[rng.random_range(0..StableClass::ALL.len())];
+                class.placement(rng.random::<f64>(), rng.random::<f64>())
+            } else {
+                uniform_rotation(&mut rng)
+            };
             let object_pose = Pose::from_parts(Translation3::from(-(rot * centroid.coords)), rot);
             let (camera, cloud, seen_by) = match &planning {
+                Some(planning) if i >= resting => {
+                    let cloud =
+                        fused_cloud(planning, &parry, &object_pose, 3.0, Some((opts.noise_m, &mut rng)))?;
+                    let floor =
+                        mesh.vertices.iter().map(|v| (object_pose * v).z).fold(f64::INFINITY, f64::min);
+                    let above: Vec<Point3<f64>> =
+                        cloud.into_iter().filter(|p| p.z >= floor + RESTING_CUT_M).collect();
+                    (FUSED, above, "the fused cameras, above the table's cut,")
+                }
                 Some(planning) if i >= opts.views => {
                     let cloud =
                         fused_cloud(planning, &parry, &object_pose, 3.0, Some((opts.noise_m, &mut rng)))?;
@@ -103,7 +133,7 @@ mod tests {
     #[test]
     fn fused_views_follow_the_single_ones_unchanged_and_see_the_object_from_every_side() {
         let mesh = TriMesh::cuboid([0.03, 0.04, 0.05]);
-        let single = ViewOptions { views: 3, points: 400, noise_m: 0.0, fused_views: 0 };
+        let single = ViewOptions { views: 3, points: 400, noise_m: 0.0, fused_views: 0, resting_views: 0 };
         let both = ViewOptions { fused_views: 2, ..single };
         let a = render_views(&mesh, &single, 4).unwrap();
         let b = render_views(&mesh, &both, 4).unwrap();
@@ -135,5 +165,23 @@ mod tests {
                 lean(v)
             );
         }
+        // Resting views follow unchanged views; each object stands up, lies or stands on its
+        // head with its +z vertical or level, and its cloud starts the table's cut above its
+        // lowest point.
+        let resting = ViewOptions { resting_views: 6, ..both };
+        let c = render_views(&mesh, &resting, 4).unwrap();
+        assert_eq!(c.len(), resting.total());
+        assert!(c[..5] == b[..], "the single and fused views do not depend on the resting ones");
+        let mut classes = std::collections::BTreeSet::new();
+        for v in &c[5..] {
+            let up = v.object_pose.rotation * nalgebra::Vector3::z();
+            assert!((up.z.abs() - 1.0).abs() < 1e-9 || up.z.abs() < 1e-9, "object up {up:?}");
+            classes.insert(StableClass::of(&v.object_pose).label());
+            let floor = mesh.vertices.iter().map(|p| (v.object_pose * p).z).fold(f64::INFINITY, f64::min);
+            let lowest = v.points.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+            assert!(lowest >= floor + RESTING_CUT_M, "a point {} m above the floor", lowest - floor);
+            assert!(lowest < floor + RESTING_CUT_M + 0.01, "the cloud starts {} m up", lowest - floor);
+        }
+        assert!(classes.len() >= 2, "six resting views took only {classes:?}");
     }
 }

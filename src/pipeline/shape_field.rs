@@ -36,6 +36,10 @@ pub struct FieldSpec {
     /// Fused four-camera views of each training set (after Table I's single views).
     #[serde(default)]
     pub fused_views: usize,
+    /// Fused views of the object resting as on a table, after those
+    /// ([`crate::dataset::views::ViewOptions::resting_views`]).
+    #[serde(default)]
+    pub resting_views: usize,
     /// How the field sees a pose; absent: Table I's.
     #[serde(default)]
     pub pose_input: Option<PoseInput>,
@@ -66,6 +70,7 @@ pub fn category_field(
         let (table, _) = super::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
         let mut tspec = t1.training_set_options(spec.positives);
         tspec.views.fused_views = spec.fused_views;
+        tspec.views.resting_views = spec.resting_views;
         let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
         sets.push((dir, set));
     }

@@ -183,6 +183,9 @@ pub enum StableClass {
 }
 
 impl StableClass {
+    /// Every class.
+    pub const ALL: [StableClass; 3] = [StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown];
+
     /// The class of an object at `pose` (object frame to world).
     pub fn of(pose: &Pose) -> Self {
         let up = pose.rotation * Vector3::z();

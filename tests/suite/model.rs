@@ -145,7 +145,7 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
         queries: 1500,
         shard_rows: 1500,
         eval_queries: 10,
-        views: ViewOptions { views: 2, points: 100, noise_m: 0.0, fused_views: 0 },
+        views: ViewOptions { views: 2, points: 100, noise_m: 0.0, fused_views: 0, resting_views: 0 },
         ..TrainingSetOptions::default()
     };
     let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
