@@ -150,6 +150,9 @@ impl Row<'_> {
     }
 }
 
+/// The seed of the pooled rates' bootstrap.
+const BOOTSTRAP_SEED: u64 = 0;
+
 /// A finished trial in the journal.
 #[derive(Serialize, Deserialize)]
 struct Entry {
@@ -181,9 +184,14 @@ fn markdown(config: &Config, rows: &[Row], done: &[Entry], secs: f64, command: &
          table removed by RANSAC, outliers and DBSCAN; the planner sees the segmented cloud only (the field's input \
          and its collision grid). Clean success: lifted and held, the open hand never inside the object. {} trials \
          an object, method and sensing; a trial whose object never came to rest in its configuration is reported in \
-         the `settle` column and left out of the rates (no method ran). 95% Wilson intervals (pooled over objects: \
-         trials counted as independent).\n\n",
-        config.split.label(), config.trials
+         the `settle` column and left out of the rates (no method ran). 95% intervals: an object's, Wilson's; a rate \
+         pooled over objects (all, and each category), at each end the wider of Wilson's over its trials and the \
+         two-stage cluster bootstrap's (objects drawn with replacement, then trials within each; {} resamples, \
+         seed {BOOTSTRAP_SEED}), since the trials of one object share its shape and are not independent; with \
+         three objects a category's is coarse.\n\n",
+        config.split.label(),
+        config.trials,
+        ngdf::eval::stats::BOOTSTRAP_RESAMPLES
     ));
     md.push_str("Objects and the pose configurations each trial draws one of: ");
     let objects: Vec<String> = config
@@ -231,9 +239,15 @@ fn rates_table(md: &mut String, config: &Config, rows: &[Row], done: &[Entry]) {
     md.push('\n');
     // A trial whose object never came to rest in its configuration ran no method: it is
     // counted in the per-object table's `settle` column, not in a method's rate.
+    // Pooled over objects: each object's trials a cluster of the bootstrap.
     let rate = |f: &dyn Fn(&Entry) -> bool| {
-        let of: Vec<&Entry> = done.iter().filter(|e| e.trial.failure_stage != "settle" && f(e)).collect();
-        Rate::new(of.iter().filter(|e| e.trial.clean_success).count(), of.len())
+        let mut clusters: std::collections::BTreeMap<&str, (usize, usize)> = Default::default();
+        for e in done.iter().filter(|e| e.trial.failure_stage != "settle" && f(e)) {
+            let c = clusters.entry(e.trial.object.as_str()).or_default();
+            c.0 += e.trial.clean_success as usize;
+            c.1 += 1;
+        }
+        Rate::pooled(&clusters.into_values().collect::<Vec<_>>(), BOOTSTRAP_SEED)
     };
     for row in rows {
         let key = row.key();

@@ -1,8 +1,9 @@
 //! Rates with their uncertainty: every success rate the toolkit reports carries n and a 95%
 //! interval (Wilson's score interval; the exact Clopper-Pearson one where the paper used it,
-//! from statrs's beta quantiles). Wilson's interval and Newcombe's difference interval are closed
-//! formulas of a few lines that no well-kept crate offers; they stay here, tested against the
-//! published values.
+//! from statrs's beta quantiles); a rate pooled over objects, the two-stage cluster bootstrap's.
+//! Wilson's interval, Newcombe's difference interval and the cluster bootstrap (a loop over
+//! rand_distr's binomial) are a few lines each that no well-kept crate offers; they stay here,
+//! tested against the published values and against the binomial interval.
 
 use serde::{Deserialize, Serialize};
 
@@ -80,6 +81,61 @@ pub fn difference_interval(a: &Rate, b: &Rate) -> (f64, f64, f64) {
     (d, lo, hi)
 }
 
+/// Resamples of [`cluster_bootstrap_interval`] in the toolkit's tables.
+pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
+
+/// The 95% interval of a rate pooled over clusters of trials (the trials of one object share
+/// its shape, so they are not independent) by the two-stage cluster bootstrap: `resamples`
+/// times, the clusters (`(successes, trials)` each) are drawn with replacement and then each
+/// drawn cluster's trials within it (its successes drawn from a binomial of its own rate), and
+/// the pooled rate of each resample (its successes over its trials) is kept; the interval is
+/// their 2.5th and 97.5th percentiles. Clusters alike give about the binomial interval of all
+/// the trials; clusters that differ widen it, as the spread over objects asks. Seeded; `(0, 1)`
+/// with fewer than two clusters that have trials (one object says nothing of the others). With
+/// few clusters the interval is coarse and, if anything, too narrow: it cannot see objects
+/// unlike every one it was given.
+pub fn cluster_bootstrap_interval(clusters: &[(usize, usize)], resamples: usize, seed: u64) -> (f64, f64) {
+    use rand::Rng;
+    use rand_distr::{Binomial, Distribution};
+    let clusters: Vec<(usize, usize)> =
+        clusters.iter().filter(|(_, n)| *n > 0).map(|&(k, n)| (k.min(n), n)).collect();
+    if clusters.len() < 2 || resamples == 0 {
+        return (0.0, 1.0);
+    }
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
+    let mut rates: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let (mut k, mut n) = (0u64, 0u64);
+            for _ in 0..clusters.len() {
+                let (ck, cn) = clusters[rng.random_range(0..clusters.len())];
+                let p = ck as f64 / cn as f64;
+                // A binomial of a valid probability and count never fails.
+                k += Binomial::new(cn as u64, p).map_or(ck as u64, |b| b.sample(&mut rng));
+                n += cn as u64;
+            }
+            k as f64 / n as f64
+        })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    let at = |q: f64| rates[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
+    (at(0.025), at(0.975))
+}
+
+impl Rate {
+    /// The rate pooled over `clusters` (`(successes, trials)` of each object) with the wider of
+    /// two intervals at each end: the Wilson interval of all its trials as if independent, and
+    /// the two-stage cluster bootstrap's ([`cluster_bootstrap_interval`],
+    /// [`BOOTSTRAP_RESAMPLES`] resamples from `seed`), which is wider where objects differ and
+    /// collapses where every object scored 0 or 1 (0/90 would read [0, 0]).
+    pub fn pooled(clusters: &[(usize, usize)], seed: u64) -> Self {
+        let successes = clusters.iter().map(|(k, n)| (*k).min(*n)).sum();
+        let n = clusters.iter().map(|(_, n)| n).sum();
+        let independent = Rate::new(successes, n);
+        let (lo, hi) = cluster_bootstrap_interval(clusters, BOOTSTRAP_RESAMPLES, seed);
+        Rate { lo: lo.min(independent.lo), hi: hi.max(independent.hi), ..independent }
+    }
+}
+
 impl std::fmt::Display for Rate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{:.2} [{:.2}, {:.2}] (n={})", self.rate, self.lo, self.hi, self.n)
@@ -89,6 +145,31 @@ impl std::fmt::Display for Rate {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cluster_bootstrap_is_the_binomial_interval_for_alike_objects_and_wider_for_unlike_ones() {
+        // Ten objects of 15/30 each: about Wilson's interval of 150/300.
+        let alike = vec![(15, 30); 10];
+        let (lo, hi) = cluster_bootstrap_interval(&alike, 4000, 1);
+        let (wlo, whi) = wilson_interval(150, 300, Z_95);
+        assert!((lo - wlo).abs() < 0.015 && (hi - whi).abs() < 0.015, "[{lo}, {hi}] vs [{wlo}, {whi}]");
+        // Five objects always failed and five always held: the same 150/300, but what the next
+        // object does is anyone's guess, and the interval says so.
+        let unlike: Vec<(usize, usize)> = (0..10).map(|i| if i < 5 { (0, 30) } else { (30, 30) }).collect();
+        let (ulo, uhi) = cluster_bootstrap_interval(&unlike, 4000, 1);
+        assert!(ulo < 0.25 && uhi > 0.75, "[{ulo}, {uhi}]");
+        // Seeded; one object (or none with trials) says nothing of others.
+        assert_eq!(cluster_bootstrap_interval(&unlike, 500, 7), cluster_bootstrap_interval(&unlike, 500, 7));
+        assert_eq!(cluster_bootstrap_interval(&[(3, 10)], 500, 0), (0.0, 1.0));
+        assert_eq!(cluster_bootstrap_interval(&[(3, 10), (0, 0)], 500, 0), (0.0, 1.0));
+        let pooled = Rate::pooled(&unlike, 0);
+        assert_eq!((pooled.successes, pooled.n), (150, 300));
+        assert!(pooled.lo < 0.25 && pooled.hi > 0.75, "{pooled}");
+        // Every object 0 of 30: the bootstrap alone says [0, 0]; the pooled rate keeps Wilson's.
+        assert_eq!(cluster_bootstrap_interval(&[(0, 30); 3], 500, 0), (0.0, 0.0));
+        let none = Rate::pooled(&[(0, 30); 3], 0);
+        assert_eq!((none.lo, none.hi), (0.0, wilson_interval(0, 90, Z_95).1));
+    }
 
     #[test]
     fn wilson_matches_published_values() {
