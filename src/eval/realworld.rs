@@ -278,11 +278,8 @@ impl<'a> TableWorld<'a> {
             cloud = farthest_point_sample(&s.object, n, k % s.object.len())?;
             // The inside: what no camera saw through, within the segmented cloud's bounds.
             let free = FreeSpace::new(&rig, &views, self.options.free_space_tolerance_m)?;
-            let (mut lo, mut hi) = (s.object[0], s.object[0]);
-            for p in &s.object {
-                lo = lo.inf(p);
-                hi = hi.sup(p);
-            }
+            let (lo, hi) = crate::geometry::grid::bounds_of(&s.object)
+                .ok_or_else(|| Error::invalid("segmented cloud", "is empty"))?;
             let carve = self.options.carve_inside;
             let inside = |p: &Point3<f64>| {
                 carve && (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) && !free.seen_free(p)

@@ -8,6 +8,16 @@ use crate::{Error, Result};
 /// The most nodes a lattice may have (64M: 256 MB of f32 values).
 pub const MAX_NODES: usize = 64_000_000;
 
+/// The axis-aligned bounds (min, max) of `points`; `None` for none.
+pub fn bounds_of<'a>(
+    points: impl IntoIterator<Item = &'a Point3<f64>>,
+) -> Option<(Point3<f64>, Point3<f64>)> {
+    points.into_iter().fold(None, |b, p| match b {
+        None => Some((*p, *p)),
+        Some((lo, hi)) => Some((lo.inf(p), hi.sup(p))),
+    })
+}
+
 /// Nodes `origin + (i, j, k) * cell_m` for `i < dims[0]`, `j < dims[1]`, `k < dims[2]`; values on
 /// it are stored x fastest, then y, then z.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -187,15 +187,8 @@ impl TriMesh {
 
     /// Axis-aligned bounds (min, max), or an error for an empty mesh.
     pub fn bounds(&self) -> Result<(Point3<f64>, Point3<f64>)> {
-        let Some(first) = self.vertices.first() else {
-            return Err(Error::invalid("mesh", "has no vertices"));
-        };
-        let (mut lo, mut hi) = (*first, *first);
-        for v in &self.vertices {
-            lo = lo.inf(v);
-            hi = hi.sup(v);
-        }
-        Ok((lo, hi))
+        crate::geometry::grid::bounds_of(&self.vertices)
+            .ok_or_else(|| Error::invalid("mesh", "has no vertices"))
     }
 
     /// The centroid of the enclosed volume (m), for a closed mesh of non-zero volume.

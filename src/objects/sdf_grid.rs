@@ -90,11 +90,8 @@ impl SdfGrid {
                 format!("cell {cell_m}, padding {padding_m}, radius {radius_m}"),
             ));
         }
-        let (mut lo, mut hi) = (points[0], points[0]);
-        for p in points {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+        let (lo, hi) = crate::geometry::grid::bounds_of(points)
+            .ok_or_else(|| Error::invalid("point cloud for a distance grid", "is empty"))?;
         let lattice = Lattice::covering(&lo, &hi, cell_m, padding_m, "distance grid")?;
         // The nearest point of each node by kiddo's k-d tree ([`Self::from_points_exhaustive`]
         // is the reference it is tested against).

@@ -176,12 +176,11 @@ fn split_and_fill(
     if opts.max_hole_edges == 0 || topology(vertices, tris).boundary_edges == 0 {
         return;
     }
-    let used: Vec<Point3<f64>> = tris.iter().flatten().map(|&i| vertices[i as usize]).collect();
-    let (mut lo, mut hi) = (used[0], used[0]);
-    for p in &used {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
+    let Some((lo, hi)) =
+        crate::geometry::grid::bounds_of(tris.iter().flatten().map(|&i| &vertices[i as usize]))
+    else {
+        return;
+    };
     let centre = nalgebra::center(&lo, &hi);
     let volume = |v: &[Point3<f64>], t: &[[u32; 3]]| {
         let shifted: Vec<Point3<f64>> = v.iter().map(|p| Point3::from(p - centre)).collect();
