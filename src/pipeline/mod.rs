@@ -156,7 +156,9 @@ impl ModelOptions {
 pub(crate) struct ProgressLines {
     began: std::time::Instant,
     last: std::time::Instant,
-    first: Option<u64>,
+    /// The first step reported and when: the pace runs from it, so that the setup before the
+    /// first step (reading and encoding the training sets) is not taken for the steps' pace.
+    first: Option<(u64, std::time::Instant)>,
 }
 
 impl ProgressLines {
@@ -165,17 +167,17 @@ impl ProgressLines {
         ProgressLines { began: now, last: now, first: None }
     }
 
-    /// At `step` of `total`: `(seconds so far, seconds left)` once 30 s have passed since the
-    /// last line, else `None`.
+    /// At `step` of `total`: `(seconds so far, seconds left at the pace since the first step
+    /// reported)` once 30 s have passed since the last line and a step since the first, else
+    /// `None`.
     pub(crate) fn due(&mut self, step: u64, total: u64) -> Option<(f64, f64)> {
-        let from = *self.first.get_or_insert(step);
-        if self.last.elapsed().as_secs() < 30 {
+        let (from, at) = *self.first.get_or_insert((step, std::time::Instant::now()));
+        if self.last.elapsed().as_secs() < 30 || step <= from {
             return None;
         }
         self.last = std::time::Instant::now();
-        let s = self.seconds();
-        let pace = s / step.saturating_sub(from).max(1) as f64;
-        Some((s, pace * total.saturating_sub(step) as f64))
+        let pace = at.elapsed().as_secs_f64() / (step - from) as f64;
+        Some((self.seconds(), pace * total.saturating_sub(step) as f64))
     }
 
     /// Seconds since it began.

@@ -65,7 +65,8 @@ pub fn category_field(
     on_line: &mut dyn FnMut(String),
 ) -> Result<PathBuf> {
     let mut sets: Vec<(PathBuf, TrainingSet)> = Vec::new();
-    for &seed in &spec.train_objects {
+    let began = std::time::Instant::now();
+    for (i, &seed) in spec.train_objects.iter().enumerate() {
         let (asset, _) = super::object(&t1.cache, family, seed)?;
         let (table, _) = super::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
         let mut tspec = t1.training_set_options(spec.positives);
@@ -73,6 +74,14 @@ pub fn category_field(
         tspec.views.resting_views = spec.resting_views;
         let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
         sets.push((dir, set));
+        // A line per training object: building a new one's grasps and set takes about a minute.
+        on_line(format!(
+            "field {} for {family}s: training object {}/{} ({family}_{seed}) labelled and rendered, {:.0} s",
+            spec.name,
+            i + 1,
+            spec.train_objects.len(),
+            began.elapsed().as_secs_f64()
+        ));
     }
     let train = table1::Table1Config {
         epochs: spec.epochs,
