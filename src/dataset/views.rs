@@ -50,10 +50,9 @@ pub struct ViewOptions {
     pub resting_views: usize,
 }
 
-/// How far above the table the real-system protocol's segmentation removes everything
-/// ([`crate::perception::SegmentOptions::above_plane_m`]'s default): a resting view's cloud
-/// loses the same band.
-pub const RESTING_CUT_M: f64 = 0.015;
+/// How far above its lowest point a resting view's cloud is cut: the band the real-system
+/// protocol's segmentation removes with the table ([`crate::perception::segment::ABOVE_PLANE_M`]).
+pub const RESTING_CUT_M: f64 = crate::perception::segment::ABOVE_PLANE_M;
 
 /// [`View::camera`] of a fused view.
 pub const FUSED: usize = usize::MAX;
@@ -95,19 +94,20 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
             };
             let object_pose = Pose::from_parts(Translation3::from(-(rot * centroid.coords)), rot);
             let (camera, cloud, seen_by) = match &planning {
-                Some(planning) if i >= resting => {
-                    let cloud =
-                        fused_cloud(planning, &parry, &object_pose, 3.0, Some((opts.noise_m, &mut rng)))?;
-                    let floor =
-                        mesh.vertices.iter().map(|v| (object_pose * v).z).fold(f64::INFINITY, f64::min);
-                    let above: Vec<Point3<f64>> =
-                        cloud.into_iter().filter(|p| p.z >= floor + RESTING_CUT_M).collect();
-                    (FUSED, above, "the fused cameras, above the table's cut,")
-                }
                 Some(planning) if i >= opts.views => {
-                    let cloud =
+                    let mut cloud =
                         fused_cloud(planning, &parry, &object_pose, 3.0, Some((opts.noise_m, &mut rng)))?;
-                    (FUSED, cloud, "the fused cameras")
+                    if i >= resting {
+                        let floor =
+                            mesh.vertices.iter().map(|v| (object_pose * v).z).fold(f64::INFINITY, f64::min);
+                        cloud.retain(|p| p.z >= floor + RESTING_CUT_M);
+                    }
+                    let seen_by = if i >= resting {
+                        "the fused cameras, above the table's cut,"
+                    } else {
+                        "the fused cameras"
+                    };
+                    (FUSED, cloud, seen_by)
                 }
                 _ => {
                     let camera = rng.random_range(0..rig.len());

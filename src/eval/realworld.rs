@@ -144,7 +144,8 @@ pub struct SensedScene {
     /// The object's cloud farthest-point sampled to the encoder's size (empty on a failure).
     pub cloud: Vec<Point3<f64>>,
     /// The planner's collision grid (world frame): the cloud's signed distance (its inside what
-    /// no camera saw through, [`RealWorldOptions::carve_inside`]) joined with the table's slab ([`Segmentation::table_distance`]; `None` on a failure).
+    /// no camera saw through, [`RealWorldOptions::carve_inside`]) joined with the table's slab
+    /// ([`Segmentation::table_distance`]; `None` on a failure).
     pub grid: Option<SdfGrid>,
     /// The grid's surface bound ([`crate::plan::obstacle::surface_bound`]), found once for every
     /// method's plan.

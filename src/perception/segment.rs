@@ -53,6 +53,11 @@ pub struct SegmentOptions {
     pub second_cluster_fraction: f64,
 }
 
+/// [`SegmentOptions::above_plane_m`]'s default (m): everything less than this above the fitted
+/// table plane goes with the table (the training views of objects resting on a table lose the
+/// same band, `dataset::views::RESTING_CUT_M`).
+pub const ABOVE_PLANE_M: f64 = 0.015;
+
 impl Default for SegmentOptions {
     fn default() -> Self {
         SegmentOptions {
@@ -65,7 +70,7 @@ impl Default for SegmentOptions {
             plane_threshold_m: 0.01,
             plane_iterations: 200,
             plane_max_tilt_deg: 20.0,
-            above_plane_m: 0.015,
+            above_plane_m: ABOVE_PLANE_M,
             outlier_neighbours: 16,
             outlier_std_ratio: 2.0,
             cluster_eps_m: 0.012,
