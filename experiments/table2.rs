@@ -154,11 +154,30 @@ fn summarise(row: &Row, object: &str, trials: &[&ReachTrial]) -> Summary {
     let count = |f: &dyn Fn(&ReachTrial) -> bool| trials.iter().filter(|t| f(t)).count();
     let mut times: Vec<f64> = trials.iter().map(|t| t.plan_s).collect();
     times.sort_by(f64::total_cmp);
+    // Pooled over objects ("all"), the trials of one object are not independent: the exact
+    // interval widened to the cluster bootstrap's over the objects (one object: unchanged).
+    let pooled = |f: &dyn Fn(&ReachTrial) -> bool| {
+        let rate = Rate::exact(count(f), n);
+        let mut objects: Vec<&str> = trials.iter().map(|t| t.object.as_str()).collect();
+        objects.sort_unstable();
+        objects.dedup();
+        if objects.len() < 2 {
+            return rate;
+        }
+        let clusters: Vec<(usize, usize)> = objects
+            .iter()
+            .map(|o| {
+                let of = || trials.iter().filter(|t| t.object == *o);
+                (of().filter(|t| f(t)).count(), of().count())
+            })
+            .collect();
+        rate.widened_over(&clusters, 0)
+    };
     Summary {
         row: row.clone(),
         object: object.to_string(),
-        success: Rate::exact(count(&|t| t.success), n),
-        clean: Rate::exact(count(&|t| t.clean_success()), n),
+        success: pooled(&|t| t.success),
+        clean: pooled(&|t| t.clean_success()),
         held: Rate::exact(count(&|t| t.held), n),
         overlap: Rate::exact(count(&|t| t.hand_overlaps), n),
         holds: Rate::exact(count(&|t| t.final_pose_holds), n),
@@ -297,32 +316,43 @@ fn run_trials(
     for (fi, &family) in t1.families.iter().enumerate() {
         // Table I's first object of the family and its first training seed.
         let object_seed = *t1.object_seeds.first().context("Table I's config lists no object seed")?;
-        let a = ngdf::pipeline::table1::artifacts_saying(
-            t1,
-            family,
-            object_seed,
-            t1.train_seeds()[0],
-            config.positives,
-            &mut |l| eprintln!("{l}"),
-        )?;
-        let model = FieldModel::load(&a.model_dir)?;
-        let pose_given = FieldView::of(&model, Some(&a.set))?;
+        // Table I's model only where a row plans on it (pose given); the rest need its inputs.
+        let pose_given_rows = config.methods.iter().any(|m| !m.uses_goal_set());
+        let (asset, table, set, model) = if pose_given_rows {
+            let a = ngdf::pipeline::table1::artifacts_saying(
+                t1,
+                family,
+                object_seed,
+                t1.train_seeds()[0],
+                config.positives,
+                &mut |l| eprintln!("{l}"),
+            )?;
+            let model = FieldModel::load(&a.model_dir)?;
+            (a.asset, a.table, a.set, Some(model))
+        } else {
+            let i =
+                ngdf::pipeline::table1::inputs_saying(t1, family, object_seed, config.positives, &mut |l| {
+                    eprintln!("{l}")
+                })?;
+            (i.asset, i.table, i.set, None)
+        };
+        let pose_given = model.as_ref().map(|m| FieldView::of(m, Some(&set))).transpose()?;
         let fields = family_fields(config, t1, family)?;
         let cloud_views: std::collections::HashMap<&String, FieldView> =
             fields.iter().map(|(n, m)| (n, FieldView::Cloud(m))).collect();
-        let known = a.table.positives(Positives::All);
-        let world = ReachWorld::new(&a.asset, reach)?;
+        let known = table.positives(Positives::All);
+        let world = ReachWorld::new(&asset, reach)?;
         for row in &rows {
             let view = match &row.field {
                 Some(f) => Some(&cloud_views[f]),
                 None if row.method.uses_goal_set() => None,
-                None => Some(&pose_given),
+                None => Some(pose_given.as_ref().context("a pose-given row without Table I's model")?),
             };
             let recorded = fi == 0
                 && (row.method == Method::O1 && row.field.is_none() || Some(row) == first_field.as_ref());
             let row_began = std::time::Instant::now();
             let clean = trials.row(&world, row, view, &known, recorded.then_some((rec, &robot)))?;
-            trials.print_row(&a.asset.manifest.name, row, clean, reach.orientations, row_began);
+            trials.print_row(&asset.manifest.name, row, clean, reach.orientations, row_began);
         }
     }
     Ok((trials.done, trials.roots))
@@ -398,7 +428,9 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
         "\nThe paper's rule: both fingers still open more than 1 mm after the lift. Clean: that, and the open\n\
          hand did not end inside the object. Held and lifted: both pads on the object at the end and it rose\n\
          at least 0.25 m. Final pose holds: the last waypoint's hand pose, outside the object, holds in the\n\
-         floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's).\n\
+         floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's); over\n\
+         all objects, the wider at each end of that and the two-stage cluster bootstrap over the objects (`Rate::widened_over`: one object's\n\
+         trials are not independent).\n\
          Table I's models are its {:?}-positive ones, with a constant latent: each sees the object in its training view's frame,\n\
          with the object's pose given. Cameras: noise-free (the paper's simulation) or noisy (the real-system protocol's\n\
          time-of-flight model, `perception::noise`, then the jump-edge filter, outliers and DBSCAN); `none` for a row that reads no cloud.\n\

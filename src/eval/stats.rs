@@ -130,9 +130,15 @@ impl Rate {
     pub fn pooled(clusters: &[(usize, usize)], seed: u64) -> Self {
         let successes = clusters.iter().map(|(k, n)| (*k).min(*n)).sum();
         let n = clusters.iter().map(|(_, n)| n).sum();
-        let independent = Rate::new(successes, n);
+        Rate::new(successes, n).widened_over(clusters, seed)
+    }
+
+    /// This rate's interval widened at each end to the two-stage cluster bootstrap's over
+    /// `clusters` (the same trials by object), as [`Rate::pooled`] widens the Wilson interval:
+    /// for a table whose independent interval is another one (Table II's exact intervals).
+    pub fn widened_over(self, clusters: &[(usize, usize)], seed: u64) -> Self {
         let (lo, hi) = cluster_bootstrap_interval(clusters, BOOTSTRAP_RESAMPLES, seed);
-        Rate { lo: lo.min(independent.lo), hi: hi.max(independent.hi), ..independent }
+        Rate { lo: lo.min(self.lo), hi: hi.max(self.hi), ..self }
     }
 }
 

@@ -200,6 +200,19 @@ pub fn artifacts(
     artifacts_saying(config, family, object_seed, train_seed, positives, &mut |_| {})
 }
 
+/// What a Table I model is trained from: the object, its relabelled candidates and the training
+/// set (with its folder).
+pub struct Inputs {
+    /// The object.
+    pub asset: ObjectAsset,
+    /// Its relabelled candidates.
+    pub table: GraspTable,
+    /// The training set.
+    pub set: TrainingSet,
+    /// The training set's folder.
+    pub set_dir: PathBuf,
+}
+
 /// [`artifacts`], saying on `on_line` what it builds: at most a line every 30 s while it shakes,
 /// writes the training set and trains (the count, the time and the time left), and one when ready.
 pub fn artifacts_saying(
@@ -210,11 +223,47 @@ pub fn artifacts_saying(
     positives: Positives,
     on_line: &mut dyn FnMut(String),
 ) -> crate::Result<Artifacts> {
+    let began = std::time::Instant::now();
+    let Inputs { asset, table, set, set_dir } =
+        inputs_saying(config, family, object_seed, positives, on_line)?;
+    let name = asset.manifest.name.clone();
+    let train = config.train_options(train_seed);
+    let total = train.steps(set.queries.len());
+    let mut lines = super::ProgressLines::new();
+    let model_dir = pipeline::single_object_model(
+        &config.cache,
+        &set,
+        &set_dir,
+        config.arch(),
+        &train,
+        &mut |step, _| {
+            if let Some((_, left)) = lines.due(step, total) {
+                on_line(format!(
+                    "{name}: model: step {step}/{total}, {:.0} s, about {left:.0} s left",
+                    began.elapsed().as_secs_f64()
+                ));
+            }
+        },
+    )?;
+    on_line(format!("{name}: Table I's artifacts ready in {:.0} s", began.elapsed().as_secs_f64()));
+    Ok(Artifacts { asset, table, set, model_dir })
+}
+
+/// Object `object_seed` of `family`, its relabelled candidates and the training set on
+/// `positives`, built or read from the cache, without the model (what a run that plans on no
+/// Table I model needs), saying on `on_line` what it builds as [`artifacts_saying`] does.
+pub fn inputs_saying(
+    config: &Table1Config,
+    family: Family,
+    object_seed: u64,
+    positives: Positives,
+    on_line: &mut dyn FnMut(String),
+) -> crate::Result<Inputs> {
     let (asset, _) = pipeline::object(&config.cache, family, object_seed)?;
     let name = asset.manifest.name.clone();
     let options = config.candidate_options();
-    // One clock for the three stages; each line says its stage's count and the time left at
-    // the pace since that stage's first report.
+    // One clock for the stages; each line says its stage's count and the time left at the pace
+    // since that stage's first report.
     let began = std::time::Instant::now();
     let mut say = |lines: &mut super::ProgressLines, what: &str, done: u64, total: u64| {
         if let Some((_, left)) = lines.due(done, total) {
@@ -233,17 +282,5 @@ pub fn artifacts_saying(
     let (set, set_dir) = pipeline::dataset(&config.cache, &asset, &table, &spec, &mut |done, total| {
         say(&mut lines, "training set: file", done as u64, total as u64)
     })?;
-    let train = config.train_options(train_seed);
-    let total = train.steps(set.queries.len());
-    let mut lines = super::ProgressLines::new();
-    let model_dir = pipeline::single_object_model(
-        &config.cache,
-        &set,
-        &set_dir,
-        config.arch(),
-        &train,
-        &mut |step, _| say(&mut lines, "model: step", step, total),
-    )?;
-    on_line(format!("{name}: Table I's artifacts ready in {:.0} s", began.elapsed().as_secs_f64()));
-    Ok(Artifacts { asset, table, set, model_dir })
+    Ok(Inputs { asset, table, set, set_dir })
 }
