@@ -37,7 +37,7 @@ fn extract_notebook(name: &str) {
 }
 
 fn main() {
-    for name in ["pipeline", "planning", "shape_conditioning"] {
+    for name in ["pipeline", "planning", "shape_conditioning", "realworld"] {
         extract_notebook(name);
     }
     println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
