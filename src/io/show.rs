@@ -144,7 +144,9 @@ pub fn grouped_rates(
     let keys: Vec<Vec<String>> = by.iter().map(|b| key_of(b)).collect::<Result<_>>()?;
     let clusters = key_of(cluster)?;
     let outcomes = super::table::bools(df, outcome, what)?;
-    let mut groups: Vec<(Vec<String>, Vec<(String, usize, usize)>)> = Vec::new();
+    // Each group's key and its clusters' (name, successes, trials).
+    type Clusters = Vec<(String, usize, usize)>;
+    let mut groups: Vec<(Vec<String>, Clusters)> = Vec::new();
     for i in 0..df.height() {
         let key: Vec<String> = keys.iter().map(|k| k[i].clone()).collect();
         let g = match groups.iter().position(|(k, _)| *k == key) {
