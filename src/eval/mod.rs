@@ -6,6 +6,7 @@ pub mod levelset;
 pub mod reach;
 pub mod realworld;
 pub mod report;
+pub mod show;
 pub mod split;
 pub mod stats;
 

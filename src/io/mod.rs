@@ -7,7 +7,6 @@ pub mod artifact;
 pub mod input;
 pub mod journal;
 pub mod lock;
-pub mod show;
 pub mod table;
 
 pub use artifact::{Artifact, Listed, Manifest};

@@ -7,7 +7,7 @@
 use plotters::prelude::*;
 use polars::prelude::{AnyValue, DataFrame};
 
-use crate::eval::stats::Rate;
+use super::stats::Rate;
 use crate::{Error, Result};
 
 /// Rows of a table shown in full; a longer one shows its first and last rows and says how many.
@@ -103,7 +103,11 @@ pub fn numbers(df: &DataFrame, name: &str) -> Result<Vec<f64>> {
         return Err(Error::invalid(what, format!("is {}, not numbers", c.dtype())));
     }
     let c = c.cast(&DataType::Float64).map_err(Error::table(what.clone()))?;
-    super::table::f64s(&DataFrame::new(c.len(), vec![c]).map_err(Error::table(what.clone()))?, name, &what)
+    crate::io::table::f64s(
+        &DataFrame::new(c.len(), vec![c]).map_err(Error::table(what.clone()))?,
+        name,
+        &what,
+    )
 }
 
 /// The rate of boolean column `outcome` of a trial table for each distinct value of the columns
@@ -124,7 +128,7 @@ pub fn pooled_rates(df: &DataFrame, by: &[&str], cluster: &str, outcome: &str) -
     for (name, f) in [("rate", (|r: &Rate| r.rate) as fn(&Rate) -> f64), ("lo", |r| r.lo), ("hi", |r| r.hi)] {
         columns.push(Series::new(name.into(), groups.iter().map(|(_, r)| f(r)).collect::<Vec<_>>()).into());
     }
-    super::table::frame(groups.len(), columns, "trial table")
+    crate::io::table::frame(groups.len(), columns, "trial table")
 }
 
 /// [`pooled_rates`] as a list: each group's values of `by` and its pooled rate.
@@ -143,7 +147,7 @@ pub fn grouped_rates(
     };
     let keys: Vec<Vec<String>> = by.iter().map(|b| key_of(b)).collect::<Result<_>>()?;
     let clusters = key_of(cluster)?;
-    let outcomes = super::table::bools(df, outcome, what)?;
+    let outcomes = crate::io::table::bools(df, outcome, what)?;
     // Each group's key and its clusters' (name, successes, trials).
     type Clusters = Vec<(String, usize, usize)>;
     let mut groups: Vec<(Vec<String>, Clusters)> = Vec::new();
