@@ -9,8 +9,14 @@ use rand::Rng;
 use crate::geometry::Pose;
 use crate::geometry::random::uniform_rotation;
 use crate::objects::TriMesh;
+use crate::perception::camera::PLANNING_CENTRE_M;
 use crate::perception::camera::back_project;
-use crate::perception::{default_rig, farthest_point_sample, fused_cloud, planning_rig, render_depth};
+use crate::perception::scene::EDGE_FILTER_M;
+use crate::perception::segment::isolate_object;
+use crate::perception::{
+    DepthNoise, SceneItem, SceneShape, SegmentOptions, default_rig, farthest_point_sample, fused_cloud,
+    planning_rig, render_depth, render_rig_scene,
+};
 use crate::sim::table::StableClass;
 use crate::{Error, Result};
 
@@ -48,7 +54,19 @@ pub struct ViewOptions {
     /// by default (absent from older specs, whose keys it leaves unchanged).
     #[serde(default, skip_serializing_if = "crate::io::is_zero")]
     pub resting_views: usize,
+    /// Fused views after those through the cameras of a noisy trial ([`tof_view`]): the
+    /// time-of-flight noise model ([`DepthNoise::azure_kinect`]), the jump-edge filter and the
+    /// isolation of the object from what the cameras saw, the cloud a shape-conditioned field
+    /// meets in Table II's noisy trials. `noise_m` does not apply to them. None by default
+    /// (absent from older specs, whose keys it leaves unchanged).
+    #[serde(default, skip_serializing_if = "crate::io::is_zero")]
+    pub tof_views: usize,
 }
+
+/// How many orientations a [`tof_view`] tries before it is an error: a view whose noisy cloud
+/// the isolation cannot make one object of is drawn again, as a camera would be asked for
+/// another frame.
+pub const TOF_VIEW_TRIES: usize = 8;
 
 /// How far above its lowest point a resting view's cloud is cut: the band the real-system
 /// protocol's segmentation removes with the table ([`crate::perception::segment::ABOVE_PLANE_M`]).
@@ -59,14 +77,14 @@ pub const FUSED: usize = usize::MAX;
 
 impl Default for ViewOptions {
     fn default() -> Self {
-        ViewOptions { views: 8, points: 1500, noise_m: 0.001, fused_views: 0, resting_views: 0 }
+        ViewOptions { views: 8, points: 1500, noise_m: 0.001, fused_views: 0, resting_views: 0, tof_views: 0 }
     }
 }
 
 impl ViewOptions {
-    /// Views in all: single, fused and resting.
+    /// Views in all: single, fused, resting and time-of-flight.
     pub fn total(&self) -> usize {
-        self.views + self.fused_views + self.resting_views
+        self.views + self.fused_views + self.resting_views + self.tof_views
     }
 }
 
@@ -84,8 +102,19 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
     let planning =
         if opts.fused_views + opts.resting_views > 0 { Some(planning_rig(&Point3::origin())?) } else { None };
     let resting = opts.views + opts.fused_views;
+    let tof = resting + opts.resting_views;
+    let tof_scene = if opts.tof_views > 0 {
+        Some((planning_rig(&Point3::from(PLANNING_CENTRE_M))?, std::sync::Arc::new(parry.clone())))
+    } else {
+        None
+    };
     (0..opts.total())
         .map(|i| {
+            if let Some((rig, shared)) = tof_scene.as_ref().filter(|_| i >= tof) {
+                return tof_view(rig, shared, &centroid, opts.points, &mut rng).map_err(|e| {
+                    Error::invalid(format!("training view {i} (time-of-flight)"), e.to_string())
+                });
+            }
             let rot = if i >= resting {
                 let class = StableClass::ALL[rng.random_range(0..StableClass::ALL.len())];
                 class.placement(rng.random::<f64>(), rng.random::<f64>())
@@ -126,6 +155,49 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
         .collect()
 }
 
+/// One fused view of the object (centroid `centroid` in its frame) through `rig`, the
+/// reach-and-grasp cameras looking at [`PLANNING_CENTRE_M`], as a noisy Table II trial sees it:
+/// the object turned to a random orientation with its centroid there, the scene rendered through
+/// the time-of-flight noise model ([`DepthNoise::azure_kinect`], whose axial noise grows with
+/// the depth, so the rig stands where a trial's does), each image's jump edges removed
+/// ([`EDGE_FILTER_M`]), the fused cloud isolated ([`isolate_object`] with the default settings),
+/// farthest-point sampled to `points`, then moved back so that the centroid is at the origin, as
+/// every other view's is. An orientation the isolation fails on is drawn again, up to
+/// [`TOF_VIEW_TRIES`] times.
+pub fn tof_view(
+    rig: &[crate::perception::Camera],
+    mesh: &std::sync::Arc<parry3d::shape::TriMesh>,
+    centroid: &Point3<f64>,
+    points: usize,
+    rng: &mut impl Rng,
+) -> Result<View> {
+    let centre = Point3::from(PLANNING_CENTRE_M);
+    let mut why = String::new();
+    for _ in 0..TOF_VIEW_TRIES {
+        let rot = uniform_rotation(rng);
+        let at =
+            |c: &Point3<f64>| Pose::from_parts(Translation3::from(c.coords - rot * centroid.coords), rot);
+        let items =
+            [SceneItem { name: "object".into(), shape: SceneShape::Mesh(mesh.clone()), pose: at(&centre) }];
+        let (_, seen) = render_rig_scene(rig, &items, 3.0, &DepthNoise::azure_kinect(), EDGE_FILTER_M, rng)?;
+        let cloud: Vec<Point3<f64>> = seen.into_iter().map(|(p, _)| p).collect();
+        match isolate_object(&cloud, &SegmentOptions::default())? {
+            Ok(isolated) => {
+                let start = rng.random_range(0..isolated.object.len());
+                let sampled =
+                    farthest_point_sample(&isolated.object, points.min(isolated.object.len()), start)?;
+                let points = sampled.iter().map(|p| Point3::from(p - centre.coords)).collect();
+                return Ok(View { object_pose: at(&Point3::origin()), camera: FUSED, points });
+            }
+            Err(failure) => why = failure.to_string(),
+        }
+    }
+    Err(Error::invalid(
+        "time-of-flight view",
+        format!("the object could not be isolated in {TOF_VIEW_TRIES} orientations (last: {why})"),
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,7 +205,7 @@ mod tests {
     #[test]
     fn fused_views_follow_the_single_ones_unchanged_and_see_the_object_from_every_side() {
         let mesh = TriMesh::cuboid([0.03, 0.04, 0.05]);
-        let single = ViewOptions { views: 3, points: 400, noise_m: 0.0, fused_views: 0, resting_views: 0 };
+        let single = ViewOptions { views: 3, points: 400, noise_m: 0.0, ..ViewOptions::default() };
         let both = ViewOptions { fused_views: 2, ..single };
         let a = render_views(&mesh, &single, 4).unwrap();
         let b = render_views(&mesh, &both, 4).unwrap();
@@ -183,5 +255,47 @@ mod tests {
             assert!(lowest < floor + RESTING_CUT_M + 0.01, "the cloud starts {} m up", lowest - floor);
         }
         assert!(classes.len() >= 2, "six resting views took only {classes:?}");
+    }
+
+    #[test]
+    fn time_of_flight_views_follow_the_others_unchanged_and_lie_on_the_object_within_the_noise() {
+        let mesh = TriMesh::cuboid([0.03, 0.04, 0.05]);
+        let before =
+            ViewOptions { views: 2, points: 300, noise_m: 0.0, fused_views: 1, ..ViewOptions::default() };
+        let with = ViewOptions { tof_views: 3, ..before };
+        let a = render_views(&mesh, &before, 9).unwrap();
+        let b = render_views(&mesh, &with, 9).unwrap();
+        assert_eq!(b.len(), with.total());
+        assert!(b[..3] == a[..], "the earlier views do not depend on the time-of-flight ones");
+        let half = [0.03, 0.04, 0.05];
+        // A point's distance from the box's surface (its local frame).
+        let off_box = |l: &Point3<f64>| {
+            let out = nalgebra::Vector3::from_fn(|i, _| (l[i].abs() - half[i]).max(0.0));
+            if out.norm() > 0.0 {
+                out.norm()
+            } else {
+                (0..3).map(|i| half[i] - l[i].abs()).fold(f64::INFINITY, f64::min)
+            }
+        };
+        for v in &b[3..] {
+            assert_eq!(v.camera, FUSED);
+            assert_eq!(v.points.len(), 300);
+            // The centroid at the origin, as every view's is.
+            assert!((v.object_pose * mesh.volume_centroid().unwrap()).coords.norm() < 1e-9);
+            // Each point near the box's surface: the noise model's axial noise at 0.9 m is a
+            // few millimetres, the calibration error and what the jump-edge filter leaves add
+            // some; a point on the wrong side of the cloud (a failed isolation, a frame off by
+            // the rig's centre) would be centimetres off.
+            let dist: Vec<f64> = v.points.iter().map(|p| off_box(&(v.object_pose.inverse() * p))).collect();
+            let near = dist.iter().filter(|d| **d < 0.008).count();
+            assert!(near as f64 >= 0.95 * dist.len() as f64, "{near} of {} points within 8 mm", dist.len());
+            assert!(
+                dist.iter().all(|d| *d < 0.05),
+                "a point {:?} m off",
+                dist.iter().cloned().fold(0.0, f64::max)
+            );
+        }
+        // Noisy: two draws of the same object differ by more than the noise-free views would.
+        assert_ne!(b[3].points, b[4].points);
     }
 }

@@ -91,6 +91,11 @@ pub fn default_rig(centre: &Point3<f64>) -> Result<Vec<Camera>> {
     ring(centre, &[45.0, 135.0, 225.0, 315.0], Intrinsics::from_vertical_fov(640, 480, 58f64.to_radians())?)
 }
 
+/// The point the reach-and-grasp rig looks at in Table II's scene (robot base frame, m): where
+/// the object's centroid floats (the original's `tgt_pos`, docs/planner.md 2). The segmentation's
+/// default workspace ([`super::SegmentOptions`]) is the box around it.
+pub const PLANNING_CENTRE_M: [f64; 3] = [0.5, 0.0, 0.5];
+
 /// The original's reach-and-grasp cameras (docs/planner.md 2): four 640x480 cameras with
 /// fx = fy = 450 px (56.1 deg vertical field of view), 0.9 m from a point 3.5 cm below
 /// `centre`, looking down 34 deg, at PyBullet yaws 45, 225, 135 and 325 deg, which are 315, 135,

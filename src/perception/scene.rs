@@ -117,6 +117,10 @@ pub fn render_scene<R: rand::Rng + ?Sized>(
     Ok(SceneView { image: DepthImage { width: k.width, height: k.height, depth }, labels, calibrated_pose })
 }
 
+/// [`remove_jump_edges`]'s threshold in the real-system protocol and Table II's noisy trials (m):
+/// a 1 cm step between neighbouring pixels at 0.9 m is a depth edge.
+pub const EDGE_FILTER_M: f64 = 0.01;
+
 /// The jump-edge filter of time-of-flight pipelines (Fuchs and May, "Calibration and
 /// registration for precise surface reconstruction with ToF cameras", IJISTA 2008): a pixel whose
 /// depth differs from one of its 8 neighbours' by more than `threshold_m` is on a depth edge,

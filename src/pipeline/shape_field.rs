@@ -40,6 +40,10 @@ pub struct FieldSpec {
     /// ([`crate::dataset::views::ViewOptions::resting_views`]).
     #[serde(default)]
     pub resting_views: usize,
+    /// Fused views through a noisy trial's cameras, after those
+    /// ([`crate::dataset::views::ViewOptions::tof_views`]).
+    #[serde(default)]
+    pub tof_views: usize,
     /// How the field sees a pose; absent: Table I's.
     #[serde(default)]
     pub pose_input: Option<PoseInput>,
@@ -72,6 +76,7 @@ pub fn category_field(
         let mut tspec = t1.training_set_options(spec.positives);
         tspec.views.fused_views = spec.fused_views;
         tspec.views.resting_views = spec.resting_views;
+        tspec.views.tof_views = spec.tof_views;
         let (set, dir) = super::dataset(&t1.cache, &asset, &table, &tspec, &mut |_, _| {})?;
         sets.push((dir, set));
         // A line per training object: building a new one's grasps and set takes about a minute.

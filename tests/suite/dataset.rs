@@ -103,7 +103,7 @@ fn training_set_is_labelled_split_and_resumes_to_the_same_files() {
         queries: 5000,
         shard_rows: 2000,
         eval_queries: 100,
-        views: ViewOptions { views: 2, points: 200, noise_m: 0.001, fused_views: 0, resting_views: 0 },
+        views: ViewOptions { views: 2, points: 200, noise_m: 0.001, ..ViewOptions::default() },
         seed: 9,
         ..TrainingSetOptions::default()
     };
@@ -261,7 +261,7 @@ fn a_clearance_keeps_the_positives_whose_grown_hand_clears_the_object() {
         queries: 500,
         shard_rows: 500,
         eval_queries: 10,
-        views: ViewOptions { views: 1, points: 100, noise_m: 0.0, fused_views: 0, resting_views: 0 },
+        views: ViewOptions { views: 1, points: 100, noise_m: 0.0, ..ViewOptions::default() },
         clearance_m: margin,
         ..spec
     };

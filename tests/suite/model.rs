@@ -145,7 +145,7 @@ fn tiny_set_of(root: &std::path::Path, name: &str, mesh: TriMesh) -> std::path::
         queries: 1500,
         shard_rows: 1500,
         eval_queries: 10,
-        views: ViewOptions { views: 2, points: 100, noise_m: 0.0, fused_views: 0, resting_views: 0 },
+        views: ViewOptions { views: 2, points: 100, noise_m: 0.0, ..ViewOptions::default() },
         ..TrainingSetOptions::default()
     };
     let dir = root.join(if name == "box" { "set".to_string() } else { name.to_string() });
@@ -469,6 +469,7 @@ fn one_model_trains_on_two_objects_whose_latents_tell_them_apart() {
     let spec = EncoderSpec::Vn {
         config: enc.config(),
         path: "in-memory".into(),
+        path_from_model: None,
         sha256: "none".into(),
         points: 100,
     };
@@ -678,9 +679,25 @@ fn a_model_encodes_clouds_at_its_encoders_pretraining_count_and_refuses_another(
     run.prepare(&[(&set_dir, &set)], &root.join("model"), Start::Replace).unwrap();
     let model = FieldModel::load(root.join("model")).unwrap();
     match &model.checkpoint.encoder {
-        EncoderSpec::Vn { points, .. } => assert_eq!(*points, 64),
+        EncoderSpec::Vn { points, path_from_model, .. } => {
+            assert_eq!(*points, 64);
+            assert_eq!(path_from_model.as_deref(), Some("../encoder"));
+        }
         other => panic!("{other:?}"),
     }
+    // The model finds its encoder after the folder holding both moved (the path its run was
+    // given is gone), and names both places where neither holds it.
+    let moved = root.with_extension("moved");
+    let _ = std::fs::remove_dir_all(&moved);
+    std::fs::rename(&root, &moved).unwrap();
+    let found = FieldModel::load(moved.join("model"));
+    std::fs::rename(moved.join("encoder"), moved.join("elsewhere")).unwrap();
+    let lost = FieldModel::load(moved.join("model")).err().map(|e| e.to_string());
+    std::fs::rename(moved.join("elsewhere"), moved.join("encoder")).unwrap();
+    std::fs::rename(&moved, &root).unwrap();
+    found.unwrap();
+    let lost = lost.unwrap();
+    assert!(lost.contains("../encoder") && lost.contains(&enc_dir.display().to_string()), "{lost}");
     // A cloud of more points is sampled down to 64 (its first point first); one of fewer is refused.
     let big: Vec<Point3<f64>> =
         cloud(200, 3).iter().map(|p| Point3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();

@@ -274,7 +274,7 @@ impl Default for ReachOptions {
         ReachOptions {
             orientations: 30,
             rotation_seed: 0,
-            centre_m: [0.5, 0.0, 0.5],
+            centre_m: crate::perception::camera::PLANNING_CENTRE_M,
             sdf_cell_m: 0.005,
             sdf_padding_m: 0.2,
             cloud_points: 1500,
@@ -285,7 +285,7 @@ impl Default for ReachOptions {
             detector: crate::grasps::detect::DetectOptions::default(),
             clear: crate::grasps::hand::ClearOptions::default(),
             noise: DepthNoise::azure_kinect(),
-            edge_filter_m: 0.01,
+            edge_filter_m: crate::perception::scene::EDGE_FILTER_M,
             segment: SegmentOptions::default(),
         }
     }

@@ -18,6 +18,7 @@ use crate::model::infer::frozen::FrozenNgdf;
 use crate::model::net::encoder::{ConstantEncoder, ShapeEncoder};
 use crate::model::net::ngdf::{NgdfNet, POSE_DIM, PoseInput};
 use crate::model::net::vn::DTYPE;
+use crate::model::pretrain::artifact::PretrainReport;
 use crate::model::pretrain::artifact::PretrainedEncoder;
 use crate::model::train::checkpoint::{EncoderSpec, NgdfCheckpoint};
 use crate::{Error, Result};
@@ -50,6 +51,29 @@ pub struct Field<'a> {
     latent: Vec<f32>,
 }
 
+/// The folder of the encoder a model in `dir` names: relative to the model's folder where it
+/// recorded that and the encoder is there, else as its training run was given it. An error names
+/// both places where neither holds one.
+fn encoder_folder(dir: &Path, given: &str, from_model: Option<&str>) -> Result<String> {
+    let holds = |p: &Path| crate::io::artifact::read_manifest::<PretrainReport>(p).is_ok();
+    if let Some(rel) = from_model {
+        let beside = dir.join(rel);
+        if holds(&beside) {
+            return Ok(beside.display().to_string());
+        }
+    }
+    if holds(Path::new(given)) || from_model.is_none() {
+        return Ok(given.to_string());
+    }
+    Err(Error::invalid(
+        format!("model {}", dir.display()),
+        format!(
+            "names an encoder at {given} (from the working folder of its training) and {} (from the model's folder): neither holds one",
+            from_model.unwrap_or_default()
+        ),
+    ))
+}
+
 impl FieldModel {
     /// Loads a checkpoint folder (and the encoder it names).
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
@@ -66,7 +90,8 @@ impl FieldModel {
             EncoderSpec::Constant { channels } => {
                 (Box::new(ConstantEncoder { channels: *channels, device: device.clone() }), None)
             }
-            EncoderSpec::Vn { path, sha256, points, .. } => {
+            EncoderSpec::Vn { path, path_from_model, sha256, points, .. } => {
+                let path = &encoder_folder(dir.as_ref(), path, path_from_model.as_deref())?;
                 let PretrainedEncoder { report, encoder: enc } = PretrainedEncoder::load_on(path, &device)?;
                 if &report.sha256 != sha256 {
                     return Err(Error::stale(

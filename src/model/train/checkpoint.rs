@@ -43,8 +43,14 @@ pub enum EncoderSpec {
     Vn {
         /// Its architecture.
         config: VnEncoderConfig,
-        /// Its checkpoint folder.
+        /// Its checkpoint folder, as the training run was given it (relative paths: to the
+        /// working folder of that run).
         path: String,
+        /// The same folder relative to the model's own (absent in models trained before it was
+        /// recorded): what loading tries first, so that a model loads from any working folder and
+        /// after a tree holding both is moved.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        path_from_model: Option<String>,
         /// SHA-256 of its tensors.
         sha256: String,
         /// Points of every cloud it encoded (its pretraining clouds' count; each view's first

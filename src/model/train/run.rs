@@ -130,6 +130,7 @@ impl TrainingRun {
                 let spec = EncoderSpec::Vn {
                     config,
                     path: dir.display().to_string(),
+                    path_from_model: relative_to(dir, out),
                     sha256: pretrained.report.sha256,
                     points,
                 };
@@ -194,6 +195,13 @@ impl TrainingRun {
         };
         Ok(PreparedRun { trainer, objects, config })
     }
+}
+
+/// `path` relative to the folder `from` (which need not exist yet), both made absolute first
+/// (an existing one with its links resolved); `None` where no relative path leads there.
+fn relative_to(path: &Path, from: &Path) -> Option<String> {
+    let absolute = |p: &Path| std::fs::canonicalize(p).or_else(|_| std::path::absolute(p)).ok();
+    pathdiff::diff_paths(absolute(path)?, absolute(from)?).map(|p| p.display().to_string())
 }
 
 impl PreparedRun {
