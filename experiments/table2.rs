@@ -424,6 +424,16 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
             r.plan_p95_s
         ));
     }
+    // Said only where some row plans on Table I's models (a run of from-cloud rows trains none).
+    let pose_given_note = if config.methods.iter().any(|m| !m.uses_goal_set()) {
+        format!(
+            "Table I's models are its {:?}-positive ones, with a constant latent: each sees the object in its training view's \
+             frame, with the object's pose given. ",
+            config.positives
+        )
+    } else {
+        String::new()
+    };
     md.push_str(&format!(
         "\nThe paper's rule: both fingers still open more than 1 mm after the lift. Clean: that, and the open\n\
          hand did not end inside the object. Held and lifted: both pads on the object at the end and it rose\n\
@@ -431,12 +441,11 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
          floating-hand shaking trial that labelled the grasps (is the plan's end a grasp, apart from the reach). Intervals: exact 95% Clopper-Pearson (the paper's); over\n\
          all objects, the wider at each end of that and the two-stage cluster bootstrap over the objects (`Rate::widened_over`: one object's\n\
          trials are not independent).\n\
-         Table I's models are its {:?}-positive ones, with a constant latent: each sees the object in its training view's frame,\n\
-         with the object's pose given. Cameras: noise-free (the paper's simulation) or noisy (the real-system protocol's\n\
+         {}Cameras: noise-free (the paper's simulation) or noisy (the real-system protocol's\n\
          time-of-flight model, `perception::noise`, then the jump-edge filter, outliers and DBSCAN); `none` for a row that reads no cloud.\n\
          {} orientations per object; made by `{command}` at commit {} on {}, {secs:.0} s wall for this invocation (trials already in\n\
          the journal are read back, not rerun).\n",
-        config.positives,
+        pose_given_note,
         config.reach.orientations,
         ngdf::io::git_commit(),
         ngdf::io::cpu_model()
