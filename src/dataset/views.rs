@@ -12,10 +12,10 @@ use crate::objects::TriMesh;
 use crate::perception::camera::PLANNING_CENTRE_M;
 use crate::perception::camera::back_project;
 use crate::perception::scene::EDGE_FILTER_M;
-use crate::perception::segment::isolate_object;
+use crate::perception::segment::isolate_rendered;
 use crate::perception::{
     DepthNoise, SceneItem, SceneShape, SegmentOptions, default_rig, farthest_point_sample, fused_cloud,
-    planning_rig, render_depth, render_rig_scene,
+    planning_rig, render_depth,
 };
 use crate::sim::table::StableClass;
 use crate::{Error, Result};
@@ -160,7 +160,7 @@ pub fn render_views(mesh: &TriMesh, opts: &ViewOptions, seed: u64) -> Result<Vec
 /// the object turned to a random orientation with its centroid there, the scene rendered through
 /// the time-of-flight noise model ([`DepthNoise::azure_kinect`], whose axial noise grows with
 /// the depth, so the rig stands where a trial's does), each image's jump edges removed
-/// ([`EDGE_FILTER_M`]), the fused cloud isolated ([`isolate_object`] with the default settings),
+/// ([`EDGE_FILTER_M`]), the fused cloud isolated ([`crate::perception::segment::isolate_object`] with the default settings),
 /// farthest-point sampled to `points`, then moved back so that the centroid is at the origin, as
 /// every other view's is. An orientation the isolation fails on is drawn again, up to
 /// [`TOF_VIEW_TRIES`] times.
@@ -179,9 +179,8 @@ pub fn tof_view(
             |c: &Point3<f64>| Pose::from_parts(Translation3::from(c.coords - rot * centroid.coords), rot);
         let items =
             [SceneItem { name: "object".into(), shape: SceneShape::Mesh(mesh.clone()), pose: at(&centre) }];
-        let (_, seen) = render_rig_scene(rig, &items, 3.0, &DepthNoise::azure_kinect(), EDGE_FILTER_M, rng)?;
-        let cloud: Vec<Point3<f64>> = seen.into_iter().map(|(p, _)| p).collect();
-        match isolate_object(&cloud, &SegmentOptions::default())? {
+        let noise = DepthNoise::azure_kinect();
+        match isolate_rendered(rig, &items, 3.0, &noise, EDGE_FILTER_M, &SegmentOptions::default(), rng)? {
             Ok(isolated) => {
                 let start = rng.random_range(0..isolated.object.len());
                 let sampled =

@@ -306,6 +306,24 @@ pub fn isolate_object(
     Ok(Ok(Isolated { object, object_indices, counts }))
 }
 
+/// What `rig` sees of `items` (a scene with no table) through `noise`, each image through the
+/// jump-edge filter at `edge_filter_m` ([`super::render_rig_scene`]), the object isolated from
+/// the fused cloud ([`isolate_object`]): the cloud of Table II's noisy trials, and of the training
+/// views made like it.
+pub fn isolate_rendered<R: Rng + ?Sized>(
+    rig: &[super::Camera],
+    items: &[super::SceneItem],
+    max_depth_m: f64,
+    noise: &super::DepthNoise,
+    edge_filter_m: f64,
+    opts: &SegmentOptions,
+    rng: &mut R,
+) -> Result<std::result::Result<Isolated, SegmentFailure>> {
+    let (_, seen) = super::render_rig_scene(rig, items, max_depth_m, noise, edge_filter_m, rng)?;
+    let cloud: Vec<Point3<f64>> = seen.into_iter().map(|(p, _)| p).collect();
+    isolate_object(&cloud, opts)
+}
+
 /// The object [`isolate_object`] found in a scene without a table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Isolated {

@@ -18,8 +18,8 @@ use crate::model::infer::field::FieldModel;
 use crate::model::train::checkpoint::EncoderSpec;
 use crate::objects::asset::ObjectAsset;
 use crate::objects::sdf_grid::{SdfGrid, SdfGridOptions};
-use crate::perception::scene::{SceneItem, SceneShape, render_rig_scene};
-use crate::perception::segment::isolate_object;
+use crate::perception::scene::{SceneItem, SceneShape};
+use crate::perception::segment::isolate_rendered;
 use crate::perception::{farthest_point_sample, fused_cloud, planning_rig};
 use crate::plan::goal::FieldInFrame;
 use crate::plan::goalset::{GoalRule, goal_set, nearest_goal, plan_with_goal};
@@ -171,16 +171,15 @@ impl<'a> ReachWorld<'a> {
             self.options.rotation_seed,
             crate::geometry::random::Stream::Sensing(k as u64),
         );
-        let (_, seen) = render_rig_scene(
+        match isolate_rendered(
             &rig,
             &items,
             MAX_DEPTH_M,
             &self.options.noise,
             self.options.edge_filter_m,
+            &self.options.segment,
             &mut rng,
-        )?;
-        let points: Vec<Point3<f64>> = seen.into_iter().map(|(p, _)| p).collect();
-        match isolate_object(&points, &self.options.segment)? {
+        )? {
             Ok(isolated) => Ok(isolated.object),
             Err(why) => Err(Error::invalid(
                 format!("noisy cloud of {} in trial {k}", self.asset.manifest.name),
