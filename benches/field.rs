@@ -38,6 +38,31 @@ fn poses(rng: &mut ChaCha8Rng, n: usize) -> Vec<[f64; 7]> {
     (0..n).map(|_| ngdf::geometry::pose::to_raw(&uniform_pose_in_ball(rng, &Point3::origin(), 0.5))).collect()
 }
 
+/// One hidden layer's product (`rows` x `k` times `k` x `k`) by the few-row kernel and by
+/// gemm, rows 1 to 16: where the evaluator's crossing belongs.
+fn products(seconds: f64) {
+    use ngdf::model::kernels::{few, matmul::matmul};
+    let threads = candle_core::utils::get_num_threads();
+    println!("\nOne hidden layer's product, us/call (the few-row kernel / gemm on {threads} threads)\n");
+    println!("| rows | 256 x 256: few | gemm | 512 x 512: few | gemm |");
+    println!("|---|---|---|---|---|");
+    for rows in 1..=16 {
+        let mut cells = Vec::new();
+        for k in [256usize, 512] {
+            let x: Vec<f32> = (0..rows * k).map(|i| (i % 17) as f32 * 0.1 - 0.8).collect();
+            let w: Vec<f32> = (0..k * k).map(|i| (i % 13) as f32 * 0.01 - 0.06).collect();
+            let mut out = vec![0f32; rows * k];
+            let packed = few::Packed::new(k, k, &w);
+            let f = rate(seconds * 0.25, || few::product(rows, &x, &packed, &mut out));
+            let g = rate(seconds * 0.25, || {
+                matmul(threads, (rows, k, k), &mut out, (1, k), &x, (1, k), &w, (1, k))
+            });
+            cells.push(format!("{:.2} | {:.2}", 1e6 / f, 1e6 / g));
+        }
+        println!("| {rows} | {} |", cells.join(" | "));
+    }
+}
+
 fn main() {
     ngdf::model::flush_subnormals();
     let seconds: f64 = std::env::var("NGDF_BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
@@ -86,6 +111,7 @@ fn main() {
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
+    products(seconds);
     match std::env::var_os("NGDF_FIELD_MODEL") {
         None => println!(
             "\nf16 accuracy on trained weights: set NGDF_FIELD_MODEL=DIR (a checkpoint folder) to measure it"

@@ -34,9 +34,20 @@ pub const FEW_MAX_BATCH: usize = 16;
 
 /// `out (rows x n) = x (rows x k) * w (k x n)`, all row-major: the few-row kernel below
 /// [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate), else gemm on `threads`.
-fn product(threads: usize, rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mut [f32]) {
+/// `packed` is `w` packed for the former.
+#[allow(clippy::too_many_arguments)]
+fn product(
+    threads: usize,
+    rows: usize,
+    k: usize,
+    n: usize,
+    x: &[f32],
+    w: &[f32],
+    packed: &few::Packed,
+    out: &mut [f32],
+) {
     if rows < FEW_MAX_BATCH {
-        few::product(rows, k, n, x, w, out);
+        few::product(rows, x, packed, out);
     } else {
         matmul(threads, (rows, n, k), out, (1, n), x, (1, k), w, (1, n));
     }
@@ -135,7 +146,9 @@ impl FastField {
                             w_out_major[o * d_in + i] = *v;
                         }
                     }
-                    Dense { d_in, d_out, w, w_out_major, w16: Vec::new(), bias }
+                    let w_strips = few::Packed::new(d_in, d_out, &w);
+                    let w_out_major_strips = few::Packed::new(d_out, d_in, &w_out_major);
+                    Dense { d_in, d_out, w, w_out_major, w_strips, w_out_major_strips, w16: Vec::new(), bias }
                 })
                 .collect(),
             half: false,
@@ -269,7 +282,7 @@ impl FastField {
             out.resize(rows * layer.d_out, 0.0);
             let input: &[f32] = if l == 0 { inputs } else { &done[l - 1] };
             // out = input (rows x d_in) * w (d_in x d_out).
-            product(self.threads, rows, layer.d_in, layer.d_out, input, &layer.w, out);
+            product(self.threads, rows, layer.d_in, layer.d_out, input, &layer.w, &layer.w_strips, out);
             let last = l == n - 1;
             for row in out.chunks_exact_mut(layer.d_out) {
                 for (v, b) in row.iter_mut().zip(&layer.bias) {
@@ -308,6 +321,7 @@ impl FastField {
                 layer.d_in,
                 &s.grad_a,
                 &layer.w_out_major,
+                &layer.w_out_major_strips,
                 &mut s.grad_b,
             );
             std::mem::swap(&mut s.grad_a, &mut s.grad_b);

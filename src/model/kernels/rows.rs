@@ -14,6 +14,9 @@ pub(crate) struct Dense {
     pub(crate) d_out: usize,
     pub(crate) w: Vec<f32>,
     pub(crate) w_out_major: Vec<f32>,
+    /// `w` and `w_out_major` packed for the few-row product.
+    pub(crate) w_strips: super::few::Packed,
+    pub(crate) w_out_major_strips: super::few::Packed,
     /// `w` in half precision (f16 bits), when the evaluator reads f16 weights.
     pub(crate) w16: Vec<u16>,
     pub(crate) bias: Vec<f32>,
