@@ -161,7 +161,9 @@ impl SdfGrid {
             outside[k] = (t - c) * cell_m;
             u[k] = c;
         }
-        let i = [0, 1, 2].map(|k| (u[k].floor() as usize).min(dims[k].saturating_sub(2)));
+        // `u` is clamped to [0, max] (or NaN, which casts to 0 as its floor does): the cast is
+        // its floor, without a call into libm where the build has no SSE4.1.
+        let i = [0, 1, 2].map(|k| (u[k] as usize).min(dims[k].saturating_sub(2)));
         let f = [0, 1, 2].map(|k| u[k] - i[k] as f64);
         let c = |dx: usize, dy: usize, dz: usize| self.at(i[0] + dx, i[1] + dy, i[2] + dz);
         let (fx, fy, fz) = (f[0], f[1], f[2]);
