@@ -33,22 +33,13 @@ pub const SPARSE_MAX_BATCH: usize = 4;
 pub const FEW_MAX_BATCH: usize = 16;
 
 /// `out (rows x n) = x (rows x k) * w (k x n)`, all row-major: the few-row kernel below
-/// [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate), else gemm on `threads`.
-/// `packed` is `w` packed for the former.
-#[allow(clippy::too_many_arguments)]
-fn product(
-    threads: usize,
-    rows: usize,
-    k: usize,
-    n: usize,
-    x: &[f32],
-    w: &[f32],
-    packed: &few::Packed,
-    out: &mut [f32],
-) {
+/// [`FEW_MAX_BATCH`] rows (gemm's packing of `w` would dominate) on `packed`, `w` packed for it
+/// (which knows `k` and `n`), else gemm on `threads`.
+fn product(threads: usize, rows: usize, x: &[f32], w: &[f32], packed: &few::Packed, out: &mut [f32]) {
     if rows < FEW_MAX_BATCH {
         few::product(rows, x, packed, out);
     } else {
+        let (k, n) = (packed.k(), packed.n());
         matmul(threads, (rows, n, k), out, (1, n), x, (1, k), w, (1, n));
     }
 }
@@ -282,7 +273,7 @@ impl FastField {
             out.resize(rows * layer.d_out, 0.0);
             let input: &[f32] = if l == 0 { inputs } else { &done[l - 1] };
             // out = input (rows x d_in) * w (d_in x d_out).
-            product(self.threads, rows, layer.d_in, layer.d_out, input, &layer.w, &layer.w_strips, out);
+            product(self.threads, rows, input, &layer.w, &layer.w_strips, out);
             let last = l == n - 1;
             for row in out.chunks_exact_mut(layer.d_out) {
                 for (v, b) in row.iter_mut().zip(&layer.bias) {
@@ -317,8 +308,6 @@ impl FastField {
             product(
                 self.threads,
                 rows,
-                layer.d_out,
-                layer.d_in,
                 &s.grad_a,
                 &layer.w_out_major,
                 &layer.w_out_major_strips,

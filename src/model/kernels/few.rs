@@ -107,34 +107,46 @@ pub fn reference(rows: usize, k: usize, n: usize, x: &[f32], w: &[f32], out: &mu
 /// Whether [`product`] fuses its multiply-adds on this CPU (the `fma` of [`reference`] that
 /// gives its bits).
 pub fn fuses() -> bool {
+    kernel() != Kernel::Portable
+}
+
+/// The kernels of [`product`], widest first (only the portable one off x86-64).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+enum Kernel {
+    Avx512,
+    Avx2,
+    Portable,
+}
+
+/// The widest kernel this CPU runs.
+fn kernel() -> Kernel {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx512f")
-            || (std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"))
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Kernel::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            return Kernel::Avx2;
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Kernel::Portable
 }
 
 type Strips = std::ops::Range<usize>;
 
 /// Strips `strips` of the product, on the widest kernel the CPU runs.
 fn columns(rows: usize, x: &[f32], w: &Packed, strips: Strips, out: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has the features the function is compiled for; `product`
-            // checked the slices' lengths.
-            return unsafe { avx512::columns(rows, x, w, strips, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: as above.
-            return unsafe { avx2::columns(rows, x, w, strips, out) };
-        }
+    match kernel() {
+        // SAFETY: the CPU has the features the function is compiled for; `product` checked the
+        // slices' lengths.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe { avx512::columns(rows, x, w, strips, out) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe { avx2::columns(rows, x, w, strips, out) },
+        _ => generic_columns(rows, x, w, strips, out),
     }
-    generic_columns(rows, x, w, strips, out)
 }
 
 /// Rows `0..rows` in blocks of at most `most`, as even as they go (9 rows in blocks of at most
