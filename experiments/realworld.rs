@@ -98,7 +98,9 @@ fn one() -> f64 {
 
 impl ObjectSpec {
     fn category(&self) -> anyhow::Result<Family> {
-        self.category.or(self.family).context("an object names neither a category nor a family")
+        self.category
+            .or(self.family.map(Family::category))
+            .context("an object names neither a category nor a family")
     }
 
     fn asset(&self, cache: &Path) -> anyhow::Result<ObjectAsset> {
@@ -314,6 +316,9 @@ fn read_config(path: &str) -> anyhow::Result<(Config, pipeline::table1::Table1Co
         .with_context(|| format!("reading Table I's config {}", config.table1.display()))?;
     let t1 = pipeline::table1::Table1Config::from_toml(&t1_text, &config.table1.display().to_string())?;
     config.protocol.check().with_context(|| format!("config {path}: [protocol]"))?;
+    for f in &config.fields {
+        f.check().with_context(|| format!("config {path}"))?;
+    }
     if !(1..=1000).contains(&config.trials) {
         anyhow::bail!("config {path}: trials = {} is not in 1..=1000", config.trials);
     }

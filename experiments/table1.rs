@@ -25,15 +25,17 @@ use ngdf::pipeline::table1::{Artifacts, Table1Config, artifacts};
 use polars::prelude::{Column, DataFrame, SerWriter};
 use serde::Serialize;
 
-/// The paper's Table I: (family, filtered?) -> grasp success.
+/// The paper's Table I: (family, filtered?) -> grasp success (its config's check admits only
+/// the paper's families; a flat bottle would be read as the bottle category).
 fn paper(family: Family, filtered: bool) -> f64 {
-    match (family, filtered) {
+    match (family.category(), filtered) {
         (Family::Bottle, true) => 0.88,
         (Family::Bowl, true) => 0.76,
         (Family::Mug, true) => 0.86,
         (Family::Bottle, false) => 0.48,
         (Family::Bowl, false) => 0.54,
         (Family::Mug, false) => 0.68,
+        (Family::FlatBottle, _) => 0.0,
     }
 }
 

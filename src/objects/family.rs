@@ -1,9 +1,10 @@
-//! Procedural shape families: bottles, bowls and mugs, each drawn from a seed.
+//! Procedural shape families: bottles (round and flat), bowls and mugs, each drawn from a seed.
 //!
-//! Object frame: base on z = 0, axis of revolution on z, a mug's handle towards +x. Every
-//! member is defined by an analytic signed distance (negative inside) and meshed by
-//! [`super::mesher`]; the parameter ranges keep a graspable feature (a bottle's body, a bowl's
-//! wall or rim, a mug's wall or handle) narrower than the Panda's 0.08 m jaw.
+//! Object frame: base on z = 0, axis of revolution on z, a mug's handle towards +x, a flat
+//! bottle's wide side along x. Every member is defined by an analytic signed distance (negative
+//! inside) and meshed by [`super::mesher`]; the parameter ranges keep a graspable feature (a
+//! bottle's body across its thin side, a bowl's wall or rim, a mug's wall or handle) narrower
+//! than the Panda's 0.08 m jaw.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -20,11 +21,17 @@ pub enum Family {
     Bowl,
     /// An open cylindrical mug with a floor and a ring handle (a real hole).
     Mug,
+    /// A bottle of the bottle category whose cross-section is an ellipse, wider along x than
+    /// along y (detergent, shampoo, sauce and cleaner bottles): the round family's profile
+    /// stretched along x by [`BottleParams::flat`], 1.2-1.8, so the wide side (up to 0.12 m) is
+    /// too wide for the jaw and only the thin side (0.044-0.068 m) can be grasped.
+    #[serde(rename = "flat_bottle")]
+    FlatBottle,
 }
 
 impl Family {
     /// All families, in a fixed order.
-    pub const ALL: [Family; 3] = [Family::Bottle, Family::Bowl, Family::Mug];
+    pub const ALL: [Family; 4] = [Family::Bottle, Family::Bowl, Family::Mug, Family::FlatBottle];
 
     /// The family's name as written in files.
     pub fn name(self) -> &'static str {
@@ -32,6 +39,16 @@ impl Family {
             Family::Bottle => "bottle",
             Family::Bowl => "bowl",
             Family::Mug => "mug",
+            Family::FlatBottle => "flat_bottle",
+        }
+    }
+
+    /// The category whose field grasps its members: a flat bottle is a bottle; every other
+    /// family is its own.
+    pub fn category(self) -> Family {
+        match self {
+            Family::FlatBottle => Family::Bottle,
+            f => f,
         }
     }
 
@@ -49,6 +66,15 @@ impl Family {
                 shoulder_height_m: rng.random_range(0.02..0.05),
                 neck_radius_m: rng.random_range(0.010..0.016),
                 neck_height_m: rng.random_range(0.02..0.05),
+                flat: 1.0,
+            }),
+            Family::FlatBottle => ShapeParams::Bottle(BottleParams {
+                body_radius_m: rng.random_range(0.022..0.034),
+                body_height_m: rng.random_range(0.12..0.22),
+                shoulder_height_m: rng.random_range(0.02..0.05),
+                neck_radius_m: rng.random_range(0.010..0.015),
+                neck_height_m: rng.random_range(0.02..0.05),
+                flat: rng.random_range(1.2..1.8),
             }),
             Family::Bowl => ShapeParams::Bowl(BowlParams {
                 rim_radius_m: rng.random_range(0.06..0.09),
@@ -104,6 +130,19 @@ pub struct BottleParams {
     pub neck_radius_m: f64,
     /// Height of the neck.
     pub neck_height_m: f64,
+    /// The cross-section's width along x over its width along y (the radii above are along y):
+    /// 1 for a round bottle (absent in manifests that predate flat bottles, and never written
+    /// for a round one, so their files are unchanged); over 1 for a [`Family::FlatBottle`].
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub flat: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// A bowl's dimensions (m).
@@ -167,6 +206,7 @@ impl ShapeParams {
     /// The family.
     pub fn family(&self) -> Family {
         match self {
+            ShapeParams::Bottle(b) if b.flat != 1.0 => Family::FlatBottle,
             ShapeParams::Bottle(_) => Family::Bottle,
             ShapeParams::Bowl(_) => Family::Bowl,
             ShapeParams::Mug(_) => Family::Mug,
@@ -191,7 +231,7 @@ impl ShapeParams {
                 let top = b.body_height_m + b.shoulder_height_m + b.neck_height_m;
                 half.push([b.neck_radius_m, top]);
                 half.push([0.0, top]);
-                ShapeSdf { body: Revolved::new(&trim_axis(&half)), handle: None }
+                ShapeSdf { body: Revolved::new(&trim_axis(&half)), handle: None, x_scale: b.flat }
             }
             ShapeParams::Bowl(w) => {
                 let base = w.rim_radius_m * w.base_ratio;
@@ -217,7 +257,7 @@ impl ShapeParams {
                 }
                 half.extend(zs.iter().rev().map(|&z| [inner(z), z]));
                 half.push([0.0, w.floor_m]);
-                ShapeSdf { body: Revolved::new(&trim_axis(&half)), handle: None }
+                ShapeSdf { body: Revolved::new(&trim_axis(&half)), handle: None, x_scale: 1.0 }
             }
             ShapeParams::Mug(m) => {
                 let half = vec![
@@ -240,6 +280,7 @@ impl ShapeParams {
                         tube: b,
                         clip_x: m.radius_m - 0.5 * m.wall_m,
                     }),
+                    x_scale: 1.0,
                 }
             }
         }
@@ -249,8 +290,8 @@ impl ShapeParams {
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
         match *self {
             ShapeParams::Bottle(b) => {
-                let r = b.body_radius_m;
-                ([-r, -r, 0.0], [r, r, b.body_height_m + b.shoulder_height_m + b.neck_height_m])
+                let (r, rx) = (b.body_radius_m, b.body_radius_m * b.flat);
+                ([-rx, -r, 0.0], [rx, r, b.body_height_m + b.shoulder_height_m + b.neck_height_m])
             }
             ShapeParams::Bowl(w) => {
                 let r = w.rim_radius_m;
@@ -310,14 +351,24 @@ pub struct ShapeSdf {
     body: Revolved,
     /// The mug's handle.
     pub handle: Option<Handle>,
+    /// The body's stretch along x (a flat bottle's [`BottleParams::flat`]; 1 otherwise).
+    x_scale: f64,
 }
 
 impl ShapeSdf {
     /// Signed distance at `p` (m): exact for the body alone; near the handle a close bound
     /// (the handle's clip and fillet make it inexact, never of the wrong sign far from the
     /// surface).
+    ///
+    /// A flat bottle's is the round profile's distance at x / `flat`: of the right sign and
+    /// zero on the surface, and never more than the true distance (the map shrinks lengths),
+    /// which is what the mesher and the clearance tests need of it.
     pub fn distance(&self, p: [f64; 3]) -> f64 {
-        let body = self.body.distance(p);
+        let body = if self.x_scale == 1.0 {
+            self.body.distance(p)
+        } else {
+            self.body.distance([p[0] / self.x_scale, p[1], p[2]])
+        };
         match &self.handle {
             None => body,
             Some(h) => {

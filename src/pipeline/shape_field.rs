@@ -21,8 +21,13 @@ use crate::objects::Family;
 pub struct FieldSpec {
     /// Its name in the tables.
     pub name: String,
-    /// Training objects of each category (procedural seeds).
+    /// Training objects of each category (procedural seeds of the category's family).
     pub train_objects: Vec<u64>,
+    /// Training objects of other families, each joining the field of its family's category
+    /// (`{ family = "flat_bottle", seed = 0 }` trains the bottle field on a flat bottle too),
+    /// after the `train_objects`.
+    #[serde(default)]
+    pub more_objects: Vec<TrainObject>,
     /// Epochs and samples per epoch.
     pub epochs: usize,
     /// Samples per epoch.
@@ -49,6 +54,41 @@ pub struct FieldSpec {
     pub pose_input: Option<PoseInput>,
 }
 
+/// A procedural training object of any family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainObject {
+    /// Its family.
+    pub family: Family,
+    /// Its seed.
+    pub seed: u64,
+}
+
+impl FieldSpec {
+    /// The training objects of `category`'s field, in training order.
+    pub fn objects_of(&self, category: Family) -> Vec<TrainObject> {
+        let own = self.train_objects.iter().map(|&seed| TrainObject { family: category, seed });
+        let more = self.more_objects.iter().filter(|o| o.family.category() == category).copied();
+        own.chain(more).collect()
+    }
+
+    /// Every training seed is a training seed ([`crate::eval::split::TRAINING_SEEDS`]), so no
+    /// split's held-out object is trained on.
+    pub fn check(&self) -> Result<()> {
+        let seeds = self.train_objects.iter().chain(self.more_objects.iter().map(|o| &o.seed));
+        if let Some(s) = seeds.into_iter().find(|&&s| !crate::eval::split::TRAINING_SEEDS.contains(&s)) {
+            return Err(crate::Error::invalid(
+                format!("field {}", self.name),
+                format!(
+                    "trains on seed {s}, outside the training seeds {:?} (held-out objects are never trained on)",
+                    crate::eval::split::TRAINING_SEEDS
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The cache name of a field over `train_objects` of `family` (the intra-category program's
 /// name, so that the programs share it).
 pub fn field_name(family: Family, train_objects: &[u64]) -> String {
@@ -68,10 +108,12 @@ pub fn category_field(
     family: Family,
     on_line: &mut dyn FnMut(String),
 ) -> Result<PathBuf> {
+    spec.check()?;
     let mut sets: Vec<(PathBuf, TrainingSet)> = Vec::new();
     let began = std::time::Instant::now();
-    for (i, &seed) in spec.train_objects.iter().enumerate() {
-        let (asset, _) = super::object(&t1.cache, family, seed)?;
+    let objects = spec.objects_of(family);
+    for (i, o) in objects.iter().enumerate() {
+        let (asset, _) = super::object(&t1.cache, o.family, o.seed)?;
         let (table, _) = super::grasps(&t1.cache, &asset, &t1.candidate_options(), t1.seed, &mut |_, _| {})?;
         let mut tspec = t1.training_set_options(spec.positives);
         tspec.views.fused_views = spec.fused_views;
@@ -81,10 +123,12 @@ pub fn category_field(
         sets.push((dir, set));
         // A line per training object: building a new one's grasps and set takes about a minute.
         on_line(format!(
-            "field {} for {family}s: training object {}/{} ({family}_{seed}) labelled and rendered, {:.0} s",
+            "field {} for {family}s: training object {}/{} ({}_{}) labelled and rendered, {:.0} s",
             spec.name,
             i + 1,
-            spec.train_objects.len(),
+            objects.len(),
+            o.family,
+            o.seed,
             began.elapsed().as_secs_f64()
         ));
     }
@@ -115,7 +159,11 @@ pub fn category_field(
             ));
         }
     };
-    let name = field_name(family, &spec.train_objects);
+    let name = match objects.len() > spec.train_objects.len() {
+        // Of several families: the name only names it; the key holds its training sets.
+        true => format!("shape_{family}s_mixed"),
+        false => field_name(family, &spec.train_objects),
+    };
     let dir = super::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
     on_line(format!("field {} for {family}s: ready in {:.0} s", spec.name, lines.seconds()));
     Ok(dir)

@@ -160,6 +160,12 @@ impl Table1Config {
         if self.families.is_empty() {
             return bad("families", "lists no family".into());
         }
+        if let Some(f) = self.families.iter().find(|f| f.category() != **f) {
+            return bad(
+                "families",
+                format!("lists {f}: Table I is the paper's families (bottle, bowl, mug)"),
+            );
+        }
         if self.object_seeds.is_empty() {
             return bad("object_seeds", "lists no object".into());
         }

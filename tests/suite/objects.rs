@@ -41,6 +41,51 @@ fn check_member(family: Family, seed: u64) -> (ShapeParams, TriMesh) {
 }
 
 #[test]
+fn flat_bottles_are_watertight_wide_along_x_graspable_across_y_and_of_the_bottle_category() {
+    for seed in 0..20 {
+        let (params, mesh) = check_member(Family::FlatBottle, seed);
+        assert_eq!(params.family(), Family::FlatBottle, "seed {seed}");
+        assert_eq!(Family::FlatBottle.category(), Family::Bottle);
+        let ShapeParams::Bottle(b) = params else { unreachable!() };
+        assert!((1.2..1.8).contains(&b.flat), "seed {seed}: flat {}", b.flat);
+        let m = mesh.to_parry().unwrap();
+        let z = b.body_height_m / 2.0;
+        let across = |axis: usize| {
+            let (mut from, mut dir) = ([0.0, 0.0, z], [0.0; 3]);
+            from[axis] = -1.0;
+            dir[axis] = 1.0;
+            let a = ray_hit(&m, from, dir).unwrap() - 1.0;
+            from[axis] = 1.0;
+            dir[axis] = -1.0;
+            (1.0 - ray_hit(&m, from, dir).unwrap()) - a
+        };
+        let (wide, thin) = (across(0), across(1));
+        assert!(
+            (thin - 2.0 * b.body_radius_m).abs() < 2.0 * TOL && thin < 0.08,
+            "seed {seed}: thin {thin} m"
+        );
+        assert!((wide - 2.0 * b.body_radius_m * b.flat).abs() < 2.0 * TOL, "seed {seed}: wide {wide} m");
+        // The stretched distance is of the right sign and never more than the true distance: at
+        // points on the diagonal through the surface point (r flat c, r c), never more than the
+        // distance along that line.
+        let sdf = params.sdf();
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        let along = b.body_radius_m * c * (b.flat * b.flat + 1.0).sqrt();
+        for t in [0.5, 0.9, 1.1, 1.5] {
+            let d = sdf.distance([t * b.body_radius_m * b.flat * c, t * b.body_radius_m * c, z]);
+            assert!(d.is_finite() && (d < 0.0) == (t < 1.0), "seed {seed}: t {t} d {d}");
+            assert!(d.abs() <= (1.0 - t).abs() * along + 1e-12, "seed {seed}: t {t} d {d}");
+            assert!(d.abs() >= (1.0 - t).abs() * along / (b.flat * 2.0), "seed {seed}: t {t} d {d}");
+        }
+    }
+    // A round bottle's manifest has no `flat`: files written before flat bottles read the same.
+    let round = serde_json::to_string(&Family::Bottle.sample(3)).unwrap();
+    assert!(!round.contains("flat"), "{round}");
+    let read: ShapeParams = serde_json::from_str(&round).unwrap();
+    assert_eq!(read, Family::Bottle.sample(3));
+}
+
+#[test]
 fn bottles_are_watertight_with_a_graspable_body() {
     for seed in 0..50 {
         let (params, mesh) = check_member(Family::Bottle, seed);
