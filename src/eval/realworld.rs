@@ -182,7 +182,7 @@ pub struct RealWorldTrial {
     pub trial: usize,
     /// The stable pose's class (`upright`, `sideways`, `upside_down`; empty if none was found).
     pub stable_pose: String,
-    /// Drops before the one that stood.
+    /// Drops before the one that stood; when none stood, every drop made.
     pub failed_drops: usize,
     /// Where the trial failed: `settle`, `segment`, `no_goal`, `hand_inside`, `not_held`, or
     /// empty for a clean success.
@@ -397,6 +397,7 @@ impl<'a> TableWorld<'a> {
                     .iter()
                     .map(|(m, _)| {
                         let t = RealWorldTrial {
+                            failed_drops: draws,
                             failure_stage: "settle".into(),
                             failure_reason: reason.clone(),
                             ..base(*m)

@@ -70,6 +70,14 @@ fn a_dropped_cylinder_comes_to_rest_on_the_table_and_one_dropped_off_it_is_repor
     let bad = PlacementOptions { region_max_m: [2.0, 0.1], ..opts };
     let e = TableScene::new(&asset, &table, &bad).err().unwrap().to_string();
     assert!(e.contains("placement setting region"), "{e}");
+    // An object that never comes to rest (here: held to rest longer than a drop may take) is a
+    // reported trial outcome naming every drop made, and no method runs on it.
+    let never = PlacementOptions { max_settle_s: 0.2, rest_hold_s: 0.5, max_draws: 3, ..opts };
+    let world = TableWorld::new(&asset, RealWorldOptions { placement: never, ..Default::default() }).unwrap();
+    let group = world.trial_group("bottle", &[(Method::O1, None)], &[], Sensing::Clean, 7, 0).unwrap();
+    let t = &group.trials[0].0;
+    assert_eq!((t.failure_stage.as_str(), t.failed_drops, t.reach.is_none()), ("settle", 3, true), "{t:?}");
+    assert!(t.failure_reason.contains("3 drops"), "{}", t.failure_reason);
 }
 
 #[test]
