@@ -364,11 +364,8 @@ impl ShapeSdf {
     /// zero on the surface, and never more than the true distance (the map shrinks lengths),
     /// which is what the mesher and the clearance tests need of it.
     pub fn distance(&self, p: [f64; 3]) -> f64 {
-        let body = if self.x_scale == 1.0 {
-            self.body.distance(p)
-        } else {
-            self.body.distance([p[0] / self.x_scale, p[1], p[2]])
-        };
+        // x / 1 is x exactly, so a round shape's distance keeps its bits.
+        let body = self.body.distance([p[0] / self.x_scale, p[1], p[2]]);
         match &self.handle {
             None => body,
             Some(h) => {

@@ -75,8 +75,8 @@ impl FieldSpec {
     /// Every training seed is a training seed ([`crate::eval::split::TRAINING_SEEDS`]), so no
     /// split's held-out object is trained on.
     pub fn check(&self) -> Result<()> {
-        let seeds = self.train_objects.iter().chain(self.more_objects.iter().map(|o| &o.seed));
-        if let Some(s) = seeds.into_iter().find(|&&s| !crate::eval::split::TRAINING_SEEDS.contains(&s)) {
+        let mut seeds = self.train_objects.iter().chain(self.more_objects.iter().map(|o| &o.seed));
+        if let Some(s) = seeds.find(|&&s| !crate::eval::split::TRAINING_SEEDS.contains(&s)) {
             return Err(crate::Error::invalid(
                 format!("field {}", self.name),
                 format!(
@@ -159,10 +159,11 @@ pub fn category_field(
             ));
         }
     };
-    let name = match objects.len() > spec.train_objects.len() {
-        // Of several families: the name only names it; the key holds its training sets.
-        true => format!("shape_{family}s_mixed"),
-        false => field_name(family, &spec.train_objects),
+    // Of several families: the name only names it; the key holds its training sets.
+    let name = if objects.len() > spec.train_objects.len() {
+        format!("shape_{family}s_mixed")
+    } else {
+        field_name(family, &spec.train_objects)
     };
     let dir = super::shape_model(&t1.cache, &name, &refs, &run, &mut on_step)?;
     on_line(format!("field {} for {family}s: ready in {:.0} s", spec.name, lines.seconds()));
