@@ -89,24 +89,8 @@ fn table(report: &PretrainReport) -> String {
     s
 }
 
-/// Gate 0 (three clouds overfitted): its section of the results, or the error after writing
-/// the results with the failure, the full run not started.
-fn gate0(
-    config: &PretrainConfig,
-    path: &Path,
-    name: &str,
-    results: &Path,
-    threads: usize,
-) -> anyhow::Result<String> {
-    let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..*config };
-    let g = run(&gate, &Path::new("runs").join(format!("{name}_gate0")), "gate 0")?;
-    let last = g.evals.iter().map(|r| r.step).max().unwrap_or(0);
-    let failed: Vec<String> = g
-        .evals
-        .iter()
-        .filter(|r| r.step == last && r.iou_050 < GATE0_IOU)
-        .map(|r| format!("{} {:.3}", r.family, r.iou_050))
-        .collect();
+/// The results' title and how they were measured.
+fn header(path: &Path, threads: usize) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Shape-encoder pretraining\n");
     let _ = writeln!(
@@ -120,6 +104,28 @@ fn gate0(
         ngdf::io::git_commit(),
         ngdf::io::cpu_model()
     );
+    md
+}
+
+/// Gate 0 (three clouds overfitted): its section of the results, or the error after writing
+/// the results with the failure, the full run not started.
+fn gate0(
+    config: &PretrainConfig,
+    path: &Path,
+    name: &str,
+    results: &Path,
+    threads: usize,
+) -> anyhow::Result<String> {
+    let gate = PretrainConfig { overfit: true, steps: 1500, eval_every: 500, batch: 3, ..config.clone() };
+    let g = run(&gate, &Path::new("runs").join(format!("{name}_gate0")), "gate 0")?;
+    let last = g.evals.iter().map(|r| r.step).max().unwrap_or(0);
+    let failed: Vec<String> = g
+        .evals
+        .iter()
+        .filter(|r| r.step == last && r.iou_050 < GATE0_IOU)
+        .map(|r| format!("{} {:.3}", r.family, r.iou_050))
+        .collect();
+    let mut md = header(path, threads);
     let _ = writeln!(
         md,
         "## Gate 0: three clouds overfitted\n\nShape 0 of each family, its four views fused, {} steps \
@@ -157,6 +163,20 @@ fn full_run_section(md: &mut String, config: &PretrainConfig, full: &PretrainRep
         full.data_seconds,
         if let Some(share) = config.fused_share {
             format!(" A step's cloud is a fused one with probability {share} (else a single view).")
+        } else {
+            String::new()
+        } + &if let Some(counts) = config.family_batch {
+            format!(
+                " A step's clouds: {} bottles, {} bowls and {} mugs (not the families in turn).",
+                counts[0], counts[1], counts[2]
+            )
+        } else {
+            String::new()
+        } + &if let Some(init) = &config.init {
+            format!(
+                " Started from the encoder and decoder of `{init}` (encoder SHA-256 {}), Adam afresh.",
+                &full.init_sha256[..12.min(full.init_sha256.len())]
+            )
         } else {
             String::new()
         } + &if config.sdf_head() {
@@ -202,7 +222,20 @@ fn main() -> anyhow::Result<()> {
     let results = Path::new("experiments/results");
     let threads = rayon::current_num_threads();
 
-    let mut md = gate0(&config, &path, name, results, threads)?;
+    // A warm start begins from an encoder that passed its own gate 0 with this recipe; fitting
+    // three clouds from trained weights would test nothing.
+    let mut md = match &config.init {
+        None => gate0(&config, &path, name, results, threads)?,
+        Some(init) => {
+            header(&path, threads)
+                + &format!(
+                    "## Warm start
+
+The run starts from the encoder and decoder of `{init}` (which passed gate 0), \
+                     so gate 0 is not rerun.\n"
+                )
+        }
+    };
     let run_dir = Path::new("runs").join(name);
     let full = run(&config, &run_dir, "pretraining")?;
     full_run_section(&mut md, &config, &full);

@@ -280,23 +280,34 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
-/// The commit of the source tree the program was built from (the package's folder, where it is
-/// still there; else the working folder's repository), with `-dirty` when it has uncommitted
-/// changes to tracked files (asked of `git`; "unknown" where there is no git or no repository),
-/// for the record of what made a results file. (Asking the working folder alone recorded
-/// "unknown" for a program run from outside the clone.)
+/// The commit of the toolkit's source tree that a results file belongs to, with `-dirty` when it
+/// has uncommitted changes to tracked files (asked of `git`; "unknown" where there is no git or no
+/// repository). The working folder's repository comes first when it is a checkout of this package
+/// (the programs write their results there); else the folder the program was built from, where
+/// it is still there. (Asking the working folder alone recorded "unknown" for a program run from
+/// outside the clone; asking the build folder alone recorded another clone's commit for a binary
+/// that clone had rebuilt in a shared target folder.)
 pub fn git_commit() -> String {
-    let source = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = if source.join(".git").exists() { source.to_path_buf() } else { PathBuf::from(".") };
-    let git = |args: &[&str]| {
+    let run = |dir: &Path, args: &[&str]| {
         std::process::Command::new("git")
-            .current_dir(&dir)
+            .current_dir(dir)
             .args(args)
             .output()
             .ok()
             .filter(|o| o.status.success())
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
+    let is_this_package = |top: &str| {
+        std::fs::read_to_string(Path::new(top).join("Cargo.toml"))
+            .is_ok_and(|t| t.lines().any(|l| l.trim() == concat!("name = \"", env!("CARGO_PKG_NAME"), "\"")))
+    };
+    let source = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = match run(Path::new("."), &["rev-parse", "--show-toplevel"]) {
+        Some(top) if is_this_package(&top) => PathBuf::from(top),
+        _ if source.join(".git").exists() => source.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let git = |args: &[&str]| run(&dir, args);
     match git(&["rev-parse", "--short=12", "HEAD"]) {
         Some(head) => {
             let dirty =

@@ -26,7 +26,7 @@ use crate::{Error, Result};
 /// a narrow encoder (k 10, width 64, latent 256) and a residual decoder (3 x 128); Adam at
 /// 5e-4 with a 300-step warm-up and half a cosine to 1e-5, the gradient clipped at norm 1; six
 /// clouds of 1024 queries a step (two of each family), 6000 steps.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PretrainConfig {
     /// Training shapes per family (seeds 0..).
@@ -71,6 +71,15 @@ pub struct PretrainConfig {
     /// family alike, so a fifth are fused). The trials and the planner encode fused clouds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fused_share: Option<f64>,
+    /// Clouds of each family (bottle, bowl, mug) in a step, summing to `batch`, in place of the
+    /// families taken in turn (absent): `[1, 1, 4]` weighs the mugs, whose thin handles the
+    /// recipe's even mix leaves unseen (docs/encoder.md, section 7).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family_batch: Option<[usize; 3]>,
+    /// A pretrained encoder's folder whose encoder and decoder start the run (a warm start: the
+    /// same architecture), in place of the seeded initialisation (absent). Adam starts afresh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<String>,
     /// Gate 0 (docs/encoder.md): fit three clouds (one per family: shape 0's fused view) and measure
     /// the IoU on those same clouds. A recipe that cannot overfit them has a bug.
     pub overfit: bool,
@@ -103,6 +112,8 @@ impl Default for PretrainConfig {
             decoder_blocks: 3,
             sdf_weight: 0.0,
             fused_share: None,
+            family_batch: None,
+            init: None,
             overfit: false,
             cell_m: crate::objects::DEFAULT_CELL_M,
             encoder: VnEncoderConfig { k: 10, hidden: 64, latent: 256, blocks: 5 },
@@ -170,6 +181,21 @@ impl PretrainConfig {
             && !(0.0..=1.0).contains(&share)
         {
             return bad("fused_share", format!("{share} is not a probability"));
+        }
+        if let Some(counts) = self.family_batch
+            && counts.iter().sum::<usize>() != self.batch
+        {
+            return bad(
+                "family_batch",
+                format!(
+                    "{counts:?} sums to {}, not to the batch of {}",
+                    counts.iter().sum::<usize>(),
+                    self.batch
+                ),
+            );
+        }
+        if self.init.as_deref().is_some_and(|p| p.trim().is_empty()) {
+            return bad("init", "is an empty path (leave it out to start from the seed)".into());
         }
         let field = |name: &str| format!("pretraining config {name}");
         Error::within(field("cell_m"), self.cell_m, (5e-4, 0.02), "m", "the shapes are meshed at 1.5 mm")?;
@@ -277,6 +303,9 @@ pub struct PretrainReport {
     /// folders written before it was kept).
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub decoder_sha256: String,
+    /// SHA-256 of the warm start's encoder.safetensors (`config.init`; empty: from the seed).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub init_sha256: String,
 }
 
 impl Manifest for PretrainReport {

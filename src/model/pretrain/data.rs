@@ -254,18 +254,24 @@ impl<'a> Pools<'a> {
         Pools { all: of(&|_| true), fused: of(&|c| c.fused), single: of(&|c| !c.fused) }
     }
 
-    /// A step's `batch` clouds, from each family in turn: with `fused_share`, a fused cloud with
-    /// that probability where the family has both kinds (each pool drawn uniformly); without,
-    /// any of the family's clouds alike.
+    /// A step's `batch` clouds, from each family in turn, or with `family_batch` that many of
+    /// each family (in family order): with `fused_share`, a fused cloud with that probability
+    /// where the family has both kinds (each pool drawn uniformly); without, any of the family's
+    /// clouds alike.
     pub(crate) fn draw(
         &self,
         batch: usize,
+        family_batch: Option<[usize; 3]>,
         fused_share: Option<f64>,
         rng: &mut impl Rng,
     ) -> Vec<&'a OccCloud> {
-        (0..batch)
-            .map(|i| {
-                let f = i % self.all.len();
+        let families: Vec<usize> = match family_batch {
+            Some(counts) => (0..counts.len()).flat_map(|f| std::iter::repeat_n(f, counts[f])).collect(),
+            None => (0..batch).map(|i| i % self.all.len()).collect(),
+        };
+        families
+            .into_iter()
+            .map(|f| {
                 let pool = match fused_share {
                     Some(share) if !self.fused[f].is_empty() && !self.single[f].is_empty() => {
                         if rng.random_bool(share) { &self.fused[f] } else { &self.single[f] }

@@ -43,6 +43,8 @@ struct Occupancy {
     device: Device,
     points: usize,
     k: usize,
+    /// SHA-256 of the warm start's encoder (empty: from the seed).
+    init_sha256: String,
 }
 
 /// Sets every variable whose name ends with `suffix` to zero.
@@ -74,7 +76,19 @@ impl Occupancy {
         seeded_init_kaiming(&varmap, "encoder.", config.seed)?;
         zero_vars(&varmap, ".fc_1.weight")?;
         zero_vars(&varmap, ".fc_1.bias")?;
-        let nets = Occupancy { varmap, encoder, decoder, device, points: config.points, k: config.encoder.k };
+        let mut nets = Occupancy {
+            varmap,
+            encoder,
+            decoder,
+            device,
+            points: config.points,
+            k: config.encoder.k,
+            init_sha256: String::new(),
+        };
+        if let Some(init) = &config.init {
+            nets.init_sha256 = nets.warm_start(config, Path::new(init))?;
+            return Ok(nets);
+        }
         let z = nets.latents(first)?;
         let rms = z
             .sqr()
@@ -92,6 +106,50 @@ impl Occupancy {
             var.set(&(var.as_tensor() / rms).map_err(candle_err(&name))?).map_err(candle_err(&name))?;
         }
         Ok(nets)
+    }
+
+    /// Sets both networks to the pretrained encoder's and decoder's in `init` (of the same
+    /// architecture as `config`'s, their files verified against its manifest); returns the encoder's
+    /// SHA-256.
+    fn warm_start(&self, config: &PretrainConfig, init: &Path) -> Result<String> {
+        let what = format!("pretraining config init {}", init.display());
+        let report: PretrainReport = crate::io::artifact::read_manifest(init)?;
+        let c = &report.config;
+        if c.encoder != config.encoder
+            || c.decoder_hidden != config.decoder_hidden
+            || c.decoder_blocks != config.decoder_blocks
+            || c.sdf_head() != config.sdf_head()
+        {
+            return Err(Error::invalid(
+                what,
+                format!(
+                    "is an encoder of another architecture (encoder {:?}, decoder {} x {}{}) than the \
+                     config's (encoder {:?}, decoder {} x {}{})",
+                    c.encoder,
+                    c.decoder_blocks,
+                    c.decoder_hidden,
+                    if c.sdf_head() { " with a distance head" } else { "" },
+                    config.encoder,
+                    config.decoder_blocks,
+                    config.decoder_hidden,
+                    if config.sdf_head() { " with a distance head" } else { "" },
+                ),
+            ));
+        }
+        if report.decoder_sha256.is_empty() {
+            return Err(Error::invalid(what, "keeps no decoder to start from (pretrain it again)"));
+        }
+        let mut tensors = std::collections::HashMap::new();
+        // read_manifest checked both files against their hashes.
+        for file in ["encoder.safetensors", "decoder.safetensors"] {
+            tensors.extend(load_tensors(init.join(file), &self.device)?);
+        }
+        for (name, var) in named_vars(&self.varmap) {
+            let value =
+                tensors.get(&name).ok_or_else(|| Error::invalid(what.clone(), format!("has no {name}")))?;
+            var.set(value).map_err(candle_err(&name))?;
+        }
+        Ok(report.sha256)
     }
 
     /// Latents `(clouds, c, 3)`.
@@ -256,7 +314,7 @@ pub fn pretrain_encoder(
             s
         }
         None => PretrainState {
-            config: *config,
+            config: config.clone(),
             step: 0,
             tensors: String::new(),
             losses: Vec::new(),
@@ -361,7 +419,7 @@ fn train_step(
     adam: &mut Adam,
 ) -> Result<(f64, Option<f64>, f64)> {
     let mut rng = stream_rng(config.seed, Stream::PretrainStep(step as u64));
-    let clouds = pools.draw(config.batch, config.fused_share, &mut rng);
+    let clouds = pools.draw(config.batch, config.family_batch, config.fused_share, &mut rng);
     let picks: Vec<Vec<usize>> = clouds
         .iter()
         .map(|c| (0..config.samples_per_step).map(|_| rng.random_range(0..c.points.len())).collect())
@@ -457,6 +515,7 @@ fn finish(dir: &Path, state: PretrainState, nets: &Occupancy, data_seconds: f64)
         data_seconds,
         sha256: String::new(),
         decoder_sha256: String::new(),
+        init_sha256: nets.init_sha256.clone(),
     };
     let report = PretrainedEncoder::save(dir, &nets.varmap, report)?;
     remove_if_present(&dir.join(STATE_JSON))?;
@@ -489,7 +548,7 @@ mod tests {
         let share = |fused_share: Option<f64>, rng: &mut rand_chacha::ChaCha8Rng| {
             let mut fused = 0usize;
             for _ in 0..1000 {
-                let drawn = pools.draw(6, fused_share, rng);
+                let drawn = pools.draw(6, None, fused_share, rng);
                 assert_eq!(drawn.iter().map(|c| c.family).collect::<Vec<_>>(), [0, 1, 2, 0, 1, 2]);
                 fused += drawn.iter().filter(|c| c.fused).count();
             }
@@ -505,6 +564,10 @@ mod tests {
         // A family with one kind only (an overfit run's fused clouds) draws from what it has.
         let fused_only: Vec<OccCloud> = (0..3).map(|f| cloud(f, true)).collect();
         let pools = Pools::new(&fused_only);
-        assert!(pools.draw(6, Some(0.0), &mut rng).iter().all(|c| c.fused));
+        assert!(pools.draw(6, None, Some(0.0), &mut rng).iter().all(|c| c.fused));
+        // Counts per family, in family order.
+        let pools = Pools::new(&train);
+        let drawn = pools.draw(6, Some([1, 0, 5]), Some(0.5), &mut rng);
+        assert_eq!(drawn.iter().map(|c| c.family).collect::<Vec<_>>(), [0, 2, 2, 2, 2, 2]);
     }
 }
