@@ -400,12 +400,13 @@ fn markdown(config: &Config, rows: &[Summary], secs: f64, command: &str) -> Stri
             ("all", Some(p)) => format!("{p:.2}"),
             _ => String::new(),
         };
-        let cameras =
-            if Row::reads_cloud(r.row.method, r.row.field.is_some()) || r.row.method == Method::NgdfCleared {
-                r.row.sensing.label()
-            } else {
-                "none"
-            };
+        let cameras = if Row::reads_cloud(r.row.method, r.row.field.is_some())
+            || matches!(r.row.method, Method::NgdfCleared | Method::NgdfCentred)
+        {
+            r.row.sensing.label()
+        } else {
+            "none"
+        };
         md.push_str(&format!(
             "| {} | {} | {cameras} | {} | {} | {} | {paper} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {:.3} / {:.3} |\n",
             r.row.method.label(),

@@ -51,6 +51,7 @@ const METHODS: &[&str] = &[
     "ngdf_guarded",
     "ngdf_approach",
     "ngdf_cleared",
+    "ngdf_centred",
 ];
 
 /// Neural Grasp Distance Fields: objects, grasp data, training, level-set evaluation, reach-and-grasp planning, and the data stages as cluster shards.

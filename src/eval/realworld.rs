@@ -340,15 +340,20 @@ impl<'a> TableWorld<'a> {
         let view =
             view.ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
         let field_method =
-            if matches!(method, Method::NgdfApproach | Method::NgdfCleared) { Method::Ngdf } else { method };
+            if matches!(method, Method::NgdfApproach | Method::NgdfCleared | Method::NgdfCentred) {
+                Method::Ngdf
+            } else {
+                method
+            };
         let first = self.reach.plan_field_in(view, field_method, &scene, pose, &sensed.cloud)?;
         match method {
             Method::NgdfApproach => {
-                self.reach.reach_field_grasp(&scene, &first, None).map(|(p, t)| (Some(p), t))
+                self.reach.reach_field_grasp(&scene, &first, None, false).map(|(p, t)| (Some(p), t))
             }
-            Method::NgdfCleared => {
-                self.reach.reach_field_grasp(&scene, &first, seen).map(|(p, t)| (Some(p), t))
-            }
+            Method::NgdfCleared | Method::NgdfCentred => self
+                .reach
+                .reach_field_grasp(&scene, &first, seen, method == Method::NgdfCentred)
+                .map(|(p, t)| (Some(p), t)),
             _ => {
                 let t = first.time_s;
                 Ok((Some(first), t))

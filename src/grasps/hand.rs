@@ -227,6 +227,125 @@ pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) 
     Ok(None)
 }
 
+/// How [`centre_on_cloud`] moves a grasp onto the points a camera saw.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CentreOptions {
+    /// Every point must lie at least this far outside each of the open hand's boxes (m).
+    pub margin_m: f64,
+    /// The largest shift along the closing axis, either way (m).
+    pub max_side_m: f64,
+    /// The largest shift along the approach axis, either way (m).
+    pub max_depth_m: f64,
+    /// The shifts tried are multiples of this (m).
+    pub step_m: f64,
+    /// Points of the cloud that must lie between the pads (the jaw closes on them).
+    pub min_points: usize,
+}
+
+impl Default for CentreOptions {
+    fn default() -> Self {
+        CentreOptions { margin_m: 0.0015, max_side_m: 0.02, max_depth_m: 0.02, step_m: 0.001, min_points: 10 }
+    }
+}
+
+impl CentreOptions {
+    /// Checks the settings; the error names the one at fault.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in
+            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_depth_m", self.max_depth_m)]
+        {
+            if !(0.0..0.1).contains(&v) {
+                return Err(Error::invalid(
+                    format!("centring setting {name}"),
+                    format!("{v} m is not in [0, 0.1)"),
+                ));
+            }
+        }
+        if !(1e-4..0.1).contains(&self.step_m) {
+            return Err(Error::invalid(
+                "centring setting step_m",
+                format!("{} m is not in [1e-4, 0.1)", self.step_m),
+            ));
+        }
+        if !(1..=100_000).contains(&self.min_points) {
+            return Err(Error::invalid(
+                "centring setting min_points",
+                format!("{} is not in 1..=100000", self.min_points),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Whether `local` (hand frame) lies between the open pads: within the pads' faces across the
+/// jaw's opening, where the closing fingers meet it.
+pub fn between_pads(local: &Point3<f64>) -> bool {
+    let pad = &OPEN_HAND[2];
+    let inner = pad.centre_m[1] - pad.half_m[1];
+    local.x.abs() <= pad.half_m[0]
+        && local.y.abs() < inner
+        && (local.z - pad.centre_m[2]).abs() <= pad.half_m[2]
+}
+
+/// A grasp moved onto a cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Centred {
+    /// The moved grasp (the cloud's frame).
+    pub pose: Pose,
+    /// Its shift along the hand's closing axis `y` (m).
+    pub side_m: f64,
+    /// Its shift along the approach axis `z` (m; negative: backed off).
+    pub depth_m: f64,
+    /// The cloud's points between the pads there.
+    pub between: usize,
+}
+
+/// The smallest shift of the open hand at `grasp` (hand pose, in the frame of `cloud`) along its
+/// closing and approach axes that leaves every point of `cloud` at least `margin_m` outside its
+/// boxes AND at least `min_points` of them between the pads: a grasp that closes on what the
+/// cameras saw, where [`clear_of_cloud`] asks only that the hand not cut into it (a field's grasp
+/// a centimetre beside a cup is clear and closes on nothing). The grasp unchanged when it already
+/// holds; `None` when no shift within the bounds does. Shifts are tried in order of their length
+/// (ties: the smaller depth change first), on a grid of `step_m`. Refuses a non-finite grasp or
+/// cloud point.
+pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions) -> Result<Option<Centred>> {
+    opts.check()?;
+    let t = grasp.translation.vector;
+    if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid("grasp to centre on the cloud", "is not finite"));
+    }
+    if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid("cloud to centre the grasp on", format!("point {i} is not finite")));
+    }
+    let corner = |b: &HandBox| {
+        (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + opts.margin_m).powi(2)).sum::<f64>().sqrt()
+    };
+    let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + opts.max_side_m.hypot(opts.max_depth_m);
+    let near: Vec<Point3<f64>> =
+        cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect();
+    let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
+    let depths = (opts.max_depth_m / opts.step_m + 1e-9).floor() as i64;
+    let mut shifts: Vec<(i64, i64)> =
+        (-sides..=sides).flat_map(|s| (-depths..=depths).map(move |d| (s, d))).collect();
+    shifts.sort_by_key(|&(s, d)| (s * s + d * d, d.abs(), s.abs(), s, d));
+    for (s, d) in shifts {
+        let (side, depth) = (s as f64 * opts.step_m, d as f64 * opts.step_m);
+        let offset = Vector3::new(0.0, side, depth);
+        let mut between = 0;
+        let clear = near.iter().all(|l| {
+            let moved = l - offset;
+            between += usize::from(between_pads(&moved));
+            !open_hand_contains(&moved, opts.margin_m)
+        });
+        if clear && between >= opts.min_points {
+            let pose = grasp * Pose::from_parts(offset.into(), nalgebra::UnitQuaternion::identity());
+            return Ok(Some(Centred { pose, side_m: side, depth_m: depth, between }));
+        }
+    }
+    Ok(None)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -299,6 +418,39 @@ mod tests {
         let wide = cylinder(0.0405);
         let short = ClearOptions { max_back_m: 0.005, ..ClearOptions::default() };
         assert_eq!(clear_of_cloud(&side_grasp(0.0), &wide, &short).unwrap(), None);
+    }
+
+    fn between(pose: &Pose, cloud: &[Point3<f64>]) -> usize {
+        cloud.iter().filter(|p| between_pads(&pose.inverse_transform_point(p))).count()
+    }
+
+    #[test]
+    fn a_grasp_beside_a_cylinder_is_moved_onto_it_and_one_that_holds_it_stays() {
+        // Radius 20 mm: the centred side grasp clears it and holds it...
+        let cloud = cylinder(0.02);
+        let opts = CentreOptions::default();
+        let holds = side_grasp(0.0);
+        assert!(!hits(&holds, &cloud, 0.0015) && between(&holds, &cloud) >= opts.min_points);
+        let c = centre_on_cloud(&holds, &cloud, &opts).unwrap().expect("it holds already");
+        assert_eq!((c.side_m, c.depth_m, c.pose), (0.0, 0.0, holds));
+        // ... and 90 mm beside it nothing lies between the pads: clear, but closing on nothing.
+        let beside = side_grasp(0.09);
+        assert!(!hits(&beside, &cloud, 0.0) && between(&beside, &cloud) == 0);
+        assert_eq!(clear_of_cloud(&beside, &cloud, &ClearOptions::default()).unwrap().unwrap().pose, beside);
+        // 30 mm off, a pad cuts the cylinder; within reach of the shifts (20 mm) the nearest that
+        // clears it and holds 10 points: about 12 mm back towards the axis, the pad's inner face
+        // then 2 mm outside the cylinder.
+        let near = side_grasp(0.03);
+        assert!(hits(&near, &cloud, 0.0));
+        let c = centre_on_cloud(&near, &cloud, &opts).unwrap().expect("a shift holds it");
+        assert!(!hits(&c.pose, &cloud, opts.margin_m), "the moved hand cuts the cylinder");
+        assert!(c.between >= opts.min_points && between(&c.pose, &cloud) == c.between);
+        assert!((-0.013..=-0.011).contains(&c.side_m) && c.depth_m == 0.0, "{} {}", c.side_m, c.depth_m);
+        // The far one is out of reach.
+        assert_eq!(centre_on_cloud(&beside, &cloud, &opts).unwrap(), None);
+        let bad = CentreOptions { min_points: 0, ..opts };
+        let e = centre_on_cloud(&near, &cloud, &bad).unwrap_err().to_string();
+        assert!(e.contains("min_points"), "{e}");
     }
 
     #[test]

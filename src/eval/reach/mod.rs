@@ -416,13 +416,15 @@ impl<'a> ReachWorld<'a> {
     }
 
     /// The field's grasp (`first`'s last hand pose) reached along its approach in `scene`, moved
-    /// clear of `seen` first when given ([`Method::NgdfApproach`], [`Method::NgdfCleared`]):
-    /// the plan, and the planning time of both plans and the clearing (s).
+    /// clear of `seen` first when given ([`Method::NgdfApproach`], [`Method::NgdfCleared`]), or
+    /// onto it with `centre` ([`Method::NgdfCentred`]: clear of it and holding some of it between
+    /// the pads, else clear of it): the plan, and the planning time of both plans and the move (s).
     pub fn reach_field_grasp(
         &self,
         scene: &PlanningScene,
         first: &Plan,
         seen: Option<&[Point3<f64>]>,
+        centre: bool,
     ) -> Result<(Plan, f64)> {
         let cfg = &self.options.planner;
         let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
@@ -431,7 +433,14 @@ impl<'a> ReachWorld<'a> {
         if let Some(seen) = seen {
             // The rendering is outside the timed planning, as the encoder's cloud is.
             let began = std::time::Instant::now();
-            if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
+            let centred = if centre {
+                crate::grasps::hand::centre_on_cloud(&grasp, seen, &self.options.centre)?.map(|c| c.pose)
+            } else {
+                None
+            };
+            if let Some(pose) = centred {
+                grasp = pose;
+            } else if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
                 grasp = c.pose;
             }
             clear_s = began.elapsed().as_secs_f64();
@@ -500,18 +509,23 @@ impl<'a> ReachWorld<'a> {
                 let (plan, pose, plan_s) = self.plan_goal_set(m, grasps, k, sensing)?;
                 Ok((self.measure(method, k, plan.as_ref(), &pose, plan_s)?, plan))
             }
-            Method::NgdfApproach | Method::NgdfCleared => {
+            Method::NgdfApproach | Method::NgdfCleared | Method::NgdfCentred => {
                 let view = view
                     .ok_or_else(|| Error::invalid("method", format!("{} needs a model", method.label())))?;
                 let pose = self.object_pose(k)?;
                 // What the cameras saw, rendered once: the encoder's cloud and the clearing's.
-                let seen = if method == Method::NgdfCleared {
+                let seen = if matches!(method, Method::NgdfCleared | Method::NgdfCentred) {
                     Some(self.observed(&pose, sensing, k)?)
                 } else {
                     None
                 };
                 let first = self.plan_ngdf_at(view, Method::Ngdf, k, &pose, sensing, seen.as_deref())?;
-                let (plan, t) = self.reach_field_grasp(&self.scene(&pose), &first, seen.as_deref())?;
+                let (plan, t) = self.reach_field_grasp(
+                    &self.scene(&pose),
+                    &first,
+                    seen.as_deref(),
+                    method == Method::NgdfCentred,
+                )?;
                 Ok((self.measure(method, k, Some(&plan), &pose, t)?, Some(plan)))
             }
             _ => {

@@ -44,11 +44,17 @@ pub enum Method {
     /// refused only for a sphere inside the object (not within the goal sets' 1 cm clearance,
     /// which the hand's boxes have replaced); this toolkit's variant.
     NgdfCleared,
+    /// As [`Method::NgdfCleared`], the grasp moved to the nearest shift along its closing and
+    /// approach axes that both clears the cloud and holds some of it between the pads
+    /// (`grasps::hand::centre_on_cloud`; where none within reach does, moved clear as
+    /// [`Method::NgdfCleared`] moves it): a field's grasp beside the object closes on nothing;
+    /// this toolkit's variant.
+    NgdfCentred,
 }
 
 impl Method {
     /// Every method, in the table's order.
-    pub const ALL: [Method; 12] = [
+    pub const ALL: [Method; 13] = [
         Method::O1,
         Method::Omg,
         Method::B1,
@@ -61,6 +67,7 @@ impl Method {
         Method::NgdfGuarded,
         Method::NgdfApproach,
         Method::NgdfCleared,
+        Method::NgdfCentred,
     ];
 
     /// The method's one name: in configs (its serde name), on the command line (`--method`), in
@@ -79,6 +86,7 @@ impl Method {
             Method::NgdfGuarded => "ngdf_guarded",
             Method::NgdfApproach => "ngdf_approach",
             Method::NgdfCleared => "ngdf_cleared",
+            Method::NgdfCentred => "ngdf_centred",
         }
     }
 
@@ -104,6 +112,7 @@ impl Method {
             Method::NgdfCleared => {
                 "NGDF grasp, moved clear of the cloud, reached along its approach (ngdf-rs)"
             }
+            Method::NgdfCentred => "NGDF grasp, centred on the cloud, reached along its approach (ngdf-rs)",
         }
     }
 
@@ -119,7 +128,7 @@ impl Method {
             Method::B2 => Some(0.39),
             Method::B3 => Some(0.38),
             Method::B4 => Some(0.31),
-            Method::NgdfGuarded | Method::NgdfApproach | Method::NgdfCleared => None,
+            Method::NgdfGuarded | Method::NgdfApproach | Method::NgdfCleared | Method::NgdfCentred => None,
         }
     }
 
@@ -168,6 +177,10 @@ pub struct ReachOptions {
     pub detector: crate::grasps::detect::DetectOptions,
     /// How [`Method::NgdfCleared`] moves the field's grasp clear of the cloud.
     pub clear: crate::grasps::hand::ClearOptions,
+    /// How [`Method::NgdfCentred`] moves the field's grasp onto the cloud (left out of a
+    /// config's record when it is the default, so configs written before it keep their keys).
+    #[serde(skip_serializing_if = "crate::io::is_zero")]
+    pub centre: crate::grasps::hand::CentreOptions,
     /// The cameras' noise under [`Sensing::Noisy`] (clean cameras have none).
     pub noise: DepthNoise,
     /// The jump-edge filter's threshold on each noisy depth image before fusion (m; 0: off): the
@@ -203,6 +216,7 @@ impl ReachOptions {
         self.planner.check()?;
         self.execution.check()?;
         self.clear.check()?;
+        self.centre.check()?;
         self.noise.check()?;
         self.segment.check()?;
         let bad = |name: &str, why: String| Err(Error::invalid(format!("reach setting {name}"), why));
@@ -284,6 +298,7 @@ impl Default for ReachOptions {
             execution: ExecutionOptions::default(),
             detector: crate::grasps::detect::DetectOptions::default(),
             clear: crate::grasps::hand::ClearOptions::default(),
+            centre: crate::grasps::hand::CentreOptions::default(),
             noise: DepthNoise::azure_kinect(),
             edge_filter_m: crate::perception::scene::EDGE_FILTER_M,
             segment: SegmentOptions::default(),
