@@ -241,11 +241,22 @@ pub struct CentreOptions {
     pub step_m: f64,
     /// Points of the cloud that must lie between the pads (the jaw closes on them).
     pub min_points: usize,
+    /// How many of a many-seed plan's grasps are tried, the kept seed's first and then the
+    /// others in their rank, until one centres on the cloud and has a collision-free approach
+    /// (1: the kept seed's only, else it is moved clear as `ngdf_cleared` moves it).
+    pub candidates: usize,
 }
 
 impl Default for CentreOptions {
     fn default() -> Self {
-        CentreOptions { margin_m: 0.0015, max_side_m: 0.02, max_depth_m: 0.02, step_m: 0.001, min_points: 10 }
+        CentreOptions {
+            margin_m: 0.0015,
+            max_side_m: 0.02,
+            max_depth_m: 0.02,
+            step_m: 0.001,
+            min_points: 10,
+            candidates: 1,
+        }
     }
 }
 
@@ -266,6 +277,12 @@ impl CentreOptions {
             return Err(Error::invalid(
                 "centring setting step_m",
                 format!("{} m is not in [1e-4, 0.1)", self.step_m),
+            ));
+        }
+        if !(1..=1024).contains(&self.candidates) {
+            return Err(Error::invalid(
+                "centring setting candidates",
+                format!("{} is not in 1..=1024 (a plan has at most that many seeds)", self.candidates),
             ));
         }
         if !(1..=100_000).contains(&self.min_points) {

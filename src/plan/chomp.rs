@@ -76,6 +76,10 @@ pub struct SeedEnd {
     pub penetrating_waypoints: usize,
     /// The final cost: the grasp, obstacle and smoothness terms at the last iteration's weights.
     pub cost: f64,
+    /// The hand (flange) pose at its last waypoint (world; position, quaternion w x y z): the
+    /// seed's grasp.
+    #[serde(default)]
+    pub final_hand_pose: [f64; 7],
 }
 
 impl SeedEnd {
@@ -409,7 +413,12 @@ pub fn plan_with_field(
     for (s, (d, _)) in seeds.iter_mut().zip(&finals) {
         let obstacle = s.ws.obstacle(scene, cfg, 0);
         let cost = cfg.grasp_weight * d + w_obs * obstacle.cost + cfg.smooth_weight * smooth.cost(&s.traj);
-        ends.push((*d, obstacle, SeedEnd { penetrating_waypoints: obstacle.penetrating_waypoints, cost }));
+        let final_hand_pose = pose::to_raw(&s.ws.frames[s.traj.waypoints.len()][hand]);
+        ends.push((
+            *d,
+            obstacle,
+            SeedEnd { penetrating_waypoints: obstacle.penetrating_waypoints, cost, final_hand_pose },
+        ));
     }
     let best = (0..seeds.len()).min_by(|&a, &b| ends[a].2.rank(&ends[b].2)).unwrap_or(0);
     let seed_ends = if seeds.len() > 1 { ends.iter().map(|e| e.2).collect() } else { Vec::new() };

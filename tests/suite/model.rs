@@ -578,7 +578,7 @@ fn pretraining_measures_iou_per_family_and_view_and_a_killed_run_resumes_to_the_
     assert!(names.iter().all(|n| !n.starts_with("pretrain_state")), "state left behind: {names:?}");
     // A finished folder of the same settings is the answer; another's is refused.
     assert_eq!(pretrain_encoder(&config, root.join("whole"), &mut |_| panic!("recomputed")).unwrap(), whole);
-    let other = ngdf::model::pretrain::artifact::PretrainConfig { seed: 1, ..config };
+    let other = ngdf::model::pretrain::artifact::PretrainConfig { seed: 1, ..config.clone() };
     let e = pretrain_encoder(&other, root.join("whole"), &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("other settings"), "{e}");
 
@@ -642,13 +642,70 @@ fn the_decoders_distance_head_learns_the_clamped_signed_distance_and_loads_back(
     assert!(plain.losses.iter().all(|l| l.sdf_l1.is_none()));
     let decoder = PretrainedEncoder::load_decoder(root.join("plain"), &candle_core::Device::Cpu).unwrap();
     assert!(decoder.forward_with_sdf(&z, &p).unwrap().1.is_none());
-    let e = pretrain_encoder(&PretrainConfig { sdf_weight: -1.0, ..config }, root.join("bad"), &mut |_| {})
-        .unwrap_err()
-        .to_string();
+    let e = pretrain_encoder(
+        &PretrainConfig { sdf_weight: -1.0, ..config.clone() },
+        root.join("bad"),
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("sdf_weight") && e.contains("-1"), "{e}");
     let bad = PretrainConfig { fused_share: Some(1.5), ..tiny_pretraining() };
     let e = pretrain_encoder(&bad, root.join("bad"), &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("fused_share") && e.contains("1.5"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_warm_start_begins_from_the_pretrained_weights_and_refuses_another_architecture() {
+    use ngdf::model::net::encoder::ShapeEncoder;
+    use ngdf::model::pretrain::artifact::{PretrainConfig, PretrainedEncoder};
+    use ngdf::model::pretrain::run::pretrain_encoder;
+    let root = std::env::temp_dir().join(format!("ngdf-warm-start-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let base = pretrain_encoder(&tiny_pretraining(), root.join("base"), &mut |_| {}).unwrap();
+    let init = root.join("base").to_string_lossy().into_owned();
+    // One step at a rate too small to move a weight, every cloud a mug.
+    let warm_config = PretrainConfig {
+        init: Some(init.clone()),
+        family_batch: Some([0, 0, 3]),
+        steps: 1,
+        warmup_steps: 0,
+        eval_every: 1,
+        lr: 1e-12,
+        ..tiny_pretraining()
+    };
+    let warm = pretrain_encoder(&warm_config, root.join("warm"), &mut |_| {}).unwrap();
+    assert_eq!(warm.init_sha256, base.sha256);
+    let cold = pretrain_encoder(
+        &PretrainConfig { init: None, ..warm_config.clone() },
+        root.join("cold"),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(cold.init_sha256.is_empty());
+    let cloud: Vec<[f32; 3]> = (0..64)
+        .map(|i| {
+            let a = i as f32 * 0.7;
+            [0.03 * a.cos(), 0.03 * a.sin(), 0.001 * i as f32 - 0.03]
+        })
+        .collect();
+    let latent = |dir: &str| -> Vec<f32> {
+        let e = PretrainedEncoder::load_on(root.join(dir), &candle_core::Device::Cpu).unwrap();
+        e.encoder.encode(std::slice::from_ref(&cloud)).unwrap().flatten_all().unwrap().to_vec1().unwrap()
+    };
+    let (b, w, c) = (latent("base"), latent("warm"), latent("cold"));
+    let diff = |x: &[f32], y: &[f32]| x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max);
+    assert!(diff(&b, &w) * 100.0 < diff(&b, &c), "warm {} cold {}", diff(&b, &w), diff(&b, &c));
+    // Another architecture, counts that do not make the batch, an empty path: refused by name.
+    for (bad, fragment) in [
+        (PretrainConfig { decoder_hidden: 8, ..warm_config.clone() }, "another architecture"),
+        (PretrainConfig { family_batch: Some([1, 1, 2]), ..warm_config.clone() }, "family_batch"),
+        (PretrainConfig { init: Some(" ".into()), ..warm_config.clone() }, "init"),
+    ] {
+        let e = pretrain_encoder(&bad, root.join("bad"), &mut |_| {}).unwrap_err().to_string();
+        assert!(e.contains(fragment), "{fragment}: {e}");
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
 

@@ -221,6 +221,7 @@ fn many_seeds_run_in_lockstep_keep_the_first_feasible_lowest_cost_and_seed_zero_
     let end = |p: &ngdf::plan::Plan| ngdf::plan::chomp::SeedEnd {
         penetrating_waypoints: p.final_obstacle.penetrating_waypoints,
         cost: cost(p),
+        final_hand_pose: p.final_hand_pose,
     };
     assert_eq!(p4.seed_ends[0], end(&p1), "seed 0 of four against the one-seed plan");
     assert_eq!(p4.seed_ends[p4.seed], end(&p4));

@@ -430,33 +430,57 @@ impl<'a> ReachWorld<'a> {
         let soft = self.chain.with_limits_shrunk(cfg.soft_limit_padding_rad)?;
         let mut grasp = crate::geometry::pose::from_raw(&first.final_hand_pose)?;
         let (mut clear_s, mut goal_cfg) = (0.0, *cfg);
+        let goal_for = |grasp: &Pose, goal_cfg: &crate::plan::PlannerOptions| {
+            crate::plan::goalset::goal_of(
+                scene,
+                &soft,
+                grasp,
+                first.trajectory.last(),
+                goal_cfg,
+                &self.options.goal_set,
+            )
+        };
+        let mut goal = None;
         if let Some(seen) = seen {
             // The rendering is outside the timed planning, as the encoder's cloud is.
             let began = std::time::Instant::now();
-            let centred = if centre {
-                crate::grasps::hand::centre_on_cloud(&grasp, seen, &self.options.centre)?.map(|c| c.pose)
-            } else {
-                None
-            };
-            if let Some(pose) = centred {
-                grasp = pose;
-            } else if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
-                grasp = c.pose;
-            }
-            clear_s = began.elapsed().as_secs_f64();
             // The cleared hand has been checked against the cloud by its own boxes, so its
             // goal asks only that no sphere be inside the object, not the goal sets' 1 cm,
             // which refuses a palm a few millimetres from a wide object.
             goal_cfg.obstacle.clearance_m = 0.0;
+            if centre {
+                // The kept seed's grasp first, then the other seeds' in their rank, up to
+                // `candidates`: the first that centres on the cloud and has an approach.
+                let mut order: Vec<usize> = (0..first.seed_ends.len()).filter(|&i| i != first.seed).collect();
+                order.sort_by(|&a, &b| first.seed_ends[a].rank(&first.seed_ends[b]));
+                let others = order.into_iter().map(|i| first.seed_ends[i].final_hand_pose);
+                let raws: Vec<[f64; 7]> = std::iter::once(first.final_hand_pose)
+                    .chain(others)
+                    .take(self.options.centre.candidates)
+                    .collect();
+                for raw in raws {
+                    let candidate = crate::geometry::pose::from_raw(&raw)?;
+                    if let Some(c) =
+                        crate::grasps::hand::centre_on_cloud(&candidate, seen, &self.options.centre)?
+                    {
+                        goal = goal_for(&c.pose, &goal_cfg);
+                        if goal.is_some() {
+                            grasp = c.pose;
+                            break;
+                        }
+                    }
+                }
+            }
+            if goal.is_none() {
+                if let Some(c) = crate::grasps::hand::clear_of_cloud(&grasp, seen, &self.options.clear)? {
+                    grasp = c.pose;
+                }
+                goal = goal_for(&grasp, &goal_cfg);
+            }
+            clear_s = began.elapsed().as_secs_f64();
+        } else {
+            goal = goal_for(&grasp, &goal_cfg);
         }
-        let goal = crate::plan::goalset::goal_of(
-            scene,
-            &soft,
-            &grasp,
-            first.trajectory.last(),
-            &goal_cfg,
-            &self.options.goal_set,
-        );
         let plan = match goal {
             Some(g) => plan_with_goal(
                 scene,
