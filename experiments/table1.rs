@@ -35,7 +35,7 @@ fn paper(family: Family, filtered: bool) -> f64 {
         (Family::Bottle, false) => 0.48,
         (Family::Bowl, false) => 0.54,
         (Family::Mug, false) => 0.68,
-        (Family::FlatBottle, _) => 0.0,
+        (Family::FlatBottle | Family::Cup, _) => 0.0,
     }
 }
 

@@ -32,7 +32,7 @@ fn parse_library_enum<T: DeserializeOwned>(name: &str) -> Result<T, serde_json::
 }
 
 /// The command line's names of each library enum.
-const FAMILIES: &[&str] = &["bottle", "bowl", "mug", "flat_bottle"];
+const FAMILIES: &[&str] = &["bottle", "bowl", "mug", "flat_bottle", "cup"];
 const POSITIVES: &[&str] = &["filtered", "all"];
 const GRASP_FRAMES: &[&str] = &["ngdf", "acronym"];
 const POSE_INPUTS: &[&str] = &["control_points", "quaternion", "latent_frame"];

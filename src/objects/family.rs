@@ -1,4 +1,5 @@
-//! Procedural shape families: bottles (round and flat), bowls and mugs, each drawn from a seed.
+//! Procedural shape families: bottles (round and flat), bowls, mugs and cups, each drawn from a
+//! seed.
 //!
 //! Object frame: base on z = 0, axis of revolution on z, a mug's handle towards +x, a flat
 //! bottle's wide side along x. Every member is defined by an analytic signed distance (negative
@@ -27,11 +28,15 @@ pub enum Family {
     /// too wide for the jaw and only the thin side (0.044-0.068 m) can be grasped.
     #[serde(rename = "flat_bottle")]
     FlatBottle,
+    /// A cup of the mug category: the mug's open cylinder with no handle (tumblers, stacking
+    /// and paper cups), 0.056-0.09 m across, so a narrow one can be grasped across its body and
+    /// every one by its wall.
+    Cup,
 }
 
 impl Family {
     /// All families, in a fixed order.
-    pub const ALL: [Family; 4] = [Family::Bottle, Family::Bowl, Family::Mug, Family::FlatBottle];
+    pub const ALL: [Family; 5] = [Family::Bottle, Family::Bowl, Family::Mug, Family::FlatBottle, Family::Cup];
 
     /// The family's name as written in files.
     pub fn name(self) -> &'static str {
@@ -40,14 +45,16 @@ impl Family {
             Family::Bowl => "bowl",
             Family::Mug => "mug",
             Family::FlatBottle => "flat_bottle",
+            Family::Cup => "cup",
         }
     }
 
-    /// The category whose field grasps its members: a flat bottle is a bottle; every other
-    /// family is its own.
+    /// The category whose field grasps its members: a flat bottle is a bottle, a cup a mug;
+    /// every other family is its own.
     pub fn category(self) -> Family {
         match self {
             Family::FlatBottle => Family::Bottle,
+            Family::Cup => Family::Mug,
             f => f,
         }
     }
@@ -83,6 +90,15 @@ impl Family {
                 base_ratio: rng.random_range(0.45..0.65),
                 floor_m: rng.random_range(0.005..0.010),
                 rim_lip_m: rng.random_range(0.0..0.004),
+            }),
+            Family::Cup => ShapeParams::Mug(MugParams {
+                radius_m: rng.random_range(0.028..0.045),
+                height_m: rng.random_range(0.06..0.12),
+                wall_m: rng.random_range(0.003..0.006),
+                floor_m: rng.random_range(0.005..0.010),
+                handle_major_m: 0.0,
+                handle_tube_m: 0.0,
+                handle_height_ratio: 0.0,
             }),
             Family::Mug => {
                 let radius_m = rng.random_range(0.035..0.045);
@@ -209,6 +225,7 @@ impl ShapeParams {
             ShapeParams::Bottle(b) if b.flat != 1.0 => Family::FlatBottle,
             ShapeParams::Bottle(_) => Family::Bottle,
             ShapeParams::Bowl(_) => Family::Bowl,
+            ShapeParams::Mug(m) if m.handle_tube_m == 0.0 => Family::Cup,
             ShapeParams::Mug(_) => Family::Mug,
         }
     }
@@ -272,16 +289,14 @@ impl ShapeParams {
                 // Ring centre so that the hole's inner edge stands 0.5 tube radii clear of the
                 // cup while the ring's outer side sinks 1.5 tube radii into the wall.
                 let cx = m.radius_m + a - 0.5 * b;
-                ShapeSdf {
-                    body: Revolved::new(&trim_axis(&half)),
-                    handle: Some(Handle {
-                        centre: [cx, 0.0, m.height_m * m.handle_height_ratio],
-                        major: a,
-                        tube: b,
-                        clip_x: m.radius_m - 0.5 * m.wall_m,
-                    }),
-                    x_scale: 1.0,
-                }
+                // A cup has no handle (a tube of zero).
+                let handle = (b > 0.0).then_some(Handle {
+                    centre: [cx, 0.0, m.height_m * m.handle_height_ratio],
+                    major: a,
+                    tube: b,
+                    clip_x: m.radius_m - 0.5 * m.wall_m,
+                });
+                ShapeSdf { body: Revolved::new(&trim_axis(&half)), handle, x_scale: 1.0 }
             }
         }
     }
@@ -299,7 +314,11 @@ impl ShapeParams {
             }
             ShapeParams::Mug(m) => {
                 let r = m.radius_m;
-                let reach = r + 2.0 * m.handle_major_m + 0.5 * m.handle_tube_m;
+                let reach = if m.handle_tube_m > 0.0 {
+                    r + 2.0 * m.handle_major_m + 0.5 * m.handle_tube_m
+                } else {
+                    r
+                };
                 ([-r, -r, 0.0], [reach, r, m.height_m])
             }
         }
@@ -316,6 +335,13 @@ impl ShapeParams {
                 Feature { name: "wall", width_m: w.wall_m },
                 Feature { name: "rim", width_m: w.wall_m + w.rim_lip_m },
             ],
+            ShapeParams::Mug(m) if m.handle_tube_m == 0.0 => {
+                let mut f = vec![Feature { name: "wall", width_m: m.wall_m }];
+                if 2.0 * m.radius_m < 0.08 {
+                    f.push(Feature { name: "body", width_m: 2.0 * m.radius_m });
+                }
+                f
+            }
             ShapeParams::Mug(m) => vec![
                 Feature { name: "wall", width_m: m.wall_m },
                 Feature { name: "handle", width_m: 2.0 * m.handle_tube_m },

@@ -41,6 +41,26 @@ fn check_member(family: Family, seed: u64) -> (ShapeParams, TriMesh) {
 }
 
 #[test]
+fn cups_are_watertight_open_cylinders_without_a_handle_of_the_mug_category() {
+    for seed in 0..20 {
+        let (params, mesh) = check_member(Family::Cup, seed);
+        assert_eq!(params.family(), Family::Cup, "seed {seed}");
+        assert_eq!(Family::Cup.category(), Family::Mug);
+        let ShapeParams::Mug(m) = params else { unreachable!() };
+        assert!(params.sdf().handle.is_none(), "seed {seed}");
+        // Round: as wide along x (where a mug's handle is) as along y.
+        let (lo, hi) = mesh.bounds().unwrap();
+        assert!(((hi.x - lo.x) - (hi.y - lo.y)).abs() < 2.0 * TOL, "seed {seed}: {lo} {hi}");
+        assert!((hi.y - lo.y - 2.0 * m.radius_m).abs() < 2.0 * TOL, "seed {seed}");
+        // Open: a ray down the axis meets the floor, not the rim.
+        let floor = 1.0 - ray_hit(&mesh.to_parry().unwrap(), [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]).unwrap();
+        assert!((floor - m.floor_m).abs() < TOL, "seed {seed}: floor at {floor}");
+    }
+    // A mug is not a cup.
+    assert_eq!(Family::Mug.sample(0).family(), Family::Mug);
+}
+
+#[test]
 fn flat_bottles_are_watertight_wide_along_x_graspable_across_y_and_of_the_bottle_category() {
     for seed in 0..20 {
         let (params, mesh) = check_member(Family::FlatBottle, seed);
