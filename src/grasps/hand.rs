@@ -158,24 +158,32 @@ impl Default for ClearOptions {
 impl ClearOptions {
     /// Checks the settings; the error names the one at fault.
     pub fn check(&self) -> Result<()> {
-        for (name, v) in
-            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_back_m", self.max_back_m)]
-        {
-            if !(0.0..0.1).contains(&v) {
-                return Err(Error::invalid(
-                    format!("clearance setting {name}"),
-                    format!("{v} m is not in [0, 0.1)"),
-                ));
-            }
-        }
-        if !(1e-4..0.1).contains(&self.step_m) {
+        check_lengths(
+            "clearance",
+            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_back_m", self.max_back_m)],
+            self.step_m,
+        )
+    }
+}
+
+/// Checks a shift search's lengths (each in [0, 0.1) m) and its step (in [1e-4, 0.1) m); the error
+/// names the `kind` of setting and the one at fault.
+fn check_lengths(kind: &str, lengths: [(&str, f64); 3], step_m: f64) -> Result<()> {
+    for (name, v) in lengths {
+        if !(0.0..0.1).contains(&v) {
             return Err(Error::invalid(
-                "clearance setting step_m",
-                format!("{} m is not in [1e-4, 0.1)", self.step_m),
+                format!("{kind} setting {name}"),
+                format!("{v} m is not in [0, 0.1)"),
             ));
         }
-        Ok(())
     }
+    if !(1e-4..0.1).contains(&step_m) {
+        return Err(Error::invalid(
+            format!("{kind} setting step_m"),
+            format!("{step_m} m is not in [1e-4, 0.1)"),
+        ));
+    }
+    Ok(())
 }
 
 /// A grasp moved clear of a cloud.
@@ -189,6 +197,31 @@ pub struct Cleared {
     pub back_m: f64,
 }
 
+/// The points of `cloud` in the hand frame of `grasp` that the open hand, its boxes grown by
+/// `margin_m` and shifted by up to `shift_m`, can reach; an error naming `what` (the grasp's
+/// name, the cloud's) for a non-finite grasp or point.
+fn near_points(
+    grasp: &Pose,
+    cloud: &[Point3<f64>],
+    margin_m: f64,
+    shift_m: f64,
+    what: (&str, &str),
+) -> Result<Vec<Point3<f64>>> {
+    let t = grasp.translation.vector;
+    if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid(what.0, "is not finite"));
+    }
+    if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid(what.1, format!("point {i} is not finite")));
+    }
+    // A point any shifted, grown box can hold lies within this of the hand's origin.
+    let corner = |b: &HandBox| {
+        (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + margin_m).powi(2)).sum::<f64>().sqrt()
+    };
+    let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + shift_m;
+    Ok(cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect())
+}
+
 /// The smallest shift of the open hand at `grasp` (hand pose, in the frame of `cloud`) along its
 /// closing axis and back along its approach that leaves every point of `cloud` at least
 /// `margin_m` outside its boxes: the grasp unchanged when it is already clear, `None` when no
@@ -197,20 +230,14 @@ pub struct Cleared {
 /// `step_m`. Refuses a non-finite grasp or cloud point.
 pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) -> Result<Option<Cleared>> {
     opts.check()?;
-    let t = grasp.translation.vector;
-    if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid("grasp to clear of the cloud", "is not finite"));
-    }
-    if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid("cloud to clear the grasp of", format!("point {i} is not finite")));
-    }
-    // A point any shifted, grown box can hold lies within this of the hand's origin.
-    let corner = |b: &HandBox| {
-        (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + opts.margin_m).powi(2)).sum::<f64>().sqrt()
-    };
-    let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + opts.max_side_m.hypot(opts.max_back_m);
-    let near: Vec<Point3<f64>> =
-        cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect();
+    let shift = opts.max_side_m.hypot(opts.max_back_m);
+    let near = near_points(
+        grasp,
+        cloud,
+        opts.margin_m,
+        shift,
+        ("grasp to clear of the cloud", "cloud to clear the grasp of"),
+    )?;
     let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
     let backs = (opts.max_back_m / opts.step_m + 1e-9).floor() as i64;
     let mut shifts: Vec<(i64, i64)> =
@@ -263,22 +290,11 @@ impl Default for CentreOptions {
 impl CentreOptions {
     /// Checks the settings; the error names the one at fault.
     pub fn check(&self) -> Result<()> {
-        for (name, v) in
-            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_depth_m", self.max_depth_m)]
-        {
-            if !(0.0..0.1).contains(&v) {
-                return Err(Error::invalid(
-                    format!("centring setting {name}"),
-                    format!("{v} m is not in [0, 0.1)"),
-                ));
-            }
-        }
-        if !(1e-4..0.1).contains(&self.step_m) {
-            return Err(Error::invalid(
-                "centring setting step_m",
-                format!("{} m is not in [1e-4, 0.1)", self.step_m),
-            ));
-        }
+        check_lengths(
+            "centring",
+            [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_depth_m", self.max_depth_m)],
+            self.step_m,
+        )?;
         if !(1..=1024).contains(&self.candidates) {
             return Err(Error::invalid(
                 "centring setting candidates",
@@ -328,19 +344,14 @@ pub struct Centred {
 /// cloud point.
 pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions) -> Result<Option<Centred>> {
     opts.check()?;
-    let t = grasp.translation.vector;
-    if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid("grasp to centre on the cloud", "is not finite"));
-    }
-    if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
-        return Err(Error::invalid("cloud to centre the grasp on", format!("point {i} is not finite")));
-    }
-    let corner = |b: &HandBox| {
-        (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + opts.margin_m).powi(2)).sum::<f64>().sqrt()
-    };
-    let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + opts.max_side_m.hypot(opts.max_depth_m);
-    let near: Vec<Point3<f64>> =
-        cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect();
+    let shift = opts.max_side_m.hypot(opts.max_depth_m);
+    let near = near_points(
+        grasp,
+        cloud,
+        opts.margin_m,
+        shift,
+        ("grasp to centre on the cloud", "cloud to centre the grasp on"),
+    )?;
     let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
     let depths = (opts.max_depth_m / opts.step_m + 1e-9).floor() as i64;
     let mut shifts: Vec<(i64, i64)> =
