@@ -15,12 +15,13 @@ ngdf::use_mimalloc!();
 
 use candle_core::Tensor;
 use nalgebra::{Point3, Vector3};
+use ngdf::geometry::random::{Stream, stream_rng};
 use ngdf::io::Artifact;
 use ngdf::model::net::encoder::ShapeEncoder;
 use ngdf::model::pretrain::artifact::PretrainedEncoder;
 use ngdf::model::pretrain::data::rig_views;
 use ngdf::objects::{Family, ShapeParams, make_mesh};
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
@@ -42,7 +43,7 @@ fn main() -> anyhow::Result<()> {
         let (lo, hi) = mesh.bounds()?;
         // Points inside the object: the handle's lie beyond the cup's outer radius, the wall's
         // within it, above the floor.
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let mut rng = stream_rng(seed, Stream::Main);
         let (mut handle, mut wall) = (Vec::new(), Vec::new());
         while handle.len() < 200 || wall.len() < 200 {
             let p = Point3::from(Vector3::from_fn(|a, _| rng.random_range(lo[a]..hi[a])));

@@ -229,10 +229,8 @@ fn main() -> anyhow::Result<()> {
         Some(init) => {
             header(&path, threads)
                 + &format!(
-                    "## Warm start
-
-The run starts from the encoder and decoder of `{init}` (which passed gate 0), \
-                     so gate 0 is not rerun.\n"
+                    "## Warm start\n\nThe run starts from the encoder and decoder of `{init}` (which passed \
+                     gate 0), so gate 0 is not rerun.\n"
                 )
         }
     };

@@ -222,6 +222,22 @@ fn near_points(
     Ok(cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect())
 }
 
+/// Whole steps of `step_m` within `length_m`.
+fn grid_steps(length_m: f64, step_m: f64) -> i64 {
+    (length_m / step_m + 1e-9).floor() as i64
+}
+
+/// The grid shifts `(along the closing axis, along the approach)` of a search, in steps: up to
+/// `sides` either way across, from `back` steps back to `forward` steps forward along the
+/// approach; in order of their length (ties: the smaller move along the approach first, then the
+/// smaller across, the negative first).
+fn shifts_by_length(sides: i64, (back, forward): (i64, i64)) -> Vec<(i64, i64)> {
+    let mut shifts: Vec<(i64, i64)> =
+        (-sides..=sides).flat_map(|s| (-back..=forward).map(move |d| (s, d))).collect();
+    shifts.sort_by_key(|&(s, d)| (s * s + d * d, d.abs(), s.abs(), s, d));
+    shifts
+}
+
 /// The smallest shift of the open hand at `grasp` (hand pose, in the frame of `cloud`) along its
 /// closing axis and back along its approach that leaves every point of `cloud` at least
 /// `margin_m` outside its boxes: the grasp unchanged when it is already clear, `None` when no
@@ -238,12 +254,10 @@ pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) 
         shift,
         ("grasp to clear of the cloud", "cloud to clear the grasp of"),
     )?;
-    let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
-    let backs = (opts.max_back_m / opts.step_m + 1e-9).floor() as i64;
-    let mut shifts: Vec<(i64, i64)> =
-        (-sides..=sides).flat_map(|s| (0..=backs).map(move |b| (s, b))).collect();
-    shifts.sort_by_key(|&(s, b)| (s * s + b * b, b, s.abs(), s));
-    for (s, b) in shifts {
+    let sides = grid_steps(opts.max_side_m, opts.step_m);
+    let backs = grid_steps(opts.max_back_m, opts.step_m);
+    for (s, d) in shifts_by_length(sides, (backs, 0)) {
+        let b = -d;
         let (side, back) = (s as f64 * opts.step_m, b as f64 * opts.step_m);
         let offset = Vector3::new(0.0, side, -back);
         if near.iter().all(|l| !open_hand_contains(&(l - offset), opts.margin_m)) {
@@ -295,19 +309,18 @@ impl CentreOptions {
             [("margin_m", self.margin_m), ("max_side_m", self.max_side_m), ("max_depth_m", self.max_depth_m)],
             self.step_m,
         )?;
-        if !(1..=1024).contains(&self.candidates) {
-            return Err(Error::invalid(
-                "centring setting candidates",
-                format!("{} is not in 1..=1024 (a plan has at most that many seeds)", self.candidates),
-            ));
-        }
-        if !(1..=100_000).contains(&self.min_points) {
-            return Err(Error::invalid(
-                "centring setting min_points",
-                format!("{} is not in 1..=100000", self.min_points),
-            ));
-        }
-        Ok(())
+        Error::count_within(
+            "centring setting candidates",
+            self.candidates as u64,
+            (1, 1024),
+            "a plan has at most that many seeds",
+        )?;
+        Error::count_within(
+            "centring setting min_points",
+            self.min_points as u64,
+            (1, 100_000),
+            "the recipe asks ten points between the pads",
+        )
     }
 }
 
@@ -352,12 +365,9 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
         shift,
         ("grasp to centre on the cloud", "cloud to centre the grasp on"),
     )?;
-    let sides = (opts.max_side_m / opts.step_m + 1e-9).floor() as i64;
-    let depths = (opts.max_depth_m / opts.step_m + 1e-9).floor() as i64;
-    let mut shifts: Vec<(i64, i64)> =
-        (-sides..=sides).flat_map(|s| (-depths..=depths).map(move |d| (s, d))).collect();
-    shifts.sort_by_key(|&(s, d)| (s * s + d * d, d.abs(), s.abs(), s, d));
-    for (s, d) in shifts {
+    let sides = grid_steps(opts.max_side_m, opts.step_m);
+    let depths = grid_steps(opts.max_depth_m, opts.step_m);
+    for (s, d) in shifts_by_length(sides, (depths, depths)) {
         let (side, depth) = (s as f64 * opts.step_m, d as f64 * opts.step_m);
         let offset = Vector3::new(0.0, side, depth);
         let mut between = 0;

@@ -197,6 +197,13 @@ pub struct MugParams {
     pub handle_height_ratio: f64,
 }
 
+impl MugParams {
+    /// Whether it has a handle: a cup's tube is zero.
+    pub fn has_handle(&self) -> bool {
+        self.handle_tube_m > 0.0
+    }
+}
+
 /// The parameters of one family member.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "family", rename_all = "lowercase")]
@@ -225,7 +232,7 @@ impl ShapeParams {
             ShapeParams::Bottle(b) if b.flat != 1.0 => Family::FlatBottle,
             ShapeParams::Bottle(_) => Family::Bottle,
             ShapeParams::Bowl(_) => Family::Bowl,
-            ShapeParams::Mug(m) if m.handle_tube_m == 0.0 => Family::Cup,
+            ShapeParams::Mug(m) if !m.has_handle() => Family::Cup,
             ShapeParams::Mug(_) => Family::Mug,
         }
     }
@@ -289,8 +296,7 @@ impl ShapeParams {
                 // Ring centre so that the hole's inner edge stands 0.5 tube radii clear of the
                 // cup while the ring's outer side sinks 1.5 tube radii into the wall.
                 let cx = m.radius_m + a - 0.5 * b;
-                // A cup has no handle (a tube of zero).
-                let handle = (b > 0.0).then_some(Handle {
+                let handle = m.has_handle().then_some(Handle {
                     centre: [cx, 0.0, m.height_m * m.handle_height_ratio],
                     major: a,
                     tube: b,
@@ -314,11 +320,8 @@ impl ShapeParams {
             }
             ShapeParams::Mug(m) => {
                 let r = m.radius_m;
-                let reach = if m.handle_tube_m > 0.0 {
-                    r + 2.0 * m.handle_major_m + 0.5 * m.handle_tube_m
-                } else {
-                    r
-                };
+                let reach =
+                    if m.has_handle() { r + 2.0 * m.handle_major_m + 0.5 * m.handle_tube_m } else { r };
                 ([-r, -r, 0.0], [reach, r, m.height_m])
             }
         }
@@ -335,7 +338,7 @@ impl ShapeParams {
                 Feature { name: "wall", width_m: w.wall_m },
                 Feature { name: "rim", width_m: w.wall_m + w.rim_lip_m },
             ],
-            ShapeParams::Mug(m) if m.handle_tube_m == 0.0 => {
+            ShapeParams::Mug(m) if !m.has_handle() => {
                 let mut f = vec![Feature { name: "wall", width_m: m.wall_m }];
                 if 2.0 * m.radius_m < 0.08 {
                     f.push(Feature { name: "body", width_m: 2.0 * m.radius_m });
