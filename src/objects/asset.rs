@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::decompose::{CoverReport, DecomposeOptions, decompose_retrying};
+use super::decompose::{CoverReport, DecomposeOptions, decompose_fitted};
 use super::family::ShapeParams;
 use super::import::{
     ImportOptions, ImportReport, SourceFrame, parse_mesh_bytes, read_mesh_file, repair_mesh, to_obj,
@@ -117,7 +117,7 @@ impl ObjectAsset {
                 format!("mesh is not watertight: {topo:?}"),
             ));
         }
-        let (parts, opts, cover) = decompose_retrying(&mesh, &DecomposeOptions::default())?;
+        let (parts, opts, cover) = decompose_fitted(&mesh, &DecomposeOptions::default())?;
         let (lo, hi) = mesh.bounds()?;
         let centroid = mesh
             .volume_centroid()

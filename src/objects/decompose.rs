@@ -16,7 +16,8 @@ pub struct DecomposeOptions {
     pub resolution: u32,
     /// Largest concavity (m, relative to the object's size as V-HACD measures it) left in a part.
     pub concavity: f32,
-    /// At most this many parts.
+    /// How deep V-HACD splits: up to 2^(ceil(log2 max_parts) + 1) parts (parry3d's V-HACD does
+    /// not merge them back), fewer where every part is already convex enough.
     pub max_parts: u32,
 }
 
@@ -39,7 +40,29 @@ pub struct CoverReport {
     pub mesh_volume_m3: f64,
     /// `parts_volume_m3 / mesh_volume_m3`.
     pub volume_ratio: f64,
+    /// The 99th percentile of the parts' union's surface outside the mesh (m,
+    /// [`FitReport`]); absent in manifests written before it was measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_p99_m: Option<f64>,
 }
+
+/// A decomposition whose union stands out of the mesh by more than this at its 99th
+/// percentile ([`FitReport::quantile`]) is redone at [`REFINED`]: parts that fill what the mesh
+/// leaves open (V-HACD's parts of YCB's 025_mug filled its cup from 30 mm up, 29 mm out of the
+/// mesh at the 99th percentile) make MuJoCo collide, and a trial score the hand against, solid
+/// no camera sees. 5 mm keeps the first decomposition of every procedural object the committed
+/// results stand on (the worst of 95 measured is 4.2 mm, bowl seed 102; the cached procedural
+/// artifacts are keyed without the decomposition), so none of them changes; a tighter bound
+/// would need them rebuilt.
+pub const FIT_BOUND_M: f64 = 0.005;
+
+/// The settings of a decomposition redone for its fit: a fifth of the concavity and a split
+/// four levels deeper (YCB's mug and cups: 99th percentile 1.3-1.6 mm, 270-300 parts).
+pub const REFINED: DecomposeOptions =
+    DecomposeOptions { resolution: 128, concavity: 0.0002, max_parts: 1024 };
+
+/// Points drawn on the parts' surfaces to measure a decomposition's fit.
+pub const FIT_SAMPLES: usize = 20_000;
 
 /// A mesh whose convex hull is at most this much larger is treated as convex.
 pub const CONVEX_RATIO: f64 = 1.01;
@@ -127,6 +150,7 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
             parts_volume_m3: hull_volume,
             mesh_volume_m3: mesh_volume,
             volume_ratio: hull_volume / mesh_volume,
+            fit_p99_m: None,
         };
         return Ok((vec![hull], report));
     }
@@ -184,6 +208,7 @@ pub fn decompose(mesh: &TriMesh, opts: &DecomposeOptions) -> Result<(Vec<TriMesh
         parts_volume_m3: parts_volume,
         mesh_volume_m3: mesh_volume,
         volume_ratio: parts_volume / mesh_volume,
+        fit_p99_m: None,
     };
     Ok((parts, report))
 }
@@ -217,6 +242,128 @@ pub fn decompose_retrying(
     Err(first)
 }
 
+/// How closely convex parts follow their mesh from outside: the distance outside the mesh of
+/// points drawn uniformly on the surface of the parts' union (0 where a point lies inside the
+/// mesh). The parts are what MuJoCo collides and what a hand is scored against, the mesh what a
+/// camera sees, so this is the solid a camera cannot see.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitReport {
+    /// Each sample's distance outside the mesh (m), ascending.
+    pub outside_m: Vec<f64>,
+    /// The samples, object frame, in the order of `outside_m`.
+    pub points: Vec<Point3<f64>>,
+}
+
+impl FitReport {
+    /// The share of the union's surface more than `d_m` outside the mesh.
+    pub fn share_outside(&self, d_m: f64) -> f64 {
+        let n = self.outside_m.len();
+        (n - self.outside_m.partition_point(|&x| x <= d_m)) as f64 / n as f64
+    }
+
+    /// The `q`-quantile (0..=1) of the distance outside the mesh (m).
+    pub fn quantile(&self, q: f64) -> f64 {
+        let n = self.outside_m.len();
+        self.outside_m[((q.clamp(0.0, 1.0) * (n - 1) as f64).round() as usize).min(n - 1)]
+    }
+}
+
+/// [`FitReport`] of `parts` against `mesh` (one object frame) from `samples` points on the parts'
+/// surfaces (seeded by `seed`), those inside another part left out (they are not the union's
+/// surface). An error when the mesh is not closed, a part is not a convex polyhedron, or no
+/// sample lies on the union's surface.
+pub fn fit_report(mesh: &TriMesh, parts: &[TriMesh], samples: usize, seed: u64) -> Result<FitReport> {
+    use parry3d::query::PointQuery;
+    if samples == 0 || samples > 10_000_000 {
+        return Err(Error::invalid("fit samples", format!("{samples} is not in 1..=10000000")));
+    }
+    if !mesh.topology().is_watertight() {
+        return Err(Error::invalid("mesh to fit parts to", "is not watertight"));
+    }
+    let shape = mesh.to_parry_with(parry3d::shape::TriMeshFlags::ORIENTED)?;
+    let hulls: Vec<(ConvexPolyhedron, parry3d::bounding_volume::Aabb)> = parts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let h = part_polyhedron(p).ok_or_else(|| {
+                Error::invalid(format!("convex part {i}"), "is not a convex polyhedron to parry3d")
+            })?;
+            let aabb = h.local_aabb();
+            Ok((h, aabb))
+        })
+        .collect::<Result<_>>()?;
+    // One mesh of every part's triangles, each triangle knowing its part.
+    let mut all = TriMesh { vertices: Vec::new(), triangles: Vec::new() };
+    let mut owner = Vec::new();
+    for (i, p) in parts.iter().enumerate() {
+        let base = all.vertices.len() as u32;
+        all.vertices.extend_from_slice(&p.vertices);
+        all.triangles.extend(p.triangles.iter().map(|t| t.map(|v| v + base)));
+        owner.extend(std::iter::repeat_n(i, p.triangles.len()));
+    }
+    let sampler = super::mesh::SurfaceSampler::new(&all)?;
+    let mut rng = crate::geometry::random::stream_rng(seed, crate::geometry::random::Stream::Main);
+    let mut fit: Vec<(f64, Point3<f64>)> = (0..samples)
+        .filter_map(|_| {
+            let (p, tri) = sampler.sample(&mut rng);
+            let q = super::mesh::parry_vector(&p);
+            // Inside another part by more than rounding: not on the union's surface.
+            let buried = hulls.iter().enumerate().any(|(j, (h, aabb))| {
+                j != owner[tri] && aabb.contains_local_point(q) && {
+                    let proj = h.project_local_point(q, false);
+                    proj.is_inside && (proj.point - q).length() > 1e-5
+                }
+            });
+            (!buried).then(|| {
+                let proj = shape.project_local_point(q, false);
+                (if proj.is_inside { 0.0 } else { (proj.point - q).length() as f64 }, p)
+            })
+        })
+        .collect();
+    if fit.is_empty() {
+        return Err(Error::invalid("convex parts", "no sample lies on the surface of their union"));
+    }
+    fit.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (outside_m, points) = fit.into_iter().unzip();
+    Ok(FitReport { outside_m, points })
+}
+
+/// [`decompose_retrying`] at `opts`, its fit measured ([`fit_report`], seed 0) and recorded;
+/// redone at [`REFINED`] when its 99th percentile stands out of the mesh by more than
+/// [`FIT_BOUND_M`], and the better fitting of the two kept (a warning when even that one is
+/// out of bounds). A single part (a convex mesh's own hull) is not measured.
+pub fn decompose_fitted(
+    mesh: &TriMesh,
+    opts: &DecomposeOptions,
+) -> Result<(Vec<TriMesh>, DecomposeOptions, CoverReport)> {
+    let (parts, used, cover) = decompose_retrying(mesh, opts)?;
+    if parts.len() == 1 {
+        return Ok((parts, used, cover));
+    }
+    let p99 = fit_report(mesh, &parts, FIT_SAMPLES, 0)?.quantile(0.99);
+    let first = (parts, used, CoverReport { fit_p99_m: Some(p99), ..cover });
+    if p99 <= FIT_BOUND_M || *opts == REFINED {
+        return Ok(first);
+    }
+    let (parts, used, cover) = decompose_retrying(mesh, &REFINED)?;
+    let refined_p99 = fit_report(mesh, &parts, FIT_SAMPLES, 0)?.quantile(0.99);
+    let kept = if refined_p99 < p99 {
+        (parts, used, CoverReport { fit_p99_m: Some(refined_p99), ..cover })
+    } else {
+        first
+    };
+    let fit = kept.2.fit_p99_m.unwrap_or(p99);
+    if fit > FIT_BOUND_M {
+        eprintln!(
+            "warning: convex parts stand {:.1} mm out of the mesh at the 99th percentile (bound {:.1} mm): \
+             MuJoCo will collide solid the mesh does not have",
+            1e3 * fit,
+            1e3 * FIT_BOUND_M
+        );
+    }
+    Ok(kept)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,5 +374,23 @@ mod tests {
             decompose(&TriMesh::cylinder(0.03, 0.1, 32), &DecomposeOptions::default()).unwrap();
         assert_eq!(parts.len(), 1);
         assert!((report.volume_ratio - 1.0).abs() < 1e-6, "{report:?}");
+        // Its hull is its surface: nothing of it stands out of the mesh.
+        let mesh = TriMesh::cylinder(0.03, 0.1, 32);
+        let fit = fit_report(&mesh, &parts, 2000, 0).unwrap();
+        assert!(fit.quantile(1.0) < 1e-5 && fit.share_outside(1e-6) == 0.0, "{:?}", fit.quantile(1.0));
+        assert_eq!(fit.outside_m.len(), fit.points.len());
+    }
+
+    #[test]
+    fn a_fit_refuses_no_samples_and_an_open_mesh() {
+        let mesh = TriMesh::cylinder(0.03, 0.1, 16);
+        assert!(fit_report(&mesh, std::slice::from_ref(&mesh), 0, 0).is_err());
+        let open = TriMesh { vertices: mesh.vertices.clone(), triangles: mesh.triangles[1..].to_vec() };
+        assert!(
+            fit_report(&open, std::slice::from_ref(&mesh), 10, 0)
+                .unwrap_err()
+                .to_string()
+                .contains("watertight")
+        );
     }
 }

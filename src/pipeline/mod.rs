@@ -212,7 +212,10 @@ pub fn imported_object_dir(
     options: &crate::objects::import::ImportOptions,
     physics: &crate::objects::mjcf::ObjectPhysics,
 ) -> Result<PathBuf> {
-    Ok(folder(root, "objects", name, &key(&(file_sha256, options, physics, crate::VERSION))?))
+    // The decomposition's fit rule is an input: an object imported before it may hold parts
+    // that fill its cavities (crate::objects::decompose::FIT_BOUND_M).
+    let fit = (crate::objects::decompose::FIT_BOUND_M, crate::objects::decompose::REFINED);
+    Ok(folder(root, "objects", name, &key(&(file_sha256, options, physics, crate::VERSION, fit))?))
 }
 
 /// The folder [`grasps`] keeps the candidates of the object of manifest `asset` in under `root`.
@@ -223,7 +226,16 @@ pub fn grasps_dir(
     seed: u64,
 ) -> Result<PathBuf> {
     let inputs = (&asset.mesh_sha256, options, seed, ShakeOptions::default());
-    Ok(folder(root, "grasps", &asset.name, &key(&inputs)?))
+    // The parts are what the trials collide: a decomposition other than the default (one
+    // redone for its fit) keys its own table. The default's keys stay those written before the
+    // decomposition was part of them, and [`grasps`] refuses a table of other parts.
+    let decomposition = &asset.decomposition.0;
+    let key = if *decomposition == crate::objects::decompose::DecomposeOptions::default() {
+        key(&inputs)?
+    } else {
+        key(&(inputs, decomposition))?
+    };
+    Ok(folder(root, "grasps", &asset.name, &key))
 }
 
 /// The folder [`dataset`] keeps object `name`'s training set of the table of manifest `table`
@@ -307,6 +319,17 @@ pub fn grasps(
     let shake = ShakeOptions::default();
     let dir = grasps_dir(root, &asset.manifest, options, seed)?;
     if let Some(t) = GraspTable::load_if_present(&dir)? {
+        let (held, now) = (&t.manifest.object_parts_sha256, &asset.manifest.parts_sha256);
+        // Manifests written before the parts' hashes were recorded hold none to compare.
+        if !held.is_empty() && !now.is_empty() && held != now {
+            return Err(Error::invalid(
+                format!("grasp table folder {}", dir.display()),
+                format!(
+                    "was labelled on other convex parts of {} than the object's now; remove it to relabel",
+                    asset.manifest.name
+                ),
+            ));
+        }
         return Ok((t, dir));
     }
     let candidates = sample_candidates(asset, options, seed)?;

@@ -432,3 +432,46 @@ fn ycb_meshes_with_a_non_manifold_edge_or_a_hole_import_watertight_and_say_what_
     assert!(report.watertight && report.split_edges == 1 && report.filled_holes == 0, "{report:?}");
     assert!(cup.signed_volume() > 4e-5, "{}", cup.signed_volume());
 }
+
+#[test]
+fn convex_parts_that_fill_a_cavity_are_measured_and_the_decomposition_redone_to_leave_it_open() {
+    use ngdf::objects::decompose::{
+        DecomposeOptions, FIT_BOUND_M, FIT_SAMPLES, REFINED, decompose_fitted, decompose_retrying, fit_report,
+    };
+    // A procedural cup's convex hull fills its cup: the hull's lid stands centimetres from the
+    // mesh, while the default decomposition leaves the cup open and is kept as it is.
+    let cup = make_mesh(&Family::Cup.sample(0), DEFAULT_CELL_M).unwrap();
+    let hull = vec![convex_hull(&cup)];
+    let lid = fit_report(&cup, &hull, FIT_SAMPLES, 0).unwrap();
+    assert!(lid.quantile(0.99) > 0.01 && lid.share_outside(FIT_BOUND_M) > 0.05, "{:?}", lid.quantile(0.99));
+    let (parts, used, cover) = decompose_fitted(&cup, &DecomposeOptions::default()).unwrap();
+    // (This cup's voxelisation at 128 fails; decompose_retrying takes the next resolution.)
+    assert_eq!(used.concavity, DecomposeOptions::default().concavity);
+    let fit = cover.fit_p99_m.unwrap();
+    assert!(fit <= FIT_BOUND_M && fit < 0.1 * lid.quantile(0.99), "{cover:?}");
+    assert_eq!(cover.parts, parts.len());
+    // YCB's mug: V-HACD's first parts fill its cup from 30 mm up; redone, they follow it.
+    let (mug, _) = import_mesh(ycb("025_mug"), &ImportOptions::default()).unwrap();
+    let (first, _, _) = decompose_retrying(&mug, &DecomposeOptions::default()).unwrap();
+    let before = fit_report(&mug, &first, FIT_SAMPLES, 0).unwrap().quantile(0.99);
+    assert!(before > 0.01, "{before}");
+    let (parts, used, cover) = decompose_fitted(&mug, &DecomposeOptions::default()).unwrap();
+    assert_eq!(used.concavity, REFINED.concavity);
+    let after = cover.fit_p99_m.unwrap();
+    assert!(after <= FIT_BOUND_M && parts.len() > first.len(), "{before} -> {cover:?}");
+}
+
+/// The convex hull of `mesh`, outward.
+fn convex_hull(mesh: &TriMesh) -> TriMesh {
+    let points: Vec<parry3d::math::Vector> =
+        mesh.vertices.iter().map(ngdf::objects::mesh::parry_vector).collect();
+    let (v, t) = parry3d::transformation::convex_hull(&points);
+    let mut hull = TriMesh {
+        vertices: v.iter().map(|p| Point3::new(p.x as f64, p.y as f64, p.z as f64)).collect(),
+        triangles: t,
+    };
+    if hull.signed_volume() < 0.0 {
+        hull.flip();
+    }
+    hull
+}
