@@ -29,6 +29,14 @@ impl Default for DecomposeOptions {
     }
 }
 
+impl DecomposeOptions {
+    /// Whether these are a decomposition redone for its fit ([`REFINED`]'s concavity and depth,
+    /// at any resolution [`decompose_retrying`] took), not the default's.
+    pub fn is_refit(&self) -> bool {
+        self.concavity == REFINED.concavity && self.max_parts == REFINED.max_parts
+    }
+}
+
 /// How well the parts cover the mesh.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CoverReport {
@@ -48,7 +56,7 @@ pub struct CoverReport {
 
 /// A decomposition whose union stands out of the mesh by more than this at its 99th
 /// percentile ([`FitReport::quantile`]) is redone at [`REFINED`]: parts that fill what the mesh
-/// leaves open (V-HACD's parts of YCB's 025_mug filled its cup from 30 mm up, 29 mm out of the
+/// leaves open (V-HACD's parts of YCB's 025_mug filled its cup from 30 mm up, 27 mm out of the
 /// mesh at the 99th percentile) make MuJoCo collide, and a trial score the hand against, solid
 /// no camera sees. 5 mm keeps the first decomposition of every procedural object the committed
 /// results stand on (the worst of 95 measured is 4.2 mm, bowl seed 102; the cached procedural
@@ -57,7 +65,7 @@ pub struct CoverReport {
 pub const FIT_BOUND_M: f64 = 0.005;
 
 /// The settings of a decomposition redone for its fit: a fifth of the concavity and a split
-/// four levels deeper (YCB's mug and cups: 99th percentile 1.3-1.6 mm, 270-300 parts).
+/// four levels deeper (YCB's mug and cups: 99th percentile 1.2-1.5 mm, 270-300 parts).
 pub const REFINED: DecomposeOptions =
     DecomposeOptions { resolution: 128, concavity: 0.0002, max_parts: 1024 };
 

@@ -226,15 +226,11 @@ pub fn grasps_dir(
     seed: u64,
 ) -> Result<PathBuf> {
     let inputs = (&asset.mesh_sha256, options, seed, ShakeOptions::default());
-    // The parts are what the trials collide: a decomposition other than the default (one
-    // redone for its fit) keys its own table. The default's keys stay those written before the
-    // decomposition was part of them, and [`grasps`] refuses a table of other parts.
+    // The parts are what the trials collide: a decomposition redone for its fit keys its own
+    // table. The others (the default, or it at a retried resolution) keep the keys written
+    // before the decomposition was part of them, and [`grasps`] refuses a table of other parts.
     let decomposition = &asset.decomposition.0;
-    let key = if *decomposition == crate::objects::decompose::DecomposeOptions::default() {
-        key(&inputs)?
-    } else {
-        key(&(inputs, decomposition))?
-    };
+    let key = if decomposition.is_refit() { key(&(inputs, decomposition))? } else { key(&inputs)? };
     Ok(folder(root, "grasps", &asset.name, &key))
 }
 

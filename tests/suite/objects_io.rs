@@ -447,6 +447,7 @@ fn convex_parts_that_fill_a_cavity_are_measured_and_the_decomposition_redone_to_
     let (parts, used, cover) = decompose_fitted(&cup, &DecomposeOptions::default()).unwrap();
     // (This cup's voxelisation at 128 fails; decompose_retrying takes the next resolution.)
     assert_eq!(used.concavity, DecomposeOptions::default().concavity);
+    assert!(!used.is_refit() && !DecomposeOptions::default().is_refit() && REFINED.is_refit());
     let fit = cover.fit_p99_m.unwrap();
     assert!(fit <= FIT_BOUND_M && fit < 0.1 * lid.quantile(0.99), "{cover:?}");
     assert_eq!(cover.parts, parts.len());
@@ -456,7 +457,7 @@ fn convex_parts_that_fill_a_cavity_are_measured_and_the_decomposition_redone_to_
     let before = fit_report(&mug, &first, FIT_SAMPLES, 0).unwrap().quantile(0.99);
     assert!(before > 0.01, "{before}");
     let (parts, used, cover) = decompose_fitted(&mug, &DecomposeOptions::default()).unwrap();
-    assert_eq!(used.concavity, REFINED.concavity);
+    assert!(used.is_refit(), "{used:?}");
     let after = cover.fit_p99_m.unwrap();
     assert!(after <= FIT_BOUND_M && parts.len() > first.len(), "{before} -> {cover:?}");
 }
