@@ -1,0 +1,111 @@
+//! Where the open hand starts inside the object on the real-system protocol's table, and
+//! whether the cameras saw that part of the object: the centred field grasp (`ngdf_centred`, 16
+//! planner seeds, every seed's grasp tried, as `realworld_best.toml` runs it) on the development
+//! split's trials, and for every trial scored "hand inside", the hand's boxes that cut the mesh,
+//! how deep, how high above the table, and how far the nearest segmented point is from the
+//! deepest cut.
+//!
+//! `cargo run --release --example hand_inside -- OBJECT MODEL TRIALS SENSING CLASSES` (an asset
+//! folder such as `runs/cache/realworld/objects/024_bowl_*`, a field trained with an encoder such as
+//! `runs/cache/models/shape_bowls_mixed_*`, trials, `noisy` or `clean`, and `upright` or `all`
+//! stable poses). docs/realworld.md ("Where the hand is inside") quotes its output.
+
+ngdf::use_mimalloc!();
+
+use nalgebra::Point3;
+use ngdf::eval::reach::{FieldView, Method, Sensing};
+use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
+use ngdf::grasps::hand::OPEN_HAND;
+use ngdf::io::Artifact;
+use ngdf::model::FieldModel;
+use ngdf::objects::asset::ObjectAsset;
+use ngdf::sim::table::StableClass;
+use parry3d::query::PointQuery;
+
+fn main() -> anyhow::Result<()> {
+    ngdf::model::flush_subnormals();
+    let args: Vec<String> = std::env::args().collect();
+    anyhow::ensure!(args.len() == 6, "usage: hand_inside OBJECT MODEL TRIALS SENSING CLASSES");
+    let asset = ObjectAsset::load(&args[1])?;
+    let model = FieldModel::load(&args[2])?;
+    let trials: usize = args[3].parse()?;
+    anyhow::ensure!((1..=1000).contains(&trials), "TRIALS {trials} is not in 1..=1000");
+    let sensing = match args[4].as_str() {
+        "noisy" => Sensing::Noisy,
+        "clean" => Sensing::Clean,
+        s => anyhow::bail!("SENSING {s} is neither noisy nor clean"),
+    };
+    let classes: &[StableClass] = match args[5].as_str() {
+        "upright" => &[StableClass::Upright],
+        "all" => &[StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown],
+        s => anyhow::bail!("CLASSES {s} is neither upright nor all"),
+    };
+    let mut options = RealWorldOptions::default();
+    options.reach.planner.seeds = 16;
+    options.reach.centre.candidates = 16;
+    let top_z = options.table.top_z_m;
+    let table = TableWorld::new(&asset, options)?.with_classes(classes);
+    let view = FieldView::Cloud(&model);
+    let mesh = asset.mesh.to_parry_with(parry3d::shape::TriMeshFlags::ORIENTED)?;
+    println!(
+        "| trial | boxes inside the mesh | deepest (mm) | its height above the table (mm) | nearest segmented point to it (mm) | lowest segmented point above the table (mm) |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let (mut inside, mut clean) = (0, 0);
+    for k in 0..trials {
+        let group = table.trial_group("", &[(Method::NgdfCentred, Some(&view))], &[], sensing, 0, k)?;
+        let (Some(stable), Some(sensed)) = (&group.stable, &group.sensed) else { continue };
+        let (trial, plan) = &group.trials[0];
+        clean += trial.clean_success as usize;
+        if trial.failure_stage != "hand_inside" {
+            continue;
+        }
+        inside += 1;
+        let Some(plan) = plan else { continue };
+        let hand = ngdf::geometry::pose::from_raw(&plan.final_hand_pose)?;
+        let to_object = stable.pose.inverse() * hand;
+        // Samples 1 mm apart through each box, in the object's frame: those inside the mesh.
+        let (mut names, mut deepest) = (Vec::new(), (0.0f64, Point3::origin()));
+        for b in &OPEN_HAND {
+            let n = |i: usize| (2.0 * b.half_m[i] / 0.001).ceil() as usize;
+            let mut any = false;
+            for (i, j, l) in
+                (0..=n(0)).flat_map(|i| (0..=n(1)).flat_map(move |j| (0..=n(2)).map(move |l| (i, j, l))))
+            {
+                let f = |t: usize, m: usize, k: usize| {
+                    b.centre_m[k] - b.half_m[k] + 2.0 * b.half_m[k] * t as f64 / m.max(1) as f64
+                };
+                let local = Point3::new(f(i, n(0), 0), f(j, n(1), 1), f(l, n(2), 2));
+                let p = to_object * local;
+                let q = ngdf::objects::mesh::parry_vector(&p);
+                let proj = mesh.project_local_point(q, false);
+                if proj.is_inside {
+                    any = true;
+                    let depth = (proj.point - q).length() as f64;
+                    if depth > deepest.0 {
+                        deepest = (depth, hand * local);
+                    }
+                }
+            }
+            if any {
+                names.push(b.geom);
+            }
+        }
+        let seen = sensed.segmentation.as_ref().map(|s| s.object.clone()).unwrap_or_default();
+        let nearest = seen.iter().map(|s| (s - deepest.1).norm()).fold(f64::INFINITY, f64::min);
+        let lowest = seen.iter().map(|s| s.z).fold(f64::INFINITY, f64::min);
+        println!(
+            "| {k} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            names.join(", "),
+            1e3 * deepest.0,
+            1e3 * (deepest.1.z - top_z),
+            1e3 * nearest,
+            1e3 * (lowest - top_z)
+        );
+    }
+    println!(
+        "\n{} of {trials} trials clean, {inside} with the open hand inside ({})",
+        clean, asset.manifest.name
+    );
+    Ok(())
+}
