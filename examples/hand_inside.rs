@@ -65,7 +65,9 @@ fn main() -> anyhow::Result<()> {
         let hand = ngdf::geometry::pose::from_raw(&plan.final_hand_pose)?;
         let to_object = stable.pose.inverse() * hand;
         // Samples 1 mm apart through each box, in the object's frame: those inside the mesh.
-        let (mut names, mut deepest) = (Vec::new(), (0.0f64, Point3::origin()));
+        // The deepest sample inside the mesh (depth, world point); none: the hand meets only
+        // the convex parts, within their fit of the mesh.
+        let (mut names, mut deepest) = (Vec::new(), None::<(f64, Point3<f64>)>);
         for b in &OPEN_HAND {
             let n = |i: usize| (2.0 * b.half_m[i] / 0.001).ceil() as usize;
             let mut any = false;
@@ -82,8 +84,8 @@ fn main() -> anyhow::Result<()> {
                 if proj.is_inside {
                     any = true;
                     let depth = (proj.point - q).length() as f64;
-                    if depth > deepest.0 {
-                        deepest = (depth, hand * local);
+                    if deepest.is_none_or(|(d, _)| depth > d) {
+                        deepest = Some((depth, hand * local));
                     }
                 }
             }
@@ -91,17 +93,16 @@ fn main() -> anyhow::Result<()> {
                 names.push(b.geom);
             }
         }
-        let seen = sensed.segmentation.as_ref().map(|s| s.object.clone()).unwrap_or_default();
-        let nearest = seen.iter().map(|s| (s - deepest.1).norm()).fold(f64::INFINITY, f64::min);
+        let seen: &[Point3<f64>] = sensed.segmentation.as_ref().map_or(&[], |s| s.object.as_slice());
         let lowest = seen.iter().map(|s| s.z).fold(f64::INFINITY, f64::min);
-        println!(
-            "| {k} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
-            names.join(", "),
-            1e3 * deepest.0,
-            1e3 * (deepest.1.z - top_z),
-            1e3 * nearest,
-            1e3 * (lowest - top_z)
-        );
+        let cut = match deepest {
+            Some((depth, at)) => {
+                let nearest = seen.iter().map(|s| (s - at).norm()).fold(f64::INFINITY, f64::min);
+                format!("{:.1} | {:.1} | {:.1}", 1e3 * depth, 1e3 * (at.z - top_z), 1e3 * nearest)
+            }
+            None => "- | - | -".to_string(),
+        };
+        println!("| {k} | {} | {cut} | {:.1} |", names.join(", "), 1e3 * (lowest - top_z));
     }
     println!(
         "\n{} of {trials} trials clean, {inside} with the open hand inside ({})",

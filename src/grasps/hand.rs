@@ -238,6 +238,24 @@ fn shifts_by_length(sides: i64, (back, forward): (i64, i64)) -> Vec<(i64, i64)> 
     shifts
 }
 
+/// The first of the [`shifts_by_length`] (steps of `step_m`) that `accept` takes: the hand at
+/// `grasp` moved by it, the move in the hand frame (`y` across, `z` along the approach) and what
+/// `accept` returned for it.
+fn first_shift<T>(
+    grasp: &Pose,
+    step_m: f64,
+    sides: i64,
+    along: (i64, i64),
+    mut accept: impl FnMut(&Vector3<f64>) -> Option<T>,
+) -> Option<(Pose, Vector3<f64>, T)> {
+    shifts_by_length(sides, along).into_iter().find_map(|(s, d)| {
+        let offset = Vector3::new(0.0, s as f64 * step_m, d as f64 * step_m);
+        accept(&offset).map(|t| {
+            (grasp * Pose::from_parts(offset.into(), nalgebra::UnitQuaternion::identity()), offset, t)
+        })
+    })
+}
+
 /// The smallest shift of the open hand at `grasp` (hand pose, in the frame of `cloud`) along its
 /// closing axis and back along its approach that leaves every point of `cloud` at least
 /// `margin_m` outside its boxes: the grasp unchanged when it is already clear, `None` when no
@@ -256,16 +274,14 @@ pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) 
     )?;
     let sides = grid_steps(opts.max_side_m, opts.step_m);
     let backs = grid_steps(opts.max_back_m, opts.step_m);
-    for (s, d) in shifts_by_length(sides, (backs, 0)) {
-        let b = -d;
-        let (side, back) = (s as f64 * opts.step_m, b as f64 * opts.step_m);
-        let offset = Vector3::new(0.0, side, -back);
-        if near.iter().all(|l| !open_hand_contains(&(l - offset), opts.margin_m)) {
-            let pose = grasp * Pose::from_parts(offset.into(), nalgebra::UnitQuaternion::identity());
-            return Ok(Some(Cleared { pose, side_m: side, back_m: back }));
-        }
-    }
-    Ok(None)
+    let clear = |offset: &Vector3<f64>| {
+        near.iter().all(|l| !open_hand_contains(&(l - offset), opts.margin_m)).then_some(())
+    };
+    Ok(first_shift(grasp, opts.step_m, sides, (backs, 0), clear).map(|(pose, offset, ())| Cleared {
+        pose,
+        side_m: offset.y,
+        back_m: -offset.z,
+    }))
 }
 
 /// How [`centre_on_cloud`] moves a grasp onto the points a camera saw.
@@ -367,21 +383,17 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
     )?;
     let sides = grid_steps(opts.max_side_m, opts.step_m);
     let depths = grid_steps(opts.max_depth_m, opts.step_m);
-    for (s, d) in shifts_by_length(sides, (depths, depths)) {
-        let (side, depth) = (s as f64 * opts.step_m, d as f64 * opts.step_m);
-        let offset = Vector3::new(0.0, side, depth);
+    let holds = |offset: &Vector3<f64>| {
         let mut between = 0;
         let clear = near.iter().all(|l| {
             let moved = l - offset;
             between += usize::from(between_pads(&moved));
             !open_hand_contains(&moved, opts.margin_m)
         });
-        if clear && between >= opts.min_points {
-            let pose = grasp * Pose::from_parts(offset.into(), nalgebra::UnitQuaternion::identity());
-            return Ok(Some(Centred { pose, side_m: side, depth_m: depth, between }));
-        }
-    }
-    Ok(None)
+        (clear && between >= opts.min_points).then_some(between)
+    };
+    Ok(first_shift(grasp, opts.step_m, sides, (depths, depths), holds)
+        .map(|(pose, offset, between)| Centred { pose, side_m: offset.y, depth_m: offset.z, between }))
 }
 
 #[cfg(test)]
