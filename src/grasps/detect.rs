@@ -64,23 +64,41 @@ fn key(p: &Point3<f64>) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
 
+/// The unit normal of the cloud's surface at `p` (PCA of its `k` nearest points in `tree`, which
+/// holds `cloud`): the direction of least spread, its sign arbitrary.
+pub(crate) fn pca_normal(
+    p: &Point3<f64>,
+    cloud: &[Point3<f64>],
+    tree: &KdTree<f64, u64, 3, 32, u32>,
+    k: usize,
+) -> Vector3<f64> {
+    let near = tree.nearest_n::<SquaredEuclidean>(&key(p), k);
+    let mean = near.iter().map(|n| cloud[n.item as usize].coords).sum::<Vector3<f64>>() / near.len() as f64;
+    let mut cov = Matrix3::zeros();
+    for n in &near {
+        let d = cloud[n.item as usize].coords - mean;
+        cov += d * d.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    eig.eigenvectors.column(eig.eigenvalues.imin()).into()
+}
+
+/// A k-d tree of `cloud`'s points, each keyed by its index.
+pub(crate) fn cloud_tree(cloud: &[Point3<f64>]) -> KdTree<f64, u64, 3, 32, u32> {
+    let mut tree: KdTree<f64, u64, 3, 32, u32> = KdTree::with_capacity(cloud.len());
+    for (i, p) in cloud.iter().enumerate() {
+        tree.add(&key(p), i as u64);
+    }
+    tree
+}
+
 /// Unit normals of every point (PCA of its neighbours), pointing away from the cloud's centre.
 fn normals(cloud: &[Point3<f64>], tree: &KdTree<f64, u64, 3, 32, u32>, k: usize) -> Vec<Vector3<f64>> {
     let centre = cloud.iter().map(|p| p.coords).sum::<Vector3<f64>>() / cloud.len() as f64;
     cloud
         .iter()
         .map(|p| {
-            let near = tree.nearest_n::<SquaredEuclidean>(&key(p), k);
-            let mean =
-                near.iter().map(|n| cloud[n.item as usize].coords).sum::<Vector3<f64>>() / near.len() as f64;
-            let mut cov = Matrix3::zeros();
-            for n in &near {
-                let d = cloud[n.item as usize].coords - mean;
-                cov += d * d.transpose();
-            }
-            let eig = cov.symmetric_eigen();
-            let i = eig.eigenvalues.imin();
-            let n: Vector3<f64> = eig.eigenvectors.column(i).into();
+            let n = pca_normal(p, cloud, tree, k);
             if n.dot(&(p.coords - centre)) < 0.0 { -n } else { n }
         })
         .collect()
@@ -111,10 +129,7 @@ pub fn detect_grasps(cloud: &[Point3<f64>], opts: &DetectOptions) -> Result<Vec<
     if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
         return Err(Error::invalid("cloud for the grasp detector", format!("point {i} is not finite")));
     }
-    let mut tree: KdTree<f64, u64, 3, 32, u32> = KdTree::with_capacity(cloud.len());
-    for (i, p) in cloud.iter().enumerate() {
-        tree.add(&key(p), i as u64);
-    }
+    let tree = cloud_tree(cloud);
     let normals = normals(cloud, &tree, opts.neighbours.max(3));
     let max_width = 2.0 * FINGER_MAX_OPENING_M;
     let mut rng = crate::geometry::random::stream_rng(opts.seed, crate::geometry::random::Stream::Main);

@@ -206,7 +206,7 @@ fn near_points(
     margin_m: f64,
     shift_m: f64,
     what: (&str, &str),
-) -> Result<Vec<Point3<f64>>> {
+) -> Result<Vec<(usize, Point3<f64>)>> {
     let t = grasp.translation.vector;
     if !(t.iter().all(|v| v.is_finite()) && grasp.rotation.coords.iter().all(|v| v.is_finite())) {
         return Err(Error::invalid(what.0, "is not finite"));
@@ -219,7 +219,12 @@ fn near_points(
         (0..3).map(|k| (b.centre_m[k].abs() + b.half_m[k] + margin_m).powi(2)).sum::<f64>().sqrt()
     };
     let reach = OPEN_HAND.iter().map(corner).fold(0.0, f64::max) + shift_m;
-    Ok(cloud.iter().map(|p| grasp.inverse_transform_point(p)).filter(|l| l.coords.norm() <= reach).collect())
+    Ok(cloud
+        .iter()
+        .map(|p| grasp.inverse_transform_point(p))
+        .enumerate()
+        .filter(|(_, l)| l.coords.norm() <= reach)
+        .collect())
 }
 
 /// Whole steps of `step_m` within `length_m`.
@@ -275,7 +280,7 @@ pub fn clear_of_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &ClearOptions) 
     let sides = grid_steps(opts.max_side_m, opts.step_m);
     let backs = grid_steps(opts.max_back_m, opts.step_m);
     let clear = |offset: &Vector3<f64>| {
-        near.iter().all(|l| !open_hand_contains(&(l - offset), opts.margin_m)).then_some(())
+        near.iter().all(|(_, l)| !open_hand_contains(&(l - offset), opts.margin_m)).then_some(())
     };
     Ok(first_shift(grasp, opts.step_m, sides, (backs, 0), clear).map(|(pose, offset, ())| Cleared {
         pose,
@@ -302,7 +307,22 @@ pub struct CentreOptions {
     /// others in their rank, until one centres on the cloud and has a collision-free approach
     /// (1: the kept seed's only, else it is moved clear as `ngdf_cleared` moves it).
     pub candidates: usize,
+    /// The pads' friction cone (deg). When set, where each pad first meets the cloud (the points
+    /// between the pads within [`CONTACT_BAND_M`] of the farthest out on its side) the surface
+    /// must face it within this angle of the closing axis (the points' normals by PCA of
+    /// [`NORMAL_NEIGHBOURS`] neighbours, averaged): a jaw closing on a surface steeper than its
+    /// friction cone wedges the object out instead of squeezing it (the antipodal condition of
+    /// a parallel-jaw grasp). `None`: not checked (every committed result before 2026-12-25).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_cone_deg: Option<f64>,
 }
+
+/// How far from the farthest-out point between the pads, across the jaw, a point still counts
+/// as where that pad first meets the cloud (m): about the cameras' axial noise twice.
+pub const CONTACT_BAND_M: f64 = 0.002;
+
+/// Neighbours of a cloud point whose spread gives its normal (the detector's default).
+pub const NORMAL_NEIGHBOURS: usize = 16;
 
 impl Default for CentreOptions {
     fn default() -> Self {
@@ -313,6 +333,7 @@ impl Default for CentreOptions {
             step_m: 0.001,
             min_points: 10,
             candidates: 1,
+            contact_cone_deg: None,
         }
     }
 }
@@ -336,7 +357,14 @@ impl CentreOptions {
             self.min_points as u64,
             (1, 100_000),
             "the recipe asks ten points between the pads",
-        )
+        )?;
+        match self.contact_cone_deg {
+            Some(a) if !(a > 0.0 && a < 90.0) => Err(Error::invalid(
+                "centring setting contact_cone_deg",
+                format!("{a} deg is not in (0, 90): a friction cone's half-angle"),
+            )),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -383,17 +411,69 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
     )?;
     let sides = grid_steps(opts.max_side_m, opts.step_m);
     let depths = grid_steps(opts.max_depth_m, opts.step_m);
-    let holds = |offset: &Vector3<f64>| {
-        let mut between = 0;
-        let clear = near.iter().all(|l| {
+    // Each near point's normal in the hand frame, when the contacts are checked.
+    let cone = match opts.contact_cone_deg {
+        Some(deg) => {
+            if cloud.len() < NORMAL_NEIGHBOURS {
+                return Err(Error::invalid(
+                    "cloud to centre the grasp on",
+                    format!(
+                        "has {} points, fewer than the {NORMAL_NEIGHBOURS} neighbours of a normal",
+                        cloud.len()
+                    ),
+                ));
+            }
+            let tree = super::detect::cloud_tree(cloud);
+            let to_hand = grasp.rotation.inverse();
+            let normals: Vec<Vector3<f64>> = near
+                .iter()
+                .map(|&(i, _)| to_hand * super::detect::pca_normal(&cloud[i], cloud, &tree, NORMAL_NEIGHBOURS))
+                .collect();
+            Some((deg.to_radians().cos(), normals))
+        }
+        None => None,
+    };
+    let mut pads: Vec<(f64, usize)> = Vec::new();
+    let mut holds = |offset: &Vector3<f64>| {
+        pads.clear();
+        let clear = near.iter().enumerate().all(|(k, (_, l))| {
             let moved = l - offset;
-            between += usize::from(between_pads(&moved));
+            if between_pads(&moved) {
+                pads.push((moved.y, k));
+            }
             !open_hand_contains(&moved, opts.margin_m)
         });
-        (clear && between >= opts.min_points).then_some(between)
+        if !clear || pads.len() < opts.min_points {
+            return None;
+        }
+        if let Some((cos_cone, normals)) = &cone {
+            if !contacts_within_cone(&pads, normals, *cos_cone) {
+                return None;
+            }
+        }
+        Some(pads.len())
     };
-    Ok(first_shift(grasp, opts.step_m, sides, (depths, depths), holds)
+    Ok(first_shift(grasp, opts.step_m, sides, (depths, depths), &mut holds)
         .map(|(pose, offset, between)| Centred { pose, side_m: offset.y, depth_m: offset.z, between }))
+}
+
+/// Whether, of the points between the pads (`pads`: each one's coordinate across the jaw and
+/// the index of its hand-frame normal in `normals`), those each pad meets first (within
+/// [`CONTACT_BAND_M`] of the farthest out on its side) face it within the cone whose half-angle's
+/// cosine is `cos_cone`: their normals, each turned to the pad's side and averaged, that close
+/// to the closing axis.
+fn contacts_within_cone(pads: &[(f64, usize)], normals: &[Vector3<f64>], cos_cone: f64) -> bool {
+    let (lo, hi) = pads.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(y, _)| (lo.min(y), hi.max(y)));
+    let faces = |side: f64, edge: f64| {
+        let sum: Vector3<f64> = pads
+            .iter()
+            .filter(|(y, _)| (y - edge).abs() <= CONTACT_BAND_M)
+            .map(|&(_, k)| normals[k] * normals[k].y.signum() * side)
+            .sum();
+        let n = sum.norm();
+        n > 0.0 && sum.y * side / n >= cos_cone
+    };
+    faces(1.0, hi) && faces(-1.0, lo)
 }
 
 #[cfg(test)]
