@@ -1,11 +1,24 @@
-//! Diagnostic: where the pads meet the true mesh and the segmented cloud.
+//! Where the closing pads meet the object on the real-system protocol's table: the centred field
+//! grasp (`ngdf_centred`, 16 planner seeds, every seed's grasp tried, as `realworld_margin.toml`
+//! and `realworld_contacts.toml` run it) on the development split's trials, and for each trial,
+//! what lay between the pads of the open hand at the last waypoint, of the true mesh and of the
+//! segmented cloud: how many points, how wide across the jaw, how far off the jaw's centre, how
+//! far along the approach from the pads' centres, and (of the mesh) the angle between the closing
+//! axis and the surface's normal where each pad meets it first. A jaw that meets a surface
+//! steeper than its friction cone wedges the object out: "not held".
+//!
+//! `cargo run --release --example grasp_contacts -- OBJECT MODEL TRIALS SENSING CLASSES MARGIN [CONE]`
+//! (an asset folder such as `runs/cache/realworld/objects/006_mustard_bottle_*`, a field trained
+//! with an encoder such as `runs/cache/models/shape_bottles_mixed_*`, trials, `noisy` or `clean`,
+//! `upright` or `all` stable poses, the centring's margin in metres, and its `contact_cone_deg`,
+//! none if left out). docs/realworld.md ("Grasps that close and let go") quotes its output.
 
 ngdf::use_mimalloc!();
 
 use nalgebra::{Point3, Vector3};
 use ngdf::eval::reach::{FieldView, Method, Sensing};
 use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
-use ngdf::grasps::hand::{between_pads, OPEN_HAND};
+use ngdf::grasps::hand::{between_pads, CONTACT_BAND_M, PAD_CENTRE_Z_M};
 use ngdf::io::Artifact;
 use ngdf::model::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
@@ -13,53 +26,67 @@ use ngdf::objects::mesh::SurfaceSampler;
 use ngdf::sim::table::StableClass;
 use rand::SeedableRng;
 
-fn contacts(local: &[(Point3<f64>, Vector3<f64>)]) -> String {
+/// Points (hand frame) between the pads and, where known, their normals: count, width across
+/// the jaw (mm), its centre (mm), the mean offset along the approach from the pads' centres
+/// (mm), and the angle at each pad's first contact (deg; "-" without normals).
+fn between(local: &[(Point3<f64>, Option<Vector3<f64>>)]) -> String {
     let inside: Vec<_> = local.iter().filter(|(p, _)| between_pads(p)).collect();
     if inside.is_empty() {
         return "0 | - | - | - | -".into();
     }
-    let ymax = inside.iter().map(|(p, _)| p.y).fold(f64::MIN, f64::max);
-    let ymin = inside.iter().map(|(p, _)| p.y).fold(f64::MAX, f64::min);
-    let ang = |side: f64, y: f64| {
-        let ns: Vector3<f64> = inside.iter().filter(|(p, _)| (p.y - y).abs() < 0.002).map(|(_, n)| *n).sum();
-        if ns.norm() == 0.0 {
-            return f64::NAN;
+    let hi = inside.iter().map(|(p, _)| p.y).fold(f64::MIN, f64::max);
+    let lo = inside.iter().map(|(p, _)| p.y).fold(f64::MAX, f64::min);
+    let angle = |side: f64, edge: f64| -> Option<f64> {
+        let mut sum = Vector3::zeros();
+        for (_, n) in inside.iter().filter(|(p, _)| (p.y - edge).abs() <= CONTACT_BAND_M) {
+            sum += (*n)? * side;
         }
-        (ns.normalize().dot(&Vector3::new(0.0, side, 0.0))).clamp(-1.0, 1.0).acos().to_degrees()
+        (sum.norm() > 0.0).then(|| (sum.y * side / sum.norm()).clamp(-1.0, 1.0).acos().to_degrees())
     };
-    let zs: Vec<f64> = inside.iter().map(|(p, _)| p.z - OPEN_HAND[2].centre_m[2]).collect();
-    let zmean = zs.iter().sum::<f64>() / zs.len() as f64;
+    let angles = match (angle(1.0, hi), angle(-1.0, lo)) {
+        (Some(l), Some(r)) => format!("{l:.0} / {r:.0}"),
+        _ => "-".into(),
+    };
+    let along = inside.iter().map(|(p, _)| p.z - PAD_CENTRE_Z_M).sum::<f64>() / inside.len() as f64;
     format!(
-        "{} | {:.1} | {:.1} | {:.0}/{:.0} | {:.1}",
+        "{} | {:.1} | {:.1} | {:.1} | {angles}",
         inside.len(),
-        1e3 * (ymax - ymin),
-        1e3 * 0.5 * (ymax + ymin),
-        ang(1.0, ymax),
-        ang(-1.0, ymin),
-        1e3 * zmean
+        1e3 * (hi - lo),
+        1e3 * 0.5 * (hi + lo),
+        1e3 * along
     )
 }
 
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
     let args: Vec<String> = std::env::args().collect();
+    anyhow::ensure!(
+        (7..=8).contains(&args.len()),
+        "usage: grasp_contacts OBJECT MODEL TRIALS SENSING CLASSES MARGIN [CONE]"
+    );
     let asset = ObjectAsset::load(&args[1])?;
     let model = FieldModel::load(&args[2])?;
     let trials: usize = args[3].parse()?;
-    let sensing = if args[4] == "noisy" { Sensing::Noisy } else { Sensing::Clean };
-    let classes: &[StableClass] = if args[5] == "upright" {
-        &[StableClass::Upright]
-    } else {
-        &[StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown]
+    anyhow::ensure!((1..=1000).contains(&trials), "TRIALS {trials} is not in 1..=1000");
+    let sensing = match args[4].as_str() {
+        "noisy" => Sensing::Noisy,
+        "clean" => Sensing::Clean,
+        s => anyhow::bail!("SENSING {s} is neither noisy nor clean"),
     };
-    let margin: f64 = args.get(6).map_or(Ok(0.004), |s| s.parse())?;
+    let classes: &[StableClass] = match args[5].as_str() {
+        "upright" => &[StableClass::Upright],
+        "all" => &[StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown],
+        s => anyhow::bail!("CLASSES {s} is neither upright nor all"),
+    };
     let mut options = RealWorldOptions::default();
     options.reach.planner.seeds = 16;
     options.reach.centre.candidates = 16;
-    options.reach.centre.margin_m = margin;
+    options.reach.centre.margin_m = args[6].parse()?;
     options.reach.centre.contact_cone_deg = args.get(7).map(|s| s.parse()).transpose()?;
+    options.reach.centre.check()?;
     let table = TableWorld::new(&asset, options)?.with_classes(classes);
     let view = FieldView::Cloud(&model);
+    // The true surface, 100k points with their triangles' normals (object frame).
     let sampler = SurfaceSampler::new(&asset.mesh)?;
     let normals = asset.mesh.triangle_normals();
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
@@ -69,32 +96,30 @@ fn main() -> anyhow::Result<()> {
             (p, normals[t])
         })
         .collect();
-    println!("| trial | stage | fingers mm | rise mm | mesh between | mesh width mm | mesh centre y mm | normal angles L/R deg | mesh z off pad mm | cloud between | cloud width | cloud centre y | - | cloud z |");
+    println!(
+        "| trial | outcome | fingers at the end (mm) | mesh between the pads | width | centre | along | angles L / R (deg) | cloud between the pads | width | centre | along | - |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for k in 0..trials {
         let group = table.trial_group("", &[(Method::NgdfCentred, Some(&view))], &[], sensing, 0, k)?;
         let (Some(stable), Some(sensed)) = (&group.stable, &group.sensed) else { continue };
         let (trial, plan) = &group.trials[0];
+        let outcome = if trial.failure_stage.is_empty() { "clean" } else { trial.failure_stage.as_str() };
         let Some(plan) = plan else {
-            println!("| {k} | {} (no plan) |", trial.failure_stage);
+            println!("| {k} | {outcome} (no plan) |");
             continue;
         };
         let hand = ngdf::geometry::pose::from_raw(&plan.final_hand_pose)?;
         let to_hand = hand.inverse() * stable.pose;
-        let mesh_local: Vec<_> =
-            surface.iter().map(|(p, n)| (to_hand * p, to_hand.rotation * n)).collect();
+        let mesh: Vec<_> = surface.iter().map(|(p, n)| (to_hand * p, Some(to_hand.rotation * n))).collect();
         let seen: &[Point3<f64>] = sensed.segmentation.as_ref().map_or(&[], |s| s.object.as_slice());
-        let cloud_local: Vec<_> =
-            seen.iter().map(|p| (hand.inverse_transform_point(p), Vector3::zeros())).collect();
-        let ex = trial.reach.as_ref().map(|r| r.execution.clone());
-        let (f, rise) = ex.flatten().map_or((f64::NAN, f64::NAN), |e| (e.final_fingers_m[0] + e.final_fingers_m[1], e.object_rise_m));
-        println!(
-            "| {k} | {} | {:.1} | {:.0} | {} | {} |",
-            if trial.failure_stage.is_empty() { "ok" } else { &trial.failure_stage },
-            1e3 * f,
-            1e3 * rise,
-            contacts(&mesh_local),
-            contacts(&cloud_local)
-        );
+        let cloud: Vec<_> = seen.iter().map(|p| (hand.inverse_transform_point(p), None)).collect();
+        let fingers = trial
+            .reach
+            .as_ref()
+            .and_then(|r| r.execution.as_ref())
+            .map_or("-".into(), |e| format!("{:.1}", 1e3 * (e.final_fingers_m[0] + e.final_fingers_m[1])));
+        println!("| {k} | {outcome} | {fingers} | {} | {} |", between(&mesh), between(&cloud));
     }
     Ok(())
 }

@@ -485,6 +485,11 @@ fn main() -> anyhow::Result<()> {
     };
     let path = &path;
     let (config, t1) = read_config(path)?;
+    // Held-out discipline: no development run on a test object, no test run on a development one.
+    for spec in &config.objects {
+        let stem = spec.mesh.as_deref().and_then(|m| m.file_stem()).and_then(|s| s.to_str());
+        config.split.check_object(stem, spec.seed).with_context(|| format!("config {path}"))?;
+    }
     let start = std::time::Instant::now();
     std::fs::create_dir_all(&config.out)?;
     let (journal, done) = ngdf::io::journal::Journal::open::<Entry>(&config.out.join("trials.jsonl"))?;

@@ -307,12 +307,13 @@ pub struct CentreOptions {
     /// others in their rank, until one centres on the cloud and has a collision-free approach
     /// (1: the kept seed's only, else it is moved clear as `ngdf_cleared` moves it).
     pub candidates: usize,
-    /// The pads' friction cone (deg). When set, where each pad first meets the cloud (the points
-    /// between the pads within [`CONTACT_BAND_M`] of the farthest out on its side) the surface
-    /// must face it within this angle of the closing axis (the points' normals by PCA of
-    /// [`NORMAL_NEIGHBOURS`] neighbours, averaged): a jaw closing on a surface steeper than its
-    /// friction cone wedges the object out instead of squeezing it (the antipodal condition of
-    /// a parallel-jaw grasp). `None`: not checked (every committed result before 2026-12-25).
+    /// The pads' friction cone (deg). When set, the cloud where each pad first meets it (the
+    /// points between the pads within [`CONTACT_BAND_M`] of the farthest out on its side; their
+    /// normals by PCA of [`NORMAL_NEIGHBOURS`] neighbours, averaged) must not push the object out
+    /// of an evenly squeezing jaw by more than the sine of this angle per unit of squeeze: a jaw
+    /// that meets a convex body off its widest part wedges it out instead of holding it (the
+    /// antipodal condition of a parallel-jaw grasp; a thin wall, whose faces are opposed, always
+    /// passes). `None`: not checked (every committed result before 2026-12-25).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_cone_deg: Option<f64>,
 }
@@ -457,23 +458,32 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
         .map(|(pose, offset, between)| Centred { pose, side_m: offset.y, depth_m: offset.z, between }))
 }
 
-/// Whether, of the points between the pads (`pads`: each one's coordinate across the jaw and
-/// the index of its hand-frame normal in `normals`), those each pad meets first (within
-/// [`CONTACT_BAND_M`] of the farthest out on its side) face it within the cone whose half-angle's
-/// cosine is `cos_cone`: their normals, each turned to the pad's side and averaged, that close
-/// to the closing axis.
+/// Whether an even squeeze of the jaw holds what the pads meet first. Of the points between the
+/// pads (`pads`: each one's coordinate across the jaw and the index of its hand-frame normal in
+/// `normals`), those within [`CONTACT_BAND_M`] of the farthest out on each side are where that
+/// pad meets the cloud; their normals, each turned to face its pad and averaged, are the two
+/// contacts' normals. Squeezed evenly, the object is pushed by their mean (per unit of squeeze):
+/// nothing for opposed normals, `sin a` out of the jaw for a convex body the pads meet `a` off
+/// its widest part. It holds when that push is at most the sine of the cone whose half-angle's
+/// cosine is `cos_cone`. A thin wall between the pads (a bowl's rim) pushes nothing whatever its
+/// slope: its two faces' normals are opposed, and the pads meet it at its edges.
 fn contacts_within_cone(pads: &[(f64, usize)], normals: &[Vector3<f64>], cos_cone: f64) -> bool {
     let (lo, hi) = pads.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(y, _)| (lo.min(y), hi.max(y)));
-    let faces = |side: f64, edge: f64| {
+    let facing = |side: f64, edge: f64| {
         let sum: Vector3<f64> = pads
             .iter()
             .filter(|(y, _)| (y - edge).abs() <= CONTACT_BAND_M)
-            .map(|&(_, k)| normals[k] * normals[k].y.signum() * side)
+            .map(|&(_, k)| normals[k] * (normals[k].y.signum() * side))
             .sum();
-        let n = sum.norm();
-        n > 0.0 && sum.y * side / n >= cos_cone
+        sum.try_normalize(0.0)
     };
-    faces(1.0, hi) && faces(-1.0, lo)
+    match (facing(1.0, hi), facing(-1.0, lo)) {
+        (Some(left), Some(right)) => {
+            let push = 0.5 * (left + right).norm();
+            push <= (1.0 - cos_cone * cos_cone).max(0.0).sqrt()
+        }
+        _ => false,
+    }
 }
 
 #[cfg(test)]
@@ -581,6 +591,54 @@ mod tests {
         let bad = CentreOptions { min_points: 0, ..opts };
         let e = centre_on_cloud(&near, &cloud, &bad).unwrap_err().to_string();
         assert!(e.contains("min_points"), "{e}");
+    }
+
+    /// Points 1 mm apart on a cylinder of radius `r` along the hand's `x` axis (|x| <= 30 mm),
+    /// its axis `ahead` beyond the pads' centres along the approach: the hand frame is the cloud's.
+    fn bar_ahead(r: f64, ahead: f64) -> Vec<Point3<f64>> {
+        let n = (std::f64::consts::TAU * r / 0.001) as usize;
+        (0..=60)
+            .flat_map(|k| {
+                (0..n).map(move |i| {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    Point3::new(-0.03 + 0.001 * k as f64, r * a.cos(), PAD_CENTRE_Z_M + ahead + r * a.sin())
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_jaw_on_the_near_edge_of_a_bar_is_refused_by_the_friction_cone_and_moved_onto_its_widest_part() {
+        // A 20 mm bar whose axis lies 25 mm beyond the pads' centres: the pads reach only its
+        // near edge, where the surface faces the jaw 50-60 deg off the closing axis.
+        let cloud = bar_ahead(0.02, 0.025);
+        let grasp = Pose::identity();
+        assert!(!hits(&grasp, &cloud, 0.0015) && between(&grasp, &cloud) >= 10);
+        let fixed = CentreOptions { max_side_m: 0.0, max_depth_m: 0.0, ..CentreOptions::default() };
+        // Without the cone the edge is taken as it is...
+        let c = centre_on_cloud(&grasp, &cloud, &fixed).unwrap().expect("clear, points between the pads");
+        assert_eq!(c.pose, grasp);
+        // ... with it, refused ...
+        let cone = CentreOptions { contact_cone_deg: Some(20.0), ..fixed };
+        assert_eq!(centre_on_cloud(&grasp, &cloud, &cone).unwrap(), None);
+        // ... and, free to move, the hand goes forward until the pads' band holds the bar's
+        // widest part within 20 deg (its centre within 20 sin 20 = 6.8 mm of the band: at least
+        // 25 - 9.25 - 6.8 = 9 mm forward), still clear of it.
+        let free = CentreOptions { contact_cone_deg: Some(20.0), ..CentreOptions::default() };
+        let c = centre_on_cloud(&grasp, &cloud, &free).unwrap().expect("a shift forward holds it");
+        assert!((0.0085..=0.016).contains(&c.depth_m) && c.side_m.abs() < 1e-12, "{} {}", c.depth_m, c.side_m);
+        assert!(!hits(&c.pose, &cloud, free.margin_m));
+        // A side grasp of an upright cylinder meets it square: the cone changes nothing there.
+        let square = centre_on_cloud(&side_grasp(0.0), &cylinder(0.02), &free).unwrap().unwrap();
+        assert_eq!(square.pose, side_grasp(0.0));
+        // Bad settings and too small a cloud are refused by name.
+        for a in [0.0, 90.0, f64::NAN] {
+            let bad = CentreOptions { contact_cone_deg: Some(a), ..fixed };
+            let e = centre_on_cloud(&grasp, &cloud, &bad).unwrap_err().to_string();
+            assert!(e.contains("contact_cone_deg"), "{e}");
+        }
+        let e = centre_on_cloud(&grasp, &cloud[..5], &cone).unwrap_err().to_string();
+        assert!(e.contains("fewer than the 16 neighbours"), "{e}");
     }
 
     #[test]
