@@ -18,7 +18,7 @@ ngdf::use_mimalloc!();
 use nalgebra::{Point3, Vector3};
 use ngdf::eval::reach::{FieldView, Method, Sensing};
 use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
-use ngdf::grasps::hand::{between_pads, CONTACT_BAND_M, PAD_CENTRE_Z_M};
+use ngdf::grasps::hand::{CONTACT_BAND_M, PAD_CENTRE_Z_M, between_pads};
 use ngdf::io::Artifact;
 use ngdf::model::FieldModel;
 use ngdf::objects::asset::ObjectAsset;
@@ -114,11 +114,10 @@ fn main() -> anyhow::Result<()> {
         let mesh: Vec<_> = surface.iter().map(|(p, n)| (to_hand * p, Some(to_hand.rotation * n))).collect();
         let seen: &[Point3<f64>] = sensed.segmentation.as_ref().map_or(&[], |s| s.object.as_slice());
         let cloud: Vec<_> = seen.iter().map(|p| (hand.inverse_transform_point(p), None)).collect();
-        let fingers = trial
-            .reach
-            .as_ref()
-            .and_then(|r| r.execution.as_ref())
-            .map_or("-".into(), |e| format!("{:.1}", 1e3 * (e.final_fingers_m[0] + e.final_fingers_m[1])));
+        let fingers =
+            trial.reach.as_ref().and_then(|r| r.execution.as_ref()).map_or("-".into(), |e| {
+                format!("{:.1}", 1e3 * (e.final_fingers_m[0] + e.final_fingers_m[1]))
+            });
         println!("| {k} | {outcome} | {fingers} | {} | {} |", between(&mesh), between(&cloud));
     }
     Ok(())

@@ -92,14 +92,15 @@ impl Split {
     /// [`YCB_TEST`]; in the test split a mesh of [`YCB_DEVELOPMENT`] or a procedural seed it does
     /// not hold out (`mesh`: the mesh's file stem; `seed`: a procedural object's).
     pub fn check_object(self, mesh: Option<&str>, seed: Option<u64>) -> crate::Result<()> {
-        let refuse = |why: String| Err(crate::Error::invalid(format!("object of the {} split", self.label()), why));
+        let refuse =
+            |why: String| Err(crate::Error::invalid(format!("object of the {} split", self.label()), why));
         match (self, mesh, seed) {
             (Split::Development, Some(m), _) if YCB_TEST.contains(&m) => {
                 refuse(format!("{m} is held out for the test split (split::YCB_TEST)"))
             }
-            (Split::Test, Some(m), _) if YCB_DEVELOPMENT.contains(&m) => {
-                refuse(format!("{m} is a development mesh (split::YCB_DEVELOPMENT): settings were chosen on it"))
-            }
+            (Split::Test, Some(m), _) if YCB_DEVELOPMENT.contains(&m) => refuse(format!(
+                "{m} is a development mesh (split::YCB_DEVELOPMENT): settings were chosen on it"
+            )),
             (Split::Test, _, Some(s)) if !self.holds_object(s) => {
                 refuse(format!("procedural seed {s} is not held out for the test (seeds from 100)"))
             }

@@ -8,6 +8,7 @@
 pub mod field;
 pub mod grasp;
 pub mod grid;
+pub mod normals;
 pub mod optim;
 pub mod pose;
 pub mod random;

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::hand::open_hand_contains;
 use crate::geometry::Pose;
+use crate::geometry::normals::{cloud_tree, key, pca_normal};
 use crate::robot::panda::{FINGER_MAX_OPENING_M, TCP_OFFSET_M};
 use crate::{Error, Result};
 
@@ -58,38 +59,6 @@ pub struct Detection {
     pub pose: Pose,
     /// Its score (higher is better).
     pub score: f64,
-}
-
-fn key(p: &Point3<f64>) -> [f64; 3] {
-    [p.x, p.y, p.z]
-}
-
-/// The unit normal of the cloud's surface at `p` (PCA of its `k` nearest points in `tree`, which
-/// holds `cloud`): the direction of least spread, its sign arbitrary.
-pub(crate) fn pca_normal(
-    p: &Point3<f64>,
-    cloud: &[Point3<f64>],
-    tree: &KdTree<f64, u64, 3, 32, u32>,
-    k: usize,
-) -> Vector3<f64> {
-    let near = tree.nearest_n::<SquaredEuclidean>(&key(p), k);
-    let mean = near.iter().map(|n| cloud[n.item as usize].coords).sum::<Vector3<f64>>() / near.len() as f64;
-    let mut cov = Matrix3::zeros();
-    for n in &near {
-        let d = cloud[n.item as usize].coords - mean;
-        cov += d * d.transpose();
-    }
-    let eig = cov.symmetric_eigen();
-    eig.eigenvectors.column(eig.eigenvalues.imin()).into()
-}
-
-/// A k-d tree of `cloud`'s points, each keyed by its index.
-pub(crate) fn cloud_tree(cloud: &[Point3<f64>]) -> KdTree<f64, u64, 3, 32, u32> {
-    let mut tree: KdTree<f64, u64, 3, 32, u32> = KdTree::with_capacity(cloud.len());
-    for (i, p) in cloud.iter().enumerate() {
-        tree.add(&key(p), i as u64);
-    }
-    tree
 }
 
 /// Unit normals of every point (PCA of its neighbours), pointing away from the cloud's centre.

@@ -412,7 +412,8 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
     )?;
     let sides = grid_steps(opts.max_side_m, opts.step_m);
     let depths = grid_steps(opts.max_depth_m, opts.step_m);
-    // Each near point's normal in the hand frame, when the contacts are checked.
+    // When the contacts are checked: the cloud's k-d tree, and each near point's normal (hand
+    // frame), found the first time a shift puts the point where a pad meets the cloud.
     let cone = match opts.contact_cone_deg {
         Some(deg) => {
             if cloud.len() < NORMAL_NEIGHBOURS {
@@ -424,16 +425,12 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
                     ),
                 ));
             }
-            let tree = super::detect::cloud_tree(cloud);
-            let to_hand = grasp.rotation.inverse();
-            let normals: Vec<Vector3<f64>> = near
-                .iter()
-                .map(|&(i, _)| to_hand * super::detect::pca_normal(&cloud[i], cloud, &tree, NORMAL_NEIGHBOURS))
-                .collect();
-            Some((deg.to_radians().cos(), normals))
+            Some((deg.to_radians().cos(), crate::geometry::normals::cloud_tree(cloud)))
         }
         None => None,
     };
+    let to_hand = grasp.rotation.inverse();
+    let mut normals: Vec<Option<Vector3<f64>>> = vec![None; near.len()];
     let mut pads: Vec<(f64, usize)> = Vec::new();
     let mut holds = |offset: &Vector3<f64>| {
         pads.clear();
@@ -447,8 +444,19 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
         if !clear || pads.len() < opts.min_points {
             return None;
         }
-        if let Some((cos_cone, normals)) = &cone {
-            if !contacts_within_cone(&pads, normals, *cos_cone) {
+        if let Some((cos_cone, tree)) = &cone {
+            let mut normal = |k: usize| {
+                *normals[k].get_or_insert_with(|| {
+                    to_hand
+                        * crate::geometry::normals::pca_normal(
+                            &cloud[near[k].0],
+                            cloud,
+                            tree,
+                            NORMAL_NEIGHBOURS,
+                        )
+                })
+            };
+            if !contacts_within_cone(&pads, &mut normal, *cos_cone) {
                 return None;
             }
         }
@@ -459,21 +467,29 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
 }
 
 /// Whether an even squeeze of the jaw holds what the pads meet first. Of the points between the
-/// pads (`pads`: each one's coordinate across the jaw and the index of its hand-frame normal in
-/// `normals`), those within [`CONTACT_BAND_M`] of the farthest out on each side are where that
+/// pads (`pads`: each one's coordinate across the jaw and its index `k`, whose hand-frame normal
+/// is `normal(k)`), those within [`CONTACT_BAND_M`] of the farthest out on each side are where that
 /// pad meets the cloud; their normals, each turned to face its pad and averaged, are the two
 /// contacts' normals. Squeezed evenly, the object is pushed by their mean (per unit of squeeze):
 /// nothing for opposed normals, `sin a` out of the jaw for a convex body the pads meet `a` off
 /// its widest part. It holds when that push is at most the sine of the cone whose half-angle's
 /// cosine is `cos_cone`. A thin wall between the pads (a bowl's rim) pushes nothing whatever its
 /// slope: its two faces' normals are opposed, and the pads meet it at its edges.
-fn contacts_within_cone(pads: &[(f64, usize)], normals: &[Vector3<f64>], cos_cone: f64) -> bool {
-    let (lo, hi) = pads.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(y, _)| (lo.min(y), hi.max(y)));
-    let facing = |side: f64, edge: f64| {
+fn contacts_within_cone(
+    pads: &[(f64, usize)],
+    normal: &mut impl FnMut(usize) -> Vector3<f64>,
+    cos_cone: f64,
+) -> bool {
+    let (lo, hi) =
+        pads.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(y, _)| (lo.min(y), hi.max(y)));
+    let mut facing = |side: f64, edge: f64| {
         let sum: Vector3<f64> = pads
             .iter()
             .filter(|(y, _)| (y - edge).abs() <= CONTACT_BAND_M)
-            .map(|&(_, k)| normals[k] * (normals[k].y.signum() * side))
+            .map(|&(_, k)| {
+                let n = normal(k);
+                n * (n.y.signum() * side)
+            })
             .sum();
         sum.try_normalize(0.0)
     };
@@ -608,9 +624,11 @@ mod tests {
     }
 
     #[test]
-    fn a_jaw_on_the_near_edge_of_a_bar_is_refused_by_the_friction_cone_and_moved_onto_its_widest_part() {
+    fn a_jaw_on_the_near_edge_of_a_bar_is_refused_by_the_friction_cone_and_moved_onto_its_widest_part_and_a_rim_passes()
+     {
         // A 20 mm bar whose axis lies 25 mm beyond the pads' centres: the pads reach only its
-        // near edge, where the surface faces the jaw 50-60 deg off the closing axis.
+        // near edge, where the surface faces the jaw 50-60 deg off the closing axis, both sides
+        // tilted alike: a squeeze pushes it out of the jaw.
         let cloud = bar_ahead(0.02, 0.025);
         let grasp = Pose::identity();
         assert!(!hits(&grasp, &cloud, 0.0015) && between(&grasp, &cloud) >= 10);
@@ -626,8 +644,25 @@ mod tests {
         // 25 - 9.25 - 6.8 = 9 mm forward), still clear of it.
         let free = CentreOptions { contact_cone_deg: Some(20.0), ..CentreOptions::default() };
         let c = centre_on_cloud(&grasp, &cloud, &free).unwrap().expect("a shift forward holds it");
-        assert!((0.0085..=0.016).contains(&c.depth_m) && c.side_m.abs() < 1e-12, "{} {}", c.depth_m, c.side_m);
+        assert!(
+            (0.0085..=0.016).contains(&c.depth_m) && c.side_m.abs() < 1e-12,
+            "{} {}",
+            c.depth_m,
+            c.side_m
+        );
         assert!(!hits(&c.pose, &cloud, free.margin_m));
+        // A wall 4 mm thick leaning 40 deg across the jaw (a bowl's rim): each face is steeper
+        // than the cone, but the faces are opposed, so an even squeeze pushes it nowhere.
+        let (c40, s40) = (40f64.to_radians().cos(), 40f64.to_radians().sin());
+        let wall: Vec<Point3<f64>> = (0..=40)
+            .flat_map(|i| (0..=30).flat_map(move |j| [-0.002, 0.002].map(move |t| (i, j, t))))
+            .map(|(i, j, t)| {
+                let (x, along) = (-0.02 + 0.001 * i as f64, -0.015 + 0.001 * j as f64);
+                Point3::new(x, along * s40 + t * c40, PAD_CENTRE_Z_M + along * c40 - t * s40)
+            })
+            .collect();
+        assert!(!hits(&grasp, &wall, 0.0015) && between(&grasp, &wall) >= 10);
+        assert_eq!(centre_on_cloud(&grasp, &wall, &cone).unwrap().expect("the rim holds").pose, grasp);
         // A side grasp of an upright cylinder meets it square: the cone changes nothing there.
         let square = centre_on_cloud(&side_grasp(0.0), &cylinder(0.02), &free).unwrap().unwrap();
         assert_eq!(square.pose, side_grasp(0.0));
