@@ -30,6 +30,17 @@ pub fn pca_normal(
     eig.eigenvectors.column(eig.eigenvalues.imin()).into()
 }
 
+/// Refuses a cloud, named `what`, with fewer than the `k` points a normal is found from.
+pub fn check_neighbours(cloud: &[Point3<f64>], k: usize, what: &str) -> crate::Result<()> {
+    if cloud.len() < k {
+        return Err(crate::Error::invalid(
+            what,
+            format!("has {} points, fewer than the {k} neighbours of a normal", cloud.len()),
+        ));
+    }
+    Ok(())
+}
+
 /// A k-d tree of `cloud`'s points, each keyed by its index.
 pub fn cloud_tree(cloud: &[Point3<f64>]) -> KdTree<f64, u64, 3, 32, u32> {
     let mut tree: KdTree<f64, u64, 3, 32, u32> = KdTree::with_capacity(cloud.len());

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::hand::open_hand_contains;
 use crate::geometry::Pose;
-use crate::geometry::normals::{cloud_tree, key, pca_normal};
+use crate::geometry::normals::{check_neighbours, cloud_tree, key, pca_normal};
 use crate::robot::panda::{FINGER_MAX_OPENING_M, TCP_OFFSET_M};
 use crate::{Error, Result};
 
@@ -85,16 +85,7 @@ fn hand_hits_cloud(pose: &Pose, cloud: &[Point3<f64>], tree: &KdTree<f64, u64, 3
 /// Grasps of the object a cloud shows, best first (see the module's description). Refuses an
 /// empty or non-finite cloud.
 pub fn detect_grasps(cloud: &[Point3<f64>], opts: &DetectOptions) -> Result<Vec<Detection>> {
-    if cloud.len() < opts.neighbours.max(3) {
-        return Err(Error::invalid(
-            "cloud for the grasp detector",
-            format!(
-                "has {} points, fewer than the {} neighbours of a normal",
-                cloud.len(),
-                opts.neighbours.max(3)
-            ),
-        ));
-    }
+    check_neighbours(cloud, opts.neighbours.max(3), "cloud for the grasp detector")?;
     if let Some(i) = cloud.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
         return Err(Error::invalid("cloud for the grasp detector", format!("point {i} is not finite")));
     }

@@ -10,7 +10,7 @@ use parry3d::query::intersection_test;
 use parry3d::shape::{ConvexPolyhedron, Cuboid, TriMesh as ParryMesh};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::Pose;
+use crate::geometry::{Pose, normals};
 use crate::objects::asset::ObjectAsset;
 use crate::objects::decompose::part_polyhedron;
 use crate::{Error, Result};
@@ -416,16 +416,8 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
     // frame), found the first time a shift puts the point where a pad meets the cloud.
     let cone = match opts.contact_cone_deg {
         Some(deg) => {
-            if cloud.len() < NORMAL_NEIGHBOURS {
-                return Err(Error::invalid(
-                    "cloud to centre the grasp on",
-                    format!(
-                        "has {} points, fewer than the {NORMAL_NEIGHBOURS} neighbours of a normal",
-                        cloud.len()
-                    ),
-                ));
-            }
-            Some((deg.to_radians().cos(), crate::geometry::normals::cloud_tree(cloud)))
+            normals::check_neighbours(cloud, NORMAL_NEIGHBOURS, "cloud to centre the grasp on")?;
+            Some((deg.to_radians().sin(), normals::cloud_tree(cloud)))
         }
         None => None,
     };
@@ -444,19 +436,13 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
         if !clear || pads.len() < opts.min_points {
             return None;
         }
-        if let Some((cos_cone, tree)) = &cone {
+        if let Some((max_push, tree)) = &cone {
             let mut normal = |k: usize| {
                 *normals[k].get_or_insert_with(|| {
-                    to_hand
-                        * crate::geometry::normals::pca_normal(
-                            &cloud[near[k].0],
-                            cloud,
-                            tree,
-                            NORMAL_NEIGHBOURS,
-                        )
+                    to_hand * normals::pca_normal(&cloud[near[k].0], cloud, tree, NORMAL_NEIGHBOURS)
                 })
             };
-            if !contacts_within_cone(&pads, &mut normal, *cos_cone) {
+            if !contacts_within_cone(&pads, &mut normal, *max_push) {
                 return None;
             }
         }
@@ -472,13 +458,13 @@ pub fn centre_on_cloud(grasp: &Pose, cloud: &[Point3<f64>], opts: &CentreOptions
 /// pad meets the cloud; their normals, each turned to face its pad and averaged, are the two
 /// contacts' normals. Squeezed evenly, the object is pushed by their mean (per unit of squeeze):
 /// nothing for opposed normals, `sin a` out of the jaw for a convex body the pads meet `a` off
-/// its widest part. It holds when that push is at most the sine of the cone whose half-angle's
-/// cosine is `cos_cone`. A thin wall between the pads (a bowl's rim) pushes nothing whatever its
+/// its widest part. It holds when that push is at most `max_push` (the sine of the friction
+/// cone's half-angle). A thin wall between the pads (a bowl's rim) pushes nothing whatever its
 /// slope: its two faces' normals are opposed, and the pads meet it at its edges.
 fn contacts_within_cone(
     pads: &[(f64, usize)],
     normal: &mut impl FnMut(usize) -> Vector3<f64>,
-    cos_cone: f64,
+    max_push: f64,
 ) -> bool {
     let (lo, hi) =
         pads.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(y, _)| (lo.min(y), hi.max(y)));
@@ -494,10 +480,7 @@ fn contacts_within_cone(
         sum.try_normalize(0.0)
     };
     match (facing(1.0, hi), facing(-1.0, lo)) {
-        (Some(left), Some(right)) => {
-            let push = 0.5 * (left + right).norm();
-            push <= (1.0 - cos_cone * cos_cone).max(0.0).sqrt()
-        }
+        (Some(left), Some(right)) => 0.5 * (left + right).norm() <= max_push,
         _ => false,
     }
 }
