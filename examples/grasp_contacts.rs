@@ -15,15 +15,13 @@
 
 ngdf::use_mimalloc!();
 
+mod common;
+
 use nalgebra::{Point3, Vector3};
-use ngdf::eval::reach::{FieldView, Method, Sensing};
-use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
+use ngdf::eval::reach::{FieldView, Method};
+use ngdf::eval::realworld::TableWorld;
 use ngdf::grasps::hand::{CONTACT_BAND_M, PAD_CENTRE_Z_M, between_pads};
-use ngdf::io::Artifact;
-use ngdf::model::FieldModel;
-use ngdf::objects::asset::ObjectAsset;
 use ngdf::objects::mesh::SurfaceSampler;
-use ngdf::sim::table::StableClass;
 use rand::SeedableRng;
 
 /// Points (hand frame) between the pads and, where known, their normals: count, width across
@@ -59,30 +57,11 @@ fn between(local: &[(Point3<f64>, Option<Vector3<f64>>)]) -> String {
 
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
-    let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(
-        (7..=8).contains(&args.len()),
-        "usage: grasp_contacts OBJECT MODEL TRIALS SENSING CLASSES MARGIN [CONE]"
-    );
-    let asset = ObjectAsset::load(&args[1])?;
-    let model = FieldModel::load(&args[2])?;
-    let trials: usize = args[3].parse()?;
-    anyhow::ensure!((1..=1000).contains(&trials), "TRIALS {trials} is not in 1..=1000");
-    let sensing = match args[4].as_str() {
-        "noisy" => Sensing::Noisy,
-        "clean" => Sensing::Clean,
-        s => anyhow::bail!("SENSING {s} is neither noisy nor clean"),
-    };
-    let classes: &[StableClass] = match args[5].as_str() {
-        "upright" => &[StableClass::Upright],
-        "all" => &[StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown],
-        s => anyhow::bail!("CLASSES {s} is neither upright nor all"),
-    };
-    let mut options = RealWorldOptions::default();
-    options.reach.planner.seeds = 16;
-    options.reach.centre.candidates = 16;
-    options.reach.centre.margin_m = args[6].parse()?;
-    options.reach.centre.contact_cone_deg = args.get(7).map(|s| s.parse()).transpose()?;
+    let (common::TableArgs { asset, model, trials, sensing, classes }, rest) =
+        common::table_args("grasp_contacts OBJECT MODEL TRIALS SENSING CLASSES MARGIN [CONE]", 1..=2)?;
+    let mut options = common::sixteen_seeds();
+    options.reach.centre.margin_m = rest[0].parse()?;
+    options.reach.centre.contact_cone_deg = rest.get(1).map(|s| s.parse()).transpose()?;
     options.reach.centre.check()?;
     let table = TableWorld::new(&asset, options)?.with_classes(classes);
     let view = FieldView::Cloud(&model);

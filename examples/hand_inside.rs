@@ -12,37 +12,19 @@
 
 ngdf::use_mimalloc!();
 
+mod common;
+
 use nalgebra::Point3;
-use ngdf::eval::reach::{FieldView, Method, Sensing};
-use ngdf::eval::realworld::{RealWorldOptions, TableWorld};
+use ngdf::eval::reach::{FieldView, Method};
+use ngdf::eval::realworld::TableWorld;
 use ngdf::grasps::hand::OPEN_HAND;
-use ngdf::io::Artifact;
-use ngdf::model::FieldModel;
-use ngdf::objects::asset::ObjectAsset;
-use ngdf::sim::table::StableClass;
 use parry3d::query::PointQuery;
 
 fn main() -> anyhow::Result<()> {
     ngdf::model::flush_subnormals();
-    let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() == 6, "usage: hand_inside OBJECT MODEL TRIALS SENSING CLASSES");
-    let asset = ObjectAsset::load(&args[1])?;
-    let model = FieldModel::load(&args[2])?;
-    let trials: usize = args[3].parse()?;
-    anyhow::ensure!((1..=1000).contains(&trials), "TRIALS {trials} is not in 1..=1000");
-    let sensing = match args[4].as_str() {
-        "noisy" => Sensing::Noisy,
-        "clean" => Sensing::Clean,
-        s => anyhow::bail!("SENSING {s} is neither noisy nor clean"),
-    };
-    let classes: &[StableClass] = match args[5].as_str() {
-        "upright" => &[StableClass::Upright],
-        "all" => &[StableClass::Upright, StableClass::Sideways, StableClass::UpsideDown],
-        s => anyhow::bail!("CLASSES {s} is neither upright nor all"),
-    };
-    let mut options = RealWorldOptions::default();
-    options.reach.planner.seeds = 16;
-    options.reach.centre.candidates = 16;
+    let (common::TableArgs { asset, model, trials, sensing, classes }, _) =
+        common::table_args("hand_inside OBJECT MODEL TRIALS SENSING CLASSES", 0..=0)?;
+    let options = common::sixteen_seeds();
     let top_z = options.table.top_z_m;
     let table = TableWorld::new(&asset, options)?.with_classes(classes);
     let view = FieldView::Cloud(&model);
