@@ -316,6 +316,14 @@ pub struct CentreOptions {
     /// passes). `None`: not checked (every committed result before 2026-12-25).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_cone_deg: Option<f64>,
+    /// Turns of the grasps about their approach axes, in steps of this (deg). When set and none
+    /// of the `candidates` centres as it stands, each is tried again turned by one step, then
+    /// minus one, two, minus two, ... up to a quarter turn (a parallel jaw is the same half a
+    /// turn on; [`Self::turns`]): a jaw across a body's wide side, or off a rim, can often close
+    /// once turned. `None`: the grasps as they stand (every committed result before
+    /// 2026-12-25's `realworld_turns`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub turn_step_deg: Option<f64>,
 }
 
 /// How far from the farthest-out point between the pads, across the jaw, a point still counts
@@ -335,6 +343,7 @@ impl Default for CentreOptions {
             min_points: 10,
             candidates: 1,
             contact_cone_deg: None,
+            turn_step_deg: None,
         }
     }
 }
@@ -359,6 +368,14 @@ impl CentreOptions {
             (1, 100_000),
             "the recipe asks ten points between the pads",
         )?;
+        if let Some(t) = self.turn_step_deg
+            && !(t >= 1.0 && t <= 90.0)
+        {
+            return Err(Error::invalid(
+                "centring setting turn_step_deg",
+                format!("{t} deg is not in [1, 90]: a step of turns up to a quarter turn"),
+            ));
+        }
         match self.contact_cone_deg {
             Some(a) if !(a > 0.0 && a < 90.0) => Err(Error::invalid(
                 "centring setting contact_cone_deg",
@@ -366,6 +383,23 @@ impl CentreOptions {
             )),
             _ => Ok(()),
         }
+    }
+
+    /// The turns about the approach axis tried, in order (rad): none, then one step either way,
+    /// two, ... up to a quarter turn ([`Self::turn_step_deg`]).
+    pub fn turns(&self) -> Vec<f64> {
+        let mut out = vec![0.0];
+        if let Some(step) = self.turn_step_deg {
+            let n = (90.0 / step + 1e-9).floor() as i64;
+            for k in 1..=n {
+                let t = k as f64 * step;
+                out.push(t.to_radians());
+                if t < 90.0 - 1e-9 {
+                    out.push(-t.to_radians());
+                }
+            }
+        }
+        out
     }
 }
 

@@ -59,19 +59,57 @@ impl<'a> FreeSpace<'a> {
 
     /// Whether some camera saw through `p` (world frame).
     pub fn seen_free(&self, p: &Point3<f64>) -> bool {
-        self.cameras.iter().any(|(k, world_to_cam, image)| {
-            let q = world_to_cam * p;
-            if q.z <= 0.0 {
-                return false;
-            }
-            let (u, v) = (k.fx * q.x / q.z + k.cx, k.fy * q.y / q.z + k.cy);
-            if !(u >= 0.0 && v >= 0.0 && u < k.width as f64 && v < k.height as f64) {
-                return false;
-            }
-            let depth = image.depth[v as usize * k.width as usize + u as usize] as f64;
-            depth > 0.0 && q.z < depth - self.tolerance_m
-        })
+        (0..self.cameras.len()).any(|c| self.seen_by(c, p) == Seen::Free)
     }
+
+    /// The cameras that saw a surface in front of `p` (world frame) by more than the tolerance,
+    /// and none saw through it: the number of views that put `p` behind what they measured
+    /// (0 where some camera saw through it).
+    pub fn behind_count(&self, p: &Point3<f64>) -> usize {
+        let mut behind = 0;
+        for c in 0..self.cameras.len() {
+            match self.seen_by(c, p) {
+                Seen::Free => return 0,
+                Seen::Behind => behind += 1,
+                Seen::Unknown => {}
+            }
+        }
+        behind
+    }
+
+    /// What camera `c` measured at `p`'s pixel.
+    fn seen_by(&self, c: usize, p: &Point3<f64>) -> Seen {
+        let (k, world_to_cam, image) = &self.cameras[c];
+        let q = world_to_cam * p;
+        if q.z <= 0.0 {
+            return Seen::Unknown;
+        }
+        let (u, v) = (k.fx * q.x / q.z + k.cx, k.fy * q.y / q.z + k.cy);
+        if !(u >= 0.0 && v >= 0.0 && u < k.width as f64 && v < k.height as f64) {
+            return Seen::Unknown;
+        }
+        let depth = image.depth[v as usize * k.width as usize + u as usize] as f64;
+        if depth <= 0.0 {
+            Seen::Unknown
+        } else if q.z < depth - self.tolerance_m {
+            Seen::Free
+        } else if q.z > depth + self.tolerance_m {
+            Seen::Behind
+        } else {
+            Seen::Unknown
+        }
+    }
+}
+
+/// What one camera's depth says of a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Seen {
+    /// The ray went through it to a surface further on.
+    Free,
+    /// A surface stood in front of it.
+    Behind,
+    /// Out of the image, no depth at its pixel, or within the tolerance of the depth.
+    Unknown,
 }
 
 #[cfg(test)]
@@ -122,7 +160,14 @@ mod tests {
         }
         for seen in [[0.08, 0.0, 0.05], [0.0, -0.07, 0.02], [0.0, 0.0, 0.12], [0.2, 0.1, 0.01]] {
             assert!(free.seen_free(&Point3::from(seen)), "{seen:?} is outside");
+            assert_eq!(free.behind_count(&Point3::from(seen)), 0, "{seen:?} was seen through");
         }
+        // The cube's centre lies behind the cube's faces in all four views; a point just under
+        // its top, behind the top face, in every view that sees the top.
+        assert_eq!(free.behind_count(&Point3::new(0.0, 0.0, 0.05)), 4);
+        assert_eq!(free.behind_count(&Point3::new(0.0, 0.0, 0.097)), 4);
+        // A point out of every camera's image is behind nothing.
+        assert_eq!(free.behind_count(&Point3::new(5.0, 5.0, 5.0)), 0);
         // A view of another size than its camera's is refused.
         let mut wrong = views.clone();
         wrong[1].image.width = 10;

@@ -450,7 +450,8 @@ impl<'a> ReachWorld<'a> {
             goal_cfg.obstacle.clearance_m = 0.0;
             if centre {
                 // The kept seed's grasp first, then the other seeds' in their rank, up to
-                // `candidates`: the first that centres on the cloud and has an approach.
+                // `candidates`: the first that centres on the cloud and has an approach; where
+                // none does as it stands, each turned about its approach in the centring's steps.
                 let mut order: Vec<usize> = (0..first.seed_ends.len()).filter(|&i| i != first.seed).collect();
                 order.sort_by(|&a, &b| first.seed_ends[a].rank(&first.seed_ends[b]));
                 let others = order.into_iter().map(|i| first.seed_ends[i].final_hand_pose);
@@ -458,15 +459,21 @@ impl<'a> ReachWorld<'a> {
                     .chain(others)
                     .take(self.options.centre.candidates)
                     .collect();
-                for raw in raws {
-                    let candidate = crate::geometry::pose::from_raw(&raw)?;
-                    if let Some(c) =
-                        crate::grasps::hand::centre_on_cloud(&candidate, seen, &self.options.centre)?
-                    {
-                        goal = goal_for(&c.pose, &goal_cfg);
-                        if goal.is_some() {
-                            grasp = c.pose;
-                            break;
+                'turns: for turn in self.options.centre.turns() {
+                    let turn = Pose::from_parts(
+                        Translation3::identity(),
+                        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn),
+                    );
+                    for raw in &raws {
+                        let candidate = crate::geometry::pose::from_raw(raw)? * turn;
+                        if let Some(c) =
+                            crate::grasps::hand::centre_on_cloud(&candidate, seen, &self.options.centre)?
+                        {
+                            goal = goal_for(&c.pose, &goal_cfg);
+                            if goal.is_some() {
+                                grasp = c.pose;
+                                break 'turns;
+                            }
                         }
                     }
                 }
