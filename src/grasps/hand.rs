@@ -694,6 +694,63 @@ mod tests {
     }
 
     #[test]
+    fn a_jaw_across_a_boxs_wide_side_holds_it_once_turned_about_its_approach() {
+        // A box 100 mm across the jaw (wider than its 80 mm opening), 40 mm the other way and
+        // 60 mm along the approach, centred between the pads, its six faces seen: no shift
+        // clears it ...
+        let (hx, hy, hz) = (0.02, 0.05, 0.03);
+        let mut cloud = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=20 {
+                let (u, v) = (i as f64 / 20.0 * 2.0 - 1.0, j as f64 / 20.0 * 2.0 - 1.0);
+                let faces = [
+                    (hx, u * hy, v * hz),
+                    (-hx, u * hy, v * hz),
+                    (u * hx, hy, v * hz),
+                    (u * hx, -hy, v * hz),
+                    (u * hx, v * hy, hz),
+                    (u * hx, v * hy, -hz),
+                ];
+                for (x, y, z) in faces {
+                    cloud.push(Point3::new(x, y, PAD_CENTRE_Z_M + z));
+                }
+            }
+        }
+        let opts = CentreOptions { turn_step_deg: Some(15.0), ..CentreOptions::default() };
+        let turns = opts.turns();
+        // 0, then 15, -15, ..., 75, -75, and 90 once (the jaw is the same half a turn on).
+        assert_eq!(turns.len(), 12);
+        assert!(
+            turns[0] == 0.0
+                && (turns[1] + turns[2]).abs() < 1e-12
+                && (turns[11] - std::f64::consts::FRAC_PI_2).abs() < 1e-12
+        );
+        assert_eq!(CentreOptions::default().turns(), vec![0.0]);
+        let turned = |t: f64| {
+            Pose::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), t))
+        };
+        assert_eq!(centre_on_cloud(&Pose::identity(), &cloud, &opts).unwrap(), None);
+        // ... and the first turn that holds it (as the reach tries them) closes the jaw across a
+        // narrow section: from 45 deg, where the jaw's plane cuts the box 2 x 20 / sin 45 = 57 mm
+        // wide (at 30 deg, 80 mm).
+        let first = turns
+            .iter()
+            .find(|&&t| centre_on_cloud(&turned(t), &cloud, &opts).unwrap().is_some())
+            .expect("a turn holds it");
+        assert!(first.abs() >= 40f64.to_radians() && first.abs() <= std::f64::consts::FRAC_PI_2, "{first}");
+        for bad in [0.5, 91.0, f64::NAN] {
+            let e = centre_on_cloud(
+                &Pose::identity(),
+                &cloud,
+                &CentreOptions { turn_step_deg: Some(bad), ..opts },
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("turn_step_deg"), "{e}");
+        }
+    }
+
+    #[test]
     fn bad_input_is_refused_with_its_name() {
         let mut cloud = cylinder(0.03);
         cloud[7].x = f64::NAN;
