@@ -369,7 +369,7 @@ impl CentreOptions {
             "the recipe asks ten points between the pads",
         )?;
         if let Some(t) = self.turn_step_deg
-            && !(t >= 1.0 && t <= 90.0)
+            && !(1.0..=90.0).contains(&t)
         {
             return Err(Error::invalid(
                 "centring setting turn_step_deg",
