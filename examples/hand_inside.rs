@@ -47,18 +47,8 @@ fn main() -> anyhow::Result<()> {
     let table = TableWorld::new(&asset, options)?.with_classes(classes);
     let view = FieldView::Cloud(&model);
     let mesh = asset.mesh.to_parry_with(parry3d::shape::TriMeshFlags::ORIENTED)?;
-    // The open hand's samples 3 mm apart through each box, faces included (hand frame).
-    let mut samples = Vec::new();
-    for b in &OPEN_HAND {
-        let n = |k: usize| (2.0 * b.half_m[k] / 0.003).ceil() as usize;
-        let at =
-            |k: usize, t: usize| b.centre_m[k] - b.half_m[k] + 2.0 * b.half_m[k] * t as f64 / n(k) as f64;
-        for (i, j, l) in
-            (0..=n(0)).flat_map(|i| (0..=n(1)).flat_map(move |j| (0..=n(2)).map(move |l| (i, j, l))))
-        {
-            samples.push(Point3::new(at(0, i), at(1, j), at(2, l)));
-        }
-    }
+    // The open hand's samples 3 mm apart (hand frame).
+    let samples: Vec<Point3<f64>> = OPEN_HAND.iter().flat_map(|b| box_samples(b, 0.003)).collect();
     let mut hidden_clean = Vec::new();
     println!(
         "| trial | hidden samples of the open hand (the farthest from a segmented point, mm) | boxes inside the mesh | deepest (mm) | its height above the table (mm) | nearest segmented point to it (mm) | lowest segmented point above the table (mm) |"
@@ -113,15 +103,8 @@ fn main() -> anyhow::Result<()> {
         // the convex parts, within their fit of the mesh.
         let (mut names, mut deepest) = (Vec::new(), None::<(f64, Point3<f64>)>);
         for b in &OPEN_HAND {
-            let n = |i: usize| (2.0 * b.half_m[i] / 0.001).ceil() as usize;
             let mut any = false;
-            for (i, j, l) in
-                (0..=n(0)).flat_map(|i| (0..=n(1)).flat_map(move |j| (0..=n(2)).map(move |l| (i, j, l))))
-            {
-                let f = |t: usize, m: usize, k: usize| {
-                    b.centre_m[k] - b.half_m[k] + 2.0 * b.half_m[k] * t as f64 / m.max(1) as f64
-                };
-                let local = Point3::new(f(i, n(0), 0), f(j, n(1), 1), f(l, n(2), 2));
+            for local in box_samples(b, 0.001) {
                 let p = to_object * local;
                 let q = ngdf::objects::mesh::parry_vector(&p);
                 let proj = mesh.project_local_point(q, false);
@@ -161,4 +144,19 @@ fn main() -> anyhow::Result<()> {
         listed.join(", ")
     );
     Ok(())
+}
+
+/// Points `step_m` apart (or a little closer) through box `b`, its faces included (hand frame).
+fn box_samples(b: &ngdf::grasps::hand::HandBox, step_m: f64) -> Vec<Point3<f64>> {
+    let n = |k: usize| ((2.0 * b.half_m[k] / step_m).ceil() as usize).max(1);
+    let at = |k: usize, t: usize| b.centre_m[k] - b.half_m[k] + 2.0 * b.half_m[k] * t as f64 / n(k) as f64;
+    let mut out = Vec::new();
+    for i in 0..=n(0) {
+        for j in 0..=n(1) {
+            for l in 0..=n(2) {
+                out.push(Point3::new(at(0, i), at(1, j), at(2, l)));
+            }
+        }
+    }
+    out
 }
