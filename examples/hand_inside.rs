@@ -14,8 +14,8 @@
 //! [TURN]]]` (an asset folder such as `runs/cache/realworld/objects/024_bowl_*`, a field trained
 //! with an encoder such as `runs/cache/models/shape_bowls_mixed_*`, trials, `noisy` or `clean`,
 //! `upright` or `all` stable poses, and the centring's margin in metres, `contact_cone_deg` and
-//! `turn_step_deg` (`-`: not set), as `realworld_best.toml` if left out). docs/realworld.md ("Where the hand is inside") quotes its
-//! output.
+//! `turn_step_deg` (`-`: not set), as `realworld_best.toml` if left out). docs/realworld.md
+//! ("Where the hand is inside", "What the cameras saw behind the surface") quotes its output.
 
 ngdf::use_mimalloc!();
 
@@ -71,7 +71,7 @@ fn main() -> anyhow::Result<()> {
                 let hidden: Vec<(f64, usize)> = samples
                     .iter()
                     .map(|l| hand * l)
-                    .filter(|p| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) && !free.seen_free(p))
+                    .filter(|p| ngdf::geometry::grid::within(p, &lo, &hi) && !free.seen_free(p))
                     .map(|p| {
                         let key = ngdf::geometry::normals::key(&p);
                         (

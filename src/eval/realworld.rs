@@ -282,9 +282,8 @@ impl<'a> TableWorld<'a> {
             let (lo, hi) = crate::geometry::grid::bounds_of(&s.object)
                 .ok_or_else(|| Error::invalid("segmented cloud", "is empty"))?;
             let carve = self.options.carve_inside;
-            let inside = |p: &Point3<f64>| {
-                carve && (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a]) && !free.seen_free(p)
-            };
+            let inside =
+                |p: &Point3<f64>| carve && crate::geometry::grid::within(p, &lo, &hi) && !free.seen_free(p);
             let mut g = SdfGrid::from_points_with_inside(
                 &cloud,
                 self.options.obstacle_cell_m,

@@ -18,6 +18,11 @@ pub fn bounds_of<'a>(
     })
 }
 
+/// Whether `p` lies within the bounds `lo`..`hi` (faces included), as [`bounds_of`] gives them.
+pub fn within(p: &Point3<f64>, lo: &Point3<f64>, hi: &Point3<f64>) -> bool {
+    (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a])
+}
+
 /// Nodes `origin + (i, j, k) * cell_m` for `i < dims[0]`, `j < dims[1]`, `k < dims[2]`; values on
 /// it are stored x fastest, then y, then z.
 #[derive(Debug, Clone, Copy, PartialEq)]

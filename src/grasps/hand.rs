@@ -390,8 +390,7 @@ impl CentreOptions {
     pub fn turns(&self) -> Vec<f64> {
         let mut out = vec![0.0];
         if let Some(step) = self.turn_step_deg {
-            let n = (90.0 / step + 1e-9).floor() as i64;
-            for k in 1..=n {
+            for k in 1..=grid_steps(90.0, step) {
                 let t = k as f64 * step;
                 out.push(t.to_radians());
                 if t < 90.0 - 1e-9 {
